@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Set up everything the test suite needs on a fresh machine with only python3, then run it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
+    if ! ldconfig -p | grep -q libEGL.so.1; then
+        apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+            libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null
+    fi
+fi
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip
+.venv/bin/python -m pip install -q -e '.[test]'
+.venv/bin/python -m ruff check src tests examples benchmarks
+MUJOCO_GL=egl .venv/bin/python -m pytest -q "$@"

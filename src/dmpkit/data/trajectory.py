@@ -1,0 +1,112 @@
+"""The ``Trajectory`` type: sampled times with positions, velocities and accelerations."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmpkit._validation import as_float_array
+
+
+def check_times(t: np.ndarray, name: str = "t", min_samples: int = 3) -> np.ndarray:
+    """Validate a time vector: 1-D, finite, at least ``min_samples`` long, strictly increasing."""
+    t = as_float_array(t, name, ndim=1)
+    if t.shape[0] < min_samples:
+        raise ValueError(f"{name} must hold at least {min_samples} samples, got {t.shape[0]}")
+    if np.any(np.diff(t) <= 0):
+        k = int(np.argmax(np.diff(t) <= 0))
+        raise ValueError(
+            f"{name} must be strictly increasing; sample {k + 1} ({t[k + 1]!r}) does not "
+            f"follow sample {k} ({t[k]!r})"
+        )
+    return t
+
+
+def _as_samples(values, name: str, n_samples: int, n_dof: int | None) -> np.ndarray:
+    arr = as_float_array(values, name, ndim=(1, 2))
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.shape[0] != n_samples:
+        raise ValueError(
+            f"{name} must have one row per time sample ({n_samples}), got shape {arr.shape}"
+        )
+    if n_dof is not None and arr.shape[1] != n_dof:
+        raise ValueError(f"{name} must have {n_dof} columns (one per DOF), got shape {arr.shape}")
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A sampled multi-DOF trajectory.
+
+    Parameters
+    ----------
+    t : array of shape (T,)
+        Strictly increasing sample times in seconds (need not be uniform).
+    y : array of shape (T, D) or (T,)
+        Positions; a 1-D array is one DOF.
+    yd, ydd : arrays of shape (T, D), optional
+        Velocities and accelerations. ``None`` means unknown (``fit`` then differentiates ``y``).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    yd: np.ndarray | None = None
+    ydd: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        t = check_times(self.t)
+        y = _as_samples(self.y, "y", t.shape[0], None)
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "y", y)
+        for name in ("yd", "ydd"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _as_samples(value, name, t.shape[0], y.shape[1]))
+
+    @property
+    def n_samples(self) -> int:
+        """Number of time samples T."""
+        return int(self.t.shape[0])
+
+    @property
+    def n_dof(self) -> int:
+        """Number of degrees of freedom D."""
+        return int(self.y.shape[1])
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last sample."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def start(self) -> np.ndarray:
+        """Position at the first sample."""
+        return self.y[0].copy()
+
+    @property
+    def end(self) -> np.ndarray:
+        """Position at the last sample."""
+        return self.y[-1].copy()
+
+    @property
+    def extent(self) -> float:
+        """Largest range of any DOF, the length scale of the movement."""
+        return float(np.max(np.ptp(self.y, axis=0)))
+
+    def __len__(self) -> int:
+        return self.n_samples
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Trajectory):
+            return NotImplemented
+
+        def same(a, b):
+            if a is None or b is None:
+                return a is None and b is None
+            return a.shape == b.shape and bool(np.array_equal(a, b))
+
+        return all(same(getattr(self, k), getattr(other, k)) for k in ("t", "y", "yd", "ydd"))
+
+    __hash__ = None  # type: ignore[assignment]

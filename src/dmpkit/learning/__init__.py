@@ -1,0 +1,1 @@
+"""Learning layer: function approximators for the forcing term."""

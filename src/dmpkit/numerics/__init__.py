@@ -1,0 +1,1 @@
+"""Numerics layer: phase (canonical) systems, basis functions and exact linear integration."""

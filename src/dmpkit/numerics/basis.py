@@ -1,0 +1,75 @@
+"""Gaussian basis functions on the phase and the normalised forcing-term shape (paper Eq. 6)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dmpkit.numerics.phase import PhaseSystem, phase_at
+
+
+def gaussian_activations(s: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """``psi_i(s) = exp(-h_i (s - c_i)^2)`` (paper Eq. 6), shape ``s.shape + (K,)``."""
+    d = np.asarray(s, float)[..., None] - centres
+    return np.exp(-widths * d * d)
+
+
+def normalized_shape(
+    s: np.ndarray, centres: np.ndarray, widths: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The weighted average ``Phi(s) = sum_i psi_i w_i / sum_i psi_i`` and ``dPhi/ds``.
+
+    Parameters
+    ----------
+    s : array (T,) or scalar
+        Phase values.
+    centres, widths : arrays (K,)
+    weights : array (D, K)
+
+    Returns
+    -------
+    phi, dphi : arrays (T, D) (or (D,) for scalar ``s``)
+        ``dPhi/ds = (sum psi_i' w_i - Phi sum psi_i') / sum psi_i`` with
+        ``psi_i' = -2 h_i (s - c_i) psi_i`` (SPEC 1.1).
+    """
+    d = np.asarray(s, float)[..., None] - centres
+    psi = np.exp(-widths * d * d)
+    dpsi = -2.0 * widths * d * psi
+    total = psi.sum(axis=-1, keepdims=True)
+    phi = (psi @ weights.T) / total
+    dphi = (dpsi @ weights.T - phi * dpsi.sum(axis=-1, keepdims=True)) / total
+    return phi, dphi
+
+
+def normalized_design(s: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """Rows ``psi_i(s_t) / sum_j psi_j(s_t)``, the design matrix of ``Phi`` (shape (T, K))."""
+    psi = gaussian_activations(s, centres, widths)
+    return psi / psi.sum(axis=-1, keepdims=True)
+
+
+def centres_in_time(
+    system: PhaseSystem, n_basis: int, width_scale: float = 0.55, fraction: float = 0.95
+) -> tuple[np.ndarray, np.ndarray]:
+    """Kernel centres equally spaced in time, mapped through the phase, and widths from spacing.
+
+    The centres are the phase at ``n_basis`` equally spaced times over the nominal movement (until
+    the phase has covered ``fraction`` of its way, SPEC 1.3). As in DCP07 each kernel's standard
+    deviation is ``width_scale`` times the distance to the next centre, the last reusing the
+    previous one: ``h_i = 1 / (2 (width_scale * |c_{i+1} - c_i|)^2)`` (SPEC 1.4).
+    """
+    tau = 1.0
+    duration = _nominal_duration(system, fraction)
+    times = np.linspace(0.0, duration, n_basis)
+    centres = system.phase(phase_at(system, times, tau))
+    if n_basis == 1:
+        start, end = system.phase(phase_at(system, np.array([0.0, duration]), tau))
+        spacing = np.array([abs(end - start)])
+    else:
+        spacing = np.abs(np.diff(centres))
+        spacing = np.append(spacing, spacing[-1])
+    widths = 1.0 / (2.0 * (width_scale * spacing) ** 2)
+    return centres, widths
+
+
+def _nominal_duration(system: PhaseSystem, fraction: float) -> float:
+    """Duration, in units of tau, over which the phase covers ``fraction`` of its way."""
+    return 1.0 / system.tau_for_duration(1.0, fraction)

@@ -1,0 +1,1 @@
+"""Primitives layer: discrete (and rhythmic) DMPs built on the numerics and learning layers."""
