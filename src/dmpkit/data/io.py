@@ -1,0 +1,432 @@
+"""Trajectories on disk (CSV and NPZ) and resampling onto a new time grid.
+
+CSV layout (one header line, then one row per sample)::
+
+    t,x,y,yd_x,yd_y,ydd_x,ydd_y
+    0,0.5,1,0,0,0,0
+    ...
+
+The first column is the time ``t``; every other column is a position, named freely, unless its
+name starts with ``yd_`` (velocity of the DOF named after the prefix) or ``ydd_`` (acceleration).
+Velocities and accelerations are optional, but when given they are given for every DOF. Columns
+may come in any order after ``t``. Lines that start with ``#`` are comments. Floats are written
+with ``repr``, the shortest text that reads back to the same double, so a written trajectory reads
+back exactly.
+
+NPZ files hold the arrays ``t`` (T,), ``y`` (T, D) and optionally ``yd``, ``ydd`` (T, D) and
+``names`` (D,) (a string array); they are read without unpickling anything.
+
+Differentiating noisy recordings is :func:`dmpkit.data.differentiation.differentiate`
+(Savitzky-Golay for uniform sampling, a GCV smoothing spline otherwise);
+:func:`with_derivatives` applies it to a trajectory read from disk.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
+
+from dmpkit._validation import as_float_array
+from dmpkit.data.differentiation import differentiate
+from dmpkit.data.trajectory import Trajectory
+
+VELOCITY_PREFIX = "yd_"
+ACCELERATION_PREFIX = "ydd_"
+NPZ_KEYS = ("t", "y", "yd", "ydd", "names")
+
+
+class FileFormatError(ValueError):
+    """A file that cannot be read as what it claims to be; the message names the file (and the
+    line, where there is one) and the problem."""
+
+    def __init__(self, path: str | os.PathLike, problem: str, line: int | None = None) -> None:
+        self.path = str(path)
+        self.line = line
+        self.problem = problem
+        where = self.path if line is None else f"{self.path}, line {line}"
+        super().__init__(f"{where}: {problem}")
+
+
+def default_names(n_dof: int) -> list[str]:
+    """DOF names used when none are given: ``y0, y1, ...``."""
+    return [f"y{j}" for j in range(n_dof)]
+
+
+def _check_names(names: Sequence[str] | None, n_dof: int) -> list[str]:
+    if names is None:
+        return default_names(n_dof)
+    names = list(names)
+    if len(names) != n_dof:
+        raise ValueError(f"names must hold {n_dof} entries (one per DOF), got {len(names)}")
+    for name in names:
+        if not isinstance(name, str) or not name.strip():
+            raise ValueError(f"names must be non-empty strings, got {name!r}")
+        if name != name.strip() or any(c in name for c in ',"\n\r#'):
+            raise ValueError(
+                f"names must not contain commas, quotes, '#' or spaces at the ends, got {name!r}"
+            )
+        if name == "t" or name.startswith((VELOCITY_PREFIX, ACCELERATION_PREFIX)):
+            raise ValueError(
+                f"names must not be 't' nor start with {VELOCITY_PREFIX!r} or "
+                f"{ACCELERATION_PREFIX!r}, got {name!r}"
+            )
+    if len(set(names)) != len(names):
+        raise ValueError(f"names must be distinct, got {names}")
+    return names
+
+
+# ---------------------------------------------------------------------- CSV
+
+
+def write_csv(
+    path: str | os.PathLike, trajectory: Trajectory, names: Sequence[str] | None = None
+) -> Path:
+    """Write ``trajectory`` to a CSV file (layout in the module docstring) and return its path.
+
+    Parameters
+    ----------
+    path : path-like
+    trajectory : Trajectory
+    names : sequence of str, optional
+        One name per DOF (default ``y0, y1, ...``); velocity and acceleration columns are
+        ``yd_<name>`` and ``ydd_<name>``.
+    """
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
+    names = _check_names(names, trajectory.n_dof)
+    header = ["t", *names]
+    blocks = [trajectory.t[:, None], trajectory.y]
+    if trajectory.yd is not None:
+        header += [VELOCITY_PREFIX + n for n in names]
+        blocks.append(trajectory.yd)
+    if trajectory.ydd is not None:
+        header += [ACCELERATION_PREFIX + n for n in names]
+        blocks.append(trajectory.ydd)
+    table = np.hstack(blocks).tolist()
+    path = Path(path)
+    with open(path, "w", encoding="utf-8", newline="") as fh:
+        fh.write(",".join(header) + "\n")
+        fh.writelines(",".join(map(repr, row)) + "\n" for row in table)
+    return path
+
+
+def _parse_header(cells: list[str], path, line: int) -> tuple[list[str], dict[str, list[int]]]:
+    """Position names and the column indices of the ``y``, ``yd``, ``ydd`` groups."""
+    cells = [c.strip() for c in cells]
+    if all(_is_number(c) for c in cells):
+        raise FileFormatError(
+            path, "missing header: expected a first line like 't,y0,y1' naming the columns", line
+        )
+    if cells[0] != "t":
+        raise FileFormatError(path, f"the first column must be 't' (time), got {cells[0]!r}", line)
+    if len(cells) < 2:
+        raise FileFormatError(path, "no position columns after 't'", line)
+    seen: dict[str, int] = {}
+    for k, name in enumerate(cells):
+        if not name:
+            raise FileFormatError(path, f"column {k + 1} has an empty name", line)
+        if name in seen:
+            raise FileFormatError(
+                path,
+                f"column name {name!r} appears twice (columns {seen[name] + 1} and {k + 1})",
+                line,
+            )
+        seen[name] = k
+    names = [c for c in cells[1:] if not c.startswith((VELOCITY_PREFIX, ACCELERATION_PREFIX))]
+    if not names:
+        raise FileFormatError(path, "no position columns after 't'", line)
+    groups = {"y": [seen[n] for n in names]}
+    for key, prefix in (("ydd", ACCELERATION_PREFIX), ("yd", VELOCITY_PREFIX)):
+        cols = [c for c in cells[1:] if c.startswith(prefix)]
+        if key == "yd":
+            cols = [c for c in cols if not c.startswith(ACCELERATION_PREFIX)]
+        if not cols:
+            continue
+        unknown = [c for c in cols if c[len(prefix) :] not in names]
+        if unknown:
+            raise FileFormatError(
+                path,
+                f"column {unknown[0]!r} names no position column (positions: {', '.join(names)})",
+                line,
+            )
+        missing = [n for n in names if prefix + n not in seen]
+        if missing:
+            raise FileFormatError(
+                path,
+                f"{'velocity' if key == 'yd' else 'acceleration'} columns must be given "
+                f"for every DOF; missing {', '.join(prefix + n for n in missing)}",
+                line,
+            )
+        groups[key] = [seen[prefix + n] for n in names]
+    return names, groups
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def read_csv(
+    path: str | os.PathLike, *, return_names: bool = False
+) -> Trajectory | tuple[Trajectory, list[str]]:
+    """Read a trajectory written by :func:`write_csv` (or by hand, same layout).
+
+    Parameters
+    ----------
+    path : path-like
+    return_names : bool
+        Also return the DOF names from the header.
+
+    Raises
+    ------
+    FileFormatError
+        On an empty file, a missing or inconsistent header, ragged rows, non-numeric or non-finite
+        cells, time that does not strictly increase or fewer than 3 samples; the message names the
+        file, the line and the problem.
+    """
+    path = Path(path)
+    with open(path, encoding="utf-8", newline="") as fh:
+        text = fh.read()
+    rows: list[tuple[int, list[str]]] = []
+    for number, cells in enumerate(csv.reader(text.splitlines()), start=1):
+        if not cells or (len(cells) == 1 and not cells[0].strip()):
+            continue
+        if cells[0].lstrip().startswith("#"):
+            continue
+        rows.append((number, cells))
+    if not rows:
+        raise FileFormatError(path, "the file is empty (no header and no data)")
+    header_line, header = rows[0]
+    names, groups = _parse_header(header, path, header_line)
+    if len(rows) == 1:
+        raise FileFormatError(path, "the header is followed by no data rows", header_line)
+    width = len(header)
+    data = np.empty((len(rows) - 1, width))
+    for i, (number, cells) in enumerate(rows[1:]):
+        if len(cells) != width:
+            raise FileFormatError(
+                path,
+                f"ragged row: {len(cells)} cells where the header has {width} columns",
+                number,
+            )
+        for k, cell in enumerate(cells):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise FileFormatError(
+                    path,
+                    f"non-numeric cell {cell.strip()!r} in column {header[k].strip()!r}",
+                    number,
+                ) from None
+            if not np.isfinite(value):
+                raise FileFormatError(
+                    path,
+                    f"non-finite value {cell.strip()!r} in column {header[k].strip()!r}",
+                    number,
+                )
+            data[i, k] = value
+    t = data[:, 0]
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0)) + 1
+        raise FileFormatError(
+            path,
+            f"time must strictly increase: t = {float(t[k])!r} follows t = {float(t[k - 1])!r}",
+            rows[1 + k][0],
+        )
+    if t.size < 3:
+        raise FileFormatError(path, f"at least 3 samples are needed, got {t.size}")
+    traj = Trajectory(
+        t,
+        data[:, groups["y"]],
+        data[:, groups["yd"]] if "yd" in groups else None,
+        data[:, groups["ydd"]] if "ydd" in groups else None,
+    )
+    return (traj, names) if return_names else traj
+
+
+# ---------------------------------------------------------------------- NPZ
+
+
+def write_npz(
+    path: str | os.PathLike, trajectory: Trajectory, names: Sequence[str] | None = None
+) -> Path:
+    """Write ``trajectory`` to an uncompressed NPZ file with arrays ``t``, ``y`` (and ``yd``,
+    ``ydd``, ``names`` where present). ``numpy.savez`` appends ``.npz`` to a name without it."""
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
+    arrays = {"t": trajectory.t, "y": trajectory.y}
+    if trajectory.yd is not None:
+        arrays["yd"] = trajectory.yd
+    if trajectory.ydd is not None:
+        arrays["ydd"] = trajectory.ydd
+    arrays["names"] = np.array(_check_names(names, trajectory.n_dof), dtype=str)
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    np.savez(path, **arrays)
+    return path
+
+
+def read_npz(
+    path: str | os.PathLike, *, return_names: bool = False
+) -> Trajectory | tuple[Trajectory, list[str]]:
+    """Read a trajectory written by :func:`write_npz`; pickled objects are refused."""
+    path = Path(path)
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except ValueError as exc:
+        raise FileFormatError(path, f"not a readable NPZ file ({exc})") from None
+    if not isinstance(archive, np.lib.npyio.NpzFile):
+        raise FileFormatError(path, "not an NPZ archive (a single .npy array?)")
+    with archive:
+        keys = set(archive.files)
+        extra = sorted(keys - set(NPZ_KEYS))
+        if extra:
+            raise FileFormatError(
+                path, f"unexpected arrays {extra}; an NPZ trajectory holds {', '.join(NPZ_KEYS)}"
+            )
+        missing = [k for k in ("t", "y") if k not in keys]
+        if missing:
+            raise FileFormatError(path, f"missing arrays {missing}")
+        try:
+            arrays = {k: archive[k] for k in keys}
+        except ValueError as exc:
+            raise FileFormatError(path, f"an array cannot be read without pickle ({exc})") from None
+    try:
+        fields = {
+            k: as_float_array(arrays[k], k) if k in arrays else None
+            for k in ("t", "y", "yd", "ydd")
+        }
+        traj = Trajectory(**fields)
+    except (TypeError, ValueError) as exc:
+        raise FileFormatError(path, str(exc)) from None
+    names = default_names(traj.n_dof)
+    if "names" in arrays:
+        raw = arrays["names"]
+        if raw.dtype.kind != "U" or raw.shape != (traj.n_dof,):
+            raise FileFormatError(path, f"'names' must be {traj.n_dof} strings, got {raw!r}")
+        names = [str(n) for n in raw]
+    return (traj, names) if return_names else traj
+
+
+# ---------------------------------------------------------------------- by suffix
+
+
+def read_trajectory(
+    path: str | os.PathLike, *, return_names: bool = False
+) -> Trajectory | tuple[Trajectory, list[str]]:
+    """Read a ``.csv`` or ``.npz`` trajectory, chosen by the file's suffix."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".npz":
+        return read_npz(path, return_names=return_names)
+    if suffix == ".csv":
+        return read_csv(path, return_names=return_names)
+    raise FileFormatError(path, f"unknown trajectory suffix {suffix!r}; use .csv or .npz")
+
+
+def write_trajectory(
+    path: str | os.PathLike, trajectory: Trajectory, names: Sequence[str] | None = None
+) -> Path:
+    """Write a ``.csv`` or ``.npz`` trajectory, chosen by the file's suffix."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".npz":
+        return write_npz(path, trajectory, names)
+    if suffix == ".csv":
+        return write_csv(path, trajectory, names)
+    raise ValueError(f"path must end in .csv or .npz, got {str(path)!r}")
+
+
+# ---------------------------------------------------------------------- processing
+
+
+def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory:
+    """``trajectory`` with missing ``yd``/``ydd`` filled by
+    :func:`dmpkit.data.differentiation.differentiate` (given ones are kept)."""
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
+    if trajectory.yd is not None and trajectory.ydd is not None:
+        return trajectory
+    yd, ydd = differentiate(trajectory.t, trajectory.y, method)
+    return Trajectory(
+        trajectory.t,
+        trajectory.y,
+        yd if trajectory.yd is None else trajectory.yd,
+        ydd if trajectory.ydd is None else trajectory.ydd,
+    )
+
+
+def quintic_hermite(t: np.ndarray, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray) -> PPoly:
+    """The piecewise quintic through positions, velocities and accelerations at every sample.
+
+    On ``[t_i, t_i + h]`` with ``u = (t - t_i) / h``, ``p(u) = sum_k a_k u^k`` where
+    ``a_0 = y_i``, ``a_1 = h yd_i``, ``a_2 = h^2 ydd_i / 2`` and, with ``P = y_{i+1} - y_i``,
+    ``V0, V1 = h yd_i, h yd_{i+1}``, ``A0, A1 = h^2 ydd_i, h^2 ydd_{i+1}``:
+    ``a_3 = 10 P - 6 V0 - 4 V1 - (3 A0 - A1) / 2``,
+    ``a_4 = -15 P + 8 V0 + 7 V1 + (3 A0 - 2 A1) / 2``,
+    ``a_5 = 6 P - 3 V0 - 3 V1 - (A0 - A1) / 2``
+    (the unique quintic matching value, slope and curvature at both ends).
+    """
+    h = np.diff(t)[:, None]
+    p = y[1:] - y[:-1]
+    v0, v1 = h * yd[:-1], h * yd[1:]
+    a0, a1 = h**2 * ydd[:-1], h**2 * ydd[1:]
+    coef = [
+        y[:-1],
+        v0,
+        a0 / 2.0,
+        10.0 * p - 6.0 * v0 - 4.0 * v1 - (3.0 * a0 - a1) / 2.0,
+        -15.0 * p + 8.0 * v0 + 7.0 * v1 + (3.0 * a0 - 2.0 * a1) / 2.0,
+        6.0 * p - 3.0 * v0 - 3.0 * v1 - (a0 - a1) / 2.0,
+    ]
+    # PPoly wants coefficients of (t - t_i)^k, highest power first.
+    c = np.stack([coef[k] / h**k for k in range(5, -1, -1)])
+    return PPoly(c, t, extrapolate=False)
+
+
+def resample(trajectory: Trajectory, t_new: np.ndarray) -> Trajectory:
+    """Interpolate ``trajectory`` onto the times ``t_new`` (inside its time span).
+
+    The interpolant uses every derivative the trajectory carries, and the returned derivatives
+    are the interpolant's own, so ``yd`` is exactly ``dy/dt`` of the returned curve:
+
+    * ``yd`` and ``ydd`` given: the quintic Hermite interpolant through ``(y, yd, ydd)`` at every
+      sample (C2); ``y``, ``yd``, ``ydd`` are it and its first two derivatives.
+    * only ``yd``: the cubic Hermite interpolant through ``(y, yd)`` (C1); ``y`` and ``yd``.
+    * no ``yd``: the not-a-knot cubic spline through ``y``; ``y`` only.
+
+    At the original sample times the result reproduces the given samples to rounding error.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+    t_new : array (M,)
+        Strictly increasing times within ``[t[0], t[-1]]``.
+    """
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
+    t_new = as_float_array(t_new, "t_new", ndim=1)
+    if t_new.size < 3 or np.any(np.diff(t_new) <= 0):
+        raise ValueError("t_new must be strictly increasing with at least 3 samples")
+    t = trajectory.t
+    if t_new[0] < t[0] or t_new[-1] > t[-1]:
+        raise ValueError(
+            f"t_new must lie within the trajectory's time span [{float(t[0])!r}, "
+            f"{float(t[-1])!r}], got [{float(t_new[0])!r}, {float(t_new[-1])!r}]"
+        )
+    y, yd, ydd = trajectory.y, trajectory.yd, trajectory.ydd
+    if yd is not None and ydd is not None:
+        poly = quintic_hermite(t, y, yd, ydd)
+        return Trajectory(t_new, poly(t_new), poly(t_new, 1), poly(t_new, 2))
+    if yd is not None:
+        spline = CubicHermiteSpline(t, y, yd, axis=0)
+        return Trajectory(t_new, spline(t_new), spline.derivative(1)(t_new))
+    return Trajectory(t_new, CubicSpline(t, y, axis=0)(t_new))

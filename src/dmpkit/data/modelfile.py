@@ -1,0 +1,409 @@
+"""Learned models in JSON files: save, load, and a registry of model types.
+
+A model file is plain data::
+
+    {
+      "format": "dmpkit-model",
+      "schema_version": 1,
+      "model_type": "DiscreteDMP",
+      "dmpkit_version": "0.1.0",
+      "hyperparameters": {"n_basis": 50, "formulation": "hoffmann2009", "alpha_z": 25.0, ...},
+      "learned": {"centres": [...], "widths": [...], "weights": [[...], ...],
+                  "start": [...], "goal": [...], "start_velocity": [...], "duration": 1.0}
+    }
+
+Gains that a model derives from others (``beta_z``, ``alpha_phase``, ``alpha_goal``) are written
+resolved, so a file replays the same even if a later version changes a default. Floats are
+written by :mod:`json`, which uses ``repr``: every double reads back bit for bit, so a loaded model
+replays exactly the trajectory of the saved one.
+
+Loading is strict and executes nothing: the file must be JSON, carry ``"format": "dmpkit-model"``
+and a known schema version, name a registered model type, and hold exactly the expected keys with
+the expected types and shapes; NaN and infinite numbers are refused. The class that is built is
+looked up in :data:`MODEL_TYPES`, never imported by a name found in the file.
+
+Other model types plug in with :func:`register_model_type`, describing their sections with
+:class:`Field` so the same checks apply.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dmpkit.data.io import FileFormatError
+
+FORMAT = "dmpkit-model"
+SCHEMA_VERSION = 1
+TOP_KEYS = (
+    "format",
+    "schema_version",
+    "model_type",
+    "dmpkit_version",
+    "hyperparameters",
+    "learned",
+)
+
+
+@dataclass(frozen=True)
+class Field:
+    """The expected type of one entry of a model file section.
+
+    ``kind`` is ``"float"``, ``"int"``, ``"str"`` or ``"array"``. An array's ``shape`` names its
+    dimensions symbolically (e.g. ``("D", "K")``); every use of a name must have one length across
+    the file. ``options`` restricts a string; ``positive`` requires values > 0.
+    """
+
+    kind: str
+    shape: tuple[str, ...] = ()
+    options: tuple[str, ...] = ()
+    positive: bool = False
+
+
+@dataclass(frozen=True)
+class ModelType:
+    """How one model class is written to and read from a model file.
+
+    ``encode(model)`` returns ``(hyperparameters, learned)`` as plain dicts of Python floats, ints,
+    strings and nested lists; ``decode(hyperparameters, learned)`` builds a fitted model from
+    checked values (arrays as float64 ``numpy`` arrays).
+    """
+
+    name: str
+    cls: type
+    hyperparameters: dict[str, Field]
+    learned: dict[str, Field]
+    encode: Callable[[Any], tuple[dict, dict]]
+    decode: Callable[[dict, dict], Any]
+
+
+MODEL_TYPES: dict[str, ModelType] = {}
+
+
+def register_model_type(model_type: ModelType) -> None:
+    """Make a model class savable and loadable under ``model_type.name``."""
+    if model_type.name in MODEL_TYPES and MODEL_TYPES[model_type.name] != model_type:
+        raise ValueError(f"model_type {model_type.name!r} is already registered")
+    MODEL_TYPES[model_type.name] = model_type
+
+
+def _model_type_of(model: Any) -> ModelType:
+    for entry in MODEL_TYPES.values():
+        if type(model) is entry.cls:
+            return entry
+    known = ", ".join(sorted(MODEL_TYPES))
+    raise TypeError(
+        f"model must be one of the registered types ({known}), got {type(model).__name__}"
+    )
+
+
+# ---------------------------------------------------------------------- dict <-> model
+
+
+def model_to_dict(model: Any) -> dict:
+    """The JSON-ready dict of a fitted model (see the module docstring)."""
+    from dmpkit import __version__
+
+    entry = _model_type_of(model)
+    hyper, learned = entry.encode(model)
+    data = {
+        "format": FORMAT,
+        "schema_version": SCHEMA_VERSION,
+        "model_type": entry.name,
+        "dmpkit_version": __version__,
+        "hyperparameters": hyper,
+        "learned": learned,
+    }
+    # Check what we write with the reader's rules, so no file is written that cannot be loaded.
+    _check_document(data, "model")
+    return data
+
+
+def model_from_dict(data: Any, source: str = "model") -> Any:
+    """Build a fitted model from a dict made by :func:`model_to_dict` (checked strictly).
+
+    ``source`` names the origin in error messages (:func:`load_model` passes the file name).
+    Raises :class:`~dmpkit.data.io.FileFormatError` (a ``ValueError``).
+    """
+    entry, hyper, learned = _check_document(data, source)
+    try:
+        return entry.decode(hyper, learned)
+    except (TypeError, ValueError) as exc:
+        raise FileFormatError(source, f"invalid {entry.name}: {exc}") from None
+
+
+def save_model(model: Any, path: str | os.PathLike) -> Path:
+    """Write a fitted model to a JSON file and return its path."""
+    data = model_to_dict(model)
+    path = Path(path)
+    text = json.dumps(data, indent=1, allow_nan=False)
+    path.write_text(text + "\n", encoding="utf-8")
+    return path
+
+
+def _reject_constant(name: str):
+    raise ValueError(f"{name} is not allowed in a model file")
+
+
+def _unique_keys(pairs):
+    out = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"key {key!r} appears twice")
+        out[key] = value
+    return out
+
+
+def load_model(path: str | os.PathLike) -> Any:
+    """Read a model written by :func:`save_model`.
+
+    Raises
+    ------
+    FileFormatError
+        The file is not JSON, not a dmpkit model, of an unknown schema version or model type, has
+        a missing or extra key, a value of the wrong type or shape, or a NaN/infinite number.
+    """
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    if not text.strip():
+        raise FileFormatError(path, "the file is empty")
+    try:
+        data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(
+            path, f"not valid JSON: {exc.msg} (column {exc.colno})", exc.lineno
+        ) from None
+    except ValueError as exc:
+        raise FileFormatError(path, str(exc)) from None
+    return model_from_dict(data, str(path))
+
+
+# ---------------------------------------------------------------------- checks
+
+
+def _check_document(data: Any, source: str) -> tuple[ModelType, dict, dict]:
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise FileFormatError(
+            source, f'not a dmpkit model file (expected a JSON object with "format": "{FORMAT}")'
+        )
+    version = data.get("schema_version")
+    if type(version) is not int or version != SCHEMA_VERSION:
+        raise FileFormatError(
+            source,
+            f"unknown schema_version {version!r}; this dmpkit reads version {SCHEMA_VERSION}",
+        )
+    _check_keys(data, TOP_KEYS, "", source)
+    name = data["model_type"]
+    if not isinstance(name, str) or name not in MODEL_TYPES:
+        raise FileFormatError(
+            source, f"unknown model_type {name!r}; known: {', '.join(sorted(MODEL_TYPES))}"
+        )
+    if not isinstance(data["dmpkit_version"], str):
+        raise FileFormatError(source, "dmpkit_version must be a string")
+    entry = MODEL_TYPES[name]
+    dims: dict[str, int] = {}
+    hyper = _check_section(
+        data["hyperparameters"], entry.hyperparameters, "hyperparameters", source, dims
+    )
+    learned = _check_section(data["learned"], entry.learned, "learned", source, dims)
+    return entry, hyper, learned
+
+
+def _check_keys(section: dict, expected, where: str, source: str) -> None:
+    missing = [k for k in expected if k not in section]
+    extra = sorted(k for k in section if k not in expected)
+    prefix = f"{where}: " if where else ""
+    if missing:
+        raise FileFormatError(source, f"{prefix}missing key(s) {', '.join(map(repr, missing))}")
+    if extra:
+        raise FileFormatError(source, f"{prefix}unexpected key(s) {', '.join(map(repr, extra))}")
+
+
+def _check_section(
+    section: Any, spec: dict[str, Field], where: str, source: str, dims: dict[str, int]
+) -> dict:
+    if not isinstance(section, dict):
+        raise FileFormatError(
+            source, f"{where} must be a JSON object, got {type(section).__name__}"
+        )
+    _check_keys(section, spec, where, source)
+    out = {}
+    for key, field in spec.items():
+        label = f"{where}.{key}"
+        try:
+            out[key] = _check_value(section[key], field, label, dims)
+        except ValueError as exc:
+            raise FileFormatError(source, str(exc)) from None
+    return out
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_value(value: Any, field: Field, label: str, dims: dict[str, int]) -> Any:
+    if field.kind == "int":
+        if type(value) is not int:
+            raise ValueError(f"{label} must be an integer, got {value!r}")
+        if field.positive and value <= 0:
+            raise ValueError(f"{label} must be > 0, got {value}")
+        return value
+    if field.kind == "str":
+        if not isinstance(value, str):
+            raise ValueError(f"{label} must be a string, got {value!r}")
+        if field.options and value not in field.options:
+            raise ValueError(
+                f"{label} must be one of {', '.join(map(repr, field.options))}, got {value!r}"
+            )
+        return value
+    if field.kind == "float":
+        if not _is_number(value):
+            raise ValueError(f"{label} must be a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"{label} must be finite, got {value!r}")
+        if field.positive and value <= 0:
+            raise ValueError(f"{label} must be > 0, got {value!r}")
+        return value
+    if field.kind != "array":
+        raise ValueError(f"{label}: unknown field kind {field.kind!r}")
+    arr = _nested_floats(value, label, len(field.shape))
+    for axis, name in enumerate(field.shape):
+        size = arr.shape[axis]
+        if size == 0:
+            raise ValueError(f"{label} must not be empty (shape {arr.shape})")
+        if dims.setdefault(name, size) != size:
+            raise ValueError(
+                f"{label} has shape {arr.shape}: axis {axis} ({name}) should have length "
+                f"{dims[name]} to match the other arrays"
+            )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{label} contains NaN or infinite values")
+    if field.positive and np.any(arr <= 0):
+        raise ValueError(f"{label} must be > 0 everywhere")
+    return arr
+
+
+def _nested_floats(value: Any, label: str, ndim: int) -> np.ndarray:
+    """A rectangular nested list of numbers of depth ``ndim`` as a float64 array."""
+
+    def walk(item, depth):
+        if depth == ndim:
+            if not _is_number(item):
+                raise ValueError(f"{label} must hold numbers, found {item!r}")
+            return
+        if not isinstance(item, list):
+            raise ValueError(
+                f"{label} must be a {ndim}-D list of numbers, found {item!r} at depth {depth}"
+            )
+        for sub in item:
+            walk(sub, depth + 1)
+
+    walk(value, 0)
+    try:
+        arr = np.array(value, dtype=float)
+    except ValueError:
+        raise ValueError(f"{label} must be a rectangular {ndim}-D list (ragged rows)") from None
+    if arr.ndim != ndim:
+        raise ValueError(f"{label} must be a rectangular {ndim}-D list, got shape {arr.shape}")
+    return arr
+
+
+# ---------------------------------------------------------------------- DiscreteDMP
+
+
+def _discrete_type() -> ModelType:
+    from dmpkit.data.differentiation import METHODS
+    from dmpkit.learning.lwr import LEARNERS
+    from dmpkit.primitives.discrete import DiscreteDMP
+    from dmpkit.primitives.formulations import FORMULATIONS
+
+    positive = Field("float", positive=True)
+    hyper = {
+        "n_basis": Field("int", positive=True),
+        "formulation": Field("str", options=FORMULATIONS),
+        "learner": Field("str", options=LEARNERS),
+        "alpha_z": positive,
+        "beta_z": positive,
+        "alpha_phase": positive,
+        "alpha_goal": positive,
+        "width_scale": positive,
+        "ridge": Field("float"),
+        "convergence": positive,
+        "differentiation": Field("str", options=METHODS),
+    }
+    learned = {
+        "centres": Field("array", ("K",)),
+        "widths": Field("array", ("K",), positive=True),
+        "weights": Field("array", ("D", "K")),
+        "start": Field("array", ("D",)),
+        "goal": Field("array", ("D",)),
+        "start_velocity": Field("array", ("D",)),
+        "duration": positive,
+    }
+
+    def encode(model: DiscreteDMP) -> tuple[dict, dict]:
+        if not hasattr(model, "weights_"):
+            raise ValueError("model is not fitted yet: call fit before saving it")
+        alpha_z = float(model.alpha_z)
+        h = {
+            "n_basis": int(model.n_basis),
+            "formulation": model.formulation,
+            "learner": model.learner,
+            "alpha_z": alpha_z,
+            "beta_z": alpha_z / 4.0 if model.beta_z is None else float(model.beta_z),
+            "alpha_phase": float(model.phase_system.alpha),
+            "alpha_goal": float(model.goal_gain),
+            "width_scale": float(model.width_scale),
+            "ridge": float(model.ridge),
+            "convergence": float(model.convergence),
+            "differentiation": model.differentiation,
+        }
+        state = {
+            "centres": np.asarray(model.centres_, float).tolist(),
+            "widths": np.asarray(model.widths_, float).tolist(),
+            "weights": np.asarray(model.weights_, float).tolist(),
+            "start": np.asarray(model.start_, float).tolist(),
+            "goal": np.asarray(model.goal_, float).tolist(),
+            "start_velocity": np.asarray(model.start_velocity_, float).tolist(),
+            "duration": float(model.duration_),
+        }
+        return h, state
+
+    def decode(h: dict, state: dict) -> DiscreteDMP:
+        model = DiscreteDMP(
+            h["n_basis"],
+            h["formulation"],
+            learner=h["learner"],
+            alpha_z=h["alpha_z"],
+            beta_z=h["beta_z"],
+            alpha_phase=h["alpha_phase"],
+            alpha_goal=h["alpha_goal"],
+            width_scale=h["width_scale"],
+            ridge=h["ridge"],
+            convergence=h["convergence"],
+            differentiation=h["differentiation"],
+        )
+        # The model's own checks of its hyperparameters (ridge >= 0, convergence < 1, ...).
+        model.phase_system  # noqa: B018
+        model.goal_gain  # noqa: B018
+        model.centres_ = state["centres"]
+        model.widths_ = state["widths"]
+        model.weights_ = state["weights"]
+        model.start_ = state["start"]
+        model.goal_ = state["goal"]
+        model.start_velocity_ = state["start_velocity"]
+        model.duration_ = state["duration"]
+        return model
+
+    return ModelType("DiscreteDMP", DiscreteDMP, hyper, learned, encode, decode)
+
+
+register_model_type(_discrete_type())
