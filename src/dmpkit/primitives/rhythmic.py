@@ -1,0 +1,730 @@
+"""Rhythmic (limit-cycle) DMPs: learn a periodic movement, replay it, modulate it online.
+
+A :class:`RhythmicDMP` is the NC13 / RCP06 rhythmic DMP of SPEC 2.1, per DOF ``j``:
+
+    tau dz/dt = alpha_z (beta_z (g_j - y_j) - z_j) + f_j
+    tau dy/dt = z_j
+    tau dphi/dt = 1,                 tau = period / (2 pi)
+    f_j = r_j sum_i psi_i(phi_j) w_ji / sum_i psi_i(phi_j),   phi_j = m_j phi + delta_j
+
+with von Mises kernels ``psi_i`` (:mod:`dmpkit.numerics.periodic`), baseline ``g_j``, amplitude
+``r_j``, a fixed phase offset ``delta_j`` and an integer frequency ratio ``m_j`` of each DOF on the
+one shared phase. The transformation system is the one every DMP of dmpkit uses
+(:mod:`dmpkit.numerics.transformation`), discretised exactly with the forcing held as a cubic
+Hermite polynomial whose derivative ``df_j/dt = r_j m_j dPhi/dphi dphi/dt`` is analytic, so
+offline :meth:`RhythmicDMP.rollout` and online :class:`RhythmicRunner` steps agree to rounding.
+
+For fixed weights the system is a stable linear filter driven by a periodic input, so its state
+converges to one periodic orbit whatever the initial state (the limit cycle; SPEC 2.1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from dmpkit._validation import as_float_array, choice, positive_float, positive_int, vector
+from dmpkit.data.differentiation import differentiate, is_uniform
+from dmpkit.data.trajectory import Trajectory
+from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
+from dmpkit.learning.lwr import LEARNERS, fit_lwr, fit_ridge
+from dmpkit.learning.online import KernelRLS
+from dmpkit.numerics.linear import propagate
+from dmpkit.numerics.periodic import (
+    TWO_PI,
+    estimate_period,
+    periodic_design,
+    periodic_shape,
+    periodicity_score,
+    von_mises_activations,
+    von_mises_centres,
+)
+from dmpkit.numerics.transformation import input_contribution, outputs, step_matrices
+
+BASELINES = ("mean", "midrange")
+AMPLITUDES = ("extent", "one")
+
+
+class RhythmicDMP:
+    """A multi-DOF rhythmic DMP on one shared periodic phase (SPEC 2.1, NC13 / RCP06 form).
+
+    Parameters
+    ----------
+    n_basis : int
+        Number of von Mises kernels per DOF, centred at ``c_i = 2 pi i / N``.
+    alpha_z, beta_z : float
+        Transformation gains (default 25 and ``alpha_z / 4``, critical damping, as RCP06).
+    width : float, optional
+        Kernel width ``h`` (default ``2.5 n_basis``, SPEC 2.1; RCP06 used ``0.1 n_basis^2``).
+    frequency_ratios : sequence of int, optional
+        Integer multiplier ``m_j`` of each DOF's phase on the shared phase (default all 1). A DOF
+        with ``m_j = 2`` runs two cycles per period, e.g. the vertical axis of a figure 8; with all
+        ratios 1 the same figure 8 is learned into the weights instead (both are exact; ratios
+        spend the kernels on one cycle of the faster DOF). Must match the demonstration's DOF.
+    baseline : {"mean", "midrange"}
+        How ``g`` is taken from the demonstration (over whole periods): the mean, or the midpoint
+        of minimum and maximum (pydmps).
+    amplitude : {"extent", "one"}
+        ``r`` of the demonstration: half its extent, or 1. With "extent" the weights describe a
+        unit-amplitude shape, so a new ``r`` is a new amplitude in the demo's units.
+    learner : {"ridge", "lwr"}
+        Batch learner on the normalised basis (:mod:`dmpkit.learning.lwr`). "lwr" is the
+        per-kernel weighted average of SPEC 2.2 step 4.
+    ridge : float
+        Relative regularisation of the "ridge" learner.
+    min_periodicity : float
+        The smallest accepted periodicity score of a demonstration (``1 - |y(t+T) - y(t)|^2 /
+        (2 var y)``; 1 is exactly periodic); below it ``fit`` raises ``ValueError``.
+    differentiation : {"auto", "savgol", "spline", "gradient"}
+        How ``fit`` differentiates demonstrations given without velocities.
+
+    Attributes
+    ----------
+    weights_ : array (D, K)
+    centres_, widths_ : arrays (K,)
+    period_ : float
+        The demonstration's period (given or estimated).
+    baseline_, amplitude_ : arrays (D,)
+        ``g`` and ``r`` of the demonstration.
+    frequency_ratios_ : array (D,) of int
+    periodicity_ : float
+        The demonstration's periodicity score.
+    """
+
+    def __init__(
+        self,
+        n_basis: int = 25,
+        *,
+        alpha_z: float = 25.0,
+        beta_z: float | None = None,
+        width: float | None = None,
+        frequency_ratios: Sequence[int] | None = None,
+        baseline: str = "mean",
+        amplitude: str = "extent",
+        learner: str = "ridge",
+        ridge: float = 1e-8,
+        min_periodicity: float = 0.8,
+        differentiation: str = "auto",
+    ) -> None:
+        self.n_basis = n_basis
+        self.alpha_z = alpha_z
+        self.beta_z = beta_z
+        self.width = width
+        self.frequency_ratios = frequency_ratios
+        self.baseline = baseline
+        self.amplitude = amplitude
+        self.learner = learner
+        self.ridge = ridge
+        self.min_periodicity = min_periodicity
+        self.differentiation = differentiation
+
+    # ------------------------------------------------------------------ configuration
+    def _gains(self) -> tuple[float, float]:
+        alpha_z = positive_float(self.alpha_z, "alpha_z")
+        beta_z = alpha_z / 4.0 if self.beta_z is None else positive_float(self.beta_z, "beta_z")
+        return alpha_z, beta_z
+
+    def _basis(self) -> tuple[np.ndarray, np.ndarray]:
+        n = positive_int(self.n_basis, "n_basis")
+        width = None if self.width is None else positive_float(self.width, "width")
+        return von_mises_centres(n, width)
+
+    def _ratios(self, n_dof: int) -> np.ndarray:
+        if self.frequency_ratios is None:
+            return np.ones(n_dof, dtype=int)
+        ratios = np.atleast_1d(np.asarray(self.frequency_ratios))
+        if ratios.shape != (n_dof,):
+            raise ValueError(
+                f"frequency_ratios must have {n_dof} entries (one per DOF), got {ratios.shape}"
+            )
+        if not np.issubdtype(ratios.dtype, np.integer) or np.any(ratios < 1):
+            raise ValueError(f"frequency_ratios must be positive integers, got {ratios.tolist()}")
+        return ratios.astype(int)
+
+    @property
+    def n_dof_(self) -> int:
+        self._check_fitted()
+        return int(self.weights_.shape[0])
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "weights_"):
+            raise ValueError("this RhythmicDMP is not fitted yet: call fit(t, y) before rollout")
+
+    # ------------------------------------------------------------------ learning
+    def fit(
+        self,
+        t: np.ndarray | Trajectory,
+        y: np.ndarray | None = None,
+        yd: np.ndarray | None = None,
+        ydd: np.ndarray | None = None,
+        *,
+        period: float | None = None,
+    ) -> RhythmicDMP:
+        """Learn the limit cycle from a periodic demonstration (SPEC 2.2).
+
+        Parameters
+        ----------
+        t : array (T,) or Trajectory
+            Sample times, or the demonstration.
+        y : array (T, D) or (T,)
+            Positions (several periods and DOF at once).
+        yd, ydd : arrays (T, D), optional
+            Velocities and accelerations; differentiated from ``y`` when missing.
+        period : float, optional
+            The period in seconds; estimated from ``y`` when missing
+            (:func:`dmpkit.numerics.periodic.estimate_period`; needs uniform sampling and at least
+            two periods).
+
+        Returns
+        -------
+        self
+
+        Notes
+        -----
+        Only whole periods are used. With ``tau = period / 2 pi`` and the phase
+        ``phi(t) = (t - t0) / tau``, the target ``f_target = tau^2 ydd - alpha_z (beta_z (g - y) -
+        tau yd)`` divided by ``r`` is regressed on the normalised von Mises basis at each DOF's
+        phase ``m_j phi`` (SPEC 2.2 steps 2-4).
+        """
+        alpha_z, beta_z = self._gains()
+        centres, widths = self._basis()
+        choice(self.learner, "learner", LEARNERS)
+        choice(self.baseline, "baseline", BASELINES)
+        choice(self.amplitude, "amplitude", AMPLITUDES)
+        positive_float(self.ridge, "ridge", allow_zero=True)
+        if isinstance(t, Trajectory):
+            if y is not None or yd is not None or ydd is not None:
+                raise ValueError("y, yd and ydd must not be given together with a Trajectory")
+            demo = t
+        else:
+            if y is None:
+                raise ValueError("y is required when t is an array of times")
+            demo = Trajectory(t, y, yd, ydd)
+        ratios = self._ratios(demo.n_dof)
+        times = demo.t - demo.t[0]
+        if period is None:
+            if not is_uniform(times):
+                raise ValueError(
+                    "t must be uniformly sampled to estimate the period; pass period= instead"
+                )
+            period = estimate_period(times, demo.y)
+        period = positive_float(period, "period")
+        if demo.duration < period * (1.0 - 1e-9):
+            raise ValueError(
+                f"y: the demonstration ({demo.duration:.4g} s) is shorter than one period "
+                f"({period:.4g} s)"
+            )
+        score = _periodicity(times, demo.y, period)
+        if score < self.min_periodicity:
+            raise ValueError(
+                f"y does not look periodic with period {period:.4g} s (periodicity score "
+                f"{score:.3f} < min_periodicity {self.min_periodicity})"
+            )
+        if demo.yd is None or demo.ydd is None:
+            vel, acc = differentiate(demo.t, demo.y, self.differentiation)
+            demo = Trajectory(
+                demo.t,
+                demo.y,
+                vel if demo.yd is None else demo.yd,
+                acc if demo.ydd is None else demo.ydd,
+            )
+        n_periods = int(np.floor(demo.duration / period + 1e-9))
+        keep = times < n_periods * period - 1e-9 * period
+        ys, yds, ydds = demo.y[keep], demo.yd[keep], demo.ydd[keep]
+        if self.baseline == "mean":
+            g = ys.mean(axis=0)
+        else:
+            g = 0.5 * (ys.min(axis=0) + ys.max(axis=0))
+        if self.amplitude == "extent":
+            half = 0.5 * np.ptp(ys, axis=0)
+            r = np.where(half > 1e-12 * max(1.0, float(np.max(np.abs(ys)))), half, 1.0)
+        else:
+            r = np.ones(demo.n_dof)
+        tau = period / TWO_PI
+        target = (tau**2 * ydds - alpha_z * (beta_z * (g - ys) - tau * yds)) / r
+        phi = times[keep] / tau
+        weights = np.empty((demo.n_dof, centres.size))
+        for m in np.unique(ratios):
+            cols = np.flatnonzero(ratios == m)
+            ones = np.ones((phi.size, cols.size))
+            if self.learner == "ridge":
+                design = periodic_design(m * phi, centres, widths)
+                weights[cols] = fit_ridge(design, ones, target[:, cols], self.ridge)
+            else:
+                psi = von_mises_activations(m * phi, centres, widths)
+                weights[cols] = fit_lwr(psi, ones, target[:, cols])
+        self.centres_, self.widths_ = centres, widths
+        self.weights_ = weights
+        self.period_ = float(period)
+        self.baseline_ = g
+        self.amplitude_ = r
+        self.frequency_ratios_ = ratios
+        self.periodicity_ = score
+        return self
+
+    # ------------------------------------------------------------------ evaluation
+    def _resolve(self, period, frequency, amplitude, baseline, phase_offsets):
+        self._check_fitted()
+        n = self.n_dof_
+        if period is not None and frequency is not None:
+            raise ValueError("give period or frequency, not both")
+        if frequency is not None:
+            period = 1.0 / positive_float(frequency, "frequency")
+        period = self.period_ if period is None else positive_float(period, "period")
+        r = self.amplitude_.copy() if amplitude is None else _amplitude(amplitude, n)
+        g = self.baseline_.copy() if baseline is None else vector(baseline, "baseline", n)
+        offsets = (
+            np.zeros(n) if phase_offsets is None else vector(phase_offsets, "phase_offsets", n)
+        )
+        return period / TWO_PI, r, g, offsets
+
+    def forcing(
+        self,
+        phase: np.ndarray,
+        amplitude: np.ndarray,
+        phase_offsets: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Forcing ``f`` (shape ``phase.shape + (D,)``) at shared phases ``phase`` and its
+        derivative with respect to the shared phase, ``df/dphi = r m dPhi/dphi_j``."""
+        self._check_fitted()
+        m = self.frequency_ratios_
+        phi_j = np.asarray(phase, float)[..., None] * m + phase_offsets
+        shape, dshape = periodic_shape(phi_j, self.centres_, self.widths_, self.weights_)
+        return amplitude * shape, amplitude * m * dshape
+
+    def limit_cycle_state(
+        self,
+        phase: float = 0.0,
+        *,
+        period: float | None = None,
+        frequency: float | None = None,
+        amplitude: np.ndarray | float | None = None,
+        baseline: np.ndarray | None = None,
+        phase_offsets: np.ndarray | None = None,
+        samples: int = 512,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity (D,) on the limit cycle at shared phase ``phase``.
+
+        The periodic orbit ``x0 = Phi^M x0 + c`` of the exact one-period map (``M = samples``
+        steps, ``c`` the response to one period of forcing from rest) is
+        ``x0 = (I - Phi^M)^{-1} c``.
+        """
+        tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
+        samples = positive_int(samples, "samples", minimum=4)
+        alpha_z, beta_z = self._gains()
+        h = TWO_PI * tau / samples
+        phi_mat, gamma = step_matrices(alpha_z, beta_z, tau, h)
+        grid = float(phase) + np.arange(samples + 1) * (h / tau)
+        f, dfdphi = self.forcing(grid, r, offsets)
+        df = dfdphi / tau
+        n = r.size
+        g_row = np.broadcast_to(g, (samples, n))
+        drive = input_contribution(
+            gamma, (None, (f[:-1], df[:-1], f[1:], df[1:]), (g_row, None, g_row, None))
+        )
+        response = propagate(phi_mat, np.zeros((2, n)), drive)[-1]
+        power = np.linalg.matrix_power(phi_mat, samples)
+        yz = np.linalg.solve(np.eye(2) - power, response)
+        return yz[0], yz[1] / tau
+
+    def rollout(
+        self,
+        *,
+        t_end: float | None = None,
+        dt: float = 0.001,
+        period: float | None = None,
+        frequency: float | None = None,
+        amplitude: np.ndarray | float | None = None,
+        baseline: np.ndarray | None = None,
+        phase: float = 0.0,
+        phase_offsets: np.ndarray | None = None,
+        start: np.ndarray | None = None,
+        start_velocity: np.ndarray | None = None,
+    ) -> Trajectory:
+        """Replay the oscillation open loop with constant parameters.
+
+        Parameters
+        ----------
+        t_end : float, optional
+            Duration (default one period).
+        dt : float
+            Sampling step.
+        period, frequency : float, optional
+            New period (s) or frequency (Hz); default the demonstration's.
+        amplitude : array (D,) or float, optional
+            New amplitude ``r`` (> 0); default the demonstration's.
+        baseline : array (D,), optional
+            New baseline ``g``.
+        phase : float
+            Initial shared phase (rad).
+        phase_offsets : array (D,), optional
+            Constant offsets ``delta_j`` added to each DOF's phase (e.g. ``[0, pi]`` for arms in
+            anti-phase); the demonstrated phase relations are already in the weights.
+        start, start_velocity : arrays (D,), optional
+            Initial state (default: on the limit cycle at ``phase``).
+
+        Returns
+        -------
+        Trajectory
+            Samples at ``k dt`` with ``y``, ``yd``, ``ydd``.
+        """
+        tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
+        dt = positive_float(dt, "dt")
+        t_end = TWO_PI * tau if t_end is None else positive_float(t_end, "t_end")
+        n_steps = int(np.floor(t_end / dt + 1e-9))
+        if n_steps < 1:
+            raise ValueError(f"dt ({dt}) must be smaller than t_end ({t_end})")
+        phase = float(as_float_array(phase, "phase", ndim=0))
+        y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets)
+        alpha_z, beta_z = self._gains()
+        grid = phase + np.arange(n_steps + 1) * (dt / tau)
+        f, dfdphi = self.forcing(grid, r, offsets)
+        df = dfdphi / tau
+        phi_mat, gamma = step_matrices(alpha_z, beta_z, tau, dt)
+        g_row = np.broadcast_to(g, (n_steps, g.size))
+        drive = input_contribution(
+            gamma, (None, (f[:-1], df[:-1], f[1:], df[1:]), (g_row, None, g_row, None))
+        )
+        yz = propagate(phi_mat, np.stack([y0, tau * yd0]), drive)
+        zero = np.zeros_like(f)
+        yd, ydd = outputs(yz[:, 0], yz[:, 1], zero, zero, f, g, alpha_z, beta_z, tau)
+        return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
+
+    def _initial(self, start, start_velocity, phase, tau, r, g, offsets):
+        n = r.size
+        if start is None or start_velocity is None:
+            y_lc, yd_lc = self.limit_cycle_state(
+                phase, period=TWO_PI * tau, amplitude=r, baseline=g, phase_offsets=offsets
+            )
+        y0 = y_lc if start is None else vector(start, "start", n)
+        yd0 = yd_lc if start_velocity is None else vector(start_velocity, "start_velocity", n)
+        return y0, yd0
+
+    # ------------------------------------------------------------------ online execution
+    def start(
+        self,
+        *,
+        period: float | None = None,
+        frequency: float | None = None,
+        amplitude: np.ndarray | float | None = None,
+        baseline: np.ndarray | None = None,
+        phase: float = 0.0,
+        phase_offsets: np.ndarray | None = None,
+        start: np.ndarray | None = None,
+        start_velocity: np.ndarray | None = None,
+    ) -> RhythmicRunner:
+        """A :class:`RhythmicRunner` at ``t = 0``; arguments as for :meth:`rollout`."""
+        tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
+        phase = float(as_float_array(phase, "phase", ndim=0))
+        y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets)
+        return RhythmicRunner(self, tau, r, g, offsets, phase, y0, yd0)
+
+
+class RhythmicRunner:
+    """An oscillation of a :class:`RhythmicDMP` in progress, advanced by :meth:`step`.
+
+    Frequency (:attr:`period`, :attr:`frequency`), amplitude (:attr:`amplitude`) and baseline
+    (:attr:`baseline`) may be changed between steps. The state ``(y, z)`` is continuous, and a
+    frequency change rescales ``z = tau dy/dt`` so that the velocity is continuous too; the new
+    orbit is then reached with the transformation system's time constant, ``2 tau / alpha_z``.
+    """
+
+    def __init__(
+        self,
+        dmp: RhythmicDMP,
+        tau: float,
+        amplitude: np.ndarray,
+        baseline: np.ndarray,
+        phase_offsets: np.ndarray,
+        phase: float,
+        y: np.ndarray,
+        yd: np.ndarray,
+    ) -> None:
+        self.dmp = dmp
+        self.alpha_z, self.beta_z = dmp._gains()
+        self._tau = tau
+        self._r = amplitude.copy()
+        self.baseline_target = None
+        self._g = baseline.copy()
+        self.phase_offsets = phase_offsets.copy()
+        self.cycles = int(np.floor(phase / TWO_PI))
+        self._phase = phase - TWO_PI * self.cycles
+        self.t = 0.0
+        self.y = y.copy()
+        self.z = tau * yd
+        self._f, self._df = self._forcing(self._phase, 1.0 / tau)
+        self.yd, self.ydd = self._outputs(np.zeros(self.n_dof))
+
+    @property
+    def n_dof(self) -> int:
+        return int(self.y.size)
+
+    @property
+    def phase(self) -> float:
+        """The shared phase, wrapped to ``[0, 2 pi)``."""
+        return self._phase
+
+    @property
+    def total_phase(self) -> float:
+        """The unwrapped shared phase, ``phase + 2 pi cycles``."""
+        return self._phase + TWO_PI * self.cycles
+
+    @property
+    def tau(self) -> float:
+        return self._tau
+
+    @property
+    def period(self) -> float:
+        """Period in s; setting it keeps position and velocity continuous."""
+        return TWO_PI * self._tau
+
+    @period.setter
+    def period(self, value: float) -> None:
+        tau = positive_float(value, "period") / TWO_PI
+        self.z = self.z * (tau / self._tau)
+        self._df = self._df * (self._tau / tau)
+        self._tau = tau
+
+    @property
+    def frequency(self) -> float:
+        """Frequency in Hz; setting it keeps position and velocity continuous."""
+        return 1.0 / self.period
+
+    @frequency.setter
+    def frequency(self, value: float) -> None:
+        self.period = 1.0 / positive_float(value, "frequency")
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        """Amplitude ``r`` of each DOF (> 0)."""
+        return self._r.copy()
+
+    @amplitude.setter
+    def amplitude(self, value) -> None:
+        self._r = _amplitude(value, self.n_dof)
+
+    @property
+    def baseline(self) -> np.ndarray:
+        """Baseline ``g`` of each DOF."""
+        return self._g.copy()
+
+    @baseline.setter
+    def baseline(self, value) -> None:
+        self._g = vector(value, "baseline", self.n_dof)
+
+    def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
+        """Overwrite the position (and velocity), e.g. with a measured state or a push."""
+        self.y = vector(y, "y", self.n_dof)
+        if yd is not None:
+            self.z = self._tau * vector(yd, "yd", self.n_dof)
+            self.yd = self.z / self._tau
+
+    def _forcing(self, phase: float, rate: float) -> tuple[np.ndarray, np.ndarray]:
+        f, dfdphi = self.dmp.forcing(np.asarray(phase), self._r, self.phase_offsets)
+        return f, dfdphi * rate
+
+    def _outputs(self, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        zero = np.zeros(self.n_dof)
+        return outputs(
+            self.y,
+            self.z,
+            zero,
+            zero,
+            self._f + coupling,
+            self._g,
+            self.alpha_z,
+            self.beta_z,
+            self._tau,
+        )
+
+    def step(
+        self,
+        dt: float,
+        *,
+        coupling: np.ndarray | None = None,
+        phase_coupling: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Advance by ``dt`` and return the new desired ``(y, yd, ydd)``.
+
+        Parameters
+        ----------
+        dt : float
+            Step length (> 0); may change from step to step.
+        coupling : array (D,), optional
+            Term added to ``tau dz/dt``, held over the step.
+        phase_coupling : float
+            ``C_c`` of ``tau dphi/dt = 1 + C_c``, held over the step (e.g. for synchronisation).
+        """
+        dt = positive_float(dt, "dt")
+        n = self.n_dof
+        c_t = np.zeros(n) if coupling is None else vector(coupling, "coupling", n)
+        c_phase = float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
+        rate = (1.0 + c_phase) / self._tau
+        f0, df0 = self._forcing(self._phase, rate)
+        new_phase = self._phase + dt * rate
+        f1, df1 = self._forcing(new_phase, rate)
+        phi_mat, gamma = step_matrices(self.alpha_z, self.beta_z, self._tau, dt)
+        drive = input_contribution(
+            gamma, (None, (f0 + c_t, df0, f1 + c_t, df1), (self._g, None, self._g, None))
+        )
+        yz = phi_mat @ np.stack([self.y, self.z]) + drive
+        self.y, self.z = yz[0], yz[1]
+        wraps = int(np.floor(new_phase / TWO_PI))
+        self._phase = new_phase - TWO_PI * wraps
+        self.cycles += wraps
+        self.t += dt
+        self._f, self._df = f1, df1
+        self.yd, self.ydd = self._outputs(c_t)
+        return self.y.copy(), self.yd.copy(), self.ydd.copy()
+
+
+class OnlineRhythmicLearner:
+    """Learn a rhythmic DMP from a stream: frequency by an adaptive frequency oscillator, waveform
+    by per-kernel RLS with forgetting (Gams et al. 2009's two layers; SPEC 2.2 step 5 and 2.4).
+
+    Parameters
+    ----------
+    n_dof : int
+    n_basis : int
+        Kernels per DOF (default 25, pDMP).
+    frequency : float
+        Initial frequency guess (Hz), or the known frequency when ``adapt_frequency`` is False.
+    adapt_frequency : bool
+        Learn the frequency with :class:`~dmpkit.learning.adaptive_frequency.
+        AdaptiveFourierOscillator` (default) or keep it fixed.
+    alpha_z, beta_z, width : float
+        As :class:`RhythmicDMP`.
+    forgetting : float
+        RLS forgetting factor ``lambda`` (0.995).
+    amplitude : float
+        ``r`` during learning (1: the weights are in the signal's units).
+    coupling, learning_rate, n_harmonics :
+        Gains ``K``, ``eta`` and ``M`` of the oscillator.
+
+    Notes
+    -----
+    Each sample's target is ``f = tau^2 ydd - alpha_z (beta_z (g - y) - tau yd)`` with
+    ``tau = 1 / Omega``, the oscillator's phase and its learned mean ``alpha_0`` as baseline ``g``.
+    When velocities and accelerations are not supplied they are taken by backward differences.
+    """
+
+    def __init__(
+        self,
+        n_dof: int = 1,
+        n_basis: int = 25,
+        *,
+        frequency: float = 1.0,
+        adapt_frequency: bool = True,
+        alpha_z: float = 25.0,
+        beta_z: float | None = None,
+        width: float | None = None,
+        forgetting: float = 0.995,
+        amplitude: float = 1.0,
+        coupling: float = 20.0,
+        learning_rate: float = 2.0,
+        n_harmonics: int = 10,
+    ) -> None:
+        self.template = RhythmicDMP(n_basis, alpha_z=alpha_z, beta_z=beta_z, width=width)
+        self.alpha_z, self.beta_z = self.template._gains()
+        self.centres, self.widths = self.template._basis()
+        self.oscillator = AdaptiveFourierOscillator(
+            n_dof,
+            frequency,
+            n_harmonics=n_harmonics,
+            coupling=coupling if adapt_frequency else 0.0,
+            learning_rate=learning_rate,
+        )
+        self._fixed_omega = None if adapt_frequency else self.oscillator.omega
+        self.rls = KernelRLS(n_dof, self.centres.size, forgetting)
+        self.r = np.full(n_dof, positive_float(amplitude, "amplitude"))
+        self._history: list[np.ndarray] = []
+
+    @property
+    def frequency(self) -> float:
+        """Learned frequency (Hz)."""
+        return self.oscillator.frequency
+
+    @property
+    def phase(self) -> float:
+        """The oscillator's current phase (rad)."""
+        return self.oscillator.phase
+
+    def update(
+        self,
+        dt: float,
+        y: np.ndarray,
+        yd: np.ndarray | None = None,
+        ydd: np.ndarray | None = None,
+    ) -> None:
+        """Absorb one sample of the demonstrated signal and advance by ``dt``."""
+        dt = positive_float(dt, "dt")
+        n = self.oscillator.n_dof
+        y = vector(y, "y", n)
+        self._history = [*self._history[-2:], y]
+        h = self._history
+        if yd is None:
+            yd = (h[-1] - h[-2]) / dt if len(h) >= 2 else np.zeros(n)
+        if ydd is None:
+            ydd = (h[-1] - 2 * h[-2] + h[-3]) / dt**2 if len(h) >= 3 else np.zeros(n)
+        yd, ydd = vector(yd, "yd", n), vector(ydd, "ydd", n)
+        osc = self.oscillator
+        tau = 1.0 / osc.omega
+        g = osc.baseline
+        target = tau**2 * ydd - self.alpha_z * (self.beta_z * (g - y) - tau * yd)
+        psi = von_mises_activations(osc.phase, self.centres, self.widths)
+        self.rls.update(psi, target, self.r)
+        osc.update(dt, y)
+        if self._fixed_omega is not None:
+            osc.omega = self._fixed_omega
+
+    def to_dmp(self) -> RhythmicDMP:
+        """A fitted :class:`RhythmicDMP` with the current frequency, baseline and weights; its
+        phase 0 is the oscillator's phase 0."""
+        dmp = RhythmicDMP(
+            self.template.n_basis,
+            alpha_z=self.alpha_z,
+            beta_z=self.beta_z,
+            width=self.template.width,
+        )
+        dmp.centres_, dmp.widths_ = self.centres.copy(), self.widths.copy()
+        dmp.weights_ = self.rls.weights.copy()
+        dmp.period_ = self.oscillator.period
+        dmp.baseline_ = self.oscillator.baseline
+        dmp.amplitude_ = self.r.copy()
+        dmp.frequency_ratios_ = np.ones(self.r.size, dtype=int)
+        dmp.periodicity_ = float("nan")
+        return dmp
+
+
+# ---------------------------------------------------------------------- helpers
+
+
+def _amplitude(value, n: int) -> np.ndarray:
+    arr = np.atleast_1d(as_float_array(value, "amplitude", ndim=(0, 1)))
+    if arr.size == 1:
+        arr = np.full(n, float(arr[0]))
+    if arr.shape != (n,):
+        raise ValueError(f"amplitude must have {n} entries (one per DOF), got shape {arr.shape}")
+    if np.any(arr <= 0):
+        raise ValueError(f"amplitude must be > 0, got {arr.tolist()}")
+    return arr
+
+
+def _periodicity(times: np.ndarray, y: np.ndarray, period: float) -> float:
+    """Periodicity score of ``y`` at ``period``, on a uniform resampling of the record, lowered
+    further when the per-period means drift (a trend is not an oscillation)."""
+    n = max(times.size, 8)
+    grid = np.linspace(times[0], times[-1], n)
+    ys = np.column_stack([np.interp(grid, times, col) for col in y.T])
+    dt = grid[1] - grid[0]
+    lag = min(max(1, round(period / dt)), n - 1)
+    score = periodicity_score(ys, lag)
+    n_periods = int(np.floor(times[-1] / period + 1e-9))
+    if n_periods >= 2:
+        idx = np.floor(grid / period).astype(int)
+        means = np.array([ys[idx == k].mean(axis=0) for k in range(n_periods)])
+        extent = np.maximum(np.ptp(ys, axis=0), np.finfo(float).tiny)
+        drift = float(np.max(np.ptp(means, axis=0) / extent))
+        score = min(score, 1.0 - 2.0 * drift)
+    return score
