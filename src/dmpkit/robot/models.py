@@ -466,7 +466,7 @@ def joint_table(model: mujoco.MjModel) -> str:
     ]
     k = 0
     for j in range(model.njnt):
-        if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+        if int(model.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_HINGE):
             continue
         name = model.joint(j).name
         dof = model.jnt_dofadr[j]

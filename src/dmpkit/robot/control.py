@@ -1,0 +1,319 @@
+"""Computed-torque control: MuJoCo inverse dynamics as feedforward plus low-gain PD (SPEC 8.2).
+
+The servo law of SL's "PD + feedforward" controller, PAPER §2.2 and SPEC 8.2::
+
+    u = u_ff + K_P (q_d - q) + K_D (qd_d - qd),   u_ff = InvDyn(q_d, qd_d, qdd_d)
+    u <- clip(u, -u_max, u_max);   u <- 0 if any entry of u is NaN
+
+``InvDyn`` is ``mujoco.mj_inverse`` evaluated on a *scratch* ``MjData`` of a private copy of the
+model (never the live simulation data), with contacts disabled in that copy: the feedforward is the
+rigid-body model of the robot, as SL's recursive Newton-Euler, and contacts are left to the
+feedback. Joint damping, armature and friction loss of the model are part of the inverse.
+
+Integrators. ``mj_inverse`` inverts the continuous-time equation ``M qacc + c = tau + passive +
+constraint``. MuJoCo's ``implicitfast`` and ``implicit`` integrators (and ``Euler`` with implicit
+joint damping) treat damping implicitly, so the velocity actually reached after one step differs
+from ``qvel + h qacc``. With the ``mjENBL_INVDISCRETE`` flag ``mj_inverse`` reads ``qacc`` as the
+discrete velocity change ``(qvel_next - qvel) / h`` of the integrator in use and returns the force
+that produces it. :class:`ComputedTorqueController` sets that flag on its private model copy
+whenever the integrator is not RK4 (which has no discrete inverse).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from dmpkit._validation import as_float_array, positive_float, vector
+
+#: The paper's servo rate (Hz): the Sarcos humanoid ran its controller at 420 Hz.
+CONTROL_RATE = 420.0
+
+
+@dataclass(frozen=True)
+class JointMap:
+    """Where each controlled hinge lives in ``qpos``, ``qvel`` and ``ctrl``.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Joint names, in controller order.
+    qpos, dof, actuator : int arrays
+        ``qpos`` address, ``qvel``/DOF address and actuator index of each joint.
+    gear : float array
+        Actuator gear (``ctrl = torque / gear``).
+    """
+
+    names: tuple[str, ...]
+    qpos: np.ndarray
+    dof: np.ndarray
+    actuator: np.ndarray
+    gear: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+    def subset(self, names) -> np.ndarray:
+        """Positions of ``names`` inside this map (a ``ValueError`` names an unknown joint)."""
+        index = {n: k for k, n in enumerate(self.names)}
+        try:
+            return np.array([index[n] for n in names], dtype=int)
+        except KeyError as exc:
+            raise ValueError(f"joints: unknown joint {exc.args[0]!r}") from None
+
+
+def actuated_joints(model: mujoco.MjModel, joints=None) -> JointMap:
+    """The hinge/slide joints driven by a joint-transmission actuator (all of them by default).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    joints : sequence of str, optional
+        Joint names to control, in the order wanted; each must have exactly one actuator acting
+        on it through a joint transmission.
+    """
+    by_joint: dict[int, list[int]] = {}
+    for a in range(model.nu):
+        if int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT):
+            by_joint.setdefault(int(model.actuator_trnid[a, 0]), []).append(a)
+    if joints is None:
+        ids = sorted(by_joint)
+    else:
+        if isinstance(joints, str):
+            raise TypeError("joints must be a sequence of joint names, got a string")
+        ids = []
+        for name in joints:
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if j < 0:
+                raise ValueError(f"joints: the model has no joint {name!r}")
+            ids.append(j)
+    for j in ids:
+        if len(by_joint.get(j, [])) != 1:
+            raise ValueError(
+                f"joints: joint {model.joint(j).name!r} needs exactly one joint actuator, "
+                f"has {len(by_joint.get(j, []))}"
+            )
+        if int(model.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            raise ValueError(f"joints: joint {model.joint(j).name!r} is not a hinge or slide")
+    act = np.array([by_joint[j][0] for j in ids], dtype=int)
+    return JointMap(
+        names=tuple(model.joint(j).name for j in ids),
+        qpos=np.array([model.jnt_qposadr[j] for j in ids], dtype=int),
+        dof=np.array([model.jnt_dofadr[j] for j in ids], dtype=int),
+        actuator=act,
+        gear=model.actuator_gear[act, 0].copy(),
+    )
+
+
+def uses_discrete_inverse(model: mujoco.MjModel) -> bool:
+    """Whether the model's integrator needs ``mjENBL_INVDISCRETE`` for ``mj_inverse`` to match one
+    physics step: ``implicit``, ``implicitfast``, and ``Euler`` with implicit damping on."""
+    integrator = model.opt.integrator
+    if integrator == mujoco.mjtIntegrator.mjINT_RK4:
+        return False
+    if integrator == mujoco.mjtIntegrator.mjINT_EULER:
+        eulerdamp_off = model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+        return bool(np.any(model.dof_damping > 0)) and not eulerdamp_off
+    return True
+
+
+def inverse_dynamics_model(model: mujoco.MjModel, *, discrete: bool | None = None):
+    """A private copy of ``model`` for feedforward: contacts off, ``mjENBL_INVDISCRETE`` on when
+    ``discrete`` (default :func:`uses_discrete_inverse`)."""
+    inv = copy.deepcopy(model)
+    inv.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    discrete = uses_discrete_inverse(model) if discrete is None else bool(discrete)
+    if discrete:
+        if model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+            raise ValueError("discrete: MuJoCo has no discrete inverse for the RK4 integrator")
+        inv.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_INVDISCRETE
+    else:
+        inv.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+    return inv
+
+
+def inverse_dynamics(
+    model: mujoco.MjModel,
+    scratch: mujoco.MjData,
+    joints: JointMap,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+) -> np.ndarray:
+    """Joint torques ``tau = M(q) qdd + c(q, qd) - passive(q, qd) - constraint`` (SPEC 8.2).
+
+    Writes ``q``, ``qd``, ``qdd`` into the controlled entries of ``scratch`` (the other entries keep
+    what ``scratch`` holds), runs ``mj_inverse`` and returns ``qfrc_inverse`` of the controlled
+    DOFs. ``scratch`` must belong to ``model`` and must not be the live simulation data.
+    """
+    scratch.qpos[joints.qpos] = q
+    scratch.qvel[joints.dof] = qd
+    scratch.qacc[:] = 0.0
+    scratch.qacc[joints.dof] = qdd
+    mujoco.mj_inverse(model, scratch)
+    return scratch.qfrc_inverse[joints.dof].copy()
+
+
+def pd_gains(
+    model: mujoco.MjModel,
+    joints: JointMap,
+    q: np.ndarray | None = None,
+    *,
+    frequency: float = 2.0,
+    damping_ratio: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Low PD gains from a closed-loop error bandwidth (SPEC 8.2).
+
+    ``K_P,i = m_ii w^2`` and ``K_D,i = 2 zeta m_ii w`` with ``w = 2 pi frequency`` and ``m_ii`` the
+    diagonal of the joint-space inertia (armature included) at posture ``q`` (default the model's
+    ``qpos0``): each joint's error dynamics, decoupled, is then ``e'' + 2 zeta w e' + w^2 e = 0``.
+    """
+    frequency = positive_float(frequency, "frequency")
+    damping_ratio = positive_float(damping_ratio, "damping_ratio", allow_zero=True)
+    data = mujoco.MjData(model)
+    if q is not None:
+        data.qpos[joints.qpos] = vector(q, "q", joints.size)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    diag = np.diag(full)[joints.dof]
+    w = 2.0 * np.pi * frequency
+    return diag * w**2, 2.0 * damping_ratio * diag * w
+
+
+class ComputedTorqueController:
+    """SL's "PD + feedforward" servo on a MuJoCo model (SPEC 8.2).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    joints : sequence of str, optional
+        Controlled joints (default: every joint with a joint actuator).
+    kp, kd : float or arrays, optional
+        PD gains per joint; default :func:`pd_gains` with ``frequency`` and ``damping_ratio``.
+    frequency, damping_ratio : float
+        Closed-loop error bandwidth (Hz) and damping of the default gains (2 Hz, 1).
+    feedforward : bool
+        Add the inverse-dynamics torque (``False``: PD alone, for comparison).
+    rate : float
+        Controller rate in Hz (420, the paper's); used by the execution loop.
+    inverse_state : {"desired", "measured"}
+        Evaluate ``M`` and ``c`` at the desired state (SPEC 8.2, the default) or at the measured
+        one (classic computed torque), always with the desired acceleration.
+    discrete_inverse : bool, optional
+        Use MuJoCo's discrete inverse (default: :func:`uses_discrete_inverse`).
+    torque_limit : float or array, optional
+        Symmetric torque limit per joint; default the actuators' ``ctrlrange`` (times gear), or no
+        limit for an actuator without one.
+
+    Attributes
+    ----------
+    joints : JointMap
+    n_ticks, n_saturated, n_nan : int
+        Ticks computed, ticks where some torque was clipped, ticks zeroed by the NaN guard.
+    last_feedforward, last_torque : arrays
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        *,
+        joints=None,
+        kp=None,
+        kd=None,
+        frequency: float = 2.0,
+        damping_ratio: float = 1.0,
+        feedforward: bool = True,
+        rate: float = CONTROL_RATE,
+        inverse_state: str = "desired",
+        discrete_inverse: bool | None = None,
+        torque_limit=None,
+    ) -> None:
+        if inverse_state not in ("desired", "measured"):
+            raise ValueError(
+                f"inverse_state must be 'desired' or 'measured', got {inverse_state!r}"
+            )
+        self.model = model
+        self.joints = actuated_joints(model, joints)
+        n = self.joints.size
+        default_kp, default_kd = pd_gains(
+            model, self.joints, frequency=frequency, damping_ratio=damping_ratio
+        )
+        self.kp = default_kp if kp is None else _per_joint(kp, "kp", n)
+        self.kd = default_kd if kd is None else _per_joint(kd, "kd", n)
+        self.feedforward = bool(feedforward)
+        self.rate = positive_float(rate, "rate")
+        self.inverse_state = inverse_state
+        self.inverse_model = inverse_dynamics_model(model, discrete=discrete_inverse)
+        self.scratch = mujoco.MjData(self.inverse_model)
+        if torque_limit is None:
+            act = self.joints.actuator
+            limited = model.actuator_ctrllimited[act].astype(bool)
+            bound = np.max(np.abs(model.actuator_ctrlrange[act]), axis=1) * np.abs(self.joints.gear)
+            self.torque_limit = np.where(limited, bound, np.inf)
+        else:
+            self.torque_limit = _per_joint(torque_limit, "torque_limit", n)
+        self.n_ticks = self.n_saturated = self.n_nan = 0
+        self.last_feedforward = np.zeros(n)
+        self.last_torque = np.zeros(n)
+
+    @property
+    def period(self) -> float:
+        """Controller period ``1 / rate`` (s): 2.38 ms at 420 Hz."""
+        return 1.0 / self.rate
+
+    @property
+    def discrete_inverse(self) -> bool:
+        return bool(self.inverse_model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+
+    def feedforward_torque(self, q, qd, qdd, data: mujoco.MjData | None = None) -> np.ndarray:
+        """``InvDyn(q, qd, qdd)`` on the scratch data; the uncontrolled DOFs (e.g. a free ball)
+        are copied from ``data`` when given."""
+        if data is not None:
+            self.scratch.qpos[:] = data.qpos
+            self.scratch.qvel[:] = data.qvel
+        return inverse_dynamics(self.inverse_model, self.scratch, self.joints, q, qd, qdd)
+
+    def torque(self, data: mujoco.MjData, q_des, qd_des, qdd_des) -> np.ndarray:
+        """The clipped, NaN-guarded servo torque for the live state in ``data`` (SPEC 8.2)."""
+        jm = self.joints
+        q, qd = data.qpos[jm.qpos], data.qvel[jm.dof]
+        u = self.kp * (q_des - q) + self.kd * (qd_des - qd)
+        if self.feedforward:
+            if self.inverse_state == "desired":
+                ff = self.feedforward_torque(q_des, qd_des, qdd_des, data)
+            else:
+                ff = self.feedforward_torque(q, qd, qdd_des, data)
+            u = u + ff
+            self.last_feedforward = ff
+        self.n_ticks += 1
+        if not np.all(np.isfinite(u)):
+            self.n_nan += 1
+            u = np.zeros_like(u)
+        clipped = np.clip(u, -self.torque_limit, self.torque_limit)
+        if np.any(clipped != u):
+            self.n_saturated += 1
+        self.last_torque = clipped
+        return clipped
+
+    def apply(self, data: mujoco.MjData, q_des, qd_des, qdd_des) -> np.ndarray:
+        """Compute :meth:`torque` and write it into ``data.ctrl``; returns the torque."""
+        u = self.torque(data, q_des, qd_des, qdd_des)
+        data.ctrl[self.joints.actuator] = u / self.joints.gear
+        return u
+
+
+def _per_joint(value, name: str, n: int) -> np.ndarray:
+    """A finite, non-negative value per joint; a scalar applies to every joint."""
+    arr = np.atleast_1d(as_float_array(value, name, ndim=(0, 1)))
+    if arr.size == 1:
+        arr = np.full(n, arr[0])
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must be a scalar or have {n} entries, got shape {arr.shape}")
+    if np.any(arr < 0):
+        raise ValueError(f"{name} must be >= 0, got {arr.min()}")
+    return arr
