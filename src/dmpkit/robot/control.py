@@ -31,6 +31,7 @@ from dmpkit._validation import as_float_array, positive_float, vector
 
 #: The paper's servo rate (Hz): the Sarcos humanoid ran its controller at 420 Hz.
 CONTROL_RATE = 420.0
+_SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 @dataclass(frozen=True)
@@ -97,7 +98,7 @@ def actuated_joints(model: mujoco.MjModel, joints=None) -> JointMap:
                 f"joints: joint {model.joint(j).name!r} needs exactly one joint actuator, "
                 f"has {len(by_joint.get(j, []))}"
             )
-        if int(model.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+        if int(model.jnt_type[j]) not in _SCALAR_JOINTS:
             raise ValueError(f"joints: joint {model.joint(j).name!r} is not a hinge or slide")
     act = np.array([by_joint[j][0] for j in ids], dtype=int)
     return JointMap(

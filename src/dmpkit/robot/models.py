@@ -344,7 +344,7 @@ def humanoid_drummer_mjcf(
 
 
 def humanoid_drummer_model(**kwargs) -> mujoco.MjModel:
-    """The compiled 30-DOF drumming humanoid (keyword arguments of :func:`humanoid_drummer_mjcf`)."""
+    """The compiled 30-DOF drumming humanoid (arguments of :func:`humanoid_drummer_mjcf`)."""
     return mujoco.MjModel.from_xml_string(humanoid_drummer_mjcf(**kwargs))
 
 
@@ -397,7 +397,8 @@ def unilateral_restitution(zeta: float) -> float:
     """
     z = float(zeta)
     wd = np.sqrt(1.0 - z * z)
-    # 2z r' + r = exp(-z t)/wd [2 z (wd cos - z sin) + sin] = 0  =>  tan(wd t) = -2 z wd / (1 - 2z^2)
+    # 2z r' + r = exp(-z t)/wd [2 z (wd cos - z sin) + sin] = 0
+    #   =>  tan(wd t) = -2 z wd / (1 - 2 z^2)
     t = np.arctan2(-2.0 * z * wd, 1.0 - 2.0 * z * z) % np.pi
     t = t if t > 0 else np.pi
     t /= wd
@@ -461,7 +462,8 @@ def joint_table(model: mujoco.MjModel) -> str:
     """A markdown table of the model's hinges: axis, range, torque limit, damping, armature,
     friction loss (the tables of ``docs/robot.md`` are produced by this function)."""
     rows = [
-        "| # | joint | axis | range (rad) | torque limit (N m) | damping | armature | frictionloss |",
+        "| # | joint | axis | range (rad) | torque limit (N m) | damping | armature "
+        "| frictionloss |",
         "|---|---|---|---|---|---|---|---|",
     ]
     k = 0
