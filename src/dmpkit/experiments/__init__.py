@@ -1,0 +1,1 @@
+"""Experiments layer: the paper's tasks, their analyses and figures."""

@@ -1,0 +1,162 @@
+"""Events: act on a running primitive when a condition on its state holds.
+
+The drumming robot of the paper (§2.2, SPEC 7.1) starts the discrete movement of the left arm
+towards the cymbal at the velocity zero crossing of the left drumstick at impact. Here a
+condition is a callable ``condition(before, after) -> bool`` on two :class:`Snapshot` of a
+runner, taken before and after one step, so crossings are detected within the step in which they
+happen; an :class:`EventRunner` wraps any runner (anything with ``step(dt, ...)``, ``t``, ``y``,
+``yd``, and optionally ``phase`` / ``total_phase``) and calls the action, ``action(runner)``, right
+after that step. The action therefore takes effect from the next step on, a latency of at most
+one step, as on a robot. Actions that start movements from the current state (e.g.
+:meth:`~dmpkit.primitives.superposition.SuperposedRunner.shift_rest`) keep position and velocity
+continuous.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dmpkit._validation import choice, positive_float
+
+TWO_PI = 2.0 * np.pi
+DIRECTIONS = ("any", "rising", "falling")
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The state of a runner at one instant."""
+
+    t: float
+    y: np.ndarray
+    yd: np.ndarray
+    phase: float | None
+
+    @classmethod
+    def of(cls, runner: Any) -> Snapshot:
+        phase = getattr(runner, "total_phase", getattr(runner, "phase", None))
+        return cls(
+            float(runner.t),
+            np.array(runner.y, float),
+            np.array(runner.yd, float),
+            None if phase is None else float(phase),
+        )
+
+
+@dataclass(frozen=True)
+class VelocityZeroCrossing:
+    """The velocity of DOF ``dof`` changes sign during the step.
+
+    ``direction``: ``"rising"`` (from negative to non-negative: the bottom of a stroke, a drum
+    impact), ``"falling"`` (from positive to non-positive: the top), or ``"any"``.
+    """
+
+    dof: int
+    direction: str = "any"
+
+    def __post_init__(self) -> None:
+        choice(self.direction, "direction", DIRECTIONS)
+
+    def __call__(self, before: Snapshot, after: Snapshot) -> bool:
+        v0, v1 = before.yd[self.dof], after.yd[self.dof]
+        rising = v0 < 0 <= v1
+        falling = v0 > 0 >= v1
+        if self.direction == "rising":
+            return bool(rising)
+        if self.direction == "falling":
+            return bool(falling)
+        return bool(rising or falling)
+
+
+@dataclass(frozen=True)
+class PhaseReached:
+    """The (unwrapped) phase passes ``phase + 2 pi k`` for some integer ``k`` during the step."""
+
+    phase: float
+
+    def __call__(self, before: Snapshot, after: Snapshot) -> bool:
+        if before.phase is None or after.phase is None:
+            raise ValueError("PhaseReached needs a runner with a phase")
+        k0 = np.floor((before.phase - self.phase) / TWO_PI)
+        k1 = np.floor((after.phase - self.phase) / TWO_PI)
+        return bool(k1 > k0)
+
+
+@dataclass(frozen=True)
+class TimeReached:
+    """The runner's time passes ``time`` during the step."""
+
+    time: float
+
+    def __call__(self, before: Snapshot, after: Snapshot) -> bool:
+        return before.t < self.time <= after.t
+
+
+@dataclass
+class Event:
+    """A condition, the action it triggers and a record of when it fired."""
+
+    condition: Callable[[Snapshot, Snapshot], bool]
+    action: Callable[[Any], Any]
+    once: bool = False
+    name: str = ""
+    times: list[float] = field(default_factory=list)
+
+    @property
+    def active(self) -> bool:
+        return not (self.once and self.times)
+
+
+class EventRunner:
+    """Wrap a runner and fire events after each step.
+
+    Parameters
+    ----------
+    runner
+        Any runner of dmpkit (``step(dt, ...) -> (y, yd, ydd)`` with ``t``, ``y``, ``yd``).
+
+    Attributes of the wrapped runner (``t``, ``y``, ``phase``, setters ...) are reachable through
+    this object.
+    """
+
+    def __init__(self, runner: Any) -> None:
+        self.runner = runner
+        self.events: list[Event] = []
+        self.log: list[tuple[float, str]] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.runner, name)
+
+    def on(
+        self,
+        condition: Callable[[Snapshot, Snapshot], bool],
+        action: Callable[[Any], Any],
+        *,
+        once: bool = False,
+        name: str = "",
+    ) -> Event:
+        """Register ``action(runner)`` to run after every step in which ``condition`` holds
+        (only the first time with ``once``)."""
+        if not callable(condition):
+            raise TypeError("condition must be callable, condition(before, after) -> bool")
+        if not callable(action):
+            raise TypeError("action must be callable, action(runner)")
+        event = Event(condition, action, bool(once), name or type(condition).__name__)
+        self.events.append(event)
+        return event
+
+    def step(self, dt: float, **kwargs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Step the runner by ``dt`` (keyword arguments are passed on), then fire events."""
+        positive_float(dt, "dt")
+        before = Snapshot.of(self.runner)
+        out = self.runner.step(dt, **kwargs)
+        after = Snapshot.of(self.runner)
+        for event in self.events:
+            if event.active and event.condition(before, after):
+                event.times.append(after.t)
+                self.log.append((after.t, event.name))
+                event.action(self.runner)
+        return out
