@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
-from dmpkit._validation import as_float_array
+from dmpkit._validation import as_float_array, positive_float
 from dmpkit.data.differentiation import differentiate
 from dmpkit.data.trajectory import Trajectory
 
@@ -390,6 +390,36 @@ def quintic_hermite(t: np.ndarray, y: np.ndarray, yd: np.ndarray, ydd: np.ndarra
     # PPoly wants coefficients of (t - t_i)^k, highest power first.
     c = np.stack([coef[k] / h**k for k in range(5, -1, -1)])
     return PPoly(c, t, extrapolate=False)
+
+
+def extend_to_rest(trajectory: Trajectory, duration: float) -> Trajectory:
+    """Append ``duration`` seconds in which the movement comes to rest at its last position.
+
+    A DMP assumes a demonstration that ends at rest at its goal (SPEC 1.7, pitfall 8); recordings
+    cut while still moving teach it a forcing term that keeps pushing after the end. The appended
+    samples follow the quintic from the last ``(y, yd, ydd)`` to ``(y_end, 0, 0)`` (see
+    :func:`quintic_hermite`), at the trajectory's mean sampling step (``duration`` is rounded to
+    a whole number of steps). Missing ``yd``/``ydd`` are differentiated first.
+    """
+    duration = positive_float(duration, "duration")
+    traj = with_derivatives(trajectory)
+    step = traj.duration / (traj.n_samples - 1)
+    n = max(round(duration / step), 1)
+    t_tail = traj.t[-1] + step * np.arange(1, n + 1)
+    t_end = t_tail[-1]
+    rest = np.zeros_like(traj.yd[-1])
+    poly = quintic_hermite(
+        np.array([traj.t[-1], t_end]),
+        np.stack([traj.y[-1], traj.y[-1]]),
+        np.stack([traj.yd[-1], rest]),
+        np.stack([traj.ydd[-1], rest]),
+    )
+    return Trajectory(
+        np.r_[traj.t, t_tail],
+        np.r_[traj.y, poly(t_tail)],
+        np.r_[traj.yd, poly(t_tail, 1)],
+        np.r_[traj.ydd, poly(t_tail, 2)],
+    )
 
 
 def resample(trajectory: Trajectory, t_new: np.ndarray) -> Trajectory:

@@ -1,0 +1,1 @@
+"""Interface layer: figures, the HTML report and the `dmpkit demo` job (matplotlib lives here)."""
