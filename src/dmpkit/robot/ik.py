@@ -274,9 +274,19 @@ def solve_ik(
     for attempt in range(restarts + 1):
         start = q0 if attempt == 0 else rng.uniform(lo, hi)
         q, ep, er, it = _dls(
-            model, data, chain, sid, target, quat, start, w_rot=w_rot,
-            rest=rest if rest_gain > 0 else None, rest_gain=rest_gain, tol=tol,
-            max_iter=max_iter, damping=damping,
+            model,
+            data,
+            chain,
+            sid,
+            target,
+            quat,
+            start,
+            w_rot=w_rot,
+            rest=rest if rest_gain > 0 else None,
+            rest_gain=rest_gain,
+            tol=tol,
+            max_iter=max_iter,
+            damping=damping,
         )
         total += it
         score = ep + w_rot * er
@@ -340,8 +350,15 @@ class InverseKinematics:
     def solve(self, position, quat=None) -> IKResult:
         """:func:`solve_ik` from the last solution; the result is returned, never raised."""
         result = solve_ik(
-            self.model, self.site, position, quat, joints=self.chain.names, q0=self.last_q,
-            rest=self.rest, data=self.data, **self.options,
+            self.model,
+            self.site,
+            position,
+            quat,
+            joints=self.chain.names,
+            q0=self.last_q,
+            rest=self.rest,
+            data=self.data,
+            **self.options,
         )
         if result.reachable:
             self.last_q = result.q.copy()

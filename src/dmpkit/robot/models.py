@@ -152,8 +152,16 @@ def _racket(prefix: str) -> str:
           <site name="{prefix}racket_center" pos="0.006 0 -0.24" size="0.01" rgba="1 1 0 1"/>"""
 
 
-def _scene(name: str, timestep: float, integrator: str, body: str, joints, extra: str = "",
-           contact: str = "", keyframes: str = "") -> str:
+def _scene(
+    name: str,
+    timestep: float,
+    integrator: str,
+    body: str,
+    joints,
+    extra: str = "",
+    contact: str = "",
+    keyframes: str = "",
+) -> str:
     timestep = positive_float(timestep, "timestep")
     if integrator not in INTEGRATORS:
         raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
@@ -242,17 +250,29 @@ SHOULDER_OFFSET = (0.0, 0.2, 0.45)
 
 #: Drumming posture: both sticks 4 cm above the drum head, elbows and wrists doing the work.
 DRUM_POSTURE = {
-    "right_shoulder_flex": 0.3, "right_shoulder_abd": 0.1, "right_humeral_rot": 0.2,
-    "right_elbow": 1.0, "right_wrist_flex": -0.2,
-    "left_shoulder_flex": 0.3, "left_shoulder_abd": 0.1, "left_humeral_rot": 0.2,
-    "left_elbow": 1.0, "left_wrist_flex": -0.2,
-    "right_hip_flex": 0.1, "left_hip_flex": 0.1, "right_knee": 0.2, "left_knee": 0.2,
-    "right_ankle": 0.1, "left_ankle": 0.1,
+    "right_shoulder_flex": 0.3,
+    "right_shoulder_abd": 0.1,
+    "right_humeral_rot": 0.2,
+    "right_elbow": 1.0,
+    "right_wrist_flex": -0.2,
+    "left_shoulder_flex": 0.3,
+    "left_shoulder_abd": 0.1,
+    "left_humeral_rot": 0.2,
+    "left_elbow": 1.0,
+    "left_wrist_flex": -0.2,
+    "right_hip_flex": 0.1,
+    "left_hip_flex": 0.1,
+    "right_knee": 0.2,
+    "left_knee": 0.2,
+    "right_ankle": 0.1,
+    "left_ankle": 0.1,
 }
 #: Left-arm posture with the left stick 4 cm above the cymbal (the rest as DRUM_POSTURE).
 CYMBAL_POSTURE = {
     **DRUM_POSTURE,
-    "left_shoulder_flex": 0.6, "left_shoulder_abd": 0.5, "left_humeral_rot": -0.1,
+    "left_shoulder_flex": 0.6,
+    "left_shoulder_abd": 0.5,
+    "left_humeral_rot": -0.1,
     "left_elbow": 0.9,
 }
 #: Stick clearance above drum and cymbal in their postures (m); radii of drum and cymbal (m).
@@ -348,23 +368,28 @@ def humanoid_drummer_model(**kwargs) -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_string(humanoid_drummer_mjcf(**kwargs))
 
 
-def restitution_solref(restitution: float, timeconst: float = 0.01, dmax: float = 0.99):
+def restitution_solref(
+    restitution: float, frequency: float = 400.0, dmax: float = 0.99
+) -> tuple[float, float]:
     """``solref = (timeconst, dampratio)`` giving a contact the coefficient of restitution ``e``.
 
     MuJoCo's soft contact, with impedance ``d = dmax`` (``solimp = (dmax, dmax, ...)``), makes the
     penetration ``r`` obey ``r'' = -b r' - k r`` with ``b = 2 / (dmax tc)`` and
-    ``k = 1 / (dmax tc^2 zeta^2)`` (MuJoCo documentation, "Solver parameters"), i.e. a linear
-    spring-damper of damping ratio ``zeta_eff = zeta sqrt(dmax)``. The contact is unilateral: it
-    ends when the spring-damper force ``k r + b r'`` falls to zero, not when ``r`` does. The
-    exit-to-entry speed ratio of that unilateral oscillator is a function ``e(zeta_eff)`` only,
-    which is inverted here by bisection.
+    ``k = 1 / (dmax tc^2 zeta^2)`` (MuJoCo documentation, "Solver parameters"): a linear
+    spring-damper of natural frequency ``w = 1 / (tc zeta sqrt(dmax))`` and damping ratio
+    ``zeta_eff = zeta sqrt(dmax)``. The contact is unilateral: it ends when the spring-damper
+    force ``k r + b r'`` falls to zero, not when ``r`` does, so the exit-to-entry speed ratio is
+    the function ``e(zeta_eff)`` of :func:`unilateral_restitution`, inverted here by bisection.
+    ``tc`` then follows from the chosen ``w``.
 
     Parameters
     ----------
     restitution : float
         Coefficient of restitution ``e`` in (0, 1).
-    timeconst : float
-        Contact time constant ``tc`` (s); keep it at least twice the physics step.
+    frequency : float
+        Natural frequency ``w`` of the contact (rad/s). The contact lasts about ``pi / w`` and the
+        penetration is about ``v / w``; the physics step ``h`` must resolve it (``w h <= 0.2``
+        keeps ``e`` within a few per cent).
     dmax : float
         Impedance used in the matching ``solimp``.
 
@@ -375,16 +400,19 @@ def restitution_solref(restitution: float, timeconst: float = 0.01, dmax: float 
     e = positive_float(restitution, "restitution")
     if not 0.0 < e < 1.0:
         raise ValueError(f"restitution must be in (0, 1), got {e}")
-    timeconst = positive_float(timeconst, "timeconst")
+    w = positive_float(frequency, "frequency")
     dmax = positive_float(dmax, "dmax")
-    lo, hi = 1e-6, 0.99
+    if dmax >= 1.0:
+        raise ValueError(f"dmax must be in (0, 1), got {dmax}")
+    lo, hi = 1e-9, 0.999
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         if unilateral_restitution(mid) > e:
             lo = mid
         else:
             hi = mid
-    return timeconst, 0.5 * (lo + hi) / np.sqrt(dmax)
+    zeta_eff = 0.5 * (lo + hi)
+    return 1.0 / (w * zeta_eff), zeta_eff / np.sqrt(dmax)
 
 
 def unilateral_restitution(zeta: float) -> float:
@@ -413,7 +441,8 @@ BOUNCE_POSTURE = {"shoulder_flex": 0.3, "elbow": 1.27, "wrist_flex": 0.0}
 def ball_bouncing_mjcf(
     *,
     restitution: float = 0.5,
-    timestep: float = DEFAULT_TIMESTEP,
+    contact_frequency: float = 400.0,
+    timestep: float = 0.0005,
     integrator: str = "implicitfast",
     ball_radius: float = 0.02,
     ball_mass: float = 0.0027,
@@ -423,14 +452,16 @@ def ball_bouncing_mjcf(
 
     The ball touches only the racket face and the floor, through explicit contact pairs whose
     ``solref`` comes from :func:`restitution_solref` (frictionless, ``condim = 1``: the vertical
-    bouncing task of SPEC 4).
+    bouncing task of SPEC 4). The physics step defaults to 0.5 ms (2 kHz) so that the contact
+    (natural frequency ``contact_frequency``, about 8 ms long) is resolved.
     """
     geo = ArmGeometry()
     arm, joints = _arm_body("", "right", (0.0, 0.0, 0.0), geo, _racket(""))
-    tc, zeta = restitution_solref(restitution, timeconst=0.01)
+    tc, zeta = restitution_solref(restitution, contact_frequency)
     # Racket centre at the bouncing posture, for placing the ball (computed, not guessed).
-    probe = _scene("probe", timestep, integrator, f'<body name="base" pos="0 0 1.2">{arm}</body>',
-                   joints)
+    probe = _scene(
+        "probe", timestep, integrator, f'<body name="base" pos="0 0 1.2">{arm}</body>', joints
+    )
     cx, cy, cz = _tips(probe, BOUNCE_POSTURE)["racket_center"]
     r = positive_float(ball_radius, "ball_radius")
     body = f"""<body name="base" pos="0 0 1.2">
@@ -441,9 +472,9 @@ def ball_bouncing_mjcf(
     extra = f"""<body name="ball" pos="{cx:.6f} {cy:.6f} {cz + r + ball_height:.6f}">
       <freejoint name="ball"/>
       <geom name="ball" type="sphere" size="{r:g}"
-            mass="{positive_float(ball_mass, 'ball_mass'):g}" {_GHOST} rgba="1 0.95 0.8 1"/>
+            mass="{positive_float(ball_mass, "ball_mass"):g}" {_GHOST} rgba="1 0.95 0.8 1"/>
     </body>"""
-    solref = f'solref="{tc:g} {zeta:.6f}" solimp="0.99 0.99 0.001"'
+    solref = f'solref="{tc:.6g} {zeta:.6f}" solimp="0.99 0.99 0.001"'
     contact = f"""
     <pair geom1="ball" geom2="racket" condim="1" {solref}/>
     <pair geom1="ball" geom2="floor" condim="1" {solref}/>"""

@@ -8,6 +8,7 @@ Debian needs the packages ``libegl1``, ``libegl-mesa0`` and ``libgl1-mesa-dri``.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -70,10 +71,18 @@ class FrameRenderer:
         self.model = model
         self.width = positive_int(width, "width")
         self.height = positive_int(height, "height")
-        self.camera = make_camera(model, camera) if not isinstance(
-            camera, mujoco.MjvCamera
-        ) else camera
-        self._renderer = mujoco.Renderer(model, self.height, self.width)
+        self.camera = (
+            make_camera(model, camera) if not isinstance(camera, mujoco.MjvCamera) else camera
+        )
+        try:
+            self._renderer = mujoco.Renderer(model, self.height, self.width)
+        except Exception as exc:
+            raise RuntimeError(
+                "offscreen rendering failed. On a machine without a display set MUJOCO_GL=egl "
+                "before mujoco is first imported (importing dmpkit.robot first does it) and "
+                "install libegl1, libegl-mesa0 and libgl1-mesa-dri; mujoco was imported with "
+                f"MUJOCO_GL={_backend_at_import()!r}. Cause: {exc}"
+            ) from exc
 
     def render(self, data: mujoco.MjData, camera=None) -> np.ndarray:
         """The scene of ``data`` (kinematics must be current) as an (H, W, 3) uint8 image."""
@@ -141,8 +150,12 @@ def save_gif(frames: Iterable[np.ndarray], path: str | Path, *, fps: float = 25.
     fps = positive_float(fps, "fps")
     path = Path(path)
     images[0].save(
-        path, format="GIF", save_all=True, append_images=images[1:],
-        duration=max(round(1000.0 / fps), 20), loop=0,
+        path,
+        format="GIF",
+        save_all=True,
+        append_images=images[1:],
+        duration=max(round(1000.0 / fps), 20),
+        loop=0,
     )
     return path
 
@@ -169,6 +182,15 @@ def animate_log(
     return save_gif(frames, path, fps=fps)
 
 
+def _backend_at_import() -> str:
+    """The ``MUJOCO_GL`` value mujoco read when it was imported (for error messages)."""
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:
+        return os.environ.get("MUJOCO_GL", "")
+    return str(getattr(gl_context, "_MUJOCO_GL", os.environ.get("MUJOCO_GL", "")))
+
+
 def _as_image(frame, name: str) -> np.ndarray:
     arr = np.asarray(frame)
     if arr.ndim != 3 or arr.shape[2] not in (3, 4):
@@ -176,5 +198,3 @@ def _as_image(frame, name: str) -> np.ndarray:
     if arr.dtype != np.uint8:
         raise TypeError(f"{name} must be uint8 images, got {arr.dtype}")
     return arr
-
-

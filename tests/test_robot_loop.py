@@ -1,0 +1,166 @@
+"""The execution loop: Cartesian targets through IK and DMPs under computed-torque control,
+superposition, zero-order hold at 420 Hz, sensor-fed step arguments and contact events."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from dmpkit import DiscreteDMP, Trajectory
+from dmpkit.robot import (
+    ComputedTorqueController,
+    ExecutionLoop,
+    InverseKinematics,
+    TrajectoryRunner,
+    arm_model,
+    ball_bouncing_model,
+    humanoid_drummer_model,
+)
+
+TARGETS = [
+    [0.45, -0.25, 1.05],
+    [0.35, 0.10, 1.25],
+    [0.50, -0.05, 0.85],
+    [0.25, -0.35, 1.40],
+]
+
+
+def _minimum_jerk(t, duration):
+    s = np.clip(t / duration, 0.0, 1.0)
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
+class Constant:
+    """A stub runner with a constant output that records its step arguments."""
+
+    def __init__(self, y):
+        self.y = np.asarray(y, float)
+        self.yd = np.zeros_like(self.y)
+        self.ydd = np.zeros_like(self.y)
+        self.calls = []
+
+    def step(self, dt, **kwargs):
+        self.calls.append((dt, kwargs))
+        return self.y.copy(), self.yd.copy(), self.ydd.copy()
+
+
+def test_arm_reaches_cartesian_targets_through_ik_and_discrete_dmps():
+    """Learn one DMP from a minimum-jerk demo, replay it from wherever the arm is to the IK joint
+    goal of each target in turn; the fingertip ends within 5 mm of every target."""
+    model = arm_model()
+    t = np.linspace(0.0, 1.0, 201)
+    demo = model.key_qpos[0] + _minimum_jerk(t, 1.0)[:, None] * np.full(7, 0.5)
+    dmp = DiscreteDMP(n_basis=20, formulation="ijspeert2013").fit(t, demo)
+    ik = InverseKinematics(model, "fingertip")
+    loop = ExecutionLoop(model, sites=["fingertip"])
+    errors = []
+    for target in TARGETS:
+        goal = ik(target)
+        binding = loop.bind(dmp.start(start=loop.q_des, goal=goal, duration=0.7), loop.joint_names)
+        log = loop.run(1.4)
+        loop.unbind(binding)
+        errors.append(np.linalg.norm(log.sites["fingertip"][-1] - target))
+        # The fingertip really travelled (it is not already there at the start).
+        assert np.linalg.norm(log.sites["fingertip"][0] - target) > 0.1
+    assert max(errors) < 5e-3, errors
+    assert loop.controller.n_saturated == 0
+
+
+def test_outputs_on_one_joint_add_and_free_joints_hold():
+    model = arm_model()
+    loop = ExecutionLoop(model)
+    hold = loop.q_des.copy()
+    a = loop.bind(Constant([0.1, 1.0]), ["shoulder_flex", "elbow"])
+    b = loop.bind(Constant([0.2]), ["elbow"])
+    log = loop.run(0.05)
+    np.testing.assert_allclose(log.q_des[-1, [0, 3]], [0.1, 1.2])
+    free = [1, 2, 4, 5, 6]
+    np.testing.assert_allclose(log.q_des[:, free], np.broadcast_to(hold[free], (len(log.t), 5)))
+    loop.unbind(b)
+    log = loop.run(0.02)
+    np.testing.assert_allclose(log.q_des[-1, 3], 1.0)
+    loop.unbind(a)
+    log = loop.run(0.02)
+    np.testing.assert_allclose(log.q_des[-1, [0, 3]], [0.1, 1.0])  # held where they were
+
+
+@pytest.mark.parametrize("timestep", [1e-3, 2.5e-4])
+def test_controller_runs_at_420_hz_with_physics_faster(timestep):
+    model = arm_model(timestep=timestep)
+    ctrl = ComputedTorqueController(model)
+    loop = ExecutionLoop(model, ctrl)
+    runner = Constant(loop.q_des)
+    loop.bind(runner, loop.joint_names)
+    log = loop.run(1.0)
+    assert len(log.t) == ctrl.n_ticks == pytest.approx(420, abs=1)
+    # Every tick after the first stepped the runner by exactly one controller period.
+    assert {dt for dt, _ in runner.calls} == {1.0 / 420.0}
+    # A tick lands on the first physics step at or after k / 420 s.
+    k = np.arange(len(log.t))
+    delay = log.t - k / 420.0
+    assert np.all(delay > -1e-9) and np.all(delay < timestep + 1e-9)
+
+
+def test_step_arguments_come_from_the_simulated_sensors():
+    model = arm_model()
+    loop = ExecutionLoop(model)
+    seen = []
+    runner = Constant(loop.q_des[:1])
+    loop.bind(runner, ["shoulder_flex"], kwargs=lambda lp: {"measured": lp.q[:1]})
+    loop.callbacks.append(lambda lp: seen.append(lp.t))
+    loop.run(0.1)
+    assert len(seen) == len(runner.calls) + 1  # the first tick uses the runner's state
+    for (_, kwargs), t in zip(runner.calls, seen[1:], strict=True):
+        assert set(kwargs) == {"measured"} and kwargs["measured"].shape == (1,)
+        assert t > 0
+    # A real DMP accepts the same arguments (phase stopping from the tracking error).
+    t = np.linspace(0, 0.5, 101)
+    dmp = DiscreteDMP(n_basis=10).fit(t, loop.q_des[:1] + 0.3 * _minimum_jerk(t, 0.5)[:, None])
+    loop.bind(
+        dmp.start(start=loop.q_des[:1]),
+        ["shoulder_flex"],
+        kwargs=lambda lp: {"measured": lp.q[:1], "alpha_phase_stop": 10.0},
+    )
+    loop.run(0.1)
+
+
+def test_stick_drum_contacts_are_recorded():
+    model = humanoid_drummer_model()
+    loop = ExecutionLoop(model, sites=["right_stick_tip", "left_stick_tip"])
+    wrists = ["right_wrist_flex", "left_wrist_flex"]
+    start = loop.q_des[loop.joint_index(wrists)]
+    t = np.linspace(0.0, 0.3, 61)
+    down = start - 0.5 * _minimum_jerk(t, 0.3)[:, None]
+    vel = -0.5 * np.gradient(_minimum_jerk(t, 0.3), t)[:, None] * np.ones(2)
+    acc = np.gradient(vel, t, axis=0)
+    loop.bind(TrajectoryRunner(Trajectory(t, down, vel, acc)), wrists)
+    log = loop.run(0.5)
+    hits = {(c.geom1, c.geom2) for c in log.contacts}
+    assert {tuple(sorted(("drum", f"{s}_stick"))) for s in ("right", "left")} <= {
+        tuple(sorted(pair)) for pair in hits
+    }
+    for c in log.contacts:
+        assert c.normal_force > 0 and 0 < c.t < 0.5
+    # The tips stop on the drum head (contacts are soft: a few mm of penetration at most).
+    top = model.body("drum").pos[2] + model.geom("drum").size[1]
+    assert log.sites["right_stick_tip"][:, 2].min() > top - 0.02
+    assert log.real_time_factor > 0
+
+
+def test_ball_falls_on_a_racket_held_by_the_controller_and_bounces():
+    model = ball_bouncing_model(restitution=0.5, ball_height=0.3)
+    loop = ExecutionLoop(model, sites=["racket_center"])
+    log = loop.run(0.6)
+    racket_hits = [c for c in log.contacts if {c.geom1, c.geom2} == {"ball", "racket"}]
+    assert len(racket_hits) >= 1
+    first = racket_hits[0]
+    assert first.t == pytest.approx(np.sqrt(2 * 0.3 / 9.81), abs=0.01)
+    ball = model.joint("ball")
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "ball") == ball.id
+    # After the bounce the ball rises to about e^2 of its drop height above the racket.
+    z = log.qpos[:, ball.qposadr[0] + 2]
+    after = log.t > first.t + 0.02
+    rise = z[after].max() - z[log.t > first.t].min()
+    assert rise == pytest.approx(0.25 * 0.3, rel=0.25)
+    # The racket barely moved: the controller holds it.
+    drift = np.linalg.norm(log.sites["racket_center"] - log.sites["racket_center"][0], axis=1)
+    assert drift.max() < 5e-3
