@@ -3,7 +3,7 @@
 import mujoco
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from dmpkit import DiscreteDMP
@@ -49,6 +49,8 @@ def test_feedforward_torques_reproduce_the_desired_acceleration(kind, integrator
     data = mujoco.MjData(model)
     data.qpos[:] = q
     data.qvel[:] = qd
+    mujoco.mj_forward(model, data)
+    assume(data.ncon == 0)  # the feedforward is the contact-free rigid-body model
     ctrl.apply(data, q, qd, qdd)
     if integrator == "RK4":
         assert not ctrl.discrete_inverse

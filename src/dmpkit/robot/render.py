@@ -9,6 +9,7 @@ Debian needs the packages ``libegl1``, ``libegl-mesa0`` and ``libgl1-mesa-dri``.
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -74,8 +75,13 @@ class FrameRenderer:
         self.camera = (
             make_camera(model, camera) if not isinstance(camera, mujoco.MjvCamera) else camera
         )
+        self._renderer = None
+        self._egl = None
         try:
-            self._renderer = mujoco.Renderer(model, self.height, self.width)
+            if _needs_own_egl():
+                self._egl = _EGLTarget(model, self.width, self.height)
+            else:
+                self._renderer = mujoco.Renderer(model, self.height, self.width)
         except Exception as exc:
             raise RuntimeError(
                 "offscreen rendering failed. On a machine without a display set MUJOCO_GL=egl "
@@ -92,11 +98,18 @@ class FrameRenderer:
             cam = camera
         else:
             cam = make_camera(self.model, camera)
+        if self._egl is not None:
+            return self._egl.render(data, cam)
         self._renderer.update_scene(data, camera=cam)
         return self._renderer.render().copy()
 
     def close(self) -> None:
-        self._renderer.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._egl is not None:
+            self._egl.close()
+            self._egl = None
 
     def __enter__(self) -> FrameRenderer:
         return self
@@ -180,6 +193,58 @@ def animate_log(
     rows = np.clip(np.searchsorted(t, times), 0, t.size - 1)
     frames = render_qpos(model, log.qpos[rows], camera=camera, width=width, height=height)
     return save_gif(frames, path, fps=fps)
+
+
+def _needs_own_egl() -> bool:
+    """True on a Linux machine without a display where mujoco was imported with its default
+    (GLFW) backend, because ``MUJOCO_GL`` was set too late or not at all: ``mujoco.Renderer``
+    would then fail, so an EGL context is made directly (``mujoco.egl``)."""
+    if sys.platform != "linux" or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return False
+    return _backend_at_import().lower().strip() in ("", "glfw", "enable", "enabled", "on", "1")
+
+
+class _EGLTarget:
+    """Offscreen rendering through an EGL context made here, with MuJoCo's public rendering
+    calls (``mjv_updateScene``, ``mjr_render``, ``mjr_readPixels``)."""
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
+        from mujoco.egl import GLContext
+
+        if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
+            raise ValueError(
+                f"width x height must fit the model's offscreen buffer "
+                f"({model.vis.global_.offwidth} x {model.vis.global_.offheight})"
+            )
+        self.model = model
+        self.context = GLContext(width, height)
+        self.context.make_current()
+        self.mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self.mjr)
+        self.scene = mujoco.MjvScene(model, maxgeom=10000)
+        self.option = mujoco.MjvOption()
+        self.perturb = mujoco.MjvPerturb()
+        self.rect = mujoco.MjrRect(0, 0, width, height)
+        self.pixels = np.empty((height, width, 3), dtype=np.uint8)
+
+    def render(self, data: mujoco.MjData, camera: mujoco.MjvCamera) -> np.ndarray:
+        self.context.make_current()
+        mujoco.mjv_updateScene(
+            self.model,
+            data,
+            self.option,
+            self.perturb,
+            camera,
+            mujoco.mjtCatBit.mjCAT_ALL.value,
+            self.scene,
+        )
+        mujoco.mjr_render(self.rect, self.scene, self.mjr)
+        mujoco.mjr_readPixels(self.pixels, None, self.rect, self.mjr)
+        return np.flipud(self.pixels).copy()  # OpenGL rows run bottom-up
+
+    def close(self) -> None:
+        self.mjr.free()
+        self.context.free()
 
 
 def _backend_at_import() -> str:
