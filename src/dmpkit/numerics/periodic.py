@@ -87,10 +87,14 @@ def fourier_residual(t: np.ndarray, y: np.ndarray, period: float, n_harmonics: i
     k = np.arange(1, n_harmonics + 1)
     arg = omega * t[:, None] * k
     design = np.concatenate([np.ones((t.size, 1)), np.cos(arg), np.sin(arg)], axis=1)
-    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
-    resid = y - design @ coef
+    # Normal equations: the Fourier columns are nearly orthogonal over the record.
+    gram = design.T @ design
+    rhs = design.T @ y
+    coef = np.linalg.solve(gram + 1e-12 * np.trace(gram) * np.eye(gram.shape[0]), rhs)
     centred = y - y.mean(axis=0)
-    return float(np.sum(resid**2) / max(np.sum(centred**2), np.finfo(float).tiny))
+    total = np.sum(centred**2)
+    explained = float(np.sum(coef * rhs)) - t.size * float(np.sum(y.mean(axis=0) ** 2))
+    return float(max(total - explained, 0.0) / max(total, np.finfo(float).tiny))
 
 
 def periodicity_score(y: np.ndarray, lag: int) -> float:

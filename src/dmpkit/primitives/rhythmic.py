@@ -376,7 +376,7 @@ class RhythmicDMP:
         if n_steps < 1:
             raise ValueError(f"dt ({dt}) must be smaller than t_end ({t_end})")
         phase = float(as_float_array(phase, "phase", ndim=0))
-        y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets)
+        y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets, dt)
         alpha_z, beta_z = self._gains()
         grid = phase + np.arange(n_steps + 1) * (dt / tau)
         f, dfdphi = self.forcing(grid, r, offsets)
@@ -391,11 +391,23 @@ class RhythmicDMP:
         yd, ydd = outputs(yz[:, 0], yz[:, 1], zero, zero, f, g, alpha_z, beta_z, tau)
         return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
 
-    def _initial(self, start, start_velocity, phase, tau, r, g, offsets):
+    def _initial(self, start, start_velocity, phase, tau, r, g, offsets, dt=None):
+        """Initial state; by default the limit cycle's, computed on the caller's step when a
+        whole number of steps spans the period (then the discrete orbit is exactly periodic)."""
         n = r.size
+        samples = 512
+        if dt is not None:
+            per = TWO_PI * tau / dt
+            if round(per) >= 4 and abs(per - round(per)) < 1e-9 * per:
+                samples = round(per)
         if start is None or start_velocity is None:
             y_lc, yd_lc = self.limit_cycle_state(
-                phase, period=TWO_PI * tau, amplitude=r, baseline=g, phase_offsets=offsets
+                phase,
+                period=TWO_PI * tau,
+                amplitude=r,
+                baseline=g,
+                phase_offsets=offsets,
+                samples=samples,
             )
         y0 = y_lc if start is None else vector(start, "start", n)
         yd0 = yd_lc if start_velocity is None else vector(start_velocity, "start_velocity", n)
@@ -413,12 +425,32 @@ class RhythmicDMP:
         phase_offsets: np.ndarray | None = None,
         start: np.ndarray | None = None,
         start_velocity: np.ndarray | None = None,
+        modulation_filter: bool = True,
+        alpha_modulation: float | None = None,
     ) -> RhythmicRunner:
-        """A :class:`RhythmicRunner` at ``t = 0``; arguments as for :meth:`rollout`."""
+        """A :class:`RhythmicRunner` at ``t = 0``; arguments as for :meth:`rollout`, plus:
+
+        Parameters
+        ----------
+        modulation_filter : bool
+            New amplitudes and baselines are approached through ``tau dr/dt = alpha (R - r)`` and
+            ``tau dg/dt = alpha (G - g)`` (as the goal filter of SPEC 1.5), which keeps the
+            acceleration continuous too; without it they jump.
+        alpha_modulation : float, optional
+            ``alpha`` of that filter (default ``alpha_z / 2``).
+        """
         tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
         phase = float(as_float_array(phase, "phase", ndim=0))
         y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets)
-        return RhythmicRunner(self, tau, r, g, offsets, phase, y0, yd0)
+        alpha_z, _ = self._gains()
+        alpha = (
+            alpha_z / 2.0
+            if alpha_modulation is None
+            else positive_float(alpha_modulation, "alpha_modulation")
+        )
+        return RhythmicRunner(
+            self, tau, r, g, offsets, phase, y0, yd0, alpha if modulation_filter else None
+        )
 
 
 class RhythmicRunner:
@@ -426,8 +458,10 @@ class RhythmicRunner:
 
     Frequency (:attr:`period`, :attr:`frequency`), amplitude (:attr:`amplitude`) and baseline
     (:attr:`baseline`) may be changed between steps. The state ``(y, z)`` is continuous, and a
-    frequency change rescales ``z = tau dy/dt`` so that the velocity is continuous too; the new
-    orbit is then reached with the transformation system's time constant, ``2 tau / alpha_z``.
+    frequency change rescales ``z = tau dy/dt`` so that the velocity is continuous too. Amplitude
+    and baseline move to their new values through a first-order filter (unless it was switched
+    off), so the acceleration stays continuous as well. The new orbit is then reached with the
+    transformation system's time constant, ``2 tau / alpha_z``.
     """
 
     def __init__(
@@ -440,21 +474,24 @@ class RhythmicRunner:
         phase: float,
         y: np.ndarray,
         yd: np.ndarray,
+        alpha_modulation: float | None = None,
     ) -> None:
         self.dmp = dmp
         self.alpha_z, self.beta_z = dmp._gains()
+        self.alpha_modulation = alpha_modulation
         self._tau = tau
         self._r = amplitude.copy()
-        self.baseline_target = None
+        self._r_target = amplitude.copy()
         self._g = baseline.copy()
+        self._g_target = baseline.copy()
         self.phase_offsets = phase_offsets.copy()
         self.cycles = int(np.floor(phase / TWO_PI))
         self._phase = phase - TWO_PI * self.cycles
         self.t = 0.0
         self.y = y.copy()
         self.z = tau * yd
-        self._f, self._df = self._forcing(self._phase, 1.0 / tau)
-        self.yd, self.ydd = self._outputs(np.zeros(self.n_dof))
+        self._coupling = np.zeros(self.n_dof)
+        self._refresh()
 
     @property
     def n_dof(self) -> int:
@@ -483,8 +520,8 @@ class RhythmicRunner:
     def period(self, value: float) -> None:
         tau = positive_float(value, "period") / TWO_PI
         self.z = self.z * (tau / self._tau)
-        self._df = self._df * (self._tau / tau)
         self._tau = tau
+        self._refresh()
 
     @property
     def frequency(self) -> float:
@@ -497,32 +534,62 @@ class RhythmicRunner:
 
     @property
     def amplitude(self) -> np.ndarray:
-        """Amplitude ``r`` of each DOF (> 0)."""
+        """Amplitude ``r`` of each DOF (> 0); setting it sets the filter's target."""
         return self._r.copy()
 
     @amplitude.setter
     def amplitude(self, value) -> None:
-        self._r = _amplitude(value, self.n_dof)
+        self._r_target = _amplitude(value, self.n_dof)
+        if self.alpha_modulation is None:
+            self._r = self._r_target.copy()
+            self._refresh()
 
     @property
     def baseline(self) -> np.ndarray:
-        """Baseline ``g`` of each DOF."""
+        """Baseline ``g`` of each DOF; setting it sets the filter's target."""
         return self._g.copy()
 
     @baseline.setter
     def baseline(self, value) -> None:
-        self._g = vector(value, "baseline", self.n_dof)
+        self._g_target = vector(value, "baseline", self.n_dof)
+        if self.alpha_modulation is None:
+            self._g = self._g_target.copy()
+            self._refresh()
+
+    @property
+    def amplitude_target(self) -> np.ndarray:
+        return self._r_target.copy()
+
+    @property
+    def baseline_target(self) -> np.ndarray:
+        return self._g_target.copy()
 
     def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
         """Overwrite the position (and velocity), e.g. with a measured state or a push."""
         self.y = vector(y, "y", self.n_dof)
         if yd is not None:
             self.z = self._tau * vector(yd, "yd", self.n_dof)
-            self.yd = self.z / self._tau
+        self._refresh()
 
-    def _forcing(self, phase: float, rate: float) -> tuple[np.ndarray, np.ndarray]:
-        f, dfdphi = self.dmp.forcing(np.asarray(phase), self._r, self.phase_offsets)
-        return f, dfdphi * rate
+    def _refresh(self) -> None:
+        """Recompute the outputs after a change of state or parameters."""
+        self._f = self._forcing(self._phase, 1.0 / self._tau, self._r, 0.0)[0]
+        self.yd, self.ydd = self._outputs(self._coupling)
+
+    def _forcing(self, phase: float, rate: float, r: np.ndarray, dr) -> tuple[np.ndarray, ...]:
+        """``f = r Phi`` and ``df/dt = dr/dt Phi + r m dPhi/dphi dphi/dt``."""
+        shape, dshape = self.dmp.forcing(np.asarray(phase), 1.0, self.phase_offsets)
+        return r * shape, dr * shape + r * dshape * rate
+
+    def _filtered(self, value, target, dt):
+        """Exact first-order filter over ``dt``: values and rates at both ends."""
+        if self.alpha_modulation is None:
+            zero = np.zeros_like(value)
+            return value, zero, value, zero
+        rate = self.alpha_modulation / self._tau
+        decay = np.exp(-rate * dt)
+        d0 = rate * (target - value)
+        return value, d0, target + (value - target) * decay, d0 * decay
 
     def _outputs(self, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         zero = np.zeros(self.n_dof)
@@ -561,20 +628,22 @@ class RhythmicRunner:
         c_t = np.zeros(n) if coupling is None else vector(coupling, "coupling", n)
         c_phase = float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
         rate = (1.0 + c_phase) / self._tau
-        f0, df0 = self._forcing(self._phase, rate)
+        r0, dr0, r1, dr1 = self._filtered(self._r, self._r_target, dt)
+        g_quad = self._filtered(self._g, self._g_target, dt)
+        f0, df0 = self._forcing(self._phase, rate, r0, dr0)
         new_phase = self._phase + dt * rate
-        f1, df1 = self._forcing(new_phase, rate)
+        f1, df1 = self._forcing(new_phase, rate, r1, dr1)
         phi_mat, gamma = step_matrices(self.alpha_z, self.beta_z, self._tau, dt)
-        drive = input_contribution(
-            gamma, (None, (f0 + c_t, df0, f1 + c_t, df1), (self._g, None, self._g, None))
-        )
+        drive = input_contribution(gamma, (None, (f0 + c_t, df0, f1 + c_t, df1), g_quad))
         yz = phi_mat @ np.stack([self.y, self.z]) + drive
         self.y, self.z = yz[0], yz[1]
+        self._r, self._g = r1, g_quad[2]
         wraps = int(np.floor(new_phase / TWO_PI))
         self._phase = new_phase - TWO_PI * wraps
         self.cycles += wraps
         self.t += dt
-        self._f, self._df = f1, df1
+        self._f = f1
+        self._coupling = c_t
         self.yd, self.ydd = self._outputs(c_t)
         return self.y.copy(), self.yd.copy(), self.ydd.copy()
 
