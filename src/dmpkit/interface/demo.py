@@ -437,7 +437,7 @@ def run_demo(
         fh.write("shape,demo,relative_rms_error\n")
         for res in results:
             for k, e in enumerate(res.errors):
-                fh.write(f"{res.name},{k},{e!r}\n")
+                fh.write(f"{res.name},{k},{float(e)!r}\n")
     bar.step("writing report")
     wall = time.perf_counter() - started
     html = _compose(report, results, featured, images, wall, quick)
