@@ -128,3 +128,25 @@ def test_bad_arguments_name_themselves():
         solve_ik(ARM, "fingertip", [0.3, 0])
     with pytest.raises(ValueError, match="joints"):
         solve_ik(ARM, "fingertip", [0.3, 0, 1], joints=["elbow", "knee"])
+
+
+def test_ik_callable_is_a_smooth_function_of_the_target():
+    """What the superposition's Cartesian rest position needs: ``ik(x)`` depends on ``x`` alone,
+    and its finite-difference Jacobian inverts the site Jacobian (``J_site Dik = I``)."""
+    ik = InverseKinematics(ARM, "fingertip")
+    x = np.array([0.42, -0.12, 1.02])
+    q = ik(x)
+    ik([0.3, 0.1, 1.3])  # solving elsewhere in between changes nothing
+    np.testing.assert_array_equal(ik(x), q)
+    h = 1e-4
+    dik = np.column_stack([(ik(x + h * e) - ik(x - h * e)) / (2 * h) for e in np.eye(3)])
+    data = mujoco.MjData(ARM)
+    data.qpos[:] = q
+    mujoco.mj_forward(ARM, data)
+    jacp = np.zeros((3, ARM.nv))
+    mujoco.mj_jacSite(ARM, data, jacp, None, ARM.site("fingertip").id)
+    np.testing.assert_allclose(jacp @ dik, np.eye(3), atol=1e-4)
+    # Second differences at two step sizes agree: no jumps between neighbouring solutions.
+    u = np.array([0.6, -0.64, 0.48])
+    second = [(ik(x + s * u) - 2 * q + ik(x - s * u)) / s**2 for s in (1e-4, 2e-4)]
+    np.testing.assert_allclose(second[0], second[1], atol=1e-3 * (1 + np.abs(second[1]).max()))

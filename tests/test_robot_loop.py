@@ -164,3 +164,37 @@ def test_ball_falls_on_a_racket_held_by_the_controller_and_bounces():
     # The racket barely moved: the controller holds it.
     drift = np.linalg.norm(log.sites["racket_center"] - log.sites["racket_center"][0], axis=1)
     assert drift.max() < 5e-3
+
+
+def test_superposition_with_a_cartesian_rest_position_through_ik():
+    """Rhythmic elbow/wrist oscillation around a rest position planned in Cartesian space and
+    mapped through the IK callable (paper Fig. 1, SPEC 2.3), run on the arm: after a shift of the
+    rest position the fingertip oscillates around the new point."""
+    from dmpkit.primitives.rhythmic import RhythmicDMP
+    from dmpkit.primitives.superposition import Superposition
+
+    model = arm_model()
+    t = np.linspace(0.0, 2.0, 801)
+    wave = np.sin(2 * np.pi * t / 0.5)[:, None]
+    amplitude = np.array([1e-3, 1e-3, 1e-3, 0.15, 1e-3, 0.2, 1e-3])
+    rhythmic = RhythmicDMP().fit(t, wave * amplitude, period=0.5)
+    ik = InverseKinematics(model, "fingertip")
+    superposition = Superposition(rhythmic, ik=ik)
+    x0, x1 = np.array([0.45, -0.1, 1.0]), np.array([0.40, -0.25, 1.15])
+    runner = superposition.start(rest=x0, period=0.5)
+    loop = ExecutionLoop(model, sites=["fingertip"])
+    loop.data.qpos[:] = runner.y
+    loop.data.qvel[:] = runner.yd
+    loop.bind(runner, loop.joint_names)
+    loop.run(0.2)
+    runner.shift_rest(x1, duration=0.4)
+    log = loop.run(1.1)
+    assert np.sqrt(np.mean(log.tracking_error**2)) < 0.01
+    data = mujoco.MjData(model)
+    data.qpos[:] = runner.rest_joint
+    mujoco.mj_kinematics(model, data)
+    assert np.linalg.norm(data.site("fingertip").xpos - x1) < 1e-3
+    last_period = log.t > log.t[-1] - 0.5
+    tip = log.sites["fingertip"][last_period]
+    assert np.linalg.norm(tip.mean(axis=0) - x1) < 0.01
+    assert np.ptp(tip, axis=0).max() > 0.03  # and it does oscillate

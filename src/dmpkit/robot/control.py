@@ -22,6 +22,7 @@ whenever the integrator is not RK4 (which has no discrete inverse).
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -292,14 +293,14 @@ class ComputedTorqueController:
             u = u + ff
             self.last_feedforward = ff
         self.n_ticks += 1
-        if not np.all(np.isfinite(u)):
+        if not math.isfinite(u.sum()):  # a NaN or an inf anywhere makes the sum non-finite
             self.n_nan += 1
             u = np.zeros_like(u)
-        clipped = np.clip(u, -self.torque_limit, self.torque_limit)
-        if np.any(clipped != u):
+        if (np.abs(u) > self.torque_limit).any():
             self.n_saturated += 1
-        self.last_torque = clipped
-        return clipped
+            u = np.minimum(np.maximum(u, -self.torque_limit), self.torque_limit)
+        self.last_torque = u
+        return u
 
     def apply(self, data: mujoco.MjData, q_des, qd_des, qdd_des) -> np.ndarray:
         """Compute :meth:`torque` and write it into ``data.ctrl``; returns the torque."""

@@ -309,7 +309,7 @@ def solve_ik(
 
 
 class InverseKinematics:
-    """IK of one site as a callable ``ik(point) -> q``, warm-started from its last solution.
+    """IK of one site as a callable ``ik(point) -> q``.
 
     Parameters
     ----------
@@ -318,8 +318,14 @@ class InverseKinematics:
     joints : sequence of str, optional
         Joints IK may move (default: every hinge and slide).
     q0 : array (n,), optional
-        First initial guess and rest posture (default: the model's ``qpos0``, or its first
-        keyframe when it has one).
+        Initial guess and rest posture (default: the model's ``qpos0``, or its first keyframe
+        when it has one).
+    warm_start : bool
+        Start each solve from the last reachable solution instead of ``q0``. Off by default, so
+        that ``ik`` is a function of the target alone (the same point always gives the same
+        joints, and nearby points give nearby joints): a redundant arm started from wherever it
+        was last drifts along its self-motion manifold, which ruins derivatives of ``ik`` taken
+        by finite differences (as the superposition's Cartesian rest position does).
     **options
         Further keyword arguments of :func:`solve_ik` (``tol``, ``reach_tolerance``, ...).
 
@@ -329,8 +335,18 @@ class InverseKinematics:
     >>> q = ik([0.4, -0.1, 1.0])                            # doctest: +SKIP
     """
 
-    def __init__(self, model: mujoco.MjModel, site: str, *, joints=None, q0=None, **options):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        site: str,
+        *,
+        joints=None,
+        q0=None,
+        warm_start: bool = False,
+        **options,
+    ):
         self.model = model
+        self.warm_start = bool(warm_start)
         self.site = site
         _site_id(model, site)
         self.chain = _chain(model, joints)
@@ -348,14 +364,15 @@ class InverseKinematics:
         return self.chain.names
 
     def solve(self, position, quat=None) -> IKResult:
-        """:func:`solve_ik` from the last solution; the result is returned, never raised."""
+        """:func:`solve_ik` from ``q0`` (or the last solution with ``warm_start``); the result
+        is returned, never raised."""
         result = solve_ik(
             self.model,
             self.site,
             position,
             quat,
             joints=self.chain.names,
-            q0=self.last_q,
+            q0=self.last_q if self.warm_start else self.rest,
             rest=self.rest,
             data=self.data,
             **self.options,
