@@ -154,8 +154,12 @@ def test_ball_bounces_with_the_requested_restitution(e):
 def test_restitution_solref_rejects_bad_values():
     with pytest.raises(ValueError, match="restitution"):
         restitution_solref(1.5)
-    tc, zeta = restitution_solref(0.5, timeconst=0.02)
-    assert tc == 0.02 and 0.0 < zeta < 1.0
+    with pytest.raises(ValueError, match="frequency"):
+        restitution_solref(0.5, frequency=-1.0)
+    tc, zeta = restitution_solref(0.5, frequency=400.0, dmax=0.99)
+    zeta_eff = zeta * np.sqrt(0.99)
+    assert unilateral_restitution(zeta_eff) == pytest.approx(0.5, abs=1e-12)
+    assert 1.0 / (tc * zeta_eff) == pytest.approx(400.0)
 
 
 @pytest.mark.parametrize("name", list(BUILDERS))
