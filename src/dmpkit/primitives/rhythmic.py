@@ -28,7 +28,6 @@ from dmpkit._validation import as_float_array, choice, positive_float, positive_
 from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
-from dmpkit.learning.lwr import LEARNERS, fit_lwr, fit_ridge
 from dmpkit.learning.online import KernelRLS
 from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.periodic import (
@@ -42,6 +41,7 @@ from dmpkit.numerics.periodic import (
 )
 from dmpkit.numerics.transformation import input_contribution, outputs, step_matrices
 
+LEARNERS = ("ridge", "lwr")
 BASELINES = ("mean", "midrange")
 AMPLITUDES = ("extent", "one")
 
@@ -69,8 +69,8 @@ class RhythmicDMP:
         ``r`` of the demonstration: half its extent, or 1. With "extent" the weights describe a
         unit-amplitude shape, so a new ``r`` is a new amplitude in the demo's units.
     learner : {"ridge", "lwr"}
-        Batch learner on the normalised basis (:mod:`dmpkit.learning.lwr`). "lwr" is the
-        per-kernel weighted average of SPEC 2.2 step 4.
+        Batch learner on the normalised von Mises basis: global regularised least squares, or
+        the per-kernel weighted average ``w_i = sum psi_i f / sum psi_i`` of SPEC 2.2 step 4.
     ridge : float
         Relative regularisation of the "ridge" learner.
     min_periodicity : float
@@ -247,13 +247,12 @@ class RhythmicDMP:
         weights = np.empty((demo.n_dof, centres.size))
         for m in np.unique(ratios):
             cols = np.flatnonzero(ratios == m)
-            ones = np.ones((phi.size, cols.size))
             if self.learner == "ridge":
                 design = periodic_design(m * phi, centres, widths)
-                weights[cols] = fit_ridge(design, ones, target[:, cols], self.ridge)
+                weights[cols] = _ridge(design, target[:, cols], self.ridge)
             else:
                 psi = von_mises_activations(m * phi, centres, widths)
-                weights[cols] = fit_lwr(psi, ones, target[:, cols])
+                weights[cols] = (target[:, cols].T @ psi) / (psi.sum(axis=0) + 1e-10)
         self.centres_, self.widths_ = centres, widths
         self.weights_ = weights
         self.period_ = float(period)
@@ -767,6 +766,15 @@ class OnlineRhythmicLearner:
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+def _ridge(design: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
+    """Regularised least squares ``min |target - design w|^2 + lambda |w|^2`` for every DOF at
+    once (the design is shared), ``lambda = ridge * trace(G) / K`` relative to the Gram matrix
+    ``G``, as :func:`dmpkit.learning.lwr.fit_ridge` does for the Gaussian basis."""
+    gram = design.T @ design
+    lam = ridge * np.trace(gram) / gram.shape[0]
+    return np.linalg.solve(gram + lam * np.eye(gram.shape[0]), design.T @ target).T
 
 
 def _amplitude(value, n: int) -> np.ndarray:
