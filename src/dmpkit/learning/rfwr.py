@@ -952,3 +952,85 @@ def _norm(value, name: str, size: int) -> np.ndarray:
     if arr.shape != (size,) or np.any(arr <= 0):
         raise ValueError(f"{name} must be positive, one value per dimension ({size}), got {arr}")
     return arr
+
+
+# ---------------------------------------------------------------------------- DMP learner
+
+
+def fit_forcing_rfwr(
+    s: np.ndarray,
+    xi: np.ndarray,
+    target: np.ndarray,
+    *,
+    epochs: int = 2,
+    random_state: int | np.random.Generator | None = 0,
+    **rfwr_params,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Learn a DMP forcing term with RFWR; return it as a normalised Gaussian basis.
+
+    One RFWR model with input the phase ``s`` learns all DOF at once: the receptive fields are
+    shared, and each field's local model of DOF ``j`` is ``target_j ~ b_kj xi_j`` (slope times
+    the regressor, no offset; SPEC 1.2). The learned model is exactly the forcing term of paper
+    Eq. 6 in the form :class:`~dmpkit.primitives.discrete.DiscreteDMP` evaluates,
+
+        forcing_j(s) = xi_j * sum_k psi_k(s) w_jk / sum_k psi_k(s),
+        psi_k(s) = exp(-h_k (s - c_k)^2),   h_k = D_k / 2,   w_jk = b_kj,
+
+    over the trustworthy fields (RFWR's own prediction, without its activation cutoff).
+
+    Parameters
+    ----------
+    s : array (T,)
+        Phase of every regression row (rows of several demonstrations stacked).
+    xi : array (T, D)
+        Regressor: gate times amplitude of the formulation.
+    target : array (T, D)
+        Forcing target minus the formulation's offset.
+    epochs : int
+        Passes over the rows, each in a fresh random order (2).
+    random_state : int or Generator, optional
+        Seed of the orders (0: reproducible).
+    **rfwr_params
+        Hyperparameters of :class:`RFWR`. Defaults here differ from the general ones where the
+        phase needs it: ``init_D=3e5`` (initial fields of standard deviation 0.0018 in ``s``,
+        as narrow as 50 time-equidistant kernels at the end of the movement), ``init_alpha=5``
+        (the leave-one-out cost, on noisy recorded accelerations, widens fields; a slow rate keeps
+        them local), ``w_gen=0.2`` and ``norm_out`` the targets' standard deviations.
+
+    Returns
+    -------
+    centres : array (K,)
+    widths : array (K,)
+        ``h_k``.
+    weights : array (D, K)
+    """
+    s = as_float_array(s, "s", ndim=1)
+    xi = as_float_array(xi, "xi", ndim=(1, 2))
+    target = as_float_array(target, "target", ndim=(1, 2))
+    if xi.ndim == 1:
+        xi = xi[:, None]
+    if target.ndim == 1:
+        target = target[:, None]
+    if s.size == 0:
+        raise ValueError("s must hold at least one row, got an empty array")
+    if xi.shape[0] != s.size or target.shape != xi.shape:
+        raise ValueError(
+            f"xi and target must both have shape (len(s), D) = ({s.size}, D), got {xi.shape} "
+            f"and {target.shape}"
+        )
+    params = {"init_D": 3e5, "init_alpha": 5.0, "w_gen": 0.2}
+    scale = np.std(target, axis=0)
+    params["norm_out"] = np.where(scale > 0, scale, 1.0)
+    params.update(rfwr_params)
+    model = RFWR(**params).fit(s[:, None], target, xi, epochs=epochs, random_state=random_state)
+    keep = model.trustworthy_
+    if not np.any(keep):
+        raise ValueError(
+            "RFWR found no trustworthy receptive field: give more rows, more epochs or a wider "
+            "init_D"
+        )
+    centres = model.centres_[keep, 0]
+    widths = 0.5 * model.distance_metrics_[keep, 0, 0]
+    weights = model.slopes_[keep, :, 0].T
+    order = np.argsort(centres)
+    return centres[order], widths[order], weights[:, order]
