@@ -29,6 +29,7 @@ from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.online import KernelRLS
+from dmpkit.numerics import transformation
 from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.periodic import (
     TWO_PI,
@@ -39,7 +40,7 @@ from dmpkit.numerics.periodic import (
     von_mises_activations,
     von_mises_centres,
 )
-from dmpkit.numerics.transformation import input_contribution, outputs, step_matrices
+from dmpkit.numerics.transformation import outputs, step_matrices
 
 LEARNERS = ("ridge", "lwr")
 BASELINES = ("mean", "midrange")
@@ -319,9 +320,7 @@ class RhythmicDMP:
         df = dfdphi / tau
         n = r.size
         g_row = np.broadcast_to(g, (samples, n))
-        drive = input_contribution(
-            gamma, (None, (f[:-1], df[:-1], f[1:], df[1:]), (g_row, None, g_row, None))
-        )
+        drive = _drive(gamma, (f[:-1], df[:-1], f[1:], df[1:]), (g_row, None, g_row, None))
         response = propagate(phi_mat, np.zeros((2, n)), drive)[-1]
         power = np.linalg.matrix_power(phi_mat, samples)
         yz = np.linalg.solve(np.eye(2) - power, response)
@@ -382,9 +381,7 @@ class RhythmicDMP:
         df = dfdphi / tau
         phi_mat, gamma = step_matrices(alpha_z, beta_z, tau, dt)
         g_row = np.broadcast_to(g, (n_steps, g.size))
-        drive = input_contribution(
-            gamma, (None, (f[:-1], df[:-1], f[1:], df[1:]), (g_row, None, g_row, None))
-        )
+        drive = _drive(gamma, (f[:-1], df[:-1], f[1:], df[1:]), (g_row, None, g_row, None))
         yz = propagate(phi_mat, np.stack([y0, tau * yd0]), drive)
         zero = np.zeros_like(f)
         yd, ydd = outputs(yz[:, 0], yz[:, 1], zero, zero, f, g, alpha_z, beta_z, tau)
@@ -633,7 +630,7 @@ class RhythmicRunner:
         new_phase = self._phase + dt * rate
         f1, df1 = self._forcing(new_phase, rate, r1, dr1)
         phi_mat, gamma = step_matrices(self.alpha_z, self.beta_z, self._tau, dt)
-        drive = input_contribution(gamma, (None, (f0 + c_t, df0, f1 + c_t, df1), g_quad))
+        drive = _drive(gamma, (f0 + c_t, df0, f1 + c_t, df1), g_quad)
         yz = phi_mat @ np.stack([self.y, self.z]) + drive
         self.y, self.z = yz[0], yz[1]
         self._r, self._g = r1, g_quad[2]
@@ -766,6 +763,16 @@ class OnlineRhythmicLearner:
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+def _drive(gamma: np.ndarray, forcing: tuple, goal: tuple) -> np.ndarray:
+    """``Gamma q`` of the transformation system with the forcing in ``tau dz/dt`` and the
+    baseline as its goal (both as Hermite data ``(v0, v0', v1, v1')``)."""
+    if hasattr(transformation, "U_Z"):
+        return transformation.input_contribution(
+            gamma, ((transformation.U_Z, forcing), (transformation.GOAL, goal))
+        )
+    return transformation.input_contribution(gamma, (None, forcing, goal))
 
 
 def _ridge(design: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
