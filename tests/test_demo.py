@@ -90,7 +90,8 @@ def test_push_and_goal_jump_scenarios_converge():
         # goal starts changing it from zero.
         tau = model.tau_for(model.duration_)
         s = np.exp(-model.phase_system.alpha * 200 * (model.duration_ / 500) / tau)
-        immediate = model.stiffness * (1 - s) * np.linalg.norm(new_goal - model.goal_) / tau**2
+        stiffness = model.alpha_z * model.alpha_z / 4.0  # K = alpha_z beta_z, beta_z = alpha_z / 4
+        immediate = stiffness * (1 - s) * np.linalg.norm(new_goal - model.goal_) / tau**2
         if goal_filter:
             assert effect[201] < 0.05 * immediate
         else:

@@ -56,7 +56,8 @@ TOP_KEYS = (
 class Field:
     """The expected type of one entry of a model file section.
 
-    ``kind`` is ``"float"``, ``"int"``, ``"str"`` or ``"array"``. An array's ``shape`` names its
+    ``kind`` is ``"float"``, ``"int"``, ``"str"``, ``"array"`` or ``"json"`` (any plain JSON
+    value with finite numbers, kept as read). An array's ``shape`` names its
     dimensions symbolically (e.g. ``("D", "K")``); every use of a name must have one length across
     the file. ``options`` restricts a string; ``positive`` requires values > 0.
     """
@@ -85,6 +86,22 @@ class ModelType:
 
 
 MODEL_TYPES: dict[str, ModelType] = {}
+
+# dmpkit modules that may register model types when imported (a fixed list in this source, never
+# names taken from a file): a model class can register itself at the bottom of its own module,
+# and a file of that type then loads without the user importing the module first.
+MODEL_MODULES = ("dmpkit.primitives.discrete", "dmpkit.primitives.rhythmic")
+
+
+def _import_model_modules() -> None:
+    import importlib
+
+    for module in MODEL_MODULES:
+        try:
+            importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module:
+                raise
 
 
 def register_model_type(model_type: ModelType) -> None:
@@ -201,6 +218,8 @@ def _check_document(data: Any, source: str) -> tuple[ModelType, dict, dict]:
         )
     _check_keys(data, TOP_KEYS, "", source)
     name = data["model_type"]
+    if isinstance(name, str) and name not in MODEL_TYPES:
+        _import_model_modules()
     if not isinstance(name, str) or name not in MODEL_TYPES:
         raise FileFormatError(
             source, f"unknown model_type {name!r}; known: {', '.join(sorted(MODEL_TYPES))}"
@@ -272,6 +291,9 @@ def _check_value(value: Any, field: Field, label: str, dims: dict[str, int]) -> 
         if field.positive and value <= 0:
             raise ValueError(f"{label} must be > 0, got {value!r}")
         return value
+    if field.kind == "json":
+        _check_plain(value, label)
+        return value
     if field.kind != "array":
         raise ValueError(f"{label}: unknown field kind {field.kind!r}")
     arr = _nested_floats(value, label, len(field.shape))
@@ -289,6 +311,25 @@ def _check_value(value: Any, field: Field, label: str, dims: dict[str, int]) -> 
     if field.positive and np.any(arr <= 0):
         raise ValueError(f"{label} must be > 0 everywhere")
     return arr
+
+
+def _check_plain(value: Any, label: str) -> None:
+    """Plain JSON data: null, booleans, strings, finite numbers, lists and objects of these."""
+    if value is None or isinstance(value, (bool, str)):
+        return
+    if _is_number(value):
+        if not math.isfinite(value):
+            raise ValueError(f"{label} contains a non-finite number")
+        return
+    if isinstance(value, list):
+        for item in value:
+            _check_plain(item, label)
+        return
+    if isinstance(value, dict):
+        for item in value.values():
+            _check_plain(item, label)
+        return
+    raise ValueError(f"{label} holds an unsupported value {value!r}")
 
 
 def _nested_floats(value: Any, label: str, ndim: int) -> np.ndarray:
@@ -319,14 +360,29 @@ def _nested_floats(value: Any, label: str, ndim: int) -> np.ndarray:
 # ---------------------------------------------------------------------- DiscreteDMP
 
 
+def _plain(value: Any) -> Any:
+    """A hyperparameter value as plain JSON data (arrays to nested lists)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
 def _discrete_type() -> ModelType:
+    import inspect
+
     from dmpkit.data.differentiation import METHODS
     from dmpkit.learning.lwr import LEARNERS
     from dmpkit.primitives.discrete import DiscreteDMP
-    from dmpkit.primitives.formulations import FORMULATIONS
+    from dmpkit.primitives.formulations import FORMULATIONS, get_formulation
 
     positive = Field("float", positive=True)
-    hyper = {
+    known = {
         "n_basis": Field("int", positive=True),
         "formulation": Field("str", options=FORMULATIONS),
         "learner": Field("str", options=LEARNERS),
@@ -339,6 +395,10 @@ def _discrete_type() -> ModelType:
         "convergence": positive,
         "differentiation": Field("str", options=METHODS),
     }
+    # Every constructor argument is a hyperparameter of the file; arguments added later than this
+    # table (e.g. a learner's options) are stored as plain JSON values.
+    names = [p for p in inspect.signature(DiscreteDMP.__init__).parameters if p != "self"]
+    hyper = {name: known.get(name, Field("json")) for name in names}
     learned = {
         "centres": Field("array", ("K",)),
         "widths": Field("array", ("K",), positive=True),
@@ -352,20 +412,20 @@ def _discrete_type() -> ModelType:
     def encode(model: DiscreteDMP) -> tuple[dict, dict]:
         if not hasattr(model, "weights_"):
             raise ValueError("model is not fitted yet: call fit before saving it")
+        h = {name: _plain(getattr(model, name)) for name in names}
+        # Derived gains written resolved (DiscreteDMP's documented defaults).
         alpha_z = float(model.alpha_z)
-        h = {
-            "n_basis": int(model.n_basis),
-            "formulation": model.formulation,
-            "learner": model.learner,
-            "alpha_z": alpha_z,
-            "beta_z": alpha_z / 4.0 if model.beta_z is None else float(model.beta_z),
-            "alpha_phase": float(model.phase_system.alpha),
-            "alpha_goal": float(model.goal_gain),
-            "width_scale": float(model.width_scale),
-            "ridge": float(model.ridge),
-            "convergence": float(model.convergence),
-            "differentiation": model.differentiation,
-        }
+        h["alpha_z"] = alpha_z
+        h["beta_z"] = alpha_z / 4.0 if model.beta_z is None else float(model.beta_z)
+        if model.alpha_phase is None:
+            h["alpha_phase"] = float(
+                get_formulation(model.formulation).make_phase(alpha_z, None).alpha
+            )
+        else:
+            h["alpha_phase"] = float(model.alpha_phase)
+        h["alpha_goal"] = alpha_z / 2.0 if model.alpha_goal is None else float(model.alpha_goal)
+        for name in ("width_scale", "ridge", "convergence"):
+            h[name] = float(h[name])
         state = {
             "centres": np.asarray(model.centres_, float).tolist(),
             "widths": np.asarray(model.widths_, float).tolist(),
@@ -378,22 +438,11 @@ def _discrete_type() -> ModelType:
         return h, state
 
     def decode(h: dict, state: dict) -> DiscreteDMP:
-        model = DiscreteDMP(
-            h["n_basis"],
-            h["formulation"],
-            learner=h["learner"],
-            alpha_z=h["alpha_z"],
-            beta_z=h["beta_z"],
-            alpha_phase=h["alpha_phase"],
-            alpha_goal=h["alpha_goal"],
-            width_scale=h["width_scale"],
-            ridge=h["ridge"],
-            convergence=h["convergence"],
-            differentiation=h["differentiation"],
-        )
+        n_basis, formulation = h["n_basis"], h["formulation"]
+        options = {k: v for k, v in h.items() if k not in ("n_basis", "formulation")}
+        model = DiscreteDMP(n_basis, formulation, **options)
         # The model's own checks of its hyperparameters (ridge >= 0, convergence < 1, ...).
-        model.phase_system  # noqa: B018
-        model.goal_gain  # noqa: B018
+        model.tau_for(1.0)
         model.centres_ = state["centres"]
         model.widths_ = state["widths"]
         model.weights_ = state["weights"]
