@@ -109,6 +109,7 @@ def main(quick: bool = False) -> dict[str, float]:
         "tick_in_loop_median_us": loop_tick_us,
         "tick_budget_fraction": tick_us * 1e-6 / BUDGET,
         "loop_real_time_factor": log.real_time_factor,
+        "loop_cpu_real_time_factor": log.cpu_real_time_factor,
         "physics_only_real_time_factor": physics_rtf,
     }
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
@@ -134,7 +135,10 @@ def main(quick: bool = False) -> dict[str, float]:
         f"= {100 * tick_us * 1e-6 / BUDGET:.1f} % of 2.38 ms (target <= 10 %) |"
     )
     print(f"| tick inside the running loop (median) | {loop_tick_us:.0f} us |")
-    print(f"| whole loop real-time factor | {log.real_time_factor:.2f}x (target >= 3x) |")
+    print(
+        f"| whole loop real-time factor, wall clock | {log.real_time_factor:.2f}x (target >= 3x) |"
+    )
+    print(f"| whole loop real-time factor, process CPU time | {log.cpu_real_time_factor:.2f}x |")
     print(f"| physics alone (mj_step, zero torque) | {physics_rtf:.1f}x real time |")
     return figures
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -47,6 +47,8 @@ class JointMap:
         ``qpos`` address, ``qvel``/DOF address and actuator index of each joint.
     gear : float array
         Actuator gear (``ctrl = torque / gear``).
+    qpos_index, dof_index, actuator_index : slice or int array
+        The same addresses as a slice where they are contiguous (cheaper to index with).
     """
 
     names: tuple[str, ...]
@@ -54,6 +56,13 @@ class JointMap:
     dof: np.ndarray
     actuator: np.ndarray
     gear: np.ndarray
+    qpos_index: slice | np.ndarray = field(init=False, repr=False, compare=False)
+    dof_index: slice | np.ndarray = field(init=False, repr=False, compare=False)
+    actuator_index: slice | np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name in ("qpos", "dof", "actuator"):
+            object.__setattr__(self, name + "_index", _index(getattr(self, name)))
 
     @property
     def size(self) -> int:
@@ -152,12 +161,13 @@ def inverse_dynamics(
     what ``scratch`` holds), runs ``mj_inverse`` and returns ``qfrc_inverse`` of the controlled
     DOFs. ``scratch`` must belong to ``model`` and must not be the live simulation data.
     """
-    scratch.qpos[joints.qpos] = q
-    scratch.qvel[joints.dof] = qd
-    scratch.qacc[:] = 0.0
-    scratch.qacc[joints.dof] = qdd
+    scratch.qpos[joints.qpos_index] = q
+    scratch.qvel[joints.dof_index] = qd
+    if joints.size < model.nv:
+        scratch.qacc[:] = 0.0
+    scratch.qacc[joints.dof_index] = qdd
     mujoco.mj_inverse(model, scratch)
-    return scratch.qfrc_inverse[joints.dof].copy()
+    return scratch.qfrc_inverse[joints.dof_index].copy()
 
 
 def pd_gains(
@@ -275,7 +285,7 @@ class ComputedTorqueController:
     def feedforward_torque(self, q, qd, qdd, data: mujoco.MjData | None = None) -> np.ndarray:
         """``InvDyn(q, qd, qdd)`` on the scratch data; the uncontrolled DOFs (e.g. a free ball)
         are copied from ``data`` when given."""
-        if data is not None:
+        if data is not None and self.joints.size < self.model.nv:
             self.scratch.qpos[:] = data.qpos
             self.scratch.qvel[:] = data.qvel
         return inverse_dynamics(self.inverse_model, self.scratch, self.joints, q, qd, qdd)
@@ -283,7 +293,7 @@ class ComputedTorqueController:
     def torque(self, data: mujoco.MjData, q_des, qd_des, qdd_des) -> np.ndarray:
         """The clipped, NaN-guarded servo torque for the live state in ``data`` (SPEC 8.2)."""
         jm = self.joints
-        q, qd = data.qpos[jm.qpos], data.qvel[jm.dof]
+        q, qd = data.qpos[jm.qpos_index], data.qvel[jm.dof_index]
         u = self.kp * (q_des - q) + self.kd * (qd_des - qd)
         if self.feedforward:
             if self.inverse_state == "desired":
@@ -305,8 +315,17 @@ class ComputedTorqueController:
     def apply(self, data: mujoco.MjData, q_des, qd_des, qdd_des) -> np.ndarray:
         """Compute :meth:`torque` and write it into ``data.ctrl``; returns the torque."""
         u = self.torque(data, q_des, qd_des, qdd_des)
-        data.ctrl[self.joints.actuator] = u / self.joints.gear
+        data.ctrl[self.joints.actuator_index] = u / self.joints.gear
         return u
+
+
+def _index(addresses: np.ndarray) -> slice | np.ndarray:
+    """``addresses`` as a slice when they are consecutive, else unchanged."""
+    if addresses.size and np.array_equal(
+        addresses, np.arange(addresses[0], addresses[0] + addresses.size)
+    ):
+        return slice(int(addresses[0]), int(addresses[0]) + addresses.size)
+    return addresses
 
 
 def _per_joint(value, name: str, n: int) -> np.ndarray:

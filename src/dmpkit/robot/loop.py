@@ -79,8 +79,8 @@ class ExecutionLog:
         Contact onsets, checked at every physics step.
     controller_time : array (T,)
         Wall time (s) of each tick's own work: runner steps, inverse dynamics and PD.
-    wall_time, sim_time : float
-        Wall-clock and simulated duration of the run.
+    wall_time, cpu_time, sim_time : float
+        Wall-clock, process CPU and simulated duration of the run.
     """
 
     joint_names: tuple[str, ...]
@@ -96,12 +96,19 @@ class ExecutionLog:
     contacts: list[ContactEvent]
     controller_time: np.ndarray
     wall_time: float
+    cpu_time: float
     sim_time: float
 
     @property
     def real_time_factor(self) -> float:
         """Simulated seconds per wall-clock second (> 1: faster than real time)."""
         return self.sim_time / self.wall_time if self.wall_time > 0 else float("inf")
+
+    @property
+    def cpu_real_time_factor(self) -> float:
+        """Simulated seconds per second of this process's CPU time: the real-time factor on a
+        core of its own, unaffected by other load on the machine."""
+        return self.sim_time / self.cpu_time if self.cpu_time > 0 else float("inf")
 
     @property
     def tracking_error(self) -> np.ndarray:
@@ -327,6 +334,7 @@ class ExecutionLoop:
         rec = _Recorder(ctrl.joints.size, list(self.site_ids))
         n_contacts = len(self.contacts)
         wall0 = time.perf_counter()
+        cpu0 = time.process_time()
         sim0 = data.time
         next_tick = self._t0 + self.tick * period
         while data.time < t_end - 0.5 * h:
@@ -345,7 +353,8 @@ class ExecutionLoop:
                 next_tick = self._t0 + self.tick * period
             mujoco.mj_step(model, data)
             self._check_contacts()
-        return rec.log(self, time.perf_counter() - wall0, data.time - sim0, n_contacts)
+        wall = time.perf_counter() - wall0
+        return rec.log(self, wall, time.process_time() - cpu0, data.time - sim0, n_contacts)
 
 
 @dataclass
@@ -371,7 +380,9 @@ class _Recorder:
         for key, value in row.items():
             self.rows.setdefault(key, []).append(value)
 
-    def log(self, loop: ExecutionLoop, wall: float, sim: float, n_contacts: int) -> ExecutionLog:
+    def log(
+        self, loop: ExecutionLoop, wall: float, cpu: float, sim: float, n_contacts: int
+    ) -> ExecutionLog:
         def arr(key, width):
             values = self.rows.get(key, [])
             return np.array(values, dtype=float) if values else np.zeros((0, width))
@@ -390,5 +401,6 @@ class _Recorder:
             contacts=loop.contacts[n_contacts:],
             controller_time=np.array(self.controller_time),
             wall_time=wall,
+            cpu_time=cpu,
             sim_time=sim,
         )
