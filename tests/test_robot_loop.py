@@ -198,3 +198,36 @@ def test_superposition_with_a_cartesian_rest_position_through_ik():
     tip = log.sites["fingertip"][last_period]
     assert np.linalg.norm(tip.mean(axis=0) - x1) < 0.01
     assert np.ptp(tip, axis=0).max() > 0.03  # and it does oscillate
+
+
+def test_a_contact_event_from_the_simulation_triggers_a_discrete_movement():
+    """A callback watches the simulated contacts; at the first stick-drum impact it binds a
+    discrete DMP that lifts the wrist back up, started from the current plan."""
+    model = humanoid_drummer_model()
+    loop = ExecutionLoop(model, sites=["right_stick_tip"])
+    wrist = ["right_wrist_flex"]
+    start = loop.q_des[loop.joint_index(wrist)]
+    t = np.linspace(0.0, 0.25, 51)
+    s = _minimum_jerk(t, 0.25)[:, None]
+    stroke = DiscreteDMP(n_basis=15).fit(t, start - 0.5 * s)
+    lift = DiscreteDMP(n_basis=15).fit(t, start - 0.5 + 0.5 * s)
+    down = loop.bind(stroke.start(), wrist)
+    fired = []
+
+    def on_impact(lp):
+        if fired or not any("right_stick" in (c.geom1, c.geom2) for c in lp.contacts):
+            return
+        fired.append(lp.t)
+        lp.unbind(down)
+        here = lp.q_des[lp.joint_index(wrist)]
+        lp.bind(lift.start(start=here, goal=start, duration=0.25), wrist)
+
+    loop.callbacks.append(on_impact)
+    log = loop.run(0.8)
+    assert len(fired) == 1
+    impact = next(c for c in log.contacts if "right_stick" in (c.geom1, c.geom2))
+    assert impact.t <= fired[0] < impact.t + 1.5 / 420.0  # acted on within a tick
+    top = model.body("drum").pos[2] + model.geom("drum").size[1]
+    tip_z = log.sites["right_stick_tip"][:, 2]
+    assert tip_z[-1] > top + 0.03  # lifted back above the head
+    assert tip_z[log.t < fired[0]].max() > top + 0.03  # and started above it

@@ -1,5 +1,7 @@
 """The robot models: structure, limits, contacts, and the restitution of the ball contacts."""
 
+import subprocess
+import sys
 from pathlib import Path
 
 import mujoco
@@ -165,3 +167,11 @@ def test_restitution_solref_rejects_bad_values():
 @pytest.mark.parametrize("name", list(BUILDERS))
 def test_docs_hold_the_joint_table_of_each_model(name):
     assert joint_table(BUILDERS[name]()) in DOCS.read_text()
+
+
+def test_the_core_does_not_import_mujoco():
+    code = (
+        "import sys, dmpkit; assert 'mujoco' not in sys.modules and 'dmpkit.robot' not in "
+        "sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
