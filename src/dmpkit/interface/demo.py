@@ -80,9 +80,10 @@ def replay_on_grid(model: DiscreteDMP, demo: Trajectory) -> Trajectory:
 def learn_shape(name: str) -> ShapeResult:
     """Fit and replay every demonstration of one LASA shape.
 
-    The recordings stop while still moving, so each is first extended by ``SETTLE`` times its
-    duration in which it comes to rest at its last point (:func:`extend_to_rest`); the error is
-    measured on the recorded samples only.
+    The recordings stop while still moving (the data set zeroes the last sample's velocity), so
+    each is first extended by ``SETTLE`` times its duration at rest on its last point
+    (:func:`extend_to_rest` from a zero end velocity holds the point); the error is measured on
+    the recorded samples only.
     """
     result = ShapeResult(name, load_shape(name))
     errors = []
@@ -493,9 +494,10 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
         "kernels, ridge regression). Every shape ends at the origin (orange star). The number "
         "after a name is its median reproduction error. The recordings stop while still "
         f"moving (on average at {100 * _final_speed(results):.0f} % of their peak speed), "
-        "but a DMP expects a demonstration that ends at rest; so each one is extended by "
-        f"{100 * SETTLE:.0f} % of its duration in which it comes smoothly to rest at its last "
-        "point (<code>dmpkit.data.io.extend_to_rest</code>).</p>",
+        "and the data set sets the last sample's velocity to zero; a DMP expects a "
+        "demonstration that ends at rest, so each one is extended by holding its last point "
+        f"for {100 * SETTLE:.0f} % of its duration (<code>dmpkit.data.io.extend_to_rest</code>"
+        "), and the error is measured on the recorded samples only.</p>",
         images["overview"],
     )
     report.error_table(
