@@ -1,41 +1,68 @@
-"""Batch learners for a normalised-basis forcing term ``u = xi * sum_i psi_i w_i / sum_i psi_i``.
+"""Batch learners for a normalised-basis forcing term (paper Eq. 6).
 
-Both solve, per DOF ``j``, for the weights of ``target[t, j] ~ xi[t, j] * B[t] @ w[j]`` where
-``B[t, i] = psi_i(s_t) / sum_k psi_k(s_t)`` and ``xi`` is the regressor of the formulation (gate
-times amplitude). Rows from several demonstrations are simply stacked.
+Per DOF ``j`` the forcing input is modelled as ``u_j(t) = a_j * gate(t) * B(s_t) @ w_j`` with
+``B_i(s) = psi_i(s) / sum_k psi_k(s)``, ``psi_i(s) = exp(-h_i (s - c_i)^2)``, ``gate`` the
+formulation's gating term and ``a_j`` its per-demonstration amplitude factor. The data arrive as
+one :class:`RegressionBlock` per demonstration; sharing ``s`` and ``gate`` across DOF inside a
+block makes the normal equations cost ``O(T K^2)`` once per demonstration, not once per DOF.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-LEARNERS = ("ridge", "lwr")
+from dmpkit.numerics.basis import gaussian_activations, normalized_design
+
+LEARNERS = ("ridge", "lwr", "rfwr")
+
+
+@dataclass(frozen=True)
+class RegressionBlock:
+    """The regression rows of one demonstration.
+
+    Attributes
+    ----------
+    s : array (T,)
+        Phase at each sample.
+    gate : array (T,)
+        Gating term at each sample.
+    amplitude : array (D,)
+        Per-DOF amplitude factor ``a_j`` of the demonstration.
+    target : array (T, D)
+        Forcing target minus the formulation's weight-independent offset.
+    """
+
+    s: np.ndarray
+    gate: np.ndarray
+    amplitude: np.ndarray
+    target: np.ndarray
+
+    @property
+    def regressor(self) -> np.ndarray:
+        """``xi_tj = a_j gate_t``, shape (T, D)."""
+        return self.gate[:, None] * self.amplitude
 
 
 def fit_ridge(
-    design: np.ndarray, regressor: np.ndarray, target: np.ndarray, ridge: float = 1e-10
+    blocks: list[RegressionBlock], centres: np.ndarray, widths: np.ndarray, ridge: float = 1e-10
 ) -> np.ndarray:
     """Global regularised least squares on the normalised basis.
 
-    Minimises ``sum_t (target_tj - xi_tj B_t w_j)^2 + lambda_j |w_j|^2`` for each DOF, with
+    Minimises ``sum_t (target_tj - a_j gate_t B_t w_j)^2 + lambda_j |w_j|^2`` for every DOF with
     ``lambda_j = ridge * trace(G_j) / K`` relative to the Gram matrix ``G_j``, so ``ridge`` is
-    dimensionless.
-
-    Parameters
-    ----------
-    design : array (T, K)
-        Normalised basis rows ``B``.
-    regressor : array (T, D)
-        ``xi``.
-    target : array (T, D)
-
-    Returns
-    -------
-    weights : array (D, K)
+    dimensionless. Returns the weights, shape (D, K).
     """
-    n_basis = design.shape[1]
-    gram = np.einsum("tj,tk,tl->jkl", regressor**2, design, design)
-    rhs = np.einsum("tj,tk->jk", regressor * target, design)
+    n_basis = centres.size
+    gram = 0.0
+    rhs = 0.0
+    for block in blocks:
+        design = normalized_design(block.s, centres, widths)
+        gated = design * block.gate[:, None]
+        base = gated.T @ gated
+        gram = gram + block.amplitude[:, None, None] ** 2 * base
+        rhs = rhs + (gated.T @ block.target).T * block.amplitude[:, None]
     scale = np.trace(gram, axis1=1, axis2=2) / n_basis
     scale = np.where(scale > 0, scale, 1.0)
     gram = gram + (ridge * scale)[:, None, None] * np.eye(n_basis)
@@ -43,24 +70,18 @@ def fit_ridge(
 
 
 def fit_lwr(
-    activations: np.ndarray, regressor: np.ndarray, target: np.ndarray, eps: float = 1e-10
+    blocks: list[RegressionBlock], centres: np.ndarray, widths: np.ndarray, eps: float = 1e-10
 ) -> np.ndarray:
     """Locally weighted regression, one regression through the origin per kernel (SPEC 1.2).
 
-    ``w_ij = sum_t psi_i(t) xi_tj target_tj / (sum_t psi_i(t) xi_tj^2 + eps)``: each kernel fits
-    the slope of the target against the regressor inside its receptive field, independently of
-    the others, as DCP07 and the paper's locally weighted learning do.
-
-    Parameters
-    ----------
-    activations : array (T, K)
-        Unnormalised kernel activations ``psi``.
-    regressor, target : arrays (T, D)
-
-    Returns
-    -------
-    weights : array (D, K)
+    ``w_ij = sum_t psi_i(t) xi_tj target_tj / (sum_t psi_i(t) xi_tj^2 + eps)`` with
+    ``xi_tj = a_j gate_t``: each kernel fits the slope of the target against the regressor inside
+    its receptive field, independently of the others, as DCP07 does. Returns (D, K).
     """
-    num = (regressor * target).T @ activations
-    den = (regressor**2).T @ activations
+    num = 0.0
+    den = 0.0
+    for block in blocks:
+        psi = gaussian_activations(block.s, centres, widths)
+        num = num + (block.target.T @ (psi * block.gate[:, None])) * block.amplitude[:, None]
+        den = den + np.outer(block.amplitude**2, block.gate**2 @ psi)
     return num / (den + eps)

@@ -6,34 +6,48 @@ import numpy as np
 
 from dmpkit.numerics.phase import PhaseSystem, phase_at
 
+# Activations are floored at exp(-200) ~ 1e-87: far below any kernel's influence, never zero (so
+# the normalisation never divides by zero), and products of two tails stay out of the subnormal
+# range, where matrix products slow down 10-50x.
+_MIN_EXPONENT = -200.0
+
+
+def _offsets_and_activations(s, centres: np.ndarray, widths: np.ndarray):
+    d = np.asarray(s, float)[..., None] - centres
+    return d, np.exp(np.maximum(-widths * d * d, _MIN_EXPONENT))
+
 
 def gaussian_activations(s: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
     """``psi_i(s) = exp(-h_i (s - c_i)^2)`` (paper Eq. 6), shape ``s.shape + (K,)``."""
-    d = np.asarray(s, float)[..., None] - centres
-    return np.exp(-widths * d * d)
+    return _offsets_and_activations(s, centres, widths)[1]
 
 
 def normalized_shape(
-    s: np.ndarray, centres: np.ndarray, widths: np.ndarray, weights: np.ndarray
+    s, centres: np.ndarray, widths: np.ndarray, weights: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """The weighted average ``Phi(s) = sum_i psi_i w_i / sum_i psi_i`` and ``dPhi/ds``.
 
     Parameters
     ----------
-    s : array (T,) or scalar
+    s : array (T,) or float
         Phase values.
     centres, widths : arrays (K,)
     weights : array (D, K)
 
     Returns
     -------
-    phi, dphi : arrays (T, D) (or (D,) for scalar ``s``)
+    phi, dphi : arrays (T, D) (or (D,) for a scalar ``s``)
         ``dPhi/ds = (sum psi_i' w_i - Phi sum psi_i') / sum psi_i`` with
         ``psi_i' = -2 h_i (s - c_i) psi_i`` (SPEC 1.1).
     """
-    d = np.asarray(s, float)[..., None] - centres
-    psi = np.exp(-widths * d * d)
-    dpsi = -2.0 * widths * d * psi
+    d, psi = _offsets_and_activations(s, centres, widths)
+    dpsi = (-2.0 * widths) * d * psi
+    if psi.ndim == 1:
+        # One phase value: a single (2, K) @ (K, D) product and scalar normalisation.
+        total, dtotal = psi.sum(), dpsi.sum()
+        both = np.array((psi, dpsi)) @ weights.T
+        phi = both[0] * (1.0 / total)
+        return phi, (both[1] - phi * dtotal) * (1.0 / total)
     total = psi.sum(axis=-1, keepdims=True)
     phi = (psi @ weights.T) / total
     dphi = (dpsi @ weights.T - phi * dpsi.sum(axis=-1, keepdims=True)) / total

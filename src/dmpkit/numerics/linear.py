@@ -1,8 +1,8 @@
 """Exact discretisation of the linear systems that carry every DMP.
 
 The transformation system of each formulation and the linear canonical systems are linear
-time-invariant ODEs ``dx/dt = A x + B u(t)``. Over one step of length ``h`` we hold each input as the
-cubic Hermite polynomial through its values and derivatives at both ends of the step, which the
+time-invariant ODEs ``dx/dt = A x + B u(t)``. Over one step of length ``h`` each input is held as
+the cubic Hermite polynomial through its values and derivatives at both ends of the step, which the
 forcing term provides analytically, and integrate the result exactly with one matrix exponential
 (Van Loan's block method). The local error is that of the Hermite interpolant, O(h^5) per step, so a
 1 ms step tracks a tolerance-1e-10 reference integration to far below 1e-6 of the movement.

@@ -50,24 +50,26 @@ def von_mises_derivative(
 def periodic_shape(
     phi: np.ndarray, centres: np.ndarray, widths: np.ndarray, weights: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The normalised periodic shape ``Phi(phi) = sum psi_i w_i / sum psi_i`` and ``dPhi/dphi``.
+    """The normalised periodic shape ``Phi(phi) = sum psi_i w_i / sum psi_i`` and ``dPhi/dphi``
+    for DOF that share the phase ``phi``.
 
     Parameters
     ----------
-    phi : array (T, D) or (D,)
-        Phase of each DOF (DOF may run on different multiples or offsets of the shared phase).
+    phi : array (T,) or scalar
+        Phase values.
     centres, widths : arrays (K,)
     weights : array (D, K)
 
     Returns
     -------
-    shape, dshape : arrays like ``phi``
-        ``dPhi/dphi = (sum psi_i' w_i - Phi sum psi_i') / sum psi_i`` (SPEC 2.1).
+    shape, dshape : arrays (T, D) (or (D,) for scalar ``phi``)
+        ``dPhi/dphi = (sum psi_i' w_i - Phi sum psi_i') / sum psi_i`` with
+        ``psi_i' = -h_i sin(phi - c_i) psi_i`` (SPEC 2.1).
     """
     psi, dpsi = von_mises_derivative(phi, centres, widths)
-    total = psi.sum(axis=-1)
-    shape = np.einsum("...dk,dk->...d", psi, weights) / total
-    dshape = (np.einsum("...dk,dk->...d", dpsi, weights) - shape * dpsi.sum(axis=-1)) / total
+    total = psi.sum(axis=-1, keepdims=True)
+    shape = (psi @ weights.T) / total
+    dshape = (dpsi @ weights.T - shape * dpsi.sum(axis=-1, keepdims=True)) / total
     return shape, dshape
 
 

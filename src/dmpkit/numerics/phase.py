@@ -16,7 +16,7 @@ Both accept a phase coupling term ``C_c`` added to the equation of ``x`` and a s
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.special import lambertw
@@ -190,6 +190,7 @@ def step_phase(
     return new
 
 
+@lru_cache(maxsize=256)
 def _phase_step(system: PhaseSystem, h: float) -> tuple[np.ndarray, np.ndarray]:
     """Transition matrix and constant input of the affine phase system over ``h = dt / tau``."""
     a, b = system.matrices

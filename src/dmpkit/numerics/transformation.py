@@ -12,6 +12,8 @@ inputs' values and derivatives at both ends. All DOF share ``Phi`` and ``Gamma``
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from dmpkit.numerics.linear import cached_hermite_step
@@ -25,36 +27,41 @@ def transformation_matrices(alpha_z: float, beta_z: float, tau: float):
     return a, b
 
 
+@lru_cache(maxsize=256)
 def step_matrices(alpha_z: float, beta_z: float, tau: float, dt: float):
     """Exact one-step propagators ``(Phi, Gamma)`` for step ``dt`` (memoised)."""
     a, b = transformation_matrices(alpha_z, beta_z, tau)
     return cached_hermite_step(a, b, dt)
 
 
-def input_contribution(gamma: np.ndarray, inputs) -> np.ndarray:
+U_Y, U_Z, GOAL = 0, 1, 2
+"""Input channels of the transformation system: ``tau dy/dt``, ``tau dz/dt`` and the goal."""
+
+
+def input_contribution(gamma: np.ndarray, terms) -> np.ndarray:
     """``Gamma q`` for every step and DOF.
 
     Parameters
     ----------
     gamma : array (2, 12)
-    inputs : sequence of three ``(value_start, rate_start, value_end, rate_end)`` tuples, for
-        ``u_y``, ``u_z`` and ``g``; each entry an array (..., D) or ``None`` for an input that is
-        identically zero.
+    terms : iterable of ``(channel, (value_start, rate_start, value_end, rate_end))``
+        ``channel`` is :data:`U_Y`, :data:`U_Z` or :data:`GOAL`; each entry an array (..., D) or
+        ``None`` for zero. Several terms on one channel add up.
 
     Returns
     -------
     array (..., 2, D)
     """
-    total = None
-    for j, quad in enumerate(inputs):
-        if quad is None:
-            continue
+    columns, values = [], []
+    for channel, quad in terms:
         for i, value in enumerate(quad):
-            if value is None:
-                continue
-            term = gamma[:, 4 * j + i, None] * np.asarray(value)[..., None, :]
-            total = term if total is None else total + term
-    return total
+            if value is not None:
+                columns.append(4 * channel + i)
+                values.append(value)
+    stacked = np.stack(np.broadcast_arrays(*values))
+    if stacked.ndim == 2:
+        return gamma[:, columns] @ stacked
+    return np.einsum("pc,c...d->...pd", gamma[:, columns], stacked)
 
 
 def outputs(
@@ -73,3 +80,46 @@ def outputs(
     yd = (z + u_y) / tau
     zd = (alpha_z * (beta_z * (goal - y) - z) + u_z) / tau
     return yd, (zd + du_y) / tau
+
+
+_SLOTS = {"p0": (0,), "m0": (1,), "p1": (2,), "m1": (3,), "const": (0, 2)}
+
+
+@lru_cache(maxsize=256)
+def step_map(
+    alpha_z: float, beta_z: float, tau: float, dt: float, layout: tuple
+) -> np.ndarray:
+    """One step, state update and outputs together, as a single matrix.
+
+    ``layout`` names the rows of the stacked vector ``V`` the caller will multiply: ``"y"``,
+    ``"z"``, or ``(channel, slot)`` with slot ``"p0"``, ``"m0"``, ``"p1"``, ``"m1"`` (an input's
+    value and rate at the start and end of the step) or ``"const"`` (an input held constant over
+    the step). The returned matrix ``M`` (4, len(layout)) gives ``M @ V = [y1, z1, yd1, ydd1]``:
+    the exact step of :func:`step_matrices` followed by :func:`outputs` at the end of the step,
+    which are both linear. It is assembled from those two functions, so it cannot drift from the
+    vectorised rollout that uses them directly.
+    """
+    phi, gamma = step_matrices(alpha_z, beta_z, tau, dt)
+    full = np.zeros((4, 14))
+    full[:2, :2] = phi
+    full[:2, 2:] = gamma
+    # outputs() is linear in (y, z, u_y, du_y, u_z, goal): evaluate it on unit vectors.
+    probes = np.eye(14)
+    y1, z1 = full[0], full[1]
+    yd, ydd = outputs(
+        y1, z1, probes[2 + 4 * U_Y + 2], probes[2 + 4 * U_Y + 3], probes[2 + 4 * U_Z + 2],
+        probes[2 + 4 * GOAL + 2], alpha_z, beta_z, tau,
+    )
+    full[2], full[3] = yd, ydd
+    columns = []
+    for entry in layout:
+        if entry == "y":
+            columns.append(full[:, 0])
+        elif entry == "z":
+            columns.append(full[:, 1])
+        else:
+            channel, slot = entry
+            columns.append(sum(full[:, 2 + 4 * channel + i] for i in _SLOTS[slot]))
+    out = np.stack(columns, axis=1)
+    out.setflags(write=False)
+    return out

@@ -24,16 +24,19 @@ from dmpkit._validation import (
 )
 from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
-from dmpkit.learning.lwr import LEARNERS, fit_lwr, fit_ridge
-from dmpkit.numerics.basis import (
-    centres_in_time,
-    gaussian_activations,
-    normalized_design,
-    normalized_shape,
-)
+from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, fit_ridge
+from dmpkit.numerics.basis import centres_in_time, normalized_shape
 from dmpkit.numerics.linear import cached_hermite_step, propagate
-from dmpkit.numerics.phase import phase_at, phase_on_grid, step_phase
-from dmpkit.numerics.transformation import input_contribution, outputs, step_matrices
+from dmpkit.numerics.phase import PhaseSystem, phase_at, phase_on_grid, step_phase
+from dmpkit.numerics.transformation import (
+    GOAL,
+    U_Y,
+    U_Z,
+    input_contribution,
+    outputs,
+    step_map,
+    step_matrices,
+)
 from dmpkit.primitives.formulations import Formulation, get_formulation
 
 DEFAULT_FORMULATION = "hoffmann2009"
@@ -44,13 +47,48 @@ class DegenerateAmplitudeWarning(UserWarning):
 
 
 @dataclass(frozen=True)
-class _PhaseSample:
-    """Phase, gate and their time derivatives at a set of instants."""
+class _Plan:
+    """A fitted model's validated configuration, resolved once for fast replay and stepping."""
 
-    s: np.ndarray
-    ds: np.ndarray
-    gate: np.ndarray
-    dgate: np.ndarray
+    form: Formulation
+    system: PhaseSystem
+    alpha_z: float
+    beta_z: float
+    goal_gain: float
+    convergence: float
+    centres: np.ndarray
+    widths: np.ndarray
+    weights: np.ndarray
+
+    @property
+    def stiffness(self) -> float:
+        return self.alpha_z * self.beta_z
+
+    def tau_for(self, duration: float) -> float:
+        return self.system.tau_for_duration(duration, self.convergence)
+
+    def forcing(self, states, rates, scaled, dscaled, span, dgoal=None, shape=None):
+        """Forcing input ``u`` and ``du/dt`` (:meth:`Formulation.forcing`) from phase states and
+        their rates, given as (T, n) arrays with ``scaled`` (T, D), or (n,) with ``scaled`` (D,)."""
+        system = self.system
+        column = states.ndim == 2
+        s, ds, gate, dgate = (
+            v[:, None] if column else float(v)
+            for v in (
+                system.phase(states),
+                system.phase(rates),
+                system.gate(states),
+                system.gate(rates),
+            )
+        )
+        return self.form.forcing(
+            scaled, dscaled, s, ds, gate, dgate, span, self.stiffness, dgoal, shape
+        )
+
+    def scaled_weights(self, goal: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """Weights multiplied by the per-DOF amplitude ``A(g, y0)``, so that the basis average
+        computed with them is ``A Phi``."""
+        return self.weights * self.form.amplitude(goal, start, self.stiffness)[:, None]
 
 
 class DiscreteDMP:
@@ -64,9 +102,11 @@ class DiscreteDMP:
         Transformation system; see :mod:`dmpkit.primitives.formulations`. The default,
         ``"hoffmann2009"``, has no ``(g - y0)`` factor, so movements whose start equals their goal
         are learned and goals on the other side of the start are not mirrored.
-    learner : {"ridge", "lwr"}
+    learner : {"ridge", "lwr", "rfwr"}
         ``"ridge"``: global regularised least squares on the normalised basis (the default, the
-        most accurate); ``"lwr"``: per-kernel locally weighted regression, the paper's family.
+        most accurate); ``"lwr"``: per-kernel locally weighted regression, the paper's family;
+        ``"rfwr"``: receptive field weighted regression, which grows its own kernels
+        (:mod:`dmpkit.learning.rfwr`).
     alpha_z, beta_z : float
         Transformation gains (default 25 and ``alpha_z / 4``, critical damping).
     alpha_phase : float, optional
@@ -83,7 +123,9 @@ class DiscreteDMP:
         Fraction of the nominal movement completed at the demo's end, which fixes ``tau``
         (0.95 as in the paper).
     differentiation : {"auto", "savgol", "spline", "gradient"}
-        How ``fit`` differentiates demonstrations given without velocities.
+        How ``fit`` differentiates demonstrations given without velocities or accelerations.
+    rfwr_params : dict, optional
+        Hyperparameters passed to the RFWR learner.
 
     Attributes
     ----------
@@ -110,6 +152,7 @@ class DiscreteDMP:
         ridge: float = 1e-10,
         convergence: float = 0.95,
         differentiation: str = "auto",
+        rfwr_params: dict | None = None,
     ) -> None:
         self.n_basis = n_basis
         self.formulation = formulation
@@ -122,48 +165,56 @@ class DiscreteDMP:
         self.ridge = ridge
         self.convergence = convergence
         self.differentiation = differentiation
+        self.rfwr_params = rfwr_params
 
     # ------------------------------------------------------------------ configuration
-    def _config(self) -> tuple[Formulation, float, float]:
-        """Validate the hyperparameters; return the formulation and the gains."""
+    def _config(self) -> dict:
+        """Validate the hyperparameters and resolve their defaults."""
         positive_int(self.n_basis, "n_basis")
         form = get_formulation(self.formulation)
         choice(self.learner, "learner", LEARNERS)
         alpha_z = positive_float(self.alpha_z, "alpha_z")
         beta_z = alpha_z / 4.0 if self.beta_z is None else positive_float(self.beta_z, "beta_z")
+        alpha_phase = (
+            None if self.alpha_phase is None else positive_float(self.alpha_phase, "alpha_phase")
+        )
+        goal_gain = (
+            alpha_z / 2.0 if self.alpha_goal is None
+            else positive_float(self.alpha_goal, "alpha_goal")
+        )
         positive_float(self.width_scale, "width_scale")
         positive_float(self.ridge, "ridge", allow_zero=True)
         conv = positive_float(self.convergence, "convergence")
         if conv >= 1.0:
             raise ValueError(f"convergence must be in (0, 1), got {conv}")
-        return form, alpha_z, beta_z
+        if self.rfwr_params is not None and not isinstance(self.rfwr_params, dict):
+            raise TypeError(f"rfwr_params must be a dict, got {type(self.rfwr_params).__name__}")
+        return {
+            "form": form,
+            "system": form.make_phase(alpha_z, alpha_phase),
+            "alpha_z": alpha_z,
+            "beta_z": beta_z,
+            "goal_gain": goal_gain,
+            "convergence": conv,
+        }
+
+    def _plan(self) -> _Plan:
+        self._check_fitted()
+        return _Plan(
+            **self._config(), centres=self.centres_, widths=self.widths_, weights=self.weights_
+        )
 
     @property
-    def phase_system(self):
+    def phase_system(self) -> PhaseSystem:
         """The canonical system of the chosen formulation."""
-        form, alpha_z, _ = self._config()
-        if self.alpha_phase is not None:
-            positive_float(self.alpha_phase, "alpha_phase")
-        return form.make_phase(alpha_z, self.alpha_phase)
-
-    @property
-    def stiffness(self) -> float:
-        """``K = alpha_z beta_z``."""
-        _, alpha_z, beta_z = self._config()
-        return alpha_z * beta_z
-
-    @property
-    def goal_gain(self) -> float:
-        """``alpha_g`` of the goal filter."""
-        if self.alpha_goal is None:
-            return self.alpha_z / 2.0
-        return positive_float(self.alpha_goal, "alpha_goal")
+        return self._config()["system"]
 
     def tau_for(self, duration: float) -> float:
         """Temporal scaling ``tau`` that makes the nominal system ``convergence`` done at
         ``duration`` (SPEC 1.3)."""
         duration = positive_float(duration, "duration")
-        return self.phase_system.tau_for_duration(duration, self.convergence)
+        config = self._config()
+        return config["system"].tau_for_duration(duration, config["convergence"])
 
     @property
     def n_dof_(self) -> int:
@@ -209,7 +260,9 @@ class DiscreteDMP:
         sample; for a demo at rest this is the paper's zero). The target minus the formulation's
         offset is regressed on ``A(g, y0) * gate * Phi(s)``.
         """
-        form, alpha_z, beta_z = self._config()
+        config = self._config()
+        form, system = config["form"], config["system"]
+        alpha_z, beta_z = config["alpha_z"], config["beta_z"]
         demos = _as_demos(t, y, yd, ydd, self.differentiation)
         n_dof = demos[0].n_dof
         for k, demo in enumerate(demos):
@@ -218,15 +271,11 @@ class DiscreteDMP:
                     f"demonstrations must share one number of DOF; demo 0 has {n_dof}, "
                     f"demo {k} has {demo.n_dof}"
                 )
-        system = self.phase_system
-        centres, widths = centres_in_time(
-            system, self.n_basis, self.width_scale, self.convergence
-        )
         stiffness = alpha_z * beta_z
-        rows_s, rows_xi, rows_target = [], [], []
+        blocks = []
         for demo in demos:
             times = demo.t - demo.t[0]
-            tau = system.tau_for_duration(demo.duration, self.convergence)
+            tau = system.tau_for_duration(demo.duration, config["convergence"])
             states = phase_at(system, times, tau)
             s, gate = system.phase(states), system.gate(states)
             start, goal = demo.y[0], demo.y[-1]
@@ -237,17 +286,31 @@ class DiscreteDMP:
                 target = tau * demo.yd - z_demo
             else:
                 target = tau**2 * demo.ydd - alpha_z * (beta_z * (goal - demo.y) - tau * demo.yd)
-            amplitude = form.amplitude(goal, start, stiffness)
-            rows_s.append(s)
-            rows_xi.append(gate[:, None] * amplitude)
-            rows_target.append(target - form.offset(goal, start, s, stiffness))
-        s = np.concatenate(rows_s)
-        xi = np.concatenate(rows_xi)
-        target = np.concatenate(rows_target)
-        if self.learner == "ridge":
-            weights = fit_ridge(normalized_design(s, centres, widths), xi, target, self.ridge)
+            blocks.append(
+                RegressionBlock(
+                    s,
+                    gate,
+                    form.amplitude(goal, start, stiffness),
+                    target - form.offset(goal, start, s, stiffness),
+                )
+            )
+        if self.learner == "rfwr":
+            from dmpkit.learning.rfwr import fit_forcing_rfwr
+
+            centres, widths, weights = fit_forcing_rfwr(
+                np.concatenate([b.s for b in blocks]),
+                np.concatenate([b.regressor for b in blocks]),
+                np.concatenate([b.target for b in blocks]),
+                **(self.rfwr_params or {}),
+            )
         else:
-            weights = fit_lwr(gaussian_activations(s, centres, widths), xi, target)
+            centres, widths = centres_in_time(
+                system, self.n_basis, self.width_scale, config["convergence"]
+            )
+            if self.learner == "ridge":
+                weights = fit_ridge(blocks, centres, widths, self.ridge)
+            else:
+                weights = fit_lwr(blocks, centres, widths)
         self.centres_ = centres
         self.widths_ = widths
         self.weights_ = weights
@@ -257,23 +320,7 @@ class DiscreteDMP:
         self.duration_ = float(np.mean([d.duration for d in demos]))
         return self
 
-    # ------------------------------------------------------------------ evaluation helpers
-    def _phase_sample(self, states: np.ndarray, tau: float, coupling: float = 0.0) -> _PhaseSample:
-        system = self.phase_system
-        rates = system.rates(states, tau, coupling)
-        return _PhaseSample(
-            system.phase(states), system.phase(rates), system.gate(states), system.gate(rates)
-        )
-
-    def _forcing(
-        self, p: _PhaseSample, goal: np.ndarray, dgoal, start: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        form = get_formulation(self.formulation)
-        shape, dshape = normalized_shape(p.s, self.centres_, self.widths_, self.weights_)
-        return form.forcing(
-            shape, dshape, p.s, p.ds, p.gate, p.dgate, goal, dgoal, start, self.stiffness
-        )
-
+    # ------------------------------------------------------------------ evaluation
     def _resolve(self, start, start_velocity, goal, duration):
         """Rollout arguments with the demonstration's values as defaults."""
         self._check_fitted()
@@ -299,12 +346,16 @@ class DiscreteDMP:
         """Phase ``s(t)`` (shape (T,)) and free-running forcing input ``u(t)`` (shape (T, D))."""
         start, _, goal, duration = self._resolve(start, None, goal, duration)
         t = as_float_array(t, "t", ndim=1)
-        tau = self.tau_for(duration)
-        p = self._phase_sample(phase_at(self.phase_system, t, tau), tau)
-        u, _ = self._forcing(p, goal, 0.0, start)
-        return p.s, u
+        plan = self._plan()
+        tau = plan.tau_for(duration)
+        states = phase_at(plan.system, t, tau)
+        rates = plan.system.rates(states, tau)
+        scaled = normalized_shape(
+            plan.system.phase(states), plan.centres, plan.widths, plan.scaled_weights(goal, start)
+        )
+        u, _ = plan.forcing(states, rates, *scaled, goal - start)
+        return plan.system.phase(states), u
 
-    # ------------------------------------------------------------------ offline replay
     def rollout(
         self,
         *,
@@ -344,18 +395,21 @@ class DiscreteDMP:
         n_steps = int(np.floor(t_end / dt + 1e-9))
         if n_steps < 1:
             raise ValueError(f"dt ({dt}) must be smaller than the rollout time ({t_end})")
-        _, alpha_z, beta_z = self._config()
-        tau = self.tau_for(duration)
-        system = self.phase_system
-        states = phase_on_grid(system, n_steps, dt, tau)
-        p = self._phase_sample(states, tau)
-        u, du = self._forcing(p, goal, 0.0, start)
-        vel = get_formulation(self.formulation).velocity_form
-        phi, gamma = step_matrices(alpha_z, beta_z, tau, dt)
-        u_y = (u[:-1], du[:-1], u[1:], du[1:]) if vel else None
-        u_z = None if vel else (u[:-1], du[:-1], u[1:], du[1:])
+        plan = self._plan()
+        tau = plan.tau_for(duration)
+        states = phase_on_grid(plan.system, n_steps, dt, tau)
+        rates = plan.system.rates(states, tau)
+        scaled = normalized_shape(
+            plan.system.phase(states), plan.centres, plan.widths, plan.scaled_weights(goal, start)
+        )
+        u, du = plan.forcing(states, rates, *scaled, goal - start)
+        vel = plan.form.velocity_form
+        phi, gamma = step_matrices(plan.alpha_z, plan.beta_z, tau, dt)
+        forcing = (u[:-1], du[:-1], u[1:], du[1:])
         g_row = np.broadcast_to(goal, (n_steps, goal.size))
-        drive = input_contribution(gamma, (u_y, u_z, (g_row, None, g_row, None)))
+        drive = input_contribution(
+            gamma, [(U_Y if vel else U_Z, forcing), (GOAL, (g_row, None, g_row, None))]
+        )
         z0 = tau * start_velocity - (u[0] if vel else 0.0)
         yz = propagate(phi, np.stack([start, z0]), drive)
         zero = np.zeros_like(u)
@@ -366,8 +420,8 @@ class DiscreteDMP:
             du if vel else zero,
             zero if vel else u,
             goal,
-            alpha_z,
-            beta_z,
+            plan.alpha_z,
+            plan.beta_z,
             tau,
         )
         return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
@@ -386,7 +440,7 @@ class DiscreteDMP:
         start, start_velocity, goal, duration = self._resolve(
             start, start_velocity, goal, duration
         )
-        return DiscreteRunner(self, start, start_velocity, goal, duration, bool(goal_filter))
+        return DiscreteRunner(self._plan(), start, start_velocity, goal, duration, goal_filter)
 
 
 class DiscreteRunner:
@@ -400,40 +454,49 @@ class DiscreteRunner:
 
     def __init__(
         self,
-        dmp: DiscreteDMP,
+        plan: _Plan,
         start: np.ndarray,
         start_velocity: np.ndarray,
         goal: np.ndarray,
         duration: float,
-        goal_filter: bool,
+        goal_filter: bool = False,
     ) -> None:
-        self.dmp = dmp
-        self.form = get_formulation(dmp.formulation)
-        _, self.alpha_z, self.beta_z = dmp._config()
-        self.system = dmp.phase_system
+        self._plan = plan
+        self._channel = U_Y if plan.form.velocity_form else U_Z
         self.start_position = start.copy()
-        self.goal_filter = goal_filter
+        self.goal_filter = bool(goal_filter)
         self._target = goal.copy()
         self.goal = goal.copy()
         self.t = 0.0
-        self._tau = dmp.tau_for(duration)
-        self._duration = duration
-        self.phase_state = self.system.initial_state()
-        p = dmp._phase_sample(self.phase_state, self._tau)
-        u, du = dmp._forcing(p, self.goal, 0.0, self.start_position)
-        self.y = start.copy()
-        self.z = self._tau * start_velocity - (u if self.form.velocity_form else 0.0)
-        self._u, self._du = u, du
-        self.yd, self.ydd = self._outputs(u, du, np.zeros_like(u), np.zeros_like(u))
+        self._tau = plan.tau_for(duration)
+        self._duration = float(duration)
+        self.phase_state = plan.system.initial_state()
+        self._scaled_weights = plan.scaled_weights(goal, start)
+        self._rates_key = None
+        u, du = self._forcing_now(self._tau, 0.0, None)
+        z0 = self._tau * start_velocity - (u if self._channel == U_Y else 0.0)
+        self._yz = np.stack([start, z0])
+        self.yd, self.ydd = self._outputs_now(u, du)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def y(self) -> np.ndarray:
+        """Desired position."""
+        return self._yz[0].copy()
+
+    @property
+    def z(self) -> np.ndarray:
+        """Scaled velocity state ``z`` of the transformation system."""
+        return self._yz[1].copy()
 
     @property
     def n_dof(self) -> int:
-        return int(self.y.size)
+        return int(self._yz.shape[1])
 
     @property
     def phase(self) -> float:
         """Current phase ``s``."""
-        return float(self.system.phase(self.phase_state))
+        return float(self._plan.system.phase(self.phase_state))
 
     @property
     def duration(self) -> float:
@@ -442,10 +505,13 @@ class DiscreteRunner:
 
     @duration.setter
     def duration(self, value: float) -> None:
-        tau = self.dmp.tau_for(value)
-        # z = tau * yd - u_y: keep the current velocity continuous across the change.
-        self.z = self.z * (tau / self._tau)
-        self._tau, self._duration = tau, float(value)
+        value = positive_float(value, "duration")
+        tau = self._plan.tau_for(value)
+        # Keep the planned velocity continuous: tau dy/dt = z + u_y.
+        u_y = self._u if self._channel == U_Y else 0.0
+        self._yz[1] = (self._yz[1] + u_y) * (tau / self._tau) - u_y
+        self._tau, self._duration = tau, value
+        self._rates_key = None
 
     @property
     def tau(self) -> float:
@@ -463,28 +529,48 @@ class DiscreteRunner:
         self._target = goal
         if not self.goal_filter:
             self.goal = goal.copy()
+            self._scaled_weights = self._plan.scaled_weights(goal, self.start_position)
+        self._rates_key = None
 
     def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
         """Overwrite the planned position (and velocity) with, e.g., the measured robot state."""
-        self.y = vector(y, "y", self.n_dof)
+        self._yz[0] = vector(y, "y", self.n_dof)
         if yd is not None:
             yd = vector(yd, "yd", self.n_dof)
-            self.z = self._tau * yd - (self._u if self.form.velocity_form else 0.0)
+            self._yz[1] = self._tau * yd - (self._u if self._channel == U_Y else 0.0)
             self.yd = yd
 
-    def _outputs(self, u, du, pull, coupling):
-        vel = self.form.velocity_form
+    # ------------------------------------------------------------------ internals
+    def _forcing_now(self, tau_phase: float, phase_coupling: float, dgoal):
+        """Forcing input and rate at the current phase, cached while the rates are unchanged."""
+        key = (tau_phase, phase_coupling)
+        if dgoal is None and key == self._rates_key:
+            return self._u, self._du
+        u, du = self._forcing_at(self.phase_state, self.goal, dgoal, tau_phase, phase_coupling)
+        self._u, self._du, self._rates_key = u, du, (None if dgoal is not None else key)
+        return u, du
+
+    def _forcing_at(self, phase_state, goal, dgoal, tau_phase, phase_coupling):
+        plan = self._plan
+        start = self.start_position
+        rates = plan.system.rates(phase_state, tau_phase, phase_coupling)
+        s = plan.system.phase(phase_state)
+        if dgoal is None:
+            scaled = normalized_shape(s, plan.centres, plan.widths, self._scaled_weights)
+            return plan.forcing(phase_state, rates, *scaled, goal - start)
+        shape, dshape = normalized_shape(s, plan.centres, plan.widths, plan.weights)
+        amplitude = plan.form.amplitude(goal, start, plan.stiffness)
+        return plan.forcing(
+            phase_state, rates, amplitude * shape, amplitude * dshape, goal - start, dgoal, shape
+        )
+
+    def _outputs_now(self, u, du):
+        plan = self._plan
+        vel = self._channel == U_Y
         zero = np.zeros_like(u)
         return outputs(
-            self.y,
-            self.z,
-            (u if vel else zero) + pull,
-            du if vel else zero,
-            (zero if vel else u) + coupling,
-            self.goal,
-            self.alpha_z,
-            self.beta_z,
-            self._tau,
+            self._yz[0], self._yz[1], u if vel else zero, du if vel else zero,
+            zero if vel else u, self.goal, plan.alpha_z, plan.beta_z, self._tau,
         )
 
     def step(
@@ -506,55 +592,74 @@ class DiscreteRunner:
         coupling : array (D,), optional
             Transformation coupling ``C_t`` added to ``tau dz/dt`` (NC13 §3.2), held over the step.
         phase_coupling : float
-            Canonical coupling ``C_c`` added to ``tau dx/dt``.
+            Canonical coupling ``C_c`` added to ``tau dx/dt``, held over the step.
         measured : array (D,), optional
             Measured position ``y~`` for phase stopping (SPEC 1.5): the phase runs slower by
             ``1 + alpha_phase_stop |y~ - y|^2`` and ``alpha_pull (y~ - y)`` is added to
             ``tau dy/dt``, pulling the plan towards the robot.
         alpha_phase_stop, alpha_pull : float
             Gains ``alpha_px`` and ``alpha_py`` of phase stopping.
+
+        Notes
+        -----
+        The phase is advanced exactly; the forcing input is evaluated at both ends of the step
+        with its analytic rate, and the transformation system is integrated exactly with the
+        forcing and the goal held as cubic Hermite polynomials, by the same step matrices that
+        ``rollout`` uses (:func:`dmpkit.numerics.transformation.step_map`).
         """
-        dt = positive_float(dt, "dt")
-        n = self.n_dof
-        coupling_t = np.zeros(n) if coupling is None else vector(coupling, "coupling", n)
-        phase_coupling = float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
-        pull = np.zeros(n)
-        slow = 1.0
+        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)):
+            raise TypeError(f"dt must be a real number, got {type(dt).__name__}")
+        dt = float(dt)
+        if not 0.0 < dt < np.inf:
+            raise ValueError(f"dt must be > 0 and finite, got {dt}")
+        plan = self._plan
+        system = plan.system
+        channel = self._channel
+        tau_phase = self._tau
+        layout = ["y", "z", (channel, "p0"), (channel, "m0"), (channel, "p1"), (channel, "m1")]
+        rows = [None, None, None, None, None, None]
+        if phase_coupling:
+            phase_coupling = float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
         if measured is not None:
-            error = vector(measured, "measured", n) - self.y
-            slow = 1.0 + positive_float(alpha_phase_stop, "alpha_phase_stop", allow_zero=True) * (
-                float(error @ error)
-            )
-            pull = positive_float(alpha_pull, "alpha_pull", allow_zero=True) * error
-        dmp = self.dmp
-        tau_phase = self._tau * slow
-        # Goal: exact exponential filter towards the target over the step.
-        rate = dmp.goal_gain / self._tau
-        g0, dg0 = self.goal, rate * (self._target - self.goal)
-        decay = np.exp(-rate * dt)
-        g1 = self._target + (self.goal - self._target) * decay
-        dg1 = dg0 * decay
-        new_phase = step_phase(self.system, self.phase_state, dt, tau_phase, phase_coupling)
-        p0 = dmp._phase_sample(self.phase_state, tau_phase, phase_coupling)
-        p1 = dmp._phase_sample(new_phase, tau_phase, phase_coupling)
-        u0, du0 = dmp._forcing(p0, g0, dg0, self.start_position)
-        u1, du1 = dmp._forcing(p1, g1, dg1, self.start_position)
-        phi, gamma = step_matrices(self.alpha_z, self.beta_z, self._tau, dt)
-        if self.form.velocity_form:
-            u_y = (u0 + pull, du0, u1 + pull, du1)
-            u_z = (coupling_t, None, coupling_t, None)
+            error = vector(measured, "measured", self.n_dof) - self._yz[0]
+            stop = positive_float(alpha_phase_stop, "alpha_phase_stop", allow_zero=True)
+            tau_phase = self._tau * (1.0 + stop * float(error @ error))
+            layout.append((U_Y, "const"))
+            rows.append(positive_float(alpha_pull, "alpha_pull", allow_zero=True) * error)
+        if coupling is not None:
+            layout.append((U_Z, "const"))
+            rows.append(vector(coupling, "coupling", self.n_dof))
+        goal0 = self.goal
+        if self.goal_filter and not np.array_equal(goal0, self._target):
+            rate = plan.goal_gain / self._tau
+            dgoal0 = rate * (self._target - goal0)
+            decay = np.exp(-rate * dt)
+            goal1 = self._target + (goal0 - self._target) * decay
+            dgoal1 = dgoal0 * decay
+            layout += [(GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1")]
+            rows += [goal0, dgoal0, goal1, dgoal1]
         else:
-            u_y = (pull, None, pull, None)
-            u_z = (u0 + coupling_t, du0, u1 + coupling_t, du1)
-        drive = input_contribution(gamma, (u_y, u_z, (g0, dg0, g1, dg1)))
-        yz = phi @ np.stack([self.y, self.z]) + drive
-        self.y, self.z = yz[0], yz[1]
-        self.goal = g1
-        self.phase_state = new_phase
-        self.t += dt
+            goal1 = goal0
+            dgoal0 = dgoal1 = None
+            layout.append((GOAL, "const"))
+            rows.append(goal0)
+        u0, du0 = self._forcing_now(tau_phase, phase_coupling, dgoal0)
+        phase1 = step_phase(system, self.phase_state, dt, tau_phase, phase_coupling)
+        u1, du1 = self._forcing_at(phase1, goal1, dgoal1, tau_phase, phase_coupling)
+        rows[0], rows[1] = self._yz
+        rows[2], rows[3], rows[4], rows[5] = u0, du0, u1, du1
+        step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, tuple(layout))
+        result = step @ np.array(rows)
+        self._yz = result[:2]
+        self.yd, self.ydd = result[2], result[3]
+        if dgoal1 is not None:
+            self._scaled_weights = plan.scaled_weights(goal1, self.start_position)
+        self.goal = goal1
+        self.phase_state = phase1
         self._u, self._du = u1, du1
-        self.yd, self.ydd = self._outputs(u1, du1, pull, coupling_t)
-        return self.y.copy(), self.yd.copy(), self.ydd.copy()
+        self._rates_key = None if dgoal1 is not None else (tau_phase, phase_coupling)
+        self.t += dt
+        return result[0].copy(), result[2].copy(), result[3].copy()
 
 
 # ---------------------------------------------------------------------- helpers
@@ -618,7 +723,7 @@ def _integrate_spring(
     def contribution(gamma, lo, hi):
         quad = (demo.y[lo:hi], demo.yd[lo:hi], demo.y[lo + 1 : hi + 1], demo.yd[lo + 1 : hi + 1])
         rows = g[lo:hi]
-        return input_contribution(gamma, (quad, (rows, None, rows, None)))
+        return input_contribution(gamma, [(0, quad), (1, (rows, None, rows, None))])
 
     if is_uniform(times):
         phi, gamma = cached_hermite_step(a, b, float(steps.mean()))
