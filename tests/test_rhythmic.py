@@ -46,7 +46,7 @@ def test_shape_is_periodic_and_its_derivative_is_exact(phi, n_basis):
     centres, widths = von_mises_centres(n_basis)
     rng = np.random.default_rng(n_basis)
     w = rng.normal(size=(2, n_basis))
-    p = np.array([phi, phi])
+    p = np.array([phi, phi + 1.0])
     s0, d0 = periodic_shape(p, centres, widths, w)
     s1, _ = periodic_shape(p + TWO_PI, centres, widths, w)
     np.testing.assert_allclose(s0, s1, atol=1e-9)

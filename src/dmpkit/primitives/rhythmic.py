@@ -288,10 +288,39 @@ class RhythmicDMP:
         """Forcing ``f`` (shape ``phase.shape + (D,)``) at shared phases ``phase`` and its
         derivative with respect to the shared phase, ``df/dphi = r m dPhi/dphi_j``."""
         self._check_fitted()
+        shape, dshape = self._shape(np.asarray(phase, float), self._dof_groups(phase_offsets))
+        return amplitude * shape, amplitude * dshape
+
+    def _shape(self, phase: np.ndarray, groups) -> tuple[np.ndarray, np.ndarray]:
+        """``Phi(m_j phi + delta_j)`` and ``m_j dPhi/dphi_j`` for every DOF."""
         m = self.frequency_ratios_
-        phi_j = np.asarray(phase, float)[..., None] * m + phase_offsets
-        shape, dshape = periodic_shape(phi_j, self.centres_, self.widths_, self.weights_)
-        return amplitude * shape, amplitude * m * dshape
+        if len(groups) == 1:
+            ratio, offset, _ = groups[0]
+            shape, dshape = periodic_shape(
+                ratio * phase + offset, self.centres_, self.widths_, self.weights_
+            )
+        else:
+            shape = np.empty((*phase.shape, m.size))
+            dshape = np.empty_like(shape)
+            for ratio, offset, cols in groups:
+                shape[..., cols], dshape[..., cols] = periodic_shape(
+                    ratio * phase + offset, self.centres_, self.widths_, self.weights_[cols]
+                )
+        return shape, m * dshape
+
+    def _dof_groups(self, phase_offsets) -> list[tuple[int, float, np.ndarray]]:
+        """DOF with the same ratio and offset, which share one evaluation of the kernels."""
+        m = self.frequency_ratios_
+        offsets = np.broadcast_to(np.asarray(phase_offsets, float), m.shape)
+        key = (m.tobytes(), offsets.tobytes())
+        cache = self.__dict__.setdefault("_groups_cache", {})
+        if key not in cache:
+            pairs = sorted({(int(a), float(b)) for a, b in zip(m, offsets, strict=True)})
+            cache[key] = [
+                (ratio, offset, np.flatnonzero((m == ratio) & (offsets == offset)))
+                for ratio, offset in pairs
+            ]
+        return cache[key]
 
     def limit_cycle_state(
         self,
@@ -481,6 +510,8 @@ class RhythmicRunner:
         self._g = baseline.copy()
         self._g_target = baseline.copy()
         self.phase_offsets = phase_offsets.copy()
+        self._groups = dmp._dof_groups(self.phase_offsets)
+        self._last_shape: tuple[float, np.ndarray, np.ndarray] | None = None
         self.cycles = int(np.floor(phase / TWO_PI))
         self._phase = phase - TWO_PI * self.cycles
         self.t = 0.0
@@ -574,14 +605,19 @@ class RhythmicRunner:
 
     def _forcing(self, phase: float, rate: float, r: np.ndarray, dr) -> tuple[np.ndarray, ...]:
         """``f = r Phi`` and ``df/dt = dr/dt Phi + r m dPhi/dphi dphi/dt``."""
-        shape, dshape = self.dmp.forcing(np.asarray(phase), 1.0, self.phase_offsets)
-        return r * shape, dr * shape + r * dshape * rate
+        last = self._last_shape
+        if last is not None and last[0] == phase:
+            shape, dshape = last[1], last[2]
+        else:
+            shape, dshape = self.dmp._shape(np.asarray(phase), self._groups)
+            self._last_shape = (phase, shape, dshape)
+        rate_term = r * dshape * rate
+        return r * shape, rate_term if dr is None else dr * shape + rate_term
 
     def _filtered(self, value, target, dt):
         """Exact first-order filter over ``dt``: values and rates at both ends."""
-        if self.alpha_modulation is None:
-            zero = np.zeros_like(value)
-            return value, zero, value, zero
+        if self.alpha_modulation is None or np.array_equal(value, target):
+            return value, None, value, None
         rate = self.alpha_modulation / self._tau
         decay = np.exp(-rate * dt)
         d0 = rate * (target - value)
@@ -636,6 +672,9 @@ class RhythmicRunner:
         self._r, self._g = r1, g_quad[2]
         wraps = int(np.floor(new_phase / TWO_PI))
         self._phase = new_phase - TWO_PI * wraps
+        if wraps and self._last_shape is not None:
+            # The kernels are 2 pi periodic: the shape at the wrapped phase is the same.
+            self._last_shape = (self._phase, *self._last_shape[1:])
         self.cycles += wraps
         self.t += dt
         self._f = f1

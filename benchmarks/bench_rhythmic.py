@@ -1,0 +1,138 @@
+"""Speed of the rhythmic DMP for 30 DOF (issue 5), beside the discrete DMP and pydmps.
+
+Measures, on the same work in the same run:
+
+* one online step (``RhythmicRunner.step``, ``DiscreteRunner.step``, pydmps
+  ``DMPs_rhythmic.step``), 30 DOF, 25 kernels per DOF;
+* a 1000-step rollout (``RhythmicDMP.rollout``, ``DiscreteDMP.rollout``, pydmps
+  ``DMPs_rhythmic.rollout``);
+* learning from a 3-period, 30-DOF demonstration (``RhythmicDMP.fit`` with the period given,
+  pydmps ``imitate_path``).
+
+pydmps is 0.2 (the version installed); its rhythmic DMP integrates by explicit Euler, so it does
+less work per step than dmpkit's exact Hermite step. Prints medians and the ratios
+pydmps / dmpkit (above 1: dmpkit is faster).
+
+BLAS runs single-threaded (set before numpy is imported). Run:
+``.venv/bin/python benchmarks/bench_rhythmic.py`` (``--quick`` for fewer repeats).
+"""
+
+from __future__ import annotations
+
+import os
+
+# Single-threaded BLAS for every contender: the matrices here are small, and on a loaded machine
+# BLAS threads make a 1000 x 25 product cost milliseconds instead of microseconds.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import subprocess  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+from pydmps.dmp_rhythmic import DMPs_rhythmic  # noqa: E402
+
+from dmpkit import DiscreteDMP  # noqa: E402
+from dmpkit.primitives.rhythmic import RhythmicDMP  # noqa: E402
+
+N_DOF = 30
+N_BASIS = 25
+STEPS = 1000
+PERIOD = 1.0
+DT = PERIOD / STEPS
+
+
+def _cpu() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        name = next(
+            line.split(":", 1)[1].strip()
+            for line in out.splitlines()
+            if line.startswith("Model name")
+        )
+    except (OSError, subprocess.CalledProcessError, StopIteration):
+        name = platform.processor() or "unknown CPU"
+    return f"{name}, {os.cpu_count()} logical cores"
+
+
+def _median_us(fn, repeats: int, inner: int = 1) -> float:
+    times = np.empty(repeats)
+    for k in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        times[k] = (time.perf_counter() - t0) / inner
+    return float(np.median(times) * 1e6)
+
+
+def _demo():
+    """Three periods of a two-harmonic oscillation per DOF, each with its own phase."""
+    t = np.arange(0.0, 3 * PERIOD, DT)
+    w = 2 * np.pi / PERIOD
+    lag = np.linspace(0, np.pi, N_DOF)
+    y = np.sin(w * t[:, None] + lag) + 0.3 * np.cos(2 * w * t[:, None] + 2 * lag)
+    return t, y
+
+
+def main(quick: bool = False) -> dict[str, float]:
+    repeats = 5 if quick else 21
+    t, y = _demo()
+    one_period = y[: STEPS].T
+
+    rhythmic = RhythmicDMP(N_BASIS).fit(t, y, period=PERIOD)
+    td = np.linspace(0.0, 1.0, 201)
+    s = 10 * td**3 - 15 * td**4 + 6 * td**5
+    discrete = DiscreteDMP(N_BASIS).fit(td, s[:, None] * np.linspace(0.5, 1.5, N_DOF))
+    peer = DMPs_rhythmic(n_dmps=N_DOF, n_bfs=N_BASIS, dt=2 * np.pi / STEPS)
+    peer.imitate_path(one_period)
+
+    r_run = rhythmic.start()
+    d_run = discrete.start()
+    peer.reset_state()
+    results = {
+        "step rhythmic (dmpkit)": _median_us(lambda: r_run.step(DT), repeats, 200),
+        "step discrete (dmpkit)": _median_us(lambda: d_run.step(DT), repeats, 200),
+        "step rhythmic (pydmps)": _median_us(peer.step, repeats, 200),
+        "rollout rhythmic (dmpkit)": _median_us(
+            lambda: rhythmic.rollout(t_end=STEPS * DT, dt=DT), repeats
+        ),
+        "rollout discrete (dmpkit)": _median_us(
+            lambda: discrete.rollout(dt=DT, t_end=STEPS * DT), repeats
+        ),
+        "rollout rhythmic (pydmps)": _median_us(
+            lambda: peer.rollout(timesteps=STEPS), max(3, repeats // 4)
+        ),
+        "fit rhythmic (dmpkit)": _median_us(
+            lambda: RhythmicDMP(N_BASIS).fit(t, y, period=PERIOD), max(3, repeats // 4)
+        ),
+        "fit rhythmic (pydmps)": _median_us(
+            lambda: peer.imitate_path(one_period), max(3, repeats // 4)
+        ),
+    }
+    print(f"machine: {_cpu()}; {N_DOF} DOF, {N_BASIS} kernels, {STEPS}-step rollouts")
+    width = max(map(len, results))
+    for name, us in results.items():
+        print(f"  {name:<{width}}  {us:12.1f} us")
+    ratios = {
+        "step: pydmps / dmpkit rhythmic": results["step rhythmic (pydmps)"]
+        / results["step rhythmic (dmpkit)"],
+        "step: dmpkit rhythmic / discrete": results["step rhythmic (dmpkit)"]
+        / results["step discrete (dmpkit)"],
+        "rollout: pydmps / dmpkit rhythmic": results["rollout rhythmic (pydmps)"]
+        / results["rollout rhythmic (dmpkit)"],
+        "rollout: dmpkit rhythmic / discrete": results["rollout rhythmic (dmpkit)"]
+        / results["rollout discrete (dmpkit)"],
+        "fit: pydmps / dmpkit rhythmic": results["fit rhythmic (pydmps)"]
+        / results["fit rhythmic (dmpkit)"],
+    }
+    for name, value in ratios.items():
+        print(f"  {name:<{width + 4}}  {value:8.2f}x")
+    return {**results, **ratios}
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    main(parser.parse_args().quick)
