@@ -235,22 +235,38 @@ def test_unfitted_and_foreign_models_cannot_be_saved(tmp_path):
 class _Toy:
     gain: float
     table_: np.ndarray | None = None
+    extra: object = None
 
 
 def test_registry_accepts_a_new_model_type(tmp_path):
     entry = ModelType(
         "Toy",
         _Toy,
-        {"gain": Field("float", positive=True)},
+        {"gain": Field("float", positive=True), "extra": Field("json", required=False)},
         {"table": Field("array", ("N", "M"))},
-        lambda m: ({"gain": m.gain}, {"table": m.table_.tolist()}),
-        lambda h, s: _Toy(h["gain"], s["table"]),
+        lambda m: (
+            {"gain": m.gain, "extra": {"a": [1, 2.5], "b": None}},
+            {"table": m.table_.tolist()},
+        ),
+        lambda h, s: _Toy(h["gain"], s["table"], h.get("extra", "default")),
     )
     register_model_type(entry)
     try:
         toy = _Toy(2.5, np.arange(6.0).reshape(2, 3) / 7)
-        back = load_model(save_model(toy, tmp_path / "toy.json"))
+        path = save_model(toy, tmp_path / "toy.json")
+        back = load_model(path)
         assert back.gain == 2.5 and np.array_equal(back.table_, toy.table_)
+        assert back.extra == {"a": [1, 2.5], "b": None}
+        # A key that is not required may be missing (an older file): the default applies.
+        data = json.loads(path.read_text())
+        del data["hyperparameters"]["extra"]
+        assert model_from_dict(data).extra == "default"
+        data["hyperparameters"]["extra"] = {"a": [1e999]}
+        with pytest.raises(FileFormatError, match="extra contains a non-finite number"):
+            model_from_dict(data)
+        del data["hyperparameters"]["gain"]
+        with pytest.raises(FileFormatError, match="missing key"):
+            model_from_dict(data)
         with pytest.raises(ValueError, match="already registered"):
             register_model_type(ModelType("Toy", dict, {}, {}, lambda m: ({}, {}), lambda h, s: {}))
     finally:

@@ -114,7 +114,7 @@ def cmd_plot(args: argparse.Namespace) -> None:
     for path in args.inputs:
         label = Path(path).stem
         if Path(path).suffix.lower() == ".json":
-            models.append((label, _load_model(path)))
+            models.append((f"{label} (model)", _load_model(path)))
         else:
             trajectories.append((label, with_derivatives(read_trajectory(path))))
     n_dof = {t.n_dof for _, t in trajectories} | {m.weights_.shape[0] for _, m in models}

@@ -59,13 +59,15 @@ class Field:
     ``kind`` is ``"float"``, ``"int"``, ``"str"``, ``"array"`` or ``"json"`` (any plain JSON
     value with finite numbers, kept as read). An array's ``shape`` names its
     dimensions symbolically (e.g. ``("D", "K")``); every use of a name must have one length across
-    the file. ``options`` restricts a string; ``positive`` requires values > 0.
+    the file. ``options`` restricts a string; ``positive`` requires values > 0. A key that is not
+    ``required`` may be absent (the decoder then uses its default).
     """
 
     kind: str
     shape: tuple[str, ...] = ()
     options: tuple[str, ...] = ()
     positive: bool = False
+    required: bool = True
 
 
 @dataclass(frozen=True)
@@ -235,8 +237,8 @@ def _check_document(data: Any, source: str) -> tuple[ModelType, dict, dict]:
     return entry, hyper, learned
 
 
-def _check_keys(section: dict, expected, where: str, source: str) -> None:
-    missing = [k for k in expected if k not in section]
+def _check_keys(section: dict, expected, where: str, source: str, optional=()) -> None:
+    missing = [k for k in expected if k not in section and k not in optional]
     extra = sorted(k for k in section if k not in expected)
     prefix = f"{where}: " if where else ""
     if missing:
@@ -252,9 +254,12 @@ def _check_section(
         raise FileFormatError(
             source, f"{where} must be a JSON object, got {type(section).__name__}"
         )
-    _check_keys(section, spec, where, source)
+    optional = [k for k, f in spec.items() if not f.required]
+    _check_keys(section, spec, where, source, optional)
     out = {}
     for key, field in spec.items():
+        if key not in section:
+            continue
         label = f"{where}.{key}"
         try:
             out[key] = _check_value(section[key], field, label, dims)
@@ -395,10 +400,11 @@ def _discrete_type() -> ModelType:
         "convergence": positive,
         "differentiation": Field("str", options=METHODS),
     }
-    # Every constructor argument is a hyperparameter of the file; arguments added later than this
-    # table (e.g. a learner's options) are stored as plain JSON values.
+    # Every constructor argument is a hyperparameter of the file. Arguments newer than this table
+    # (e.g. a learner's options) are written as plain JSON values and may be absent from older
+    # files, in which case the constructor's default applies.
     names = [p for p in inspect.signature(DiscreteDMP.__init__).parameters if p != "self"]
-    hyper = {name: known.get(name, Field("json")) for name in names}
+    hyper = {name: known.get(name, Field("json", required=False)) for name in names}
     learned = {
         "centres": Field("array", ("K",)),
         "widths": Field("array", ("K",), positive=True),

@@ -85,7 +85,7 @@ def plot_overview(
         raise ValueError("trajectories or models: give at least one to plot")
     n_dof = every[0][1].n_dof
     two_d = n_dof >= 2
-    rows = 2 + (1 if models else 0)
+    rows = 2 + ((1 if two_d else 2) if models else 0)
     cols = 2 if two_d else 1
     fig = new_figure(11 if two_d else 7, 2.8 * rows)
     grid = fig.add_gridspec(rows, cols, width_ratios=[1.6, 1] if two_d else None)
@@ -126,7 +126,7 @@ def plot_overview(
         ax_p.legend(loc="best")
     if models:
         ax_f = fig.add_subplot(grid[2, 0], sharex=ax_y)
-        ax_s = fig.add_subplot(grid[2, 1]) if two_d else ax_f.twinx()
+        ax_s = fig.add_subplot(grid[2, 1] if two_d else grid[3, 0], sharex=ax_f)
         for k, (label, model) in enumerate(models):
             t = replays[k][1].t
             s, u = model.forcing_term(t)
