@@ -507,8 +507,10 @@ class RhythmicRunner:
         self._tau = tau
         self._r = amplitude.copy()
         self._r_target = amplitude.copy()
+        self._r_moving = False
         self._g = baseline.copy()
         self._g_target = baseline.copy()
+        self._g_moving = False
         self.phase_offsets = phase_offsets.copy()
         self._groups = dmp._dof_groups(self.phase_offsets)
         self._last_shape: tuple[float, np.ndarray, np.ndarray] | None = None
@@ -567,6 +569,7 @@ class RhythmicRunner:
     @amplitude.setter
     def amplitude(self, value) -> None:
         self._r_target = _amplitude(value, self.n_dof)
+        self._r_moving = self.alpha_modulation is not None
         if self.alpha_modulation is None:
             self._r = self._r_target.copy()
             self._refresh()
@@ -579,6 +582,7 @@ class RhythmicRunner:
     @baseline.setter
     def baseline(self, value) -> None:
         self._g_target = vector(value, "baseline", self.n_dof)
+        self._g_moving = self.alpha_modulation is not None
         if self.alpha_modulation is None:
             self._g = self._g_target.copy()
             self._refresh()
@@ -614,9 +618,9 @@ class RhythmicRunner:
         rate_term = r * dshape * rate
         return r * shape, rate_term if dr is None else dr * shape + rate_term
 
-    def _filtered(self, value, target, dt):
+    def _filtered(self, value, target, moving, dt):
         """Exact first-order filter over ``dt``: values and rates at both ends."""
-        if self.alpha_modulation is None or np.array_equal(value, target):
+        if not moving:
             return value, None, value, None
         rate = self.alpha_modulation / self._tau
         decay = np.exp(-rate * dt)
@@ -658,18 +662,26 @@ class RhythmicRunner:
         dt = positive_float(dt, "dt")
         n = self.n_dof
         c_t = np.zeros(n) if coupling is None else vector(coupling, "coupling", n)
-        c_phase = float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
+        c_phase = (
+            0.0
+            if phase_coupling == 0.0
+            else float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
+        )
         rate = (1.0 + c_phase) / self._tau
-        r0, dr0, r1, dr1 = self._filtered(self._r, self._r_target, dt)
-        g_quad = self._filtered(self._g, self._g_target, dt)
+        r0, dr0, r1, dr1 = self._filtered(self._r, self._r_target, self._r_moving, dt)
+        g_quad = self._filtered(self._g, self._g_target, self._g_moving, dt)
         f0, df0 = self._forcing(self._phase, rate, r0, dr0)
         new_phase = self._phase + dt * rate
         f1, df1 = self._forcing(new_phase, rate, r1, dr1)
         phi_mat, gamma = step_matrices(self.alpha_z, self.beta_z, self._tau, dt)
-        drive = _drive(gamma, (f0 + c_t, df0, f1 + c_t, df1), g_quad)
+        if coupling is not None:
+            f0, f1 = f0 + c_t, f1 + c_t
+        drive = _drive(gamma, (f0, df0, f1, df1), g_quad)
         yz = phi_mat @ np.stack([self.y, self.z]) + drive
         self.y, self.z = yz[0], yz[1]
         self._r, self._g = r1, g_quad[2]
+        self._r_moving = self._r_moving and not np.array_equal(r1, self._r_target)
+        self._g_moving = self._g_moving and not np.array_equal(self._g, self._g_target)
         wraps = int(np.floor(new_phase / TWO_PI))
         self._phase = new_phase - TWO_PI * wraps
         if wraps and self._last_shape is not None:
@@ -677,7 +689,7 @@ class RhythmicRunner:
             self._last_shape = (self._phase, *self._last_shape[1:])
         self.cycles += wraps
         self.t += dt
-        self._f = f1
+        self._f = f1 - c_t if coupling is not None else f1
         self._coupling = c_t
         self.yd, self.ydd = self._outputs(c_t)
         return self.y.copy(), self.yd.copy(), self.ydd.copy()
