@@ -27,11 +27,26 @@ The functions of this module are the numerics; :class:`RFWR` is a thin scikit-le
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from dmpkit._validation import as_float_array, choice, positive_float, positive_int
+
+try:  # numba is an optional accelerator: the same source runs as plain Python without it.
+    from numba import njit as _njit
+except ImportError:  # pragma: no cover - exercised where numba is absent
+    _njit = None
+
+USE_NUMBA = _njit is not None and os.environ.get("DMPKIT_DISABLE_NUMBA", "") in ("", "0")
+
+
+def jit(func):
+    """Compile ``func`` with numba when it is available (and not disabled by the environment
+    variable ``DMPKIT_DISABLE_NUMBA=1``); otherwise return it unchanged."""
+    return _njit(cache=True)(func) if USE_NUMBA else func
+
 
 KERNELS = ("gaussian", "bisquare")
 
@@ -86,8 +101,10 @@ class RFWRParams:
     norm_in: np.ndarray
     norm_out: np.ndarray
     metric_mask: np.ndarray = field(init=False)
+    hyper: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
+        self.hyper = _hyper(self)
         n = self.n_in
         self.metric_mask = (
             np.eye(n, dtype=bool) if self.diag_only else np.triu(np.ones((n, n), bool))
@@ -192,240 +209,316 @@ def rf_activations(
     return np.where(half_q <= 1.0, (1.0 - np.minimum(half_q, 1.0)) ** 2, 0.0)
 
 
-def anneal_forgetting(lam: np.ndarray, tau_lambda: float, lambda_final: float) -> np.ndarray:
+def anneal_forgetting(lam, tau_lambda: float, lambda_final: float):
     """One step of the forgetting-factor schedule ``lambda <- tau_l lambda + lambda_f (1 - tau_l)``
     (SPEC 3.2 step 6)."""
     return tau_lambda * lam + lambda_final * (1.0 - tau_lambda)
 
 
+_anneal = jit(anneal_forgetting)
+
+
+@jit
 def metric_gradient(
-    w: np.ndarray,
+    w: float,
     dx: np.ndarray,
     M: np.ndarray,
     D: np.ndarray,
-    dj1_dw: np.ndarray,
-    big_w: np.ndarray,
+    dj1_dw: float,
+    d2j1_dw2: float,
+    big_w: float,
     penalty: float,
     n_out: int,
     mask: np.ndarray,
-    kernel: str = "gaussian",
-    d2j1_dw2: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """Gradient ``dJ/dM`` of the penalised leave-one-out cost for a batch of RFs (SPEC 3.3).
+    gaussian: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Gradient ``dJ/dM`` of one RF's penalised leave-one-out cost and its diagonal second
+    derivative (SPEC 3.3; RFWR02 ``dist_derivatives``).
 
     ``dq/dM_nm = 2 (x - c)_m (M (x - c))_n``; ``dw/dM = -w/2 dq/dM`` (Gaussian) or
     ``-sqrt(w) dq/dM`` (bisquare); ``dJ2/dM = 4 (gamma/n_in) M D``;
-    ``dJ/dM = dw/dM dJ1/dw / n_out + (w/W') dJ2/dM``, restricted to ``mask`` (the upper triangle,
-    or the diagonal with ``diag_only``).
-
-    With ``d2j1_dw2`` also the diagonal second derivative ``d2J/dM2`` used by meta learning
-    (RFWR02 ``dist_derivatives``): ``d2w/dM_nm^2 = (dw/dM_nm)^2/w - w (x - c)_m^2`` (Gaussian;
-    bisquare ``(dw/dM)^2/(2w) - 2 sqrt(w) (x - c)_m^2``) and
+    ``dJ/dM = dw/dM dJ1/dw / n_out + (w/W') dJ2/dM``. Second derivative, for meta learning:
+    ``d2w/dM_nm^2 = (dw/dM_nm)^2/w - w (x - c)_m^2`` (bisquare
+    ``(dw/dM)^2/(2w) - 2 sqrt(w) (x - c)_m^2``),
     ``d2J2/dM_nm^2 = 2 (gamma/n_in) (2 D_mm + 2 sum_i M_ni^2 + 2 M_nm^2)`` (diagonal metric:
-    ``2 (gamma/n_in) (2 D_nn + 4 M_nn^2)``).
+    ``2 (gamma/n_in) (2 D_nn + 4 M_nn^2)``), and
+    ``d2J/dM^2 = (d2w/dM^2 dJ1/dw + (dw/dM)^2 d2J1/dw^2) / n_out + (w/W') d2J2/dM^2``.
+    Only the entries where ``mask`` holds (upper triangle, or diagonal) are non-zero.
 
     Parameters
     ----------
-    w, dj1_dw, big_w : arrays (A,)
-        Activations, ``dJ1/dw`` and ``W' = lambda W + w``.
-    dx : array (A, n)
+    w, dj1_dw, d2j1_dw2, big_w : float
+        Activation, ``dJ1/dw``, ``d2J1/dw2`` and ``W' = lambda W + w``.
+    dx : array (n,)
         ``x - c``.
-    M, D : arrays (A, n, n)
+    M, D : arrays (n, n)
     penalty : float
         ``gamma`` (divided by ``n_in`` here).
-
-    Returns
-    -------
-    grad : array (A, n, n)
-    second : array (A, n, n) or None
     """
-    n_in = dx.shape[1]
-    gamma = penalty / n_in
-    md = np.einsum("aij,aj->ai", M, dx)
-    dq = 2.0 * md[:, :, None] * dx[:, None, :]
-    sw = w[:, None, None]
-    dw_dm = (-0.5 * sw if kernel == "gaussian" else -np.sqrt(sw)) * dq
-    dj2_dm = 4.0 * gamma * (M @ D)
-    ratio = (w / big_w)[:, None, None]
-    grad = np.where(mask, dw_dm * (dj1_dw / n_out)[:, None, None] + ratio * dj2_dm, 0.0)
-    if d2j1_dw2 is None:
-        return grad, None
-    dx2 = (dx * dx)[:, None, :]
-    if kernel == "gaussian":
-        d2w = dw_dm**2 / sw - sw * dx2
-    else:
-        d2w = dw_dm**2 / (2.0 * sw) - 2.0 * np.sqrt(sw) * dx2
-    d_mm = np.diagonal(D, axis1=1, axis2=2)[:, None, :]
-    if mask.all() or not np.array_equal(mask, np.eye(n_in, dtype=bool)):
-        rows = np.sum(np.triu(M) ** 2, axis=2)[:, :, None]
-        d2j2 = 2.0 * gamma * (2.0 * d_mm + 2.0 * rows + 2.0 * M**2)
-    else:
-        d2j2 = 2.0 * gamma * (2.0 * d_mm + 4.0 * M**2)
-    second = (d2w * dj1_dw[:, None, None] + dw_dm**2 * d2j1_dw2[:, None, None]) / n_out
-    second = np.where(mask, second + ratio * d2j2, 0.0)
+    n = dx.shape[0]
+    gamma = penalty / n
+    diag = True
+    for a in range(n):
+        for b in range(n):
+            if a != b and mask[a, b]:
+                diag = False
+    md = np.zeros(n)
+    for a in range(n):
+        for b in range(n):
+            md[a] += M[a, b] * dx[b]
+    grad = np.zeros((n, n))
+    second = np.zeros((n, n))
+    ratio = w / big_w
+    for a in range(n):
+        row = 0.0
+        for i in range(n):
+            row += M[a, i] * M[a, i]
+        for b in range(n):
+            if not mask[a, b]:
+                continue
+            dq = 2.0 * md[a] * dx[b]
+            dw = -0.5 * w * dq if gaussian else -np.sqrt(w) * dq
+            md_ab = 0.0
+            for i in range(n):
+                md_ab += M[a, i] * D[i, b]
+            grad[a, b] = dw * dj1_dw / n_out + ratio * 4.0 * gamma * md_ab
+            if gaussian:
+                d2w = dw * dw / w - w * dx[b] * dx[b]
+            else:
+                d2w = dw * dw / (2.0 * w) - 2.0 * np.sqrt(w) * dx[b] * dx[b]
+            if diag:
+                d2j2 = 2.0 * gamma * (2.0 * D[b, b] + 4.0 * M[a, b] * M[a, b])
+            else:
+                d2j2 = 2.0 * gamma * (2.0 * D[b, b] + 2.0 * row + 2.0 * M[a, b] * M[a, b])
+            second[a, b] = (d2w * dj1_dw + dw * dw * d2j1_dw2) / n_out + ratio * d2j2
     return grad, second
 
 
-def meta_step(
-    log_alpha: np.ndarray,
-    meta_h: np.ndarray,
-    grad: np.ndarray,
-    second: np.ndarray,
-    tm: np.ndarray,
-    meta_rate: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Second-order adaptation of the learning rates (IDBD on ``b = log alpha``, SPEC 3.3).
+@jit
+def _update_field(
+    k, w, x, y, r, use_r, centres, M, D, alpha, log_alpha, meta_h, mean_x, var_z, b0, B, P, H, R,
+    sum_w, sum_e_cv2, sum_e2, n_data, lam, trust, n_updates, mask, hp,
+):  # fmt: skip
+    """Update RF ``k`` (activation ``w``) with one normalised sample (SPEC 3.2-3.3).
 
-    ``b <- b - clip(meta_rate tm dJ/dM * h, +-0.1)``, ``b`` clipped to ``[-10, 10]``,
-    ``alpha = e^b``, ``h <- h max(0, 1 - alpha d2J/dM2 tm) - alpha dJ/dM tm``.
-
-    Returns
-    -------
-    log_alpha, alpha, meta_h : arrays (A, n, n)
+    In order: the weighted means; weighted RLS with forgetting (``e_cv`` before, ``e`` after the
+    update); the VIF trustworthiness test; the distance-metric step with the transient multiplier,
+    optional meta learning and the cautious halving of learning rates (skipped while every VIF
+    exceeds 5); the statistics ``W`` and ``n_data``; the annealing of ``lambda``.
+    ``hp`` packs the hyperparameters (see :func:`_hyper`).
     """
-    t = tm[:, None, None]
-    log_alpha = np.clip(log_alpha - np.clip(meta_rate * t * grad * meta_h, -0.1, 0.1), -10, 10)
-    alpha = np.exp(log_alpha)
-    meta_h = meta_h * np.maximum(0.0, 1.0 - alpha * second * t) - alpha * grad * t
-    return log_alpha, alpha, meta_h
-
-
-def update_fields(
-    store: FieldStore,
-    idx: np.ndarray,
-    w: np.ndarray,
-    x: np.ndarray,
-    y: np.ndarray,
-    r: np.ndarray | None,
-    prm: RFWRParams,
-) -> None:
-    """Update the RFs ``idx`` (activations ``w``) with one normalised sample (SPEC 3.2-3.3).
-
-    Implements, vectorised over the RFs, in this order: the weighted means; weighted RLS with
-    forgetting (``e_cv`` before, ``e`` after the update); the VIF trustworthiness test; the
-    distance-metric step with the transient multiplier and the cautious halving of learning
-    rates (skipped while every VIF exceeds 5); the statistics ``W`` and ``n_data``; the annealing
-    of ``lambda``.
-    """
-    s = {name: getattr(store, name)[idx] for name in _FIELD_ARRAYS}
-    lam = s["lam"]
-    wl = s["sum_w"] * lam
+    n = x.shape[0]
+    m = y.shape[0]
+    p = B.shape[2]
+    penalty, tau_lambda, lambda_final, n_reg = hp[0], hp[1], hp[2], hp[3]
+    gaussian, update_d, meta, meta_rate = hp[4] > 0, hp[5] > 0, hp[6] > 0, hp[7]
+    la = lam[k]
+    wl = sum_w[k] * la
     den = wl + w
     # 1. weighted means
-    mean_x = (wl[:, None] * s["mean_x"] + w[:, None] * x) / den[:, None]
-    if prm.regressor_model:
-        z = np.broadcast_to(r[None, :, None], (idx.size, prm.n_out, 1))
-        y_t = np.broadcast_to(y, (idx.size, prm.n_out))
-        b0 = s["b0"]
-    else:
-        b0 = (wl[:, None] * s["b0"] + w[:, None] * y) / den[:, None]
-        z = np.broadcast_to((x - mean_x)[:, None, :], (idx.size, prm.n_out, prm.n_in))
-        y_t = y - b0
-    var_z = (wl[:, None, None] * s["var_z"] + w[:, None, None] * z * z) / den[:, None, None]
-    # 2. weighted recursive least squares with forgetting
-    P, B = s["P"], s["B"]
-    pz = np.einsum("amij,amj->ami", P, z)
-    e_cv = y_t - np.einsum("amp,amp->am", B, z)
-    zpz = np.einsum("amp,amp->am", pz, z)
-    gain = (lam[:, None] / w[:, None] + zpz)[..., None, None]
-    P = (P - pz[..., :, None] * pz[..., None, :] / gain) / lam[:, None, None, None]
-    pz = np.einsum("amij,amj->ami", P, z)
-    zpz_new = np.einsum("amp,amp->am", pz, z)
-    B = B + w[:, None, None] * pz * e_cv[..., None]
-    e = y_t - np.einsum("amp,amp->am", B, z)
-    # 3. trustworthiness by the variance inflation factor
-    vif = np.diagonal(P, axis1=-2, axis2=-1) * var_z
-    vif_max = vif.reshape(idx.size, -1).max(axis=1)
-    trust = s["trust"] | ((vif_max < 10.0) & (s["n_data"] > 2 * prm.n_reg))
-    # 4. distance metric (skipped while every VIF component exceeds 5)
-    M, D, alpha = s["M"], s["D"], s["alpha"]
-    log_alpha, meta_h = s["log_alpha"], s["meta_h"]
-    sum_e_cv2, sum_e2, H, R = s["sum_e_cv2"], s["sum_e2"], s["H"], s["R"]
-    active = vif.reshape(idx.size, -1).min(axis=1) <= 5.0
-    if prm.update_D and np.any(active):
-        a = np.flatnonzero(active)
-        wa, la = w[a], lam[a]
-        e_cv_a, e_a, z_a, pz_a = e_cv[a], e[a], z[a], pz[a]
-        h = wa[:, None] * zpz_new[a]
-        big_w = s["sum_w"][a] * la + wa
-        new_e_cv2 = la[:, None] * sum_e_cv2[a] + wa[:, None] * e_cv_a**2
-        new_e2 = la * sum_e2[a] + wa * np.einsum("am,am->a", e_a, e_a)
-        total_e = new_e_cv2.sum(axis=1)
-        tm = (new_e2 / (total_e + 1e-10)) ** 4
-        e_cv2 = np.einsum("am,am->a", e_cv_a, e_cv_a)
-        trace_h = np.einsum("amp,am,amp->a", pz_a, e_a, H[a])
-        trace_r = np.einsum("amp,amq,ampq->a", pz_a, pz_a, R[a])
-        dj1_dw = -total_e / big_w**2 + (e_cv2 - 2.0 * trace_h - 2.0 * trace_r) / big_w
-        dx = x - s["centres"][a]
-        d2j1 = None
-        if prm.meta:
-            zpz_a = zpz_new[a]
-            h_sum = np.einsum(
-                "amp,am,amp,am->a", pz_a, e_a, H[a], -1.0 / big_w[:, None] - 2 * zpz_a
-            )
-            d2j1 = (
-                -e_cv2 / big_w**2
-                - 2.0 / big_w * h_sum
-                + 2.0 / big_w * np.einsum("am,am,am->a", e_a, e_a, zpz_a)
-                - (e_cv2 - 2.0 * trace_h) / big_w**2
-                + 2.0 * total_e / big_w**3
-            )
+    for i in range(n):
+        mean_x[k, i] = (wl * mean_x[k, i] + w * x[i]) / den
+    if not use_r:
+        for j in range(m):
+            b0[k, j] = (wl * b0[k, j] + w * y[j]) / den
+    # 2. weighted recursive least squares, one regression vector z_j per output
+    z = np.zeros((m, p))
+    pz = np.zeros((m, p))
+    zpz = np.zeros(m)
+    e_cv = np.zeros(m)
+    e = np.zeros(m)
+    vif_max = 0.0
+    vif_min = np.inf
+    for j in range(m):
+        if use_r:
+            z[j, 0] = r[j]
+            yt = y[j]
+        else:
+            for i in range(n):
+                z[j, i] = x[i] - mean_x[k, i]
+            yt = y[j] - b0[k, j]
+        old = np.zeros(p)
+        pred = 0.0
+        quad = 0.0
+        for a in range(p):
+            var_z[k, j, a] = (wl * var_z[k, j, a] + w * z[j, a] * z[j, a]) / den
+            for b in range(p):
+                old[a] += P[k, j, a, b] * z[j, b]
+            pred += B[k, j, a] * z[j, a]
+        for a in range(p):
+            quad += z[j, a] * old[a]
+        e_cv[j] = yt - pred
+        gain = la / w + quad
+        for a in range(p):
+            for b in range(p):
+                P[k, j, a, b] = (P[k, j, a, b] - old[a] * old[b] / gain) / la
+        for a in range(p):
+            acc = 0.0
+            for b in range(p):
+                acc += P[k, j, a, b] * z[j, b]
+            pz[j, a] = acc
+            zpz[j] += z[j, a] * acc
+        pred = 0.0
+        for a in range(p):
+            B[k, j, a] += w * pz[j, a] * e_cv[j]
+            pred += B[k, j, a] * z[j, a]
+        e[j] = yt - pred
+        # 3. variance inflation factors
+        for a in range(p):
+            vif = P[k, j, a, a] * var_z[k, j, a]
+            vif_max = max(vif_max, vif)
+            vif_min = min(vif_min, vif)
+    if vif_max < 10.0 and n_data[k] > 2.0 * n_reg:
+        trust[k] = True
+    # 4. distance metric
+    if update_d and vif_min <= 5.0:
+        big_w = wl + w
+        total_e = 0.0
+        e_cv2 = 0.0
+        e2 = 0.0
+        for j in range(m):
+            sum_e_cv2[k, j] = la * sum_e_cv2[k, j] + w * e_cv[j] * e_cv[j]
+            total_e += sum_e_cv2[k, j]
+            e_cv2 += e_cv[j] * e_cv[j]
+            e2 += e[j] * e[j]
+        sum_e2[k] = la * sum_e2[k] + w * e2
+        tm = (sum_e2[k] / (total_e + 1e-10)) ** 4
+        trace_h = 0.0
+        trace_r = 0.0
+        h_meta = 0.0
+        e2_quad = 0.0
+        for j in range(m):
+            e2_quad += e[j] * e[j] * zpz[j]
+            for a in range(p):
+                t = pz[j, a] * e[j] * H[k, j, a]
+                trace_h += t
+                h_meta += t * (-1.0 / big_w - 2.0 * zpz[j])
+                for b in range(p):
+                    trace_r += pz[j, a] * pz[j, b] * R[k, j, a, b]
+        dj1 = -total_e / big_w**2 + (e_cv2 - 2.0 * trace_h - 2.0 * trace_r) / big_w
+        d2j1 = (
+            -e_cv2 / big_w**2
+            - 2.0 / big_w * h_meta
+            + 2.0 / big_w * e2_quad
+            - (e_cv2 - 2.0 * trace_h) / big_w**2
+            + 2.0 * total_e / big_w**3
+        )
+        dx = x - centres[k]
         grad, second = metric_gradient(
-            wa,
-            dx,
-            M[a],
-            D[a],
-            dj1_dw,
-            big_w,
+            w, dx, M[k], D[k], dj1, d2j1, big_w, penalty, m, mask, gaussian
+        )
+        max_m = 0.0
+        for a in range(n):
+            for b in range(n):
+                max_m = max(max_m, abs(M[k, a, b]))
+        for a in range(n):
+            for b in range(n):
+                if not mask[a, b]:
+                    continue
+                if meta:
+                    change = meta_rate * tm * grad[a, b] * meta_h[k, a, b]
+                    change = min(max(change, -0.1), 0.1)
+                    log_alpha[k, a, b] = min(max(log_alpha[k, a, b] - change, -10.0), 10.0)
+                    alpha[k, a, b] = np.exp(log_alpha[k, a, b])
+                    keep = max(0.0, 1.0 - alpha[k, a, b] * second[a, b] * tm)
+                    meta_h[k, a, b] = meta_h[k, a, b] * keep - alpha[k, a, b] * grad[a, b] * tm
+                step = alpha[k, a, b] * grad[a, b] * tm
+                if step > 0.1 * max_m:
+                    alpha[k, a, b] *= 0.5
+                    step = 0.0
+                M[k, a, b] -= step
+        for a in range(n):
+            for b in range(n):
+                acc = 0.0
+                for i in range(n):
+                    acc += M[k, i, a] * M[k, i, b]
+                D[k, a, b] = acc
+        for j in range(m):
+            h = w * zpz[j]
+            coef_h = w / (1.0 - h) * tm
+            coef_r = w * w * e_cv[j] * e_cv[j] / (1.0 - h) * tm
+            for a in range(p):
+                H[k, j, a] = la * H[k, j, a] + coef_h * z[j, a] * e_cv[j]
+                for b in range(p):
+                    R[k, j, a, b] = la * R[k, j, a, b] + coef_r * z[j, a] * z[j, b]
+    # 5. statistics, 6. annealing
+    sum_w[k] = wl + w
+    n_data[k] = n_data[k] * la + 1.0
+    lam[k] = _anneal(la, tau_lambda, lambda_final)
+    n_updates[k] += 1
+
+
+@jit
+def _update_all(
+    x, y, r, use_r, size, centres, M, D, alpha, log_alpha, meta_h, mean_x, var_z, b0, B, P, H, R,
+    sum_w, sum_e_cv2, sum_e2, n_data, lam, trust, n_updates, mask, hp, threshold,
+):  # fmt: skip
+    """Activations of the first ``size`` RFs at ``x`` (before any update), the update of every RF
+    above ``threshold``, and the two largest activations with their indices."""
+    n = x.shape[0]
+    gaussian = hp[4] > 0
+    w_max, w_second = 0.0, 0.0
+    k_max, k_second = -1, -1
+    for k in range(size):
+        q = 0.0
+        for a in range(n):
+            acc = 0.0
+            for b in range(n):
+                acc += M[k, a, b] * (x[b] - centres[k, b])
+            q += acc * acc
+        if gaussian:
+            w = np.exp(-0.5 * q)
+        else:
+            w = (1.0 - 0.5 * q) ** 2 if 0.5 * q <= 1.0 else 0.0
+        if w > w_max:
+            w_second, k_second = w_max, k_max
+            w_max, k_max = w, k
+        elif w > w_second:
+            w_second, k_second = w, k
+        if w > threshold:
+            _update_field(
+                k, w, x, y, r, use_r, centres, M, D, alpha, log_alpha, meta_h, mean_x, var_z, b0,
+                B, P, H, R, sum_w, sum_e_cv2, sum_e2, n_data, lam, trust, n_updates, mask, hp,
+            )  # fmt: skip
+    return w_max, k_max, w_second, k_second
+
+
+@jit
+def _update_until_event(
+    X, Y, R_in, use_r, start, size, centres, M, D, alpha, log_alpha, meta_h, mean_x, var_z, b0, B,
+    P, H, R, sum_w, sum_e_cv2, sum_e2, n_data, lam, trust, n_updates, mask, hp, threshold, w_gen,
+    w_prune,
+):  # fmt: skip
+    """Update with samples ``start, start + 1, ...`` until one calls for adding or pruning an RF.
+
+    Returns the index of that sample (``len(X)`` if none) and its two largest activations with
+    their RF indices; the caller adds or prunes and resumes after it.
+    """
+    for i in range(start, X.shape[0]):
+        w_max, k_max, w_second, k_second = _update_all(
+            X[i], Y[i], R_in[i], use_r, size, centres, M, D, alpha, log_alpha, meta_h, mean_x,
+            var_z, b0, B, P, H, R, sum_w, sum_e_cv2, sum_e2, n_data, lam, trust, n_updates, mask,
+            hp, threshold,
+        )  # fmt: skip
+        if w_max <= w_gen or w_second > w_prune:
+            return i, w_max, k_max, w_second, k_second
+    return X.shape[0], 0.0, -1, 0.0, -1
+
+
+def _hyper(prm: RFWRParams) -> np.ndarray:
+    """Hyperparameters of the update kernel packed in one float array."""
+    return np.array(
+        [
             prm.penalty,
-            prm.n_out,
-            prm.metric_mask,
-            prm.kernel,
-            d2j1,
-        )
-        if prm.meta:
-            log_alpha[a], alpha[a], meta_h[a] = meta_step(
-                log_alpha[a], meta_h[a], grad, second, tm, prm.meta_rate
-            )
-        step = alpha[a] * grad * tm[:, None, None]
-        max_m = np.abs(M[a]).reshape(a.size, -1).max(axis=1)
-        too_big = step > 0.1 * max_m[:, None, None]
-        alpha[a] = np.where(too_big, 0.5 * alpha[a], alpha[a])
-        step = np.where(too_big, 0.0, step)
-        M[a] = M[a] - step
-        D[a] = np.einsum("aki,akj->aij", M[a], M[a])
-        coef_h = (wa[:, None] / (1.0 - h)) * tm[:, None]
-        H[a] = la[:, None, None] * H[a] + coef_h[..., None] * z_a * e_cv_a[..., None]
-        coef_r = (wa[:, None] ** 2 * e_cv_a**2 / (1.0 - h)) * tm[:, None]
-        R[a] = la[:, None, None, None] * R[a] + coef_r[..., None, None] * (
-            z_a[..., :, None] * z_a[..., None, :]
-        )
-        sum_e_cv2[a] = new_e_cv2
-        sum_e2[a] = new_e2
-    # 5. statistics, 6. annealing of the forgetting factor
-    s.update(
-        mean_x=mean_x,
-        var_z=var_z,
-        b0=b0,
-        P=P,
-        B=B,
-        trust=trust,
-        M=M,
-        D=D,
-        alpha=alpha,
-        log_alpha=log_alpha,
-        meta_h=meta_h,
-        H=H,
-        R=R,
-        sum_e_cv2=sum_e_cv2,
-        sum_e2=sum_e2,
-        sum_w=wl + w,
-        n_data=s["n_data"] * lam + 1.0,
-        lam=anneal_forgetting(lam, prm.tau_lambda, prm.lambda_final),
-        n_updates=s["n_updates"] + 1,
+            prm.tau_lambda,
+            prm.lambda_final,
+            float(prm.n_reg),
+            1.0 if prm.kernel == "gaussian" else 0.0,
+            1.0 if prm.update_D else 0.0,
+            1.0 if prm.meta else 0.0,
+            prm.meta_rate,
+        ]
     )
-    for name in _FIELD_ARRAYS:
-        getattr(store, name)[idx] = s[name]
 
 
 def new_field(
@@ -476,32 +569,63 @@ def rfwr_step(
     Returns
     -------
     event : {"add", "prune", None}
+        What happened to the set of RFs.
     w_max : float
         The largest activation.
     """
-    K = store.size
-    if K:
-        w = rf_activations(x, store.centres[:K], store.M[:K], prm.kernel)
-        idx = np.flatnonzero(w > prm.update_threshold)
-        if idx.size:
-            update_fields(store, idx, w[idx], x, y, r, prm)
-        order = np.argsort(w)
-        k_max = int(order[-1])
-        w_max = float(w[k_max])
-    else:
-        w_max, k_max = 0.0, -1
+    rows = (x[None, :], y[None, :], (y if r is None else r)[None, :])
+    index, w_max, k_max, w_second, k_second = _run_kernel(store, rows, r is not None, 0, prm)
+    if index == 1:
+        return None, w_max
+    return _add_or_prune(store, x, y, prm, w_max, k_max, w_second, k_second), w_max
+
+
+def rfwr_stream(
+    store: FieldStore, X: np.ndarray, Y: np.ndarray, R: np.ndarray | None, prm: RFWRParams
+) -> tuple[int, int]:
+    """:func:`rfwr_step` for every row of ``X`` (N, n), ``Y`` (N, m), ``R`` (N, m) in order.
+
+    Samples are processed inside the compiled kernel until one needs an RF added or pruned,
+    which is done here before resuming. Returns the numbers of RFs added and pruned.
+    """
+    use_r = R is not None
+    rows = (X, Y, R if use_r else Y)
+    added = pruned = 0
+    start = 0
+    while start < X.shape[0]:
+        index, w_max, k_max, w_second, k_second = _run_kernel(store, rows, use_r, start, prm)
+        if index == X.shape[0]:
+            break
+        event = _add_or_prune(store, X[index], Y[index], prm, w_max, k_max, w_second, k_second)
+        added += event == "add"
+        pruned += event == "prune"
+        start = index + 1
+    return added, pruned
+
+
+def _run_kernel(store: FieldStore, rows, use_r: bool, start: int, prm: RFWRParams):
+    st = store
+    X, Y, R = rows
+    return _update_until_event(
+        X, Y, R, use_r, start, st.size, st.centres, st.M, st.D, st.alpha, st.log_alpha, st.meta_h,
+        st.mean_x, st.var_z, st.b0, st.B, st.P, st.H, st.R, st.sum_w, st.sum_e_cv2, st.sum_e2,
+        st.n_data, st.lam, st.trust, st.n_updates, prm.metric_mask, prm.hyper,
+        prm.update_threshold, prm.w_gen, prm.w_prune,
+    )  # fmt: skip
+
+
+def _add_or_prune(store, x, y, prm, w_max, k_max, w_second, k_second) -> str:
+    """SPEC 3.4: add an RF at ``x`` (copying a trustworthy neighbour's metric when one is
+    active above ``0.1 w_gen``), or prune the narrower of the two most active RFs."""
     if w_max <= prm.w_gen:
         template = None
-        if K and w_max > 0.1 * prm.w_gen and store.trust[k_max]:
+        if k_max >= 0 and w_max > 0.1 * prm.w_gen and store.trust[k_max]:
             template = store.get(k_max)
         store.add(new_field(x, y, prm, template))
-        return "add", w_max
-    if K >= 2 and w[order[-2]] > prm.w_prune:
-        a, b = int(order[-1]), int(order[-2])
-        narrower = a if store.D[a].sum() > store.D[b].sum() else b
-        store.delete(narrower)
-        return "prune", w_max
-    return None, w_max
+        return "add"
+    narrower = k_max if store.D[k_max].sum() > store.D[k_second].sum() else k_second
+    store.delete(narrower)
+    return "prune"
 
 
 def rfwr_predict(
@@ -759,16 +883,12 @@ class RFWR:
             self.n_added_ = 0
             self.n_pruned_ = 0
         p = self.params_
-        xn = X / p.norm_in
-        yn = y / p.norm_out
-        for i in range(xn.shape[0]):
-            event, _ = rfwr_step(
-                self.store_, xn[i], yn[i], None if regressor is None else regressor[i], p
-            )
-            if event == "add":
-                self.n_added_ += 1
-            elif event == "prune":
-                self.n_pruned_ += 1
+        xn = np.ascontiguousarray(X / p.norm_in)
+        yn = np.ascontiguousarray(y / p.norm_out)
+        r = None if regressor is None else np.ascontiguousarray(regressor, dtype=float)
+        added, pruned = rfwr_stream(self.store_, xn, yn, r, p)
+        self.n_added_ += added
+        self.n_pruned_ += pruned
         self.n_samples_seen_ += xn.shape[0]
         return self
 
