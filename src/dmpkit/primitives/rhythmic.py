@@ -29,7 +29,6 @@ from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.online import KernelRLS
-from dmpkit.numerics import transformation
 from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.periodic import (
     TWO_PI,
@@ -40,7 +39,7 @@ from dmpkit.numerics.periodic import (
     von_mises_activations,
     von_mises_centres,
 )
-from dmpkit.numerics.transformation import outputs, step_matrices
+from dmpkit.numerics.transformation import GOAL, U_Z, input_contribution, outputs, step_matrices
 
 LEARNERS = ("ridge", "lwr")
 BASELINES = ("mean", "midrange")
@@ -819,11 +818,7 @@ class OnlineRhythmicLearner:
 def _drive(gamma: np.ndarray, forcing: tuple, goal: tuple) -> np.ndarray:
     """``Gamma q`` of the transformation system with the forcing in ``tau dz/dt`` and the
     baseline as its goal (both as Hermite data ``(v0, v0', v1, v1')``)."""
-    if hasattr(transformation, "U_Z"):
-        return transformation.input_contribution(
-            gamma, ((transformation.U_Z, forcing), (transformation.GOAL, goal))
-        )
-    return transformation.input_contribution(gamma, (None, forcing, goal))
+    return input_contribution(gamma, ((U_Z, forcing), (GOAL, goal)))
 
 
 def _ridge(design: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
