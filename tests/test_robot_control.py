@@ -175,3 +175,37 @@ def test_feedforward_tracks_a_fast_swing_ten_times_better_than_pd_alone(fast_swi
 
 def test_feedforward_at_the_measured_state_also_tracks(fast_swing):
     assert _tracking_rms(fast_swing, feedforward=True, inverse_state="measured") < 5e-3
+
+
+URDF_LIKE = """<mujoco><worldbody><body>
+  <joint name="a" type="hinge" axis="0 1 0" actuatorfrclimited="true" actuatorfrcrange="-2 2"
+         frictionloss="0.3" damping="0.1"/>
+  <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/>
+  <body pos="0.3 0 0"><joint name="b" type="hinge" axis="0 1 0"/>
+    <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/></body>
+</body></worldbody>
+<actuator><motor joint="a" gear="2" ctrlrange="-5 5"/>
+  <motor joint="b" gear="3" ctrlrange="-1 1" forcelimited="true" forcerange="-0.5 0.5"/>
+</actuator></mujoco>"""
+
+
+def test_torque_limits_include_every_clamp_mujoco_applies():
+    """A joint-level ``actuatorfrcrange`` (what URDF importers make of ``effort``) and an
+    actuator ``forcerange`` clamp silently inside MuJoCo; the controller knows the real limit."""
+    model = mujoco.MjModel.from_xml_string(URDF_LIKE)
+    ctrl = ComputedTorqueController(model)
+    np.testing.assert_allclose(ctrl.torque_limit, [2.0, 1.5])  # not 10 and 3
+    data = mujoco.MjData(model)
+    u = ctrl.apply(data, [1.0, 1.0], [0.0, 0.0], [0.0, 0.0])
+    np.testing.assert_allclose(np.abs(u), [2.0, 1.5])
+    mujoco.mj_forward(model, data)
+    np.testing.assert_allclose(data.qfrc_actuator, u)  # what was commanded is what acts
+    assert ctrl.n_saturated == 1
+
+
+def test_non_torque_actuators_are_refused():
+    xml = URDF_LIKE.replace(
+        '<motor joint="a" gear="2" ctrlrange="-5 5"/>', '<position joint="a" kp="10"/>'
+    )
+    with pytest.raises(ValueError, match="not a torque motor"):
+        ComputedTorqueController(mujoco.MjModel.from_xml_string(xml))

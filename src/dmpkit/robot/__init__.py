@@ -17,6 +17,7 @@ from dmpkit.robot.control import (
     inverse_dynamics,
     inverse_dynamics_model,
     pd_gains,
+    torque_limits,
     uses_discrete_inverse,
 )
 from dmpkit.robot.ik import (
@@ -91,6 +92,7 @@ __all__ = [
     "save_gif",
     "save_png",
     "solve_ik",
+    "torque_limits",
     "unilateral_restitution",
     "uses_discrete_inverse",
 ]

@@ -46,7 +46,7 @@ class JointMap:
     qpos, dof, actuator : int arrays
         ``qpos`` address, ``qvel``/DOF address and actuator index of each joint.
     gear : float array
-        Actuator gear (``ctrl = torque / gear``).
+        Joint torque per unit of ``ctrl`` (actuator gear times gain): ``ctrl = torque / gear``.
     qpos_index, dof_index, actuator_index : slice or int array
         The same addresses as a slice where they are contiguous (cheaper to index with).
     """
@@ -110,14 +110,45 @@ def actuated_joints(model: mujoco.MjModel, joints=None) -> JointMap:
             )
         if int(model.jnt_type[j]) not in _SCALAR_JOINTS:
             raise ValueError(f"joints: joint {model.joint(j).name!r} is not a hinge or slide")
+        a = by_joint[j][0]
+        plain = (
+            int(model.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_NONE)
+            and int(model.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+            and int(model.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_NONE)
+        )
+        if not plain:
+            raise ValueError(
+                f"joints: the actuator of joint {model.joint(j).name!r} is not a torque motor "
+                "(no activation dynamics, fixed gain, no bias), so ctrl is not a torque"
+            )
     act = np.array([by_joint[j][0] for j in ids], dtype=int)
     return JointMap(
         names=tuple(model.joint(j).name for j in ids),
         qpos=np.array([model.jnt_qposadr[j] for j in ids], dtype=int),
         dof=np.array([model.jnt_dofadr[j] for j in ids], dtype=int),
         actuator=act,
-        gear=model.actuator_gear[act, 0].copy(),
+        gear=model.actuator_gear[act, 0] * model.actuator_gainprm[act, 0],
     )
+
+
+def torque_limits(model: mujoco.MjModel, joints: JointMap) -> np.ndarray:
+    """The joint torque each actuator can really deliver: the tightest of its ``ctrlrange``
+    (times gear and gain), its ``forcerange`` (times gear) and the joint's ``actuatorfrcrange``
+    (the joint-level clamp that URDF importers produce from ``effort``), ``inf`` where none is
+    set. MuJoCo applies all three silently, so the controller clips to this limit itself and
+    counts the ticks where it does."""
+    act = joints.actuator
+    limit = np.full(joints.size, np.inf)
+    ctrl = np.max(np.abs(model.actuator_ctrlrange[act]), axis=1) * np.abs(joints.gear)
+    limit = np.where(model.actuator_ctrllimited[act].astype(bool), np.minimum(limit, ctrl), limit)
+    force = np.max(np.abs(model.actuator_forcerange[act]), axis=1) * np.abs(
+        model.actuator_gear[act, 0]
+    )
+    limit = np.where(model.actuator_forcelimited[act].astype(bool), np.minimum(limit, force), limit)
+    jnt = model.actuator_trnid[act, 0]
+    # The joint clamp applies to the total actuator force, |qfrc| <= max(|lo|, |hi|) here.
+    joint = np.max(np.abs(model.jnt_actfrcrange[jnt]), axis=1)
+    return np.where(model.jnt_actfrclimited[jnt].astype(bool), np.minimum(limit, joint), limit)
 
 
 def uses_discrete_inverse(model: mujoco.MjModel) -> bool:
@@ -219,8 +250,8 @@ class ComputedTorqueController:
     discrete_inverse : bool, optional
         Use MuJoCo's discrete inverse (default: :func:`uses_discrete_inverse`).
     torque_limit : float or array, optional
-        Symmetric torque limit per joint; default the actuators' ``ctrlrange`` (times gear), or no
-        limit for an actuator without one.
+        Symmetric torque limit per joint; default :func:`torque_limits` (``ctrlrange``,
+        ``forcerange`` and the joint's ``actuatorfrcrange``, whichever is tightest).
 
     Attributes
     ----------
@@ -263,10 +294,7 @@ class ComputedTorqueController:
         self.inverse_model = inverse_dynamics_model(model, discrete=discrete_inverse)
         self.scratch = mujoco.MjData(self.inverse_model)
         if torque_limit is None:
-            act = self.joints.actuator
-            limited = model.actuator_ctrllimited[act].astype(bool)
-            bound = np.max(np.abs(model.actuator_ctrlrange[act]), axis=1) * np.abs(self.joints.gear)
-            self.torque_limit = np.where(limited, bound, np.inf)
+            self.torque_limit = torque_limits(model, self.joints)
         else:
             self.torque_limit = _per_joint(torque_limit, "torque_limit", n)
         self.n_ticks = self.n_saturated = self.n_nan = 0
