@@ -6,7 +6,8 @@ represented by its **weight profile**: the normalised basis average
 
     Phi_j(s) = sum_i psi_i(s) w_ij / sum_i psi_i(s)        (paper Eq. 6 without the gate)
 
-sampled on a fixed grid of phases, one block per DOF. The profile is a function of the phase, not
+gated and averaged over fixed stretches of the nominal movement (:func:`weight_profile`), one block
+per DOF. The profile is a function of the phase, not
 a vector of kernel weights, so DMPs learned with different numbers of kernels (or with RFWR's
 own receptive fields) live in the same space. The 30 LASA shapes are classified by nearest
 neighbour, leaving one demonstration out.
@@ -28,7 +29,8 @@ from dmpkit._validation import choice, positive_int
 from dmpkit.data.differentiation import differentiate
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.rfwr import fit_forcing_rfwr
-from dmpkit.numerics.basis import centres_in_time, normalized_shape
+from dmpkit.numerics.basis import normalized_shape
+from dmpkit.numerics.phase import phase_at
 from dmpkit.primitives.discrete import DiscreteDMP
 from dmpkit.primitives.streaming import StreamingDMP
 
@@ -70,8 +72,7 @@ def regression_rows(
     rows = []
     for demo in _with_derivatives(demos):
         stream = StreamingDMP(DiscreteDMP(**dmp_params), demo.duration)
-        for i in range(demo.n_samples):
-            stream.update(demo.t[i], demo.y[i], demo.yd[i], demo.ydd[i])
+        stream.extend(demo.t, demo.y, demo.yd, demo.ydd)
         rows.append(stream.regression_rows())
     s, xi, target = (np.concatenate(parts) for parts in zip(*rows, strict=True))
     return s, xi, target
@@ -106,18 +107,44 @@ def fit_dmp(
     return dmp
 
 
-def phase_grid(dmp: DiscreteDMP, n_points: int = 100) -> np.ndarray:
-    """Phases at ``n_points`` equally spaced times of the nominal movement (SPEC 1.3), the grid
-    on which weight profiles are compared."""
+def phase_grid(dmp: DiscreteDMP, n_points: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """Phase and gate at ``n_points`` equally spaced times of the nominal movement (until the
+    phase is ``convergence`` done, SPEC 1.3): the grid on which weight profiles are compared.
+
+    Returns
+    -------
+    s, gate : arrays (n_points,)
+    """
     n_points = positive_int(n_points, "n_points", minimum=2)
-    return centres_in_time(dmp.phase_system, n_points, 1.0, dmp.convergence)[0]
+    system = dmp.phase_system
+    duration = 1.0 / system.tau_for_duration(1.0, dmp.convergence)
+    states = phase_at(system, np.linspace(0.0, duration, n_points), 1.0)
+    return system.phase(states), system.gate(states)
 
 
-def weight_profile(dmp: DiscreteDMP, grid: np.ndarray) -> np.ndarray:
-    """``Phi_j(s)`` (paper Eq. 6 without the gate) on the phases ``grid``: array (D, G)."""
+def weight_profile(dmp: DiscreteDMP, n_bins: int = 20, n_points: int = 400) -> np.ndarray:
+    """The gated weight profile of a fitted DMP, independent of its number of kernels.
+
+    ``gate(s) * Phi_j(s)`` with ``Phi_j(s) = sum_i psi_i(s) w_ij / sum_i psi_i(s)`` (paper Eq. 6,
+    the part of the forcing term the weights decide), sampled on :func:`phase_grid` and averaged
+    over ``n_bins`` equal stretches of the nominal movement time. Gating weighs each phase by how
+    much its weights act on the movement (the weights of the late, slow phase, where the regressor
+    vanishes, are otherwise dominated by the noise of the recorded accelerations); averaging over
+    stretches removes the detail that only a fine basis resolves.
+
+    Returns
+    -------
+    array (D, n_bins)
+    """
     dmp._check_fitted()
-    phi, _ = normalized_shape(np.asarray(grid, float), dmp.centres_, dmp.widths_, dmp.weights_)
-    return phi.T
+    n_bins = positive_int(n_bins, "n_bins")
+    n_points = positive_int(n_points, "n_points", minimum=n_bins)
+    if n_points % n_bins:
+        raise ValueError(f"n_points ({n_points}) must be a multiple of n_bins ({n_bins})")
+    s, gate = phase_grid(dmp, n_points)
+    phi, _ = normalized_shape(s, dmp.centres_, dmp.widths_, dmp.weights_)
+    profile = (gate[:, None] * phi).T
+    return profile.reshape(profile.shape[0], n_bins, -1).mean(axis=2)
 
 
 def nearest_neighbour_loo(features: np.ndarray, labels: np.ndarray) -> float:
@@ -125,23 +152,16 @@ def nearest_neighbour_loo(features: np.ndarray, labels: np.ndarray) -> float:
 
     Parameters
     ----------
-    features : array (N, F)
+    features : array (N, ...)
+        One feature array (e.g. a profile (D, n_bins)) per item, flattened here.
     labels : array (N,)
     """
-    features = np.asarray(features, float)
+    features = np.asarray(features, float).reshape(len(features), -1)
     labels = np.asarray(labels)
     sq = np.sum(features**2, axis=1)
     dist = sq[:, None] + sq[None, :] - 2.0 * features @ features.T
     np.fill_diagonal(dist, np.inf)
     return float(np.mean(labels[np.argmin(dist, axis=1)] == labels))
-
-
-def profile_features(profiles: np.ndarray) -> np.ndarray:
-    """Flatten profiles (N, D, G) and scale each to unit norm, so that the comparison sees the
-    shape of the forcing, not the drawing's size."""
-    flat = np.asarray(profiles, float).reshape(len(profiles), -1)
-    norm = np.linalg.norm(flat, axis=1, keepdims=True)
-    return flat / np.where(norm > 0, norm, 1.0)
 
 
 @dataclass(frozen=True)
@@ -171,7 +191,7 @@ def classification_study(
     shapes: dict[str, Sequence[Trajectory]],
     models: Sequence[tuple[str, int]] = (("lwr", 20), ("lwr", 50), ("lwr", 100), ("rfwr", 0)),
     *,
-    n_points: int = 100,
+    n_bins: int = 20,
     rfwr_params: dict | None = None,
 ) -> ClassificationResult:
     """Classify demonstrations by their weight profiles, for several learners and kernel counts.
@@ -186,8 +206,8 @@ def classification_study(
         Shape name to its demonstrations (e.g. ``{name: dmpkit.data.lasa.load_shape(name)}``).
     models : sequence of (learner, n_basis)
         ``n_basis`` is ignored for ``"rfwr"``.
-    n_points : int
-        Size of the phase grid.
+    n_bins : int
+        Length of each DOF's profile (:func:`weight_profile`).
     rfwr_params : dict, optional
         Passed to :func:`~dmpkit.learning.rfwr.fit_forcing_rfwr`.
     """
@@ -199,7 +219,6 @@ def classification_study(
     if len(set(labels)) < 2:
         raise ValueError("shapes must hold at least two shapes to tell apart")
     labels = np.array(labels)
-    grid = None
     profiles: dict[str, np.ndarray] = {}
     n_fields: dict[str, float] = {}
     for learner, n_basis in models:
@@ -207,13 +226,11 @@ def classification_study(
         rows, sizes = [], []
         for demo in demos:
             dmp = fit_dmp(demo, learner, max(int(n_basis), 1), rfwr_params=rfwr_params)
-            if grid is None:
-                grid = phase_grid(dmp, n_points)
-            rows.append(weight_profile(dmp, grid))
+            rows.append(weight_profile(dmp, n_bins))
             sizes.append(dmp.centres_.size)
         profiles[key] = np.array(rows)
         n_fields[key] = float(np.mean(sizes))
-    accuracy = {k: nearest_neighbour_loo(profile_features(p), labels) for k, p in profiles.items()}
+    accuracy = {k: nearest_neighbour_loo(p, labels) for k, p in profiles.items()}
     agreement = {}
     keys = list(profiles)
     for i, a in enumerate(keys):

@@ -120,43 +120,74 @@ class StreamingDMP:
         -------
         self
         """
-        t = float(as_float_array(t, "t", ndim=0))
+        t = as_float_array(t, "t", ndim=0)
+        y = np.atleast_1d(as_float_array(y, "y", ndim=(0, 1)))
+        yd = np.atleast_1d(as_float_array(yd, "yd", ndim=(0, 1)))
+        if ydd is not None:
+            ydd = np.atleast_1d(as_float_array(ydd, "ydd", ndim=(0, 1)))[None]
+        return self.extend(t[None], y[None], yd[None], ydd)
+
+    def extend(
+        self,
+        t: np.ndarray,
+        y: np.ndarray,
+        yd: np.ndarray,
+        ydd: np.ndarray | None = None,
+    ) -> StreamingDMP:
+        """Add a chunk of consecutive samples: the same as :meth:`update` on each row in turn.
+
+        Parameters
+        ----------
+        t : array (N,)
+        y, yd : arrays (N, D)
+        ydd : array (N, D), optional
+        """
+        t = as_float_array(t, "t", ndim=1)
+        y = as_float_array(y, "y", ndim=2)
+        yd = as_float_array(yd, "yd", ndim=2)
+        if t.size == 0:
+            raise ValueError("t must hold at least one sample, got an empty chunk")
         if self.n_samples_ == 0:
-            y = np.atleast_1d(as_float_array(y, "y", ndim=(0, 1)))
-            self._start(t, y)
-        elif t <= self._t_last:
-            raise ValueError(f"t must increase from sample to sample, got {t} after {self._t_last}")
-        y = vector(y, "y", self.n_dof)
-        yd = vector(yd, "yd", self.n_dof)
-        if self.n_samples_ == 0:
-            self._start_yd = yd.copy()
-        if self.form.velocity_form:
-            ydd = None if ydd is None else vector(ydd, "ydd", self.n_dof)
-        elif ydd is None:
-            raise ValueError(f"ydd is required by the {self.form.name!r} formulation")
+            self._start(float(t[0]), y[0], yd[0])
+        previous = self._t_last if self.n_samples_ else -np.inf
+        steps = np.diff(np.concatenate([[previous], t]))
+        if np.any(steps <= 0):
+            k = int(np.argmax(steps <= 0))
+            before = previous if k == 0 else t[k - 1]
+            raise ValueError(f"t must increase from sample to sample, got {t[k]} after {before}")
+        for name, arr in (("y", y), ("yd", yd)):
+            if arr.shape != (t.size, self.n_dof):
+                raise ValueError(
+                    f"{name} must have shape ({t.size}, {self.n_dof}) (one row per sample, "
+                    f"y must have {self.n_dof} DOF), got {arr.shape}"
+                )
+        if ydd is None:
+            if not self.form.velocity_form:
+                raise ValueError(f"ydd is required by the {self.form.name!r} formulation")
         else:
-            ydd = vector(ydd, "ydd", self.n_dof)
-        elapsed = t - self._t0
-        state = phase_at(self.system, np.array([elapsed]), self.tau)
-        s = float(self.system.phase(state)[0])
-        gate = float(self.system.gate(state)[0])
-        a, b = self._target_parts(elapsed, s, y, yd, ydd)
-        self._add_row(s, gate, a, b)
-        self._t_last = t
-        self._y_last, self._yd_last = y, yd
-        self.n_samples_ += 1
+            ydd = as_float_array(ydd, "ydd", ndim=2)
+            if ydd.shape != y.shape:
+                raise ValueError(f"ydd must have shape {y.shape}, got {ydd.shape}")
+        states = phase_at(self.system, t - self._t0, self.tau)
+        s, gate = self.system.phase(states), self.system.gate(states)
+        a, b = self._target_parts(t - self._t0, s, y, yd, ydd)
+        self._add_rows(s, gate, a, b)
+        self._t_last = float(t[-1])
+        self._y_last, self._yd_last = y[-1].copy(), yd[-1].copy()
+        self.n_samples_ += t.size
         return self
 
-    def _start(self, t: float, y: np.ndarray) -> None:
+    def _start(self, t: float, y: np.ndarray, yd: np.ndarray) -> None:
         self.n_dof = y.size
         if self.goal is not None:
             self.goal = vector(self.goal, "goal", self.n_dof)
         self._t0 = t
         self._start_y = y.copy()
+        self._start_yd = yd.copy()
         self._z_a = None
         self._z_b = 0.0
         n_basis = self.centres.size
-        self._rows: list[tuple[float, float, np.ndarray, float]] = []
+        self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self._s2 = np.zeros(n_basis)
         self._sa = np.zeros((self.n_dof, n_basis))
         self._sb = np.zeros(n_basis)
@@ -164,51 +195,57 @@ class StreamingDMP:
             params = {"init_D": 3e4, "init_alpha": 5.0, "w_gen": 0.2, **self.rfwr_params}
             self._rfwr = RFWR(**params)
 
-    def _target_parts(self, elapsed, s, y, yd, ydd) -> tuple[np.ndarray, float]:
-        """``target - offset = a + g b`` for this sample (the batch fit's target, SPEC 1.2)."""
+    def _target_parts(self, elapsed, s, y, yd, ydd) -> tuple[np.ndarray, np.ndarray]:
+        """``target - offset = a + g b`` for each sample (the batch fit's target, SPEC 1.2):
+        ``a`` (N, D), ``b`` (N,)."""
         k, az, tau = self.stiffness, self.alpha_z, self.tau
-        y0 = self._start_y
         if self.form.velocity_form:
-            self._advance_spring(elapsed, y, yd)
-            return tau * yd - self._z_a, -self._z_b
+            z_a, z_b = self._advance_spring(elapsed, y, yd)
+            return tau * yd - z_a, -z_b
         a = tau**2 * ydd + k * y + az * tau * yd
-        b = -k
+        b = np.full(s.shape, -k)
         if self.form.spring_cancelling:
-            a = a - k * y0 * s
+            a = a - k * self._start_y * s[:, None]
             b = b + k * s
         return a, b
 
-    def _advance_spring(self, elapsed: float, y: np.ndarray, yd: np.ndarray) -> None:
+    def _advance_spring(self, elapsed, y, yd) -> tuple[np.ndarray, np.ndarray]:
         """``z_demo = z_a + g z_b`` of ``tau dz/dt = alpha_z (beta_z (g - y) - z)`` by the exact
-        step for cubic-Hermite inputs; ``z_a`` carries ``y`` and ``z(0) = tau yd(0)``, ``z_b`` the
-        goal."""
-        if self._z_a is None:
-            self._z_a = self.tau * yd
-            self._elapsed = elapsed
-            return
+        step for cubic-Hermite inputs (as the batch fit); ``z_a`` carries ``y`` and
+        ``z(0) = tau yd(0)``, ``z_b`` the goal."""
         k, tau = self.stiffness, self.tau
         a = np.array([[-self.alpha_z / tau]])
         b = np.array([[-k / tau, k / tau]])
-        phi, gamma = cached_hermite_step(a, b, elapsed - self._elapsed)
-        # Columns of gamma: input 0 is y (value and slope at both ends), input 1 the goal.
-        g_y, g_g = gamma[0, :4], gamma[0, 4:]
-        quad = np.stack([self._y_last, self._yd_last, y, yd])
-        self._z_a = phi[0, 0] * self._z_a + g_y @ quad
-        self._z_b = phi[0, 0] * self._z_b + g_g @ np.array([1.0, 0.0, 1.0, 0.0])
-        self._elapsed = elapsed
+        z_a = np.empty_like(y)
+        z_b = np.empty(elapsed.size)
+        for i in range(elapsed.size):
+            if self._z_a is None:
+                self._z_a = tau * yd[i]
+            else:
+                phi, gamma = cached_hermite_step(a, b, float(elapsed[i] - self._elapsed))
+                # Columns of gamma: input 0 is y (value and slope at both ends), input 1 the goal.
+                y_lo, yd_lo = (self._y_last, self._yd_last) if i == 0 else (y[i - 1], yd[i - 1])
+                quad = np.stack([y_lo, yd_lo, y[i], yd[i]])
+                self._z_a = phi[0, 0] * self._z_a + gamma[0, :4] @ quad
+                self._z_b = phi[0, 0] * self._z_b + gamma[0, 4] + gamma[0, 6]
+            self._elapsed = float(elapsed[i])
+            z_a[i], z_b[i] = self._z_a, self._z_b
+        return z_a, z_b
 
-    def _add_row(self, s: float, gate: float, a: np.ndarray, b: float) -> None:
+    def _add_rows(self, s: np.ndarray, gate: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
         self._rows.append((s, gate, a, b))
         if self.learner == "lwr":
-            lam = self.forgetting
-            psi = gaussian_activations(np.array(s), self.centres, self.widths)
-            self._s2 = lam * self._s2 + psi * gate**2
-            self._sa = lam * self._sa + np.outer(a * gate, psi)
-            self._sb = lam * self._sb + psi * gate * b
+            # S <- lambda S + row, once per row in order: older rows carry lambda^(age).
+            decay = self.forgetting ** np.arange(s.size - 1, -1, -1, dtype=float)
+            psi = gaussian_activations(s, self.centres, self.widths) * decay[:, None]
+            total = self.forgetting**s.size
+            self._s2 = total * self._s2 + gate**2 @ psi
+            self._sa = total * self._sa + (a * gate[:, None]).T @ psi
+            self._sb = total * self._sb + (gate * b) @ psi
             return
         goal = self.goal
         amp = self.form.amplitude(goal, self._start_y, self.stiffness)
-        self._rfwr.partial_fit(np.array([s]), a + goal * b, regressor=gate * amp)
+        self._rfwr.partial_fit(s[:, None], a + b[:, None] * goal, regressor=gate[:, None] * amp)
 
     # ------------------------------------------------------------------ results
     def _goal_now(self) -> np.ndarray:
@@ -222,10 +259,7 @@ class StreamingDMP:
             raise ValueError("no sample yet: call update(t, y, yd, ydd) first")
         goal = self._goal_now()
         amp = self.form.amplitude(goal, self._start_y, self.stiffness)
-        s = np.array([row[0] for row in self._rows])
-        gate = np.array([row[1] for row in self._rows])
-        a = np.array([row[2] for row in self._rows])
-        b = np.array([row[3] for row in self._rows])
+        s, gate, a, b = (np.concatenate(parts) for parts in zip(*self._rows, strict=True))
         return s, gate[:, None] * amp, a + b[:, None] * goal
 
     def forcing_basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
