@@ -1113,9 +1113,11 @@ def fit_forcing_rfwr(
     **rfwr_params
         Hyperparameters of :class:`RFWR`. Defaults here differ from the general ones where the
         phase needs it: ``init_D=3e5`` (initial fields of standard deviation 0.0018 in ``s``,
-        as narrow as 50 time-equidistant kernels at the end of the movement), ``init_alpha=5``
-        (the leave-one-out cost, on noisy recorded accelerations, widens fields; a slow rate keeps
-        them local), ``w_gen=0.2`` and ``norm_out`` the targets' standard deviations.
+        as narrow as 50 time-equidistant kernels near the end of the movement), ``w_gen=0.3``
+        (more overlap), ``init_alpha=1`` and ``norm_out`` the targets' standard deviations. On
+        recorded demonstrations (LASA) the leave-one-out cost, fed by noisy accelerations, widens
+        the fields and costs reproduction accuracy, so the metric is adapted slowly; the
+        penalty stays at the small RFWR02 test value (a larger one widens the fields further).
 
     Returns
     -------
@@ -1138,7 +1140,7 @@ def fit_forcing_rfwr(
             f"xi and target must both have shape (len(s), D) = ({s.size}, D), got {xi.shape} "
             f"and {target.shape}"
         )
-    params = {"init_D": 3e5, "init_alpha": 5.0, "w_gen": 0.2}
+    params = {"init_D": 3e5, "init_alpha": 1.0, "w_gen": 0.3}
     scale = np.std(target, axis=0)
     params["norm_out"] = np.where(scale > 0, scale, 1.0)
     params.update(rfwr_params)
