@@ -153,7 +153,7 @@ def _dls(
         accepted = False
         while lam < 1e6:
             free = np.ones(n, dtype=bool)
-            for _ in range(2):  # drop joints at a limit that the step pushes outwards
+            for _ in range(n):  # drop joints at a limit that the step pushes outwards
                 jf = jac * free
                 inv = jf.T @ np.linalg.inv(jf @ jf.T + lam**2 * np.eye(jf.shape[0]))
                 dq = inv @ e
@@ -201,7 +201,7 @@ def solve_ik(
     orientation_tolerance: float = 1e-2,
     max_iter: int = 200,
     damping: float = 1e-2,
-    restarts: int = 4,
+    restarts: int = 8,
     seed: int = 0,
     data: mujoco.MjData | None = None,
 ) -> IKResult:
@@ -242,7 +242,7 @@ def solve_ik(
     IKResult
     """
     sid = _site_id(model, site)
-    chain = _chain(model, joints)
+    chain = joints if isinstance(joints, _Chain) else _chain(model, joints)
     target = vector(position, "position", 3)
     if quat is not None:
         quat = vector(quat, "quat", 4)
@@ -292,8 +292,8 @@ def solve_ik(
         score = ep + w_rot * er
         if best is None or score < best[0]:
             best = (score, q, ep, er)
-        if ep <= reach_tolerance and (quat is None or er <= orientation_tolerance):
-            break
+        if ep <= 10.0 * tol and (quat is None or er <= 10.0 * tol):
+            break  # converged; otherwise a restart may find a better (or the only) solution
     _, q, ep, er = best
     data.qpos[chain.qpos] = q
     mujoco.mj_kinematics(model, data)
@@ -371,7 +371,7 @@ class InverseKinematics:
             self.site,
             position,
             quat,
-            joints=self.chain.names,
+            joints=self.chain,
             q0=self.last_q if self.warm_start else self.rest,
             rest=self.rest,
             data=self.data,
