@@ -1,11 +1,14 @@
 """Velocities and accelerations from sampled positions.
 
-``method="savgol"`` (uniform sampling) fits a cubic to a sliding window and differentiates it
-(Savitzky-Golay), which averages out sensor noise while leaving smooth motion unbiased to third
-order. ``method="spline"`` fits a cubic smoothing spline whose smoothing is chosen by generalised
-cross-validation, for any sampling. ``method="gradient"`` is second-order finite differences,
-exact for clean data but noise-amplifying. ``"auto"`` picks Savitzky-Golay for uniform times and
-the smoothing spline otherwise.
+``method="spline"`` (the default, any sampling) fits a cubic smoothing spline to each DOF and
+differentiates it analytically. It minimises ``sum_i (y_i - f(t_i))^2 + lam int f''(t)^2 dt`` in
+units where the demonstration lasts 1 and each DOF spans 1, with ``lam = n b^4`` for ``n``
+samples, so the spline's equivalent kernel has a bandwidth of about ``b`` times the duration
+whatever the sampling rate. The default ``b = 0.003`` removes sample-to-sample noise and the
+recording glitches at a demo's ends (LASA's first samples jump) while leaving the movement itself
+untouched. ``method="savgol"`` (uniform sampling) differentiates a cubic fitted to a sliding window
+(Savitzky-Golay). ``method="gradient"`` is second-order finite differences, exact for clean data
+but noise-amplifying (what most DMP libraries use).
 """
 
 from __future__ import annotations
@@ -14,10 +17,10 @@ import numpy as np
 from scipy.interpolate import make_smoothing_spline
 from scipy.signal import savgol_filter
 
-from dmpkit._validation import choice, positive_int
+from dmpkit._validation import choice, positive_float, positive_int
 from dmpkit.data.trajectory import check_times
 
-METHODS = ("auto", "savgol", "spline", "gradient")
+METHODS = ("auto", "spline", "savgol", "gradient")
 
 
 def is_uniform(t: np.ndarray, rtol: float = 1e-6) -> bool:
@@ -27,7 +30,11 @@ def is_uniform(t: np.ndarray, rtol: float = 1e-6) -> bool:
 
 
 def differentiate(
-    t: np.ndarray, y: np.ndarray, method: str = "auto", window: int = 11
+    t: np.ndarray,
+    y: np.ndarray,
+    method: str = "auto",
+    window: int = 11,
+    bandwidth: float = 0.003,
 ) -> tuple[np.ndarray, np.ndarray]:
     """First and second time derivatives of ``y`` (shape (T, D)) sampled at ``t``.
 
@@ -35,20 +42,22 @@ def differentiate(
     ----------
     t : array (T,)
     y : array (T, D)
-    method : {"auto", "savgol", "spline", "gradient"}
+    method : {"auto", "spline", "savgol", "gradient"}
+        ``"auto"`` is ``"spline"``.
     window : int
         Savitzky-Golay window length in samples (odd; shrunk for short signals).
+    bandwidth : float
+        Smoothing-spline bandwidth as a fraction of the duration (``b`` above).
     """
     t = check_times(t)
     method = choice(method, "method", METHODS)
     y = np.asarray(y, float)
     if y.ndim == 1:
         y = y[:, None]
-    uniform = is_uniform(t)
     if method == "auto":
-        method = "savgol" if uniform else "spline"
+        method = "spline"
     if method == "savgol":
-        if not uniform:
+        if not is_uniform(t):
             raise ValueError("method 'savgol' needs uniformly sampled times t")
         window = positive_int(window, "window", minimum=5)
         window = min(window | 1, (len(t) - 1) | 1 if len(t) % 2 == 0 else len(t))
@@ -58,14 +67,15 @@ def differentiate(
         ydd = savgol_filter(y, window, order, deriv=2, delta=h, axis=0, mode="interp")
         return yd, ydd
     if method == "spline":
-        if len(t) < 5:
-            raise ValueError("method 'spline' needs at least 5 samples")
-        yd = np.empty_like(y)
-        ydd = np.empty_like(y)
-        for j in range(y.shape[1]):
-            spline = make_smoothing_spline(t, y[:, j])
-            yd[:, j] = spline.derivative(1)(t)
-            ydd[:, j] = spline.derivative(2)(t)
-        return yd, ydd
+        bandwidth = positive_float(bandwidth, "bandwidth")
+        duration = t[-1] - t[0]
+        unit_t = (t - t[0]) / duration
+        scale = np.ptp(y, axis=0)
+        scale = np.where(scale > 0, scale, 1.0)
+        spline = make_smoothing_spline(unit_t, y / scale, lam=len(t) * bandwidth**4)
+        return (
+            spline.derivative(1)(unit_t) * (scale / duration),
+            spline.derivative(2)(unit_t) * (scale / duration**2),
+        )
     yd = np.gradient(y, t, axis=0, edge_order=2)
     return yd, np.gradient(yd, t, axis=0, edge_order=2)

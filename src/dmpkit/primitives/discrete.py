@@ -467,6 +467,7 @@ class DiscreteRunner:
         self.goal_filter = bool(goal_filter)
         self._target = goal.copy()
         self.goal = goal.copy()
+        self._goal_stage = goal.copy()
         self.t = 0.0
         self._tau = plan.tau_for(duration)
         self._duration = float(duration)
@@ -523,8 +524,14 @@ class DiscreteRunner:
         return self._target.copy()
 
     def set_goal(self, goal: np.ndarray) -> None:
-        """Move the goal. With ``goal_filter`` the effective goal follows
-        ``tau dg/dt = alpha_g (G - g)`` (SPEC 1.5) so the acceleration does not jump."""
+        """Move the goal.
+
+        With ``goal_filter`` the effective goal ``g`` follows the new goal ``G`` through two
+        cascaded first-order stages, ``tau dh/dt = alpha_g (G - h)`` and
+        ``tau dg/dt = alpha_g (h - g)``: the first is the goal filter of SPEC 1.5, the second
+        makes ``dg/dt`` continuous as well. The acceleration forms' ``ydd`` depends on ``g`` and
+        the velocity form's (``schaal2003``) on ``dg/dt``, so neither acceleration jumps.
+        """
         goal = vector(goal, "goal", self.n_dof)
         self._target = goal
         if not self.goal_filter:
@@ -630,12 +637,23 @@ class DiscreteRunner:
             layout.append((U_Z, "const"))
             rows.append(vector(coupling, "coupling", self.n_dof))
         goal0 = self.goal
-        if self.goal_filter and not np.array_equal(goal0, self._target):
+        if self.goal_filter and not (
+            np.array_equal(goal0, self._target) and np.array_equal(self._goal_stage, self._target)
+        ):
+            # Exact solution of the cascade over the step (equal rates r = alpha_g / tau).
             rate = plan.goal_gain / self._tau
-            dgoal0 = rate * (self._target - goal0)
+            stage0 = self._goal_stage - self._target
+            lag0 = goal0 - self._target
             decay = np.exp(-rate * dt)
-            goal1 = self._target + (goal0 - self._target) * decay
-            dgoal1 = dgoal0 * decay
+            stage1 = stage0 * decay
+            lag1 = (lag0 + stage0 * (rate * dt)) * decay
+            settled = np.max(np.abs(lag1) + np.abs(stage1)) <= 1e-13 * (
+                1.0 + np.max(np.abs(self._target))
+            )
+            goal1 = self._target.copy() if settled else self._target + lag1
+            self._goal_stage = self._target.copy() if settled else self._target + stage1
+            dgoal0 = rate * (stage0 - lag0)
+            dgoal1 = np.zeros_like(goal1) if settled else rate * (stage1 - lag1)
             layout += [(GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1")]
             rows += [goal0, dgoal0, goal1, dgoal1]
         else:

@@ -1,0 +1,482 @@
+"""Discrete DMPs: the mathematics of issue 2 (convergence, invariances, accuracy, online use)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+from dmpkit import DegenerateAmplitudeWarning, DiscreteDMP, Trajectory
+from dmpkit.numerics.phase import critical_convergence_u
+
+FORMULATIONS = ("schaal2003", "ijspeert2013", "hoffmann2009")
+
+
+def minimum_jerk(t: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    u = (t - t[0]) / (t[-1] - t[0])
+    blend = 10 * u**3 - 15 * u**4 + 6 * u**5
+    return start + (goal - start) * blend[:, None]
+
+
+def curved_demo(n_dof: int = 2, n: int = 1001, duration: float = 1.0):
+    """A minimum-jerk reach with a bump per DOF: starts and ends at rest."""
+    t = np.linspace(0.0, duration, n)
+    start = np.linspace(-1.0, 0.5, n_dof)
+    goal = start + np.linspace(1.0, 2.0, n_dof)
+    u = t / duration
+    bump = np.sin(np.pi * u) ** 3 * np.sin(3 * np.pi * u)
+    y = minimum_jerk(t, start, goal) + 0.4 * bump[:, None] * np.linspace(1.0, -1.0, n_dof)
+    return t, y
+
+
+def rms_relative(a: np.ndarray, b: np.ndarray) -> float:
+    extent = np.max(np.ptp(b, axis=0))
+    return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))) / extent)
+
+
+# --------------------------------------------------------------------------- phase and tau
+
+
+def test_u95_constant_and_tau_rule():
+    u95 = critical_convergence_u(0.95)
+    assert (1 + u95) * np.exp(-u95) == pytest.approx(0.05, abs=1e-12)
+    assert u95 == pytest.approx(4.743865, abs=1e-6)
+    dmp = DiscreteDMP(formulation="schaal2003")
+    assert dmp.tau_for(1.0) == pytest.approx(25.0 / (2 * u95))
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_phase_reaches_95_percent_at_duration(formulation):
+    t, y = curved_demo()
+    dmp = DiscreteDMP(20, formulation).fit(t, y)
+    s, _ = dmp.forcing_term(np.array([0.0, 1.0]))
+    if formulation == "schaal2003":
+        assert s[0] == 0.0 and s[1] == pytest.approx(0.95, abs=1e-12)
+    else:
+        assert s[0] == 1.0 and s[1] == pytest.approx(0.05, abs=1e-12)
+
+
+# --------------------------------------------------------------------------- convergence
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    formulation=st.sampled_from(FORMULATIONS),
+    seed=st.integers(0, 2**31 - 1),
+    scale=st.floats(0.1, 1000.0),
+    shift=st.floats(-5.0, 5.0),
+)
+def test_converges_to_goal_for_random_bounded_weights(formulation, seed, scale, shift):
+    t, y = curved_demo(3, n=201)
+    dmp = DiscreteDMP(15, formulation).fit(t, y)
+    rng = np.random.default_rng(seed)
+    dmp.weights_ = rng.uniform(-scale, scale, size=dmp.weights_.shape)
+    goal = dmp.goal_ + shift
+    traj = dmp.rollout(goal=goal, t_end=12.0, dt=0.002)
+    assert np.all(np.isfinite(traj.y))
+    peak = np.max(np.abs(traj.y - goal))
+    assert np.max(np.abs(traj.y[-1] - goal)) <= 1e-4 * (1.0 + peak)
+    assert np.max(np.abs(traj.yd[-1])) <= 1e-3 * (1.0 + peak)
+
+
+# --------------------------------------------------------------------------- invariances
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_temporal_scaling_same_path_slower(formulation):
+    t, y = curved_demo()
+    dmp = DiscreteDMP(30, formulation).fit(t, y)
+    base = dmp.rollout(dt=0.002)
+    k = 2.5
+    slow = dmp.rollout(duration=k * dmp.duration_, dt=k * 0.002)
+    np.testing.assert_allclose(slow.t, k * base.t)
+    np.testing.assert_allclose(slow.y, base.y, atol=1e-9)
+    np.testing.assert_allclose(slow.yd, base.yd / k, atol=1e-8)
+    np.testing.assert_allclose(slow.ydd, base.ydd / k**2, atol=1e-7)
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_translation_invariance(formulation):
+    t, y = curved_demo()
+    dmp = DiscreteDMP(30, formulation).fit(t, y)
+    base = dmp.rollout()
+    delta = np.array([3.0, -7.5])
+    moved = dmp.rollout(start=dmp.start_ + delta, goal=dmp.goal_ + delta)
+    np.testing.assert_allclose(moved.y, base.y + delta, atol=1e-9)
+    np.testing.assert_allclose(moved.yd, base.yd, atol=1e-8)
+
+
+@pytest.mark.parametrize("formulation", ["schaal2003", "ijspeert2013"])
+def test_amplitude_scaled_formulations_scale_the_path(formulation):
+    t, y = curved_demo()
+    dmp = DiscreteDMP(30, formulation).fit(t, y)
+    base = dmp.rollout()
+    c = np.array([2.0, -0.5])
+    goal = dmp.start_ + c * (dmp.goal_ - dmp.start_)
+    scaled = dmp.rollout(goal=goal, start_velocity=c * dmp.start_velocity_)
+    np.testing.assert_allclose(scaled.y - dmp.start_, c * (base.y - dmp.start_), atol=1e-9)
+
+
+def test_goal_across_start_mirrors_only_the_amplitude_scaled_forms():
+    """Sending the goal to the other side of the start: the (g - y0) factor mirrors the learned
+    forcing term, the hoffmann2009 form keeps it (and still converges to the new goal)."""
+    t, y = curved_demo(1)
+    for formulation, sign in (("ijspeert2013", -1.0), ("hoffmann2009", 1.0)):
+        dmp = DiscreteDMP(30, formulation).fit(t, y)
+        across = dmp.start_ - (dmp.goal_ - dmp.start_)
+        grid = np.linspace(0, 1, 50)
+        _, u_demo = dmp.forcing_term(grid)
+        _, u_across = dmp.forcing_term(grid, goal=across)
+        if formulation == "hoffmann2009":
+            # Only the weight-independent spring-cancelling offset changes.
+            offset = dmp.alpha_z**2 / 4 * 2 * (dmp.goal_ - dmp.start_)
+            s, _ = dmp.forcing_term(grid)
+            u_across = u_across - offset * s[:, None]
+        np.testing.assert_allclose(u_across, sign * u_demo, atol=1e-9 * np.abs(u_demo).max())
+        traj = dmp.rollout(goal=across, t_end=6.0)
+        assert np.all(np.isfinite(traj.y))
+        assert abs(traj.y[-1, 0] - across[0]) < 1e-3
+
+
+# --------------------------------------------------------------------------- accuracy
+
+
+def _reference(dmp: DiscreteDMP, duration: float, t_eval: np.ndarray):
+    """The continuous equations of each formulation, written out here independently of the
+    library's discretisation, integrated with solve_ivp (rtol 1e-10)."""
+    name = dmp.formulation
+    alpha_z = dmp.alpha_z
+    beta_z = alpha_z / 4
+    k = alpha_z * beta_z
+    c, h, w = dmp.centres_, dmp.widths_, dmp.weights_
+    y0, g = dmp.start_, dmp.goal_
+    n = y0.size
+
+    def phi(s):
+        psi = np.exp(-h * (s - c) ** 2)
+        return w @ psi / psi.sum()
+
+    if name == "schaal2003":
+        alpha_v = alpha_z
+        tau = alpha_v * duration / (2 * critical_convergence_u(0.95))
+
+        def rhs(_, state):
+            x, v, y, z = state[0], state[1], state[2 : 2 + n], state[2 + n :]
+            f = (g - y0) * v * phi(x)
+            return np.concatenate(
+                [
+                    [v / tau, alpha_v * (alpha_v / 4 * (1 - x) - v) / tau],
+                    (z + f) / tau,
+                    alpha_z * (beta_z * (g - y) - z) / tau,
+                ]
+            )
+
+        z0 = tau * dmp.start_velocity_
+        state0 = np.concatenate([[0.0, 0.0], y0, z0])
+    else:
+        alpha_x = alpha_z / 3
+        tau = alpha_x * duration / np.log(20.0)
+
+        def rhs(_, state):
+            x, y, z = state[0], state[1 : 1 + n], state[1 + n :]
+            if name == "ijspeert2013":
+                f = phi(x) * x * (g - y0)
+            else:
+                f = k * (x * phi(x) - (g - y0) * x)
+            return np.concatenate(
+                [[-alpha_x * x / tau], z / tau, (alpha_z * (beta_z * (g - y) - z) + f) / tau]
+            )
+
+        state0 = np.concatenate([[1.0], y0, tau * dmp.start_velocity_])
+    sol = solve_ivp(
+        rhs, (0.0, t_eval[-1]), state0, t_eval=t_eval, rtol=1e-10, atol=1e-12, method="DOP853"
+    )
+    offset = 2 if name == "schaal2003" else 1
+    return sol.y[offset : offset + n].T
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_rollout_matches_reference_integration(formulation):
+    t, y = curved_demo(2)
+    y = y + 0.05 * np.sin(9 * t)[:, None]  # starts in motion
+    dmp = DiscreteDMP(50, formulation).fit(t, y)
+    traj = dmp.rollout(dt=0.001)
+    ref = _reference(dmp, dmp.duration_, traj.t)
+    extent = np.max(np.ptp(traj.y, axis=0))
+    assert np.max(np.abs(traj.y - ref)) < 1e-6 * extent
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+@pytest.mark.parametrize("learner", ["ridge", "lwr"])
+def test_reproduces_its_demonstration(formulation, learner):
+    t, y = curved_demo(2)
+    dmp = DiscreteDMP(50, formulation, learner=learner).fit(t, y)
+    error = rms_relative(dmp.rollout(dt=0.001).y, y)
+    assert error < (1e-4 if learner == "ridge" else 5e-3)
+
+
+def test_error_decreases_with_kernels_lwr():
+    t, y = curved_demo(1)
+    errors = [
+        rms_relative(DiscreteDMP(n, learner="lwr").fit(t, y).rollout().y, y) for n in (10, 20, 40)
+    ]
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[1] < 0.03
+
+
+def test_non_uniform_times_and_given_derivatives():
+    rng = np.random.default_rng(3)
+    t = np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0, 1, 600)]))
+    t_dense, y_dense = curved_demo(2, n=2001)
+    y = np.column_stack([np.interp(t, t_dense, y_dense[:, j]) for j in range(2)])
+    for formulation in FORMULATIONS:
+        dmp = DiscreteDMP(40, formulation).fit(t, y)
+        ref = dmp.rollout(dt=0.0005)
+        yi = np.column_stack([np.interp(t, ref.t, ref.y[:, j]) for j in range(2)])
+        assert rms_relative(yi, y) < 2e-3
+    yd = np.gradient(y, t, axis=0)
+    ydd = np.gradient(yd, t, axis=0)
+    fitted = DiscreteDMP(40).fit(Trajectory(t, y, yd, ydd))
+    assert fitted.start_velocity_ == pytest.approx(yd[0])
+
+
+def test_several_demonstrations_are_fitted_jointly():
+    t, y = curved_demo(2)
+    demos = [Trajectory(t, y), Trajectory(t * 1.5, y + 1.0)]
+    dmp = DiscreteDMP(50).fit(demos)
+    assert dmp.duration_ == pytest.approx(1.25)
+    np.testing.assert_allclose(dmp.start_, y[0] + 0.5)
+    for demo in demos:
+        traj = dmp.rollout(start=demo.y[0], goal=demo.y[-1], duration=demo.duration)
+        yi = np.column_stack([np.interp(demo.t, traj.t, traj.y[:, j]) for j in range(2)])
+        assert rms_relative(yi, demo.y) < 1e-3
+
+
+# --------------------------------------------------------------------------- start == goal
+
+
+def out_and_back(n: int = 1001):
+    t = np.linspace(0, 1.2, n)
+    u = t / t[-1]
+    y = np.column_stack([np.sin(np.pi * u) ** 2, 0.5 * np.sin(2 * np.pi * u) * np.sin(np.pi * u)])
+    return t, y + np.array([0.3, -0.2])
+
+
+def test_out_and_back_is_learned_and_replayed_to_shifted_goals():
+    t, y = out_and_back()
+    dmp = DiscreteDMP(50).fit(t, y)
+    traj = dmp.rollout(dt=t[1] - t[0])
+    assert rms_relative(traj.y, y) < 0.01
+    demo_peak = np.max(np.abs(np.gradient(np.gradient(y, t, axis=0), t, axis=0)))
+    extent = np.max(np.ptp(y, axis=0))
+    for shift in (0.5, -0.5):  # a goal beside the start, then on the other side
+        shifted = dmp.rollout(goal=dmp.goal_ + shift * extent, dt=0.001, t_end=3.0)
+        assert np.all(np.isfinite(shifted.ydd))
+        assert np.max(np.abs(shifted.ydd)) < 10 * demo_peak
+        assert np.max(np.abs(shifted.y[-1] - (dmp.goal_ + shift * extent))) < 0.01 * extent
+
+
+@pytest.mark.parametrize("formulation", ["schaal2003", "ijspeert2013"])
+def test_amplitude_scaled_forms_warn_on_start_equal_goal(formulation):
+    t, y = out_and_back()
+    with pytest.warns(DegenerateAmplitudeWarning, match="hoffmann2009"):
+        DiscreteDMP(20, formulation).fit(t, y)
+
+
+# --------------------------------------------------------------------------- LASA
+
+
+def test_lasa_reproduction_accuracy_with_defaults():
+    """Learned from positions: LASA's stored velocities, integrated, drift from its positions by
+    up to 0.4 % of the extent, so they are not used."""
+    from dmpkit.data.lasa import load_shape, shape_names
+
+    errors = []
+    for name in shape_names():
+        for demo in load_shape(name):
+            traj = DiscreteDMP(50).fit(demo.t, demo.y).rollout(dt=float(np.mean(np.diff(demo.t))))
+            errors.append(rms_relative(traj.y[: demo.n_samples], demo.y))
+    assert len(errors) == 210
+    assert np.median(errors) <= 0.001
+    assert np.max(errors) <= 0.01
+
+
+# --------------------------------------------------------------------------- online stepping
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_stepping_agrees_with_rollout(formulation):
+    t, y = curved_demo(3)
+    y = y + 0.1 * np.sin(5 * t)[:, None]
+    dmp = DiscreteDMP(50, formulation).fit(t, y)
+    ref = dmp.rollout(dt=0.001)
+    runner = dmp.start()
+    ys, yds, ydds = [runner.y], [runner.yd], [runner.ydd]
+    for _ in range(ref.n_samples - 1):
+        a, b, c = runner.step(0.001)
+        ys.append(a), yds.append(b), ydds.append(c)
+    np.testing.assert_allclose(np.array(ys), ref.y, atol=1e-9)
+    np.testing.assert_allclose(np.array(yds), ref.yd, atol=1e-9 * np.abs(ref.yd).max())
+    np.testing.assert_allclose(np.array(ydds), ref.ydd, atol=1e-8 * np.abs(ref.ydd).max())
+
+
+def test_start_away_from_rest_and_mid_course_state():
+    t, y = curved_demo(2)
+    dmp = DiscreteDMP(40).fit(t, y)
+    v0 = np.array([2.0, -1.0])
+    runner = dmp.start(start_velocity=v0)
+    np.testing.assert_allclose(runner.yd, v0)
+    ref = dmp.rollout(start_velocity=v0)
+    for _ in range(ref.n_samples - 1):
+        runner.step(0.001)
+    np.testing.assert_allclose(runner.y, ref.y[-1], atol=1e-9)
+    # A push: the plan restarts from the pushed state and still converges.
+    runner = dmp.start()
+    for _ in range(400):
+        runner.step(0.001)
+    runner.set_state(runner.y + 0.3, runner.yd - 1.0)
+    for _ in range(4000):
+        runner.step(0.001)
+    np.testing.assert_allclose(runner.y, dmp.goal_, atol=1e-3)
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_goal_jump_with_filter_is_smooth_and_converges(formulation):
+    t, y = curved_demo(2)
+    dmp = DiscreteDMP(40, formulation).fit(t, y)
+    new_goal = dmp.goal_ + np.array([0.8, -0.6])
+    jumps = {}
+    for filtered in (False, True):
+        runner = dmp.start(goal_filter=filtered)
+        accs = []
+        for k in range(5000):
+            if k == 400:
+                runner.set_goal(new_goal)
+            accs.append(runner.step(0.001)[2])
+        np.testing.assert_allclose(runner.y, new_goal, atol=1e-3)
+        accs = np.array(accs)
+        jumps[filtered] = np.max(np.abs(accs[400] - accs[399]))
+        typical = np.max(np.abs(np.diff(accs[:399], axis=0)))
+        if filtered:
+            assert jumps[filtered] < 2 * typical
+        else:
+            assert jumps[filtered] > 5 * typical
+
+
+def test_coupling_terms_and_phase_stopping():
+    t, y = curved_demo(2)
+    dmp = DiscreteDMP(40).fit(t, y)
+    free = dmp.start()
+    pushed = dmp.start()
+    for _ in range(300):
+        free.step(0.001)
+        pushed.step(0.001, coupling=np.array([50.0, 0.0]))
+    assert pushed.y[0] > free.y[0] and pushed.y[1] == pytest.approx(free.y[1])
+    # A held robot: the phase nearly stops while the tracking error is large.
+    held = dmp.start()
+    robot = held.y.copy()
+    for _ in range(300):
+        held.step(0.001, measured=robot, alpha_phase_stop=1e4, alpha_pull=0.0)
+    # The default phase decays from 1: a held robot keeps it near 1.
+    assert 1.0 - held.phase < 0.5 * (1.0 - free.phase)
+    # Phase coupling advances the phase faster.
+    fast = dmp.start()
+    for _ in range(300):
+        fast.step(0.001, phase_coupling=-1.0)
+    assert fast.phase < free.phase
+
+
+@pytest.mark.parametrize("n_dof", [1, 2, 7, 30, 100])
+def test_any_number_of_dof(n_dof):
+    t, y = curved_demo(n_dof, n=301)
+    dmp = DiscreteDMP(30).fit(t, y)
+    traj = dmp.rollout(dt=0.002)
+    assert traj.y.shape[1] == n_dof
+    ref = DiscreteDMP(30).fit(t, y[:, :1]).rollout(dt=0.002)
+    np.testing.assert_allclose(traj.y[:, 0], ref.y[:, 0], atol=1e-12)
+    runner = dmp.start()
+    for _ in range(10):
+        runner.step(0.002)
+    np.testing.assert_allclose(runner.y, traj.y[10], atol=1e-10)
+
+
+def test_duration_change_mid_movement_keeps_velocity():
+    t, y = curved_demo(2)
+    dmp = DiscreteDMP(30).fit(t, y)
+    runner = dmp.start()
+    for _ in range(300):
+        runner.step(0.001)
+    before = runner.yd.copy()
+    runner.duration = 2.0
+    np.testing.assert_allclose(runner.yd, before)
+    for _ in range(6000):
+        runner.step(0.001)
+    np.testing.assert_allclose(runner.y, dmp.goal_, atol=1e-3)
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def test_bad_input_is_refused_with_named_argument():
+    t, y = curved_demo(2, n=101)
+    with pytest.raises(ValueError, match="not fitted"):
+        DiscreteDMP().rollout()
+    with pytest.raises(ValueError, match="n_basis"):
+        DiscreteDMP(0).fit(t, y)
+    with pytest.raises(TypeError, match="n_basis"):
+        DiscreteDMP(2.5).fit(t, y)
+    with pytest.raises(ValueError, match="formulation"):
+        DiscreteDMP(formulation="pastor").fit(t, y)
+    with pytest.raises(ValueError, match="learner"):
+        DiscreteDMP(learner="gp").fit(t, y)
+    bad = y.copy()
+    bad[5, 1] = np.nan
+    with pytest.raises(ValueError, match="y contains NaN or inf"):
+        DiscreteDMP().fit(t, bad)
+    bad[5, 1] = np.inf
+    with pytest.raises(ValueError, match="y contains NaN or inf"):
+        DiscreteDMP().fit(t, bad)
+    with pytest.raises(ValueError, match="t contains NaN"):
+        DiscreteDMP().fit(np.where(t > 0.5, np.nan, t), y)
+    with pytest.raises(ValueError, match="y must have one row per time sample"):
+        DiscreteDMP().fit(t, y[:-1])
+    with pytest.raises(ValueError, match="t must have 1 dimension"):
+        DiscreteDMP().fit(t[:, None], y)
+    with pytest.raises(ValueError, match="at least 3 samples"):
+        DiscreteDMP().fit(t[:2], y[:2])
+    with pytest.raises(ValueError, match="strictly increasing"):
+        DiscreteDMP().fit(t[::-1], y)
+    with pytest.raises(ValueError, match="yd must have 2 columns"):
+        DiscreteDMP().fit(t, y, yd=np.zeros((len(t), 3)))
+    dmp = DiscreteDMP(10).fit(t, y)
+    for dt in (0.0, -0.001, np.nan):
+        with pytest.raises(ValueError, match="dt"):
+            dmp.rollout(dt=dt)
+        with pytest.raises(ValueError, match="dt"):
+            dmp.start().step(dt)
+    with pytest.raises(TypeError, match="dt"):
+        dmp.start().step("0.01")
+    for duration in (0.0, -1.0):
+        with pytest.raises(ValueError, match="duration"):
+            dmp.rollout(duration=duration)
+    with pytest.raises(ValueError, match="goal must have 2 entries"):
+        dmp.rollout(goal=[1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="start contains NaN"):
+        dmp.rollout(start=[np.nan, 0.0])
+    with pytest.raises(ValueError, match="coupling must have 2 entries"):
+        dmp.start().step(0.001, coupling=np.zeros(3))
+    with pytest.raises(ValueError, match="demo 1 has 3"):
+        DiscreteDMP().fit([Trajectory(t, y), Trajectory(t, np.zeros((len(t), 3)))])
+    with pytest.raises(ValueError, match="empty"):
+        DiscreteDMP().fit([])
+
+
+def test_no_warning_for_regular_demo():
+    t, y = curved_demo(2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        DiscreteDMP(20, "schaal2003").fit(t, y)
