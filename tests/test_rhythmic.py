@@ -314,3 +314,34 @@ def test_other_bad_input(model):
         model.rollout(phase_offsets=[0.0])
     with pytest.raises(ValueError, match="period or frequency"):
         model.rollout(period=1.0, frequency=1.0)
+
+
+# ---------------------------------------------------------------------- model files
+
+
+@pytest.mark.parametrize("ratios", [None, [1, 2]])
+def test_model_file_round_trip_replays_bit_for_bit(tmp_path, ratios):
+    from dmpkit.data.modelfile import load_model, model_to_dict, save_model
+
+    t = np.arange(0.0, 3 * PERIOD, 0.002)
+    dmp = RhythmicDMP(frequency_ratios=ratios).fit(t, signal(t), period=PERIOD)
+    loaded = load_model(save_model(dmp, tmp_path / "rhythmic.json"))
+    assert isinstance(loaded, RhythmicDMP)
+    assert loaded.rollout(t_end=PERIOD, amplitude=2.0) == dmp.rollout(t_end=PERIOD, amplitude=2.0)
+    data = model_to_dict(dmp)
+    assert data["model_type"] == "RhythmicDMP"
+    assert data["hyperparameters"]["width"] == pytest.approx(2.5 * 25)
+
+
+def test_model_file_rejects_bad_values(tmp_path):
+    from dmpkit.data.modelfile import model_from_dict, model_to_dict
+
+    t = np.arange(0.0, 3 * PERIOD, 0.002)
+    data = model_to_dict(RhythmicDMP().fit(t, signal(t), period=PERIOD))
+    data["learned"]["amplitude"] = [1.0, -1.0]
+    with pytest.raises(ValueError, match="amplitude"):
+        model_from_dict(data)
+    data["learned"]["amplitude"] = [1.0, 1.0]
+    data["learned"]["frequency_ratios"] = [1.0, 1.5]
+    with pytest.raises(ValueError, match="frequency_ratios"):
+        model_from_dict(data)

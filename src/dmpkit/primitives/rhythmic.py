@@ -858,3 +858,97 @@ def _periodicity(times: np.ndarray, y: np.ndarray, period: float) -> float:
         drift = float(np.max(np.ptp(means, axis=0) / extent))
         score = min(score, 1.0 - 2.0 * drift)
     return score
+
+
+# ---------------------------------------------------------------------- model files
+
+
+def _model_type():
+    """How :mod:`dmpkit.data.modelfile` writes and reads a fitted :class:`RhythmicDMP`."""
+    from dmpkit.data.differentiation import METHODS
+    from dmpkit.data.modelfile import Field, ModelType
+
+    positive = Field("float", positive=True)
+    hyper = {
+        "n_basis": Field("int", positive=True),
+        "alpha_z": positive,
+        "beta_z": positive,
+        "width": positive,
+        "frequency_ratios": Field("json", required=False),
+        "baseline": Field("str", options=BASELINES),
+        "amplitude": Field("str", options=AMPLITUDES),
+        "learner": Field("str", options=LEARNERS),
+        "ridge": Field("float"),
+        "min_periodicity": Field("float"),
+        "differentiation": Field("str", options=METHODS),
+    }
+    learned = {
+        "centres": Field("array", ("K",)),
+        "widths": Field("array", ("K",), positive=True),
+        "weights": Field("array", ("D", "K")),
+        "period": positive,
+        "baseline": Field("array", ("D",)),
+        "amplitude": Field("array", ("D",), positive=True),
+        "frequency_ratios": Field("array", ("D",), positive=True),
+        "periodicity": Field("float", required=False),
+    }
+
+    def encode(model: RhythmicDMP) -> tuple[dict, dict]:
+        model._check_fitted()
+        alpha_z, beta_z = model._gains()
+        _, widths = model._basis()
+        h = {
+            "n_basis": int(model.n_basis),
+            "alpha_z": alpha_z,
+            "beta_z": beta_z,
+            "width": float(widths[0]),
+            "baseline": model.baseline,
+            "amplitude": model.amplitude,
+            "learner": model.learner,
+            "ridge": float(model.ridge),
+            "min_periodicity": float(model.min_periodicity),
+            "differentiation": model.differentiation,
+        }
+        if model.frequency_ratios is not None:
+            h["frequency_ratios"] = [int(m) for m in model.frequency_ratios]
+        state = {
+            "centres": np.asarray(model.centres_, float).tolist(),
+            "widths": np.asarray(model.widths_, float).tolist(),
+            "weights": np.asarray(model.weights_, float).tolist(),
+            "period": float(model.period_),
+            "baseline": np.asarray(model.baseline_, float).tolist(),
+            "amplitude": np.asarray(model.amplitude_, float).tolist(),
+            "frequency_ratios": np.asarray(model.frequency_ratios_, float).tolist(),
+        }
+        if np.isfinite(model.periodicity_):
+            state["periodicity"] = float(model.periodicity_)
+        return h, state
+
+    def decode(h: dict, state: dict) -> RhythmicDMP:
+        model = RhythmicDMP(**h)
+        model._gains()
+        model._basis()
+        ratios = state["frequency_ratios"]
+        if np.any(ratios != np.round(ratios)):
+            raise ValueError("frequency_ratios must be integers")
+        model.centres_ = state["centres"]
+        model.widths_ = state["widths"]
+        model.weights_ = state["weights"]
+        model.period_ = state["period"]
+        model.baseline_ = state["baseline"]
+        model.amplitude_ = state["amplitude"]
+        model.frequency_ratios_ = ratios.astype(int)
+        model._ratios(ratios.size)
+        model.periodicity_ = state.get("periodicity", float("nan"))
+        return model
+
+    return ModelType("RhythmicDMP", RhythmicDMP, hyper, learned, encode, decode)
+
+
+def _register_model_type() -> None:
+    from dmpkit.data.modelfile import register_model_type
+
+    register_model_type(_model_type())
+
+
+_register_model_type()
