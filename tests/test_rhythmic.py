@@ -345,3 +345,14 @@ def test_model_file_rejects_bad_values(tmp_path):
     data["learned"]["frequency_ratios"] = [1.0, 1.5]
     with pytest.raises(ValueError, match="frequency_ratios"):
         model_from_dict(data)
+
+
+def test_non_uniform_sampling_needs_the_period():
+    rng = np.random.default_rng(5)
+    t = np.sort(rng.uniform(0.0, 3 * PERIOD, 1500))
+    t[0] = 0.0
+    with pytest.raises(ValueError, match="uniformly sampled"):
+        RhythmicDMP().fit(t, signal(t))
+    dmp = RhythmicDMP().fit(t, signal(t), period=PERIOD)
+    traj = dmp.rollout(dt=0.002)
+    assert np.sqrt(np.mean((traj.y - signal(traj.t)) ** 2)) < 0.02
