@@ -519,15 +519,18 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
     report.section(
         "goals",
         "<p>The same models replayed to six new goals (stars) around the original one, "
-        "from the original start (black dot). The movement keeps its character and always "
-        "arrives: the goal is a point attractor.</p>",
+        "from the original start (black dot), for twice the demonstrated duration. The "
+        "movement keeps its character and arrives: the goal is a point attractor. With the "
+        "default formulation a moved goal pulls harder as the phase decays, so the last part "
+        "of the movement bends towards it.</p>",
         images["goals"],
     )
     report.section(
         "starts",
-        "<p>Six new starts (dots) for the same goal (orange star). The transformation system "
-        "is translation invariant; the forcing term's spring-cancelling offset "
-        "(<code>hoffmann2009</code>) keeps the start smooth.</p>",
+        "<p>Six new starts (dots) for the same goal (orange star), for twice the "
+        "demonstrated duration. The transformation system is translation invariant; the "
+        "forcing term's spring-cancelling offset (<code>hoffmann2009</code>) keeps the start "
+        "smooth.</p>",
         images["starts"],
     )
     report.section(
