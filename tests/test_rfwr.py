@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dmpkit.learning.rfwr import (
     RFWR,
@@ -287,6 +289,28 @@ def test_cross_function(diag_only):
     if diag_only:
         off = model.distance_metrics_[:, 0, 1]
         assert np.all(off == 0.0)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    shift=st.floats(-5, 5),
+    scale=st.floats(0.2, 5.0),
+    seed=st.integers(0, 2**16),
+)
+def test_invariance_to_input_shift_and_to_normalisation(shift, scale, seed):
+    """Every rule depends on x - c and x - xbar only: shifting the inputs shifts the model.
+    Scaling inputs by s with norm_in = s learns the same model in the same normalised units."""
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-1, 1, (80, 2))
+    y = np.sin(2 * X[:, 0]) + X[:, 1] ** 2
+    base = RFWR(init_D=10.0).partial_fit(X, y)
+    moved = RFWR(init_D=10.0).partial_fit(X + shift, y)
+    scaled = RFWR(init_D=10.0, norm_in=scale).partial_fit(X * scale, y)
+    grid = rng.uniform(-0.8, 0.8, (20, 2))
+    assert moved.n_receptive_fields_ == base.n_receptive_fields_ == scaled.n_receptive_fields_
+    np.testing.assert_allclose(moved.predict(grid + shift), base.predict(grid), atol=1e-6)
+    np.testing.assert_allclose(scaled.predict(grid * scale), base.predict(grid), atol=1e-6)
+    np.testing.assert_allclose(scaled.centres_, base.centres_ * scale, rtol=1e-9, atol=1e-12)
 
 
 # ---------------------------------------------------------------------------- bad input

@@ -200,3 +200,21 @@ def test_nearest_neighbour_leave_one_out():
     features = np.array([[[0.0, 1.0]], [[0.0, 1.1]], [[1.0, 0.0]], [[1.1, 0.1]]])
     assert nearest_neighbour_loo(features, np.array([0, 0, 1, 1])) == 1.0
     assert nearest_neighbour_loo(features, np.array([0, 1, 0, 1])) == 0.0
+
+
+def test_discrete_dmp_rfwr_learner_agrees_with_fit_dmp():
+    """``DiscreteDMP(learner="rfwr")`` (rows built by the batch fit) and :func:`fit_dmp` (rows
+    built by the streaming learner) learn the same forcing term."""
+    from dmpkit.learning import lwr
+
+    if "rfwr" not in lwr.LEARNERS:
+        pytest.skip("DiscreteDMP has no 'rfwr' learner yet")
+    demos = [bump_demo(), bump_demo(400, 1.2)]
+    for formulation in ("hoffmann2009", "schaal2003"):
+        batch = DiscreteDMP(formulation=formulation, learner="rfwr").fit(demos)
+        ours = fit_dmp(demos, "rfwr", formulation=formulation)
+        np.testing.assert_allclose(batch.centres_, ours.centres_, rtol=1e-9)
+        np.testing.assert_allclose(batch.widths_, ours.widths_, rtol=1e-6)
+        scale = np.abs(batch.weights_).max()
+        np.testing.assert_allclose(batch.weights_, ours.weights_, atol=1e-6 * scale)
+        np.testing.assert_allclose(batch.rollout().y, ours.rollout().y, atol=1e-6)
