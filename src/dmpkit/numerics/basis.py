@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from dmpkit.numerics.forcing import MIN_EXPONENT
 from dmpkit.numerics.phase import PhaseSystem, phase_at
-
-# Activations are floored at exp(-200) ~ 1e-87: far below any kernel's influence, never zero (so
-# the normalisation never divides by zero), and products of two tails stay out of the subnormal
-# range, where matrix products slow down 10-50x.
-_MIN_EXPONENT = -200.0
 
 
 def _offsets_and_activations(s, centres: np.ndarray, widths: np.ndarray):
     d = np.asarray(s, float)[..., None] - centres
-    return d, np.exp(np.maximum(-widths * d * d, _MIN_EXPONENT))
+    return d, np.exp(np.maximum(-widths * d * d, MIN_EXPONENT))
 
 
 def gaussian_activations(s: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
@@ -42,12 +38,6 @@ def normalized_shape(
     """
     d, psi = _offsets_and_activations(s, centres, widths)
     dpsi = (-2.0 * widths) * d * psi
-    if psi.ndim == 1:
-        # One phase value: a single (2, K) @ (K, D) product and scalar normalisation.
-        total, dtotal = psi.sum(), dpsi.sum()
-        both = np.array((psi, dpsi)) @ weights.T
-        phi = both[0] * (1.0 / total)
-        return phi, (both[1] - phi * dtotal) * (1.0 / total)
     total = psi.sum(axis=-1, keepdims=True)
     phi = (psi @ weights.T) / total
     dphi = (dpsi @ weights.T - phi * dpsi.sum(axis=-1, keepdims=True)) / total

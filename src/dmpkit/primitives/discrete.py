@@ -25,9 +25,11 @@ from dmpkit._validation import (
 from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, fit_ridge
-from dmpkit.numerics.basis import centres_in_time, normalized_shape
+from dmpkit.numerics.basis import centres_in_time
+from dmpkit.numerics.forcing import forcing_at, forcing_on_grid, free_running_step
 from dmpkit.numerics.linear import cached_hermite_step, propagate
 from dmpkit.numerics.phase import PhaseSystem, phase_at, phase_on_grid, step_phase
+from dmpkit.numerics.phase import _phase_step as _phase_transition
 from dmpkit.numerics.transformation import (
     GOAL,
     U_Y,
@@ -67,13 +69,24 @@ class _Plan:
     def tau_for(self, duration: float) -> float:
         return self.system.tau_for_duration(duration, self.convergence)
 
-    def forcing(self, states, rates, scaled, dscaled, span, dgoal=None, shape=None):
-        """Forcing input ``u`` and ``du/dt`` (:meth:`Formulation.forcing`) from phase states and
-        their rates, given as (T, n) arrays with ``scaled`` (T, D), or (n,) with ``scaled`` (D,)."""
+    @property
+    def spring(self) -> float:
+        """Coefficient ``c`` of the spring-cancelling offset ``c s (g - y0)``."""
+        return -self.stiffness if self.form.spring_cancelling else 0.0
+
+    @property
+    def amplitude_rate(self) -> float:
+        """1 where the amplitude is ``g - y0`` (it moves with the goal), else 0."""
+        return 1.0 if self.form.amplitude_scaled else 0.0
+
+    def amplitude(self, goal: np.ndarray, start: np.ndarray) -> np.ndarray:
+        return self.form.amplitude(goal, start, self.stiffness)
+
+    def forcing_on_grid(self, states, rates, goal, start):
+        """Forcing input and its rate, arrays (T, D), along a free-running phase."""
         system = self.system
-        column = states.ndim == 2
         s, ds, gate, dgate = (
-            v[:, None] if column else float(v)
+            np.ascontiguousarray(v)
             for v in (
                 system.phase(states),
                 system.phase(rates),
@@ -81,14 +94,10 @@ class _Plan:
                 system.gate(rates),
             )
         )
-        return self.form.forcing(
-            scaled, dscaled, s, ds, gate, dgate, span, self.stiffness, dgoal, shape
+        return forcing_on_grid(
+            s, ds, gate, dgate, self.centres, self.widths, self.weights,
+            self.amplitude(goal, start), goal - start, self.spring,
         )
-
-    def scaled_weights(self, goal: np.ndarray, start: np.ndarray) -> np.ndarray:
-        """Weights multiplied by the per-DOF amplitude ``A(g, y0)``, so that the basis average
-        computed with them is ``A Phi``."""
-        return self.weights * self.form.amplitude(goal, start, self.stiffness)[:, None]
 
 
 class DiscreteDMP:
@@ -349,11 +358,7 @@ class DiscreteDMP:
         plan = self._plan()
         tau = plan.tau_for(duration)
         states = phase_at(plan.system, t, tau)
-        rates = plan.system.rates(states, tau)
-        scaled = normalized_shape(
-            plan.system.phase(states), plan.centres, plan.widths, plan.scaled_weights(goal, start)
-        )
-        u, _ = plan.forcing(states, rates, *scaled, goal - start)
+        u, _ = plan.forcing_on_grid(states, plan.system.rates(states, tau), goal, start)
         return plan.system.phase(states), u
 
     def rollout(
@@ -398,11 +403,7 @@ class DiscreteDMP:
         plan = self._plan()
         tau = plan.tau_for(duration)
         states = phase_on_grid(plan.system, n_steps, dt, tau)
-        rates = plan.system.rates(states, tau)
-        scaled = normalized_shape(
-            plan.system.phase(states), plan.centres, plan.widths, plan.scaled_weights(goal, start)
-        )
-        u, du = plan.forcing(states, rates, *scaled, goal - start)
+        u, du = plan.forcing_on_grid(states, plan.system.rates(states, tau), goal, start)
         vel = plan.form.velocity_form
         phi, gamma = step_matrices(plan.alpha_z, plan.beta_z, tau, dt)
         forcing = (u[:-1], du[:-1], u[1:], du[1:])
@@ -463,6 +464,10 @@ class DiscreteRunner:
     ) -> None:
         self._plan = plan
         self._channel = U_Y if plan.form.velocity_form else U_Z
+        ch = self._channel
+        self._layout = ("y", "z", (ch, "p0"), (ch, "m0"), (ch, "p1"), (ch, "m1"))
+        self._fast_key = None
+        self._gate_index = 1 if plan.system.n_state == 2 else 0
         self.start_position = start.copy()
         self.goal_filter = bool(goal_filter)
         self._target = goal.copy()
@@ -472,7 +477,8 @@ class DiscreteRunner:
         self._tau = plan.tau_for(duration)
         self._duration = float(duration)
         self.phase_state = plan.system.initial_state()
-        self._scaled_weights = plan.scaled_weights(goal, start)
+        self._set_span(goal)
+        self._still = np.zeros(goal.size)
         self._rates_key = None
         u, du = self._forcing_now(self._tau, 0.0, None)
         z0 = self._tau * start_velocity - (u if self._channel == U_Y else 0.0)
@@ -536,7 +542,7 @@ class DiscreteRunner:
         self._target = goal
         if not self.goal_filter:
             self.goal = goal.copy()
-            self._scaled_weights = self._plan.scaled_weights(goal, self.start_position)
+            self._set_span(goal)
         self._rates_key = None
 
     def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
@@ -557,19 +563,55 @@ class DiscreteRunner:
         self._u, self._du, self._rates_key = u, du, (None if dgoal is not None else key)
         return u, du
 
+    def _set_span(self, goal: np.ndarray) -> None:
+        self._span = goal - self.start_position
+        self._amplitude = self._plan.amplitude(goal, self.start_position)
+
     def _forcing_at(self, phase_state, goal, dgoal, tau_phase, phase_coupling):
         plan = self._plan
-        start = self.start_position
-        rates = plan.system.rates(phase_state, tau_phase, phase_coupling)
-        s = plan.system.phase(phase_state)
+        system = plan.system
+        rates = system.rates(phase_state, tau_phase, phase_coupling)
         if dgoal is None:
-            scaled = normalized_shape(s, plan.centres, plan.widths, self._scaled_weights)
-            return plan.forcing(phase_state, rates, *scaled, goal - start)
-        shape, dshape = normalized_shape(s, plan.centres, plan.widths, plan.weights)
-        amplitude = plan.form.amplitude(goal, start, plan.stiffness)
-        return plan.forcing(
-            phase_state, rates, amplitude * shape, amplitude * dshape, goal - start, dgoal, shape
+            amplitude, span, dgoal = self._amplitude, self._span, self._still
+        else:
+            amplitude, span = plan.amplitude(goal, self.start_position), goal - self.start_position
+        return forcing_at(
+            float(system.phase(phase_state)), float(system.phase(rates)),
+            float(system.gate(phase_state)), float(system.gate(rates)), plan.centres,
+            plan.widths, plan.weights, amplitude, span, dgoal, plan.spring, plan.amplitude_rate,
         )
+
+    def _goal_moving(self) -> bool:
+        return not (
+            np.array_equal(self.goal, self._target)
+            and np.array_equal(self._goal_stage, self._target)
+        )
+
+    def _free_step(self, dt: float):
+        """The common case, uncoupled with a fixed goal, as one compiled kernel call."""
+        plan = self._plan
+        key = (dt, self._tau)
+        if key != self._fast_key:
+            phi, offset = _phase_transition(plan.system, dt / self._tau)
+            a, b = plan.system.matrices
+            layout = (*self._layout, (GOAL, "const"))
+            step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
+            self._fast = (phi, offset, a, b, step)
+            self._fast_key = key
+        phi, offset, a, b, step = self._fast
+        u0, du0 = self._forcing_now(self._tau, 0.0, None)
+        phase1, result, u1, du1 = free_running_step(
+            self.phase_state, phi, offset, a, b, self._tau, self._gate_index, plan.centres,
+            plan.widths, plan.weights, self._amplitude, self._span, plan.spring,
+            plan.amplitude_rate, step, self._yz, u0, du0, self.goal,
+        )
+        self._yz = result[:2]
+        self.yd, self.ydd = result[2], result[3]
+        self.phase_state = phase1
+        self._u, self._du = u1, du1
+        self._rates_key = (self._tau, 0.0)
+        self.t += dt
+        return result[0].copy(), result[2].copy(), result[3].copy()
 
     def _outputs_now(self, u, du):
         plan = self._plan
@@ -621,9 +663,15 @@ class DiscreteRunner:
             raise ValueError(f"dt must be > 0 and finite, got {dt}")
         plan = self._plan
         system = plan.system
-        channel = self._channel
         tau_phase = self._tau
-        layout = ["y", "z", (channel, "p0"), (channel, "m0"), (channel, "p1"), (channel, "m1")]
+        if (
+            coupling is None
+            and measured is None
+            and not phase_coupling
+            and not (self.goal_filter and self._goal_moving())
+        ):
+            return self._free_step(dt)
+        layout = self._layout
         rows = [None, None, None, None, None, None]
         if phase_coupling:
             phase_coupling = float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
@@ -631,15 +679,13 @@ class DiscreteRunner:
             error = vector(measured, "measured", self.n_dof) - self._yz[0]
             stop = positive_float(alpha_phase_stop, "alpha_phase_stop", allow_zero=True)
             tau_phase = self._tau * (1.0 + stop * float(error @ error))
-            layout.append((U_Y, "const"))
+            layout += ((U_Y, "const"),)
             rows.append(positive_float(alpha_pull, "alpha_pull", allow_zero=True) * error)
         if coupling is not None:
-            layout.append((U_Z, "const"))
+            layout += ((U_Z, "const"),)
             rows.append(vector(coupling, "coupling", self.n_dof))
         goal0 = self.goal
-        if self.goal_filter and not (
-            np.array_equal(goal0, self._target) and np.array_equal(self._goal_stage, self._target)
-        ):
+        if self.goal_filter and self._goal_moving():
             # Exact solution of the cascade over the step (equal rates r = alpha_g / tau).
             rate = plan.goal_gain / self._tau
             stage0 = self._goal_stage - self._target
@@ -654,24 +700,24 @@ class DiscreteRunner:
             self._goal_stage = self._target.copy() if settled else self._target + stage1
             dgoal0 = rate * (stage0 - lag0)
             dgoal1 = np.zeros_like(goal1) if settled else rate * (stage1 - lag1)
-            layout += [(GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1")]
+            layout += ((GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1"))
             rows += [goal0, dgoal0, goal1, dgoal1]
         else:
             goal1 = goal0
             dgoal0 = dgoal1 = None
-            layout.append((GOAL, "const"))
+            layout += ((GOAL, "const"),)
             rows.append(goal0)
         u0, du0 = self._forcing_now(tau_phase, phase_coupling, dgoal0)
         phase1 = step_phase(system, self.phase_state, dt, tau_phase, phase_coupling)
         u1, du1 = self._forcing_at(phase1, goal1, dgoal1, tau_phase, phase_coupling)
         rows[0], rows[1] = self._yz
         rows[2], rows[3], rows[4], rows[5] = u0, du0, u1, du1
-        step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, tuple(layout))
+        step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
         result = step @ np.array(rows)
         self._yz = result[:2]
         self.yd, self.ydd = result[2], result[3]
         if dgoal1 is not None:
-            self._scaled_weights = plan.scaled_weights(goal1, self.start_position)
+            self._set_span(goal1)
         self.goal = goal1
         self.phase_state = phase1
         self._u, self._du = u1, du1

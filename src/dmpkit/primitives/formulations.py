@@ -58,51 +58,6 @@ class Formulation:
             return goal - start
         return np.full(np.shape(goal), stiffness)
 
-    def forcing(
-        self,
-        scaled_shape: np.ndarray,
-        scaled_dshape: np.ndarray,
-        s,
-        ds,
-        gate,
-        dgate,
-        span: np.ndarray,
-        stiffness: float,
-        dgoal: np.ndarray | None = None,
-        shape: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The forcing input ``u`` and its time derivative.
-
-        ``u = gate A Phi(s) + O`` with ``O = -K (g - y0) s`` for the spring-cancelling form.
-
-        Parameters
-        ----------
-        scaled_shape, scaled_dshape : arrays (T, D) or (D,)
-            ``A Phi(s)`` and ``A dPhi/ds``, the basis average computed with the weights already
-            multiplied by the amplitude ``A`` of :meth:`amplitude` (so an online step scales the
-            weights once, not every step).
-        s, ds, gate, dgate : columns (T, 1) or scalars
-            Phase, gate and their time derivatives.
-        span : array (D,)
-            ``g - y0``.
-        stiffness : float
-            ``K = alpha_z beta_z``.
-        dgoal : array (D,), optional
-            Rate of a moving (filtered) goal; needs the unscaled ``shape`` for the amplitude-scaled
-            forms, since ``d/dt [(g - y0) Phi] = (g - y0) dPhi/dt + (dg/dt) Phi``.
-        """
-        u = gate * scaled_shape
-        du = dgate * scaled_shape + (gate * ds) * scaled_dshape
-        if self.spring_cancelling:
-            u = u - (stiffness * s) * span
-            du = du - (stiffness * ds) * span
-        if dgoal is not None:
-            if self.amplitude_scaled:
-                du = du + dgoal * (gate * shape)
-            if self.spring_cancelling:
-                du = du - (stiffness * s) * dgoal
-        return u, du
-
     def offset(
         self, goal: np.ndarray, start: np.ndarray, s: np.ndarray, stiffness: float
     ) -> np.ndarray:

@@ -1,0 +1,140 @@
+"""Discrete DMPs beside movement_primitives and pydmps on the same work (issue 2).
+
+Work: 30 DOF, 50 kernels, a 1000-sample demonstration; a 1000-step rollout; one online step;
+and the LASA reproduction error of all three libraries with 50 kernels.
+
+Set-up (the benchmark environment; the peers are not dmpkit dependencies)::
+
+    .venv/bin/pip install numpy scipy cython pytransform3d wheel
+    .venv/bin/pip install --no-build-isolation movement-primitives==0.9.1
+    .venv/bin/pip install pydmps==0.2
+    .venv/bin/python benchmarks/bench_discrete.py
+
+BLAS runs single-threaded for every library (set here before numpy loads): the products are
+small, and a multi-threaded BLAS on a shared 2-core machine measures scheduler contention.
+Timings are the minimum over repeats of process CPU time.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse
+import platform
+import time
+import warnings
+
+import numpy as np
+
+from dmpkit import DiscreteDMP
+from dmpkit.data.lasa import load_shape, shape_names
+
+N_DOF, N_BASIS, N_SAMPLES = 30, 50, 1000
+
+
+def best_time(fn, repeats: int, number: int = 1) -> float:
+    """Minimum process time of ``number`` calls, over ``repeats`` tries, per call (s)."""
+    fn()
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.process_time()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.process_time() - t0) / number)
+    return best
+
+
+def demo_30dof():
+    t = np.linspace(0.0, 1.0, N_SAMPLES)
+    u = t[:, None]
+    j = np.arange(N_DOF)[None, :]
+    blend = 10 * u**3 - 15 * u**4 + 6 * u**5
+    y = (0.2 + 0.05 * j) * blend + 0.1 * np.sin(np.pi * u) ** 2 * np.sin((1 + j % 4) * np.pi * u)
+    return t, y
+
+
+def speed(repeats: int) -> list[tuple[str, float, float, str]]:
+    from movement_primitives.dmp import DMP
+
+    t, y = demo_30dof()
+    rows = []
+    ours = DiscreteDMP(N_BASIS, differentiation="gradient")
+    ours_default = DiscreteDMP(N_BASIS)
+    peer = DMP(n_dims=N_DOF, execution_time=1.0, dt=0.001, n_weights_per_dim=N_BASIS)
+    fit_ours = best_time(lambda: ours.fit(t, y), repeats, 3)
+    fit_default = best_time(lambda: ours_default.fit(t, y), repeats, 3)
+    fit_peer = best_time(lambda: peer.imitate(t, y), repeats, 3)
+    rows.append(("fit, finite differences (as the peer)", fit_ours, fit_peer, "imitate"))
+    rows.append(("fit, default smoothing-spline derivatives", fit_default, fit_peer, "imitate"))
+    peer.configure(start_y=y[0], goal_y=y[-1])
+    roll_ours = best_time(lambda: ours.rollout(dt=0.001), repeats, 3)
+    roll_peer = best_time(peer.open_loop, max(3, repeats // 3))
+    rows.append(("rollout, 1000 steps", roll_ours, roll_peer, "open_loop (rk4-cython)"))
+    runner = ours.start()
+    peer.reset()
+    peer.configure(start_y=y[0], goal_y=y[-1])
+    last_y, last_yd = y[0].copy(), np.zeros(N_DOF)
+    step_ours = best_time(lambda: runner.step(0.001), repeats, 500)
+    step_rk4 = best_time(lambda: peer.step(last_y, last_yd), repeats, 500)
+    step_euler = best_time(
+        lambda: peer.step(last_y, last_yd, step_function="euler-cython"), repeats, 500
+    )
+    rows.append(("online step", step_ours, step_rk4, "step (rk4-cython, default)"))
+    rows.append(("online step", step_ours, step_euler, "step (euler-cython)"))
+    return rows
+
+
+def relative_rms(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))) / np.max(np.ptp(b, axis=0)))
+
+
+def lasa_errors(limit: int | None) -> dict[str, np.ndarray]:
+    """Reproduction error of each library on every LASA demo (50 kernels, from positions)."""
+    from movement_primitives.dmp import DMP
+    from pydmps.dmp_discrete import DMPs_discrete
+
+    errors: dict[str, list[float]] = {"dmpkit": [], "movement_primitives": [], "pydmps": []}
+    for name in shape_names()[:limit]:
+        for demo in load_shape(name):
+            t, y = demo.t - demo.t[0], demo.y
+            dt = float(np.mean(np.diff(t)))
+            traj = DiscreteDMP(N_BASIS).fit(t, y).rollout(dt=dt)
+            errors["dmpkit"].append(relative_rms(traj.y[: len(y)], y))
+            peer = DMP(n_dims=2, execution_time=t[-1], dt=dt, n_weights_per_dim=N_BASIS)
+            peer.imitate(t, y)
+            peer.configure(start_y=y[0], goal_y=y[-1])
+            _, y_peer = peer.open_loop()
+            errors["movement_primitives"].append(relative_rms(y_peer[: len(y)], y))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                pd = DMPs_discrete(n_dmps=2, n_bfs=N_BASIS, dt=1.0 / len(y))
+                pd.imitate_path(y_des=y.T)
+                y_pd, _, _ = pd.rollout(timesteps=len(y))
+            errors["pydmps"].append(relative_rms(y_pd, y))
+    return {k: np.array(v) for k, v in errors.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--lasa-shapes", type=int, default=None, help="first N shapes only")
+    args = parser.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}, numpy {np.__version__}")
+    print(f"{'work':44s} {'dmpkit':>10s} {'peer':>10s} {'ratio':>7s}  peer call")
+    for work, ours, peer, call in speed(args.repeats):
+        print(f"{work:44s} {ours * 1e3:8.3f}ms {peer * 1e3:8.3f}ms {peer / ours:6.1f}x  "
+              f"movement_primitives {call}")
+    errors = lasa_errors(args.lasa_shapes)
+    print("LASA reproduction error (RMS / extent), 50 kernels:")
+    for name, e in errors.items():
+        print(f"  {name:20s} median {100 * np.median(e):6.3f} %   worst {100 * e.max():6.3f} %"
+              f"   ({e.size} demos)")
+
+
+if __name__ == "__main__":
+    main()
