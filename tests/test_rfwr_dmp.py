@@ -138,8 +138,10 @@ def test_streaming_rejects_bad_samples():
     stream = StreamingDMP(DiscreteDMP(), demo.duration)
     with pytest.raises(ValueError, match="no sample"):
         stream.forcing_basis()
-    with pytest.raises(ValueError, match="ydd is required"):
-        stream.update(0.0, demo.y[0], demo.yd[0])
+    with pytest.raises(ValueError, match="ydd must have shape"):
+        stream.extend(demo.t[:2], demo.y[:2], demo.yd[:2], demo.ydd[:1])
+    with pytest.raises(ValueError, match="empty"):
+        stream.extend(demo.t[:0], demo.y[:0])
     stream.update(0.0, demo.y[0], demo.yd[0], demo.ydd[0])
     with pytest.raises(ValueError, match="t must increase"):
         stream.update(0.0, demo.y[1], demo.yd[1], demo.ydd[1])
@@ -218,3 +220,42 @@ def test_discrete_dmp_rfwr_learner_agrees_with_fit_dmp():
         scale = np.abs(batch.weights_).max()
         np.testing.assert_allclose(batch.weights_, ours.weights_, atol=1e-6 * scale)
         np.testing.assert_allclose(batch.rollout().y, ours.rollout().y, atol=1e-6)
+
+
+def test_backward_derivative_is_second_order_and_chunking_does_not_matter():
+    from dmpkit.primitives.streaming import backward_derivative
+
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.5, 1.5, 200)) * 1e-3
+    v = np.column_stack([np.sin(3 * t), t**3])
+    exact = np.column_stack([3 * np.cos(3 * t), 3 * t**2])
+    whole = backward_derivative(t[:0], v[:0], t, v)
+    assert np.abs(whole[2:] - exact[2:]).max() < 5e-5
+    # Second order: halving the steps divides the error by about 4.
+    errors = []
+    for h in (1e-2, 5e-3):
+        tg = np.arange(0, 1, h)
+        d = backward_derivative(tg[:0], np.sin(3 * tg[:0, None]), tg, np.sin(3 * tg[:, None]))
+        errors.append(np.abs(d[2:, 0] - 3 * np.cos(3 * tg[2:])).max())
+    assert 3.5 < errors[0] / errors[1] < 4.5
+    parts = [backward_derivative(t[:0], v[:0], t[:5], v[:5])]
+    for k in range(5, 200, 7):
+        lo = max(k - 2, 0)
+        parts.append(backward_derivative(t[lo:k], v[lo:k], t[k : k + 7], v[k : k + 7]))
+    np.testing.assert_allclose(np.concatenate(parts), whole, rtol=1e-12, atol=1e-12)
+
+
+def test_streaming_positions_only_approaches_the_batch_fit():
+    """Fed positions alone, the stream differentiates online (backward differences): close to the
+    batch fit on the same samples, not equal."""
+    demo = bump_demo(1000)
+    stream = StreamingDMP(DiscreteDMP(30), demo.duration)
+    for k in range(demo.n_samples):
+        stream.update(demo.t[k], demo.y[k])
+    batch = DiscreteDMP(30, learner="lwr").fit(demo)
+    e_stream, e_batch = reproduction_error(stream.to_dmp(), demo), reproduction_error(batch, demo)
+    assert e_stream < 3 * e_batch + 0.005
+    chunked = StreamingDMP(DiscreteDMP(30), demo.duration)
+    for k in range(0, demo.n_samples, 128):
+        chunked.extend(demo.t[k : k + 128], demo.y[k : k + 128])
+    np.testing.assert_allclose(chunked.forcing_basis()[2], stream.forcing_basis()[2], rtol=1e-8)

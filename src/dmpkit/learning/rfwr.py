@@ -1,4 +1,4 @@
-"""Receptive Field Weighted Regression (Schaal & Atkeson 1998), incremental and pure numpy.
+"""Receptive Field Weighted Regression (Schaal & Atkeson 1998), incremental, numpy only.
 
 RFWR approximates a function by a growing set of receptive fields (RFs). Each RF ``k`` has a
 centre ``c_k``, fixed at creation, a distance metric ``D_k = M_k^T M_k`` learned by gradient
@@ -22,7 +22,9 @@ rules reduce exactly to RFWR02's shared ``P``.
 
 The functions of this module are the numerics; :class:`RFWR` is a thin scikit-learn-style handle.
 :func:`fit_forcing_rfwr` turns RFWR into a DMP learner with the output form of
-:func:`dmpkit.learning.lwr.fit_lwr`.
+:func:`dmpkit.learning.lwr.fit_lwr`. The per-sample update is written as plain loops over small
+arrays; when numba is installed it is compiled (unless ``DMPKIT_DISABLE_NUMBA=1``), otherwise the
+same source runs as ordinary Python, about 250 times slower. See ``docs/rfwr.md``.
 """
 
 from __future__ import annotations

@@ -37,6 +37,43 @@ from dmpkit.primitives.formulations import get_formulation
 STREAM_LEARNERS = ("lwr", "rfwr")
 
 
+def backward_derivative(
+    t_past: np.ndarray, v_past: np.ndarray, t: np.ndarray, v: np.ndarray
+) -> np.ndarray:
+    """Derivative of ``v`` at the times ``t`` from the current and earlier samples only.
+
+    Second-order backward differences on a non-uniform grid: with ``h1 = t_k-1 - t_k-2`` and
+    ``h2 = t_k - t_k-1``, ``v'_k = v_k-2 h2 / (h1 (h1 + h2)) - v_k-1 (h1 + h2) / (h1 h2)
+    + v_k (h1 + 2 h2) / (h2 (h1 + h2))``; a first-order difference at the second sample and 0 at
+    the first (a demonstration starts at rest).
+
+    Parameters
+    ----------
+    t_past, v_past : arrays (P,), (P, D)
+        Up to two earlier samples (the history), oldest first.
+    t, v : arrays (N,), (N, D)
+        The new samples.
+
+    Returns
+    -------
+    array (N, D)
+    """
+    times = np.concatenate([t_past, t])
+    values = np.concatenate([v_past, v])
+    out = np.zeros_like(values)
+    if times.size > 1:
+        out[1] = (values[1] - values[0]) / (times[1] - times[0])
+    if times.size > 2:
+        h1 = (times[1:-1] - times[:-2])[:, None]
+        h2 = (times[2:] - times[1:-1])[:, None]
+        out[2:] = (
+            values[:-2] * h2 / (h1 * (h1 + h2))
+            - values[1:-1] * (h1 + h2) / (h1 * h2)
+            + values[2:] * (h1 + 2 * h2) / (h2 * (h1 + h2))
+        )
+    return out[t_past.size :]
+
+
 class StreamingDMP:
     """Incremental fit of a discrete DMP's forcing term from a stream of samples.
 
@@ -102,7 +139,7 @@ class StreamingDMP:
         self,
         t: float,
         y: np.ndarray,
-        yd: np.ndarray,
+        yd: np.ndarray | None = None,
         ydd: np.ndarray | None = None,
     ) -> StreamingDMP:
         """Add one sample of the demonstration.
@@ -111,10 +148,13 @@ class StreamingDMP:
         ----------
         t : float
             Sample time, increasing from sample to sample (the first sample is the start).
-        y, yd : arrays (D,)
-            Position and velocity.
-        ydd : array (D,), optional
-            Acceleration; required by the acceleration-form formulations.
+        y : array (D,)
+            Position.
+        yd, ydd : arrays (D,), optional
+            Velocity and acceleration. When missing they are estimated from the samples so far by
+            second-order backward differences (:func:`backward_derivative`; no look-ahead, so
+            the estimate lags and is noisier than the batch fit's differentiation). Give both or
+            neither for a consistent stream.
 
         Returns
         -------
@@ -122,16 +162,17 @@ class StreamingDMP:
         """
         t = as_float_array(t, "t", ndim=0)
         y = np.atleast_1d(as_float_array(y, "y", ndim=(0, 1)))
-        yd = np.atleast_1d(as_float_array(yd, "yd", ndim=(0, 1)))
+        if yd is not None:
+            yd = np.atleast_1d(as_float_array(yd, "yd", ndim=(0, 1)))[None]
         if ydd is not None:
             ydd = np.atleast_1d(as_float_array(ydd, "ydd", ndim=(0, 1)))[None]
-        return self.extend(t[None], y[None], yd[None], ydd)
+        return self.extend(t[None], y[None], yd, ydd)
 
     def extend(
         self,
         t: np.ndarray,
         y: np.ndarray,
-        yd: np.ndarray,
+        yd: np.ndarray | None = None,
         ydd: np.ndarray | None = None,
     ) -> StreamingDMP:
         """Add a chunk of consecutive samples: the same as :meth:`update` on each row in turn.
@@ -139,14 +180,23 @@ class StreamingDMP:
         Parameters
         ----------
         t : array (N,)
-        y, yd : arrays (N, D)
-        ydd : array (N, D), optional
+        y : array (N, D)
+        yd, ydd : arrays (N, D), optional
         """
         t = as_float_array(t, "t", ndim=1)
         y = as_float_array(y, "y", ndim=2)
-        yd = as_float_array(yd, "yd", ndim=2)
         if t.size == 0:
             raise ValueError("t must hold at least one sample, got an empty chunk")
+        if self.n_samples_ and y.shape[1:] != (self.n_dof,):
+            raise ValueError(f"y must have {self.n_dof} DOF per row, got shape {y.shape}")
+        if y.shape[0] != t.size:
+            raise ValueError(f"y must have one row per time ({t.size}), got shape {y.shape}")
+        t_hist, y_hist, yd_hist = self._history if self.n_samples_ else (t[:0], y[:0], y[:0])
+        if yd is None:
+            yd = backward_derivative(t_hist, y_hist, t, y)
+        yd = as_float_array(yd, "yd", ndim=2)
+        if ydd is None and not self.form.velocity_form:
+            ydd = backward_derivative(t_hist, yd_hist, t, yd)
         if self.n_samples_ == 0:
             self._start(float(t[0]), y[0], yd[0])
         previous = self._t_last if self.n_samples_ else -np.inf
@@ -161,10 +211,7 @@ class StreamingDMP:
                     f"{name} must have shape ({t.size}, {self.n_dof}) (one row per sample, "
                     f"y must have {self.n_dof} DOF), got {arr.shape}"
                 )
-        if ydd is None:
-            if not self.form.velocity_form:
-                raise ValueError(f"ydd is required by the {self.form.name!r} formulation")
-        else:
+        if ydd is not None:
             ydd = as_float_array(ydd, "ydd", ndim=2)
             if ydd.shape != y.shape:
                 raise ValueError(f"ydd must have shape {y.shape}, got {ydd.shape}")
@@ -174,6 +221,11 @@ class StreamingDMP:
         self._add_rows(s, gate, a, b)
         self._t_last = float(t[-1])
         self._y_last, self._yd_last = y[-1].copy(), yd[-1].copy()
+        self._history = (
+            np.concatenate([t_hist, t])[-2:],
+            np.concatenate([y_hist, y])[-2:],
+            np.concatenate([yd_hist, yd])[-2:],
+        )
         self.n_samples_ += t.size
         return self
 
