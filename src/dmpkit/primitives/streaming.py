@@ -274,7 +274,7 @@ class StreamingDMP:
             if self._z_a is None:
                 self._z_a = tau * yd[i]
             else:
-                phi, gamma = cached_hermite_step(a, b, float(elapsed[i] - self._elapsed))
+                phi, gamma = self._spring_step(a, b, float(elapsed[i] - self._elapsed))
                 # Columns of gamma: input 0 is y (value and slope at both ends), input 1 the goal.
                 y_lo, yd_lo = (self._y_last, self._yd_last) if i == 0 else (y[i - 1], yd[i - 1])
                 quad = np.stack([y_lo, yd_lo, y[i], yd[i]])
@@ -283,6 +283,15 @@ class StreamingDMP:
             self._elapsed = float(elapsed[i])
             z_a[i], z_b[i] = self._z_a, self._z_b
         return z_a, z_b
+
+    def _spring_step(self, a: np.ndarray, b: np.ndarray, h: float):
+        """Step matrices for a step ``h``, reusing the previous step's when ``h`` equals it to
+        1e-9 (uniform sampling whose steps differ only by rounding)."""
+        cached = getattr(self, "_step", None)
+        if cached is None or abs(h - cached[0]) > 1e-9 * cached[0]:
+            cached = (h, *cached_hermite_step(a, b, h))
+            self._step = cached
+        return cached[1], cached[2]
 
     def _add_rows(self, s: np.ndarray, gate: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
         self._rows.append((s, gate, a, b))
