@@ -256,6 +256,23 @@ def test_several_demonstrations_are_fitted_jointly():
         assert rms_relative(yi, demo.y) < 1e-3
 
 
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_stays_at_goal_after_the_demonstrated_duration(formulation):
+    """Learning the hold at rest keeps the forcing term from pushing the plan off its goal once
+    the phase has passed the last kernel."""
+    t = np.linspace(0, 1, 1001)
+    u = t
+    blend = 10 * u**3 - 15 * u**4 + 6 * u**5
+    y = np.column_stack([blend, 0.5 * blend + 0.3 * np.sin(np.pi * u) ** 2])
+    drift = {}
+    for hold in (0.0, 0.3):
+        traj = DiscreteDMP(50, formulation, hold=hold).fit(t, y).rollout(t_end=3.0)
+        drift[hold] = np.max(np.abs(traj.y[1000:] - y[-1])) / np.max(np.ptp(y, axis=0))
+        assert rms_relative(traj.y[:1001], y) < 1e-4
+    assert drift[0.3] < 0.003
+    assert drift[0.3] < drift[0.0]
+
+
 # --------------------------------------------------------------------------- start == goal
 
 

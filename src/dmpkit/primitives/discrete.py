@@ -12,6 +12,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, fit_ridge
 from dmpkit.numerics.basis import centres_in_time
-from dmpkit.numerics.forcing import forcing_at, forcing_on_grid, free_running_step
+from dmpkit.numerics.forcing import forcing, free_running_step
 from dmpkit.numerics.linear import cached_hermite_step, propagate
 from dmpkit.numerics.phase import PhaseSystem, phase_at, phase_on_grid, step_phase
 from dmpkit.numerics.phase import _phase_step as _phase_transition
@@ -69,6 +70,11 @@ class _Plan:
     def tau_for(self, duration: float) -> float:
         return self.system.tau_for_duration(duration, self.convergence)
 
+    @cached_property
+    def basis(self) -> np.ndarray:
+        """Centres and widths stacked, shape (2, K)."""
+        return np.array([self.centres, self.widths])
+
     @property
     def spring(self) -> float:
         """Coefficient ``c`` of the spring-cancelling offset ``c s (g - y0)``."""
@@ -94,9 +100,9 @@ class _Plan:
                 system.gate(rates),
             )
         )
-        return forcing_on_grid(
+        return forcing(
             s, ds, gate, dgate, self.centres, self.widths, self.weights,
-            self.amplitude(goal, start), goal - start, self.spring,
+            self.amplitude(goal, start), goal - start, np.zeros(goal.size), self.spring, 0.0,
         )
 
 
@@ -135,6 +141,11 @@ class DiscreteDMP:
         How ``fit`` differentiates demonstrations given without velocities or accelerations.
     rfwr_params : dict, optional
         Hyperparameters passed to the RFWR learner.
+    hold : float
+        ``fit`` also learns that the movement stays at its goal for this fraction of the
+        demonstration's duration after its end (rows at rest at the last sample). Without them
+        the forcing term is unconstrained once the phase passes the last kernel, and the replay
+        drifts from the goal after the demonstrated duration before it converges.
 
     Attributes
     ----------
@@ -162,6 +173,7 @@ class DiscreteDMP:
         convergence: float = 0.95,
         differentiation: str = "auto",
         rfwr_params: dict | None = None,
+        hold: float = 0.3,
     ) -> None:
         self.n_basis = n_basis
         self.formulation = formulation
@@ -175,6 +187,7 @@ class DiscreteDMP:
         self.convergence = convergence
         self.differentiation = differentiation
         self.rfwr_params = rfwr_params
+        self.hold = hold
 
     # ------------------------------------------------------------------ configuration
     def _config(self) -> dict:
@@ -193,6 +206,7 @@ class DiscreteDMP:
         )
         positive_float(self.width_scale, "width_scale")
         positive_float(self.ridge, "ridge", allow_zero=True)
+        positive_float(self.hold, "hold", allow_zero=True)
         conv = positive_float(self.convergence, "convergence")
         if conv >= 1.0:
             raise ValueError(f"convergence must be in (0, 1), got {conv}")
@@ -283,8 +297,9 @@ class DiscreteDMP:
         stiffness = alpha_z * beta_z
         blocks = []
         for demo in demos:
-            times = demo.t - demo.t[0]
             tau = system.tau_for_duration(demo.duration, config["convergence"])
+            demo = _hold_at_goal(demo, self.hold)
+            times = demo.t - demo.t[0]
             states = phase_at(system, times, tau)
             s, gate = system.phase(states), system.gate(states)
             start, goal = demo.y[0], demo.y[-1]
@@ -566,6 +581,7 @@ class DiscreteRunner:
     def _set_span(self, goal: np.ndarray) -> None:
         self._span = goal - self.start_position
         self._amplitude = self._plan.amplitude(goal, self.start_position)
+        self._fixed = np.array([self._amplitude, self._span, goal])
 
     def _forcing_at(self, phase_state, goal, dgoal, tau_phase, phase_coupling):
         plan = self._plan
@@ -575,11 +591,12 @@ class DiscreteRunner:
             amplitude, span, dgoal = self._amplitude, self._span, self._still
         else:
             amplitude, span = plan.amplitude(goal, self.start_position), goal - self.start_position
-        return forcing_at(
-            float(system.phase(phase_state)), float(system.phase(rates)),
-            float(system.gate(phase_state)), float(system.gate(rates)), plan.centres,
+        u, du = forcing(
+            system.phase(phase_state)[None], system.phase(rates)[None],
+            system.gate(phase_state)[None], system.gate(rates)[None], plan.centres,
             plan.widths, plan.weights, amplitude, span, dgoal, plan.spring, plan.amplitude_rate,
         )
+        return u[0], du[0]
 
     def _goal_moving(self) -> bool:
         return not (
@@ -596,14 +613,15 @@ class DiscreteRunner:
             a, b = plan.system.matrices
             layout = (*self._layout, (GOAL, "const"))
             step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
-            self._fast = (phi, offset, a, b, step)
+            pack = np.column_stack([phi, offset, a, b])
+            # Writable contiguous arrays: the kernel is compiled for one array layout.
+            self._fast = (pack, np.array(step, order="C"))
             self._fast_key = key
-        phi, offset, a, b, step = self._fast
+        pack, step = self._fast
         u0, du0 = self._forcing_now(self._tau, 0.0, None)
         phase1, result, u1, du1 = free_running_step(
-            self.phase_state, phi, offset, a, b, self._tau, self._gate_index, plan.centres,
-            plan.widths, plan.weights, self._amplitude, self._span, plan.spring,
-            plan.amplitude_rate, step, self._yz, u0, du0, self.goal,
+            self.phase_state, pack, self._tau, self._gate_index, plan.basis, plan.weights,
+            self._fixed, plan.spring, plan.amplitude_rate, step, self._yz, u0, du0,
         )
         self._yz = result[:2]
         self.yd, self.ydd = result[2], result[3]
@@ -758,6 +776,22 @@ def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
             )
         out.append(demo)
     return out
+
+
+def _hold_at_goal(demo: Trajectory, hold: float) -> Trajectory:
+    """The demonstration followed by ``hold`` times its duration at rest at its last sample."""
+    if hold == 0.0:
+        return demo
+    step = demo.duration / (demo.n_samples - 1)
+    extra = max(1, round(hold * demo.duration / step))
+    t = np.concatenate([demo.t, demo.t[-1] + step * np.arange(1, extra + 1)])
+    rest = np.zeros((extra, demo.n_dof))
+    return Trajectory(
+        t,
+        np.concatenate([demo.y, np.broadcast_to(demo.y[-1], rest.shape)]),
+        np.concatenate([demo.yd, rest]),
+        np.concatenate([demo.ydd, rest]),
+    )
 
 
 def _warn_degenerate(amplitude: np.ndarray, extent: np.ndarray) -> None:
