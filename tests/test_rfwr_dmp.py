@@ -212,7 +212,7 @@ def test_discrete_dmp_rfwr_learner_agrees_with_fit_dmp():
     if "rfwr" not in lwr.LEARNERS:
         pytest.skip("DiscreteDMP has no 'rfwr' learner yet")
     demos = [bump_demo(), bump_demo(400, 1.2)]
-    for formulation in ("hoffmann2009", "schaal2003"):
+    for formulation in ("hoffmann2009", "ijspeert2013"):
         batch = DiscreteDMP(formulation=formulation, learner="rfwr").fit(demos)
         ours = fit_dmp(demos, "rfwr", formulation=formulation)
         np.testing.assert_allclose(batch.centres_, ours.centres_, rtol=1e-9)

@@ -123,6 +123,7 @@ class StreamingDMP:
             raise ValueError("goal is required by the 'rfwr' learner: its targets depend on it")
         self.goal = None if goal is None else as_float_array(goal, "goal", ndim=(0, 1))
         self.rfwr_params = dict(rfwr_params or {})
+        self.hold = positive_float(getattr(dmp, "hold", 0.0), "hold", allow_zero=True)
         self.form = get_formulation(dmp.formulation)
         self.system = dmp.phase_system
         self.alpha_z = positive_float(dmp.alpha_z, "alpha_z")
@@ -312,21 +313,43 @@ class StreamingDMP:
     def _goal_now(self) -> np.ndarray:
         return self._y_last if self.goal is None else self.goal
 
+    def _completed(self) -> StreamingDMP:
+        """This stream as ``DiscreteDMP.fit`` would see the recording if it ended now: followed,
+        when the DMP's ``hold`` is positive, by ``hold`` times the recorded duration at rest at
+        the last sample, on the recording's mean step. The stream itself is left unchanged."""
+        if self.n_samples_ == 0:
+            raise ValueError("no sample yet: call update(t, y, yd, ydd) first")
+        if self.hold == 0.0 or self.n_samples_ < 2:
+            return self
+        done = copy.deepcopy(self)
+        done.hold = 0.0
+        recorded = self._t_last - self._t0
+        step = recorded / (self.n_samples_ - 1)
+        extra = max(1, round(self.hold * recorded / step))
+        rest = np.zeros((extra, self.n_dof))
+        times = self._t_last + step * np.arange(1, extra + 1)
+        done.extend(times, np.broadcast_to(self._y_last, rest.shape), rest, rest)
+        return done
+
     def regression_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The rows ``(s, xi, target)`` of the samples so far, with the current goal: the phase,
         the regressor gate times amplitude and the target minus the formulation's offset, as
-        ``DiscreteDMP.fit`` regresses them (arrays (T,), (T, D), (T, D))."""
-        if self.n_samples_ == 0:
-            raise ValueError("no sample yet: call update(t, y, yd, ydd) first")
+        ``DiscreteDMP.fit`` regresses them (arrays (T,), (T, D), (T, D)), including the rows at
+        rest that the DMP's ``hold`` adds after the end."""
+        done = self._completed()
+        if done is not self:
+            return done.regression_rows()
         goal = self._goal_now()
         amp = self.form.amplitude(goal, self._start_y, self.stiffness)
         s, gate, a, b = (np.concatenate(parts) for parts in zip(*self._rows, strict=True))
         return s, gate[:, None] * amp, a + b[:, None] * goal
 
     def forcing_basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The current ``(centres, widths, weights)`` of the forcing term."""
-        if self.n_samples_ == 0:
-            raise ValueError("no sample yet: call update(t, y, yd, ydd) first")
+        """The current ``(centres, widths, weights)`` of the forcing term (as if the recording
+        ended now, see :meth:`regression_rows`)."""
+        done = self._completed()
+        if done is not self:
+            return done.forcing_basis()
         if self.learner == "rfwr":
             model = self._rfwr
             keep = model.trustworthy_
