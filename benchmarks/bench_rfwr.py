@@ -84,7 +84,8 @@ def bench_lasa_demo() -> None:
     t_lwr = best_of(lambda: DiscreteDMP(50, learner="lwr").fit(demo))
     t_ridge = best_of(lambda: DiscreteDMP(50).fit(demo))
     centres, _, _ = fit_forcing_rfwr(s, xi, target)
-    model = RFWR(init_D=3e5, init_alpha=1.0, w_gen=0.3).fit(s[:, None], target, xi, epochs=2)
+    model = RFWR(init_D=3e5, init_alpha=1.0, w_gen=0.3, norm_out=target.std(axis=0))
+    model.fit(s[:, None], target, xi, epochs=2, random_state=0)
     dt = best_of(lambda: model.partial_fit(s[:, None], target, xi))
     print(
         f"LASA Sshape demo ({demo.n_samples} samples, {demo.n_dof} DOF): "
