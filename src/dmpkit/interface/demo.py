@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from dmpkit.data.io import extend_to_rest
 from dmpkit.data.lasa import load_shape, shape_names
 from dmpkit.data.modelfile import save_model
 from dmpkit.data.trajectory import Trajectory
@@ -33,7 +32,6 @@ from dmpkit.primitives.formulations import FORMULATIONS
 QUICK_SHAPES = ("GShape", "Snake", "Angle")
 FEATURED = ("GShape", "Snake", "Angle", "Sshape", "WShape", "Leaf_2")
 N_BASIS = 50
-SETTLE = 0.2
 HORIZON = 2.0
 SECTIONS = (
     ("overview", "All shapes"),
@@ -80,20 +78,19 @@ def replay_on_grid(model: DiscreteDMP, demo: Trajectory) -> Trajectory:
 def learn_shape(name: str) -> ShapeResult:
     """Fit and replay every demonstration of one LASA shape.
 
-    The recordings stop while still moving (the data set zeroes the last sample's velocity), so
-    each is first extended by ``SETTLE`` times its duration at rest on its last point
-    (:func:`extend_to_rest` from a zero end velocity holds the point); the error is measured on
-    the recorded samples only.
+    Each model learns from the recorded positions alone: the data set's stored velocities,
+    integrated, drift from its positions by up to 0.4 % of the extent, so the library's own
+    differentiation is used. ``DiscreteDMP.fit`` also learns that the movement holds still at its
+    last point after the recording (its ``hold`` hyperparameter).
     """
     result = ShapeResult(name, load_shape(name))
     errors = []
     for demo in result.demos:
-        padded = extend_to_rest(demo, SETTLE * demo.duration)
-        model = DiscreteDMP(N_BASIS).fit(padded)
-        replay = replay_on_grid(model, padded)
+        model = DiscreteDMP(N_BASIS).fit(demo.t, demo.y)
+        replay = replay_on_grid(model, demo)
         result.models.append(model)
         result.replays.append(replay)
-        errors.append(relative_rms_error(replay.y[: demo.n_samples], demo))
+        errors.append(relative_rms_error(replay.y, demo))
     result.errors = np.array(errors)
     return result
 
@@ -342,7 +339,7 @@ def fig_goal_jump(res: ShapeResult):
 
 
 def fig_formulations(res: ShapeResult):
-    demo = extend_to_rest(res.demos[0], SETTLE * res.demos[0].duration)
+    demo = Trajectory(res.demos[0].t, res.demos[0].y)
     start, goal = demo.y[0], demo.y[-1]
     # Mirror the goal through the start along x: (g - y0) changes sign in x.
     mirrored = np.array([2 * start[0] - goal[0], goal[1]])
@@ -492,12 +489,13 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
         "the replay of the DMP learned from each one, with the library's defaults "
         "(<code>DiscreteDMP()</code>: formulation <code>hoffmann2009</code>, 50 Gaussian "
         "kernels, ridge regression). Every shape ends at the origin (orange star). The number "
-        "after a name is its median reproduction error. The recordings stop while still "
-        f"moving (on average at {100 * _final_speed(results):.0f} % of their peak speed), "
-        "and the data set sets the last sample's velocity to zero; a DMP expects a "
-        "demonstration that ends at rest, so each one is extended by holding its last point "
-        f"for {100 * SETTLE:.0f} % of its duration (<code>dmpkit.data.io.extend_to_rest</code>"
-        "), and the error is measured on the recorded samples only.</p>",
+        "after a name is its median reproduction error. Each model learns from the recorded "
+        "positions alone (the data set's stored velocities, integrated, drift from its "
+        "positions by up to 0.4 % of the extent). The recordings stop while still moving (on "
+        f"average at {100 * _final_speed(results):.0f} % of their peak speed); "
+        "<code>fit</code> also learns that the movement holds still at its last point "
+        "afterwards (<code>DiscreteDMP(hold=0.3)</code>, 30 % of the duration), so the replay "
+        "stays at the goal.</p>",
         images["overview"],
     )
     report.error_table(

@@ -53,16 +53,33 @@ def fit_ridge(
     Minimises ``sum_t (target_tj - a_j gate_t B_t w_j)^2 + lambda_j |w_j|^2`` for every DOF with
     ``lambda_j = ridge * trace(G_j) / K`` relative to the Gram matrix ``G_j``, so ``ridge`` is
     dimensionless. Returns the weights, shape (D, K).
+
+    Notes
+    -----
+    ``G_j = sum_d a_dj^2 G_d`` with ``G_d`` the gated Gram matrix of demonstration ``d``. When the
+    amplitudes factor as ``a_dj = alpha_d beta_j`` (one demonstration, or a formulation whose
+    amplitude is a constant) every DOF shares one normalised system, solved once for all DOF.
     """
     n_basis = centres.size
-    gram = 0.0
-    rhs = 0.0
+    grams, rhss = [], []
     for block in blocks:
         design = normalized_design(block.s, centres, widths)
         gated = design * block.gate[:, None]
-        base = gated.T @ gated
-        gram = gram + block.amplitude[:, None, None] ** 2 * base
-        rhs = rhs + (gated.T @ block.target).T * block.amplitude[:, None]
+        grams.append(gated.T @ gated)
+        rhss.append(gated.T @ block.target)
+    amplitude = np.array([block.amplitude for block in blocks])
+    beta = amplitude[np.argmax(np.abs(amplitude), axis=0), np.arange(amplitude.shape[1])]
+    alpha = np.divide(amplitude, beta, out=np.zeros_like(amplitude), where=beta != 0)
+    if np.allclose(alpha, alpha[:, :1], rtol=1e-12, atol=0.0):
+        a = alpha[:, 0]
+        gram = sum(ad**2 * g for ad, g in zip(a, grams, strict=True))
+        rhs = sum(ad * r for ad, r in zip(a, rhss, strict=True))
+        scale = np.trace(gram) / n_basis
+        gram = gram + ridge * (scale if scale > 0 else 1.0) * np.eye(n_basis)
+        solved = np.linalg.solve(gram, rhs).T
+        return np.divide(solved, beta[:, None], out=np.zeros_like(solved), where=beta[:, None] != 0)
+    gram = sum(amp[:, None, None] ** 2 * g for amp, g in zip(amplitude, grams, strict=True))
+    rhs = sum(r.T * amp[:, None] for amp, r in zip(amplitude, rhss, strict=True))
     scale = np.trace(gram, axis1=1, axis2=2) / n_basis
     scale = np.where(scale > 0, scale, 1.0)
     gram = gram + (ridge * scale)[:, None, None] * np.eye(n_basis)
