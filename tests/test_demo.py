@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from dmpkit.cli import main
-from dmpkit.data.io import extend_to_rest
 from dmpkit.data.lasa import load_shape, shape_names
 from dmpkit.data.modelfile import load_model
 from dmpkit.interface import demo
@@ -64,11 +63,11 @@ def test_lasa_loader():
 def test_reproduction_error_is_measured_on_the_recorded_samples():
     res = demo.learn_shape("Angle")
     d, replay = res.demos[0], res.replays[0]
-    padded = extend_to_rest(d, demo.SETTLE * d.duration)
-    assert replay.n_samples == padded.n_samples
-    np.testing.assert_array_equal(replay.t, padded.t)
-    e = demo.relative_rms_error(replay.y[: d.n_samples], d)
+    assert replay.n_samples == d.n_samples
+    np.testing.assert_array_equal(replay.t, d.t)
+    e = demo.relative_rms_error(replay.y, d)
     assert e == res.errors[0]
+    assert e < 0.005
     # The metric is RMS distance over the extent: a shift by 1 % of the extent reads 1 %.
     assert demo.relative_rms_error(d.y + np.array([0.01 * d.extent, 0.0]), d) == pytest.approx(0.01)
 

@@ -18,7 +18,7 @@ from scipy.interpolate import make_smoothing_spline
 from scipy.signal import savgol_filter
 
 from dmpkit._validation import choice, positive_float, positive_int
-from dmpkit.data.trajectory import check_times
+from dmpkit.data.trajectory import Trajectory, check_times
 
 METHODS = ("auto", "spline", "savgol", "gradient")
 
@@ -79,3 +79,19 @@ def differentiate(
         )
     yd = np.gradient(y, t, axis=0, edge_order=2)
     return yd, np.gradient(yd, t, axis=0, edge_order=2)
+
+
+def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory:
+    """``trajectory`` with missing ``yd``/``ydd`` filled by
+    :func:`dmpkit.data.differentiation.differentiate` (given ones are kept)."""
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
+    if trajectory.yd is not None and trajectory.ydd is not None:
+        return trajectory
+    yd, ydd = differentiate(trajectory.t, trajectory.y, method)
+    return Trajectory(
+        trajectory.t,
+        trajectory.y,
+        yd if trajectory.yd is None else trajectory.yd,
+        ydd if trajectory.ydd is None else trajectory.ydd,
+    )

@@ -32,7 +32,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
 from dmpkit._validation import as_float_array, positive_float
-from dmpkit.data.differentiation import differentiate
+from dmpkit.data.differentiation import with_derivatives
 from dmpkit.data.trajectory import Trajectory
 
 VELOCITY_PREFIX = "yd_"
@@ -346,22 +346,6 @@ def write_trajectory(
 
 
 # ---------------------------------------------------------------------- processing
-
-
-def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory:
-    """``trajectory`` with missing ``yd``/``ydd`` filled by
-    :func:`dmpkit.data.differentiation.differentiate` (given ones are kept)."""
-    if not isinstance(trajectory, Trajectory):
-        raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
-    if trajectory.yd is not None and trajectory.ydd is not None:
-        return trajectory
-    yd, ydd = differentiate(trajectory.t, trajectory.y, method)
-    return Trajectory(
-        trajectory.t,
-        trajectory.y,
-        yd if trajectory.yd is None else trajectory.yd,
-        ydd if trajectory.ydd is None else trajectory.ydd,
-    )
 
 
 def quintic_hermite(t: np.ndarray, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray) -> PPoly:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dmpkit._validation import choice, positive_int
-from dmpkit.data.differentiation import differentiate
+from dmpkit.data.differentiation import with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.rfwr import fit_forcing_rfwr
 from dmpkit.numerics.basis import normalized_shape
@@ -43,15 +43,7 @@ def _with_derivatives(demos: Trajectory | Sequence[Trajectory]) -> list[Trajecto
     for k, demo in enumerate(demos):
         if not isinstance(demo, Trajectory):
             raise TypeError(f"demos[{k}] must be a Trajectory, got {type(demo).__name__}")
-        if demo.yd is None or demo.ydd is None:
-            vel, acc = differentiate(demo.t, demo.y)
-            demo = Trajectory(
-                demo.t,
-                demo.y,
-                vel if demo.yd is None else demo.yd,
-                acc if demo.ydd is None else demo.ydd,
-            )
-        out.append(demo)
+        out.append(with_derivatives(demo))
     return out
 
 

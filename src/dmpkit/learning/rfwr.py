@@ -29,26 +29,12 @@ same source runs as ordinary Python, about 250 times slower. See ``docs/rfwr.md`
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from dmpkit._jit import jit
 from dmpkit._validation import as_float_array, choice, positive_float, positive_int
-
-try:  # numba is an optional accelerator: the same source runs as plain Python without it.
-    from numba import njit as _njit
-except ImportError:  # pragma: no cover - exercised where numba is absent
-    _njit = None
-
-USE_NUMBA = _njit is not None and os.environ.get("DMPKIT_DISABLE_NUMBA", "") in ("", "0")
-
-
-def jit(func):
-    """Compile ``func`` with numba when it is available (and not disabled by the environment
-    variable ``DMPKIT_DISABLE_NUMBA=1``); otherwise return it unchanged."""
-    return _njit(cache=True)(func) if USE_NUMBA else func
-
 
 KERNELS = ("gaussian", "bisquare")
 

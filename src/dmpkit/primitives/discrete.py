@@ -23,7 +23,7 @@ from dmpkit._validation import (
     positive_int,
     vector,
 )
-from dmpkit.data.differentiation import differentiate, is_uniform
+from dmpkit.data.differentiation import is_uniform, with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, fit_ridge
 from dmpkit.numerics.basis import centres_in_time
@@ -764,18 +764,7 @@ def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
         if y is None:
             raise ValueError("y is required when t is an array of times")
         demos = [Trajectory(t, y, yd, ydd)]
-    out = []
-    for demo in demos:
-        if demo.yd is None or demo.ydd is None:
-            vel, acc = differentiate(demo.t, demo.y, method)
-            demo = Trajectory(
-                demo.t,
-                demo.y,
-                vel if demo.yd is None else demo.yd,
-                acc if demo.ydd is None else demo.ydd,
-            )
-        out.append(demo)
-    return out
+    return [with_derivatives(demo, method) for demo in demos]
 
 
 def _hold_at_goal(demo: Trajectory, hold: float) -> Trajectory:
