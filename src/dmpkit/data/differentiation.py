@@ -77,8 +77,10 @@ def differentiate(
             spline.derivative(1)(unit_t) * (scale / duration),
             spline.derivative(2)(unit_t) * (scale / duration**2),
         )
-    yd = np.gradient(y, t, axis=0, edge_order=2)
-    return yd, np.gradient(yd, t, axis=0, edge_order=2)
+    # A scalar spacing takes numpy's uniform-grid formula, which is cheaper than the general one.
+    spacing = float(np.mean(np.diff(t))) if is_uniform(t) else t
+    yd = np.gradient(y, spacing, axis=0, edge_order=2)
+    return yd, np.gradient(yd, spacing, axis=0, edge_order=2)
 
 
 def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory:

@@ -63,8 +63,7 @@ def fit_ridge(
     n_basis = centres.size
     grams, rhss = [], []
     for block in blocks:
-        design = normalized_design(block.s, centres, widths)
-        gated = design * block.gate[:, None]
+        gated = normalized_design(block.s, centres, widths, block.gate)
         grams.append(gated.T @ gated)
         rhss.append(gated.T @ block.target)
     amplitude = np.array([block.amplitude for block in blocks])

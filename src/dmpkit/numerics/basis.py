@@ -2,15 +2,24 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from dmpkit.numerics.forcing import MIN_EXPONENT
 from dmpkit.numerics.phase import PhaseSystem, phase_at
 
+_FLOOR = float(np.exp(MIN_EXPONENT))
+
 
 def _offsets_and_activations(s, centres: np.ndarray, widths: np.ndarray):
     d = np.asarray(s, float)[..., None] - centres
-    return d, np.exp(np.maximum(-widths * d * d, MIN_EXPONENT))
+    exponent = d * d
+    exponent *= -widths
+    # exp(max(x, MIN_EXPONENT)), evaluating the exponential only where it is above the floor.
+    psi = np.full_like(exponent, _FLOOR)
+    np.exp(exponent, out=psi, where=exponent > MIN_EXPONENT)
+    return d, psi
 
 
 def gaussian_activations(s: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
@@ -44,12 +53,20 @@ def normalized_shape(
     return phi, dphi
 
 
-def normalized_design(s: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
-    """Rows ``psi_i(s_t) / sum_j psi_j(s_t)``, the design matrix of ``Phi`` (shape (T, K))."""
+def normalized_design(
+    s: np.ndarray, centres: np.ndarray, widths: np.ndarray, gate: np.ndarray | None = None
+) -> np.ndarray:
+    """Rows ``psi_i(s_t) / sum_j psi_j(s_t)``, the design matrix of ``Phi`` (shape (T, K)), each
+    row multiplied by ``gate[t]`` when a gate is given."""
     psi = gaussian_activations(s, centres, widths)
-    return psi / psi.sum(axis=-1, keepdims=True)
+    scale = 1.0 / psi.sum(axis=-1)
+    if gate is not None:
+        scale *= gate
+    psi *= scale[..., None]
+    return psi
 
 
+@lru_cache(maxsize=64)
 def centres_in_time(
     system: PhaseSystem, n_basis: int, width_scale: float = 0.55, fraction: float = 0.95
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -71,6 +88,8 @@ def centres_in_time(
         spacing = np.abs(np.diff(centres))
         spacing = np.append(spacing, spacing[-1])
     widths = 1.0 / (2.0 * (width_scale * spacing) ** 2)
+    centres.setflags(write=False)
+    widths.setflags(write=False)
     return centres, widths
 
 

@@ -18,9 +18,11 @@ import numpy as np
 
 from dmpkit._jit import jit
 
-MIN_EXPONENT = -200.0
-"""Kernel exponents are floored here (exp(-200) ~ 1e-87): far below any kernel's influence, never
-zero, and products of two tails stay out of the subnormal range, where arithmetic slows down."""
+MIN_EXPONENT = -40.0
+"""Kernel exponents are floored here: ``exp(-40) ~ 4e-18`` of a kernel's peak is below double
+precision relative to the kernels that matter, the normalisation never divides by zero, products
+of two tails stay out of the subnormal range (where arithmetic slows down), and most kernels of a
+sample are this far away, so their exponential need not be evaluated at all."""
 
 
 @jit
@@ -120,8 +122,19 @@ def free_running_step(
     u1, du1 : arrays (D,)
     """
     n = phase.shape[0]
-    new = np.dot(phase_pack[:, :n], phase) + phase_pack[:, n]
-    rates = (np.dot(phase_pack[:, n + 1 : 2 * n + 1], new) + phase_pack[:, 2 * n + 1]) / tau_phase
+    # The phase has one or two states: plain loops, cheap compiled or not.
+    new = np.empty(n)
+    rates = np.empty(n)
+    for i in range(n):
+        acc = phase_pack[i, n]
+        for j in range(n):
+            acc += phase_pack[i, j] * phase[j]
+        new[i] = acc
+    for i in range(n):
+        acc = phase_pack[i, 2 * n + 1]
+        for j in range(n):
+            acc += phase_pack[i, n + 1 + j] * new[j]
+        rates[i] = acc / tau_phase
     u, du = forcing(
         new[0:1], rates[0:1], new[gate_index : gate_index + 1], rates[gate_index : gate_index + 1],
         basis[0], basis[1], weights, fixed[0], fixed[1], np.zeros(fixed.shape[1]), spring,

@@ -122,7 +122,7 @@ def propagate(phi: np.ndarray, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray
     out = np.empty((k_steps + 1, *x0.shape))
     out[0] = x0
     for k in range(min(n, k_steps)):
-        out[k + 1] = np.einsum("pq,q...->p...", phi, out[k]) + inputs[k]
+        out[k + 1] = phi @ out[k] + inputs[k]
     if k_steps <= n:
         return out
     a = characteristic_polynomial(phi)
@@ -133,7 +133,8 @@ def propagate(phi: np.ndarray, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray
     drive = np.zeros((length, *x0.shape))
     for j in range(n):
         m_j = sum(a[i] * powers[n - 1 - i - j] for i in range(n - j))
-        drive += np.einsum("pq,lq...->lp...", m_j, inputs[j : j + length])
+        window = inputs[j : j + length]
+        drive += window @ m_j.T if window.ndim == 2 else m_j @ window
     # Transposed direct form II state that reproduces the n outputs already known, x[1..n].
     zi = np.zeros((n, *x0.shape))
     for i in range(n):

@@ -43,6 +43,8 @@ from dmpkit.numerics.transformation import (
 from dmpkit.primitives.formulations import Formulation, get_formulation
 
 DEFAULT_FORMULATION = "hoffmann2009"
+HOLD_SPACING = 4
+"""The rows of the learned hold at the goal are this many demo sample steps apart."""
 
 
 class DegenerateAmplitudeWarning(UserWarning):
@@ -335,8 +337,8 @@ class DiscreteDMP:
                 weights = fit_ridge(blocks, centres, widths, self.ridge)
             else:
                 weights = fit_lwr(blocks, centres, widths)
-        self.centres_ = centres
-        self.widths_ = widths
+        self.centres_ = np.array(centres)
+        self.widths_ = np.array(widths)
         self.weights_ = weights
         self.start_ = np.mean([d.y[0] for d in demos], axis=0)
         self.goal_ = np.mean([d.y[-1] for d in demos], axis=0)
@@ -618,7 +620,10 @@ class DiscreteRunner:
             self._fast = (pack, np.array(step, order="C"))
             self._fast_key = key
         pack, step = self._fast
-        u0, du0 = self._forcing_now(self._tau, 0.0, None)
+        if self._rates_key == (self._tau, 0.0):
+            u0, du0 = self._u, self._du
+        else:
+            u0, du0 = self._forcing_now(self._tau, 0.0, None)
         phase1, result, u1, du1 = free_running_step(
             self.phase_state, pack, self._tau, self._gate_index, plan.basis, plan.weights,
             self._fixed, plan.spring, plan.amplitude_rate, step, self._yz, u0, du0,
@@ -629,7 +634,8 @@ class DiscreteRunner:
         self._u, self._du = u1, du1
         self._rates_key = (self._tau, 0.0)
         self.t += dt
-        return result[0].copy(), result[2].copy(), result[3].copy()
+        # yd and ydd are fresh rows no state depends on; y is copied off the state.
+        return result[0].copy(), result[2], result[3]
 
     def _outputs_now(self, u, du):
         plan = self._plan
@@ -767,14 +773,24 @@ def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
     return [with_derivatives(demo, method) for demo in demos]
 
 
+def hold_times(t_last: float, duration: float, n_samples: int, hold: float) -> np.ndarray:
+    """Sample times of the learned hold at the goal after a demonstration ending at ``t_last``.
+
+    They cover ``hold`` times the demonstration's ``duration``, :data:`HOLD_SPACING` demo sample
+    steps apart: the rest segment is smooth, so this sparser sampling constrains it as well.
+    """
+    step = HOLD_SPACING * duration / (n_samples - 1)
+    extra = max(1, round(hold * duration / step))
+    return t_last + step * np.arange(1, extra + 1)
+
+
 def _hold_at_goal(demo: Trajectory, hold: float) -> Trajectory:
     """The demonstration followed by ``hold`` times its duration at rest at its last sample."""
     if hold == 0.0:
         return demo
-    step = demo.duration / (demo.n_samples - 1)
-    extra = max(1, round(hold * demo.duration / step))
-    t = np.concatenate([demo.t, demo.t[-1] + step * np.arange(1, extra + 1)])
-    rest = np.zeros((extra, demo.n_dof))
+    extra_t = hold_times(demo.t[-1], demo.duration, demo.n_samples, hold)
+    t = np.concatenate([demo.t, extra_t])
+    rest = np.zeros((extra_t.size, demo.n_dof))
     return Trajectory(
         t,
         np.concatenate([demo.y, np.broadcast_to(demo.y[-1], rest.shape)]),

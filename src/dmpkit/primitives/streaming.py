@@ -31,7 +31,7 @@ from dmpkit.learning.rfwr import RFWR
 from dmpkit.numerics.basis import centres_in_time, gaussian_activations
 from dmpkit.numerics.linear import cached_hermite_step
 from dmpkit.numerics.phase import phase_at
-from dmpkit.primitives.discrete import DiscreteDMP
+from dmpkit.primitives.discrete import DiscreteDMP, hold_times
 from dmpkit.primitives.formulations import get_formulation
 
 STREAM_LEARNERS = ("lwr", "rfwr")
@@ -315,19 +315,16 @@ class StreamingDMP:
 
     def _completed(self) -> StreamingDMP:
         """This stream as ``DiscreteDMP.fit`` would see the recording if it ended now: followed,
-        when the DMP's ``hold`` is positive, by ``hold`` times the recorded duration at rest at
-        the last sample, on the recording's mean step. The stream itself is left unchanged."""
+        when the DMP's ``hold`` is positive, by the rest rows of
+        :func:`~dmpkit.primitives.discrete.hold_times`. The stream itself is left unchanged."""
         if self.n_samples_ == 0:
             raise ValueError("no sample yet: call update(t, y, yd, ydd) first")
         if self.hold == 0.0 or self.n_samples_ < 2:
             return self
         done = copy.deepcopy(self)
         done.hold = 0.0
-        recorded = self._t_last - self._t0
-        step = recorded / (self.n_samples_ - 1)
-        extra = max(1, round(self.hold * recorded / step))
-        rest = np.zeros((extra, self.n_dof))
-        times = self._t_last + step * np.arange(1, extra + 1)
+        times = hold_times(self._t_last, self._t_last - self._t0, self.n_samples_, self.hold)
+        rest = np.zeros((times.size, self.n_dof))
         done.extend(times, np.broadcast_to(self._y_last, rest.shape), rest, rest)
         return done
 
