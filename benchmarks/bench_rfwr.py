@@ -22,13 +22,14 @@ import time
 import numpy as np
 
 from dmpkit import DiscreteDMP
+from dmpkit._jit import USE_NUMBA
 from dmpkit.experiments.classification import (
     classification_study,
     fit_dmp,
     lasa_shapes,
     regression_rows,
 )
-from dmpkit.learning.rfwr import RFWR, USE_NUMBA, fit_forcing_rfwr
+from dmpkit.learning.rfwr import RFWR, fit_forcing_rfwr
 
 
 def machine() -> str:

@@ -91,7 +91,7 @@ def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory
     if trajectory.yd is not None and trajectory.ydd is not None:
         return trajectory
     yd, ydd = differentiate(trajectory.t, trajectory.y, method)
-    return Trajectory(
+    return Trajectory._from_checked(
         trajectory.t,
         trajectory.y,
         yd if trajectory.yd is None else trajectory.yd,

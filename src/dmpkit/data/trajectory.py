@@ -65,6 +65,14 @@ class Trajectory:
             if value is not None:
                 object.__setattr__(self, name, _as_samples(value, name, t.shape[0], y.shape[1]))
 
+    @classmethod
+    def _from_checked(cls, t, y, yd=None, ydd=None) -> Trajectory:
+        """A trajectory from arrays already validated and shaped (internal use: derived data)."""
+        obj = object.__new__(cls)
+        for name, value in (("t", t), ("y", y), ("yd", yd), ("ydd", ydd)):
+            object.__setattr__(obj, name, value)
+        return obj
+
     @property
     def n_samples(self) -> int:
         """Number of time samples T."""

@@ -791,7 +791,7 @@ def _hold_at_goal(demo: Trajectory, hold: float) -> Trajectory:
     extra_t = hold_times(demo.t[-1], demo.duration, demo.n_samples, hold)
     t = np.concatenate([demo.t, extra_t])
     rest = np.zeros((extra_t.size, demo.n_dof))
-    return Trajectory(
+    return Trajectory._from_checked(
         t,
         np.concatenate([demo.y, np.broadcast_to(demo.y[-1], rest.shape)]),
         np.concatenate([demo.yd, rest]),
