@@ -32,7 +32,7 @@ from dmpkit.primitives.formulations import FORMULATIONS
 QUICK_SHAPES = ("GShape", "Snake", "Angle")
 FEATURED = ("GShape", "Snake", "Angle", "Sshape", "WShape", "Leaf_2")
 N_BASIS = 50
-HORIZON = 2.0
+HORIZON = 3.0
 SECTIONS = (
     ("overview", "All shapes"),
     ("errors", "Reproduction errors"),
@@ -517,7 +517,7 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
     report.section(
         "goals",
         "<p>The same models replayed to six new goals (stars) around the original one, "
-        "from the original start (black dot), for twice the demonstrated duration. The "
+        "from the original start (black dot), for three times the demonstrated duration. The "
         "movement keeps its character and arrives: the goal is a point attractor. With the "
         "default formulation a moved goal pulls harder as the phase decays, so the last part "
         "of the movement bends towards it.</p>",
@@ -525,7 +525,7 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
     )
     report.section(
         "starts",
-        "<p>Six new starts (dots) for the same goal (orange star), for twice the "
+        "<p>Six new starts (dots) for the same goal (orange star), for three times the "
         "demonstrated duration. The transformation system is translation invariant; the "
         "forcing term's spring-cancelling offset (<code>hoffmann2009</code>) keeps the start "
         "smooth.</p>",
