@@ -39,7 +39,14 @@ from dmpkit.numerics.periodic import (
     von_mises_activations,
     von_mises_centres,
 )
-from dmpkit.numerics.transformation import GOAL, U_Z, input_contribution, outputs, step_matrices
+from dmpkit.numerics.transformation import (
+    GOAL,
+    U_Z,
+    input_contribution,
+    outputs,
+    step_map,
+    step_matrices,
+)
 
 LEARNERS = ("ridge", "lwr")
 BASELINES = ("mean", "midrange")
@@ -672,12 +679,19 @@ class RhythmicRunner:
         f0, df0 = self._forcing(self._phase, rate, r0, dr0)
         new_phase = self._phase + dt * rate
         f1, df1 = self._forcing(new_phase, rate, r1, dr1)
-        phi_mat, gamma = step_matrices(self.alpha_z, self.beta_z, self._tau, dt)
         if coupling is not None:
             f0, f1 = f0 + c_t, f1 + c_t
-        drive = _drive(gamma, (f0, df0, f1, df1), g_quad)
-        yz = phi_mat @ np.stack([self.y, self.z]) + drive
-        self.y, self.z = yz[0], yz[1]
+        # One matrix gives the exact step and the outputs at its end (step_map).
+        layout = _LAYOUT
+        rows = [self.y, self.z, f0, df0, f1, df1]
+        if g_quad[1] is None:
+            layout += ((GOAL, "const"),)
+            rows.append(g_quad[0])
+        else:
+            layout += _MOVING_GOAL
+            rows += list(g_quad)
+        result = step_map(self.alpha_z, self.beta_z, self._tau, dt, layout) @ np.array(rows)
+        self.y, self.z = result[0], result[1]
         self._r, self._g = r1, g_quad[2]
         self._r_moving = self._r_moving and not np.array_equal(r1, self._r_target)
         self._g_moving = self._g_moving and not np.array_equal(self._g, self._g_target)
@@ -690,7 +704,7 @@ class RhythmicRunner:
         self.t += dt
         self._f = f1 - c_t if coupling is not None else f1
         self._coupling = c_t
-        self.yd, self.ydd = self._outputs(c_t)
+        self.yd, self.ydd = result[2], result[3]
         return self.y.copy(), self.yd.copy(), self.ydd.copy()
 
 
@@ -813,6 +827,9 @@ class OnlineRhythmicLearner:
 
 
 # ---------------------------------------------------------------------- helpers
+
+_LAYOUT = ("y", "z", (U_Z, "p0"), (U_Z, "m0"), (U_Z, "p1"), (U_Z, "m1"))
+_MOVING_GOAL = ((GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1"))
 
 
 def _drive(gamma: np.ndarray, forcing: tuple, goal: tuple) -> np.ndarray:
