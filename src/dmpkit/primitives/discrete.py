@@ -311,13 +311,18 @@ class DiscreteDMP:
                 z_demo = _integrate_spring(demo, times, goal, alpha_z, beta_z, tau)
                 target = tau * demo.yd - z_demo
             else:
-                target = tau**2 * demo.ydd - alpha_z * (beta_z * (goal - demo.y) - tau * demo.yd)
+                # tau^2 ydd - alpha_z (beta_z (g - y) - tau yd), accumulated in place.
+                target = demo.ydd * tau**2
+                target += (alpha_z * tau) * demo.yd
+                target += stiffness * (demo.y - goal)
+            if form.spring_cancelling:
+                target -= form.offset(goal, start, s, stiffness)
             blocks.append(
                 RegressionBlock(
                     s,
                     gate,
                     form.amplitude(goal, start, stiffness),
-                    target - form.offset(goal, start, s, stiffness),
+                    target,
                 )
             )
         if self.learner == "rfwr":
@@ -340,10 +345,10 @@ class DiscreteDMP:
         self.centres_ = np.array(centres)
         self.widths_ = np.array(widths)
         self.weights_ = weights
-        self.start_ = np.mean([d.y[0] for d in demos], axis=0)
-        self.goal_ = np.mean([d.y[-1] for d in demos], axis=0)
-        self.start_velocity_ = np.mean([d.yd[0] for d in demos], axis=0)
-        self.duration_ = float(np.mean([d.duration for d in demos]))
+        self.start_ = sum(d.y[0] for d in demos) / len(demos)
+        self.goal_ = sum(d.y[-1] for d in demos) / len(demos)
+        self.start_velocity_ = sum(d.yd[0] for d in demos) / len(demos)
+        self.duration_ = sum(d.duration for d in demos) / len(demos)
         return self
 
     # ------------------------------------------------------------------ evaluation
