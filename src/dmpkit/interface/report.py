@@ -44,7 +44,7 @@ pre { background: #202124; color: #e8eaed; padding: 12px 16px; border-radius: 8p
 table { border-collapse: collapse; width: 100%; font-size: 13px; margin-top: 8px; }
 th, td { padding: 5px 10px; border-bottom: 1px solid var(--line); text-align: left; }
 th { color: var(--muted); font-weight: 600; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; width: 90px; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; width: 90px; white-space: nowrap; }
 td.bar { width: 40%; }
 .bar i { display: block; height: 10px; border-radius: 5px; background: var(--blue); }
 .bar i.worst { background: #d93025; }
