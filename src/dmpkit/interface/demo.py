@@ -551,7 +551,8 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
         "<p>At 40 % of the movement the goal jumps (<code>runner.set_goal(g)</code>). With "
         "the raw goal the planned acceleration jumps at once (red, right: the difference "
         "from the movement without a jump); with the goal filter "
-        "(<code>dmp.start(goal_filter=True)</code>, τ ġ = α<sub>g</sub>(G − g)) "
+        "(<code>dmp.start(goal_filter=True)</code>: the goal follows two cascaded stages "
+        "τ ḣ = α<sub>g</sub>(G − h), τ ġ = α<sub>g</sub>(h − g)) "
         "it stays continuous (blue), and both reach the new goal.</p>",
         images["goal-jump"],
     )
