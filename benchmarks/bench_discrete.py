@@ -69,7 +69,7 @@ def speed(repeats: int) -> list[tuple[str, float, float, str]]:
     fit_default = best_time(lambda: ours_default.fit(t, y), repeats, 3)
     fit_peer = best_time(lambda: peer.imitate(t, y), repeats, 3)
     rows.append(("fit, finite differences (as the peer)", fit_ours, fit_peer, "imitate"))
-    rows.append(("fit, default smoothing-spline derivatives", fit_default, fit_peer, "imitate"))
+    rows.append(("fit, default smoothed derivatives", fit_default, fit_peer, "imitate"))
     peer.configure(start_y=y[0], goal_y=y[-1])
     roll_ours = best_time(lambda: ours.rollout(dt=0.001), repeats, 3)
     roll_peer = best_time(peer.open_loop, max(3, repeats // 3))

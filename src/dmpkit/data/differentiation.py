@@ -1,32 +1,69 @@
 """Velocities and accelerations from sampled positions.
 
-``method="spline"`` (the default, any sampling) fits a cubic smoothing spline to each DOF and
-differentiates it analytically. It minimises ``sum_i (y_i - f(t_i))^2 + lam int f''(t)^2 dt`` in
-units where the demonstration lasts 1 and each DOF spans 1, with ``lam = n b^4`` for ``n``
-samples, so the spline's equivalent kernel has a bandwidth of about ``b`` times the duration
-whatever the sampling rate. The default ``b = 0.003`` removes sample-to-sample noise and the
-recording glitches at a demo's ends (LASA's first samples jump) while leaving the movement itself
-untouched. ``method="savgol"`` (uniform sampling) differentiates a cubic fitted to a sliding window
-(Savitzky-Golay). ``method="gradient"`` is second-order finite differences, exact for clean data
-but noise-amplifying (what most DMP libraries use).
+The two smoothing methods minimise the same objective, in units where the demonstration lasts 1
+and each DOF spans 1,
+
+    sum_i (y_i - f(t_i))^2 + lam int f''(t)^2 dt,     lam = n b^4   (n samples),
+
+so their equivalent kernel has a bandwidth of about ``b`` times the duration whatever the
+sampling rate. The default ``b = 0.003`` removes sample-to-sample noise and the recording
+glitches at a demo's ends (LASA's first samples jump) while leaving the movement itself
+untouched.
+
+* ``method="whittaker"`` (the default, ``"auto"``, any sampling) solves the discretised objective,
+  the Whittaker-Henderson smoother: ``(I + lam D^T W D) f = y`` with ``D`` the second divided
+  differences on the sample times and ``W`` their quadrature weights, a pentadiagonal system
+  solved for every DOF at once; velocities and accelerations are second-order differences of the
+  smoothed ``f``.
+* ``method="spline"`` fits scipy's cubic smoothing spline to the same objective and
+  differentiates it analytically (about ten times slower).
+* ``method="savgol"`` (uniform sampling) differentiates a cubic fitted to a sliding window
+  (Savitzky-Golay).
+* ``method="gradient"`` is second-order finite differences, exact for clean data but
+  noise-amplifying (what most DMP libraries use).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
+from scipy.linalg import solveh_banded
 from scipy.signal import savgol_filter
 
 from dmpkit._validation import choice, positive_float, positive_int
 from dmpkit.data.trajectory import Trajectory, check_times
 
-METHODS = ("auto", "spline", "savgol", "gradient")
+METHODS = ("auto", "whittaker", "spline", "savgol", "gradient")
 
 
 def is_uniform(t: np.ndarray, rtol: float = 1e-6) -> bool:
     """Whether the samples are equally spaced to a relative tolerance."""
     dt = np.diff(t)
     return bool(np.all(np.abs(dt - dt.mean()) <= rtol * dt.mean()))
+
+
+def whittaker_smooth(u: np.ndarray, z: np.ndarray, lam: float) -> np.ndarray:
+    """Minimise ``sum_i (z_i - f_i)^2 + lam sum_i w_i (f''_i)^2`` over the samples ``f``.
+
+    ``f''_i`` is the second divided difference at the interior sample ``i`` and
+    ``w_i = (u_{i+1} - u_{i-1}) / 2`` its quadrature weight, so the penalty approximates
+    ``lam int f''^2``. The normal equations ``(I + lam D^T W D) f = z`` are pentadiagonal and
+    positive definite (banded Cholesky), solved for every column of ``z`` at once.
+    """
+    n = u.size
+    h = np.diff(u)
+    left, right = h[:-1], h[1:]
+    coef = (2.0 / (left * (left + right)), None, 2.0 / (right * (left + right)))
+    coef = (coef[0], -(coef[0] + coef[2]), coef[2])
+    weight = lam * (left + right) / 2.0
+    # Upper banded storage: band[2 - k, j] holds A[j - k, j].
+    band = np.zeros((3, n))
+    band[2] = 1.0
+    for p in range(3):
+        for q in range(p, 3):
+            k = q - p
+            band[2 - k, q : q + n - 2] += weight * coef[p] * coef[q]
+    return solveh_banded(band, z)
 
 
 def differentiate(
@@ -42,12 +79,13 @@ def differentiate(
     ----------
     t : array (T,)
     y : array (T, D)
-    method : {"auto", "spline", "savgol", "gradient"}
-        ``"auto"`` is ``"spline"``.
+    method : {"auto", "whittaker", "spline", "savgol", "gradient"}
+        ``"auto"`` is ``"whittaker"``.
     window : int
         Savitzky-Golay window length in samples (odd; shrunk for short signals).
     bandwidth : float
-        Smoothing-spline bandwidth as a fraction of the duration (``b`` above).
+        Smoothing bandwidth of ``"whittaker"`` and ``"spline"`` as a fraction of the duration
+        (``b`` above).
     """
     t = check_times(t)
     method = choice(method, "method", METHODS)
@@ -55,7 +93,7 @@ def differentiate(
     if y.ndim == 1:
         y = y[:, None]
     if method == "auto":
-        method = "spline"
+        method = "whittaker"
     if method == "savgol":
         if not is_uniform(t):
             raise ValueError("method 'savgol' needs uniformly sampled times t")
@@ -66,6 +104,17 @@ def differentiate(
         yd = savgol_filter(y, window, order, deriv=1, delta=h, axis=0, mode="interp")
         ydd = savgol_filter(y, window, order, deriv=2, delta=h, axis=0, mode="interp")
         return yd, ydd
+    if method == "whittaker":
+        bandwidth = positive_float(bandwidth, "bandwidth")
+        duration = t[-1] - t[0]
+        unit_t = (t - t[0]) / duration
+        scale = np.ptp(y, axis=0)
+        scale = np.where(scale > 0, scale, 1.0)
+        smooth = whittaker_smooth(unit_t, y / scale, len(t) * bandwidth**4)
+        spacing = float(np.mean(np.diff(unit_t))) if is_uniform(t) else unit_t
+        yd = np.gradient(smooth, spacing, axis=0, edge_order=2)
+        ydd = np.gradient(yd, spacing, axis=0, edge_order=2)
+        return yd * (scale / duration), ydd * (scale / duration**2)
     if method == "spline":
         bandwidth = positive_float(bandwidth, "bandwidth")
         duration = t[-1] - t[0]

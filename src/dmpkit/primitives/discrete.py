@@ -139,8 +139,10 @@ class DiscreteDMP:
     convergence : float
         Fraction of the nominal movement completed at the demo's end, which fixes ``tau``
         (0.95 as in the paper).
-    differentiation : {"auto", "savgol", "spline", "gradient"}
-        How ``fit`` differentiates demonstrations given without velocities or accelerations.
+    differentiation : {"auto", "whittaker", "spline", "savgol", "gradient"}
+        How ``fit`` differentiates demonstrations given without velocities or accelerations
+        (:func:`dmpkit.data.differentiation.differentiate`; ``"auto"`` is the Whittaker
+        smoother with a bandwidth of 0.3 % of the duration).
     rfwr_params : dict, optional
         Hyperparameters passed to the RFWR learner.
     hold : float
