@@ -168,7 +168,7 @@ def phase_at(system: PhaseSystem, times: np.ndarray, tau: float) -> np.ndarray:
 def phase_on_grid(system: PhaseSystem, n_steps: int, dt: float, tau: float) -> np.ndarray:
     """Free-running phase at ``k dt`` for ``k = 0..n_steps``, by the same exact step that
     :func:`step_phase` uses, so that offline rollouts and online stepping agree to rounding."""
-    phi, offset = _phase_step(system, dt / tau)
+    phi, offset = phase_transition(system, dt / tau)
     inputs = np.broadcast_to(offset, (n_steps, system.n_state))
     return propagate(phi, system.initial_state(), inputs)
 
@@ -180,7 +180,7 @@ def step_phase(
 
     ``tau`` here is the effective time constant, already multiplied by any phase-stopping factor.
     """
-    phi, offset = _phase_step(system, dt / tau)
+    phi, offset = phase_transition(system, dt / tau)
     new = phi @ state + offset
     if coupling:
         a, _ = system.matrices
@@ -191,7 +191,7 @@ def step_phase(
 
 
 @lru_cache(maxsize=256)
-def _phase_step(system: PhaseSystem, h: float) -> tuple[np.ndarray, np.ndarray]:
+def phase_transition(system: PhaseSystem, h: float) -> tuple[np.ndarray, np.ndarray]:
     """Transition matrix and constant input of the affine phase system over ``h = dt / tau``."""
     a, b = system.matrices
     phi, gamma = cached_hermite_step(a, b[:, None], h)

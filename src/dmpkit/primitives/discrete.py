@@ -29,8 +29,13 @@ from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, fit_ridge
 from dmpkit.numerics.basis import centres_in_time
 from dmpkit.numerics.forcing import forcing, free_running_step
 from dmpkit.numerics.linear import cached_hermite_step, propagate
-from dmpkit.numerics.phase import PhaseSystem, phase_at, phase_on_grid, step_phase
-from dmpkit.numerics.phase import _phase_step as _phase_transition
+from dmpkit.numerics.phase import (
+    PhaseSystem,
+    phase_at,
+    phase_on_grid,
+    phase_transition,
+    step_phase,
+)
 from dmpkit.numerics.transformation import (
     GOAL,
     U_Y,
@@ -618,7 +623,7 @@ class DiscreteRunner:
         plan = self._plan
         key = (dt, self._tau)
         if key != self._fast_key:
-            phi, offset = _phase_transition(plan.system, dt / self._tau)
+            phi, offset = phase_transition(plan.system, dt / self._tau)
             a, b = plan.system.matrices
             layout = (*self._layout, (GOAL, "const"))
             step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
