@@ -46,7 +46,15 @@ def normalized_shape(
         ``psi_i' = -2 h_i (s - c_i) psi_i`` (SPEC 1.1).
     """
     d, psi = _offsets_and_activations(s, centres, widths)
-    dpsi = (-2.0 * widths) * d * psi
+    return weighted_average(psi, (-2.0 * widths) * d * psi, weights)
+
+
+def weighted_average(
+    psi: np.ndarray, dpsi: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Phi = sum_i psi_i w_i / sum_i psi_i`` and its derivative from the kernels' activations
+    ``psi`` (..., K) and their derivatives ``dpsi``, for any kernel family (Gaussian, von Mises):
+    ``dPhi = (sum_i psi_i' w_i - Phi sum_i psi_i') / sum_i psi_i``. Weights (D, K)."""
     total = psi.sum(axis=-1, keepdims=True)
     phi = (psi @ weights.T) / total
     dphi = (dpsi @ weights.T - phi * dpsi.sum(axis=-1, keepdims=True)) / total

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from dmpkit.numerics.basis import weighted_average
+
 TWO_PI = 2.0 * np.pi
 
 
@@ -67,10 +69,7 @@ def periodic_shape(
         ``psi_i' = -h_i sin(phi - c_i) psi_i`` (SPEC 2.1).
     """
     psi, dpsi = von_mises_derivative(phi, centres, widths)
-    total = psi.sum(axis=-1, keepdims=True)
-    shape = (psi @ weights.T) / total
-    dshape = (dpsi @ weights.T - shape * dpsi.sum(axis=-1, keepdims=True)) / total
-    return shape, dshape
+    return weighted_average(psi, dpsi, weights)
 
 
 def periodic_design(phi: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
