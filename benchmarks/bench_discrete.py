@@ -29,6 +29,7 @@ import time
 import warnings
 
 import numpy as np
+from _machine import cpu_description
 
 from dmpkit import DiscreteDMP
 from dmpkit.data.lasa import load_shape, shape_names
@@ -123,8 +124,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--lasa-shapes", type=int, default=None, help="first N shapes only")
     args = parser.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}, numpy {np.__version__}")
+    print(f"machine: {cpu_description()}, Python {platform.python_version()}, "
+          f"numpy {np.__version__}")
     print(f"{'work':44s} {'dmpkit':>10s} {'peer':>10s} {'ratio':>7s}  peer call")
     for work, ours, peer, call in speed(args.repeats):
         print(f"{work:44s} {ours * 1e3:8.3f}ms {peer * 1e3:8.3f}ms {peer / ours:6.1f}x  "

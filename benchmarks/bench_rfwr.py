@@ -14,12 +14,10 @@ Run ``.venv/bin/python benchmarks/bench_rfwr.py [--quick]``. Prints the machine,
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import subprocess
 import time
 
 import numpy as np
+from _machine import cpu_description
 
 from dmpkit import DiscreteDMP
 from dmpkit._jit import USE_NUMBA
@@ -33,14 +31,7 @@ from dmpkit.learning.rfwr import RFWR, fit_forcing_rfwr
 
 
 def machine() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-        model = next(
-            (ln.split(":", 1)[1].strip() for ln in out.splitlines() if "Model name" in ln), "?"
-        )
-    except OSError:
-        model = platform.processor() or "?"
-    return f"{model}, {os.cpu_count()} cores, numba {'on' if USE_NUMBA else 'off'}"
+    return f"{cpu_description()}, numba {'on' if USE_NUMBA else 'off'}"
 
 
 def best_of(func, repeat: int = 3) -> float:

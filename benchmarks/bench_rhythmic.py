@@ -27,11 +27,10 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import platform  # noqa: E402
-import subprocess  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
+from _machine import cpu_description  # noqa: E402
 from pydmps.dmp_rhythmic import DMPs_rhythmic  # noqa: E402
 
 from dmpkit import DiscreteDMP  # noqa: E402
@@ -42,19 +41,6 @@ N_BASIS = 25
 STEPS = 1000
 PERIOD = 1.0
 DT = PERIOD / STEPS
-
-
-def _cpu() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        name = next(
-            line.split(":", 1)[1].strip()
-            for line in out.splitlines()
-            if line.startswith("Model name")
-        )
-    except (OSError, subprocess.CalledProcessError, StopIteration):
-        name = platform.processor() or "unknown CPU"
-    return f"{name}, {os.cpu_count()} logical cores"
 
 
 def _median_us(fn, repeats: int, inner: int = 1) -> float:
@@ -111,7 +97,7 @@ def main(quick: bool = False) -> dict[str, float]:
             lambda: peer.imitate_path(one_period), max(3, repeats // 4)
         ),
     }
-    print(f"machine: {_cpu()}; {N_DOF} DOF, {N_BASIS} kernels, {STEPS}-step rollouts")
+    print(f"machine: {cpu_description()}; {N_DOF} DOF, {N_BASIS} kernels, {STEPS}-step rollouts")
     width = max(map(len, results))
     for name, us in results.items():
         print(f"  {name:<{width}}  {us:12.1f} us")

@@ -15,29 +15,16 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import subprocess
 import time
 
 import mujoco
 import numpy as np
+from _machine import cpu_description
 
 from dmpkit import DiscreteDMP
 from dmpkit.robot import ComputedTorqueController, ExecutionLoop, humanoid_drummer_model
 
 BUDGET = 1.0 / 420.0
-
-
-def _cpu() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        name = next(
-            line.split(":", 1)[1].strip()
-            for line in out.splitlines()
-            if line.startswith("Model name")
-        )
-    except (OSError, subprocess.CalledProcessError, StopIteration):
-        name = platform.processor() or "unknown CPU"
-    return f"{name}, {os.cpu_count()} logical cores"
 
 
 def _demo(model, n_dof, duration=1.0, n=201):
@@ -114,7 +101,7 @@ def main(quick: bool = False) -> dict[str, float]:
     }
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
-        f"# robot benchmark: {_cpu()}, one core pinned, load average {load:.1f}; "
+        f"# robot benchmark: {cpu_description()}, one core pinned, load average {load:.1f}; "
         f"mujoco {mujoco.__version__}, numpy {np.__version__}, "
         f"Python {platform.python_version()}"
     )

@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from dmpkit._validation import as_float_array, positive_float, vector
+from dmpkit.robot.models import joint_ids
 
 #: The paper's servo rate (Hz): the Sarcos humanoid ran its controller at 420 Hz.
 CONTROL_RATE = 420.0
@@ -94,14 +95,7 @@ def actuated_joints(model: mujoco.MjModel, joints=None) -> JointMap:
     if joints is None:
         ids = sorted(by_joint)
     else:
-        if isinstance(joints, str):
-            raise TypeError("joints must be a sequence of joint names, got a string")
-        ids = []
-        for name in joints:
-            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-            if j < 0:
-                raise ValueError(f"joints: the model has no joint {name!r}")
-            ids.append(j)
+        ids = joint_ids(model, joints)
     for j in ids:
         if len(by_joint.get(j, [])) != 1:
             raise ValueError(

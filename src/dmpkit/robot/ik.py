@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from dmpkit._validation import as_float_array, positive_float, positive_int, vector
+from dmpkit.robot.models import joint_ids
 
 
 @dataclass(frozen=True)
@@ -81,16 +82,10 @@ def _chain(model: mujoco.MjModel, joints) -> _Chain:
     if joints is None:
         ids = [j for j in range(model.njnt) if int(model.jnt_type[j]) in scalar]
     else:
-        if isinstance(joints, str):
-            raise TypeError("joints must be a sequence of joint names, got a string")
-        ids = []
-        for name in joints:
-            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-            if j < 0:
-                raise ValueError(f"joints: the model has no joint {name!r}")
+        ids = joint_ids(model, joints)
+        for name, j in zip(joints, ids, strict=True):
             if int(model.jnt_type[j]) not in scalar:
                 raise ValueError(f"joints: joint {name!r} is not a hinge or slide")
-            ids.append(j)
     if not ids:
         raise ValueError("joints: the model has no hinge or slide joint")
     limited = model.jnt_limited[ids].astype(bool)

@@ -514,3 +514,16 @@ def joint_table(model: mujoco.MjModel) -> str:
         )
         k += 1
     return "\n".join(rows)
+
+
+def joint_ids(model: mujoco.MjModel, names) -> list[int]:
+    """Joint ids of ``names`` (a sequence of joint names), with errors naming the argument."""
+    if isinstance(names, str):
+        raise TypeError("joints must be a sequence of joint names, got a string")
+    ids = []
+    for name in names:
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            raise ValueError(f"joints: the model has no joint {name!r}")
+        ids.append(j)
+    return ids
