@@ -244,6 +244,19 @@ def test_non_uniform_times_and_given_derivatives():
     assert fitted.start_velocity_ == pytest.approx(yd[0])
 
 
+def test_coarsely_sampled_demo_is_fitted_between_its_samples():
+    """30 samples for 50 kernels: the rows are interpolated onto a finer grid, so the forcing
+    term cannot oscillate between the samples (fitted at the samples alone, the replay misses
+    them by about 7 % of the extent)."""
+    t = np.linspace(0, 1, 30)
+    y = 10 * t**3 - 15 * t**4 + 6 * t**5 + 0.2 * np.sin(np.pi * t) ** 2
+    for formulation in FORMULATIONS:
+        traj = DiscreteDMP(50, formulation).fit(t, y).rollout(dt=0.001)
+        at_samples = np.interp(t, traj.t, traj.y[:, 0])
+        assert np.max(np.abs(at_samples - y)) < 0.01
+        assert np.max(np.abs(np.diff(traj.ydd[:, 0]))) < 0.5
+
+
 def test_several_demonstrations_are_fitted_jointly():
     t, y = curved_demo(2)
     demos = [Trajectory(t, y), Trajectory(t * 1.5, y + 1.0)]

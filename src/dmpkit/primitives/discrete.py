@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from scipy.interpolate import make_interp_spline
 
 from dmpkit._validation import (
     as_float_array,
@@ -50,6 +51,9 @@ from dmpkit.primitives.formulations import Formulation, get_formulation
 DEFAULT_FORMULATION = "hoffmann2009"
 HOLD_SPACING = 4
 """The rows of the learned hold at the goal are this many demo sample steps apart."""
+SAMPLES_PER_KERNEL = 10
+"""A demonstration with fewer samples than this per kernel is fitted on rows interpolated onto
+a finer grid, so the forcing term is constrained between its samples too."""
 
 
 class DegenerateAmplitudeWarning(UserWarning):
@@ -307,6 +311,7 @@ class DiscreteDMP:
         blocks = []
         for demo in demos:
             tau = system.tau_for_duration(demo.duration, config["convergence"])
+            n_recorded = demo.n_samples
             demo = _hold_at_goal(demo, self.hold)
             times = demo.t - demo.t[0]
             states = phase_at(system, times, tau)
@@ -324,6 +329,12 @@ class DiscreteDMP:
                 target += stiffness * (demo.y - goal)
             if form.spring_cancelling:
                 target -= form.offset(goal, start, s, stiffness)
+            dense = SAMPLES_PER_KERNEL * self.n_basis + 1
+            if self.learner != "rfwr" and n_recorded < dense:
+                # RFWR grows its own kernels; the fixed bases need rows between coarse samples.
+                s, gate, target = _densify_rows(
+                    system, tau, times, n_recorded, dense, s, gate, target
+                )
             blocks.append(
                 RegressionBlock(
                     s,
@@ -783,6 +794,24 @@ def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
             raise ValueError("y is required when t is an array of times")
         demos = [Trajectory(t, y, yd, ydd)]
     return [with_derivatives(demo, method) for demo in demos]
+
+
+def _densify_rows(system, tau, times, n_recorded, dense, s, gate, target):
+    """Regression rows of a coarsely sampled demonstration on ``dense`` uniform times.
+
+    The phase and gate are exact at the new times; the forcing target, computed at the
+    recorded samples, is interpolated by a cubic spline. A least-squares forcing term fitted only
+    at a handful of samples is otherwise free to oscillate between them; rows at rest after the
+    recording (``times[n_recorded:]``) are kept as they are.
+    """
+    t_dense = np.linspace(0.0, times[n_recorded - 1], dense)
+    spline = make_interp_spline(times[:n_recorded], target[:n_recorded], k=min(3, n_recorded - 1))
+    states = phase_at(system, t_dense, tau)
+    return (
+        np.concatenate([system.phase(states), s[n_recorded:]]),
+        np.concatenate([system.gate(states), gate[n_recorded:]]),
+        np.concatenate([spline(t_dense), target[n_recorded:]]),
+    )
 
 
 def hold_times(t_last: float, duration: float, n_samples: int, hold: float) -> np.ndarray:
