@@ -11,7 +11,9 @@ sample (SPEC 1.3). Two incremental learners are offered:
   target is affine in the goal, ``f_t = a_t + g b_t``, so the sums of ``a`` and ``b`` are kept
   apart and combined with the goal when weights are asked for (by default the latest sample, which
   is the batch fit's goal once the recording ends). With ``lambda = 1`` the result equals
-  ``DiscreteDMP(learner="lwr").fit`` on the whole recording.
+  ``DiscreteDMP(learner="lwr").fit`` on the whole recording, for recordings with at least
+  ``SAMPLES_PER_KERNEL`` (10) samples per kernel; the batch fit interpolates rows between the
+  samples of coarser ones, which a stream cannot do ahead of time.
 * ``"rfwr"``: one :func:`~dmpkit.learning.rfwr.RFWR` update per sample (input the phase,
   regressor gate times amplitude), growing its own receptive fields. The target needs the goal,
   which must then be given up front.
