@@ -89,7 +89,7 @@ class _Plan:
     @property
     def spring(self) -> float:
         """Coefficient ``c`` of the spring-cancelling offset ``c s (g - y0)``."""
-        return -self.stiffness if self.form.spring_cancelling else 0.0
+        return self.form.spring_coefficient(self.stiffness)
 
     @property
     def amplitude_rate(self) -> float:
@@ -327,8 +327,7 @@ class DiscreteDMP:
                 target = demo.ydd * tau**2
                 target += (alpha_z * tau) * demo.yd
                 target += stiffness * (demo.y - goal)
-            if form.spring_cancelling:
-                target -= form.offset(goal, start, s, stiffness)
+            target -= form.offset(goal, start, s, stiffness)
             dense = SAMPLES_PER_KERNEL * self.n_basis + 1
             if self.learner != "rfwr" and n_recorded < dense:
                 # RFWR grows its own kernels; the fixed bases need rows between coarse samples.

@@ -58,13 +58,17 @@ class Formulation:
             return goal - start
         return np.full(np.shape(goal), stiffness)
 
+    def spring_coefficient(self, stiffness: float) -> float:
+        """``c`` of the weight-independent offset ``O = c s (g - y0)``: ``-alpha_z beta_z`` for
+        the spring-cancelling form, else 0."""
+        return -stiffness if self.spring_cancelling else 0.0
+
     def offset(
         self, goal: np.ndarray, start: np.ndarray, s: np.ndarray, stiffness: float
     ) -> np.ndarray:
-        """The part ``O`` of the forcing input that does not depend on the weights."""
-        if self.spring_cancelling:
-            return -stiffness * (goal - start) * np.asarray(s, float)[..., None]
-        return np.zeros((*np.shape(s), np.size(goal)))
+        """The part ``O = c s (g - y0)`` of the forcing input that does not depend on the
+        weights, shape ``s.shape + (D,)``."""
+        return self.spring_coefficient(stiffness) * (goal - start) * np.asarray(s, float)[..., None]
 
 
 _TABLE = {

@@ -258,11 +258,9 @@ class StreamingDMP:
             z_a, z_b = self._advance_spring(elapsed, y, yd)
             return tau * yd - z_a, -z_b
         a = tau**2 * ydd + k * y + az * tau * yd
-        b = np.full(s.shape, -k)
-        if self.form.spring_cancelling:
-            a = a - k * self._start_y * s[:, None]
-            b = b + k * s
-        return a, b
+        # Minus the offset O = c s (g - y0): its y0 part joins a, its g part joins b.
+        c = self.form.spring_coefficient(k)
+        return a + c * self._start_y * s[:, None], -k - c * s
 
     def _advance_spring(self, elapsed, y, yd) -> tuple[np.ndarray, np.ndarray]:
         """``z_demo = z_a + g z_b`` of ``tau dz/dt = alpha_z (beta_z (g - y) - z)`` by the exact
