@@ -1,4 +1,4 @@
-"""The ``dmpkit`` command line: fit, rollout, plot, info and demo.
+"""The ``dmpkit`` command line: fit, rollout, plot, info, demo and reproduce.
 
 Every subcommand has ``--help``. Errors are printed to stderr as one line
 (``dmpkit <command>: error: ...``) with exit status 1 (2 for bad usage); no traceback.
@@ -22,6 +22,7 @@ EPILOG = """examples:
   dmpkit plot model.json demo.csv -o fig.png
   dmpkit info model.json
   dmpkit demo -o dmpkit-report
+  dmpkit reproduce drumming -o dmpkit-reproduce
 """
 
 
@@ -169,6 +170,16 @@ def cmd_demo(args: argparse.Namespace) -> None:
     print(f"report written to {index.parent.resolve()}/ (open {index.resolve()})")
 
 
+def cmd_reproduce(args: argparse.Namespace) -> None:
+    from dmpkit.interface.reproduce import resolve_names, run_reproduce
+
+    names = resolve_names(args.experiments)
+    index = run_reproduce(
+        names, args.output, quick=args.quick, progress=not args.no_progress
+    )
+    print(f"report written to {index.parent.resolve()}/ (open {index.resolve()})")
+
+
 # ---------------------------------------------------------------------- parser
 
 
@@ -256,6 +267,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--shapes", nargs="+", metavar="NAME", help="LASA shapes to learn")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_demo)
+
+    from dmpkit.experiments.registry import experiment_names
+
+    choices = (*experiment_names(), "all")
+    p = sub.add_parser(
+        "reproduce",
+        help="run the paper's robot experiments and write an HTML report",
+        description="Run the experiments of Schaal's movement-primitives paper in simulation "
+        f"({', '.join(experiment_names())}) and write one HTML report, with the paper's "
+        "claims beside the measurements, figures and videos, and results.json with every "
+        "number.",
+    )
+    p.add_argument(
+        "experiments",
+        nargs="*",
+        default=["all"],
+        metavar="EXPERIMENT",
+        help=f"which experiments ({', '.join(choices)}; default all)",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        default="dmpkit-reproduce",
+        metavar="DIR",
+        help="report folder (./dmpkit-reproduce)",
+    )
+    p.add_argument("--quick", action="store_true", help="short runs of every experiment (for CI)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_reproduce)
     return parser
 
 

@@ -31,6 +31,11 @@ class Progress:
         self._show(self.done, note)
         self.done = min(self.done + 1, self.total)
 
+    def note(self, note: str) -> None:
+        """Show a new note for the step in progress, without counting a step."""
+        if self._tty:
+            self._show(max(self.done - 1, 0), note)
+
     def finish(self, note: str = "done") -> None:
         """Mark the whole job done."""
         self.done = self.total
