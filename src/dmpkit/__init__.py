@@ -6,6 +6,8 @@ imported only by the modules that use them (:mod:`dmpkit.robot`, :mod:`dmpkit.in
 :mod:`dmpkit.experiments`, :mod:`dmpkit.data.lasa`).
 """
 
+from importlib import metadata as _metadata
+
 from dmpkit.data.io import read_trajectory, write_trajectory
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.data.trajectory import Trajectory
@@ -16,7 +18,10 @@ from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
 from dmpkit.primitives.streaming import StreamingDMP
 from dmpkit.primitives.superposition import SuperposedRunner, Superposition
 
-__version__ = "0.1.0"
+try:
+    __version__ = _metadata.version("dmpkit")
+except _metadata.PackageNotFoundError:  # run from a source tree that was never installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "RFWR",

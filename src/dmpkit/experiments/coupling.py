@@ -1,6 +1,7 @@
 """The discrete-rhythmic coupling experiment as a task of ``dmpkit reproduce``.
 
-The model and its analyses live in :mod:`dmpkit.experiments.discrete_rhythmic`; this module runs
+Schaal [1]_ explains the findings of the oscillation-and-shift experiments of Sternad and
+colleagues [2]_ by a coupling between a discrete and a rhythmic movement primitive. The model and its analyses live in :mod:`dmpkit.experiments.discrete_rhythmic`; this module runs
 both conditions (coupling on and off), sets the three findings the paper explains beside the
 measurements, and writes the figures.
 
@@ -9,11 +10,9 @@ References
 .. [1] S. Schaal, "Dynamic movement primitives - a framework for motor control in humans and
    humanoid robotics," in *Adaptive Motion of Animals and Machines*, Springer, 2006,
    pp. 261-280.
-.. [2] D. Sternad, E. L. Saltzman and M. T. Turvey, "Interlimb coordination in a simple serial
-   behavior: a task dynamic approach," *Human Movement Science* 17, 1998 (the oscillation and
-   shift paradigm); D. Sternad, A. de Rugy, T. Pataky and W. J. Dessing, "Interaction of
-   discrete and rhythmic movements over a wide range of periods," *Experimental Brain Research*
-   147, 2002, pp. 162-174.
+.. [2] D. Sternad, A. de Rugy, T. Pataky and W. J. Dessing, "Interaction of discrete and
+   rhythmic movements over a wide range of periods," *Experimental Brain Research* 147, 2002,
+   pp. 162-174.
 """
 
 from __future__ import annotations

@@ -9,13 +9,13 @@ with the forcing input ``u = A(g, y0) * gate(t) * Phi(s(t)) + O(g, y0, s(t))`` p
 velocity equation (``u_y``, the paper's Eq. 4) or in the acceleration equation (``u_z``). Here
 ``Phi`` is the normalised basis average of Eq. 6, ``A`` an amplitude factor and ``O`` an offset:
 
-============  =============  ==============  ===============  ==========================
-name          forcing enters phase           amplitude A      offset O
-============  =============  ==============  ===============  ==========================
-schaal2003    tau dy/dt      second order    g - y0           0
-ijspeert2013  tau dz/dt      exponential     g - y0           0
-hoffmann2009  tau dz/dt      exponential     alpha_z beta_z   -alpha_z beta_z (g - y0) s
-============  =============  ==============  ===============  ==========================
+============  ==============  ==============  ===============  ==========================
+name          forcing enters  phase           amplitude A      offset O
+============  ==============  ==============  ===============  ==========================
+schaal2003    tau dy/dt       second order    g - y0           0
+ijspeert2013  tau dz/dt       exponential     g - y0           0
+hoffmann2009  tau dz/dt       exponential     alpha_z beta_z   -alpha_z beta_z (g - y0) s
+============  ==============  ==============  ===============  ==========================
 
 * ``schaal2003`` is Eq. 4-6 of the paper (SPEC 1.1): with the shared canonical system normalised
   to goal 1, the per-DOF gate ``v`` equals ``(g - y0) v_hat``.

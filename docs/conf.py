@@ -1,0 +1,45 @@
+"""Sphinx configuration of dmpkit's documentation: the guide (Markdown) and the API reference.
+
+Sphinx with autodoc, autosummary and numpydoc renders the package's numpydoc docstrings, their
+``.. math::`` blocks and References sections as they are; the guide pages are Markdown read by
+MyST. ``sphinx-build -W`` (warnings as errors) runs in CI.
+"""
+
+from importlib import metadata
+
+project = "dmpkit"
+author = "dmpkit developers"
+copyright = "2026, dmpkit developers"
+release = metadata.version("dmpkit")
+version = release
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+    "numpydoc",
+    "myst_parser",
+]
+
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+root_doc = "index"
+exclude_patterns = ["_build"]
+templates_path = ["_templates"]
+
+autosummary_generate = True
+autosummary_imported_members = False
+autodoc_default_options = {"members": True, "show-inheritance": True}
+autodoc_member_order = "bysource"
+autodoc_typehints = "none"
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = False
+
+myst_enable_extensions = ["dollarmath", "amsmath"]
+myst_heading_anchors = 3
+suppress_warnings = ["myst.xref_missing"]
+
+html_theme = "pydata_sphinx_theme"
+html_title = f"dmpkit {release}"
+html_theme_options = {"navigation_depth": 3, "show_toc_level": 2}
