@@ -6,8 +6,7 @@ imported only by the modules that use them (:mod:`dmpkit.robot`, :mod:`dmpkit.in
 :mod:`dmpkit.experiments`, :mod:`dmpkit.data.lasa`).
 """
 
-from importlib import metadata as _metadata
-
+from dmpkit._version import __version__
 from dmpkit.data.io import read_trajectory, write_trajectory
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.data.trajectory import Trajectory
@@ -17,11 +16,6 @@ from dmpkit.primitives.events import EventRunner
 from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
 from dmpkit.primitives.streaming import StreamingDMP
 from dmpkit.primitives.superposition import SuperposedRunner, Superposition
-
-try:
-    __version__ = _metadata.version("dmpkit")
-except _metadata.PackageNotFoundError:  # run from a source tree that was never installed
-    __version__ = "0+unknown"
 
 __all__ = [
     "RFWR",

@@ -184,7 +184,7 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from dmpkit import __version__
+    from dmpkit._version import __version__
     from dmpkit.learning.lwr import LEARNERS
     from dmpkit.primitives.formulations import FORMULATIONS
 

@@ -128,7 +128,7 @@ def _model_type_of(model: Any) -> ModelType:
 
 def model_to_dict(model: Any) -> dict:
     """The JSON-ready dict of a fitted model (see the module docstring)."""
-    from dmpkit import __version__
+    from dmpkit._version import __version__
 
     entry = _model_type_of(model)
     hyper, learned = entry.encode(model)

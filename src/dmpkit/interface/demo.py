@@ -459,7 +459,7 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
     import matplotlib
     import scipy
 
-    from dmpkit import __version__
+    from dmpkit._version import __version__
 
     main = featured[0]
     all_errors = np.concatenate([r.errors for r in results])
