@@ -231,3 +231,98 @@ def test_a_contact_event_from_the_simulation_triggers_a_discrete_movement():
     tip_z = log.sites["right_stick_tip"][:, 2]
     assert tip_z[-1] > top + 0.03  # lifted back above the head
     assert tip_z[log.t < fired[0]].max() > top + 0.03  # and started above it
+
+
+def _press_stick(gap):
+    """The right wrist presses the stick into the drum head (a 0.3 s stroke, then held): the
+    soft contact chatters at first, then rests."""
+    model = humanoid_drummer_model()
+    loop = ExecutionLoop(model, sites=["right_stick_tip"], contact_merge_gap=gap)
+    wrist = ["right_wrist_flex"]
+    start = loop.q_des[loop.joint_index(wrist)]
+    t = np.linspace(0.0, 0.3, 301)
+    down = start - 0.6 * _minimum_jerk(t, 0.3)[:, None]
+    vel = np.gradient(down, t, axis=0)
+    loop.bind(TrajectoryRunner(Trajectory(t, down, vel, np.gradient(vel, t, axis=0))), wrist)
+    return loop
+
+
+def test_contact_touches_merge_into_one_physical_contact_with_end_impulse_and_peak():
+    raw = _press_stick(0.0).run(0.6).contacts
+    loop = _press_stick(0.02)
+    merged = loop.run(0.6).contacts
+    assert len(raw) >= 2  # the pressed stick leaves and touches the head again
+    assert len(merged) == 1 and merged[0].touches == len(raw)
+    hit = merged[0]
+    assert {hit.geom1, hit.geom2} == {"drum", "right_stick"} and hit.other("drum") == "right_stick"
+    # Merging keeps the onset, the peak and the total impulse of the touches.
+    assert hit.t == raw[0].t
+    assert hit.peak_force == pytest.approx(max(c.peak_force for c in raw))
+    assert hit.impulse == pytest.approx(sum(c.impulse for c in raw))
+    assert hit.peak_force >= hit.normal_force > 0
+    # Every touch that ended has an end after its onset; the stick still rests on the head.
+    for c in raw[:-1]:
+        assert c.t < c.t_end and c.impulse > 0
+    assert hit.active and loop.active_contacts == [hit]
+    # The normal points from the drum (geom1) up into the stick, at a point on the head.
+    top = loop.model.body("drum").pos[2] + loop.model.geom("drum").size[1]
+    assert hit.normal == pytest.approx(np.array([0, 0, 1.0]) * np.sign(hit.normal[2]), abs=1e-6)
+    assert hit.peak_position[2] == pytest.approx(top, abs=5e-3)
+
+
+def test_measured_site_velocity_and_a_trigger_on_its_zero_crossing():
+    """The stroke's plan only goes down and stops; the measured tip velocity turns upward when
+    the stick hits the head and rebounds: the event sees the measurement, not the plan."""
+    from dmpkit.primitives.events import VelocityZeroCrossing
+
+    loop = _press_stick(0.02)
+    seen = []
+    event = loop.on(
+        VelocityZeroCrossing(2, "rising"),
+        lambda lp: seen.append((lp.t, lp.site_velocity("right_stick_tip")[2])),
+        site="right_stick_tip",
+        refractory=0.05,
+    )
+    log = loop.run(0.6)
+    assert np.all(np.diff(log.q_des[:, loop.joint_index(["right_wrist_flex"])[0]]) <= 1e-12)
+    onset = log.contacts[0].t
+    assert event.times and onset < event.times[0] < onset + 0.05
+    assert all(v >= 0 for _, v in seen)
+    assert np.all(np.diff(event.times) >= 0.05)  # the refractory time holds
+    # Logged velocities agree with differentiated positions away from the impact.
+    v = log.site_velocities["right_stick_tip"]
+    fd = np.gradient(log.sites["right_stick_tip"], log.t, axis=0)
+    free = log.t < onset - 0.01
+    np.testing.assert_allclose(v[free][2:], fd[free][2:], atol=0.02 * np.abs(v).max())
+    assert loop.body_velocity("right_hand").shape == (3,)
+    assert loop.site_velocity("right_stick_tip", angular=True).shape == (3,)
+    with pytest.raises(ValueError, match="no site"):
+        loop.site_velocity("nose")
+    with pytest.raises(ValueError, match="exactly one"):
+        loop.on(VelocityZeroCrossing(0), print)
+
+
+def test_loop_starts_from_a_runners_state_or_settles_to_it():
+    from dmpkit.primitives.rhythmic import RhythmicDMP
+
+    model = arm_model()
+    t = np.linspace(0.0, 1.0, 401)
+    wave = np.sin(2 * np.pi * t / 0.5)[:, None] * np.array([0.0, 0.0, 0.0, 0.3, 0, 0.2, 0])
+    runner = RhythmicDMP().fit(t, model.key_qpos[0] + wave, period=0.5).start(period=0.5)
+    loop = ExecutionLoop(model)
+    loop.start_from(runner)
+    np.testing.assert_allclose(loop.q, runner.y)
+    np.testing.assert_allclose(loop.qd, runner.yd)
+    np.testing.assert_allclose(loop.q_des, runner.y)
+    loop.bind(runner, loop.joint_names)
+    log = loop.run(0.5)
+    # No start-up transient: the robot tracks from the first tick.
+    assert np.abs(log.tracking_error).max() < 0.01
+    # Settling: placed at the posture at rest, held, then at rest there.
+    settled = ExecutionLoop(model)
+    settled.start_from(runner, settle=0.3)
+    assert settled.t == pytest.approx(0.3, abs=2e-3)
+    assert np.abs(settled.qd).max() < 0.05
+    np.testing.assert_allclose(settled.q, runner.y, atol=0.02)
+    with pytest.raises(ValueError, match="q must have"):
+        settled.set_state([0.0, 1.0])

@@ -33,18 +33,119 @@ import numpy as np
 
 from dmpkit._validation import positive_float
 from dmpkit.data.trajectory import Trajectory
+from dmpkit.primitives.events import Snapshot
 from dmpkit.robot.control import ComputedTorqueController
 
 
-@dataclass(frozen=True)
+@dataclass
 class ContactEvent:
-    """The onset of a contact between two geoms."""
+    """One physical contact between two geoms, from its onset to its end.
+
+    MuJoCo's soft contacts chatter: two geoms that hit touch, separate for a physics step or two
+    and touch again. The loop merges touches of the same geom pair that are less than its
+    ``contact_merge_gap`` apart into one event, so one hit is one event.
+
+    Attributes
+    ----------
+    t : float
+        Onset (s, simulation clock): the time of the first physics state with the contact.
+    geom1, geom2 : str
+        The geoms, in the order of their ids.
+    position : array (3,)
+        Contact point at the onset (world frame).
+    normal_force : float
+        Normal force at the onset (N).
+    t_end : float or None
+        Time of the first state without the contact after its last touch; ``None`` while the
+        contact lasts.
+    impulse : float
+        Normal impulse ``sum_k F_k h`` over the physics steps of all touches (N s).
+    peak_force : float
+        Largest normal force (N), summed over the pair's contact points in one step.
+    peak_position : array (3,)
+        Contact point (force-weighted over the pair's points) at the peak force.
+    normal : array (3,)
+        Contact normal at the peak force, pointing from ``geom1`` to ``geom2``.
+    touches : int
+        Number of touches merged into this event.
+    """
 
     t: float
     geom1: str
     geom2: str
     position: np.ndarray
     normal_force: float
+    t_end: float | None = None
+    impulse: float = 0.0
+    peak_force: float = 0.0
+    peak_position: np.ndarray | None = None
+    normal: np.ndarray | None = None
+    touches: int = 1
+
+    @property
+    def active(self) -> bool:
+        """True while the contact lasts."""
+        return self.t_end is None
+
+    @property
+    def duration(self) -> float:
+        """``t_end - t`` (s); ``nan`` while the contact lasts."""
+        return float("nan") if self.t_end is None else self.t_end - self.t
+
+    def involves(self, geom: str) -> bool:
+        """True when ``geom`` is one of the two geoms."""
+        return geom in (self.geom1, self.geom2)
+
+    def other(self, geom: str) -> str:
+        """The geom touching ``geom`` (a ``ValueError`` when ``geom`` is not in the contact)."""
+        if geom == self.geom1:
+            return self.geom2
+        if geom == self.geom2:
+            return self.geom1
+        raise ValueError(f"geom: {geom!r} is not in the contact {self.geom1!r}-{self.geom2!r}")
+
+
+@dataclass
+class SensorEvent:
+    """A condition on a measured signal, checked at the start of every tick, and its action.
+
+    ``signal(loop) -> (y, yd)`` is the measured position and velocity (a site's position and
+    linear velocity, joint angles and velocities, ...); the condition is one of
+    :mod:`dmpkit.primitives.events` (``condition(before, after) -> bool`` on two
+    :class:`~dmpkit.primitives.events.Snapshot`, taken at consecutive ticks), so
+    ``VelocityZeroCrossing(2, "rising")`` on a stick tip fires at the bottom of a stroke as
+    measured, not as planned. ``action(loop)`` runs in the tick that detects the condition, before
+    the runners step. After firing, the event stays quiet for ``refractory`` seconds.
+    """
+
+    signal: Callable[[ExecutionLoop], tuple[np.ndarray, np.ndarray]]
+    condition: Callable[[Snapshot, Snapshot], bool]
+    action: Callable[[ExecutionLoop], object]
+    refractory: float = 0.0
+    once: bool = False
+    name: str = ""
+    times: list[float] = field(default_factory=list)
+    last: Snapshot | None = None
+
+    @property
+    def active(self) -> bool:
+        return not (self.once and self.times)
+
+    def check(self, loop: ExecutionLoop) -> bool:
+        """Take this tick's snapshot; fire the action if the condition holds. Returns whether it
+        fired."""
+        y, yd = self.signal(loop)
+        now = Snapshot(loop.t, np.asarray(y, float), np.asarray(yd, float), None)
+        before, self.last = self.last, now
+        if before is None or not self.active:
+            return False
+        if self.times and now.t - self.times[-1] < self.refractory:
+            return False
+        if not self.condition(before, now):
+            return False
+        self.times.append(now.t)
+        self.action(loop)
+        return True
 
 
 @dataclass
@@ -76,11 +177,16 @@ class ExecutionLog:
     sites : dict of str to array (T, 3)
         Recorded site positions.
     contacts : list of ContactEvent
-        Contact onsets, checked at every physics step.
+        Contacts that began during the run, checked at every physics step, touches merged (one
+        still lasting at the end of the run has ``t_end = None``).
     controller_time : array (T,)
         Wall time (s) of each tick's own work: runner steps, inverse dynamics and PD.
     wall_time, cpu_time, sim_time : float
         Wall-clock, process CPU and simulated duration of the run.
+    site_velocities : dict of str to array (T, 3)
+        Linear velocities (world frame, m/s) of the recorded sites.
+    tick_time : array (T,)
+        Wall time (s) of the whole tick: sensor events, callbacks and the controller's work.
     """
 
     joint_names: tuple[str, ...]
@@ -98,6 +204,8 @@ class ExecutionLog:
     wall_time: float
     cpu_time: float
     sim_time: float
+    site_velocities: dict[str, np.ndarray] = field(default_factory=dict)
+    tick_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def real_time_factor(self) -> float:
@@ -166,7 +274,18 @@ class ExecutionLoop:
     sites : sequence of str
         Sites whose positions are recorded at every tick.
     callbacks : sequence of callables
-        ``callback(loop)`` run at the start of every tick.
+        ``callback(loop)`` run at the start of every tick (after the sensor events of :meth:`on`).
+    contact_merge_gap : float
+        Touches of the same two geoms that separate for at most this long (s) are one physical
+        contact (:class:`ContactEvent`). Default 10 ms, many times the chatter of MuJoCo's soft
+        contacts at a 1 ms step and shorter than any two deliberate hits.
+
+    Notes
+    -----
+    With every integrator but RK4 a physics step is split (``mj_step1`` / ``mj_step2``): the tick
+    runs after the positions and velocities of the current state are propagated, so
+    :meth:`site`, :meth:`site_velocity` and :meth:`body_velocity` are those of the tick's own
+    state. With RK4 (no split step) they are one physics step old.
     """
 
     def __init__(
@@ -177,6 +296,7 @@ class ExecutionLoop:
         data: mujoco.MjData | None = None,
         sites: Sequence[str] = (),
         callbacks: Sequence[Callable[[ExecutionLoop], None]] = (),
+        contact_merge_gap: float = 0.01,
     ) -> None:
         self.model = model
         self.controller = ComputedTorqueController(model) if controller is None else controller
@@ -204,7 +324,14 @@ class ExecutionLoop:
         self.tick = 0
         self._t0 = float(data.time)
         self.contacts: list[ContactEvent] = []
-        self._active_pairs: set[tuple[int, int]] = set()
+        self.contact_merge_gap = positive_float(
+            contact_merge_gap, "contact_merge_gap", allow_zero=True
+        )
+        self._open: dict[tuple[int, int], ContactEvent] = {}
+        self._closed: dict[tuple[int, int], ContactEvent] = {}
+        self.events: list[SensorEvent] = []
+        self._split = int(model.opt.integrator) != int(mujoco.mjtIntegrator.mjINT_RK4)
+        self._vel = np.zeros(6)
 
     # ------------------------------------------------------------------ sensors
     @property
@@ -232,7 +359,148 @@ class ExecutionLoop:
 
     def site(self, name: str) -> np.ndarray:
         """Current world position of a site."""
-        return self.data.site(name).xpos.copy()
+        return self.data.site_xpos[self._id(mujoco.mjtObj.mjOBJ_SITE, name, "site")].copy()
+
+    def site_velocity(self, name: str, *, angular: bool = False) -> np.ndarray:
+        """Measured velocity of a site in the world frame: linear (m/s) at the site, or angular
+        (rad/s) with ``angular=True`` (``mj_objectVelocity``)."""
+        return self._velocity(mujoco.mjtObj.mjOBJ_SITE, name, "site", angular)
+
+    def body_velocity(self, name: str, *, angular: bool = False) -> np.ndarray:
+        """Measured velocity of a body's frame origin in the world frame: linear (m/s), or
+        angular (rad/s) with ``angular=True``."""
+        return self._velocity(mujoco.mjtObj.mjOBJ_BODY, name, "body", angular)
+
+    def _id(self, kind, name: str, what: str) -> int:
+        if not isinstance(name, str):
+            raise TypeError(f"name: a {what} name must be a string, got {type(name).__name__}")
+        i = mujoco.mj_name2id(self.model, kind, name)
+        if i < 0:
+            raise ValueError(f"name: the model has no {what} {name!r}")
+        return i
+
+    def _velocity(self, kind, name: str, what: str, angular: bool) -> np.ndarray:
+        mujoco.mj_objectVelocity(
+            self.model, self.data, kind, self._id(kind, name, what), self._vel, 0
+        )
+        return self._vel[:3].copy() if angular else self._vel[3:].copy()
+
+    @property
+    def active_contacts(self) -> list[ContactEvent]:
+        """The contacts that last now."""
+        return list(self._open.values())
+
+    # ------------------------------------------------------------------ state
+    def set_state(self, q, qd=None, joints: Sequence[str] | None = None) -> None:
+        """Place the robot: measured positions ``q`` (and velocities ``qd``, default zero) of
+        ``joints`` (default all the loop's joints). The desired state and the held posture of
+        those joints become the same, so nothing jumps at the next tick."""
+        index = np.arange(self.controller.joints.size) if joints is None else self._joints(joints)
+        q = np.asarray(q, float).reshape(-1)
+        qd = np.zeros(index.size) if qd is None else np.asarray(qd, float).reshape(-1)
+        for name, value in (("q", q), ("qd", qd)):
+            if value.shape != (index.size,):
+                raise ValueError(f"{name} must have {index.size} values, got {value.size}")
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"{name} must be finite")
+        jm = self.controller.joints
+        self.data.qpos[jm.qpos[index]] = q
+        self.data.qvel[jm.dof[index]] = qd
+        mujoco.mj_forward(self.model, self.data)
+        self.hold[index] = q
+        self.q_des = self.q_des.copy()
+        self.qd_des = self.qd_des.copy()
+        self.qdd_des = self.qdd_des.copy()
+        self.q_des[index], self.qd_des[index], self.qdd_des[index] = q, qd, 0.0
+
+    def start_from(
+        self, runner, joints: Sequence[str] | None = None, *, settle: float = 0.0
+    ) -> None:
+        """Start the robot in the current state of ``runner`` (its ``y`` and ``yd``) on
+        ``joints`` (default all the loop's joints).
+
+        With ``settle > 0`` the robot is placed at ``y`` at rest and held there for ``settle``
+        seconds of simulation (bound runners paused, nothing recorded), so it starts from a
+        physically settled state (contacts, gravity sag of the low-gain servo) rather than an
+        exact one; the velocity ``yd`` is then only reached at the runner's first step.
+        """
+        y = getattr(runner, "y", None)
+        if y is None:
+            raise TypeError("runner must have a y attribute (its current position)")
+        settle = positive_float(settle, "settle", allow_zero=True)
+        yd = getattr(runner, "yd", None)
+        self.set_state(y, None if settle > 0 or yd is None else yd, joints)
+        if settle > 0:
+            bindings, self.bindings = self.bindings, []
+            try:
+                self.run(settle)
+            finally:
+                self.bindings = bindings
+
+    def _joints(self, joints: Sequence[str]) -> np.ndarray:
+        if isinstance(joints, str):
+            raise TypeError("joints must be a sequence of joint names, got a string")
+        return self.joint_index(tuple(joints))
+
+    # ------------------------------------------------------------------ events
+    def on(
+        self,
+        condition: Callable[[Snapshot, Snapshot], bool],
+        action: Callable[[ExecutionLoop], object],
+        *,
+        site: str | None = None,
+        body: str | None = None,
+        joints: Sequence[str] | None = None,
+        signal: Callable[[ExecutionLoop], tuple[np.ndarray, np.ndarray]] | None = None,
+        refractory: float = 0.0,
+        once: bool = False,
+        name: str = "",
+    ) -> SensorEvent:
+        """Run ``action(loop)`` at every tick in which ``condition`` holds on a measured signal.
+
+        Exactly one source: a ``site`` or ``body`` (position and linear velocity, world frame),
+        ``joints`` (measured angles and velocities, in the given order) or a ``signal(loop) ->
+        (y, yd)`` of one's own. ``VelocityZeroCrossing(2, "rising")`` on a stick-tip site fires
+        in the first tick after the tip's measured vertical velocity turns from downward to
+        upward: the bottom of a stroke, the moment of impact (paper section 2.2).
+        """
+        given = [x is not None for x in (site, body, joints, signal)]
+        if sum(given) != 1:
+            raise ValueError("give exactly one of site, body, joints or signal")
+        if not callable(condition):
+            raise TypeError("condition must be callable, condition(before, after) -> bool")
+        if not callable(action):
+            raise TypeError("action must be callable, action(loop)")
+        if site is not None:
+            self._id(mujoco.mjtObj.mjOBJ_SITE, site, "site")
+
+            def signal(lp, _s=site):
+                return lp.site(_s), lp.site_velocity(_s)
+
+        elif body is not None:
+            bid = self._id(mujoco.mjtObj.mjOBJ_BODY, body, "body")
+
+            def signal(lp, _b=body, _i=bid):
+                return lp.data.xpos[_i].copy(), lp.body_velocity(_b)
+
+        elif joints is not None:
+            index = self._joints(joints)
+
+            def signal(lp, _i=index):
+                return lp.q[_i], lp.qd[_i]
+
+        elif not callable(signal):
+            raise TypeError("signal must be callable, signal(loop) -> (y, yd)")
+        event = SensorEvent(
+            signal,
+            condition,
+            action,
+            positive_float(refractory, "refractory", allow_zero=True),
+            bool(once),
+            name or type(condition).__name__,
+        )
+        self.events.append(event)
+        return event
 
     # ------------------------------------------------------------------ primitives
     def bind(
@@ -300,29 +568,47 @@ class ExecutionLoop:
         q[~driven] = self.hold[~driven]
         self.q_des, self.qd_des, self.qdd_des = q, qd, qdd
 
-    def _check_contacts(self) -> None:
-        data = self.data
-        if data.ncon == 0:
-            self._active_pairs = set()
-            return
-        pairs = set()
+    def _check_contacts(self, now: float) -> None:
+        """Update the contact events from the contacts of the state at time ``now`` (after a
+        physics step, whose forward pass found them and computed their forces)."""
+        model, data = self.model, self.data
+        touching: dict[tuple[int, int], list] = {}
         force = np.zeros(6)
         for i in range(data.ncon):
             c = data.contact[i]
-            pair = (int(min(c.geom1, c.geom2)), int(max(c.geom1, c.geom2)))
-            pairs.add(pair)
-            if pair not in self._active_pairs:
-                mujoco.mj_contactForce(self.model, data, i, force)
-                self.contacts.append(
-                    ContactEvent(
-                        float(data.time),
-                        self.model.geom(pair[0]).name,
-                        self.model.geom(pair[1]).name,
-                        c.pos.copy(),
-                        float(force[0]),
+            g1, g2 = int(c.geom1), int(c.geom2)
+            pair, sign = ((g1, g2), 1.0) if g1 <= g2 else ((g2, g1), -1.0)
+            mujoco.mj_contactForce(model, data, i, force)
+            f = max(float(force[0]), 0.0)
+            entry = touching.setdefault(pair, [0.0, np.zeros(3), c.pos.copy(), np.zeros(3)])
+            entry[0] += f
+            entry[1] += f * c.pos
+            entry[3] += sign * f * c.frame[:3]
+        h = float(model.opt.timestep)
+        for pair, (f, weighted, first_pos, normal) in touching.items():
+            event = self._open.get(pair)
+            if event is None:
+                last = self._closed.pop(pair, None)
+                if last is not None and now - last.t_end <= self.contact_merge_gap + 0.5 * h:
+                    event = last
+                    event.t_end = None
+                    event.touches += 1
+                else:
+                    event = ContactEvent(
+                        now, model.geom(pair[0]).name, model.geom(pair[1]).name, first_pos, f
                     )
-                )
-        self._active_pairs = pairs
+                    self.contacts.append(event)
+                self._open[pair] = event
+            event.impulse += f * h
+            if f > event.peak_force or event.peak_position is None:
+                event.peak_force = f
+                event.peak_position = weighted / f if f > 0 else first_pos
+                norm = np.linalg.norm(normal)
+                event.normal = normal / norm if norm > 0 else normal
+        for pair in [p for p in self._open if p not in touching]:
+            event = self._open.pop(pair)
+            event.t_end = now
+            self._closed[pair] = event
 
     def run(self, duration: float) -> ExecutionLog:
         """Simulate ``duration`` seconds; returns the log of this run."""
@@ -338,7 +624,12 @@ class ExecutionLoop:
         sim0 = data.time
         next_tick = self._t0 + self.tick * period
         while data.time < t_end - 0.5 * h:
+            if self._split:
+                mujoco.mj_step1(model, data)
             if data.time >= next_tick - 1e-9 * period:
+                e0 = time.perf_counter()
+                for event in self.events:
+                    event.check(self)
                 for fn in self.callbacks:
                     fn(self)
                 c0 = time.perf_counter()
@@ -347,12 +638,18 @@ class ExecutionLoop:
                 q_des = self.q_des + delay * (self.qd_des + 0.5 * delay * self.qdd_des)
                 qd_des = self.qd_des + delay * self.qdd_des
                 torque = ctrl.apply(data, q_des, qd_des, self.qdd_des)
-                rec.controller_time.append(time.perf_counter() - c0)
+                c1 = time.perf_counter()
+                rec.controller_time.append(c1 - c0)
+                rec.tick_time.append(c1 - e0)
                 rec.add(self, torque)
                 self.tick += 1
                 next_tick = self._t0 + self.tick * period
-            mujoco.mj_step(model, data)
-            self._check_contacts()
+            state_time = float(data.time)
+            if self._split:
+                mujoco.mj_step2(model, data)
+            else:
+                mujoco.mj_step(model, data)
+            self._check_contacts(state_time)
         wall = time.perf_counter() - wall0
         return rec.log(self, wall, time.process_time() - cpu0, data.time - sim0, n_contacts)
 
@@ -363,6 +660,7 @@ class _Recorder:
     site_names: list[str]
     rows: dict[str, list] = field(default_factory=dict)
     controller_time: list[float] = field(default_factory=list)
+    tick_time: list[float] = field(default_factory=list)
 
     def add(self, loop: ExecutionLoop, torque: np.ndarray) -> None:
         row = {
@@ -377,6 +675,7 @@ class _Recorder:
         }
         for name in self.site_names:
             row["site:" + name] = loop.data.site_xpos[loop.site_ids[name]].copy()
+            row["site_velocity:" + name] = loop.site_velocity(name)
         for key, value in row.items():
             self.rows.setdefault(key, []).append(value)
 
@@ -403,4 +702,6 @@ class _Recorder:
             wall_time=wall,
             cpu_time=cpu,
             sim_time=sim,
+            site_velocities={name: arr("site_velocity:" + name, 3) for name in self.site_names},
+            tick_time=np.array(self.tick_time),
         )

@@ -36,6 +36,10 @@ INTEGRATORS = ("implicitfast", "implicit", "Euler", "RK4")
 _TOUCH = 'contype="2" conaffinity="2"'
 _GHOST = 'contype="0" conaffinity="0"'
 
+#: Drumstick length from its end in the fist to the tip (m); its radius (m).
+STICK_LENGTH = 0.40
+STICK_RADIUS = 0.009
+
 
 @dataclass(frozen=True)
 class JointSpec:
@@ -135,10 +139,10 @@ def _fingertip(prefix: str, geo: ArmGeometry) -> str:
     return f'<site name="{prefix}fingertip" pos="0 0 {-geo.hand:g}" size="0.01" rgba="1 0 0 1"/>'
 
 
-def _drumstick(prefix: str, length: float = 0.40) -> str:
+def _drumstick(prefix: str, length: float = STICK_LENGTH) -> str:
     """A stick held in the fist, continuing the hand's long axis, with a tip site."""
     return f"""<geom name="{prefix}stick" type="capsule" fromto="0 0 -0.06 0 0 {-0.06 - length:g}"
-          size="0.009" mass="0.05" {_TOUCH} rgba="0.85 0.75 0.5 1"/>
+          size="{STICK_RADIUS:g}" mass="0.05" {_TOUCH} rgba="0.85 0.75 0.5 1"/>
           <site name="{prefix}stick_tip" pos="0 0 {-0.06 - length:g}" size="0.012"
           rgba="1 0 0 1"/>"""
 
@@ -279,6 +283,64 @@ CYMBAL_POSTURE = {
 CLEARANCE = 0.04
 DRUM_RADIUS = 0.30
 CYMBAL_RADIUS = 0.20
+
+
+def humanoid_parts() -> dict[str, tuple[str, ...]]:
+    """The humanoid's joint names by part: ``waist``, ``neck``, ``right_arm``, ``left_arm``,
+    ``right_leg``, ``left_leg`` (model order within each part)."""
+    names = [j.name for j in humanoid_joints()]
+    parts = {
+        "waist": names[0:3],
+        "neck": names[3:6],
+        "right_arm": names[6:13],
+        "left_arm": names[13:20],
+        "right_leg": names[20:25],
+        "left_leg": names[25:30],
+    }
+    return {k: tuple(v) for k, v in parts.items()}
+
+
+@dataclass(frozen=True)
+class PlayingSurface:
+    """The circular playing face of an instrument of the drummer scene (world frame).
+
+    Attributes
+    ----------
+    geom : str
+        The instrument's geom (a cylinder).
+    centre : array (3,)
+        Centre of its upper face.
+    radius : float
+        Radius of the face (m); beyond it is the rim.
+    """
+
+    geom: str
+    centre: np.ndarray
+    radius: float
+
+    def radial_distance(self, point) -> float:
+        """Horizontal distance of ``point`` from the face's centre (m)."""
+        p = np.asarray(point, float)
+        return float(np.hypot(p[0] - self.centre[0], p[1] - self.centre[1]))
+
+    def height(self, point) -> float:
+        """Height of ``point`` above the face (m; negative below it)."""
+        return float(np.asarray(point, float)[2] - self.centre[2])
+
+
+def playing_surfaces(model: mujoco.MjModel) -> dict[str, PlayingSurface]:
+    """The drum head and the cymbal of a compiled :func:`humanoid_drummer_model`, by name
+    (``"drum"``, ``"cymbal"``), read from the model (body positions and cylinder sizes)."""
+    out = {}
+    for name in ("drum", "cymbal"):
+        g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+        if g < 0:
+            raise ValueError(f"model: no geom {name!r}; use humanoid_drummer_model()")
+        body = model.geom_bodyid[g]
+        centre = model.body_pos[body] + model.geom_pos[g]
+        centre = centre + np.array([0.0, 0.0, model.geom_size[g, 1]])
+        out[name] = PlayingSurface(name, centre, float(model.geom_size[g, 0]))
+    return out
 
 
 def _tips(xml: str, posture: dict[str, float]) -> dict[str, np.ndarray]:
@@ -527,3 +589,107 @@ def joint_ids(model: mujoco.MjModel, names) -> list[int]:
             raise ValueError(f"joints: the model has no joint {name!r}")
         ids.append(j)
     return ids
+
+
+#: Ready posture of the tennis humanoid: racket in front of the right hip, head up and forward,
+#: left arm forward for balance (the joints not named here are at zero).
+TENNIS_READY_POSTURE = {
+    "waist_rot": -0.2,
+    "right_shoulder_flex": 0.5,
+    "right_shoulder_abd": 0.25,
+    "right_humeral_rot": 0.3,
+    "right_elbow": 1.3,
+    "right_wrist_pro": -0.3,
+    "right_wrist_flex": 0.6,
+    "left_shoulder_flex": 0.6,
+    "left_shoulder_abd": 0.1,
+    "left_elbow": 1.2,
+    "right_hip_flex": 0.1,
+    "left_hip_flex": 0.1,
+    "right_knee": 0.2,
+    "left_knee": 0.2,
+    "right_ankle": 0.1,
+    "left_ankle": 0.1,
+}
+#: Tennis ball radius (m) and mass (kg) of the ITF rules (6.54-6.86 cm, 56-59.4 g).
+TENNIS_BALL_RADIUS = 0.0335
+TENNIS_BALL_MASS = 0.0577
+#: Racket head: elliptical face approximated by a disc (radius, half thickness, m), its centre
+#: on the hand's long axis (m below the wrist), and the masses of head and handle (kg).
+RACKET_HEAD_RADIUS = 0.13
+RACKET_HEAD_HALF_THICKNESS = 0.01
+RACKET_HEAD_OFFSET = 0.40
+RACKET_MASSES = (0.2, 0.1)
+#: The racket leaves the fist at this angle (rad) to the forearm's line, towards the thumb
+#: (radial side), as in an eastern forehand grip; its face stays parallel to the palm.
+RACKET_GRIP_ANGLE = 1.0
+
+
+def humanoid_tennis_mjcf(
+    *,
+    restitution: float = 0.75,
+    contact_frequency: float = 600.0,
+    timestep: float = 0.0005,
+    integrator: str = "implicitfast",
+) -> str:
+    """MJCF text of the drumming humanoid with a tennis racket in its right hand and a free ball.
+
+    The drumming humanoid's body is reused as it is (:func:`humanoid_drummer_mjcf`); its right
+    stick, its left stick and the instruments are removed and a racket takes the right stick's
+    place in the hand: a handle along the hand's long axis and a disc-shaped head whose face
+    normal is the hand's ``+x`` (the palm side), with the site ``racket_center`` at the centre of
+    the face, oriented like the hand. A ball (free joint ``ball``, geom ``ball``) touches only
+    the racket head, through one contact pair whose ``solref`` gives it the coefficient of
+    ``restitution`` (:func:`restitution_solref`, frictionless). The ball's contact lasts about
+    ``pi / contact_frequency`` (5 ms at the default, as a tennis ball on strings), which the
+    0.5 ms physics step resolves (``w h = 0.3``). The keyframe ``ready`` holds
+    :data:`TENNIS_READY_POSTURE` with the ball 6 m in front of the robot, at rest.
+    """
+    spec = mujoco.MjSpec.from_string(
+        humanoid_drummer_mjcf(timestep=timestep, integrator=integrator)
+    )
+    spec.modelname = "humanoid_tennis"
+    for body in list(spec.worldbody.bodies):
+        if body.name != "pelvis":
+            spec.delete(body)
+    for side in ("right_", "left_"):
+        hand = spec.body(side + "hand")
+        for element in [*hand.geoms, *hand.sites]:
+            if element.name.startswith(side + "stick"):
+                spec.delete(element)
+    for key in list(spec.keys):
+        spec.delete(key)
+    hand = spec.body("right_hand")
+    head_mass, handle_mass = RACKET_MASSES
+    r, h, d = RACKET_HEAD_RADIUS, RACKET_HEAD_HALF_THICKNESS, RACKET_HEAD_OFFSET
+    grip = hand.add_body(name="racket_grip", pos=[0, 0, -0.05], euler=[-RACKET_GRIP_ANGLE, 0, 0])
+    grip.add_geom(
+        name="racket_handle", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.014, 0, 0],
+        fromto=[0, 0, 0.03, 0, 0, -(d - r)], mass=handle_mass, contype=0, conaffinity=0,
+        rgba=[0.25, 0.25, 0.3, 1],
+    )
+    grip.add_geom(
+        name="racket", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, h, 0], pos=[0, 0, -d],
+        zaxis=[1, 0, 0], mass=head_mass, contype=0, conaffinity=0, rgba=[0.15, 0.35, 0.8, 1],
+    )
+    grip.add_site(name="racket_center", pos=[0, 0, -d], size=[0.01, 0, 0], rgba=[1, 1, 0, 1])
+    ball = spec.worldbody.add_body(name="ball", pos=[6.0, -0.6, 1.0])
+    ball.add_freejoint(name="ball")
+    ball.add_geom(
+        name="ball", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[TENNIS_BALL_RADIUS, 0, 0],
+        mass=TENNIS_BALL_MASS, contype=0, conaffinity=0, rgba=[0.85, 0.95, 0.2, 1],
+    )
+    tc, zeta = restitution_solref(restitution, contact_frequency)
+    spec.add_pair(
+        geomname1="ball", geomname2="racket", condim=1, solref=[tc, zeta],
+        solimp=[0.99, 0.99, 0.001, 0.5, 2],
+    )
+    joints = humanoid_joints()
+    q = [TENNIS_READY_POSTURE.get(j.name, 0.0) for j in joints] + [6.0, -0.6, 1.0, 1, 0, 0, 0]
+    spec.add_key(name="ready", qpos=q)
+    return spec.to_xml()
+
+
+def humanoid_tennis_model(**kwargs) -> mujoco.MjModel:
+    """The compiled tennis humanoid (keyword arguments of :func:`humanoid_tennis_mjcf`)."""
+    return mujoco.MjModel.from_xml_string(humanoid_tennis_mjcf(**kwargs))

@@ -1,9 +1,10 @@
-"""Headless pictures of the simulated robots: PNG frames and animated GIFs.
+"""Headless pictures of the simulated robots: PNG frames, MP4 videos and animated GIFs.
 
 Rendering uses ``mujoco.Renderer`` (offscreen OpenGL). On a machine without a display set
 ``MUJOCO_GL=egl`` before ``mujoco`` is first imported (importing :mod:`dmpkit.robot` first does it);
 Debian needs the packages ``libegl1``, ``libegl-mesa0`` and ``libgl1-mesa-dri``. Images are
-``uint8`` arrays of shape (height, width, 3); files are written with Pillow.
+``uint8`` arrays of shape (height, width, 3); pictures are written with Pillow, MP4 videos with
+``imageio-ffmpeg`` (part of the ``robot`` extra; without it videos fall back to GIF).
 """
 
 from __future__ import annotations
@@ -28,6 +29,112 @@ CAMERA_PRESETS: dict[str, dict[str, float]] = {
     "top": {"azimuth": 180.0, "elevation": -89.0, "distance": 1.8},
     "iso": {"azimuth": 135.0, "elevation": -25.0, "distance": 1.7},
 }
+
+
+def robot_bodies(model: mujoco.MjModel) -> tuple[str, ...]:
+    """Names of the bodies of the model's moving kinematic trees: every body whose root (the
+    child of the world it hangs from) carries at least one degree of freedom somewhere below it.
+    Static props welded to the world (a drum, a table) are left out."""
+    dofs = np.zeros(model.nbody, dtype=int)
+    for b in range(1, model.nbody):
+        dofs[model.body_rootid[b]] += int(model.body_dofnum[b])
+    return tuple(
+        model.body(b).name for b in range(1, model.nbody) if dofs[model.body_rootid[b]] > 0
+    )
+
+
+def _subtree(model: mujoco.MjModel, names) -> np.ndarray:
+    """Ids of the named bodies and all their descendants."""
+    if isinstance(names, str):
+        raise TypeError("bodies must be a sequence of body names, got a string")
+    roots = set()
+    for name in names:
+        b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if b < 0:
+            raise ValueError(f"bodies: the model has no body {name!r}")
+        roots.add(b)
+    keep = []
+    for b in range(model.nbody):
+        a = b
+        while a > 0 and a not in roots:
+            a = model.body_parentid[a]
+        if a in roots:
+            keep.append(b)
+    return np.array(keep, dtype=int)
+
+
+def framing_camera(
+    model: mujoco.MjModel,
+    qpos=None,
+    preset: str | dict = "iso",
+    *,
+    bodies=None,
+    sites=(),
+    margin: float = 1.1,
+):
+    """A free camera aimed at the robot (or at given bodies and sites) that fits it in view.
+
+    The framed points are the centres of the geoms of ``bodies`` and their subtrees (default
+    :func:`robot_bodies`, the moving parts) with their bounding radii, and the ``sites``, over
+    every configuration of ``qpos`` (one (nq,) configuration or a (T, nq) sequence; default the
+    first keyframe, or zeros). The camera looks at the centre of their bounding box from the
+    preset's direction, at the distance where the bounding sphere fills the vertical field of
+    view times ``margin``. Planes (floors) are never framed.
+    """
+    if isinstance(preset, str):
+        if preset not in CAMERA_PRESETS:
+            raise ValueError(
+                f"preset must be one of {', '.join(map(repr, CAMERA_PRESETS))}, got {preset!r}"
+            )
+        spec = dict(CAMERA_PRESETS[preset])
+    elif isinstance(preset, dict):
+        spec = {**CAMERA_PRESETS["iso"], **preset}
+    else:
+        raise TypeError(f"preset must be a name or a dict, got {type(preset).__name__}")
+    margin = positive_float(margin, "margin")
+    if qpos is None:
+        qpos = model.key_qpos[0] if model.nkey > 0 else model.qpos0
+    qpos = np.atleast_2d(as_float_array(qpos, "qpos"))
+    if qpos.ndim != 2 or qpos.shape[1] != model.nq:
+        raise ValueError(f"qpos must have {model.nq} values (model.nq) per configuration")
+    ids = _subtree(model, robot_bodies(model) if bodies is None else bodies)
+    geoms = np.array(
+        [
+            g
+            for g in range(model.ngeom)
+            if model.geom_bodyid[g] in set(ids.tolist())
+            and int(model.geom_type[g]) != int(mujoco.mjtGeom.mjGEOM_PLANE)
+        ],
+        dtype=int,
+    )
+    site_ids = []
+    for name in [sites] if isinstance(sites, str) else sites:
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if sid < 0:
+            raise ValueError(f"sites: the model has no site {name!r}")
+        site_ids.append(sid)
+    if geoms.size == 0 and not site_ids:
+        raise ValueError("nothing to frame: the bodies have no geoms and no sites were given")
+    data = mujoco.MjData(model)
+    lo, hi, points = np.full(3, np.inf), np.full(3, -np.inf), []
+    for row in qpos:
+        data.qpos[:] = row
+        mujoco.mj_kinematics(model, data)
+        centres = np.vstack([data.geom_xpos[geoms], data.site_xpos[site_ids]])
+        radii = np.concatenate([model.geom_rbound[geoms], np.zeros(len(site_ids))])
+        lo = np.minimum(lo, (centres - radii[:, None]).min(axis=0))
+        hi = np.maximum(hi, (centres + radii[:, None]).max(axis=0))
+        points.append((centres, radii))
+    centre = 0.5 * (lo + hi)
+    radius = max(float((np.linalg.norm(c - centre, axis=1) + r).max()) for c, r in points)
+    fovy = np.deg2rad(float(model.vis.global_.fovy))
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.azimuth = float(spec["azimuth"])
+    cam.elevation = float(spec["elevation"])
+    cam.distance = margin * max(radius, 1e-3) / np.sin(0.5 * fovy)
+    cam.lookat[:] = centre
+    return cam
 
 
 def make_camera(model: mujoco.MjModel, preset: str | dict = "iso", *, lookat=None):
@@ -173,6 +280,89 @@ def save_gif(frames: Iterable[np.ndarray], path: str | Path, *, fps: float = 25.
     return path
 
 
+def mp4_available() -> bool:
+    """True where MP4 videos can be written (``imageio-ffmpeg`` and its ffmpeg are installed)."""
+    try:
+        import imageio_ffmpeg
+
+        imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        return False
+    return True
+
+
+def save_mp4(frames: Iterable[np.ndarray], path: str | Path, *, fps: float = 25.0) -> Path:
+    """Write frames as an H.264 MP4 video (``imageio-ffmpeg``); frame sizes must be even and
+    equal (H.264 in ``yuv420p``). Raises ``RuntimeError`` without ``imageio-ffmpeg``."""
+    fps = positive_float(fps, "fps")
+    try:
+        import imageio_ffmpeg
+    except ImportError as exc:
+        raise RuntimeError(
+            "MP4 needs imageio-ffmpeg: pip install 'dmpkit[robot]' (or save_gif)"
+        ) from exc
+    path = Path(path)
+    writer = None
+    size = None
+    try:
+        for frame in frames:
+            img = np.ascontiguousarray(_as_image(frame, "frames")[:, :, :3])
+            if size is None:
+                size = (img.shape[1], img.shape[0])
+                if size[0] % 2 or size[1] % 2:
+                    raise ValueError(f"frames must have an even width and height, got {size}")
+                writer = imageio_ffmpeg.write_frames(
+                    str(path), size, fps=fps, macro_block_size=2, ffmpeg_log_level="error"
+                )
+                writer.send(None)
+            elif (img.shape[1], img.shape[0]) != size:
+                raise ValueError("frames must all have the same size")
+            writer.send(img)
+    finally:
+        if writer is not None:
+            writer.close()
+    if size is None:
+        raise ValueError("frames must hold at least one image")
+    return path
+
+
+def save_video(frames: Iterable[np.ndarray], path: str | Path, *, fps: float = 25.0) -> Path:
+    """Write frames as a video: MP4 where :func:`mp4_available`, else an animated GIF next to
+    it (same name, suffix ``.gif``). A path ending in ``.gif`` always gives a GIF. Returns the
+    path written."""
+    path = Path(path)
+    frames = list(frames)
+    if path.suffix.lower() != ".gif" and mp4_available():
+        return save_mp4(frames, path.with_suffix(".mp4"), fps=fps)
+    return save_gif(frames, path.with_suffix(".gif"), fps=fps)
+
+
+def log_frames(
+    model: mujoco.MjModel,
+    log,
+    *,
+    fps: float = 25.0,
+    camera="iso",
+    width: int = 320,
+    height: int = 240,
+    frame: bool = True,
+    bodies=None,
+    sites=(),
+) -> list[np.ndarray]:
+    """Images of an :class:`~dmpkit.robot.loop.ExecutionLog` (its recorded ``qpos``) at
+    ``fps``. With ``frame`` (default) a preset camera is aimed by :func:`framing_camera` at
+    the robot (or ``bodies`` and ``sites``) over the whole log, instead of the model's centre."""
+    fps = positive_float(fps, "fps")
+    t = np.asarray(log.t)
+    if t.size == 0:
+        raise ValueError("log holds no ticks")
+    times = np.arange(t[0], t[-1] + 1e-12, 1.0 / fps)
+    rows = np.clip(np.searchsorted(t, times), 0, t.size - 1)
+    if frame and not isinstance(camera, mujoco.MjvCamera):
+        camera = framing_camera(model, log.qpos[rows], camera, bodies=bodies, sites=sites)
+    return render_qpos(model, log.qpos[rows], camera=camera, width=width, height=height)
+
+
 def animate_log(
     model: mujoco.MjModel,
     log,
@@ -182,17 +372,25 @@ def animate_log(
     camera="iso",
     width: int = 320,
     height: int = 240,
+    frame: bool = True,
+    bodies=None,
+    sites=(),
 ) -> Path:
-    """An animated GIF of an :class:`~dmpkit.robot.loop.ExecutionLog` (its recorded ``qpos``),
-    subsampled to ``fps``."""
-    fps = positive_float(fps, "fps")
-    t = np.asarray(log.t)
-    if t.size == 0:
-        raise ValueError("log holds no ticks")
-    times = np.arange(t[0], t[-1] + 1e-12, 1.0 / fps)
-    rows = np.clip(np.searchsorted(t, times), 0, t.size - 1)
-    frames = render_qpos(model, log.qpos[rows], camera=camera, width=width, height=height)
-    return save_gif(frames, path, fps=fps)
+    """A video of an :class:`~dmpkit.robot.loop.ExecutionLog` subsampled to ``fps``: MP4 or GIF
+    as :func:`save_video` decides from ``path``; framing as :func:`log_frames`. Returns the path
+    written."""
+    frames = log_frames(
+        model,
+        log,
+        fps=fps,
+        camera=camera,
+        width=width,
+        height=height,
+        frame=frame,
+        bodies=bodies,
+        sites=sites,
+    )
+    return save_video(frames, path, fps=fps)
 
 
 def _needs_own_egl() -> bool:
