@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dmpkit._estimator import ParamsMixin
 from dmpkit._jit import jit
 from dmpkit._validation import as_float_array, choice, positive_float, positive_int
 
@@ -662,7 +663,7 @@ def rfwr_predict(
 # ---------------------------------------------------------------------------- estimator
 
 
-class RFWR:
+class RFWR(ParamsMixin):
     """Receptive Field Weighted Regression (Schaal & Atkeson 1998), an incremental learner.
 
     Defaults are those of Schaal's RFWR02 code (SPEC 3.5).

@@ -17,6 +17,7 @@ from functools import cached_property
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
+from dmpkit._estimator import ParamsMixin
 from dmpkit._validation import (
     as_float_array,
     choice,
@@ -117,7 +118,7 @@ class _Plan:
         )
 
 
-class DiscreteDMP:
+class DiscreteDMP(ParamsMixin):
     """A multi-DOF discrete DMP on one shared phase (paper Eq. 4-6 and its later variants).
 
     Parameters

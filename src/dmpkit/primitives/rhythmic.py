@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from dmpkit._estimator import ParamsMixin
 from dmpkit._validation import as_float_array, choice, positive_float, positive_int, vector
 from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
@@ -53,7 +54,7 @@ BASELINES = ("mean", "midrange")
 AMPLITUDES = ("extent", "one")
 
 
-class RhythmicDMP:
+class RhythmicDMP(ParamsMixin):
     """A multi-DOF rhythmic DMP on one shared periodic phase (SPEC 2.1, NC13 / RCP06 form).
 
     Parameters

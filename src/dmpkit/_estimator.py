@@ -1,0 +1,89 @@
+"""The scikit-learn estimator conventions, shared by every learnable model of dmpkit.
+
+A model's hyperparameters are the keyword arguments of its ``__init__``, stored unchanged under
+the same names; :class:`ParamsMixin` reads them back from the signature. That is all
+``sklearn.base.clone`` needs (``get_params`` / ``set_params``), so a model can be cloned, grid
+searched or put in a pipeline when scikit-learn is installed, without dmpkit depending on it.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any
+
+
+class ParamsMixin:
+    """``get_params``, ``set_params`` and a ``__repr__`` that lists the non-default parameters."""
+
+    @classmethod
+    def _param_names(cls) -> list[str]:
+        signature = inspect.signature(cls.__init__)
+        names = []
+        for name, parameter in signature.parameters.items():
+            if name == "self":
+                continue
+            if parameter.kind in (parameter.VAR_POSITIONAL, parameter.VAR_KEYWORD):
+                raise TypeError(f"{cls.__name__}.__init__ must name every hyperparameter")
+            names.append(name)
+        return names
+
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """The hyperparameters, as given to ``__init__`` (or :meth:`set_params`).
+
+        Parameters
+        ----------
+        deep : bool
+            Also list the parameters of hyperparameters that are themselves estimators, as
+            ``name__param``.
+        """
+        params = {}
+        for name in self._param_names():
+            value = getattr(self, name)
+            if deep and hasattr(value, "get_params") and not isinstance(value, type):
+                params.update((f"{name}__{k}", v) for k, v in value.get_params().items())
+            params[name] = value
+        return params
+
+    def set_params(self, **params: Any):
+        """Set hyperparameters by name (``name__param`` reaches into a nested estimator).
+
+        Returns ``self``. Learned state (attributes ending in ``_``) is kept until the next
+        ``fit``; an unknown name raises ``ValueError``.
+        """
+        valid = self._param_names()
+        nested: dict[str, dict[str, Any]] = {}
+        for key, value in params.items():
+            name, _, sub = key.partition("__")
+            if name not in valid:
+                raise ValueError(
+                    f"{type(self).__name__} has no parameter {name!r}; valid parameters are "
+                    f"{', '.join(valid)}"
+                )
+            if sub:
+                nested.setdefault(name, {})[sub] = value
+            else:
+                setattr(self, name, value)
+        for name, sub_params in nested.items():
+            getattr(self, name).set_params(**sub_params)
+        return self
+
+    def __repr__(self) -> str:
+        signature = inspect.signature(type(self).__init__)
+        shown = []
+        for name in self._param_names():
+            value = getattr(self, name)
+            default = signature.parameters[name].default
+            if default is not inspect.Parameter.empty and _same(value, default):
+                continue
+            shown.append(f"{name}={value!r}")
+        return f"{type(self).__name__}({', '.join(shown)})"
+
+
+def _same(value: Any, default: Any) -> bool:
+    """Whether a parameter still has its default (arrays compare by content)."""
+    if value is default:
+        return True
+    try:
+        return bool(type(value) is type(default) and value == default)
+    except (TypeError, ValueError):
+        return False
