@@ -2,6 +2,11 @@
 
 Each check raises ``ValueError`` or ``TypeError`` whose message starts with the argument's name,
 so a user sees which input was wrong before any numerics run.
+
+Arguments that set a size (a number of samples, kernels or pixels) are checked against
+:data:`MEMORY_LIMIT` before anything is allocated (:func:`check_memory`): an allocation that
+would not fit is refused with a message that says how much it needs and which argument to change,
+instead of a ``MemoryError`` (or the operating system killing the process) minutes later.
 """
 
 from __future__ import annotations
@@ -10,6 +15,26 @@ from numbers import Real
 from typing import Any
 
 import numpy as np
+
+MEMORY_LIMIT = 4 * 1024**3
+"""Largest working memory, in bytes, that one call may plan to allocate (4 GiB).
+
+Every DMP workload dmpkit is built for fits far below it: a 30-DOF rollout of one million samples
+(17 minutes at 1 kHz) needs about 0.7 GiB, the fit of a 10^5-sample demonstration with 500
+kernels about 0.4 GiB. Above it a machine with 8 GiB (a laptop, a CI runner) starts swapping or
+kills the process; a request that large is almost always a mistyped ``dt``, ``t_end`` or
+``n_basis``. Raise it (``dmpkit._validation.MEMORY_LIMIT = ...``) for deliberate large jobs.
+"""
+
+MAX_BASIS = 10_000
+"""Most kernels per DOF: more than any demonstration can constrain (a kernel needs about ten
+samples, so 10^4 kernels already ask for 10^5 samples per DOF)."""
+
+MIN_STEP_RATIO = 1e-12
+"""Smallest step as a fraction of the time constant ``tau``. The exact step matrices hold the
+inputs as cubics over the step, whose Taylor coefficients scale as ``1 / h^3``; below about
+``1e-100`` they overflow, and long before that a movement would need more steps than fit in
+memory. ``1e-12`` leaves every step matrix well inside double precision."""
 
 
 def as_float_array(value: Any, name: str, ndim: int | tuple[int, ...] | None = None) -> np.ndarray:
@@ -55,9 +80,10 @@ def positive_int(value: Any, name: str, minimum: int = 1) -> int:
 
 
 def vector(value: Any, name: str, size: int) -> np.ndarray:
-    """A finite vector of ``size`` entries; a scalar is accepted when ``size == 1``."""
-    arr = as_float_array(value, name, ndim=(0, 1))
-    arr = np.atleast_1d(arr)
+    """A finite vector of ``size`` entries, always a new array (never the caller's, so a later
+    change of the caller's array cannot reach the state it was stored in); a scalar is accepted
+    when ``size == 1``."""
+    arr = np.array(as_float_array(value, name, ndim=(0, 1)), dtype=float, ndmin=1)
     if arr.shape != (size,):
         raise ValueError(f"{name} must have {size} entries (one per DOF), got shape {arr.shape}")
     return arr
@@ -68,3 +94,83 @@ def choice(value: Any, name: str, options: tuple[str, ...]) -> str:
     if not isinstance(value, str) or value not in options:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, options))}, got {value!r}")
     return value
+
+
+def bounded_float(value: Any, name: str, low: float, high: float, why: str = "") -> float:
+    """``value`` as a float in ``[low, high]``; ``why`` (a clause) explains the range."""
+    out = positive_float(value, name, allow_zero=low == 0.0)
+    if not low <= out <= high:
+        reason = f" ({why})" if why else ""
+        raise ValueError(f"{name} must be in [{low:g}, {high:g}]{reason}, got {out:g}")
+    return out
+
+
+def n_basis_count(value: Any, name: str = "n_basis") -> int:
+    """A number of kernels per DOF, 1 to :data:`MAX_BASIS`."""
+    n = positive_int(value, name)
+    if n > MAX_BASIS:
+        raise ValueError(
+            f"{name} must be at most {MAX_BASIS} (more kernels than any demonstration can "
+            f"constrain), got {n}"
+        )
+    return n
+
+
+def check_memory(n_values: float, what: str, hint: str) -> None:
+    """Refuse work that would hold ``n_values`` float64 numbers at once above
+    :data:`MEMORY_LIMIT`; ``what`` names the work, ``hint`` which argument to change."""
+    need = 8.0 * float(n_values)
+    if not need <= MEMORY_LIMIT:
+        raise ValueError(
+            f"{what} would need about {_bytes(need)} of memory, more than the "
+            f"{_bytes(MEMORY_LIMIT)} allowed; {hint}"
+        )
+
+
+def _bytes(n: float) -> str:
+    if not np.isfinite(n):
+        return "an unbounded amount"
+    for unit, size in (("TiB", 1024**4), ("GiB", 1024**3), ("MiB", 1024**2)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n / 1024:.3g} KiB"
+
+
+def grid_steps(t_end: float, dt: float, n_dof: int, per_sample: int, what: str) -> int:
+    """Number of steps ``floor(t_end / dt)`` of a sampled run, after checking that they fit in
+    memory: ``per_sample`` float64 arrays of ``n_dof`` columns are held per sample."""
+    ratio = t_end / dt
+    check_memory(
+        (ratio + 1.0) * per_sample * max(n_dof, 1),
+        f"{what} of {t_end:g} s sampled every {dt:g} s ({ratio:.3g} samples of {n_dof} DOF)",
+        "use a larger dt or a shorter t_end",
+    )
+    n_steps = int(np.floor(ratio + 1e-9))
+    if n_steps < 1:
+        raise ValueError(f"dt ({dt:g}) must be smaller than the rollout time ({t_end:g})")
+    return n_steps
+
+
+def step_ratio(dt: float, tau: float, name: str = "dt") -> None:
+    """Refuse a step shorter than :data:`MIN_STEP_RATIO` times ``tau``."""
+    if not dt >= MIN_STEP_RATIO * tau:
+        raise ValueError(
+            f"{name} ({dt:g} s) must be at least {MIN_STEP_RATIO:g} of the time constant tau "
+            f"({tau:g} s): a shorter step is below the resolution of the exact step matrices"
+        )
+
+
+def finite_output(value: Any, name: str, source: str) -> np.ndarray:
+    """Check the output of a user-supplied callable: a finite float array. ``source`` names the
+    callable in the message (e.g. ``"ik(x)"``)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{source} must return numbers, got {type(value).__name__}") from exc
+    if not np.all(np.isfinite(arr)):
+        bad = np.flatnonzero(~np.isfinite(arr.ravel()))
+        raise ValueError(
+            f"{source} returned a non-finite {name} (entries {bad[:5].tolist()}: "
+            f"{arr.ravel()[bad[:5]].tolist()})"
+        )
+    return arr

@@ -11,7 +11,10 @@ name starts with ``yd_`` (velocity of the DOF named after the prefix) or ``ydd_`
 Velocities and accelerations are optional, but when given they are given for every DOF. Columns
 may come in any order after ``t``. Lines that start with ``#`` are comments. Floats are written
 with ``repr``, the shortest text that reads back to the same double, so a written trajectory reads
-back exactly.
+back exactly. Files are UTF-8, with or without the byte-order mark that spreadsheets write.
+:func:`write_csv` starts the file with the comment ``# dmpkit trajectory: N samples``; when that
+line is present the reader checks the count, so a file cut short at a line boundary is refused
+instead of read as a shorter trajectory.
 
 NPZ files hold the arrays ``t`` (T,), ``y`` (T, D) and optionally ``yd``, ``ydd`` (T, D) and
 ``names`` (D,) (a string array); they are read without unpickling anything.
@@ -19,14 +22,26 @@ NPZ files hold the arrays ``t`` (T,), ``y`` (T, D) and optionally ``yd``, ``ydd`
 Differentiating noisy recordings is :func:`dmpkit.data.differentiation.differentiate`
 (Savitzky-Golay for uniform sampling, a GCV smoothing spline otherwise);
 :func:`with_derivatives` applies it to a trajectory read from disk.
+
+Every file dmpkit writes goes through :func:`atomic_write`: the new content is written to a
+temporary file in the target's folder, flushed and synced to disk, and only then renamed over
+the target, so a failed write (a full disk, a size limit, an interrupted process) leaves the
+previous file byte for byte as it was.
 """
 
 from __future__ import annotations
 
 import csv
+import errno
 import os
-from collections.abc import Sequence
+import re
+import tempfile
+import warnings
+import zipfile
+import zlib
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
@@ -38,6 +53,8 @@ from dmpkit.data.trajectory import Trajectory
 VELOCITY_PREFIX = "yd_"
 ACCELERATION_PREFIX = "ydd_"
 NPZ_KEYS = ("t", "y", "yd", "ydd", "names")
+COUNT_COMMENT = "# dmpkit trajectory: {} samples"
+_COUNT_PATTERN = re.compile(r"#\s*dmpkit trajectory:\s*(\d+)\s+samples\s*$")
 
 
 class FileFormatError(ValueError):
@@ -50,6 +67,106 @@ class FileFormatError(ValueError):
         self.problem = problem
         where = self.path if line is None else f"{self.path}, line {line}"
         super().__init__(f"{where}: {problem}")
+
+
+class WriteError(OSError):
+    """A file could not be written; the message names it and the reason, and says that the file
+    previously at that path (if any) is unchanged."""
+
+    def __init__(self, path: str | os.PathLike, reason: OSError) -> None:
+        super().__init__(reason.errno, reason.strerror or str(reason), str(path))
+        self.reason = reason
+
+    def __str__(self) -> str:
+        why = self.strerror or type(self.reason).__name__
+        return f"{self.filename}: not written ({why}); any file there before is unchanged"
+
+
+def _new_file_mode() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_DEFAULT_MODE = _new_file_mode()
+
+
+def atomic_write(
+    path: str | os.PathLike, content: bytes | str | Callable[[BinaryIO], object]
+) -> Path:
+    """Write a file so that it is either completely written or not changed at all.
+
+    The content (bytes, a string written as UTF-8, or a function writing to a binary file
+    object) goes to a temporary file in the target's folder, which is flushed, synced to disk
+    (``os.fsync``) and renamed over the target (``os.replace``, atomic on POSIX and Windows).
+    A failure at any point removes the temporary file and raises :class:`WriteError`, naming
+    the file and the reason; the previous file at ``path``, if any, is left untouched. A new
+    file gets the permissions ``open`` would give it; a replaced file keeps its own.
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    folder = path.parent
+    try:
+        mode = path.stat().st_mode & 0o7777 if path.exists() else _DEFAULT_MODE
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
+    except OSError as exc:
+        raise WriteError(path, exc) from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            if callable(content):
+                content(fh)
+            else:
+                fh.write(content.encode("utf-8") if isinstance(content, str) else content)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(exc, OSError):
+            raise WriteError(path, exc) from None
+        raise
+    _sync_folder(folder)
+    return path
+
+
+def _sync_folder(folder: Path) -> None:
+    """Make the rename durable (POSIX); a no-op where folders cannot be opened."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def read_text(path: str | os.PathLike) -> str:
+    """A text file's content as UTF-8, with or without a byte-order mark.
+
+    Raises
+    ------
+    FileFormatError
+        The file is not UTF-8; the message gives the first undecodable byte and its offset.
+    """
+    data = Path(path).read_bytes()
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(
+            path,
+            f"not UTF-8 text: byte 0x{data[exc.start]:02x} at offset {exc.start} cannot be "
+            "decoded (save the file as UTF-8)",
+        ) from None
 
 
 def default_names(n_dof: int) -> list[str]:
@@ -108,11 +225,15 @@ def write_csv(
         header += [ACCELERATION_PREFIX + n for n in names]
         blocks.append(trajectory.ydd)
     table = np.hstack(blocks).tolist()
-    path = Path(path)
-    with open(path, "w", encoding="utf-8", newline="") as fh:
-        fh.write(",".join(header) + "\n")
-        fh.writelines(",".join(map(repr, row)) + "\n" for row in table)
-    return path
+
+    def write(fh: BinaryIO) -> None:
+        fh.write((COUNT_COMMENT.format(len(table)) + "\n" + ",".join(header) + "\n").encode())
+        chunk = 4096
+        for k in range(0, len(table), chunk):
+            rows = table[k : k + chunk]
+            fh.write("".join(",".join(map(repr, row)) + "\n" for row in rows).encode())
+
+    return atomic_write(path, write)
 
 
 def _parse_header(cells: list[str], path, line: int) -> tuple[list[str], dict[str, list[int]]]:
@@ -188,35 +309,111 @@ def read_csv(
     Raises
     ------
     FileFormatError
-        On an empty file, a missing or inconsistent header, ragged rows, non-numeric or non-finite
-        cells, time that does not strictly increase or fewer than 3 samples; the message names the
-        file, the line and the problem.
+        On a file that is not UTF-8, an empty file, a missing or inconsistent header, ragged
+        rows, an unterminated quote, non-numeric or non-finite cells, time that does not strictly
+        increase, fewer than 3 samples, or fewer samples than its first line announces; the
+        message names the file, the line and the problem.
+
+    Notes
+    -----
+    The numbers are parsed in one vectorised pass (``numpy.loadtxt``); only a file that fails a
+    check is parsed again row by row, to name the line at fault.
     """
     path = Path(path)
-    with open(path, encoding="utf-8", newline="") as fh:
-        text = fh.read()
-    rows: list[tuple[int, list[str]]] = []
-    for number, cells in enumerate(csv.reader(text.splitlines()), start=1):
-        if not cells or (len(cells) == 1 and not cells[0].strip()):
-            continue
-        if cells[0].lstrip().startswith("#"):
-            continue
-        rows.append((number, cells))
-    if not rows:
-        raise FileFormatError(path, "the file is empty (no header and no data)")
-    header_line, header = rows[0]
+    header_line, header, announced = _find_header(path)
     names, groups = _parse_header(header, path, header_line)
-    if len(rows) == 1:
-        raise FileFormatError(path, "the header is followed by no data rows", header_line)
+    data = _fast_rows(path, header_line, len(header))
+    if data is None:
+        data = _checked_rows(path, header_line, header)
+    t = data[:, 0]
+    if t.size < 3:
+        raise FileFormatError(path, f"at least 3 samples are needed, got {t.size}")
+    if announced is not None and announced != t.size:
+        raise FileFormatError(
+            path,
+            f"the file holds {t.size} samples where its first line announces {announced}: it "
+            "was cut short or edited (an interrupted copy or write?)",
+        )
+    traj = Trajectory._from_checked(
+        t,
+        data[:, groups["y"]],
+        data[:, groups["yd"]] if "yd" in groups else None,
+        data[:, groups["ydd"]] if "ydd" in groups else None,
+    )
+    return (traj, names) if return_names else traj
+
+
+def _csv_cells(line: str, path, number: int) -> list[str]:
+    """One line's cells; quotes must close on the line they open."""
+    try:
+        return next(csv.reader([line], strict=True), [])
+    except csv.Error as exc:
+        raise FileFormatError(path, f"malformed CSV ({exc}; unterminated quote?)", number) from None
+
+
+def _skipped(line: str) -> bool:
+    stripped = line.strip()
+    return not stripped or stripped.startswith("#")
+
+
+def _find_header(path: Path) -> tuple[int, list[str], int | None]:
+    """Line number and cells of the header, and the sample count announced before it."""
+    announced = None
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            for number, line in enumerate(fh, start=1):
+                if _skipped(line):
+                    match = _COUNT_PATTERN.match(line.strip())
+                    if match:
+                        announced = int(match.group(1))
+                    continue
+                return number, _csv_cells(line.rstrip("\r\n"), path, number), announced
+    except UnicodeDecodeError:
+        read_text(path)  # raises the FileFormatError that names the byte
+        raise
+    raise FileFormatError(path, "the file is empty (no header and no data)")
+
+
+def _fast_rows(path: Path, header_line: int, width: int) -> np.ndarray | None:
+    """The numeric table after the header in one vectorised pass, or ``None`` when anything
+    is wrong with it (the row-by-row pass then names the line)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
+            data = np.loadtxt(
+                path,
+                delimiter=",",
+                skiprows=header_line,
+                comments="#",
+                ndmin=2,
+                encoding="utf-8-sig",
+            )
+    except (ValueError, UnicodeDecodeError):
+        return None
+    if data.shape[0] == 0 or data.shape[1] != width:
+        return None
+    if not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0):
+        return None
+    return data
+
+
+def _checked_rows(path: Path, header_line: int, header: list[str]) -> np.ndarray:
+    """Parse the rows after the header one by one, raising at the first bad line."""
     width = len(header)
-    data = np.empty((len(rows) - 1, width))
-    for i, (number, cells) in enumerate(rows[1:]):
+    rows: list[list[float]] = []
+    numbers: list[int] = []
+    lines = read_text(path).splitlines()
+    for number, line in enumerate(lines[header_line:], start=header_line + 1):
+        if _skipped(line):
+            continue
+        cells = _csv_cells(line, path, number)
         if len(cells) != width:
             raise FileFormatError(
                 path,
                 f"ragged row: {len(cells)} cells where the header has {width} columns",
                 number,
             )
+        values = []
         for k, cell in enumerate(cells):
             try:
                 value = float(cell)
@@ -232,25 +429,18 @@ def read_csv(
                     f"non-finite value {cell.strip()!r} in column {header[k].strip()!r}",
                     number,
                 )
-            data[i, k] = value
-    t = data[:, 0]
-    steps = np.diff(t)
-    if np.any(steps <= 0):
-        k = int(np.argmax(steps <= 0)) + 1
-        raise FileFormatError(
-            path,
-            f"time must strictly increase: t = {float(t[k])!r} follows t = {float(t[k - 1])!r}",
-            rows[1 + k][0],
-        )
-    if t.size < 3:
-        raise FileFormatError(path, f"at least 3 samples are needed, got {t.size}")
-    traj = Trajectory(
-        t,
-        data[:, groups["y"]],
-        data[:, groups["yd"]] if "yd" in groups else None,
-        data[:, groups["ydd"]] if "ydd" in groups else None,
-    )
-    return (traj, names) if return_names else traj
+            values.append(value)
+        if rows and not values[0] > rows[-1][0]:
+            raise FileFormatError(
+                path,
+                f"time must strictly increase: t = {values[0]!r} follows t = {rows[-1][0]!r}",
+                number,
+            )
+        rows.append(values)
+        numbers.append(number)
+    if not rows:
+        raise FileFormatError(path, "the header is followed by no data rows", header_line)
+    return np.array(rows, dtype=float)
 
 
 # ---------------------------------------------------------------------- NPZ
@@ -272,19 +462,29 @@ def write_npz(
     path = Path(path)
     if path.suffix != ".npz":
         path = path.with_name(path.name + ".npz")
-    np.savez(path, **arrays)
-    return path
+    return atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
 
 def read_npz(
     path: str | os.PathLike, *, return_names: bool = False
 ) -> Trajectory | tuple[Trajectory, list[str]]:
-    """Read a trajectory written by :func:`write_npz`; pickled objects are refused."""
+    """Read a trajectory written by :func:`write_npz`; pickled objects are refused.
+
+    The rules are those of :func:`read_csv`: real numbers only (no complex, boolean or object
+    arrays), every value finite, at least one DOF and three samples, strictly increasing time,
+    and DOF names that are distinct, non-empty and neither ``t`` nor ``yd_``/``ydd_``-prefixed.
+
+    Raises
+    ------
+    FileFormatError
+        On a file that is not a readable NPZ archive (truncated, corrupt, a single ``.npy``),
+        unexpected or missing arrays, or an array that breaks the rules above.
+    """
     path = Path(path)
     try:
         archive = np.load(path, allow_pickle=False)
-    except ValueError as exc:
-        raise FileFormatError(path, f"not a readable NPZ file ({exc})") from None
+    except (ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise FileFormatError(path, f"not a readable NPZ file ({_one_line(exc)})") from None
     if not isinstance(archive, np.lib.npyio.NpzFile):
         raise FileFormatError(path, "not an NPZ archive (a single .npy array?)")
     with archive:
@@ -300,7 +500,16 @@ def read_npz(
         try:
             arrays = {k: archive[k] for k in keys}
         except ValueError as exc:
-            raise FileFormatError(path, f"an array cannot be read without pickle ({exc})") from None
+            raise FileFormatError(
+                path, f"an array cannot be read without pickle ({_one_line(exc)})"
+            ) from None
+        except (EOFError, OSError, zipfile.BadZipFile, zlib.error) as exc:
+            raise FileFormatError(path, f"a damaged array ({_one_line(exc)})") from None
+    for key in ("t", "y", "yd", "ydd"):
+        if key in arrays and arrays[key].dtype.kind not in "iuf":
+            raise FileFormatError(
+                path, f"{key!r} must hold real numbers, got dtype {arrays[key].dtype}"
+            )
     try:
         fields = {
             k: as_float_array(arrays[k], k) if k in arrays else None
@@ -313,9 +522,18 @@ def read_npz(
     if "names" in arrays:
         raw = arrays["names"]
         if raw.dtype.kind != "U" or raw.shape != (traj.n_dof,):
-            raise FileFormatError(path, f"'names' must be {traj.n_dof} strings, got {raw!r}")
-        names = [str(n) for n in raw]
+            raise FileFormatError(
+                path, f"'names' must be {traj.n_dof} strings, got {raw.dtype} of shape {raw.shape}"
+            )
+        try:
+            names = _check_names([str(n) for n in raw], traj.n_dof)
+        except ValueError as exc:
+            raise FileFormatError(path, str(exc)) from None
     return (traj, names) if return_names else traj
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 # ---------------------------------------------------------------------- by suffix

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from dmpkit.data.io import FileFormatError
+from dmpkit.data.io import FileFormatError, atomic_write, read_text
 
 FORMAT = "dmpkit-model"
 SCHEMA_VERSION = 1
@@ -161,10 +161,9 @@ def model_from_dict(data: Any, source: str = "model") -> Any:
 def save_model(model: Any, path: str | os.PathLike) -> Path:
     """Write a fitted model to a JSON file and return its path."""
     data = model_to_dict(model)
-    path = Path(path)
     text = json.dumps(data, indent=1, allow_nan=False)
-    path.write_text(text + "\n", encoding="utf-8")
-    return path
+    # Complete or not at all: a failed write leaves the previous file as it was.
+    return atomic_write(path, text + "\n")
 
 
 def _reject_constant(name: str):
@@ -190,7 +189,7 @@ def load_model(path: str | os.PathLike) -> Any:
         a missing or extra key, a value of the wrong type or shape, or a NaN/infinite number.
     """
     path = Path(path)
-    text = path.read_text(encoding="utf-8")
+    text = read_text(path)
     if not text.strip():
         raise FileFormatError(path, "the file is empty")
     try:
@@ -199,8 +198,10 @@ def load_model(path: str | os.PathLike) -> Any:
         raise FileFormatError(
             path, f"not valid JSON: {exc.msg} (column {exc.colno})", exc.lineno
         ) from None
+    except RecursionError:
+        raise FileFormatError(path, "not a model file: its JSON is nested too deeply") from None
     except ValueError as exc:
-        raise FileFormatError(path, str(exc)) from None
+        raise FileFormatError(path, " ".join(str(exc).split())) from None
     return model_from_dict(data, str(path))
 
 
@@ -275,9 +276,11 @@ def _is_number(value: Any) -> bool:
 def _check_value(value: Any, field: Field, label: str, dims: dict[str, int]) -> Any:
     if field.kind == "int":
         if type(value) is not int:
-            raise ValueError(f"{label} must be an integer, got {value!r}")
+            raise ValueError(f"{label} must be an integer, got {_short(value)}")
         if field.positive and value <= 0:
-            raise ValueError(f"{label} must be > 0, got {value}")
+            raise ValueError(f"{label} must be > 0, got {_short(value)}")
+        if abs(value) > 2**53:
+            raise ValueError(f"{label} is out of range, got {_short(value)}")
         return value
     if field.kind == "str":
         if not isinstance(value, str):
@@ -289,8 +292,11 @@ def _check_value(value: Any, field: Field, label: str, dims: dict[str, int]) -> 
         return value
     if field.kind == "float":
         if not _is_number(value):
-            raise ValueError(f"{label} must be a number, got {value!r}")
-        value = float(value)
+            raise ValueError(f"{label} must be a number, got {_short(value)}")
+        try:
+            value = float(value)
+        except OverflowError:
+            raise ValueError(f"{label} is too large for a float ({_short(value)})") from None
         if not math.isfinite(value):
             raise ValueError(f"{label} must be finite, got {value!r}")
         if field.positive and value <= 0:
@@ -318,21 +324,37 @@ def _check_value(value: Any, field: Field, label: str, dims: dict[str, int]) -> 
     return arr
 
 
-def _check_plain(value: Any, label: str) -> None:
+MAX_DEPTH = 32
+"""Deepest nesting of lists and objects accepted in a plain-JSON hyperparameter."""
+
+
+def _short(value: Any) -> str:
+    """``repr`` of a value read from a file, cut to one readable line."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:40]}... ({len(text)} characters)"
+
+
+def _check_plain(value: Any, label: str, depth: int = 0) -> None:
     """Plain JSON data: null, booleans, strings, finite numbers, lists and objects of these."""
+    if depth > MAX_DEPTH:
+        raise ValueError(f"{label} is nested more than {MAX_DEPTH} levels deep")
     if value is None or isinstance(value, (bool, str)):
         return
     if _is_number(value):
-        if not math.isfinite(value):
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:
+            raise ValueError(f"{label} contains a number too large for a float") from None
+        if not finite:
             raise ValueError(f"{label} contains a non-finite number")
         return
     if isinstance(value, list):
         for item in value:
-            _check_plain(item, label)
+            _check_plain(item, label, depth + 1)
         return
     if isinstance(value, dict):
         for item in value.values():
-            _check_plain(item, label)
+            _check_plain(item, label, depth + 1)
         return
     raise ValueError(f"{label} holds an unsupported value {value!r}")
 
@@ -343,11 +365,12 @@ def _nested_floats(value: Any, label: str, ndim: int) -> np.ndarray:
     def walk(item, depth):
         if depth == ndim:
             if not _is_number(item):
-                raise ValueError(f"{label} must hold numbers, found {item!r}")
+                raise ValueError(f"{label} must hold numbers, found {_short(item)}")
             return
         if not isinstance(item, list):
             raise ValueError(
-                f"{label} must be a {ndim}-D list of numbers, found {item!r} at depth {depth}"
+                f"{label} must be a {ndim}-D list of numbers, found {_short(item)} at depth "
+                f"{depth}"
             )
         for sub in item:
             walk(sub, depth + 1)
@@ -355,6 +378,8 @@ def _nested_floats(value: Any, label: str, ndim: int) -> np.ndarray:
     walk(value, 0)
     try:
         arr = np.array(value, dtype=float)
+    except OverflowError:
+        raise ValueError(f"{label} holds a number too large for a float") from None
     except ValueError:
         raise ValueError(f"{label} must be a rectangular {ndim}-D list (ragged rows)") from None
     if arr.ndim != ndim:

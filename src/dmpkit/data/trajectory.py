@@ -27,6 +27,8 @@ def _as_samples(values, name: str, n_samples: int, n_dof: int | None) -> np.ndar
     arr = as_float_array(values, name, ndim=(1, 2))
     if arr.ndim == 1:
         arr = arr[:, None]
+    if arr.shape[1] == 0:
+        raise ValueError(f"{name} must have at least one column (one per DOF), got shape {arr.shape}")
     if arr.shape[0] != n_samples:
         raise ValueError(
             f"{name} must have one row per time sample ({n_samples}), got shape {arr.shape}"
