@@ -591,16 +591,18 @@ def joint_ids(model: mujoco.MjModel, names) -> list[int]:
     return ids
 
 
-#: Ready posture of the tennis humanoid: racket in front of the right hip, head up and forward,
-#: left arm forward for balance (the joints not named here are at zero).
+#: Ready posture of the tennis humanoid: racket in front of the right hip, its head forward and
+#: up, face vertical; left arm forward for balance (the joints not named here are at zero).
 TENNIS_READY_POSTURE = {
-    "waist_rot": -0.2,
-    "right_shoulder_flex": 0.5,
-    "right_shoulder_abd": 0.25,
-    "right_humeral_rot": 0.3,
-    "right_elbow": 1.3,
-    "right_wrist_pro": -0.3,
-    "right_wrist_flex": 0.6,
+    "waist_flex": 0.1,
+    "waist_rot": -0.1,
+    "right_shoulder_flex": -0.18,
+    "right_shoulder_abd": 0.48,
+    "right_humeral_rot": 0.56,
+    "right_elbow": 0.77,
+    "right_wrist_pro": 0.93,
+    "right_wrist_flex": 0.03,
+    "right_wrist_dev": 0.38,
     "left_shoulder_flex": 0.6,
     "left_shoulder_abd": 0.1,
     "left_elbow": 1.2,
