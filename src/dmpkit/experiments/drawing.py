@@ -39,8 +39,12 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from dmpkit._validation import choice, positive_float, positive_int
+from dmpkit.experiments.power_law import PowerLawAnalysis, fit_plane
 from dmpkit.primitives.rhythmic import RhythmicDMP
-from dmpkit.robot.control import ComputedTorqueController
+from dmpkit.primitives.sequence import Segment, Sequence
+from dmpkit.primitives.superposition import point_to_point_dmp
+from dmpkit.robot.control import CONTROL_RATE, ComputedTorqueController
+from dmpkit.robot.ik import solve_ik
 from dmpkit.robot.loop import ExecutionLog, ExecutionLoop
 from dmpkit.robot.models import ARM_HOME, arm_model
 
@@ -313,14 +317,276 @@ def draw(
     model = arm_model() if model is None else model
     dmp = joint_dmp(oscillation, n_basis=n_basis)
     runner = dmp.start()
-    data = mujoco.MjData(model)
-    if model.nkey > 0:
-        mujoco.mj_resetDataKeyframe(model, data, 0)
-    for name, value in oscillation.rest.items():
-        data.qpos[model.joint(name).qposadr[0]] = value
-    for name, q, qd in zip(oscillation.joints, runner.y, runner.z / runner.tau, strict=True):
-        data.qpos[model.joint(name).qposadr[0]] = q
-        data.qvel[model.joint(name).dofadr[0]] = qd
-    loop = ExecutionLoop(model, ComputedTorqueController(model), data=data, sites=[SITE])
+    loop = ExecutionLoop(model, ComputedTorqueController(model), sites=[SITE])
+    if oscillation.rest:
+        loop.set_state(list(oscillation.rest.values()), joints=list(oscillation.rest))
+    loop.start_from(runner, oscillation.joints)
     loop.bind(runner, oscillation.joints)
     return loop.run(cycles / oscillation.frequency)
+
+
+# ---------------------------------------------------------------------- the conditions
+
+#: Major axes (m, along the plane's horizontal) of the small, medium and large ellipses.
+ELLIPSE_SIZES = (("small", 0.07), ("medium", 0.20), ("large", 0.50))
+#: Minor over major axis of every ellipse.
+ELLIPSE_ASPECT = 0.5
+#: Height (m) of every figure 8 and its width/height ratios.
+FIGURE8_HEIGHT = 0.30
+FIGURE8_RATIOS = (("small", 0.25), ("medium", 0.5), ("large", 1.0))
+
+
+def drawing_model() -> mujoco.MjModel:
+    """The 7-DOF arm with a physics step of half the 420 Hz controller period, so the ticks
+    (and the fingertip samples) are exactly uniform at 420 Hz."""
+    return arm_model(timestep=0.5 / CONTROL_RATE)
+
+
+def ellipse(size: float, plane: str, frequency: float = 1.0) -> DrawingPattern:
+    """An ellipse of major axis ``size`` (horizontal) and minor axis ``ELLIPSE_ASPECT size``."""
+    return DrawingPattern("ellipse", size, ELLIPSE_ASPECT * size, plane, frequency)
+
+
+def figure8(ratio: float, frequency: float = 1.0) -> DrawingPattern:
+    """A frontal figure 8 of height :data:`FIGURE8_HEIGHT` and width ``ratio`` times that."""
+    return DrawingPattern("figure8", ratio * FIGURE8_HEIGHT, FIGURE8_HEIGHT, "frontal", frequency)
+
+
+def harmonic_trace(
+    pattern: DrawingPattern, cycles: int, rate: float = CONTROL_RATE
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pattern drawn by an ideal harmonic Cartesian generator, sampled at ``rate``.
+
+    For an ellipse ``u = a cos wt, v = b sin wt`` the law is exact:
+    ``v = w (a b)^{1/3} R^{1/3}`` (so ``beta = 1/3`` and ``k = w (ab)^{1/3}``).
+    """
+    cycles = positive_int(cycles, "cycles")
+    rate = positive_float(rate, "rate")
+    t = np.arange(int(round(cycles * pattern.period * rate)) + 1) / rate
+    return t, pattern.points(2.0 * np.pi * pattern.frequency * t)
+
+
+@dataclass
+class DrawingTrial:
+    """One pattern drawn by the arm.
+
+    Attributes
+    ----------
+    label : str
+        Size or ratio name ("small", "medium", "large").
+    pattern : DrawingPattern
+    oscillation : JointOscillation
+    t, fingertip : arrays
+        The analysed cycles (the first cycle, the approach to the orbit, is dropped).
+    log : ExecutionLog
+    """
+
+    label: str
+    pattern: DrawingPattern
+    oscillation: JointOscillation
+    t: np.ndarray
+    fingertip: np.ndarray
+    log: ExecutionLog
+
+    @property
+    def phase(self) -> np.ndarray:
+        """The pattern's phase ``2 pi f t`` (mod 2 pi) at each analysed sample."""
+        return np.mod(2.0 * np.pi * self.pattern.frequency * self.t, 2.0 * np.pi)
+
+
+def run_trial(
+    label: str,
+    pattern: DrawingPattern,
+    *,
+    cycles: int,
+    model: mujoco.MjModel | None = None,
+) -> DrawingTrial:
+    """Design, learn and draw ``pattern``; keep all cycles but the first."""
+    cycles = positive_int(cycles, "cycles", minimum=2)
+    model = drawing_model() if model is None else model
+    osc = design_oscillation(pattern, model=model)
+    log = draw(osc, cycles=cycles, model=model)
+    keep = log.t >= pattern.period - 1e-9
+    return DrawingTrial(label, pattern, osc, log.t[keep], log.sites[SITE][keep], log)
+
+
+def branch_gain_difference(analysis: PowerLawAnalysis, phase: np.ndarray) -> float:
+    """How far apart the two halves of an ellipse lie in ``v`` against ``R^{1/3}``.
+
+    The cycle is split in halves at the two ends of the major axis (``phi = 0, pi``) and again
+    at the ends of the minor axis (``phi = pi/2, 3 pi/2``); for each split the gain
+    ``k_0 = sum v R^{1/3} / sum R^{2/3}`` is fitted to each half through the origin. Returns
+    the larger relative difference ``|k_a / k_b - 1|`` of the two splits: 0 on the single line
+    of the law, large where the plot shows two branches.
+    """
+    kin, used = analysis.kinematics, analysis.used
+    v, x = kin.speed[used], np.cbrt(kin.radius[used])
+    ph = phase[used]
+    out = 0.0
+    for shift in (0.0, 0.5 * np.pi):
+        half = np.mod(ph - shift, 2.0 * np.pi) < np.pi
+        ka = float(v[half] @ x[half] / (x[half] @ x[half]))
+        kb = float(v[~half] @ x[~half] / (x[~half] @ x[~half]))
+        out = max(out, abs(ka / kb - 1.0))
+    return out
+
+
+def half_flatness(trial: DrawingTrial, shift: float) -> float:
+    """Mean flatness of the two half-cycles ``[shift, shift + pi)`` and the rest of every
+    cycle of a figure 8 (the lobes for ``shift = 0``; halves that cross the node for
+    ``shift = pi / 2``)."""
+    period = trial.pattern.period
+    cycle = np.floor((trial.t - trial.t[0]) / period + 1e-9).astype(int)
+    half = np.mod(trial.phase - shift, 2.0 * np.pi) < np.pi
+    values = []
+    for c in np.unique(cycle):
+        if np.sum(cycle == c) < 0.9 * period * CONTROL_RATE:
+            continue
+        for side in (half, ~half):
+            values.append(fit_plane(trial.fingertip[(cycle == c) & side]).flatness)
+    return float(np.mean(values))
+
+
+# ---------------------------------------------------------------------- sequencing
+
+#: Reach targets (m) relative to :data:`PATTERN_CENTRE`: five reaches, four joins.
+REACH_TARGETS = (
+    (0.00, 0.10, 0.08),
+    (0.05, -0.12, 0.05),
+    (-0.05, -0.10, -0.10),
+    (0.05, 0.12, -0.08),
+    (0.00, 0.00, 0.00),
+)
+
+
+@dataclass
+class SequenceTrial:
+    """A sequence of reaches executed on the arm.
+
+    Attributes
+    ----------
+    name : str
+    sequence : Sequence
+    targets : array (n, 3)
+        Fingertip targets.
+    goals : array (n, 4)
+        Their joint-space goals (inverse kinematics).
+    join_times : array (n - 1,)
+        When each movement after the first started.
+    log : ExecutionLog
+    """
+
+    name: str
+    sequence: Sequence
+    targets: np.ndarray
+    goals: np.ndarray
+    join_times: np.ndarray
+    log: ExecutionLog
+
+
+def reach_goals(model: mujoco.MjModel, targets: np.ndarray) -> np.ndarray:
+    """Joint goals of :data:`DRAWING_JOINTS` that put the fingertip on each target (the wrist
+    at the home posture), each solved from the previous goal."""
+    home = np.array([ARM_HOME.get(j, 0.0) for j in DRAWING_JOINTS])
+    scratch = mujoco.MjData(model)
+    if model.nkey > 0:
+        mujoco.mj_resetDataKeyframe(model, scratch, 0)
+    goals, q0 = [], home
+    for target in targets:
+        result = solve_ik(
+            model, SITE, target, joints=DRAWING_JOINTS, q0=q0, rest=home, data=scratch
+        )
+        if not result.reachable:
+            raise ValueError(f"targets: {np.round(target, 3)} is out of the arm's reach")
+        goals.append(result.q)
+        q0 = result.q
+    return np.array(goals)
+
+
+def run_sequence(
+    name: str,
+    *,
+    overlap: float,
+    blend: float,
+    duration: float = 0.8,
+    hold: float = 0.6,
+    model: mujoco.MjModel | None = None,
+) -> SequenceTrial:
+    """Reach through :data:`REACH_TARGETS` with a :class:`Sequence` of joint-space discrete
+    DMPs (minimum-jerk shaped, :func:`~dmpkit.primitives.superposition.point_to_point_dmp`),
+    driven through computed torque from the home posture."""
+    model = drawing_model() if model is None else model
+    targets = np.asarray(PATTERN_CENTRE) + np.array(REACH_TARGETS)
+    goals = reach_goals(model, targets)
+    dmp = point_to_point_dmp(len(DRAWING_JOINTS))
+    sequence = Sequence(
+        [Segment(dmp, g, duration) for g in goals], overlap=overlap, blend=blend
+    )
+    loop = ExecutionLoop(model, ComputedTorqueController(model), sites=[SITE])
+    runner = sequence.start(loop.q[loop.joint_index(DRAWING_JOINTS)])
+    loop.bind(runner, DRAWING_JOINTS)
+    log = loop.run(sequence.duration + hold)
+    return SequenceTrial(name, sequence, targets, goals, np.array(runner.join_times), log)
+
+
+def join_jumps(t: np.ndarray, x: np.ndarray, join_times: np.ndarray, window: int = 2) -> dict:
+    """Tick-to-tick changes of a signal at the joins, beside the largest change elsewhere.
+
+    ``d_k = max_j |x_{k+1, j} - x_{k, j}|``; at each join the largest ``d_k`` within ``window``
+    ticks of it, elsewhere the largest ``d_k`` more than ``window`` ticks from every join (and
+    after the first ticks). A jump at a join stands out as a change larger than any of the
+    smooth movement's; a continuous join is no larger.
+    """
+    d = np.max(np.abs(np.diff(x, axis=0)), axis=1)
+    near = np.zeros(d.size, dtype=bool)
+    near[: window + 1] = True
+    at = []
+    for tj in join_times:
+        j = int(np.searchsorted(t, tj - 1e-9))
+        lo, hi = max(j - window, 0), min(j + window + 1, d.size)
+        near[lo:hi] = True
+        at.append(float(d[lo:hi].max()))
+    elsewhere = float(d[~near].max())
+    peak = float(np.max(np.abs(x)))
+    return {
+        "at_joins": at,
+        "elsewhere_max": elsewhere,
+        "ratio": max(at) / elsewhere,
+        "at_joins_over_peak": max(at) / peak,
+    }
+
+
+def sequence_measures(trial: SequenceTrial) -> dict:
+    """Continuity at the joins (desired and measured joint velocity and acceleration, measured
+    fingertip velocity and acceleration) and the fingertip's distance to each target."""
+    log = trial.log
+    dt = float(np.mean(np.diff(log.t)))
+    tip = log.sites[SITE]
+    tip_v = log.site_velocities[SITE]
+    idx = np.array([log.joint_names.index(j) for j in DRAWING_JOINTS])
+    qdd = np.gradient(log.qd[:, idx], dt, axis=0)
+    tip_a = np.gradient(tip_v, dt, axis=0)
+    signals = {
+        "desired_joint_velocity": log.qd_des[:, idx],
+        "desired_joint_acceleration": log.qdd_des[:, idx],
+        "measured_joint_velocity": log.qd[:, idx],
+        "measured_joint_acceleration": qdd,
+        "measured_fingertip_velocity": tip_v,
+        "measured_fingertip_acceleration": tip_a,
+    }
+    jumps = {k: join_jumps(log.t, v, trial.join_times) for k, v in signals.items()}
+    reach_times = np.concatenate([trial.join_times, [log.t[-1]]])
+    at_reach, closest = [], []
+    bounds = np.concatenate([[0.0], trial.join_times, [log.t[-1] + 1.0]])
+    for i, (target, tr) in enumerate(zip(trial.targets, reach_times, strict=True)):
+        k = int(np.searchsorted(log.t, tr - 1e-9))
+        k = min(k, len(log.t) - 1)
+        at_reach.append(float(np.linalg.norm(tip[k] - target)))
+        seg = (log.t >= bounds[i]) & (log.t < bounds[min(i + 2, bounds.size - 1)])
+        closest.append(float(np.min(np.linalg.norm(tip[seg] - target, axis=1))))
+    return {
+        "jumps": jumps,
+        "target_error_at_join_m": at_reach,
+        "closest_approach_m": closest,
+        "join_times_s": trial.join_times,
+    }

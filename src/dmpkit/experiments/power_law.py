@@ -362,13 +362,16 @@ def _segments(t: np.ndarray, period: float | None, trim: int) -> list[np.ndarray
     return out
 
 
-def _regular(kin: CurveKinematics, index: np.ndarray, threshold: float) -> np.ndarray:
+def _regular(
+    kin: CurveKinematics, index: np.ndarray, threshold: float, min_speed: float = 0.0
+) -> np.ndarray:
     """The samples of ``index`` away from inflection points and stops."""
     kappa = kin.curvature[index]
     speed = kin.speed[index]
     ok = np.isfinite(kappa) & (speed > 0)
     if not np.any(ok):
         raise ValueError("y does not move: the speed is zero")
+    ok &= speed >= min_speed * float(np.max(speed))
     extent = float(np.max(np.ptp(kin.position[index], axis=0)))
     typical = float(np.median(kappa[ok]))
     if extent == 0.0 or typical * extent < 1e-6:
@@ -385,6 +388,7 @@ def power_law(
     *,
     period: float | None = None,
     inflection_threshold: float = INFLECTION_THRESHOLD,
+    min_speed: float = 0.0,
     differentiation: str = "savgol",
     window: int = 11,
     cutoff: float | None = None,
@@ -403,6 +407,9 @@ def power_law(
     inflection_threshold : float
         Samples whose curvature is below this fraction of the segment's median curvature are
         near an inflection point (``R`` diverges there) and are left out.
+    min_speed : float
+        Samples slower than this fraction of the segment's peak speed are left out too (the
+        start and the stop of a discrete movement, where ``log v`` diverges).
     differentiation, window, cutoff
         As for :func:`curve_kinematics`. The first and last ``window`` samples are dropped
         (edge effects of the derivatives).
@@ -425,12 +432,15 @@ def power_law(
     threshold = positive_float(inflection_threshold, "inflection_threshold", allow_zero=True)
     if threshold >= 1.0:
         raise ValueError(f"inflection_threshold must be below 1, got {threshold}")
+    min_speed = positive_float(min_speed, "min_speed", allow_zero=True)
+    if min_speed >= 1.0:
+        raise ValueError(f"min_speed must be below 1, got {min_speed}")
     segments = _segments(t, period, window)
     kin = curve_kinematics(t, y, differentiation=differentiation, window=window, cutoff=cutoff)
     used = np.zeros(len(t), dtype=bool)
     fits = []
     for index in segments:
-        keep = _regular(kin, index, threshold)
+        keep = _regular(kin, index, threshold, min_speed)
         used[keep] = True
         fits.append(fit_power_law(kin.speed[keep], kin.radius[keep], t[index]))
     sel = np.flatnonzero(used)

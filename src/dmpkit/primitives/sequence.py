@@ -1,0 +1,293 @@
+"""Sequencing of point-to-point movements: discrete DMPs run one after another.
+
+A :class:`Sequence` is a list of :class:`Segment` (a fitted :class:`~dmpkit.DiscreteDMP`, a goal
+and a duration), e.g. reaches through several targets or the legs of a pick-and-place. Each
+primitive starts from the *current state* of the sequence (position and velocity) at its start
+time, so the movement never jumps, and it starts either when the previous one ends
+(``overlap = 0``: the target is reached, then left) or ``overlap`` seconds before (the previous
+target becomes a via-point).
+
+The acceleration of a freshly started DMP is fixed by its own dynamics, not by the previous
+movement, so a plain switch is continuous in position and velocity only. To make the
+acceleration continuous too, the outputs of the old and the new primitive are cross-faded over
+``blend`` seconds from the new one's start with a quintic weight:
+
+.. math::
+
+    y &= (1 - w) y_a + w y_b, \\\\
+    \\dot y &= (1 - w) \\dot y_a + w \\dot y_b + \\dot w (y_b - y_a), \\\\
+    \\ddot y &= (1 - w) \\ddot y_a + w \\ddot y_b + 2 \\dot w (\\dot y_b - \\dot y_a)
+              + \\ddot w (y_b - y_a),
+
+with ``w(u) = 10 u^3 - 15 u^4 + 6 u^5`` and ``u = (t - t_b) / blend``. Since ``w``, its first
+and its second derivative vanish at ``u = 0`` and ``1 - w`` and its derivatives vanish at
+``u = 1``, the composite equals the old primitive (with its acceleration) at the join and the new
+one at the end of the blend; both are twice differentiable, hence so is the sequence.
+
+The :class:`SequenceRunner` has the shape of every other runner (``step(dt) -> (y, yd, ydd)``
+and ``y``, ``yd``, ``ydd`` attributes), so it drives a robot through
+:class:`dmpkit.robot.ExecutionLoop` like a single primitive.
+
+References
+----------
+.. [1] S. Schaal, "Dynamic movement primitives - a framework for motor control in humans and
+   humanoid robotics," in *Adaptive Motion of Animals and Machines*, Springer, 2006,
+   pp. 261-280 (sequencing of point-to-point movements among the robot's skills).
+.. [2] A. J. Ijspeert, J. Nakanishi, H. Hoffmann, P. Pastor and S. Schaal, "Dynamical movement
+   primitives: learning attractor models for motor behaviors," *Neural Computation* 25, 2013,
+   pp. 328-373 (starting a DMP from an arbitrary state).
+.. [3] T. Flash and N. Hogan, "The coordination of arm movements: an experimentally confirmed
+   mathematical model," *Journal of Neuroscience* 5, 1985, pp. 1688-1703 (the quintic
+   minimum-jerk profile used as blending weight).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmpkit._validation import positive_float, vector
+from dmpkit.data.trajectory import Trajectory
+from dmpkit.primitives.discrete import DiscreteDMP, DiscreteRunner
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One primitive of a sequence.
+
+    Attributes
+    ----------
+    dmp : DiscreteDMP
+        A fitted discrete DMP (several segments may share one).
+    goal : array (D,)
+        Where this movement goes.
+    duration : float, optional
+        Its duration (default the DMP's demonstrated duration).
+    """
+
+    dmp: DiscreteDMP
+    goal: np.ndarray
+    duration: float | None = None
+
+
+def blend_weight(u: float) -> tuple[float, float, float]:
+    """Quintic weight ``w(u) = 10 u^3 - 15 u^4 + 6 u^5`` and its first two derivatives in ``u``,
+    clipped to ``w = 0`` before ``u = 0`` and ``w = 1`` after ``u = 1``."""
+    if u <= 0.0:
+        return 0.0, 0.0, 0.0
+    if u >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (
+        u**3 * (10.0 + u * (-15.0 + 6.0 * u)),
+        30.0 * u**2 * (1.0 - u) ** 2,
+        60.0 * u * (1.0 - u) * (1.0 - 2.0 * u),
+    )
+
+
+def blend_states(a, b, weight: tuple[float, float, float], blend: float):
+    """Cross-fade two states ``(y, yd, ydd)`` with the weight of :func:`blend_weight` (whose
+    derivatives are per unit ``u``, so they are divided by ``blend`` and ``blend^2``)."""
+    w, dw, ddw = weight
+    dw, ddw = dw / blend, ddw / blend**2
+    dy, dyd = b[0] - a[0], b[1] - a[1]
+    y = a[0] + w * dy
+    yd = (1.0 - w) * a[1] + w * b[1] + dw * dy
+    ydd = (1.0 - w) * a[2] + w * b[2] + 2.0 * dw * dyd + ddw * dy
+    return y, yd, ydd
+
+
+class Sequence:
+    """Discrete DMPs executed one after another, each from the state the last one left.
+
+    Parameters
+    ----------
+    segments : iterable of Segment
+        The movements, in order (at least one).
+    overlap : float
+        Seconds before the end of each movement at which the next one starts (0: when it ends;
+        the target is reached first).
+    blend : float
+        Length (s) of the cross-fade from each movement to the next, from the next one's start.
+        With ``blend = 0`` the primitives are switched: position and velocity stay continuous,
+        the acceleration jumps to the new primitive's initial value.
+
+    Notes
+    -----
+    Movement ``i + 1`` starts at ``t_{i+1} = t_i + T_i - overlap`` (``t_0 = 0``), so the
+    sequence lasts ``sum T_i - (n - 1) overlap``; afterwards the last primitive holds its goal.
+    Each blend must end before the following movement starts.
+    """
+
+    def __init__(
+        self, segments: Iterable[Segment], *, overlap: float = 0.0, blend: float = 0.1
+    ) -> None:
+        self.segments = list(segments)
+        self.overlap = overlap
+        self.blend = blend
+
+    def _plan(self) -> tuple[list[Segment], np.ndarray, float, float]:
+        """Validated segments, their start times, overlap and blend."""
+        if not self.segments:
+            raise ValueError("segments must hold at least one Segment")
+        overlap = positive_float(self.overlap, "overlap", allow_zero=True)
+        blend = positive_float(self.blend, "blend", allow_zero=True)
+        resolved = []
+        n_dof = None
+        for i, seg in enumerate(self.segments):
+            if not isinstance(seg, Segment):
+                raise TypeError(f"segments[{i}] must be a Segment, got {type(seg).__name__}")
+            if not isinstance(seg.dmp, DiscreteDMP):
+                raise TypeError(f"segments[{i}].dmp must be a DiscreteDMP")
+            if not hasattr(seg.dmp, "weights_"):
+                raise ValueError(f"segments[{i}].dmp is not fitted: call fit first")
+            n_dof = seg.dmp.n_dof_ if n_dof is None else n_dof
+            if seg.dmp.n_dof_ != n_dof:
+                raise ValueError(
+                    f"segments[{i}].dmp has {seg.dmp.n_dof_} DOF, the first segment {n_dof}"
+                )
+            goal = vector(seg.goal, f"segments[{i}].goal", n_dof)
+            duration = (
+                seg.dmp.duration_
+                if seg.duration is None
+                else positive_float(seg.duration, f"segments[{i}].duration")
+            )
+            resolved.append(Segment(seg.dmp, goal, duration))
+        durations = np.array([s.duration for s in resolved])
+        if len(resolved) > 1 and overlap >= durations[:-1].min():
+            raise ValueError(
+                f"overlap ({overlap} s) must be shorter than every movement but the last "
+                f"(shortest {durations[:-1].min():g} s)"
+            )
+        starts = np.concatenate([[0.0], np.cumsum(durations[:-1] - overlap)])
+        if len(resolved) > 2 and blend > np.min(np.diff(starts[1:])):
+            raise ValueError(
+                f"blend ({blend} s) must end before the next movement starts (at most "
+                f"{np.min(np.diff(starts[1:])):g} s here)"
+            )
+        return resolved, starts, overlap, blend
+
+    @property
+    def n_dof(self) -> int:
+        return self._plan()[0][0].dmp.n_dof_
+
+    @property
+    def start_times(self) -> np.ndarray:
+        """When each movement starts (s from the sequence's start)."""
+        return self._plan()[1]
+
+    @property
+    def duration(self) -> float:
+        """Nominal end of the last movement."""
+        segments, starts, _, _ = self._plan()
+        return float(starts[-1] + segments[-1].duration)
+
+    def start(
+        self, start: np.ndarray, start_velocity: np.ndarray | None = None
+    ) -> SequenceRunner:
+        """A :class:`SequenceRunner` at ``t = 0`` from ``start`` (and ``start_velocity``)."""
+        segments, starts, _, blend = self._plan()
+        n = segments[0].dmp.n_dof_
+        y0 = vector(start, "start", n)
+        yd0 = np.zeros(n) if start_velocity is None else vector(start_velocity, "start_velocity", n)
+        return SequenceRunner(segments, starts, blend, y0, yd0)
+
+    def rollout(
+        self,
+        start: np.ndarray,
+        start_velocity: np.ndarray | None = None,
+        *,
+        dt: float = 0.001,
+        t_end: float | None = None,
+    ) -> Trajectory:
+        """Step a runner from ``start`` to ``t_end`` (default: the nominal end) by ``dt``."""
+        dt = positive_float(dt, "dt")
+        t_end = self.duration if t_end is None else positive_float(t_end, "t_end")
+        runner = self.start(start, start_velocity)
+        n_steps = int(np.floor(t_end / dt + 1e-9))
+        rows = [(runner.y, runner.yd, runner.ydd)]
+        rows += [runner.step(dt) for _ in range(n_steps)]
+        y, yd, ydd = (np.array(col) for col in zip(*rows, strict=True))
+        return Trajectory(np.arange(n_steps + 1) * dt, y, yd, ydd)
+
+
+class SequenceRunner:
+    """A :class:`Sequence` in progress, advanced by :meth:`step`.
+
+    Attributes
+    ----------
+    t : float
+        Time since the start (s).
+    index : int
+        The movement that runs (the newer one during a blend).
+    join_times : list of float
+        When each movement after the first actually started (the first step at or after its
+        nominal start time).
+    y, yd, ydd : arrays (D,)
+        Current desired state.
+    """
+
+    def __init__(
+        self,
+        segments: list[Segment],
+        starts: np.ndarray,
+        blend: float,
+        y: np.ndarray,
+        yd: np.ndarray,
+    ) -> None:
+        self._segments = segments
+        self._starts = starts
+        self._blend = blend
+        self.t = 0.0
+        self.index = 0
+        self.join_times: list[float] = []
+        self._current = self._launch(0, y, yd)
+        self._previous: DiscreteRunner | None = None
+        self._blend_start = 0.0
+        self.y, self.yd, self.ydd = y.copy(), self._current.yd.copy(), self._current.ydd.copy()
+
+    def _launch(self, i: int, y: np.ndarray, yd: np.ndarray) -> DiscreteRunner:
+        seg = self._segments[i]
+        return seg.dmp.start(start=y, start_velocity=yd, goal=seg.goal, duration=seg.duration)
+
+    @property
+    def n_dof(self) -> int:
+        return int(self.y.size)
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Goal of the movement that runs."""
+        return self._segments[self.index].goal.copy()
+
+    @property
+    def blending(self) -> bool:
+        """Whether a cross-fade between two movements is under way."""
+        return self._previous is not None
+
+    def step(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Advance by ``dt`` and return the desired ``(y, yd, ydd)``.
+
+        A movement whose start time has come is started first, from the current ``(y, yd)``.
+        """
+        dt = positive_float(dt, "dt")
+        nxt = self.index + 1
+        if nxt < len(self._segments) and self.t >= self._starts[nxt] - 1e-9 * max(dt, 1.0):
+            if self._previous is not None:
+                raise RuntimeError("a blend outlasted the movement after it")
+            fresh = self._launch(nxt, self.y, self.yd)
+            self.index = nxt
+            self.join_times.append(self.t)
+            if self._blend > 0.0:
+                self._previous, self._blend_start = self._current, self.t
+            self._current = fresh
+        self.t += dt
+        state = self._current.step(dt)
+        if self._previous is not None:
+            old = self._previous.step(dt)
+            u = (self.t - self._blend_start) / self._blend
+            state = blend_states(old, state, blend_weight(u), self._blend)
+            if u >= 1.0:
+                self._previous = None
+        self.y, self.yd, self.ydd = (np.array(s, dtype=float) for s in state)
+        return self.y.copy(), self.yd.copy(), self.ydd.copy()
