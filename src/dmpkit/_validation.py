@@ -30,6 +30,16 @@ MAX_BASIS = 10_000
 """Most kernels per DOF: more than any demonstration can constrain (a kernel needs about ten
 samples, so 10^4 kernels already ask for 10^5 samples per DOF)."""
 
+GAIN_RANGE = (1e-3, 1e5)
+"""Accepted range of the dimensionless gains of a DMP (``alpha_z``, ``beta_z``, the phase and
+goal gains; 25 in the paper). Replays stay within 2e-4 of the demonstration over all of it; at
+1e-300 the spring constant ``alpha_z beta_z`` underflows to zero and the step matrices overflow."""
+
+MIN_STEPS_PER_DURATION = 20
+"""Fewest sampling steps in a discrete movement's duration. With 20 steps a replay is within 1 %
+of the movement's amplitude of the finely sampled one; with 1 step it misses by a third, and a
+duration of 1e-9 steps overshoots the goal 45-fold."""
+
 MIN_STEP_RATIO = 1e-12
 """Smallest step as a fraction of the time constant ``tau``. The exact step matrices hold the
 inputs as cubics over the step, whose Taylor coefficients scale as ``1 / h^3``; below about
@@ -103,6 +113,11 @@ def bounded_float(value: Any, name: str, low: float, high: float, why: str = "")
         reason = f" ({why})" if why else ""
         raise ValueError(f"{name} must be in [{low:g}, {high:g}]{reason}, got {out:g}")
     return out
+
+
+def gain(value: Any, name: str) -> float:
+    """A dimensionless gain within :data:`GAIN_RANGE`."""
+    return bounded_float(value, name, *GAIN_RANGE, why="a dimensionless gain of the DMP")
 
 
 def n_basis_count(value: Any, name: str = "n_basis") -> int:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -19,10 +19,16 @@ from scipy.interpolate import make_interp_spline
 
 from dmpkit._estimator import ParamsMixin
 from dmpkit._validation import (
+    MIN_STEPS_PER_DURATION,
     as_float_array,
+    bounded_float,
+    check_memory,
     choice,
+    gain,
+    grid_steps,
+    n_basis_count,
     positive_float,
-    positive_int,
+    step_ratio,
     vector,
 )
 from dmpkit.data.differentiation import is_uniform, with_derivatives
@@ -206,24 +212,31 @@ class DiscreteDMP(ParamsMixin):
     # ------------------------------------------------------------------ configuration
     def _config(self) -> dict:
         """Validate the hyperparameters and resolve their defaults."""
-        positive_int(self.n_basis, "n_basis")
+        n_basis_count(self.n_basis)
         form = get_formulation(self.formulation)
         choice(self.learner, "learner", LEARNERS)
-        alpha_z = positive_float(self.alpha_z, "alpha_z")
-        beta_z = alpha_z / 4.0 if self.beta_z is None else positive_float(self.beta_z, "beta_z")
-        alpha_phase = (
-            None if self.alpha_phase is None else positive_float(self.alpha_phase, "alpha_phase")
+        alpha_z = gain(self.alpha_z, "alpha_z")
+        beta_z = alpha_z / 4.0 if self.beta_z is None else gain(self.beta_z, "beta_z")
+        alpha_phase = None if self.alpha_phase is None else gain(self.alpha_phase, "alpha_phase")
+        goal_gain = alpha_z / 2.0 if self.alpha_goal is None else gain(self.alpha_goal, "alpha_goal")
+        bounded_float(
+            self.width_scale, "width_scale", 0.1, 10.0,
+            "below 0.1 of the spacing neighbouring kernels no longer overlap and the basis has "
+            "gaps; above 10 every kernel covers the whole movement",
         )
-        goal_gain = (
-            alpha_z / 2.0 if self.alpha_goal is None
-            else positive_float(self.alpha_goal, "alpha_goal")
-        )
-        positive_float(self.width_scale, "width_scale")
         positive_float(self.ridge, "ridge", allow_zero=True)
-        positive_float(self.hold, "hold", allow_zero=True)
+        bounded_float(
+            self.hold, "hold", 0.0, 100.0,
+            "a fraction of the demonstration's duration; beyond 100 the phase is zero to "
+            "double precision and further rows constrain nothing",
+        )
         conv = positive_float(self.convergence, "convergence")
         if conv >= 1.0:
             raise ValueError(f"convergence must be in (0, 1), got {conv}")
+        bounded_float(
+            conv, "convergence", 1e-3, 0.9999,
+            "closer to 1 the phase spends the demonstration in its last per mille",
+        )
         if self.rfwr_params is not None and not isinstance(self.rfwr_params, dict):
             raise TypeError(f"rfwr_params must be a dict, got {type(self.rfwr_params).__name__}")
         return {
@@ -309,6 +322,17 @@ class DiscreteDMP(ParamsMixin):
                     f"demo {k} has {demo.n_dof}"
                 )
         stiffness = alpha_z * beta_z
+        rows = sum(
+            max(d.n_samples, SAMPLES_PER_KERNEL * self.n_basis + 1)
+            + self.hold * (d.n_samples - 1) / HOLD_SPACING
+            for d in demos
+        )
+        check_memory(
+            rows * (self.n_basis + 6 * n_dof),
+            f"the fit of {len(demos)} demonstration(s) ({rows:.3g} regression rows of "
+            f"{self.n_basis} kernels)",
+            "use fewer kernels (n_basis), a shorter hold or a coarser demonstration",
+        )
         blocks = []
         for demo in demos:
             tau = system.tau_for_duration(demo.duration, config["convergence"])
@@ -437,13 +461,18 @@ class DiscreteDMP(ParamsMixin):
         )
         dt = positive_float(dt, "dt")
         t_end = duration if t_end is None else positive_float(t_end, "t_end")
-        n_steps = int(np.floor(t_end / dt + 1e-9))
-        if n_steps < 1:
-            raise ValueError(f"dt ({dt}) must be smaller than the rollout time ({t_end})")
+        if duration < MIN_STEPS_PER_DURATION * dt:
+            raise ValueError(
+                f"duration ({duration:g} s) must span at least {MIN_STEPS_PER_DURATION} steps of "
+                f"dt ({dt:g} s); use a smaller dt"
+            )
+        n_steps = grid_steps(t_end, dt, start.size, 12, "a rollout")
         plan = self._plan()
         tau = plan.tau_for(duration)
+        step_ratio(dt, tau)
         states = phase_on_grid(plan.system, n_steps, dt, tau)
         u, du = plan.forcing_on_grid(states, plan.system.rates(states, tau), goal, start)
+        _check_forcing(u, du, plan)
         vel = plan.form.velocity_form
         phi, gamma = step_matrices(plan.alpha_z, plan.beta_z, tau, dt)
         forcing = (u[:-1], du[:-1], u[1:], du[1:])
@@ -481,7 +510,16 @@ class DiscreteDMP(ParamsMixin):
         start, start_velocity, goal, duration = self._resolve(
             start, start_velocity, goal, duration
         )
-        return DiscreteRunner(self._plan(), start, start_velocity, goal, duration, goal_filter)
+        plan = self._plan()
+        # The runner's own copy of the learned arrays: refitting or editing the model later
+        # does not reach a movement in progress.
+        plan = replace(
+            plan,
+            centres=plan.centres.copy(),
+            widths=plan.widths.copy(),
+            weights=plan.weights.copy(),
+        )
+        return DiscreteRunner(plan, start, start_velocity, goal, duration, goal_filter)
 
 
 class DiscreteRunner:
@@ -586,10 +624,14 @@ class DiscreteRunner:
         self._rates_key = None
 
     def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
-        """Overwrite the planned position (and velocity) with, e.g., the measured robot state."""
-        self._yz[0] = vector(y, "y", self.n_dof)
+        """Overwrite the planned position (and velocity) with, e.g., the measured robot state.
+
+        Both are checked before either is set: a rejected call leaves the runner as it was."""
+        y = vector(y, "y", self.n_dof)
         if yd is not None:
             yd = vector(yd, "yd", self.n_dof)
+        self._yz[0] = y
+        if yd is not None:
             self._yz[1] = self._tau * yd - (self._u if self._channel == U_Y else 0.0)
             self.yd = yd
 
@@ -708,6 +750,8 @@ class DiscreteRunner:
         dt = float(dt)
         if not 0.0 < dt < np.inf:
             raise ValueError(f"dt must be > 0 and finite, got {dt}")
+        if dt < 1e-12 * self._tau:
+            step_ratio(dt, self._tau)
         plan = self._plan
         system = plan.system
         tau_phase = self._tau
@@ -774,6 +818,17 @@ class DiscreteRunner:
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+def _check_forcing(u: np.ndarray, du: np.ndarray, plan: _Plan) -> None:
+    """Refuse a forcing term that is not finite (e.g. kernels so narrow that all of them vanish
+    between their centres), naming the model's parameters rather than a symptom downstream."""
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(du))):
+        raise ValueError(
+            "the model's forcing term is not finite: its kernels (widths from "
+            f"{plan.widths.min():.3g} to {plan.widths.max():.3g}) or weights (largest "
+            f"{np.abs(plan.weights).max():.3g}) are out of range"
+        )
 
 
 def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:

@@ -20,12 +20,25 @@ converges to one periodic orbit whatever the initial state (the limit cycle; SPE
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 
 import numpy as np
 
 from dmpkit._estimator import ParamsMixin
-from dmpkit._validation import as_float_array, choice, positive_float, positive_int, vector
+from dmpkit._validation import (
+    MIN_STEPS_PER_DURATION,
+    as_float_array,
+    bounded_float,
+    choice,
+    gain,
+    grid_steps,
+    n_basis_count,
+    positive_float,
+    positive_int,
+    step_ratio,
+    vector,
+)
 from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
@@ -129,13 +142,20 @@ class RhythmicDMP(ParamsMixin):
 
     # ------------------------------------------------------------------ configuration
     def _gains(self) -> tuple[float, float]:
-        alpha_z = positive_float(self.alpha_z, "alpha_z")
-        beta_z = alpha_z / 4.0 if self.beta_z is None else positive_float(self.beta_z, "beta_z")
+        alpha_z = gain(self.alpha_z, "alpha_z")
+        beta_z = alpha_z / 4.0 if self.beta_z is None else gain(self.beta_z, "beta_z")
         return alpha_z, beta_z
 
     def _basis(self) -> tuple[np.ndarray, np.ndarray]:
-        n = positive_int(self.n_basis, "n_basis")
-        width = None if self.width is None else positive_float(self.width, "width")
+        n = n_basis_count(self.n_basis)
+        width = (
+            None
+            if self.width is None
+            else bounded_float(
+                self.width, "width", 1e-3, 10.0 * n**2,
+                "above 10 n_basis^2 every kernel vanishes between its neighbours' centres",
+            )
+        )
         return von_mises_centres(n, width)
 
     def _ratios(self, n_dof: int) -> np.ndarray:
@@ -218,13 +238,14 @@ class RhythmicDMP(ParamsMixin):
                 )
             period = estimate_period(times, demo.y)
         period = positive_float(period, "period")
+        _check_resolution(period, ratios, float(np.median(np.diff(times))), "the demonstration")
         if demo.duration < period * (1.0 - 1e-9):
             raise ValueError(
                 f"y: the demonstration ({demo.duration:.4g} s) is shorter than one period "
                 f"({period:.4g} s)"
             )
         score = _periodicity(times, demo.y, period)
-        if score < self.min_periodicity:
+        if not score >= self.min_periodicity:  # a NaN score is not periodic either
             raise ValueError(
                 f"y does not look periodic with period {period:.4g} s (periodicity score "
                 f"{score:.3f} < min_periodicity {self.min_periodicity})"
@@ -351,7 +372,7 @@ class RhythmicDMP(ParamsMixin):
         alpha_z, beta_z = self._gains()
         h = TWO_PI * tau / samples
         phi_mat, gamma = step_matrices(alpha_z, beta_z, tau, h)
-        grid = float(phase) + np.arange(samples + 1) * (h / tau)
+        grid = _wrapped(phase) + np.arange(samples + 1) * (h / tau)
         f, dfdphi = self.forcing(grid, r, offsets)
         df = dfdphi / tau
         n = r.size
@@ -405,11 +426,11 @@ class RhythmicDMP(ParamsMixin):
         """
         tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
         dt = positive_float(dt, "dt")
+        _check_resolution(TWO_PI * tau, self.frequency_ratios_, dt, "the rollout")
+        step_ratio(dt, tau)
         t_end = TWO_PI * tau if t_end is None else positive_float(t_end, "t_end")
-        n_steps = int(np.floor(t_end / dt + 1e-9))
-        if n_steps < 1:
-            raise ValueError(f"dt ({dt}) must be smaller than t_end ({t_end})")
-        phase = float(as_float_array(phase, "phase", ndim=0))
+        n_steps = grid_steps(t_end, dt, r.size, 12, "a rollout")
+        phase = _wrapped(phase)
         y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets, dt)
         alpha_z, beta_z = self._gains()
         grid = phase + np.arange(n_steps + 1) * (dt / tau)
@@ -430,7 +451,7 @@ class RhythmicDMP(ParamsMixin):
         samples = 512
         if dt is not None:
             per = TWO_PI * tau / dt
-            if round(per) >= 4 and abs(per - round(per)) < 1e-9 * per:
+            if 4 <= round(per) <= 2**17 and abs(per - round(per)) < 1e-9 * per:
                 samples = round(per)
         if start is None or start_velocity is None:
             y_lc, yd_lc = self.limit_cycle_state(
@@ -472,7 +493,7 @@ class RhythmicDMP(ParamsMixin):
             ``alpha`` of that filter (default ``alpha_z / 2``).
         """
         tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
-        phase = float(as_float_array(phase, "phase", ndim=0))
+        phase = _wrapped(phase)
         y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets)
         alpha_z, _ = self._gains()
         alpha = (
@@ -508,6 +529,8 @@ class RhythmicRunner:
         yd: np.ndarray,
         alpha_modulation: float | None = None,
     ) -> None:
+        # A snapshot: refitting or editing the model does not reach a movement in progress.
+        dmp = copy.deepcopy(dmp)
         self.dmp = dmp
         self.alpha_z, self.beta_z = dmp._gains()
         self.alpha_modulation = alpha_modulation
@@ -603,10 +626,14 @@ class RhythmicRunner:
         return self._g_target.copy()
 
     def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
-        """Overwrite the position (and velocity), e.g. with a measured state or a push."""
-        self.y = vector(y, "y", self.n_dof)
+        """Overwrite the position (and velocity), e.g. with a measured state or a push.
+
+        Both are checked before either is set: a rejected call leaves the runner as it was."""
+        y = vector(y, "y", self.n_dof)
+        yd = None if yd is None else vector(yd, "yd", self.n_dof)
+        self.y = y
         if yd is not None:
-            self.z = self._tau * vector(yd, "yd", self.n_dof)
+            self.z = self._tau * yd
         self._refresh()
 
     def _refresh(self) -> None:
@@ -667,6 +694,7 @@ class RhythmicRunner:
             ``C_c`` of ``tau dphi/dt = 1 + C_c``, held over the step (e.g. for synchronisation).
         """
         dt = positive_float(dt, "dt")
+        step_ratio(dt, self._tau)
         n = self.n_dof
         c_t = np.zeros(n) if coupling is None else vector(coupling, "coupling", n)
         c_phase = (
@@ -848,8 +876,26 @@ def _ridge(design: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
     return np.linalg.solve(gram + lam * np.eye(gram.shape[0]), design.T @ target).T
 
 
+def _wrapped(phase) -> float:
+    """A phase (rad) wrapped to ``[0, 2 pi)``: the kernels are periodic, and an unwrapped phase
+    of 1e17 has no fraction of a radian left in double precision."""
+    return float(as_float_array(phase, "phase", ndim=0)) % TWO_PI
+
+
+def _check_resolution(period: float, ratios, step: float, what: str) -> None:
+    """Refuse a sampling step that does not resolve the fastest DOF's cycle: one period
+    divided by the largest frequency ratio must span :data:`MIN_STEPS_PER_DURATION` steps."""
+    fastest = period / float(np.max(ratios))
+    if not fastest >= MIN_STEPS_PER_DURATION * step:
+        raise ValueError(
+            f"period: {what} samples every {step:.4g} s, {fastest / step:.3g} samples per cycle "
+            f"of the fastest DOF (period {period:.4g} s / frequency ratio {int(np.max(ratios))}); "
+            f"at least {MIN_STEPS_PER_DURATION} are needed"
+        )
+
+
 def _amplitude(value, n: int) -> np.ndarray:
-    arr = np.atleast_1d(as_float_array(value, "amplitude", ndim=(0, 1)))
+    arr = np.array(as_float_array(value, "amplitude", ndim=(0, 1)), dtype=float, ndmin=1)
     if arr.size == 1:
         arr = np.full(n, float(arr[0]))
     if arr.shape != (n,):
@@ -870,10 +916,18 @@ def _periodicity(times: np.ndarray, y: np.ndarray, period: float) -> float:
     score = periodicity_score(ys, lag)
     n_periods = int(np.floor(times[-1] / period + 1e-9))
     if n_periods >= 2:
-        idx = np.floor(grid / period).astype(int)
-        means = np.array([ys[idx == k].mean(axis=0) for k in range(n_periods)])
+        # Per-period means in one pass; a period with no sample of the grid is left out.
+        idx = np.minimum(np.floor(grid / period).astype(int), n_periods)
+        keep = idx < n_periods
+        counts = np.bincount(idx[keep], minlength=n_periods)
+        sums = np.stack(
+            [np.bincount(idx[keep], col[keep], minlength=n_periods) for col in ys.T], axis=1
+        )
+        means = sums[counts > 0] / counts[counts > 0, None]
         extent = np.maximum(np.ptp(ys, axis=0), np.finfo(float).tiny)
         drift = float(np.max(np.ptp(means, axis=0) / extent))
+        if not (np.isfinite(score) and np.isfinite(drift)):
+            return float("nan")
         score = min(score, 1.0 - 2.0 * drift)
     return score
 
