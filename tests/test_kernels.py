@@ -1,38 +1,127 @@
-"""The compiled kernels are the plain-numpy source run by numba: both must give the same numbers."""
+"""The step kernels, one call at a time: the compiled kernel equals its own plain source, and the
+per-sample kernels equal the vectorised forcing term and step map they stand in for.
+
+One kernel call is a short, well-conditioned computation (a few hundred products and sums), so
+compiled and plain code may differ only by the rounding of a different summation order or fused
+multiply-adds: a few ulps of the largest term. The tolerances below (1e-13 relative to the
+largest entry) are that, with a margin of about ten.
+"""
 
 import numpy as np
 import pytest
 
 from dmpkit._jit import USE_NUMBA
-from dmpkit.numerics.forcing import forcing, free_running_step
+from dmpkit.numerics.forcing import MIN_EXPONENT, forcing, forcing_sample, free_running_step
+from dmpkit.numerics.phase import ExponentialPhase, SecondOrderPhase, phase_transition
+from dmpkit.numerics.transformation import GOAL, U_Z, step_map
+
+compiled_only = pytest.mark.skipif(not USE_NUMBA, reason="not compiled: only the plain source runs")
 
 
 def _plain(func):
     return getattr(func, "py_func", func)
 
 
-@pytest.mark.skipif(not USE_NUMBA, reason="numba not installed: only the plain source exists")
-def test_compiled_forcing_equals_plain_source():
-    rng = np.random.default_rng(0)
-    s, ds, gate, dgate = (rng.uniform(0, 1, 40) for _ in range(4))
+def _close(actual, desired, rtol=1e-13):
+    """Equal to ``rtol`` of the largest magnitude in ``desired``."""
+    scale = max(float(np.max(np.abs(desired))), 1e-300)
+    np.testing.assert_allclose(actual, desired, rtol=0.0, atol=rtol * scale)
+
+
+def _forcing_args(seed: int, n_samples: int = 40):
+    rng = np.random.default_rng(seed)
+    s, ds, gate, dgate = (rng.uniform(0, 1, n_samples) for _ in range(4))
     centres = np.linspace(0, 1, 20)
     widths = rng.uniform(50, 400, 20)
     weights = rng.normal(size=(3, 20))
     amplitude, span, dgoal = (rng.normal(size=3) for _ in range(3))
-    args = (s, ds, gate, dgate, centres, widths, weights, amplitude, span, dgoal, -156.25, 1.0)
+    return s, ds, gate, dgate, centres, widths, weights, amplitude, span, dgoal
+
+
+@compiled_only
+def test_compiled_forcing_equals_plain_source():
+    args = (*_forcing_args(0), -156.25, 1.0)
     for a, b in zip(forcing(*args), _plain(forcing)(*args), strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
+        _close(a, b)
 
 
-@pytest.mark.skipif(not USE_NUMBA, reason="numba not installed: only the plain source exists")
-def test_compiled_step_equals_plain_source():
+@pytest.mark.parametrize("spring", [0.0, -156.25])
+def test_forcing_sample_equals_vectorised_forcing(spring):
+    """Near the kernels, between them, and far outside (every kernel at the floor)."""
+    s, ds, gate, dgate, centres, widths, weights, amplitude, span, _ = _forcing_args(2)
+    widths = np.full(20, 2e3)
+    for phase in (*s[:10], -0.4, 1.5, 3.0):
+        u_ref, du_ref = forcing(
+            np.array([phase]), ds[:1], gate[:1], dgate[:1], centres, widths, weights, amplitude,
+            span, np.zeros(3), spring, 1.0,
+        )
+        for kernel in {forcing_sample, _plain(forcing_sample)}:
+            u, du = np.empty(3), np.empty(3)
+            kernel(phase, ds[0], gate[0], dgate[0], centres, widths,
+                   np.array(weights.T, order="C"), amplitude, span, spring, u, du)  # fmt: skip
+            _close(u, u_ref[0])
+            _close(du, du_ref[0])
+    far = -widths[0] * 3.0**2
+    assert far < MIN_EXPONENT  # the last phase value above is beyond every kernel's reach
+
+
+def _reference_step(system, phase, dt, tau, weights, fixed, spring, state):
+    """The step the kernel stands in for: exact phase transition, vectorised forcing, step map."""
+    phi, offset = phase_transition(system, dt / tau)
+    new = phi @ phase + offset
+    rates = system.rates(new, tau)
+    centres, widths = np.linspace(1, 0.01, weights.shape[1]), np.full(weights.shape[1], 300.0)
+    u, du = forcing(
+        np.atleast_1d(system.phase(new)), np.atleast_1d(system.phase(rates)),
+        np.atleast_1d(system.gate(new)), np.atleast_1d(system.gate(rates)), centres, widths,
+        weights, fixed[0], fixed[1], np.zeros(fixed.shape[1]), spring, 1.0,
+    )  # fmt: skip
+    layout = ("y", "z", (U_Z, "p0"), (U_Z, "m0"), (U_Z, "p1"), (U_Z, "m1"), (GOAL, "const"))
+    step = step_map(25.0, 6.25, tau, dt, layout)
+    out = step @ np.array([state[0], state[1], state[2], state[3], u[0], du[0], fixed[2]])
+    return new, out, u[0], du[0], (centres, widths), step
+
+
+@pytest.mark.parametrize("system", [SecondOrderPhase(25.0), ExponentialPhase(25.0 / 3.0)])
+def test_step_kernel_equals_forcing_and_step_map(system):
     rng = np.random.default_rng(1)
-    pack = rng.normal(size=(2, 6))
-    basis = np.array([np.linspace(0, 1, 10), np.full(10, 80.0)])
     weights = rng.normal(size=(4, 10))
     fixed = rng.normal(size=(3, 4))
+    state = rng.normal(size=(4, 4))
+    phase = np.array([0.3, 0.5])[: system.n_state]
+    tau, dt, spring = 0.4, 0.002, -156.25
+    new, out, u1, du1, basis, step = _reference_step(
+        system, phase, dt, tau, weights, fixed, spring, state
+    )
+    gate_index = 1 if system.n_state == 2 else 0
+    phi, offset = phase_transition(system, dt / tau)
+    a, b = system.matrices
+    pack = np.column_stack([phi, offset, a, b])
+    params = np.array([tau, gate_index, spring, 1.0])
+    for kernel in {free_running_step, _plain(free_running_step)}:
+        ph, st = phase.copy(), state.copy()
+        result = kernel(
+            ph, pack, np.array(basis), np.array(weights.T, order="C"), fixed, params,
+            np.array(step, order="C"), st,
+        )
+        _close(ph, new)
+        _close(result, out[[0, 2, 3]])
+        _close(st, np.array([out[0], out[1], u1, du1]))
+
+
+@compiled_only
+def test_compiled_step_equals_plain_source():
+    rng = np.random.default_rng(3)
+    pack = rng.normal(size=(2, 6))
+    basis = np.array([np.linspace(0, 1, 10), np.full(10, 80.0)])
+    weights_t = rng.normal(size=(10, 4))
+    fixed = rng.normal(size=(3, 4))
     step = rng.normal(size=(4, 7))
-    yz, u0, du0 = rng.normal(size=(2, 4)), rng.normal(size=4), rng.normal(size=4)
-    args = (np.array([0.3, 0.7]), pack, 2.0, 1, basis, weights, fixed, 0.0, 1.0, step, yz, u0, du0)
-    for a, b in zip(free_running_step(*args), _plain(free_running_step)(*args), strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
+    params = np.array([2.0, 1.0, 0.0, 1.0])
+    phase, state = np.array([0.3, 0.7]), rng.normal(size=(4, 4))
+    outs = []
+    for kernel in (free_running_step, _plain(free_running_step)):
+        ph, st = phase.copy(), state.copy()
+        outs.append((kernel(ph, pack, basis, weights_t, fixed, params, step, st), ph, st))
+    for a, b in zip(*outs, strict=True):
+        _close(a, b)

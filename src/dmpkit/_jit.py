@@ -1,22 +1,92 @@
 """Optional compilation of hot numerical kernels with numba.
 
-A kernel is written once, in plain numpy that numba also understands, and decorated with
+A kernel is written once, in plain numpy and loops that numba also understands, and decorated with
 :func:`jit`. Where numba is installed (the ``fast`` extra) it is compiled on first use and cached
-on disk; without numba, or with ``DMPKIT_DISABLE_NUMBA=1``, the very same source runs as Python.
+on disk; without numba, with ``DMPKIT_DISABLE_NUMBA=1`` or with numba's own
+``NUMBA_DISABLE_JIT=1``, the very same source runs as Python.
+
+The on-disk cache goes to a per-user directory (:func:`cache_directory`), never into the installed
+package. Runners compile (or load from that cache) every kernel they step with before their
+``start`` returns, by calling :func:`warm` with their own arguments, so no compilation can land in
+a control tick.
 """
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 try:
-    from numba import njit as _njit
+    import numba as _numba
+    from numba.core import config as _numba_config
 except ImportError:  # pragma: no cover - exercised where numba is absent
-    _njit = None
+    _numba = None
+    _numba_config = None
 
-USE_NUMBA = _njit is not None and os.environ.get("DMPKIT_DISABLE_NUMBA", "") in ("", "0")
+
+def _flag(name: str) -> bool:
+    return os.environ.get(name, "") not in ("", "0")
+
+
+USE_NUMBA = (
+    _numba is not None
+    and not _flag("DMPKIT_DISABLE_NUMBA")
+    and not _numba_config.DISABLE_JIT
+)
+"""Whether :func:`jit` compiles (numba importable and neither switch set)."""
+
+
+def cache_directory() -> Path:
+    """Where compiled kernels are cached: ``$NUMBA_CACHE_DIR`` if set, else
+    ``$XDG_CACHE_HOME/dmpkit/numba`` (``~/.cache/dmpkit/numba`` without ``XDG_CACHE_HOME``)."""
+    explicit = os.environ.get("NUMBA_CACHE_DIR", "")
+    if explicit:
+        return Path(explicit)
+    base = os.environ.get("XDG_CACHE_HOME", "") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "dmpkit" / "numba"
+
+
+def _writable(directory: Path) -> bool:
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(directory, os.W_OK)
 
 
 def jit(func):
-    """Compile ``func`` with numba when available, else return it unchanged."""
-    return _njit(cache=True)(func) if USE_NUMBA else func
+    """Compile ``func`` with numba when available, else return it unchanged.
+
+    The compiled kernel is cached in :func:`cache_directory`. Numba's own fallback, the
+    ``__pycache__`` folder beside the source, is never used: where the per-user directory cannot
+    be written the kernel is compiled without a disk cache.
+    """
+    if not USE_NUMBA:
+        return func
+    directory = cache_directory()
+    if not _writable(directory):
+        return _numba.njit(cache=False)(func)
+    # numba resolves a kernel's cache location when it is decorated, from config.CACHE_DIR.
+    saved = _numba_config.CACHE_DIR
+    _numba_config.CACHE_DIR = str(directory)
+    try:
+        return _numba.njit(cache=True)(func)
+    finally:
+        _numba_config.CACHE_DIR = saved
+
+
+def warm(kernel, arguments) -> None:
+    """Compile ``kernel`` (or load it from the cache) by calling it once on ``arguments()``.
+
+    ``arguments`` is a function returning the argument tuple, called only when the kernel has not
+    been compiled in this process yet. Callers build it from the very arrays they will step with,
+    so the compiled specialisation (dtype, dimension, memory layout, writability) is the one the
+    loop uses. The kernel must not mutate its arguments. Without numba this does nothing.
+    """
+    if USE_NUMBA and not kernel.signatures:
+        kernel(*arguments())
+
+
+def signatures(kernel) -> int:
+    """Number of compiled specialisations of ``kernel`` (0 without numba)."""
+    return len(kernel.signatures) if USE_NUMBA else 0

@@ -18,6 +18,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from dmpkit._estimator import ParamsMixin
+from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
     as_float_array,
@@ -92,6 +93,11 @@ class _Plan:
     def basis(self) -> np.ndarray:
         """Centres and widths stacked, shape (2, K)."""
         return np.array([self.centres, self.widths])
+
+    @cached_property
+    def weights_t(self) -> np.ndarray:
+        """The weights transposed, (K, D), a writable C-ordered copy for the step kernel."""
+        return np.array(self.weights.T, order="C")
 
     @property
     def spring(self) -> float:
@@ -558,10 +564,16 @@ class DiscreteRunner:
         self._set_span(goal)
         self._still = np.zeros(goal.size)
         self._rates_key = None
+        # y, z, u and du/dt in one buffer, updated in place by every step.
+        self._state = np.empty((4, goal.size))
+        self._yz = self._state[:2]
+        self._u, self._du = self._state[2], self._state[3]
         u, du = self._forcing_now(self._tau, 0.0, None)
-        z0 = self._tau * start_velocity - (u if self._channel == U_Y else 0.0)
-        self._yz = np.stack([start, z0])
+        self._yz[0] = start
+        self._yz[1] = self._tau * start_velocity - (u if self._channel == U_Y else 0.0)
         self.yd, self.ydd = self._outputs_now(u, du)
+        # Compile the step kernel now (or load it from the cache), never inside a control tick.
+        warm(free_running_step, self._warm_arguments)
 
     # ------------------------------------------------------------------ state
     @property
@@ -642,8 +654,10 @@ class DiscreteRunner:
         if dgoal is None and key == self._rates_key:
             return self._u, self._du
         u, du = self._forcing_at(self.phase_state, self.goal, dgoal, tau_phase, phase_coupling)
-        self._u, self._du, self._rates_key = u, du, (None if dgoal is not None else key)
-        return u, du
+        self._u[:] = u
+        self._du[:] = du
+        self._rates_key = None if dgoal is not None else key
+        return self._u, self._du
 
     def _set_span(self, goal: np.ndarray) -> None:
         self._span = goal - self.start_position
@@ -671,36 +685,43 @@ class DiscreteRunner:
             and np.array_equal(self._goal_stage, self._target)
         )
 
+    def _fast_pair(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Phase pack, step map and parameters of the step kernel for step ``dt``."""
+        plan = self._plan
+        phi, offset = phase_transition(plan.system, dt / self._tau)
+        a, b = plan.system.matrices
+        layout = (*self._layout, (GOAL, "const"))
+        step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
+        params = np.array([self._tau, self._gate_index, plan.spring, plan.amplitude_rate])
+        # Writable contiguous arrays: the kernel is compiled for one array layout.
+        return np.column_stack([phi, offset, a, b]), np.array(step, order="C"), params
+
+    def _warm_arguments(self) -> tuple:
+        """Arguments of the step kernel of the types a step passes, on copies of the state."""
+        plan = self._plan
+        pack, step, params = self._fast_pair(1.0)
+        return (
+            self.phase_state.copy(), pack, plan.basis, plan.weights_t, self._fixed, params, step,
+            self._state.copy(),
+        )
+
     def _free_step(self, dt: float):
         """The common case, uncoupled with a fixed goal, as one compiled kernel call."""
-        plan = self._plan
         key = (dt, self._tau)
         if key != self._fast_key:
-            phi, offset = phase_transition(plan.system, dt / self._tau)
-            a, b = plan.system.matrices
-            layout = (*self._layout, (GOAL, "const"))
-            step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
-            pack = np.column_stack([phi, offset, a, b])
-            # Writable contiguous arrays: the kernel is compiled for one array layout.
-            self._fast = (pack, np.array(step, order="C"))
+            self._fast = self._fast_pair(dt)
             self._fast_key = key
-        pack, step = self._fast
-        if self._rates_key == (self._tau, 0.0):
-            u0, du0 = self._u, self._du
-        else:
-            u0, du0 = self._forcing_now(self._tau, 0.0, None)
-        phase1, result, u1, du1 = free_running_step(
-            self.phase_state, pack, self._tau, self._gate_index, plan.basis, plan.weights,
-            self._fixed, plan.spring, plan.amplitude_rate, step, self._yz, u0, du0,
+        if self._rates_key != (self._tau, 0.0):
+            self._forcing_now(self._tau, 0.0, None)
+        pack, step, params = self._fast
+        plan = self._plan
+        out = free_running_step(
+            self.phase_state, pack, plan.basis, plan.weights_t, self._fixed, params, step,
+            self._state,
         )
-        self._yz = result[:2]
-        self.yd, self.ydd = result[2], result[3]
-        self.phase_state = phase1
-        self._u, self._du = u1, du1
-        self._rates_key = (self._tau, 0.0)
         self.t += dt
-        # yd and ydd are fresh rows no state depends on; y is copied off the state.
-        return result[0].copy(), result[2], result[3]
+        self.yd, self.ydd = out[1], out[2]
+        return out[0], self.yd, self.ydd
 
     def _outputs_now(self, u, du):
         plan = self._plan
@@ -756,7 +777,8 @@ class DiscreteRunner:
         system = plan.system
         tau_phase = self._tau
         if (
-            coupling is None
+            USE_NUMBA
+            and coupling is None
             and measured is None
             and not phase_coupling
             and not (self.goal_filter and self._goal_moving())
@@ -805,13 +827,14 @@ class DiscreteRunner:
         rows[2], rows[3], rows[4], rows[5] = u0, du0, u1, du1
         step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
         result = step @ np.array(rows)
-        self._yz = result[:2]
+        self._yz[:] = result[:2]
         self.yd, self.ydd = result[2], result[3]
         if dgoal1 is not None:
             self._set_span(goal1)
         self.goal = goal1
         self.phase_state = phase1
-        self._u, self._du = u1, du1
+        self._u[:] = u1
+        self._du[:] = du1
         self._rates_key = None if dgoal1 is not None else (tau_phase, phase_coupling)
         self.t += dt
         return result[0].copy(), result[2].copy(), result[3].copy()
