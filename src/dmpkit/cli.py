@@ -1,7 +1,10 @@
 """The ``dmpkit`` command line: fit, rollout, plot, info, demo and reproduce.
 
 Every subcommand has ``--help``. Errors are printed to stderr as one line
-(``dmpkit <command>: error: ...``) with exit status 1 (2 for bad usage); no traceback.
+(``dmpkit <command>: error: ...``) with exit status 1 (2 for bad usage); no traceback, unless
+``--debug`` asks for it. ``fit``, ``rollout``, ``plot`` and ``info`` handle every model type of
+the model-file registry (discrete and rhythmic DMPs); a type a subcommand does not support is
+refused in one line.
 """
 
 from __future__ import annotations
@@ -14,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from dmpkit.data.io import read_trajectory, with_derivatives, write_trajectory
+from dmpkit.data.io import atomic_write, read_trajectory, with_derivatives, write_trajectory
 
 EPILOG = """examples:
   dmpkit fit demo.csv -o model.json
+  dmpkit fit --rhythmic drumming.csv -o beat.json [--period 0.8]
   dmpkit rollout model.json --goal 0.5 1.0 --duration 2 -o replay.csv
   dmpkit plot model.json demo.csv -o fig.png
   dmpkit info model.json
@@ -61,12 +65,71 @@ def _load_model(path: str):
     return load_model(path)
 
 
+def _model_type(model) -> str:
+    return type(model).__name__
+
+
+# Rollout options of each model type (argparse destinations); anything else is refused.
+ROLLOUT_OPTIONS = {
+    "DiscreteDMP": ("start", "start_velocity", "goal", "duration"),
+    "RhythmicDMP": (
+        "start", "start_velocity", "period", "frequency", "amplitude", "baseline", "phase",
+    ),
+}
+MAX_DPI = 600
+"""Largest ``plot --dpi``: print quality; the overview figure is then about 6600 x 6700 pixels
+(a 170 MiB image buffer), and 100000 dpi would ask for terabytes."""
+
+
+def _option(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def _check_options(args: argparse.Namespace, model, command: str) -> None:
+    """Refuse options that do not apply to the model's type, naming those that do."""
+    kind = _model_type(model)
+    allowed = ROLLOUT_OPTIONS.get(kind)
+    if allowed is None:
+        raise CommandError(f"{command} does not support {kind} models")
+    given = [d for opts in ROLLOUT_OPTIONS.values() for d in opts if getattr(args, d) is not None]
+    wrong = [d for d in dict.fromkeys(given) if d not in allowed]
+    if wrong:
+        raise CommandError(
+            f"{', '.join(map(_option, wrong))} does not apply to a {kind} model (its options: "
+            f"{', '.join(map(_option, allowed))}, --dt, --t-end)"
+        )
+
+
+def _replay(args: argparse.Namespace, model):
+    """The model's rollout with the command line's options."""
+    _check_options(args, model, "rollout")
+    vectors = ("start", "start_velocity", "goal", "baseline", "amplitude")
+    options = {}
+    for dest in ROLLOUT_OPTIONS[_model_type(model)]:
+        value = getattr(args, dest)
+        options[dest] = _floats(value, _option(dest)) if dest in vectors else value
+    if _model_type(model) == "RhythmicDMP" and options["phase"] is None:
+        options["phase"] = 0.0
+    return model.rollout(dt=args.dt, t_end=args.t_end, **options)
+
+
 # ---------------------------------------------------------------------- subcommands
 
 
 def cmd_fit(args: argparse.Namespace) -> None:
     from dmpkit.data.modelfile import save_model
     from dmpkit.primitives.discrete import DiscreteDMP
+    from dmpkit.primitives.rhythmic import RhythmicDMP
+
+    if args.rhythmic:
+        if args.formulation is not None:
+            raise CommandError("--formulation applies to discrete models only")
+        if len(args.demos) != 1:
+            raise CommandError(
+                f"a rhythmic model is learned from one demonstration, got {len(args.demos)}"
+            )
+    elif args.period is not None:
+        raise CommandError("--period applies to rhythmic models only (add --rhythmic)")
 
     demos, names = [], None
     for path in args.demos:
@@ -77,29 +140,43 @@ def cmd_fit(args: argparse.Namespace) -> None:
             )
         names = dof_names
         demos.append(traj)
-    model = DiscreteDMP(args.basis, args.formulation, learner=args.learner)
+    learner = args.learner or "ridge"
+    if args.rhythmic:
+        from dmpkit.primitives.rhythmic import LEARNERS as RHYTHMIC_LEARNERS
+
+        if learner not in RHYTHMIC_LEARNERS:
+            raise CommandError(
+                f"--learner must be one of {', '.join(RHYTHMIC_LEARNERS)} for a rhythmic model, "
+                f"got {learner!r}"
+            )
+        model = RhythmicDMP(25 if args.basis is None else args.basis, learner=learner)
+    else:
+        formulation = args.formulation or "hoffmann2009"
+        model = DiscreteDMP(50 if args.basis is None else args.basis, formulation, learner=learner)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        model.fit(demos)
+        if args.rhythmic:
+            model.fit(demos[0], period=args.period)
+        else:
+            model.fit(demos)
     for w in caught:
-        print(f"dmpkit fit: warning: {w.message}", file=sys.stderr)
+        print(f"dmpkit fit: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
     path = save_model(model, args.output)
+    n_dof, n_kernels = model.weights_.shape
+    if args.rhythmic:
+        how = "given" if args.period is not None else "estimated"
+        detail = f"period {model.period_:.6g} s ({how}), {learner}"
+    else:
+        detail = f"{formulation}, {learner}"
     print(
-        f"fitted DiscreteDMP ({model.weights_.shape[0]} DOF, {model.weights_.shape[1]} kernels, "
-        f"{args.formulation}, {args.learner}) from {len(demos)} demo(s); wrote {path}"
+        f"fitted {_model_type(model)} ({n_dof} DOF, {n_kernels} kernels, {detail}) from "
+        f"{len(demos)} demo(s); wrote {path}"
     )
 
 
 def cmd_rollout(args: argparse.Namespace) -> None:
     model = _load_model(args.model)
-    traj = model.rollout(
-        start=_floats(args.start, "--start"),
-        start_velocity=_floats(args.start_velocity, "--start-velocity"),
-        goal=_floats(args.goal, "--goal"),
-        duration=args.duration,
-        dt=args.dt,
-        t_end=args.t_end,
-    )
+    traj = _replay(args, model)
     path = write_trajectory(args.output, traj)
     print(f"wrote {traj.n_samples} samples ({traj.duration:g} s, {traj.n_dof} DOF) to {path}")
 
@@ -111,31 +188,41 @@ def cmd_plot(args: argparse.Namespace) -> None:
         raise CommandError(
             f"plotting needs matplotlib: pip install 'dmpkit[plot]' ({exc})"
         ) from None
+    if not 10 <= args.dpi <= MAX_DPI:
+        raise CommandError(f"--dpi must be between 10 and {MAX_DPI}, got {args.dpi}")
     trajectories, models = [], []
     for path in args.inputs:
         label = Path(path).stem
         if Path(path).suffix.lower() == ".json":
-            models.append((f"{label} (model)", _load_model(path)))
+            model = _load_model(path)
+            kind = _model_type(model)
+            if kind == "DiscreteDMP":
+                models.append((f"{label} (model)", model))
+            elif kind == "RhythmicDMP":
+                # No phase decaying to zero to draw: the replay of two periods stands for it.
+                replay = model.rollout(t_end=2.0 * model.period_)
+                trajectories.append((f"{label} (model, 2 periods)", replay))
+            else:
+                raise CommandError(f"plot does not support {kind} models ({path})")
         else:
             trajectories.append((label, with_derivatives(read_trajectory(path))))
-    n_dof = {t.n_dof for _, t in trajectories} | {m.weights_.shape[0] for _, m in models}
+    n_dof = {t.n_dof for _, t in trajectories} | {m.n_dof_ for _, m in models}
     if len(n_dof) > 1:
         raise CommandError(f"the inputs have different numbers of DOF: {sorted(n_dof)}")
     fig = plot_overview(trajectories, models)
-    out = Path(args.output)
-    out.write_bytes(png_bytes(fig, dpi=args.dpi))
+    out = atomic_write(args.output, png_bytes(fig, dpi=args.dpi))
     print(f"wrote {out}")
 
 
 def cmd_info(args: argparse.Namespace) -> None:
     import json
 
+    from dmpkit.data.io import read_text
     from dmpkit.data.modelfile import model_to_dict
 
     model = _load_model(args.model)
     data = model_to_dict(model)
-    with open(args.model, encoding="utf-8") as fh:
-        written_by = json.load(fh).get("dmpkit_version", "?")
+    written_by = json.loads(read_text(args.model)).get("dmpkit_version", "?")
     hyper, learned = data["hyperparameters"], data["learned"]
     weights = np.array(learned["weights"])
 
@@ -147,12 +234,25 @@ def cmd_info(args: argparse.Namespace) -> None:
         f"model           {data['model_type']} (schema {data['schema_version']}, "
         f"written by dmpkit {written_by})",
         f"DOF, kernels    {weights.shape[0]}, {weights.shape[1]}",
-        f"start           {vec(learned['start'])}",
-        f"goal            {vec(learned['goal'])}",
-        f"start velocity  {vec(learned['start_velocity'])}",
-        f"duration        {learned['duration']:.6g} s (tau {model.tau_for(model.duration_):.6g})",
-        f"weights         min {weights.min():.6g}, max {weights.max():.6g}",
     ]
+    if data["model_type"] == "DiscreteDMP":
+        lines += [
+            f"start           {vec(learned['start'])}",
+            f"goal            {vec(learned['goal'])}",
+            f"start velocity  {vec(learned['start_velocity'])}",
+            f"duration        {learned['duration']:.6g} s "
+            f"(tau {model.tau_for(model.duration_):.6g})",
+        ]
+    else:
+        for key, value in learned.items():
+            if key in ("weights", "centres", "widths"):
+                continue
+            if isinstance(value, list):
+                shown = vec(value) if len(value) <= 12 else f"{len(value)} values"
+            else:
+                shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+            lines.append(f"{key.replace('_', ' '):<15} {shown}")
+    lines.append(f"weights         min {weights.min():.6g}, max {weights.max():.6g}")
     lines += [f"{key:<16}{value}" for key, value in hyper.items()]
     print("\n".join(lines))
 
@@ -196,36 +296,59 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"dmpkit {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an error (for bug reports)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
     p = sub.add_parser(
         "fit",
-        help="learn a discrete DMP from demonstrations (CSV/NPZ)",
+        help="learn a discrete or rhythmic DMP from demonstrations (CSV/NPZ)",
         description="Learn a DiscreteDMP from one or more demonstrations (CSV or NPZ files with "
-        "columns t, positions and optionally yd_*, ydd_*) and write it as a JSON model file.",
+        "columns t, positions and optionally yd_*, ydd_*), or with --rhythmic a RhythmicDMP "
+        "from one periodic demonstration, and write it as a JSON model file.",
     )
     p.add_argument("demos", nargs="+", metavar="DEMO", help="demonstration file(s), .csv or .npz")
     p.add_argument("-o", "--output", required=True, metavar="MODEL.json", help="model file")
-    p.add_argument("--basis", type=int, default=50, metavar="N", help="kernels per DOF (50)")
     p.add_argument(
-        "--formulation", choices=FORMULATIONS, default="hoffmann2009", help="(hoffmann2009)"
+        "--basis", type=int, metavar="N", help="kernels per DOF (50 discrete, 25 rhythmic)"
     )
-    p.add_argument("--learner", choices=LEARNERS, default="ridge", help="(ridge)")
+    p.add_argument(
+        "--formulation", choices=FORMULATIONS, help="discrete formulation (hoffmann2009)"
+    )
+    p.add_argument("--learner", choices=LEARNERS, help="(ridge)")
+    p.add_argument(
+        "--rhythmic",
+        action="store_true",
+        help="learn a RhythmicDMP (a limit cycle) from one periodic demonstration",
+    )
+    p.add_argument(
+        "--period",
+        type=float,
+        metavar="S",
+        help="the rhythmic demonstration's period (default: estimated from the data)",
+    )
     p.set_defaults(func=cmd_fit)
 
     p = sub.add_parser(
         "rollout",
         help="replay a model to a trajectory file",
-        description="Replay a model open loop, optionally to a new start, goal or duration, and "
-        "write the trajectory (t, y, yd, ydd) as CSV or NPZ. Vectors are given as numbers "
-        "separated by spaces or commas, one per DOF.",
+        description="Replay a model open loop and write the trajectory (t, y, yd, ydd) as CSV "
+        "or NPZ: a discrete model optionally to a new start, goal or duration, a rhythmic one "
+        "with a new period or frequency, amplitude, baseline or phase. Vectors are given as "
+        "numbers separated by spaces or commas, one per DOF.",
     )
     p.add_argument("model", metavar="MODEL.json")
     p.add_argument("--start", nargs="+", metavar="X", help="start position")
     p.add_argument("--start-velocity", nargs="+", metavar="V", help="start velocity")
     p.add_argument("--goal", nargs="+", metavar="X", help="goal position")
     p.add_argument("--duration", type=float, metavar="S", help="movement time in seconds")
+    p.add_argument("--period", type=float, metavar="S", help="rhythmic: new period in seconds")
+    p.add_argument("--frequency", type=float, metavar="HZ", help="rhythmic: new frequency")
+    p.add_argument("--amplitude", nargs="+", metavar="R", help="rhythmic: new amplitude")
+    p.add_argument("--baseline", nargs="+", metavar="X", help="rhythmic: new baseline")
+    p.add_argument("--phase", type=float, metavar="RAD", help="rhythmic: initial phase (0)")
     p.add_argument("--dt", type=float, default=0.001, metavar="S", help="sample step (0.001)")
     p.add_argument("--t-end", type=float, metavar="S", help="integrate until this time")
     p.add_argument("-o", "--output", required=True, metavar="OUT.csv", help=".csv or .npz")
@@ -240,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("inputs", nargs="+", metavar="FILE", help="MODEL.json or TRAJ.csv/.npz")
     p.add_argument("-o", "--output", required=True, metavar="FIG.png")
-    p.add_argument("--dpi", type=int, default=110)
+    p.add_argument("--dpi", type=int, default=110, help=f"resolution (110; 10 to {MAX_DPI})")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser(
@@ -296,7 +419,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="short runs of every experiment (for CI)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_reproduce)
+    for p in sub.choices.values():
+        p.add_argument(
+            "--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS
+        )
     return parser
+
+
+def error_line(exc: BaseException) -> str:
+    """One line that says what went wrong, for any exception."""
+    from dmpkit.data.io import WriteError
+
+    message = " ".join(str(exc).split())
+    if isinstance(exc, WriteError):
+        return message
+    if isinstance(exc, OSError) and exc.filename is not None:
+        return f"{exc.filename}: {exc.strerror or message}"
+    if isinstance(exc, (CommandError, ValueError, TypeError, OSError, ImportError)):
+        return message or type(exc).__name__
+    if isinstance(exc, MemoryError):
+        return "out of memory (use a larger dt, a shorter t_end or fewer kernels)"
+    if isinstance(exc, RecursionError):
+        return "an input is nested too deeply to be read"
+    return (
+        f"internal error: {type(exc).__name__}: {message or 'no message'} (run with --debug "
+        "for the traceback, and please report it)"
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -308,11 +456,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"dmpkit {args.command}: interrupted", file=sys.stderr)
         return 130
-    except (CommandError, ValueError, TypeError, OSError, ImportError) as exc:
-        message = " ".join(str(exc).split()) or type(exc).__name__
-        if isinstance(exc, OSError) and exc.filename is not None:
-            message = f"{exc.filename}: {exc.strerror or message}"
-        print(f"dmpkit {args.command}: error: {message}", file=sys.stderr)
+    except Exception as exc:  # every error reaches the user as one line
+        if args.debug:
+            import traceback
+
+            traceback.print_exc()
+        print(f"dmpkit {args.command}: error: {error_line(exc)}", file=sys.stderr)
         return 1
     return 0
 
