@@ -271,13 +271,15 @@ DRUM_POSTURE = {
     "right_ankle": 0.1,
     "left_ankle": 0.1,
 }
-#: Left-arm posture with the left stick 4 cm above the cymbal (the rest as DRUM_POSTURE).
+#: Left-arm posture with the left stick 4 cm above the cymbal (the rest as DRUM_POSTURE). The
+#: cymbal is placed by it: its face level with the drum head (within 1 mm), 6 cm beyond the
+#: drum's rim on the left, so a stick moving between the two passes over both rims, never under.
 CYMBAL_POSTURE = {
     **DRUM_POSTURE,
-    "left_shoulder_flex": 0.6,
-    "left_shoulder_abd": 0.5,
-    "left_humeral_rot": -0.1,
-    "left_elbow": 0.9,
+    "left_shoulder_flex": 0.224,
+    "left_shoulder_abd": 0.445,
+    "left_humeral_rot": -0.047,
+    "left_elbow": 0.936,
 }
 #: Stick clearance above drum and cymbal in their postures (m); radii of drum and cymbal (m).
 CLEARANCE = 0.04
@@ -416,7 +418,7 @@ def humanoid_drummer_mjcf(
             rgba="0.3 0.3 0.3 1"/>
     </body>
     <body name="cymbal" pos="{cx:g} {cy:g} {cz:g}">
-      <geom name="cymbal" type="cylinder" size="{CYMBAL_RADIUS:g} 0.004" {_TOUCH}
+      <geom name="cymbal" type="cylinder" pos="0 0 -0.004" size="{CYMBAL_RADIUS:g} 0.004" {_TOUCH}
             rgba="0.85 0.7 0.2 1"/>
       <geom name="cymbal_stand" type="cylinder" pos="0 0 {-cz / 2:g}" size="0.015 {cz / 2:g}"
             {_GHOST} rgba="0.3 0.3 0.3 1"/>
@@ -549,6 +551,67 @@ def ball_bouncing_mjcf(
 def ball_bouncing_model(**kwargs) -> mujoco.MjModel:
     """The compiled ball-bouncing scene (keyword arguments of :func:`ball_bouncing_mjcf`)."""
     return mujoco.MjModel.from_xml_string(ball_bouncing_mjcf(**kwargs))
+
+
+#: Half thickness (m) of the vertical scene's racket slab.
+VERTICAL_RACKET_HALF = 0.005
+
+
+def vertical_bouncing_mjcf(
+    *,
+    restitution: float = 0.5,
+    contact_frequency: float = 800.0,
+    timestep: float = 0.00025,
+    gravity: float = 9.81,
+    racket_frequency: float = 0.0,
+    racket_mass: float = 1000.0,
+    ball_radius: float = 0.02,
+    ball_mass: float = 0.0027,
+) -> str:
+    """MJCF text of the vertical-only bouncing task: a ball and a racket, each on a vertical
+    slide joint (``ball_z``, ``racket_z``), touching through one frictionless contact pair.
+
+    The racket is a heavy slab (``racket_mass``, gravity-compensated) on a joint spring of
+    natural frequency ``racket_frequency`` (rad/s, 0 for none) around height 0: started on a
+    sine, it keeps oscillating as ``A sin(w t + phi)`` with no control and is practically
+    unaffected by the ball (the infinitely heavy racket of the impact map). The racket's top face
+    is at ``racket_z + VERTICAL_RACKET_HALF``; the ball's contact solref comes from
+    :func:`restitution_solref`. No actuators; the ``Euler`` integrator.
+    """
+    timestep = positive_float(timestep, "timestep")
+    g = positive_float(gravity, "gravity")
+    w = positive_float(racket_frequency, "racket_frequency", allow_zero=True)
+    m = positive_float(racket_mass, "racket_mass")
+    r = positive_float(ball_radius, "ball_radius")
+    tc, zeta = restitution_solref(restitution, contact_frequency)
+    half = VERTICAL_RACKET_HALF
+    return f"""<mujoco model="vertical_bouncing">
+  <option timestep="{timestep:.17g}" integrator="Euler" gravity="0 0 {-g:.17g}"/>
+  <worldbody>
+    <body name="racket" gravcomp="1">
+      <joint name="racket_z" type="slide" axis="0 0 1" stiffness="{m * w * w:.17g}"
+             springref="0" damping="0"/>
+      <geom name="racket" type="box" size="0.1 0.1 {half:g}" mass="{m:g}" contype="0"
+            conaffinity="0"/>
+    </body>
+    <body name="ball" pos="0 0 {half + r:g}">
+      <joint name="ball_z" type="slide" axis="0 0 1" damping="0"/>
+      <geom name="ball" type="sphere" size="{r:g}"
+            mass="{positive_float(ball_mass, "ball_mass"):g}" contype="0" conaffinity="0"/>
+    </body>
+  </worldbody>
+  <contact>
+    <pair geom1="ball" geom2="racket" condim="1" solref="{tc:.6g} {zeta:.6f}"
+          solimp="0.99 0.99 0.001"/>
+  </contact>
+</mujoco>
+"""
+
+
+def vertical_bouncing_model(**kwargs) -> mujoco.MjModel:
+    """The compiled vertical bouncing scene (keyword arguments of
+    :func:`vertical_bouncing_mjcf`)."""
+    return mujoco.MjModel.from_xml_string(vertical_bouncing_mjcf(**kwargs))
 
 
 def joint_table(model: mujoco.MjModel) -> str:
