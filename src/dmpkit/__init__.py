@@ -11,6 +11,13 @@ from dmpkit.data.io import read_trajectory, write_trajectory
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.rfwr import RFWR
+from dmpkit.primitives.cartesian import (
+    CartesianDMP,
+    CartesianRunner,
+    CoupledRunner,
+    PeriodicCartesianDMP,
+    PoseTrajectory,
+)
 from dmpkit.primitives.discrete import DegenerateAmplitudeWarning, DiscreteDMP, DiscreteRunner
 from dmpkit.primitives.events import EventRunner
 from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
@@ -19,10 +26,15 @@ from dmpkit.primitives.superposition import SuperposedRunner, Superposition
 
 __all__ = [
     "RFWR",
+    "CartesianDMP",
+    "CartesianRunner",
+    "CoupledRunner",
     "DegenerateAmplitudeWarning",
     "DiscreteDMP",
     "DiscreteRunner",
     "EventRunner",
+    "PeriodicCartesianDMP",
+    "PoseTrajectory",
     "RhythmicDMP",
     "RhythmicRunner",
     "StreamingDMP",

@@ -92,7 +92,11 @@ MODEL_TYPES: dict[str, ModelType] = {}
 # dmpkit modules that may register model types when imported (a fixed list in this source, never
 # names taken from a file): a model class can register itself at the bottom of its own module,
 # and a file of that type then loads without the user importing the module first.
-MODEL_MODULES = ("dmpkit.primitives.discrete", "dmpkit.primitives.rhythmic")
+MODEL_MODULES = (
+    "dmpkit.primitives.discrete",
+    "dmpkit.primitives.rhythmic",
+    "dmpkit.primitives.cartesian",
+)
 
 
 def _import_model_modules() -> None:

@@ -189,9 +189,10 @@ def continuous(q: np.ndarray) -> np.ndarray:
 
 def angle_between(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Rotation angle (rad, in ``[0, pi]``) between the orientations ``p`` and ``q``; the same
-    for ``-p`` or ``-q``."""
-    dot = np.abs(np.sum(np.asarray(p, float) * np.asarray(q, float), axis=-1))
-    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+    for ``-p`` or ``-q``. Computed as ``2 atan2(|v|, |w|)`` of ``p q*``, accurate to rounding
+    for small angles (``arccos`` of the dot product loses half the digits there)."""
+    rel = product(p, conjugate(q))
+    return 2.0 * np.arctan2(np.linalg.norm(rel[..., 1:], axis=-1), np.abs(rel[..., 0]))
 
 
 def to_matrix(q: np.ndarray) -> np.ndarray:
@@ -229,6 +230,14 @@ def mean(q: np.ndarray, iterations: int = 50) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- Jacobians
+
+
+def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``u x v`` along the last axis (``np.cross`` costs ten times more on single vectors)."""
+    u, v = np.asarray(u, float), np.asarray(v, float)
+    u0, u1, u2 = u[..., 0], u[..., 1], u[..., 2]
+    v0, v1, v2 = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0], axis=-1)
 
 
 @jit

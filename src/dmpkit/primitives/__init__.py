@@ -1,1 +1,2 @@
-"""Primitives layer: discrete (and rhythmic) DMPs built on the numerics and learning layers."""
+"""Primitives layer: discrete, rhythmic and Cartesian pose DMPs, their coupling terms (obstacle
+avoidance, coupled limbs) and superposition, built on the numerics and learning layers."""

@@ -871,3 +871,81 @@ class CoupledRunner:
             self.left.step(dt, coupling=c_left, terms=terms_left),
             self.right.step(dt, coupling=c_right, terms=terms_right),
         )
+
+
+# ---------------------------------------------------------------------- model files
+
+
+def _model_types():
+    """How :mod:`dmpkit.data.modelfile` writes and reads the two pose DMPs: the inner DMP's own
+    entries (its hyperparameters and learned arrays) plus the reference poses."""
+    from dmpkit.data.modelfile import MODEL_TYPES, Field, ModelType
+
+    def pose_fields(names):
+        return {name: Field("array", ("Q",) if "orientation" in name else ("P",))
+                for name in names}
+
+    discrete = MODEL_TYPES["DiscreteDMP"]
+    pose = ("start_position", "goal_position", "start_orientation", "goal_orientation",
+            "start_rotation")
+
+    def encode_discrete(model: CartesianDMP):
+        model._check_fitted()
+        h, state = discrete.encode(model.dmp_)
+        state.update({name: np.asarray(getattr(model, name + "_"), float).tolist()
+                      for name in pose})
+        return h, state
+
+    def decode_discrete(h: dict, state: dict) -> CartesianDMP:
+        inner = discrete.decode(h, {k: v for k, v in state.items() if k not in pose})
+        if inner.weights_.shape[0] != 6:
+            raise ValueError("weights must have 6 rows (position and rotation vector)")
+        options = {k: v for k, v in h.items() if k not in ("n_basis", "formulation")}
+        model = CartesianDMP(h["n_basis"], h["formulation"], **options)
+        model.dmp_ = inner
+        for name in pose:
+            value = state[name]
+            if "orientation" in name:
+                value = quat.unit_quaternions(value, name)
+            setattr(model, name + "_", value)
+        model.duration_ = float(inner.duration_)
+        return model
+
+    rhythmic = MODEL_TYPES["RhythmicDMP"]
+
+    def encode_periodic(model: PeriodicCartesianDMP):
+        model._check_fitted()
+        h, state = rhythmic.encode(model.dmp_)
+        state["rest_orientation"] = np.asarray(model.rest_orientation_, float).tolist()
+        return h, state
+
+    def decode_periodic(h: dict, state: dict) -> PeriodicCartesianDMP:
+        inner = rhythmic.decode(h, {k: v for k, v in state.items() if k != "rest_orientation"})
+        if inner.weights_.shape[0] != 6:
+            raise ValueError("weights must have 6 rows (position and rotation vector)")
+        model = PeriodicCartesianDMP(h["n_basis"], **{k: v for k, v in h.items()
+                                                      if k != "n_basis"})
+        model.dmp_ = inner
+        model.rest_position_ = inner.baseline_[:3].copy()
+        model.rest_orientation_ = quat.unit_quaternions(state["rest_orientation"],
+                                                        "rest_orientation")
+        model.period_ = float(inner.period_)
+        return model
+
+    return (
+        ModelType("CartesianDMP", CartesianDMP, discrete.hyperparameters,
+                  {**discrete.learned, **pose_fields(pose)}, encode_discrete, decode_discrete),
+        ModelType("PeriodicCartesianDMP", PeriodicCartesianDMP, rhythmic.hyperparameters,
+                  {**rhythmic.learned, **pose_fields(("rest_orientation",))}, encode_periodic,
+                  decode_periodic),
+    )
+
+
+def _register_model_types() -> None:
+    from dmpkit.data.modelfile import register_model_type
+
+    for model_type in _model_types():
+        register_model_type(model_type)
+
+
+_register_model_types()
