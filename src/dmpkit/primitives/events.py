@@ -58,6 +58,10 @@ class VelocityZeroCrossing:
     direction: str = "any"
 
     def __post_init__(self) -> None:
+        if isinstance(self.dof, bool) or not isinstance(self.dof, (int, np.integer)):
+            raise TypeError(f"dof must be an integer, got {type(self.dof).__name__}")
+        if self.dof < 0:
+            raise ValueError(f"dof must be >= 0, got {self.dof}")
         choice(self.direction, "direction", DIRECTIONS)
 
     def __call__(self, before: Snapshot, after: Snapshot) -> bool:
@@ -71,11 +75,24 @@ class VelocityZeroCrossing:
         return bool(rising or falling)
 
 
+def _finite(value, name: str) -> float:
+    """A finite real threshold: a NaN or infinite one would never be reached, silently."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
+    out = float(value)
+    if not np.isfinite(out):
+        raise ValueError(f"{name} must be finite (the event would never fire), got {out}")
+    return out
+
+
 @dataclass(frozen=True)
 class PhaseReached:
     """The (unwrapped) phase passes ``phase + 2 pi k`` for some integer ``k`` during the step."""
 
     phase: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "phase", _finite(self.phase, "phase"))
 
     def __call__(self, before: Snapshot, after: Snapshot) -> bool:
         if before.phase is None or after.phase is None:
@@ -90,6 +107,9 @@ class TimeReached:
     """The runner's time passes ``time`` during the step."""
 
     time: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time", _finite(self.time, "time"))
 
     def __call__(self, before: Snapshot, after: Snapshot) -> bool:
         return before.t < self.time <= after.t

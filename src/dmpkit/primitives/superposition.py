@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from dmpkit._validation import positive_float, vector
+from dmpkit._validation import finite_output, positive_float, vector
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.primitives.discrete import DiscreteDMP, DiscreteRunner
 from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
@@ -49,20 +49,35 @@ def ik_derivatives(
     The directional derivatives along ``u = xd / |xd|`` are
     ``(ik(x + h u) - ik(x - h u)) / 2h`` and ``(ik(x + h u) - 2 ik(x) + ik(x - h u)) / h^2``,
     scaled by ``|xd|`` and ``|xd|^2``; likewise along ``xdd``.
+
+    Every value ``ik`` returns is checked: a non-finite value or a change of shape raises
+    ``ValueError`` naming the rest-space point, instead of passing NaN on to a robot.
     """
-    q = np.asarray(ik(x), float)
+
+    def solve(point: np.ndarray) -> np.ndarray:
+        out = finite_output(ik(point), "joint position", f"ik(x) at x = {point.tolist()}")
+        if out.ndim != 1 or (shape is not None and out.shape != shape):
+            raise ValueError(
+                f"ik(x) must return a 1-D array of the same length for every x, got shape "
+                f"{out.shape} at x = {point.tolist()}"
+            )
+        return out
+
+    shape = None
+    q = solve(x)
+    shape = q.shape
     qd = np.zeros_like(q)
     qdd = np.zeros_like(q)
     speed = float(np.linalg.norm(xd))
     if speed > 0:
         u = xd / speed * step
-        plus, minus = np.asarray(ik(x + u), float), np.asarray(ik(x - u), float)
+        plus, minus = solve(x + u), solve(x - u)
         qd = (plus - minus) / (2 * step) * speed
         qdd = (plus - 2 * q + minus) / step**2 * speed**2
     acc = float(np.linalg.norm(xdd))
     if acc > 0:
         u = xdd / acc * step
-        qdd = qdd + (np.asarray(ik(x + u), float) - np.asarray(ik(x - u), float)) / (2 * step) * acc
+        qdd = qdd + (solve(x + u) - solve(x - u)) / (2 * step) * acc
     return q, qd, qdd
 
 
@@ -124,7 +139,7 @@ class Superposition:
                 raise ValueError("rest is required when an ik function is given")
             return self.rhythmic.baseline_.copy()
         arr = np.atleast_1d(np.asarray(rest, float))
-        return vector(arr, "rest", self.n_dof if self.ik is None else arr.size)
+        return vector(arr, "rest", self.n_dof if self.ik is None else arr.size).copy()
 
     def joint_rest(self, x: np.ndarray, xd: np.ndarray, xdd: np.ndarray):
         """Joint-space rest position, velocity and acceleration of a rest-space state."""

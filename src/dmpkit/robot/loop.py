@@ -24,14 +24,16 @@ the desired state is extrapolated over the delay (``q_d + delta qd_d + delta^2 q
 
 from __future__ import annotations
 
+import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
-from dmpkit._validation import positive_float
+from dmpkit._validation import choice, positive_float
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.primitives.events import Snapshot
 from dmpkit.robot.control import ComputedTorqueController
@@ -261,6 +263,13 @@ class TrajectoryRunner:
         return self.y.copy(), self.yd.copy(), self.ydd.copy()
 
 
+NONFINITE_ACTIONS = ("raise", "stop")
+
+
+class NonFiniteCommandError(FloatingPointError):
+    """A bound runner commanded a NaN or infinite position, velocity or acceleration."""
+
+
 class ExecutionLoop:
     """Runs bound primitives on a MuJoCo robot through a :class:`ComputedTorqueController`.
 
@@ -279,6 +288,12 @@ class ExecutionLoop:
         Touches of the same two geoms that separate for at most this long (s) are one physical
         contact (:class:`ContactEvent`). Default 10 ms, many times the chatter of MuJoCo's soft
         contacts at a 1 ms step and shorter than any two deliberate hits.
+    on_nonfinite : {"raise", "stop"}
+        What the first non-finite command of a bound runner does (a NaN from a runner would
+        otherwise become zero torque and let the robot fall): ``"raise"``
+        :class:`NonFiniteCommandError` (default), or ``"stop"``: warn once
+        (``RuntimeWarning``), end :meth:`run` before that command is applied and record the
+        reason in :attr:`stopped`.
 
     Notes
     -----
@@ -297,7 +312,10 @@ class ExecutionLoop:
         sites: Sequence[str] = (),
         callbacks: Sequence[Callable[[ExecutionLoop], None]] = (),
         contact_merge_gap: float = 0.01,
+        on_nonfinite: str = "raise",
     ) -> None:
+        self.on_nonfinite = choice(on_nonfinite, "on_nonfinite", NONFINITE_ACTIONS)
+        self.stopped: str | None = None
         self.model = model
         self.controller = ComputedTorqueController(model) if controller is None else controller
         if self.controller.model is not model:
@@ -561,6 +579,12 @@ class ExecutionLoop:
             else:
                 extra = {} if b.kwargs is None else b.kwargs(self)
                 out = b.runner.step(period, **extra)
+            if not math.isfinite(float(np.sum(out[0]) + np.sum(out[1]) + np.sum(out[2]))):
+                raise NonFiniteCommandError(
+                    f"tick {self.tick} (t = {self.t:.6g} s): the {type(b.runner).__name__} bound "
+                    f"to {', '.join(b.joints)} commanded a non-finite state (y = "
+                    f"{np.asarray(out[0]).tolist()})"
+                )
             q[b.index] += out[0]
             qd[b.index] += out[1]
             qdd[b.index] += out[2]
@@ -633,7 +657,14 @@ class ExecutionLoop:
                 for fn in self.callbacks:
                     fn(self)
                 c0 = time.perf_counter()
-                self._desired()
+                try:
+                    self._desired()
+                except NonFiniteCommandError as exc:
+                    if self.on_nonfinite == "raise":
+                        raise
+                    self.stopped = str(exc)
+                    warnings.warn(f"run stopped: {exc}", RuntimeWarning, stacklevel=2)
+                    break
                 delay = data.time - (self._t0 + self.tick * period)
                 q_des = self.q_des + delay * (self.qd_des + 0.5 * delay * self.qdd_des)
                 qd_des = self.qd_des + delay * self.qdd_des
