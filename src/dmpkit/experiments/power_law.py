@@ -285,12 +285,14 @@ def fit_plane(points: np.ndarray) -> PlaneFit:
     if p.shape[1] != 3 or p.shape[0] < 3:
         raise ValueError(f"points must be (N >= 3, 3), got shape {p.shape}")
     centre = p.mean(axis=0)
-    values, vectors = np.linalg.eigh(np.cov((p - centre).T, bias=True))
-    along = (p - centre) @ vectors[:, 2]
-    size = float(np.ptp(along))
+    _, vectors = np.linalg.eigh(np.cov((p - centre).T, bias=True))
+    size = float(np.ptp((p - centre) @ vectors[:, 2]))
     if size == 0.0:
         raise ValueError("points must not all coincide")
-    return PlaneFit(centre, vectors[:, 0], float(np.sqrt(max(values[0], 0.0))), size, len(p))
+    normal = vectors[:, 0]
+    # The distances themselves, not the square root of the eigenvalue, which loses precision.
+    rms = float(np.sqrt(np.mean(((p - centre) @ normal) ** 2)))
+    return PlaneFit(centre, normal, rms, size, len(p))
 
 
 def normal_angle(a: np.ndarray, b: np.ndarray) -> float:

@@ -9,20 +9,22 @@ target becomes a via-point).
 
 The acceleration of a freshly started DMP is fixed by its own dynamics, not by the previous
 movement, so a plain switch is continuous in position and velocity only. To make the
-acceleration continuous too, the outputs of the old and the new primitive are cross-faded over
-``blend`` seconds from the new one's start with a quintic weight:
+acceleration continuous too, the mismatch ``Delta a = ydd_old(t_j) - ydd_new(0)`` at the join
+``t_j`` is added to the new primitive's output as a transient that dies out over ``blend``
+seconds:
 
 .. math::
 
-    y &= (1 - w) y_a + w y_b, \\\\
-    \\dot y &= (1 - w) \\dot y_a + w \\dot y_b + \\dot w (y_b - y_a), \\\\
-    \\ddot y &= (1 - w) \\ddot y_a + w \\ddot y_b + 2 \\dot w (\\dot y_b - \\dot y_a)
-              + \\ddot w (y_b - y_a),
+    e(t) = \\tfrac12 \\Delta a\\, \\delta^2 (1 - u)^3, \\qquad
+    \\delta = t - t_j, \\quad u = \\delta / \\mathrm{blend},
 
-with ``w(u) = 10 u^3 - 15 u^4 + 6 u^5`` and ``u = (t - t_b) / blend``. Since ``w``, its first
-and its second derivative vanish at ``u = 0`` and ``1 - w`` and its derivatives vanish at
-``u = 1``, the composite equals the old primitive (with its acceleration) at the join and the new
-one at the end of the blend; both are twice differentiable, hence so is the sequence.
+    \\ddot e = \\Delta a \\left[(1 - u)^3 - 6 u (1 - u)^2 + 3 u^2 (1 - u)\\right].
+
+At ``u = 0``, ``e = de/dt = 0`` and ``d^2e/dt^2 = Delta a``, so position, velocity and
+acceleration continue those of the old movement; at ``u = 1`` the transient and its first two
+derivatives vanish, so the sequence joins the new primitive smoothly. The transient is at most
+about ``Delta a blend^2 / 58`` in position, and the new DMP itself is untouched (it has started from
+the sequence's position and velocity and runs to its goal).
 
 The :class:`SequenceRunner` has the shape of every other runner (``step(dt) -> (y, yd, ydd)``
 and ``y``, ``yd``, ``ydd`` attributes), so it drives a robot through
@@ -36,9 +38,6 @@ References
 .. [2] A. J. Ijspeert, J. Nakanishi, H. Hoffmann, P. Pastor and S. Schaal, "Dynamical movement
    primitives: learning attractor models for motor behaviors," *Neural Computation* 25, 2013,
    pp. 328-373 (starting a DMP from an arbitrary state).
-.. [3] T. Flash and N. Hogan, "The coordination of arm movements: an experimentally confirmed
-   mathematical model," *Journal of Neuroscience* 5, 1985, pp. 1688-1703 (the quintic
-   minimum-jerk profile used as blending weight).
 """
 
 from __future__ import annotations
@@ -72,30 +71,28 @@ class Segment:
     duration: float | None = None
 
 
-def blend_weight(u: float) -> tuple[float, float, float]:
-    """Quintic weight ``w(u) = 10 u^3 - 15 u^4 + 6 u^5`` and its first two derivatives in ``u``,
-    clipped to ``w = 0`` before ``u = 0`` and ``w = 1`` after ``u = 1``."""
-    if u <= 0.0:
-        return 0.0, 0.0, 0.0
-    if u >= 1.0:
-        return 1.0, 0.0, 0.0
+def acceleration_transient(
+    delta: np.ndarray, elapsed: float, blend: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The transient ``e(t) = Delta a delta^2 (1 - u)^3 / 2`` that carries an acceleration
+    mismatch ``delta`` over a join, with its first two time derivatives (zero for
+    ``u = elapsed / blend >= 1``).
+
+    .. math::
+
+        \\dot e = \\Delta a\\, \\delta (1 - u)^2 \\left(1 - \\tfrac52 u\\right), \\qquad
+        \\ddot e = \\Delta a \\left[(1 - u)^3 - 6 u (1 - u)^2 + 3 u^2 (1 - u)\\right]
+    """
+    zero = np.zeros_like(delta)
+    if blend <= 0.0 or elapsed >= blend:
+        return zero, zero.copy(), zero.copy()
+    u = elapsed / blend
+    v = 1.0 - u
     return (
-        u**3 * (10.0 + u * (-15.0 + 6.0 * u)),
-        30.0 * u**2 * (1.0 - u) ** 2,
-        60.0 * u * (1.0 - u) * (1.0 - 2.0 * u),
+        0.5 * delta * elapsed**2 * v**3,
+        delta * elapsed * v**2 * (1.0 - 2.5 * u),
+        delta * (v**3 - 6.0 * u * v**2 + 3.0 * u**2 * v),
     )
-
-
-def blend_states(a, b, weight: tuple[float, float, float], blend: float):
-    """Cross-fade two states ``(y, yd, ydd)`` with the weight of :func:`blend_weight` (whose
-    derivatives are per unit ``u``, so they are divided by ``blend`` and ``blend^2``)."""
-    w, dw, ddw = weight
-    dw, ddw = dw / blend, ddw / blend**2
-    dy, dyd = b[0] - a[0], b[1] - a[1]
-    y = a[0] + w * dy
-    yd = (1.0 - w) * a[1] + w * b[1] + dw * dy
-    ydd = (1.0 - w) * a[2] + w * b[2] + 2.0 * dw * dyd + ddw * dy
-    return y, yd, ydd
 
 
 class Sequence:
@@ -109,15 +106,15 @@ class Sequence:
         Seconds before the end of each movement at which the next one starts (0: when it ends;
         the target is reached first).
     blend : float
-        Length (s) of the cross-fade from each movement to the next, from the next one's start.
-        With ``blend = 0`` the primitives are switched: position and velocity stay continuous,
-        the acceleration jumps to the new primitive's initial value.
+        Length (s) of the transient that carries the acceleration over each join. With
+        ``blend = 0`` the primitives are switched: position and velocity stay continuous, the
+        acceleration jumps to the new primitive's initial value.
 
     Notes
     -----
     Movement ``i + 1`` starts at ``t_{i+1} = t_i + T_i - overlap`` (``t_0 = 0``), so the
     sequence lasts ``sum T_i - (n - 1) overlap``; afterwards the last primitive holds its goal.
-    Each blend must end before the following movement starts.
+    Each transient must end before the following movement starts.
     """
 
     def __init__(
@@ -220,10 +217,12 @@ class SequenceRunner:
     t : float
         Time since the start (s).
     index : int
-        The movement that runs (the newer one during a blend).
+        The movement that runs.
     join_times : list of float
         When each movement after the first actually started (the first step at or after its
         nominal start time).
+    acceleration_mismatch : list of arrays (D,)
+        ``Delta a`` at each join: the acceleration the transient carried over.
     y, yd, ydd : arrays (D,)
         Current desired state.
     """
@@ -242,9 +241,9 @@ class SequenceRunner:
         self.t = 0.0
         self.index = 0
         self.join_times: list[float] = []
+        self.acceleration_mismatch: list[np.ndarray] = []
         self._current = self._launch(0, y, yd)
-        self._previous: DiscreteRunner | None = None
-        self._blend_start = 0.0
+        self._delta: np.ndarray | None = None
         self.y, self.yd, self.ydd = y.copy(), self._current.yd.copy(), self._current.ydd.copy()
 
     def _launch(self, i: int, y: np.ndarray, yd: np.ndarray) -> DiscreteRunner:
@@ -262,8 +261,8 @@ class SequenceRunner:
 
     @property
     def blending(self) -> bool:
-        """Whether a cross-fade between two movements is under way."""
-        return self._previous is not None
+        """Whether an acceleration transient is under way."""
+        return self._delta is not None
 
     def step(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance by ``dt`` and return the desired ``(y, yd, ydd)``.
@@ -273,21 +272,23 @@ class SequenceRunner:
         dt = positive_float(dt, "dt")
         nxt = self.index + 1
         if nxt < len(self._segments) and self.t >= self._starts[nxt] - 1e-9 * max(dt, 1.0):
-            if self._previous is not None:
-                raise RuntimeError("a blend outlasted the movement after it")
+            if self._delta is not None:
+                raise RuntimeError("a transient outlasted the movement after it")
             fresh = self._launch(nxt, self.y, self.yd)
+            delta = self.ydd - fresh.ydd
             self.index = nxt
             self.join_times.append(self.t)
+            self.acceleration_mismatch.append(delta)
             if self._blend > 0.0:
-                self._previous, self._blend_start = self._current, self.t
+                self._delta = delta
             self._current = fresh
         self.t += dt
-        state = self._current.step(dt)
-        if self._previous is not None:
-            old = self._previous.step(dt)
-            u = (self.t - self._blend_start) / self._blend
-            state = blend_states(old, state, blend_weight(u), self._blend)
-            if u >= 1.0:
-                self._previous = None
-        self.y, self.yd, self.ydd = (np.array(s, dtype=float) for s in state)
-        return self.y.copy(), self.yd.copy(), self.ydd.copy()
+        y, yd, ydd = (np.array(v, dtype=float) for v in self._current.step(dt))
+        if self._delta is not None:
+            elapsed = self.t - self.join_times[-1]
+            e, ed, edd = acceleration_transient(self._delta, elapsed, self._blend)
+            y, yd, ydd = y + e, yd + ed, ydd + edd
+            if elapsed >= self._blend:
+                self._delta = None
+        self.y, self.yd, self.ydd = y, yd, ydd
+        return y.copy(), yd.copy(), ydd.copy()
