@@ -510,3 +510,83 @@ def test_no_warning_for_regular_demo():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         DiscreteDMP(20, "schaal2003").fit(t, y)
+
+
+# ---------------------------------------------------------------------- replay objective
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_replay_design_is_the_rollout_affine_in_the_weights(formulation):
+    """The design columns are the replay's response to each weight: any weights' rollout equals
+    free + A * design @ w on the grid, to rounding."""
+    from dmpkit.primitives.discrete import replay_design
+
+    t, y = curved_demo(2, 401)
+    dmp = DiscreteDMP(15, formulation).fit(t, y)
+    plan = dmp._plan()
+    start, goal = np.array([0.3, -0.2]), np.array([1.7, 1.1])
+    velocity = np.array([0.5, -0.4])
+    tau = plan.tau_for(dmp.duration_)
+    weights = np.random.default_rng(3).normal(size=dmp.weights_.shape) * 50
+    dmp.weights_ = weights
+    grid = np.arange(401) * 0.0025
+    design, free = replay_design(
+        plan.form, plan.system, plan.alpha_z, plan.beta_z, tau, grid, plan.centres, plan.widths,
+        start, velocity, goal,
+    )
+    replay = dmp.rollout(start=start, goal=goal, start_velocity=velocity, dt=0.0025)
+    amplitude = plan.amplitude(goal, start)
+    predicted = free + (design @ weights.T) * amplitude
+    scale = np.max(np.abs(replay.y))
+    np.testing.assert_allclose(predicted, replay.y, rtol=0, atol=1e-10 * scale)
+
+
+def test_replay_objective_minimises_the_replay_error():
+    """Its replay error is below the forcing fit's, and no weight perturbation lowers it."""
+    t, y = curved_demo(2, 301)
+    rng = np.random.default_rng(0)
+    y = y + 0.01 * rng.normal(size=y.shape)
+    errors = {}
+    for objective in ("forcing", "replay"):
+        dmp = DiscreteDMP(30, objective=objective).fit(t, y)
+        errors[objective] = rms_relative(dmp.rollout(dt=t[1]).y, y)
+    assert errors["replay"] < 0.7 * errors["forcing"]
+    dmp = DiscreteDMP(30, objective="replay", forcing_weight=0.0).fit(t, y)
+    best = rms_relative(dmp.rollout(dt=t[1]).y, y)
+    for _ in range(5):
+        trial = DiscreteDMP(30, objective="replay", forcing_weight=0.0).fit(t, y)
+        trial.weights_ = trial.weights_ + 1e-3 * rng.normal(size=trial.weights_.shape)
+        assert rms_relative(trial.rollout(dt=t[1]).y, y) >= best * (1 - 1e-9)
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_replay_objective_every_formulation_and_joint_demos(formulation):
+    """Two demonstrations of one shape, translated and slower: one set of weights fits both."""
+    t, y = curved_demo(2, 501)
+    second = y + 0.1
+    joint = DiscreteDMP(30, formulation, objective="replay").fit(
+        [Trajectory(t, y), Trajectory(t * 1.3, second)]
+    )
+    for times, demo in ((t, y), (t * 1.3, second)):
+        replay = joint.rollout(
+            start=demo[0], goal=demo[-1], duration=times[-1], dt=times[1], start_velocity=[0, 0]
+        )
+        assert rms_relative(replay.y[: len(demo)], demo) < 5e-3
+    after = joint.rollout(t_end=2.0).y[-1]
+    np.testing.assert_allclose(after, joint.goal_, atol=2e-3 * np.ptp(y))
+
+
+def test_objective_auto_and_bad_values():
+    t, y = curved_demo(1, 201)
+    auto = DiscreteDMP(10).fit(t, y)
+    replay = DiscreteDMP(10, objective="replay").fit(t, y)
+    np.testing.assert_array_equal(auto.weights_, replay.weights_)
+    lwr = DiscreteDMP(10, learner="lwr").fit(t, y)
+    lwr_forcing = DiscreteDMP(10, learner="lwr", objective="forcing").fit(t, y)
+    np.testing.assert_array_equal(lwr.weights_, lwr_forcing.weights_)
+    with pytest.raises(ValueError, match="objective must be one of"):
+        DiscreteDMP(objective="position").fit(t, y)
+    with pytest.raises(ValueError, match="objective='replay' needs learner='ridge'"):
+        DiscreteDMP(learner="lwr", objective="replay").fit(t, y)
+    with pytest.raises(ValueError, match="forcing_weight"):
+        DiscreteDMP(forcing_weight=-1.0).fit(t, y)

@@ -53,20 +53,47 @@ def fit_ridge(
     Minimises ``sum_t (target_tj - a_j gate_t B_t w_j)^2 + lambda_j |w_j|^2`` for every DOF with
     ``lambda_j = ridge * trace(G_j) / K`` relative to the Gram matrix ``G_j``, so ``ridge`` is
     dimensionless. Returns the weights, shape (D, K).
-
-    Notes
-    -----
-    ``G_j = sum_d a_dj^2 G_d`` with ``G_d`` the gated Gram matrix of demonstration ``d``. When the
-    amplitudes factor as ``a_dj = alpha_d beta_j`` (one demonstration, or a formulation whose
-    amplitude is a constant) every DOF shares one normalised system, solved once for all DOF.
     """
-    n_basis = centres.size
+    grams, rhss = gram_blocks(blocks, centres, widths)
+    return solve_ridge(grams, rhss, np.array([b.amplitude for b in blocks]), ridge)
+
+
+def gram_blocks(
+    blocks: list[RegressionBlock], centres: np.ndarray, widths: np.ndarray
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Per demonstration, the gated Gram matrix ``X^T X`` (K, K) and ``X^T target`` (K, D) of
+    the design ``X_ti = gate_t B_i(s_t)``."""
     grams, rhss = [], []
     for block in blocks:
         gated = normalized_design(block.s, centres, widths, block.gate)
         grams.append(gated.T @ gated)
         rhss.append(gated.T @ block.target)
-    amplitude = np.array([block.amplitude for block in blocks])
+    return grams, rhss
+
+
+def solve_ridge(
+    grams: list[np.ndarray], rhss: list[np.ndarray], amplitude: np.ndarray, ridge: float
+) -> np.ndarray:
+    """Weights (D, K) of the stacked least-squares problems ``target_dj ~ a_dj X_d w_j``.
+
+    Parameters
+    ----------
+    grams, rhss : lists of arrays (K, K) and (K, D)
+        ``X_d^T X_d`` and ``X_d^T target_d`` of each demonstration ``d``, for any design ``X_d``
+        shared by the DOF (the gated basis, or the replay's response to each kernel).
+    amplitude : array (n_demos, D)
+        ``a_dj``.
+    ridge : float
+        Relative regularisation: ``lambda_j = ridge * trace(G_j) / K``.
+
+    Notes
+    -----
+    The normal equations of DOF ``j`` are ``(G_j + lambda_j I) w_j = sum_d a_dj X_d^T
+    target_dj`` with ``G_j = sum_d a_dj^2 X_d^T X_d``. When the amplitudes factor as
+    ``a_dj = alpha_d beta_j`` (one demonstration, or a formulation whose amplitude is a constant)
+    every DOF shares one normalised system, solved once for all DOF.
+    """
+    n_basis = grams[0].shape[0]
     beta = amplitude[np.argmax(np.abs(amplitude), axis=0), np.arange(amplitude.shape[1])]
     alpha = np.divide(amplitude, beta, out=np.zeros_like(amplitude), where=beta != 0)
     if np.allclose(alpha, alpha[:, :1], rtol=1e-12, atol=0.0):

@@ -34,8 +34,8 @@ from dmpkit._validation import (
 )
 from dmpkit.data.differentiation import is_uniform, with_derivatives
 from dmpkit.data.trajectory import Trajectory
-from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, fit_ridge
-from dmpkit.numerics.basis import centres_in_time
+from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, gram_blocks, solve_ridge
+from dmpkit.numerics.basis import centres_in_time, gaussian_activations
 from dmpkit.numerics.forcing import forcing, free_running_step
 from dmpkit.numerics.linear import cached_hermite_step, propagate
 from dmpkit.numerics.phase import (
@@ -57,6 +57,7 @@ from dmpkit.numerics.transformation import (
 from dmpkit.primitives.formulations import Formulation, get_formulation
 
 DEFAULT_FORMULATION = "hoffmann2009"
+OBJECTIVES = ("auto", "replay", "forcing")
 HOLD_SPACING = 4
 """The rows of the learned hold at the goal are this many demo sample steps apart."""
 SAMPLES_PER_KERNEL = 10
@@ -172,6 +173,18 @@ class DiscreteDMP(ParamsMixin):
         demonstration's duration after its end (rows at rest at the last sample). Without them
         the forcing term is unconstrained once the phase passes the last kernel, and the replay
         drifts from the goal after the demonstrated duration before it converges.
+    objective : {"auto", "replay", "forcing"}
+        What ``fit`` minimises. ``"forcing"``: the squared error of the forcing term against its
+        target computed from the demonstration's derivatives (acceleration level, the classical
+        fit). ``"replay"``: the squared position error of the replay itself on the
+        demonstration's own samples, regularised by the forcing error (which also holds the
+        movement at its goal after the demonstrated duration) with relative weight
+        ``forcing_weight``; a bias of the forcing fit no longer integrates into position drift.
+        ``"auto"`` (default): ``"replay"`` with the ``"ridge"`` learner, ``"forcing"`` with
+        ``"lwr"`` and ``"rfwr"``, which keep their local form.
+    forcing_weight : float
+        Relative weight ``mu`` of the forcing error in the ``"replay"`` objective (both errors
+        normalised by the trace of their Gram matrices).
 
     Attributes
     ----------
@@ -200,6 +213,8 @@ class DiscreteDMP(ParamsMixin):
         differentiation: str = "auto",
         rfwr_params: dict | None = None,
         hold: float = 0.3,
+        objective: str = "auto",
+        forcing_weight: float = 1e-4,
     ) -> None:
         self.n_basis = n_basis
         self.formulation = formulation
@@ -214,6 +229,8 @@ class DiscreteDMP(ParamsMixin):
         self.differentiation = differentiation
         self.rfwr_params = rfwr_params
         self.hold = hold
+        self.objective = objective
+        self.forcing_weight = forcing_weight
 
     # ------------------------------------------------------------------ configuration
     def _config(self) -> dict:
@@ -245,6 +262,13 @@ class DiscreteDMP(ParamsMixin):
         )
         if self.rfwr_params is not None and not isinstance(self.rfwr_params, dict):
             raise TypeError(f"rfwr_params must be a dict, got {type(self.rfwr_params).__name__}")
+        choice(self.objective, "objective", OBJECTIVES)
+        if self.objective == "replay" and self.learner != "ridge":
+            raise ValueError(
+                f"objective='replay' needs learner='ridge' (the {self.learner!r} learner fits "
+                "each kernel locally); use objective='forcing' or 'auto'"
+            )
+        positive_float(self.forcing_weight, "forcing_weight", allow_zero=True)
         return {
             "form": form,
             "system": form.make_phase(alpha_z, alpha_phase),
@@ -339,7 +363,12 @@ class DiscreteDMP(ParamsMixin):
             f"{self.n_basis} kernels)",
             "use fewer kernels (n_basis), a shorter hold or a coarser demonstration",
         )
-        blocks = []
+        replay = self.learner == "ridge" and self.objective != "forcing"
+        if self.learner != "rfwr":
+            centres, widths = centres_in_time(
+                system, self.n_basis, self.width_scale, config["convergence"]
+            )
+        blocks, replays = [], []
         for demo in demos:
             tau = system.tau_for_duration(demo.duration, config["convergence"])
             n_recorded = demo.n_samples
@@ -359,6 +388,13 @@ class DiscreteDMP(ParamsMixin):
                 target += (alpha_z * tau) * demo.yd
                 target += stiffness * (demo.y - goal)
             target -= form.offset(goal, start, s, stiffness)
+            if replay:
+                # Positions on the recorded samples; the hold is constrained by the forcing rows.
+                design, free = replay_design(
+                    form, system, alpha_z, beta_z, tau, times[:n_recorded], centres, widths,
+                    start, demo.yd[0], goal,
+                )
+                replays.append((design.T @ design, design.T @ (demo.y[:n_recorded] - free)))
             dense = SAMPLES_PER_KERNEL * self.n_basis + 1
             if self.learner != "rfwr" and n_recorded < dense:
                 # RFWR grows its own kernels; the fixed bases need rows between coarse samples.
@@ -382,14 +418,14 @@ class DiscreteDMP(ParamsMixin):
                 np.concatenate([b.target for b in blocks]),
                 **(self.rfwr_params or {}),
             )
+        elif self.learner == "ridge":
+            grams, rhss = gram_blocks(blocks, centres, widths)
+            if replay:
+                grams, rhss = _replay_objective(grams, rhss, replays, self.forcing_weight)
+            amplitudes = np.array([block.amplitude for block in blocks])
+            weights = solve_ridge(grams, rhss, amplitudes, self.ridge)
         else:
-            centres, widths = centres_in_time(
-                system, self.n_basis, self.width_scale, config["convergence"]
-            )
-            if self.learner == "ridge":
-                weights = fit_ridge(blocks, centres, widths, self.ridge)
-            else:
-                weights = fit_lwr(blocks, centres, widths)
+            weights = fit_lwr(blocks, centres, widths)
         self.centres_ = np.array(centres)
         self.widths_ = np.array(widths)
         self.weights_ = weights
@@ -872,6 +908,108 @@ def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
             raise ValueError("y is required when t is an array of times")
         demos = [Trajectory(t, y, yd, ydd)]
     return [with_derivatives(demo, method) for demo in demos]
+
+
+def _replay_objective(grams, rhss, replays, forcing_weight):
+    """Normal equations of ``|e_replay|^2 / S_p + mu |e_forcing|^2 / S_f`` per demonstration.
+
+    ``S_p`` and ``S_f`` are the summed traces of the replay and forcing Gram matrices, so
+    ``mu`` (``forcing_weight``) is dimensionless; the result is scaled by ``S_p``.
+    """
+    scale_p = sum(np.trace(g) for g, _ in replays)
+    scale_f = sum(np.trace(g) for g in grams)
+    mu = forcing_weight * scale_p / scale_f if scale_f > 0 else 0.0
+    return (
+        [gp + mu * gf for (gp, _), gf in zip(replays, grams, strict=True)],
+        [rp + mu * rf for (_, rp), rf in zip(replays, rhss, strict=True)],
+    )
+
+
+def replay_design(
+    form: Formulation,
+    system: PhaseSystem,
+    alpha_z: float,
+    beta_z: float,
+    tau: float,
+    times: np.ndarray,
+    centres: np.ndarray,
+    widths: np.ndarray,
+    start: np.ndarray,
+    start_velocity: np.ndarray,
+    goal: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""The replay's positions at ``times`` as an affine function of the weights.
+
+    For a fixed start, goal and ``tau`` the transformation system is linear and the forcing input
+    is linear in the weights, so the replay of DOF ``j`` is
+
+    .. math::
+
+        y_j(t_k) = y^{\mathrm{free}}_j(t_k) + A_j \sum_i M_{ki} w_{ji},
+
+    with ``y_free`` the replay with every weight zero and column ``M_{:, i}`` the response of the
+    transformation system to the gated basis function ``gate(t) B_i(s(t))`` alone. All columns
+    and ``y_free`` are one pass of the exact discretisation that :meth:`DiscreteDMP.rollout`
+    uses (a linear filter, :func:`dmpkit.numerics.linear.propagate`) per run of equal steps.
+
+    Returns
+    -------
+    design : array (T, K)
+        ``M``.
+    free : array (T, D)
+        ``y_free``.
+
+    References
+    ----------
+    Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P. and Schaal, S. (2013). Dynamical
+    movement primitives: learning attractor models for motor behaviors. *Neural Computation*
+    25(2), 328-373.
+    """
+    n_basis, n_dof = centres.size, start.size
+    states = phase_at(system, times, tau)
+    rates = system.rates(states, tau)
+    s, ds = system.phase(states), system.phase(rates)
+    gate, dgate = system.gate(states), system.gate(rates)
+    # normalized_shape with identity weights, without the (T, K) x (K, K) products.
+    psi = gaussian_activations(s, centres, widths)
+    dpsi = (-2.0 * widths) * (s[:, None] - centres) * psi
+    total = psi.sum(axis=1)[:, None]
+    shape = psi / total
+    dshape = (dpsi - shape * dpsi.sum(axis=1)[:, None]) / total
+    spring = form.spring_coefficient(alpha_z * beta_z)
+    span = goal - start
+    # Columns: the K unit kernels, then the weight-free part of every DOF.
+    u = np.concatenate([gate[:, None] * shape, spring * s[:, None] * span], axis=1)
+    du = np.concatenate(
+        [dgate[:, None] * shape + (gate * ds)[:, None] * dshape, spring * ds[:, None] * span],
+        axis=1,
+    )
+    goal_row = np.concatenate([np.zeros(n_basis), goal])
+    state = np.zeros((2, n_basis + n_dof))
+    state[0, n_basis:] = start
+    state[1, n_basis:] = tau * start_velocity
+    if form.velocity_form:
+        state[1] -= u[0]
+    channel = U_Y if form.velocity_form else U_Z
+    positions = np.empty((times.size, n_basis + n_dof))
+    positions[0] = state[0]
+    for lo, hi in _uniform_runs(times):
+        phi, gamma = step_matrices(alpha_z, beta_z, tau, (times[hi] - times[lo]) / (hi - lo))
+        g = np.broadcast_to(goal_row, (hi - lo, goal_row.size))
+        inputs = (u[lo:hi], du[lo:hi], u[lo + 1 : hi + 1], du[lo + 1 : hi + 1])
+        drive = input_contribution(gamma, [(channel, inputs), (GOAL, (g, None, g, None))])
+        run = propagate(phi, state, drive)
+        positions[lo + 1 : hi + 1] = run[1:, 0]
+        state = run[-1]
+    return positions[:, :n_basis], positions[:, n_basis:]
+
+
+def _uniform_runs(times: np.ndarray, rtol: float = 1e-9) -> list[tuple[int, int]]:
+    """Index ranges ``(lo, hi)`` of ``times`` over which the step is constant."""
+    steps = np.diff(times)
+    breaks = np.flatnonzero(np.abs(np.diff(steps)) > rtol * steps[1:]) + 1
+    edges = np.concatenate([[0], breaks, [steps.size]])
+    return list(zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True))
 
 
 def _densify_rows(system, tau, times, n_recorded, dense, s, gate, target):

@@ -1,0 +1,136 @@
+"""Reproduction error of the two fit objectives of DiscreteDMP, and what the replay fit costs.
+
+`.venv/bin/python benchmarks/bench_fit_accuracy.py` prints one table: RMS position error of the
+replay on each demonstration's own samples, divided by the demonstration's largest range (its
+extent), median and worst over
+
+1. LASA: all 210 demonstrations (30 shapes x 7), 1000 samples each, learned from positions;
+2. noisy human-like recordings (synthetic, made here): 100 Hz, 150 samples, at rest for 0.2 s at
+   both ends, a 2-D out-and-back stroke whose goal is within 2 % of the extent from its start,
+   plus hand noise of 1-2 % of the extent (white noise low-passed at 8 Hz, as tremor and drift),
+   the error measured against the noisy recording itself;
+3. rest-to-rest synthetic demonstrations (made here): 2-D, 500 samples over 1-2 s, a
+   minimum-jerk transfer plus smooth bumps, starting and ending at rest;
+
+each with 50 kernels and otherwise default settings, for ``objective="forcing"`` (the
+acceleration-level fit) and ``objective="replay"`` (the default with the ridge learner). The last
+rows give the fit time of both objectives (median process CPU time of one fit over the LASA set)
+and their ratio. Timings depend on the machine; the accuracy figures do not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+from _machine import cpu_description
+from scipy.signal import butter, sosfiltfilt
+
+from dmpkit.primitives.discrete import DiscreteDMP
+
+N_BASIS = 50
+
+
+def relative_rms(replay: np.ndarray, demo: np.ndarray) -> float:
+    """RMS distance between replay and demonstration over the demonstration's extent."""
+    error = np.sqrt(np.mean(np.sum((replay - demo) ** 2, axis=1)))
+    return float(error / np.max(np.ptp(demo, axis=0)))
+
+
+def minimum_jerk(u: np.ndarray) -> np.ndarray:
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
+
+
+def lasa_demos() -> list[tuple[np.ndarray, np.ndarray]]:
+    from dmpkit.data.lasa import load_shape, shape_names
+
+    return [(d.t - d.t[0], d.y) for name in shape_names() for d in load_shape(name)]
+
+
+def noisy_recordings(n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Synthetic hand recordings: out-and-back 2-D strokes at 100 Hz with 1-2 % hand noise."""
+    rng = np.random.default_rng(seed)
+    rate, samples, rest = 100.0, 150, 0.2
+    t = np.arange(samples) / rate
+    moving = (t - rest) / (t[-1] - 2 * rest)
+    sos = butter(2, 8.0, fs=rate, output="sos")
+    demos = []
+    for _ in range(n):
+        via = rng.normal(size=2) * [1.0, 0.6]
+        bump = rng.normal(size=2) * 0.3
+        out_back = np.sin(np.pi * minimum_jerk(moving))[:, None] * via
+        side = np.sin(2 * np.pi * minimum_jerk(moving))[:, None] * bump
+        drift = minimum_jerk(moving)[:, None] * rng.uniform(-0.02, 0.02, 2) * np.linalg.norm(via)
+        clean = out_back + side + drift
+        extent = np.max(np.ptp(clean, axis=0))
+        noise = sosfiltfilt(sos, rng.normal(size=(samples, 2)), axis=0)
+        noise *= rng.uniform(0.01, 0.02) * extent / np.std(noise)
+        demos.append((t, clean + noise))
+    return demos
+
+
+def rest_to_rest(n: int, seed: int = 1) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Synthetic rest-to-rest demonstrations: a minimum-jerk transfer plus smooth bumps."""
+    rng = np.random.default_rng(seed)
+    demos = []
+    for _ in range(n):
+        duration = rng.uniform(1.0, 2.0)
+        t = np.linspace(0.0, duration, 500)
+        u = t / duration
+        y = minimum_jerk(u)[:, None] * rng.normal(size=2)
+        for _ in range(3):
+            centre, width = rng.uniform(0.2, 0.8), rng.uniform(0.1, 0.3)
+            window = np.clip((u - centre) / width + 0.5, 0.0, 1.0)
+            y += (np.sin(np.pi * window) ** 4)[:, None] * rng.normal(size=2) * 0.3
+        demos.append((t, y))
+    return demos
+
+
+def errors(demos, objective: str) -> tuple[np.ndarray, list[float]]:
+    out, times = [], []
+    for t, y in demos:
+        start = time.process_time()
+        dmp = DiscreteDMP(N_BASIS, objective=objective).fit(t, y)
+        times.append(time.process_time() - start)
+        replay = dmp.rollout(dt=float(np.mean(np.diff(t))))
+        out.append(relative_rms(replay.y[: len(y)], y))
+    return np.array(out), times
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--noisy", type=int, default=100, help="number of noisy recordings")
+    parser.add_argument("--synthetic", type=int, default=50, help="number of rest-to-rest demos")
+    args = parser.parse_args()
+    print(f"machine: {cpu_description()}")
+    sets = {
+        "LASA, 210 demonstrations": lasa_demos(),
+        f"noisy human-like recordings (synthetic), {args.noisy}": noisy_recordings(args.noisy),
+        f"rest-to-rest (synthetic), {args.synthetic}": rest_to_rest(args.synthetic),
+    }
+    print("| data | forcing fit: median | worst | replay fit: median | worst |")
+    print("|---|---|---|---|---|")
+    fit_times = {}
+    for name, demos in sets.items():
+        row = [name]
+        for objective in ("forcing", "replay"):
+            err, times = errors(demos, objective)
+            row += [f"{100 * np.median(err):.4f} %", f"{100 * np.max(err):.4f} %"]
+            if name.startswith("LASA"):
+                fit_times[objective] = float(np.median(times))
+        print("| " + " | ".join(row) + " |")
+    forcing, replay = fit_times["forcing"], fit_times["replay"]
+    print(
+        f"fit time, one LASA demo (1000 samples, 2 DOF): forcing {1e3 * forcing:.2f} ms, "
+        f"replay {1e3 * replay:.2f} ms ({replay / forcing:.2f}x)"
+    )
+
+
+if __name__ == "__main__":
+    main()
