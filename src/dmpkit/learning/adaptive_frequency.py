@@ -13,6 +13,16 @@ Because the series contains every harmonic, the oscillator locks to the fundamen
 harmonic, which avoids choosing the fundamental from a pool of oscillators (Gams et al. 2009).
 Several DOF of one signal share the oscillator: their errors' couplings are summed. ``alpha_0``
 estimates each DOF's baseline.
+
+The equations as written are not invariant to the signal's scale: the coupling ``K e`` grows
+with the amplitude, so a signal of amplitude 1000 drives the frequency a thousand times harder
+than one of amplitude 1 (it then locks to nonsense, or the frequency turns negative). Here the
+coupling is normalised by the signal's running amplitude ``A`` (``sqrt 2`` times the RMS of
+``y - alpha_0`` over about two periods), ``dOmega/dt = -K (e / A) sin(phi)``, which is the
+published law for a signal of unit amplitude and the same law at any scale; the series
+coefficients keep the signal's units. ``alpha_0`` starts at the first sample, so a constant
+input leaves the error zero and the frequency where it started, instead of drifting with the
+transient of a zero-initialised mean.
 """
 
 from __future__ import annotations
@@ -20,6 +30,10 @@ from __future__ import annotations
 import numpy as np
 
 from dmpkit._validation import as_float_array, positive_float, positive_int
+
+TWO_PI = 2.0 * np.pi
+MAX_INPUT = 1e150
+"""Largest input magnitude: the running power squares the input, which overflows near 1e154."""
 
 
 def afo_rates(
@@ -30,8 +44,15 @@ def afo_rates(
     y: np.ndarray,
     coupling: float,
     learning_rate: float,
+    scale: float = 1.0,
 ) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
-    """Time derivatives of the adaptive Fourier series (SPEC 2.4, Petric form).
+    """Time derivatives of the adaptive Fourier series (Petric et al. 2011).
+
+    .. math::
+
+        \\dot\\phi = \\Omega - K \\frac{\\sum_j e_j}{A} \\sin\\phi, \\quad
+        \\dot\\Omega = -K \\frac{\\sum_j e_j}{A} \\sin\\phi, \\quad
+        \\dot\\alpha_c = \\eta e \\cos c\\phi, \\quad \\dot\\beta_c = \\eta e \\sin c\\phi
 
     Parameters
     ----------
@@ -43,15 +64,23 @@ def afo_rates(
         Input sample.
     coupling, learning_rate : float
         ``K`` and ``eta``.
+    scale : float
+        The signal's amplitude ``A`` that normalises the coupling (1: the published equations).
 
     Returns
     -------
     dphase, domega, dalpha, dbeta, error
+
+    References
+    ----------
+    Petric, T., Gams, A., Ijspeert, A. J., Zlajpah, L. (2011). On-line frequency adaptation and
+    movement imitation for rhythmic robotic tasks. The International Journal of Robotics
+    Research, 30(14), 1775-1788.
     """
     c = np.arange(alpha.shape[1])
     cos_c, sin_c = np.cos(c * phase), np.sin(c * phase)
     error = y - alpha @ cos_c - beta @ sin_c
-    drive = coupling * float(np.sum(error)) * np.sin(phase)
+    drive = coupling * (float(np.sum(error)) / scale) * np.sin(phase)
     dalpha = learning_rate * error[:, None] * cos_c
     dbeta = learning_rate * error[:, None] * sin_c
     return omega - drive, -drive, dalpha, dbeta, error
@@ -77,6 +106,9 @@ class AdaptiveFourierOscillator:
     -----
     :meth:`update` integrates the equations by forward Euler with the input held over the step, the
     usual discretisation of these oscillators at a robot's control rate (1 ms steps or shorter).
+    A step that Euler cannot resolve (the oscillator turning more than a tenth of a cycle, or
+    ``K dt`` or ``eta (2 M + 1) dt`` reaching 1) is refused, and so is an input whose scale
+    leaves no precision to learn from (above 1e150 its square overflows).
     """
 
     def __init__(
@@ -98,6 +130,8 @@ class AdaptiveFourierOscillator:
         self.beta = np.zeros((self.n_dof, self.n_harmonics + 1))
         self.error = np.zeros(self.n_dof)
         self.t = 0.0
+        self._power = np.zeros(self.n_dof)
+        self._started = False
 
     @property
     def frequency(self) -> float:
@@ -108,6 +142,12 @@ class AdaptiveFourierOscillator:
     def period(self) -> float:
         """Current period estimate in s."""
         return 2.0 * np.pi / self.omega
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        """The running amplitude ``A`` of each DOF (``sqrt 2`` times the RMS of
+        ``y - alpha_0``); 0 for a signal that has not moved."""
+        return np.sqrt(2.0 * self._power)
 
     @property
     def baseline(self) -> np.ndarray:
@@ -127,11 +167,42 @@ class AdaptiveFourierOscillator:
         y = np.atleast_1d(as_float_array(y, "y", ndim=(0, 1)))
         if y.shape != (self.n_dof,):
             raise ValueError(f"y must have {self.n_dof} entries, got shape {y.shape}")
+        if np.max(np.abs(y)) > MAX_INPUT:
+            raise ValueError(f"y must be at most {MAX_INPUT:g} in magnitude, got {y.tolist()}")
+        stiff = max(self.omega / (0.2 * np.pi), self.coupling, self.learning_rate * (
+            2 * self.n_harmonics + 1
+        ))
+        if dt * stiff >= 1.0:
+            raise ValueError(
+                f"dt ({dt:g} s) is too long for the oscillator: at most {1.0 / stiff:.3g} s, a "
+                f"tenth of a cycle at {self.frequency:.4g} Hz with K = {self.coupling:g} and "
+                f"eta = {self.learning_rate:g}"
+            )
+        if not self._started:
+            self.alpha[:, 0] = y
+            self._started = True
+        # Running power of y - alpha_0 over about two periods (an exponential average).
+        rate = min(1.0, dt * self.omega / (4.0 * np.pi))
+        self._power += rate * ((y - self.alpha[:, 0]) ** 2 - self._power)
+        scale = float(np.sqrt(2.0 * np.mean(self._power)))
         dphase, domega, dalpha, dbeta, error = afo_rates(
-            self.phase, self.omega, self.alpha, self.beta, y, self.coupling, self.learning_rate
+            self.phase,
+            self.omega,
+            self.alpha,
+            self.beta,
+            y,
+            self.coupling if scale > 0 else 0.0,
+            self.learning_rate,
+            scale if scale > 0 else 1.0,
         )
-        self.phase += dt * dphase
-        self.omega += dt * domega
+        omega = self.omega + dt * domega
+        if not omega > 0:
+            raise ValueError(
+                f"the oscillator lost the signal: its frequency turned to {omega / TWO_PI:.4g} Hz "
+                "(is the signal periodic, and the coupling K small enough for dt?)"
+            )
+        self.phase = (self.phase + dt * dphase) % TWO_PI
+        self.omega = omega
         self.alpha += dt * dalpha
         self.beta += dt * dbeta
         self.beta[:, 0] = 0.0
