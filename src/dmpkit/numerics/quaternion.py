@@ -44,7 +44,7 @@ from dmpkit._validation import as_float_array
 UNIT_TOLERANCE = 1e-6
 """Largest accepted deviation of an input quaternion's norm from 1 (it is then renormalised)."""
 
-_SMALL = 1e-2
+_SMALL = 0.1
 """Below this rotation angle (rad) the Jacobian coefficients use their Taylor series."""
 
 TWO_PI = 2.0 * np.pi
@@ -117,17 +117,23 @@ def log(q: np.ndarray) -> np.ndarray:
     """Rotation vector of ``q`` with angle ``2 atan2(|v|, w)`` in ``[0, 2 pi]``.
 
     The sign of ``q`` is respected: ``log(-q)`` has the angle ``2 pi - theta`` about the same
-    axis, the other branch of the same rotation. :func:`principal_log` takes the shorter one.
+    axis, the other branch of the same rotation (for ``-1``, ``2 pi`` about x).
+    :func:`principal_log` takes the shorter one.
     """
     q = np.asarray(q, float)
     w = q[..., 0]
     v = q[..., 1:]
     s = np.linalg.norm(v, axis=-1)
     angle = 2.0 * np.arctan2(s, w)
-    # angle / s, with its limit 2 / w for s -> 0 (w -> +-1).
-    small = s < 1e-12
-    scale = np.where(small, 2.0 / np.where(w == 0.0, 1.0, w), angle / np.where(small, 1.0, s))
-    return scale[..., None] * v
+    # angle / s, with its limit 2 / w near the identity (s -> 0, w -> 1).
+    small = (s < 1e-12) & (w > 0.0)
+    scale = np.where(small, 2.0 / np.where(small, w, 1.0), angle / np.where(s > 0.0, s, 1.0))
+    out = scale[..., None] * v
+    # -1 is the full turn 2 pi about any axis; one is picked (x) so that Exp(log(-1)) = -1.
+    full_turn = (s == 0.0) & (w < 0.0)
+    if np.any(full_turn):
+        out[full_turn] = [TWO_PI, 0.0, 0.0]
+    return out
 
 
 def principal_log(q: np.ndarray) -> np.ndarray:
@@ -245,14 +251,16 @@ def _coefficients(t: float):
     """``a = (1 - cos t) / t^2``, ``b = (t - sin t) / t^3`` and ``a' / t``, ``b' / t``.
 
     ``1 - cos t`` is computed as ``2 sin^2(t / 2)``; below :data:`_SMALL` the Taylor series are
-    used (the closed forms cancel there), whose truncation error is under 1e-16.
+    used (the closed forms cancel there: ``b'`` loses ``60 eps / t^4`` of its digits); their
+    truncation error there is under 1e-16.
     """
     t2 = t * t
     if t < _SMALL:
-        a = 0.5 - t2 / 24.0 + t2 * t2 / 720.0 - t2 * t2 * t2 / 40320.0
-        b = 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0 - t2 * t2 * t2 / 362880.0
-        da = -1.0 / 12.0 + t2 / 180.0 - t2 * t2 / 6720.0
-        db = -1.0 / 60.0 + t2 / 1260.0 - t2 * t2 / 60480.0
+        t4 = t2 * t2
+        a = 0.5 - t2 / 24.0 + t4 / 720.0 - t4 * t2 / 40320.0 + t4 * t4 / 3628800.0
+        b = 1.0 / 6.0 - t2 / 120.0 + t4 / 5040.0 - t4 * t2 / 362880.0 + t4 * t4 / 39916800.0
+        da = -1.0 / 12.0 + t2 / 180.0 - t4 / 6720.0 + t4 * t2 / 453600.0
+        db = -1.0 / 60.0 + t2 / 1260.0 - t4 / 60480.0 + t4 * t2 / 4989600.0
         return a, b, da, db
     one_minus_cos = 2.0 * np.sin(0.5 * t) ** 2
     sin = np.sin(t)
