@@ -703,7 +703,10 @@ class RFWR(ParamsMixin):
     meta_rate : float
         Meta learning rate (250).
     norm_in, norm_out : float or array, optional
-        Inputs and outputs are divided by these before learning (default 1).
+        Inputs and outputs are divided by these before learning (default 1; for an output whose
+        first batch is larger than 1e100 or smaller than 1e-100 in magnitude, where squares and
+        products of the statistics would overflow or underflow, the default is that batch's
+        largest magnitude, so ``fit(X, 1e300 * y)`` learns ``1e300`` times ``fit(X, y)``).
 
     Attributes
     ----------
@@ -867,6 +870,10 @@ class RFWR(ParamsMixin):
         X, y, regressor = self._check_data(X, y, regressor)
         if not hasattr(self, "params_"):
             self.params_ = self._make_params(X.shape[1], y.shape[1], regressor is not None)
+            if self.norm_out is None:
+                scale = np.max(np.abs(y), axis=0)
+                extreme = (scale > 1e100) | ((scale > 0) & (scale < 1e-100))
+                self.params_.norm_out = np.where(extreme, scale, self.params_.norm_out)
             self.store_ = FieldStore(X.shape[1], y.shape[1], self.params_.n_reg)
             self.n_samples_seen_ = 0
             self.n_added_ = 0
@@ -892,10 +899,15 @@ class RFWR(ParamsMixin):
     ) -> RFWR:
         """Learn from scratch: ``epochs`` passes over the data, each in a fresh random order."""
         epochs = positive_int(epochs, "epochs")
-        for name in ("params_", "store_"):
-            if hasattr(self, name):
-                delattr(self, name)
-        X, y, regressor = self._check_data(X, y, regressor)
+        # Check the data and the hyperparameters before the fitted state is dropped: a refused
+        # call leaves a fitted model as it was.
+        fitted = {k: self.__dict__.pop(k) for k in ("params_", "store_") if k in self.__dict__}
+        try:
+            X, y, regressor = self._check_data(X, y, regressor)
+            self._make_params(X.shape[1], y.shape[1], regressor is not None)
+        except BaseException:
+            self.__dict__.update(fitted)
+            raise
         rng = np.random.default_rng(random_state)
         for _ in range(epochs):
             order = rng.permutation(X.shape[0])
