@@ -1,19 +1,18 @@
 """A synthetic teacher for the tennis forehand: a minimum-jerk racket path turned into joint angles.
 
-No recording of a human forehand is available, so the demonstration is made. The teacher's
-racket (the ``racket_center`` site of :func:`dmpkit.robot.models.humanoid_tennis_model`) passes
-through four key positions: the ready pose, the end of the backswing, the contact and the end
-of the follow-through, each the forward kinematics of a key posture of the right arm and torso
-(so every knot is reachable). Between the knots the racket centre follows minimum-jerk segments
-(quintic polynomials with the boundary position, velocity and acceleration of each segment, the
-solution of Flash & Hogan [1]_ for given boundary conditions): at rest at the ready pose, a
-pause at the end of the backswing and of the follow-through, and the racket moving forward and
-upwards at :data:`CONTACT_SPEED` through the contact. A joint-space guide, minimum-jerk segments
-through the key postures, sets the torso's three joints (the trunk rotation leads the arm, as in
-a human forehand) and steers the redundancy of the arm: inverse kinematics of the racket centre
-(:func:`dmpkit.robot.ik.solve_ik`, started from the guide posture and pulled towards it in the
-null space) gives the arm's seven joint angles. Gaussian noise stands in for the exoskeleton's
-sensors.
+No recording of a human forehand is available, so the demonstration is made. The teacher passes
+through four key postures of the right arm and torso: ready, end of the backswing, contact and
+end of the follow-through. A joint-space guide joins them with minimum-jerk segments (quintic
+polynomials with the boundary position, velocity and acceleration of each segment, the solution
+of Flash & Hogan [1]_ for given boundary conditions): at rest at the ready posture, a pause at
+the end of the backswing and of the follow-through, and moving through the contact with the
+racket at :data:`CONTACT_SPEED`. The racket's path is planned in Cartesian space: minimum-jerk
+segments through the racket-centre positions of the guide at the key times and half-way
+between them, with the guide's racket velocities there (so every knot is reachable). The torso
+and the wrist follow the guide (the trunk rotation leads the arm, as in a human forehand), and
+inverse kinematics of the shoulder and elbow (:func:`dmpkit.robot.ik.solve_ik`, started from the
+guide posture and pulled towards it in the null space) places the racket centre on the
+Cartesian path. Gaussian noise stands in for the exoskeleton's sensors.
 
 References
 ----------
@@ -47,6 +46,9 @@ ARM_JOINTS = (
     "right_wrist_dev",
 )
 SWING_JOINTS = TORSO_JOINTS + ARM_JOINTS
+#: The joints whose IK places the racket on its path (shoulder and elbow); the torso and the
+#: wrist follow the guide.
+PLACING_JOINTS = ARM_JOINTS[:4]
 RACKET_SITE = "racket_center"
 
 #: Key postures of the forehand (:data:`SWING_JOINTS` order, rad): ready, end of backswing,
@@ -54,8 +56,8 @@ RACKET_SITE = "racket_center"
 KEY_POSTURES = {
     "ready": (0.10, 0.00, -0.10, -0.18, 0.48, 0.56, 0.77, 0.93, 0.03, 0.38),
     "backswing": (0.09, 0.01, -0.60, 0.48, -0.06, -0.96, 0.76, 1.25, -1.00, 0.46),
-    "contact": (0.08, 0.01, 0.15, 0.56, 0.15, -0.08, 0.35, 0.16, -0.60, 0.33),
-    "finish": (0.07, 0.06, 0.60, -0.31, 0.89, 1.30, 2.30, -0.09, 1.00, -0.04),
+    "contact": (0.08, 0.01, 0.15, 0.06, 0.00, -0.21, 1.10, 0.39, -0.75, 0.14),
+    "finish": (0.07, 0.06, 0.60, -0.31, 0.89, 1.10, 1.90, -0.09, 0.80, -0.04),
 }
 #: Times (s) of the key postures in the demonstration.
 KEY_TIMES = (0.0, 0.5, 0.85, 1.3)
@@ -196,6 +198,11 @@ def _pose(model: mujoco.MjModel, data: mujoco.MjData, adr: np.ndarray, q) -> tup
     return site.xpos.copy(), site.xmat.reshape(3, 3).copy()
 
 
+def _derivative(path, t: np.ndarray, h: float = 1e-5) -> np.ndarray:
+    """Central difference of ``path(t)`` (rows of positions) at the times ``t``."""
+    return (path(t + h) - path(t - h)) / (2.0 * h)
+
+
 def _site_jacobian(model, data, adr, q) -> np.ndarray:
     """Jacobian (3, 10) of the racket centre with respect to the swing joints at ``q``."""
     _pose(model, data, adr, q)
@@ -241,34 +248,36 @@ def make_teacher_demo(
     adr = np.array([model.joint(j).qposadr[0] for j in SWING_JOINTS])
     keys = np.array(list(KEY_POSTURES.values()))
     knots = np.array(KEY_TIMES)
-    poses = [_pose(model, data, adr, q) for q in keys]
-    positions = np.array([p for p, _ in poses])
     contact = list(KEY_POSTURES).index("contact")
     # Joint-space guide: minimum-jerk segments through the key postures, the contact passed
     # with the Catmull-Rom velocity scaled to the racket speed CONTACT_SPEED.
     vel_joints = np.array([_catmull_rom(keys, knots, k) for k in range(len(knots))])
     jac = _site_jacobian(model, data, adr, keys[contact])
     vel_joints[contact] *= CONTACT_SPEED / np.linalg.norm(jac @ vel_joints[contact])
-    # Cartesian racket path: minimum-jerk segments through the key positions, the contact passed
-    # with the guide's racket velocity there.
-    vel_p = np.zeros_like(positions)
-    vel_p[contact] = jac @ vel_joints[contact]
+    # Cartesian racket path: minimum-jerk segments through the racket's positions at the key
+    # postures and at the guide's mid-segment postures, with the guide's racket velocities.
+    cart_knots = np.sort(np.concatenate([knots, 0.5 * (knots[1:] + knots[:-1])]))
+    cart_q = minimum_jerk_path(knots, keys, vel_joints, cart_knots)
+    cart_qd = _derivative(lambda tt: minimum_jerk_path(knots, keys, vel_joints, tt), cart_knots)
+    positions = np.array([_pose(model, data, adr, q)[0] for q in cart_q])
+    vel_p = np.array(
+        [_site_jacobian(model, data, adr, q) @ qd for q, qd in zip(cart_q, cart_qd, strict=True)]
+    )
     t = np.arange(0.0, knots[-1] + 0.5 / rate, 1.0 / rate)
     guide = minimum_jerk_path(knots, keys, vel_joints, t)
-    p_path = minimum_jerk_path(knots, positions, vel_p, t)
-    # The torso follows the guide; the arm's IK places the racket centre on the path, its four
-    # redundant DOF (the racket's orientation among them) pulled towards the guide posture.
-    torso = guide[:, :3]
+    p_path = minimum_jerk_path(cart_knots, positions, vel_p, t)
+    # The torso and the wrist follow the guide; IK of the shoulder and elbow places the racket
+    # centre on the path, their redundant DOF pulled towards the guide posture.
     q_clean = np.empty((t.size, len(SWING_JOINTS)))
     racket = np.empty((t.size, 3))
     for k in range(t.size):
-        data.qpos[adr[:3]] = torso[k]
-        data.qpos[adr[:3]] = torso[k]
+        data.qpos[adr] = guide[k]
         result = solve_ik(
-            model, RACKET_SITE, p_path[k], joints=ARM_JOINTS, q0=guide[k, 3:],
-            rest=guide[k, 3:], rest_gain=0.3, data=data, restarts=0, max_iter=100,
+            model, RACKET_SITE, p_path[k], joints=PLACING_JOINTS, q0=guide[k, 3:7],
+            rest=guide[k, 3:7], rest_gain=0.3, data=data, restarts=0, max_iter=100,
         )
-        q_clean[k, :3], q_clean[k, 3:] = torso[k], result.q
+        q_clean[k] = guide[k]
+        q_clean[k, 3:7] = result.q
         racket[k] = result.position
     rng = np.random.default_rng(seed)
     q = q_clean + rng.normal(0.0, noise_std, q_clean.shape)
