@@ -315,8 +315,10 @@ def draw(
     cycles: int = 4,
     n_basis: int = 50,
     model: mujoco.MjModel | None = None,
+    margin: float = 0.0,
 ) -> ExecutionLog:
-    """Drive the arm with the joint-space DMP of ``oscillation`` for ``cycles`` periods.
+    """Drive the arm with the joint-space DMP of ``oscillation`` for ``cycles`` periods (and
+    ``margin`` seconds more).
 
     The arm starts on the DMP's limit cycle (posture and velocity of phase 0); the computed-torque
     controller runs at 420 Hz and the log holds the fingertip at every tick.
@@ -330,7 +332,8 @@ def draw(
         loop.set_state(list(oscillation.rest.values()), joints=list(oscillation.rest))
     loop.start_from(runner, oscillation.joints)
     loop.bind(runner, oscillation.joints)
-    return loop.run(cycles / oscillation.frequency)
+    margin = positive_float(margin, "margin", allow_zero=True)
+    return loop.run(cycles / oscillation.frequency + margin)
 
 
 # ---------------------------------------------------------------------- the conditions
@@ -342,6 +345,10 @@ ELLIPSE_ASPECT = 0.5
 #: Height (m) of every figure 8 and its width/height ratios.
 FIGURE8_HEIGHT = 0.30
 FIGURE8_RATIOS = (("small", 0.25), ("medium", 0.5), ("large", 1.0))
+
+
+#: Seconds of trace kept on either side of the analysed cycles (more than the analysis trims).
+TRACE_MARGIN = 0.05
 
 
 def drawing_model() -> mujoco.MjModel:
@@ -363,14 +370,16 @@ def figure8(ratio: float, frequency: float = 1.0) -> DrawingPattern:
 def harmonic_trace(
     pattern: DrawingPattern, cycles: int, rate: float = CONTROL_RATE
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The pattern drawn by an ideal harmonic Cartesian generator, sampled at ``rate``.
+    """The pattern drawn by an ideal harmonic Cartesian generator, sampled at ``rate`` over
+    ``cycles`` periods and :data:`TRACE_MARGIN` on either side.
 
     For an ellipse ``u = a cos wt, v = b sin wt`` the law is exact:
     ``v = w (a b)^{1/3} R^{1/3}`` (so ``beta = 1/3`` and ``k = w (ab)^{1/3}``).
     """
     cycles = positive_int(cycles, "cycles")
     rate = positive_float(rate, "rate")
-    t = np.arange(round(cycles * pattern.period * rate) + 1) / rate
+    t = np.arange(round((cycles * pattern.period + 2 * TRACE_MARGIN) * rate) + 1) / rate
+    t -= TRACE_MARGIN
     return t, pattern.points(2.0 * np.pi * pattern.frequency * t)
 
 
@@ -409,12 +418,17 @@ def run_trial(
     cycles: int,
     model: mujoco.MjModel | None = None,
 ) -> DrawingTrial:
-    """Design, learn and draw ``pattern``; keep all cycles but the first."""
+    """Design, learn and draw ``pattern``; keep all cycles but the first.
+
+    The kept trace starts :data:`TRACE_MARGIN` before the second cycle and ends as long after
+    the last, so that ``cycles - 1`` whole cycles remain once the analysis has trimmed the
+    derivative filter's edges.
+    """
     cycles = positive_int(cycles, "cycles", minimum=2)
     model = drawing_model() if model is None else model
     osc = design_oscillation(pattern, model=model)
-    log = draw(osc, cycles=cycles, model=model)
-    keep = log.t >= pattern.period - 1e-9
+    log = draw(osc, cycles=cycles, model=model, margin=TRACE_MARGIN)
+    keep = log.t >= pattern.period - TRACE_MARGIN - 1e-9
     return DrawingTrial(label, pattern, osc, log.t[keep], log.sites[SITE][keep], log)
 
 
