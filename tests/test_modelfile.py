@@ -91,7 +91,8 @@ def test_every_hyperparameter_and_learned_attribute_is_saved(fitted):
     params = set(inspect.signature(DiscreteDMP.__init__).parameters) - {"self"}
     assert set(data["hyperparameters"]) == params
     learned = {k for k in vars(fitted) if k.endswith("_") and not k.startswith("_")}
-    assert {k.rstrip("_") for k in learned} == set(data["learned"])
+    assert {k.rstrip("_") for k in learned} - {"dof_names"} == set(data["learned"])
+    assert data["dof_names"] == fitted.dof_names_
 
 
 def _refused(tmp_path, data, *fragments, raw=None):
@@ -271,3 +272,90 @@ def test_registry_accepts_a_new_model_type(tmp_path):
             register_model_type(ModelType("Toy", dict, {}, {}, lambda m: ({}, {}), lambda h, s: {}))
     finally:
         MODEL_TYPES.pop("Toy")
+
+
+# ---------------------------------------------------------------------- DOF names
+
+
+def test_dof_names_round_trip_through_fit_file_and_replay_csv(tmp_path):
+    from dmpkit.cli import main
+    from dmpkit.data.io import read_trajectory, write_trajectory
+
+    t, y = _demo()
+    model = DiscreteDMP(15).fit(t, y, names=["shoulder", "elbow"])
+    assert model.dof_names_ == ["shoulder", "elbow"]
+    loaded = load_model(save_model(model, tmp_path / "m.json"))
+    assert loaded.dof_names_ == ["shoulder", "elbow"]
+    assert DiscreteDMP(15).fit(t, y).dof_names_ == ["y0", "y1"]
+
+    from dmpkit import Trajectory
+
+    write_trajectory(tmp_path / "demo.csv", Trajectory(t, y), ["q0", "q1"])
+    assert main(["fit", str(tmp_path / "demo.csv"), "-o", str(tmp_path / "q.json")]) == 0
+    assert load_model(tmp_path / "q.json").dof_names_ == ["q0", "q1"]
+    out = tmp_path / "replay.csv"
+    assert main(["rollout", str(tmp_path / "q.json"), "--dt", "0.01", "-o", str(out)]) == 0
+    replay, names = read_trajectory(out, return_names=True)
+    assert names == ["q0", "q1"]
+    np.testing.assert_array_equal(replay.y, load_model(tmp_path / "q.json").rollout(dt=0.01).y)
+
+
+def test_bad_dof_names_are_refused():
+    t, y = _demo()
+    with pytest.raises(ValueError, match=r"names must hold one name per DOF \(2\), got 3"):
+        DiscreteDMP(10).fit(t, y, names=["a", "b", "c"])
+    with pytest.raises(ValueError, match="names must be distinct; repeated: a"):
+        DiscreteDMP(10).fit(t, y, names=["a", "a"])
+    with pytest.raises(ValueError, match="must not contain commas"):
+        DiscreteDMP(10).fit(t, y, names=["a,b", "c"])
+    with pytest.raises(TypeError, match="names must be a sequence of strings"):
+        DiscreteDMP(10).fit(t, y, names="ab")
+
+
+def test_dof_names_in_the_file_are_checked(tmp_path, fitted):
+    good = model_to_dict(fitted)
+    for names, fragment in (
+        (["a"], "dof_names must hold one name per DOF (2), got 1"),
+        (["a", "a"], "dof_names must be distinct"),
+        (["a", 3], "dof_names must be non-empty strings, got 3"),
+        ("ab", "dof_names must be a sequence of strings"),
+    ):
+        data = copy.deepcopy(good)
+        data["dof_names"] = names
+        _refused(tmp_path, data, fragment)
+    data = copy.deepcopy(good)
+    del data["dof_names"]
+    _refused(tmp_path, data, "missing key(s) 'dof_names'")
+    data = copy.deepcopy(good)
+    data["dof_names"] = None
+    path = tmp_path / "nameless.json"
+    path.write_text(json.dumps(data))
+    assert not hasattr(load_model(path), "dof_names_")
+
+
+def _schema_1(data):
+    old = copy.deepcopy(data)
+    old["schema_version"] = 1
+    del old["dof_names"]
+    return old
+
+
+def test_files_of_schema_1_still_load_and_replay_the_same(tmp_path, fitted):
+    path = tmp_path / "v1.json"
+    path.write_text(json.dumps(_schema_1(model_to_dict(fitted))))
+    loaded = load_model(path)
+    assert loaded.dof_names_ == ["y0", "y1"]
+    assert loaded.rollout() == fitted.rollout()
+    # Saving again writes the current schema.
+    assert model_to_dict(loaded)["schema_version"] == SCHEMA_VERSION == 2
+
+
+def test_malformed_schema_1_files_are_refused(tmp_path, fitted):
+    old = _schema_1(model_to_dict(fitted))
+    with_names = copy.deepcopy(old)
+    with_names["dof_names"] = ["a", "b"]
+    _refused(tmp_path, with_names, "schema_version 1 has no 'dof_names'")
+    missing = copy.deepcopy(old)
+    del missing["learned"]["weights"]
+    _refused(tmp_path, missing, "learned: missing key(s) 'weights'")
+    _refused(tmp_path, dict(old, schema_version=0), "reads versions 1, 2")

@@ -87,3 +87,38 @@ def _same(value: Any, default: Any) -> bool:
         return bool(type(value) is type(default) and value == default)
     except (TypeError, ValueError):
         return False
+
+
+_NAME_FORBIDDEN = ',"\n\r#'
+
+
+def check_dof_names(names: Any, n_dof: int, argument: str = "names") -> list[str]:
+    """Validate one name per DOF: distinct non-empty strings that a CSV header can carry.
+
+    Raises ``ValueError`` naming ``argument`` when the count differs from ``n_dof``, a name is
+    empty, has spaces at its ends or one of ``, " # newline``, or two names are equal.
+    """
+    if isinstance(names, (str, bytes)) or not hasattr(names, "__len__"):
+        raise TypeError(f"{argument} must be a sequence of strings, got {type(names).__name__}")
+    names = list(names)
+    if len(names) != n_dof:
+        raise ValueError(
+            f"{argument} must hold one name per DOF ({n_dof}), got {len(names)}: {names}"
+        )
+    for name in names:
+        if not isinstance(name, str) or not name.strip():
+            raise ValueError(f"{argument} must be non-empty strings, got {name!r}")
+        if name != name.strip() or any(c in name for c in _NAME_FORBIDDEN):
+            raise ValueError(
+                f"{argument} must not contain commas, quotes, '#', line breaks or spaces at the "
+                f"ends, got {name!r}"
+            )
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise ValueError(f"{argument} must be distinct; repeated: {', '.join(duplicates)}")
+    return names
+
+
+def default_dof_names(n_dof: int) -> list[str]:
+    """The names used when none are given: ``y0, y1, ...``."""
+    return [f"y{j}" for j in range(n_dof)]

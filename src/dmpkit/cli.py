@@ -157,8 +157,10 @@ def cmd_fit(args: argparse.Namespace) -> None:
         warnings.simplefilter("always")
         if args.rhythmic:
             model.fit(demos[0], period=args.period)
+            # The header's names, already checked by the CSV reader, go into the model file.
+            model.dof_names_ = names
         else:
-            model.fit(demos)
+            model.fit(demos, names=names)
     for w in caught:
         print(f"dmpkit fit: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
     path = save_model(model, args.output)
@@ -177,7 +179,8 @@ def cmd_fit(args: argparse.Namespace) -> None:
 def cmd_rollout(args: argparse.Namespace) -> None:
     model = _load_model(args.model)
     traj = _replay(args, model)
-    path = write_trajectory(args.output, traj)
+    # The model's DOF names (from its demonstration's header) name the columns.
+    path = write_trajectory(args.output, traj, getattr(model, "dof_names_", None))
     print(f"wrote {traj.n_samples} samples ({traj.duration:g} s, {traj.n_dof} DOF) to {path}")
 
 
@@ -235,6 +238,8 @@ def cmd_info(args: argparse.Namespace) -> None:
         f"written by dmpkit {written_by})",
         f"DOF, kernels    {weights.shape[0]}, {weights.shape[1]}",
     ]
+    if data.get("dof_names") is not None:
+        lines.append(f"DOF names       {', '.join(data['dof_names'])}")
     if data["model_type"] == "DiscreteDMP":
         lines += [
             f"start           {vec(learned['start'])}",

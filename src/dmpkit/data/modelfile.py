@@ -4,9 +4,10 @@ A model file is plain data::
 
     {
       "format": "dmpkit-model",
-      "schema_version": 1,
+      "schema_version": 2,
       "model_type": "DiscreteDMP",
       "dmpkit_version": "0.1.0",
+      "dof_names": ["q0", "q1"],
       "hyperparameters": {"n_basis": 50, "formulation": "hoffmann2009", "alpha_z": 25.0, ...},
       "learned": {"centres": [...], "widths": [...], "weights": [[...], ...],
                   "start": [...], "goal": [...], "start_velocity": [...], "duration": 1.0}
@@ -16,6 +17,10 @@ Gains that a model derives from others (``beta_z``, ``alpha_phase``, ``alpha_goa
 resolved, so a file replays the same even if a later version changes a default. Floats are
 written by :mod:`json`, which uses ``repr``: every double reads back bit for bit, so a loaded model
 replays exactly the trajectory of the saved one.
+
+``dof_names`` (schema 2) holds one name per DOF (from a CSV header or ``fit(..., names=...)``),
+or ``null`` for a model without names; replays written by the command line use them as their
+columns. Files of schema 1, which had no names, still load (their DOF get the default names).
 
 Loading is strict and executes nothing: the file must be JSON, carry ``"format": "dmpkit-model"``
 and a known schema version, name a registered model type, and hold exactly the expected keys with
@@ -38,11 +43,13 @@ from typing import Any
 
 import numpy as np
 
+from dmpkit._estimator import check_dof_names, default_dof_names
 from dmpkit.data.io import FileFormatError, atomic_write, read_text
 
 FORMAT = "dmpkit-model"
-SCHEMA_VERSION = 1
-TOP_KEYS = (
+SCHEMA_VERSION = 2
+READABLE_VERSIONS = (1, 2)
+TOP_KEYS_V1 = (
     "format",
     "schema_version",
     "model_type",
@@ -50,6 +57,7 @@ TOP_KEYS = (
     "hyperparameters",
     "learned",
 )
+TOP_KEYS = (*TOP_KEYS_V1[:4], "dof_names", *TOP_KEYS_V1[4:])
 
 
 @dataclass(frozen=True)
@@ -136,11 +144,13 @@ def model_to_dict(model: Any) -> dict:
 
     entry = _model_type_of(model)
     hyper, learned = entry.encode(model)
+    names = getattr(model, "dof_names_", None)
     data = {
         "format": FORMAT,
         "schema_version": SCHEMA_VERSION,
         "model_type": entry.name,
         "dmpkit_version": __version__,
+        "dof_names": None if names is None else [str(n) for n in names],
         "hyperparameters": hyper,
         "learned": learned,
     }
@@ -157,9 +167,15 @@ def model_from_dict(data: Any, source: str = "model") -> Any:
     """
     entry, hyper, learned = _check_document(data, source)
     try:
-        return entry.decode(hyper, learned)
+        model = entry.decode(hyper, learned)
     except (TypeError, ValueError) as exc:
         raise FileFormatError(source, f"invalid {entry.name}: {exc}") from None
+    names = data.get("dof_names")
+    if names is None and data["schema_version"] == 1 and hasattr(model, "weights_"):
+        names = default_dof_names(len(np.atleast_2d(model.weights_)))
+    if names is not None:
+        model.dof_names_ = names
+    return model
 
 
 def save_model(model: Any, path: str | os.PathLike) -> Path:
@@ -218,12 +234,17 @@ def _check_document(data: Any, source: str) -> tuple[ModelType, dict, dict]:
             source, f'not a dmpkit model file (expected a JSON object with "format": "{FORMAT}")'
         )
     version = data.get("schema_version")
-    if type(version) is not int or version != SCHEMA_VERSION:
+    if type(version) is not int or version not in READABLE_VERSIONS:
         raise FileFormatError(
             source,
-            f"unknown schema_version {version!r}; this dmpkit reads version {SCHEMA_VERSION}",
+            f"unknown schema_version {version!r}; this dmpkit reads versions "
+            f"{', '.join(map(str, READABLE_VERSIONS))}",
         )
-    _check_keys(data, TOP_KEYS, "", source)
+    if version == 1 and "dof_names" in data:
+        raise FileFormatError(
+            source, "schema_version 1 has no 'dof_names' (names came with version 2)"
+        )
+    _check_keys(data, TOP_KEYS_V1 if version == 1 else TOP_KEYS, "", source)
     name = data["model_type"]
     if isinstance(name, str) and name not in MODEL_TYPES:
         _import_model_modules()
@@ -239,7 +260,19 @@ def _check_document(data: Any, source: str) -> tuple[ModelType, dict, dict]:
         data["hyperparameters"], entry.hyperparameters, "hyperparameters", source, dims
     )
     learned = _check_section(data["learned"], entry.learned, "learned", source, dims)
+    if data.get("dof_names") is not None:
+        try:
+            check_dof_names(data["dof_names"], _dof_count(data["dof_names"], dims), "dof_names")
+        except (TypeError, ValueError) as exc:
+            raise FileFormatError(source, str(exc)) from None
     return entry, hyper, learned
+
+
+def _dof_count(names: Any, dims: dict[str, int]) -> int:
+    """The number of DOF the file's arrays give (their ``D`` dimension), else the names'."""
+    if "D" in dims:
+        return dims["D"]
+    return len(names) if isinstance(names, list) else 0
 
 
 def _check_keys(section: dict, expected, where: str, source: str, optional=()) -> None:

@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from dmpkit._estimator import ParamsMixin
+from dmpkit._estimator import ParamsMixin, check_dof_names, default_dof_names
 from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
@@ -200,6 +200,8 @@ class DiscreteDMP(ParamsMixin):
     def __init__(
         self,
         n_basis: int = 50,
+    dof_names_ : list of str
+        One name per DOF (``fit``'s ``names``, default ``y0, y1, ...``).
         formulation: str = DEFAULT_FORMULATION,
         *,
         learner: str = "ridge",
@@ -317,6 +319,8 @@ class DiscreteDMP(ParamsMixin):
 
         Parameters
         ----------
+        *,
+        names: Sequence[str] | None = None,
         t : array (T,), Trajectory, or sequence of Trajectory
             Sample times (need not be uniform), or demonstrations. Several demonstrations are
             fitted jointly: their regression rows are stacked.
@@ -329,6 +333,9 @@ class DiscreteDMP(ParamsMixin):
         -------
         self
 
+        names : sequence of str, optional
+            One name per DOF (e.g. a CSV header's), kept as :attr:`dof_names_` and written to
+            model files and replay CSVs (default ``y0, y1, ...``).
         Notes
         -----
         Each demonstration is translated so its start is ``y0`` and its goal is the last sample;
@@ -356,6 +363,7 @@ class DiscreteDMP(ParamsMixin):
             max(d.n_samples, SAMPLES_PER_KERNEL * self.n_basis + 1)
             + self.hold * (d.n_samples - 1) / HOLD_SPACING
             for d in demos
+        dof_names = default_dof_names(n_dof) if names is None else check_dof_names(names, n_dof)
         )
         check_memory(
             rows * (self.n_basis + 6 * n_dof),
@@ -438,6 +446,7 @@ class DiscreteDMP(ParamsMixin):
     # ------------------------------------------------------------------ evaluation
     def _resolve(self, start, start_velocity, goal, duration):
         """Rollout arguments with the demonstration's values as defaults."""
+        self.dof_names_ = dof_names
         self._check_fitted()
         n = self.n_dof_
         duration = self.duration_ if duration is None else positive_float(duration, "duration")
