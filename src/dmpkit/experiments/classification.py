@@ -63,7 +63,7 @@ def regression_rows(
     """
     rows = []
     for demo in _with_derivatives(demos):
-        stream = StreamingDMP(DiscreteDMP(**dmp_params), demo.duration)
+        stream = StreamingDMP(DiscreteDMP(**dmp_params), demo.duration, keep_rows=True)
         stream.extend(demo.t, demo.y, demo.yd, demo.ydd)
         rows.append(stream.regression_rows())
     s, xi, target = (np.concatenate(parts) for parts in zip(*rows, strict=True))

@@ -20,6 +20,10 @@ sample (SPEC 1.3). Two incremental learners are offered:
 
 The velocity-form ``schaal2003`` target ``tau yd - z_demo`` is streamed too: ``z_demo`` is
 integrated sample by sample with the same exact cubic-Hermite step as the batch fit.
+
+A stream keeps only its sufficient statistics (the per-kernel sums, the last two samples, the
+spring state): its memory does not grow with the length of the recording. The regression rows
+themselves (:meth:`StreamingDMP.regression_rows`) are kept only on request (``keep_rows=True``).
 """
 
 from __future__ import annotations
@@ -97,6 +101,9 @@ class StreamingDMP:
         ``w_gen=0.2``: wider initial fields than :func:`~dmpkit.learning.rfwr.fit_forcing_rfwr`
         uses, because a single pass in time order gives each field only the samples of its own
         stretch of the movement, and a field is used only once it is trustworthy.
+    keep_rows : bool
+        Also keep every regression row, for :meth:`regression_rows` (memory then grows with the
+        stream); by default only the sufficient statistics of the fit are kept.
 
     Attributes
     ----------
@@ -112,6 +119,7 @@ class StreamingDMP:
         goal: np.ndarray | None = None,
         forgetting: float = 1.0,
         rfwr_params: dict | None = None,
+        keep_rows: bool = False,
     ) -> None:
         if not isinstance(dmp, DiscreteDMP):
             raise TypeError(f"dmp must be a DiscreteDMP, got {type(dmp).__name__}")
@@ -125,6 +133,7 @@ class StreamingDMP:
             raise ValueError("goal is required by the 'rfwr' learner: its targets depend on it")
         self.goal = None if goal is None else as_float_array(goal, "goal", ndim=(0, 1))
         self.rfwr_params = dict(rfwr_params or {})
+        self.keep_rows = bool(keep_rows)
         self.hold = positive_float(getattr(dmp, "hold", 0.0), "hold", allow_zero=True)
         self.form = get_formulation(dmp.formulation)
         self.system = dmp.phase_system
@@ -295,7 +304,8 @@ class StreamingDMP:
         return cached[1], cached[2]
 
     def _add_rows(self, s: np.ndarray, gate: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
-        self._rows.append((s, gate, a, b))
+        if self.keep_rows:
+            self._rows.append((s, gate, a, b))
         if self.learner == "lwr":
             # S <- lambda S + row, once per row in order: older rows carry lambda^(age).
             decay = self.forgetting ** np.arange(s.size - 1, -1, -1, dtype=float)
@@ -332,7 +342,12 @@ class StreamingDMP:
         """The rows ``(s, xi, target)`` of the samples so far, with the current goal: the phase,
         the regressor gate times amplitude and the target minus the formulation's offset, as
         ``DiscreteDMP.fit`` regresses them (arrays (T,), (T, D), (T, D)), including the rows at
-        rest that the DMP's ``hold`` adds after the end."""
+        rest that the DMP's ``hold`` adds after the end. Needs ``keep_rows=True``."""
+        if not self.keep_rows:
+            raise ValueError(
+                "regression_rows needs StreamingDMP(..., keep_rows=True): by default a stream "
+                "keeps only the sufficient statistics of its fit, not its rows"
+            )
         done = self._completed()
         if done is not self:
             return done.regression_rows()
