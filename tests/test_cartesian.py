@@ -378,3 +378,87 @@ def test_relative_pose_coupling_checks_its_input():
         RelativePoseCoupling([0, 0, 0], [1.0, 0, 0, 0], leader_weight=2.0)
     with pytest.raises(TypeError, match="left must be a CartesianRunner"):
         CoupledRunner(object(), object())
+
+
+# ---------------------------------------------------------------------- robot loop
+
+
+class PoseOnArm:
+    """A CartesianRunner driving an arm's joints: IK of the pose (warm-started at the last
+    solution), joint velocity from the site Jacobian, acceleration by differencing it."""
+
+    def __init__(self, model, site, runner, q0):
+        import mujoco
+
+        from dmpkit.robot import InverseKinematics
+
+        self.mujoco = mujoco
+        self.model, self.runner = model, runner
+        self.ik = InverseKinematics(model, site, q0=q0, warm_start=True, restarts=0, max_iter=30)
+        self.data = mujoco.MjData(model)
+        self.sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+        self.dofs = self.ik.chain.dof
+        self.y = np.array(q0, float)
+        self.yd = np.zeros_like(self.y)
+        self.ydd = np.zeros_like(self.y)
+
+    def step(self, dt):
+        mj = self.mujoco
+        state = self.runner.step(dt)
+        q = self.ik(state.position, state.orientation)
+        self.data.qpos[:] = q
+        mj.mj_kinematics(self.model, self.data)
+        mj.mj_comPos(self.model, self.data)
+        jacp, jacr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
+        mj.mj_jacSite(self.model, self.data, jacp, jacr, self.sid)
+        jac = np.vstack([jacp, jacr])[:, self.dofs]
+        qd = np.linalg.lstsq(jac, np.r_[state.velocity, state.angular_velocity], rcond=None)[0]
+        self.ydd = (qd - self.yd) / dt
+        self.y, self.yd = q, qd
+        return q, qd, self.ydd
+
+
+@pytest.mark.slow
+def test_cartesian_dmp_drives_the_7_dof_arm_at_420_hz():
+    mujoco = pytest.importorskip("mujoco")
+    from dmpkit.robot import ExecutionLoop, arm_model
+
+    model = arm_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    home = data.qpos.copy()
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "fingertip")
+
+    def pose(q):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, data.site_xmat[sid])
+        return data.site_xpos[sid].copy(), quat
+
+    # Synthetic demonstration: the fingertip pose along a joint-space minimum-jerk movement.
+    target = home + np.array([0.5, 0.3, -0.4, -0.5, 0.8, 0.3, -0.2])
+    t = np.linspace(0.0, 1.5, 301)
+    poses = [pose(home + minimum_jerk(s) * (target - home)) for s in t / 1.5]
+    p = np.array([a for a, _ in poses])
+    q = Q.continuous(np.array([b for _, b in poses]))
+    dmp = CartesianDMP(30).fit(t, p, q)
+    loop = ExecutionLoop(model, sites=["fingertip"])
+    driver = PoseOnArm(model, "fingertip", dmp.start(), loop.q)
+    loop.bind(driver, loop.joint_names)
+    log = loop.run(2.0)
+    assert loop.controller.period == pytest.approx(1 / 420)
+    plan = dmp.rollout(dt=1 / 420, t_end=2.0)
+    n = min(len(plan.t), len(log.t))
+    # the commanded joints put the fingertip at the planned pose (IK within 0.1 mm, 0.01 rad) ...
+    for k in range(0, n, 40):
+        commanded_p, commanded_q = pose(log.q_des[k])
+        assert np.linalg.norm(commanded_p - plan.positions[k]) < 1e-4
+        assert Q.angle_between(commanded_q, plan.quaternions[k]) < 1e-2
+    # ... and the simulated arm follows it (computed torque, 420 Hz) within 5 mm and 1 deg
+    assert np.max(np.linalg.norm(log.sites["fingertip"][:n] - plan.positions[:n], axis=1)) < 5e-3
+    final_p, final_q = pose(log.qpos[-1])
+    assert np.linalg.norm(final_p - p[-1]) < 5e-3
+    assert degrees(final_q, q[-1]) < 1.0
+    # within budget: a tick (pose step, IK, Jacobian, inverse dynamics) takes less than 1/420 s
+    assert np.median(log.tick_time) < 1 / 420
