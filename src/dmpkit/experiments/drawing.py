@@ -772,6 +772,8 @@ def plot_sequence(trials: list[SequenceTrial], path) -> Path:
 # ---------------------------------------------------------------------- the experiment
 
 ONE_THIRD = 1.0 / 3.0
+#: Camera of the videos: in front of the arm, a little to its right and above.
+VIDEO_CAMERA = {"azimuth": 150.0, "elevation": -15.0}
 
 
 def lasa_power_law(min_speed: float = 0.1) -> dict[str, list[PowerLawAnalysis]]:
@@ -884,16 +886,16 @@ class DrawingExperiment:
             stage(progress, "videos")
             from dmpkit.robot.render import animate_log
 
+            view = {"camera": VIDEO_CAMERA, "bodies": ("upper_arm",), "sites": [SITE],
+                    "width": 480, "height": 360}
             videos = [
                 Artifact(
-                    animate_log(model, eights[-1].log, out / "drawing_figure8.mp4",
-                                sites=[SITE]),
+                    animate_log(model, eights[-1].log, out / "drawing_figure8.mp4", **view),
                     "The arm drawing the widest figure 8 from joint oscillations "
                     "(computed torque at 420 Hz).",
                 ),
                 Artifact(
-                    animate_log(model, sequences[0].log, out / "drawing_sequence.mp4",
-                                sites=[SITE]),
+                    animate_log(model, sequences[0].log, out / "drawing_sequence.mp4", **view),
                     "Five reaches as a sequence of discrete DMPs, each starting from the "
                     "state the last one left.",
                 ),
