@@ -4,14 +4,25 @@ per-sample kernels equal the vectorised forcing term and step map they stand in 
 One kernel call is a short, well-conditioned computation (a few hundred products and sums), so
 compiled and plain code may differ only by the rounding of a different summation order or fused
 multiply-adds: a few ulps of the largest term. The tolerances below (1e-13 relative to the
-largest entry) are that, with a margin of about ten.
+largest entry) are that, with a margin of about ten. A forcing term's time derivative is the
+difference of two sums (``(sum psi' w - Phi sum psi') / sum psi``) that cancel to about a
+hundredth of either near a kernel's centre, so where two different summations of it are compared
+the tolerance is 1e-12 of the result (measured: 1.6e-13 at worst).
 """
 
 import numpy as np
 import pytest
 
 from dmpkit._jit import USE_NUMBA
-from dmpkit.numerics.forcing import MIN_EXPONENT, forcing, forcing_sample, free_running_step
+from dmpkit.numerics.forcing import (
+    MIN_EXPONENT,
+    floor_sums,
+    forcing,
+    forcing_sample,
+    free_running_step,
+    periodic_step,
+)
+from dmpkit.numerics.periodic import periodic_shape, von_mises_centres
 from dmpkit.numerics.phase import ExponentialPhase, SecondOrderPhase, phase_transition
 from dmpkit.numerics.transformation import GOAL, U_Z, step_map
 
@@ -47,20 +58,23 @@ def test_compiled_forcing_equals_plain_source():
 
 @pytest.mark.parametrize("spring", [0.0, -156.25])
 def test_forcing_sample_equals_vectorised_forcing(spring):
-    """Near the kernels, between them, and far outside (every kernel at the floor)."""
+    """Near the kernels, between them, at the edge of the floor and far outside."""
     s, ds, gate, dgate, centres, widths, weights, amplitude, span, _ = _forcing_args(2)
     widths = np.full(20, 2e3)
-    for phase in (*s[:10], -0.4, 1.5, 3.0):
+    weights_t = np.array(weights.T, order="C")
+    sums = floor_sums(centres, widths, weights_t)
+    # -0.1 and 1.1: the nearest kernel is exp(-20) down, so the floored ones still count.
+    for phase in (*s[:10], -0.1, 1.1, -0.4, 1.5, 3.0):
         u_ref, du_ref = forcing(
             np.array([phase]), ds[:1], gate[:1], dgate[:1], centres, widths, weights, amplitude,
             span, np.zeros(3), spring, 1.0,
         )
         for kernel in {forcing_sample, _plain(forcing_sample)}:
             u, du = np.empty(3), np.empty(3)
-            kernel(phase, ds[0], gate[0], dgate[0], centres, widths,
-                   np.array(weights.T, order="C"), amplitude, span, spring, u, du)  # fmt: skip
+            kernel(phase, ds[0], gate[0], dgate[0], centres, widths, weights_t, sums,
+                   amplitude, span, spring, u, du)  # fmt: skip
             _close(u, u_ref[0])
-            _close(du, du_ref[0])
+            _close(du, du_ref[0], rtol=1e-12)
     far = -widths[0] * 3.0**2
     assert far < MIN_EXPONENT  # the last phase value above is beyond every kernel's reach
 
@@ -98,10 +112,12 @@ def test_step_kernel_equals_forcing_and_step_map(system):
     a, b = system.matrices
     pack = np.column_stack([phi, offset, a, b])
     params = np.array([tau, gate_index, spring, 1.0])
+    weights_t = np.array(weights.T, order="C")
+    sums = floor_sums(*basis, weights_t)
     for kernel in {free_running_step, _plain(free_running_step)}:
         ph, st = phase.copy(), state.copy()
         result = kernel(
-            ph, pack, np.array(basis), np.array(weights.T, order="C"), fixed, params,
+            ph, pack, np.array(basis), weights_t, sums, fixed, params,
             np.array(step, order="C"), st,
         )
         _close(ph, new)
@@ -115,6 +131,7 @@ def test_compiled_step_equals_plain_source():
     pack = rng.normal(size=(2, 6))
     basis = np.array([np.linspace(0, 1, 10), np.full(10, 80.0)])
     weights_t = rng.normal(size=(10, 4))
+    sums = floor_sums(basis[0], basis[1], weights_t)
     fixed = rng.normal(size=(3, 4))
     step = rng.normal(size=(4, 7))
     params = np.array([2.0, 1.0, 0.0, 1.0])
@@ -122,6 +139,61 @@ def test_compiled_step_equals_plain_source():
     outs = []
     for kernel in (free_running_step, _plain(free_running_step)):
         ph, st = phase.copy(), state.copy()
-        outs.append((kernel(ph, pack, basis, weights_t, fixed, params, step, st), ph, st))
+        outs.append((kernel(ph, pack, basis, weights_t, sums, fixed, params, step, st), ph, st))
+    for a, b in zip(*outs, strict=True):
+        _close(a, b)
+
+
+def _periodic_case(seed: int):
+    rng = np.random.default_rng(seed)
+    centres, widths = von_mises_centres(12)
+    basis = np.array([centres, widths, np.cos(centres), np.sin(centres)])
+    weights = rng.normal(size=(5, 12))
+    # Two DOF on the shared phase, one at twice its frequency, one shifted.
+    dof_phase = np.array([[1.0, 1.0, 2.0, 1.0, 1.0], [0.0, 0.0, 0.0, 0.4, 0.0]])
+    fixed = np.array([rng.uniform(0.5, 2.0, 5), rng.normal(size=5)])
+    step = np.array(
+        step_map(25.0, 6.25, 0.2, 0.003, ("y", "z", (U_Z, "p0"), (U_Z, "m0"), (U_Z, "p1"),
+                                          (U_Z, "m1"), (GOAL, "const"))),
+        order="C",
+    )  # fmt: skip
+    return basis, weights, dof_phase, fixed, step, rng.normal(size=(7, 5))
+
+
+def _periodic_shapes(phase, basis, weights, dof_phase):
+    shape, dshape = np.empty(5), np.empty(5)
+    for j in range(5):
+        a, b = periodic_shape(dof_phase[0, j] * phase + dof_phase[1, j], basis[0], basis[1],
+                              weights[j : j + 1])  # fmt: skip
+        shape[j], dshape[j] = a[0], dof_phase[0, j] * b[0]
+    return np.array([shape, dshape])
+
+
+def test_periodic_step_equals_periodic_shape_and_step_map():
+    basis, weights, dof_phase, fixed, step, state = _periodic_case(4)
+    phase0, rate = 5.9, 1.0 / 0.2
+    phase1 = phase0 + 0.003 * rate
+    before = _periodic_shapes(phase0, basis, weights, dof_phase)
+    after = _periodic_shapes(phase1, basis, weights, dof_phase)
+    r, g = fixed
+    rows = np.array([state[0], state[1], r * before[0], r * before[1] * rate, r * after[0],
+                     r * after[1] * rate, g])  # fmt: skip
+    expected = step @ rows
+    for kernel in {periodic_step, _plain(periodic_step)}:
+        shapes = before.copy()
+        out = kernel(phase1, rate, basis, weights, dof_phase, fixed, step, state, shapes)
+        _close(shapes, after)
+        _close(out[:4], expected)
+        _close(out[4:], expected[[0, 2, 3]])
+
+
+@compiled_only
+def test_compiled_periodic_step_equals_plain_source():
+    basis, weights, dof_phase, fixed, step, state = _periodic_case(5)
+    shapes = _periodic_shapes(1.0, basis, weights, dof_phase)
+    outs = []
+    for kernel in (periodic_step, _plain(periodic_step)):
+        buf = shapes.copy()
+        outs.append((kernel(1.02, 1.0, basis, weights, dof_phase, fixed, step, state, buf), buf))
     for a, b in zip(*outs, strict=True):
         _close(a, b)

@@ -88,6 +88,18 @@ def forcing(
     return u, du
 
 
+def floor_sums(centres: np.ndarray, widths: np.ndarray, weights_t: np.ndarray) -> np.ndarray:
+    """Sums over all kernels that :func:`forcing_sample` needs far from every kernel, (3, D + 1).
+
+    Rows: ``sum_i v_i``, ``sum_i h_i v_i`` and ``sum_i h_i c_i v_i`` with ``v_i`` the weights
+    ``w_i`` (columns ``0 .. D - 1``) and 1 (column ``D``). With every kernel at the floor
+    ``psi_i = p`` these give ``sum_i psi_i w_i = p sum_i w_i`` and
+    ``sum_i psi_i' w_i = -2 p (s sum_i h_i w_i - sum_i h_i c_i w_i)``.
+    """
+    values = np.column_stack([weights_t, np.ones(centres.size)])
+    return np.array(np.array([np.ones(centres.size), widths, widths * centres]) @ values, order="C")
+
+
 @jit
 def forcing_sample(
     s: float,
@@ -97,6 +109,7 @@ def forcing_sample(
     centres: np.ndarray,
     widths: np.ndarray,
     weights_t: np.ndarray,
+    floor_sums: np.ndarray,
     amplitude: np.ndarray,
     span: np.ndarray,
     spring: float,
@@ -108,8 +121,10 @@ def forcing_sample(
     The per-sample form of the online step: plain loops over the kernels and DOF, accumulating
     only the kernels within ``exp(-RELEVANCE)`` of the largest activation (about ten of fifty at
     the default width); the others are below double precision relative to it. Where every kernel
-    is at the floor ``exp(MIN_EXPONENT)`` all of them count, as in :func:`forcing`.
-    ``weights_t`` is the weight matrix transposed, (K, D), so the inner loop runs along memory.
+    is near the floor ``exp(MIN_EXPONENT)`` (before the first kernel, after the last) the floored
+    kernels count as in :func:`forcing`, through the sums of :func:`floor_sums`, so that a sample
+    far from every kernel costs O(D). ``weights_t`` is the weight matrix transposed, (K, D), so the
+    inner loop runs along memory.
 
     .. math::
 
@@ -130,23 +145,41 @@ def forcing_sample(
         d = s - centres[k]
         exponents[k] = max(-widths[k] * d * d, MIN_EXPONENT)
         highest = max(highest, exponents[k])
-    # Kernels below exp(-RELEVANCE) of the largest change no digit of the result.
-    cutoff = max(highest - RELEVANCE, MIN_EXPONENT)
-    for j in range(n_dof):
-        u[j] = 0.0
-        du[j] = 0.0
     total = 0.0
     dtotal = 0.0
-    for k in range(n_kernels):
-        if exponents[k] < cutoff:
-            continue
-        psi = np.exp(exponents[k])
-        dpsi = -2.0 * widths[k] * (s - centres[k]) * psi
-        total += psi
-        dtotal += dpsi
+    if highest - RELEVANCE >= MIN_EXPONENT:
+        # Kernels below exp(-RELEVANCE) of the largest change no digit of the result.
         for j in range(n_dof):
-            u[j] += psi * weights_t[k, j]
-            du[j] += dpsi * weights_t[k, j]
+            u[j] = 0.0
+            du[j] = 0.0
+        for k in range(n_kernels):
+            if exponents[k] < highest - RELEVANCE:
+                continue
+            psi = np.exp(exponents[k])
+            dpsi = -2.0 * widths[k] * (s - centres[k]) * psi
+            total += psi
+            dtotal += dpsi
+            for j in range(n_dof):
+                u[j] += psi * weights_t[k, j]
+                du[j] += dpsi * weights_t[k, j]
+    else:
+        # Every kernel at the floor, plus what the few above it add to that.
+        floor = np.exp(MIN_EXPONENT)
+        for j in range(n_dof):
+            u[j] = floor * floor_sums[0, j]
+            du[j] = -2.0 * floor * (s * floor_sums[1, j] - floor_sums[2, j])
+        total = floor * floor_sums[0, n_dof]
+        dtotal = -2.0 * floor * (s * floor_sums[1, n_dof] - floor_sums[2, n_dof])
+        for k in range(n_kernels):
+            if exponents[k] <= MIN_EXPONENT:
+                continue
+            psi = np.exp(exponents[k]) - floor
+            dpsi = -2.0 * widths[k] * (s - centres[k]) * psi
+            total += psi
+            dtotal += dpsi
+            for j in range(n_dof):
+                u[j] += psi * weights_t[k, j]
+                du[j] += dpsi * weights_t[k, j]
     for j in range(n_dof):
         shape = u[j] / total
         dshape = (du[j] - shape * dtotal) / total
@@ -160,6 +193,7 @@ def free_running_step(
     phase_pack: np.ndarray,
     basis: np.ndarray,
     weights_t: np.ndarray,
+    sums: np.ndarray,
     fixed: np.ndarray,
     params: np.ndarray,
     step_map: np.ndarray,
@@ -182,6 +216,8 @@ def free_running_step(
         Kernel centres and widths.
     weights_t : array (K, D)
         Weights, transposed.
+    sums : array (3, D + 1)
+        :func:`floor_sums` of the kernels and weights.
     fixed : array (3, D)
         Amplitude ``A``, span ``g - y0`` and goal ``g``.
     params : array (4,)
@@ -218,8 +254,8 @@ def free_running_step(
     out = np.empty((3, n_dof))
     # u1 and du1 go to the rows of yd1 and ydd1 until those are known.
     forcing_sample(
-        s, ds / tau_phase, gate, dgate / tau_phase, basis[0], basis[1], weights_t, fixed[0],
-        fixed[1], params[2], out[1], out[2],
+        s, ds / tau_phase, gate, dgate / tau_phase, basis[0], basis[1], weights_t, sums,
+        fixed[0], fixed[1], params[2], out[1], out[2],
     )
     for j in range(n_dof):
         u1 = out[1, j]
@@ -238,4 +274,115 @@ def free_running_step(
                 out[i - 1, j] = acc
         state[2, j] = u1
         state[3, j] = du1
+    return out
+
+
+@jit
+def periodic_step(
+    phase1: float,
+    rate: float,
+    basis: np.ndarray,
+    weights: np.ndarray,
+    dof_phase: np.ndarray,
+    fixed: np.ndarray,
+    step_map: np.ndarray,
+    state: np.ndarray,
+    shapes: np.ndarray,
+) -> np.ndarray:
+    r"""One online step of a free-running rhythmic DMP with fixed amplitude and baseline.
+
+    Each DOF ``j`` sees the phase ``phi_j = m_j phi + delta_j`` and the von Mises kernels
+    ``psi_i = exp(h_i (cos(phi_j - c_i) - 1))``; its forcing is ``f_j = r_j Phi(phi_j)`` with
+    ``df_j/dt = r_j m_j Phi'(phi_j) dphi/dt``, the weighted average of
+    :func:`dmpkit.numerics.periodic.periodic_shape` written as plain loops (DOF on one phase share
+    one evaluation of the kernels). ``step_map`` (layout ``y, z, (u_z: p0, m0, p1, m1),
+    (goal: const)``) then gives ``[y1, z1, yd1, ydd1]``.
+
+    .. math::
+
+        \Phi(\varphi) = \frac{\sum_i \psi_i(\varphi) w_i}{\sum_i \psi_i(\varphi)}, \qquad
+        \Phi'(\varphi) = \frac{\sum_i \psi_i' w_i - \Phi \sum_i \psi_i'}{\sum_i \psi_i}, \qquad
+        \psi_i' = -h_i \sin(\varphi - c_i)\, \psi_i
+
+    Parameters
+    ----------
+    phase1 : float
+        The shared phase at the end of the step (unwrapped).
+    rate : float
+        ``dphi/dt`` over the step.
+    basis : array (4, K)
+        Kernel centres ``c_i``, widths ``h_i``, ``cos c_i`` and ``sin c_i`` (the kernels take
+        ``cos(phi - c_i)`` and ``sin(phi - c_i)`` by the angle-difference identities, so a phase
+        costs one sine and one cosine, not one per kernel).
+    weights : array (D, K)
+    dof_phase : array (2, D)
+        Frequency ratios ``m_j`` and phase offsets ``delta_j``.
+    fixed : array (2, D)
+        Amplitude ``r`` and baseline ``g``.
+    step_map : array (4, 7)
+    state : array (n, D), n >= 2
+        Rows ``y`` and ``z`` at the start of the step (further rows are not read).
+    shapes : array (2, D)
+        ``Phi(phi_j)`` and ``m_j Phi'(phi_j)`` at the start of the step, replaced in place by
+        those at its end.
+
+    Returns
+    -------
+    array (7, D)
+        A new array: ``y1, z1, yd1, ydd1``, and ``y1, yd1, ydd1`` again (rows the caller may hand
+        out while it keeps the first ones as its state).
+
+    References
+    ----------
+    Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P. and Schaal, S. (2013). Dynamical
+    movement primitives: learning attractor models for motor behaviors. *Neural Computation*
+    25(2), 328-373 (Eq. 2.9-2.11).
+    """
+    n_kernels = basis.shape[1]
+    n_dof = state.shape[1]
+    psi = np.empty(n_kernels)
+    dpsi = np.empty(n_kernels)
+    out = np.empty((7, n_dof))
+    total = 1.0
+    dtotal = 0.0
+    last = np.nan
+    for j in range(n_dof):
+        ratio = dof_phase[0, j]
+        phi = ratio * phase1 + dof_phase[1, j]
+        if phi != last:
+            total = 0.0
+            dtotal = 0.0
+            cos_phi = np.cos(phi)
+            sin_phi = np.sin(phi)
+            for k in range(n_kernels):
+                cos_d = cos_phi * basis[2, k] + sin_phi * basis[3, k]
+                sin_d = sin_phi * basis[2, k] - cos_phi * basis[3, k]
+                psi[k] = np.exp(basis[1, k] * (cos_d - 1.0))
+                dpsi[k] = -basis[1, k] * sin_d * psi[k]
+                total += psi[k]
+                dtotal += dpsi[k]
+            last = phi
+        acc = 0.0
+        dacc = 0.0
+        for k in range(n_kernels):
+            acc += psi[k] * weights[j, k]
+            dacc += dpsi[k] * weights[j, k]
+        shape1 = acc / total
+        dshape1 = ratio * ((dacc - shape1 * dtotal) / total)
+        r = fixed[0, j]
+        f0 = r * shapes[0, j]
+        df0 = r * shapes[1, j] * rate
+        f1 = r * shape1
+        df1 = r * dshape1 * rate
+        rows = (state[0, j], state[1, j], f0, df0, f1, df1, fixed[1, j])
+        for i in range(4):
+            acc = 0.0
+            for c in range(7):
+                acc += step_map[i, c] * rows[c]
+            out[i, j] = acc
+        out[4, j] = out[0, j]
+        out[5, j] = out[2, j]
+        out[6, j] = out[3, j]
+        shapes[0, j] = shape1
+        shapes[1, j] = dshape1
     return out

@@ -36,7 +36,7 @@ from dmpkit.data.differentiation import is_uniform, with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, gram_blocks, solve_ridge
 from dmpkit.numerics.basis import centres_in_time, gaussian_activations
-from dmpkit.numerics.forcing import forcing, free_running_step
+from dmpkit.numerics.forcing import floor_sums, forcing, free_running_step
 from dmpkit.numerics.linear import cached_hermite_step, propagate
 from dmpkit.numerics.phase import (
     PhaseSystem,
@@ -99,6 +99,11 @@ class _Plan:
     def weights_t(self) -> np.ndarray:
         """The weights transposed, (K, D), a writable C-ordered copy for the step kernel."""
         return np.array(self.weights.T, order="C")
+
+    @cached_property
+    def floor_sums(self) -> np.ndarray:
+        """The kernel sums the step kernel uses far from every kernel (:func:`floor_sums`)."""
+        return floor_sums(self.centres, self.widths, self.weights_t)
 
     @property
     def spring(self) -> float:
@@ -746,8 +751,8 @@ class DiscreteRunner:
         plan = self._plan
         pack, step, params = self._fast_pair(1.0)
         return (
-            self.phase_state.copy(), pack, plan.basis, plan.weights_t, self._fixed, params, step,
-            self._state.copy(),
+            self.phase_state.copy(), pack, plan.basis, plan.weights_t, plan.floor_sums,
+            self._fixed, params, step, self._state.copy(),
         )
 
     def _free_step(self, dt: float):
@@ -761,8 +766,8 @@ class DiscreteRunner:
         pack, step, params = self._fast
         plan = self._plan
         out = free_running_step(
-            self.phase_state, pack, plan.basis, plan.weights_t, self._fixed, params, step,
-            self._state,
+            self.phase_state, pack, plan.basis, plan.weights_t, plan.floor_sums, self._fixed,
+            params, step, self._state,
         )
         self.t += dt
         self.yd, self.ydd = out[1], out[2]

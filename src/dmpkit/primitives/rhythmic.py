@@ -26,6 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from dmpkit._estimator import ParamsMixin
+from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
     as_float_array,
@@ -43,6 +44,7 @@ from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.online import KernelRLS
+from dmpkit.numerics.forcing import periodic_step
 from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.periodic import (
     TWO_PI,
@@ -547,14 +549,73 @@ class RhythmicRunner:
         self.cycles = int(np.floor(phase / TWO_PI))
         self._phase = phase - TWO_PI * self.cycles
         self.t = 0.0
-        self.y = y.copy()
-        self.z = tau * yd
+        # Rows y, z, yd, ydd (and y, yd, ydd again: what step hands out). A rows array is never
+        # written once built: a step or a change of state makes a new one.
+        self._rows = np.zeros((7, y.size))
+        self._rows[0] = y
+        self._rows[1] = tau * yd
         self._coupling = np.zeros(self.n_dof)
+        # The free-running step kernel's constant arrays and its buffer of the shape at the
+        # current phase (rows Phi and m dPhi/dphi), which it advances in place.
+        self._basis = np.array(
+            [dmp.centres_, dmp.widths_, np.cos(dmp.centres_), np.sin(dmp.centres_)]
+        )
+        self._weights = np.array(dmp.weights_, dtype=float, order="C")
+        self._dof_phase = np.array(
+            [np.asarray(dmp.frequency_ratios_, dtype=float), self.phase_offsets], order="C"
+        )
+        self._shapes = np.empty((2, self.n_dof))
+        self._shapes_valid = False
+        self._zero = np.zeros(self.n_dof)
+        self._fast_key = None
         self._refresh()
+        # Compile the step kernel now (or load it from the cache), never inside a control tick.
+        warm(periodic_step, self._warm_arguments)
 
     @property
     def n_dof(self) -> int:
-        return int(self.y.size)
+        return int(self._rows.shape[1])
+
+    def _replace_row(self, index: int, value) -> None:
+        rows = self._rows.copy()
+        rows[index] = value
+        self._rows = rows
+
+    @property
+    def y(self) -> np.ndarray:
+        """Desired position."""
+        return self._rows[0]
+
+    @y.setter
+    def y(self, value) -> None:
+        self._replace_row(0, value)
+
+    @property
+    def z(self) -> np.ndarray:
+        """Scaled velocity ``z = tau dy/dt``."""
+        return self._rows[1]
+
+    @z.setter
+    def z(self, value) -> None:
+        self._replace_row(1, value)
+
+    @property
+    def yd(self) -> np.ndarray:
+        """Desired velocity."""
+        return self._rows[2]
+
+    @yd.setter
+    def yd(self, value) -> None:
+        self._replace_row(2, value)
+
+    @property
+    def ydd(self) -> np.ndarray:
+        """Desired acceleration."""
+        return self._rows[3]
+
+    @ydd.setter
+    def ydd(self, value) -> None:
+        self._replace_row(3, value)
 
     @property
     def phase(self) -> float:
@@ -640,6 +701,47 @@ class RhythmicRunner:
         """Recompute the outputs after a change of state or parameters."""
         self._f = self._forcing(self._phase, 1.0 / self._tau, self._r, 0.0)[0]
         self.yd, self.ydd = self._outputs(self._coupling)
+        self._fixed = np.array([self._r, self._g])
+
+    def _step_matrix(self, dt: float) -> np.ndarray:
+        """The free-running step's map (layout ``y, z, f: p0, m0, p1, m1, goal: const``)."""
+        step = step_map(self.alpha_z, self.beta_z, self._tau, dt, (*_LAYOUT, (GOAL, "const")))
+        return np.array(step, order="C")
+
+    def _warm_arguments(self) -> tuple:
+        """Arguments of the step kernel of the types a step passes, on a copy of the buffer."""
+        return (
+            self._phase, 1.0 / self._tau, self._basis, self._weights, self._dof_phase,
+            self._fixed, self._step_matrix(self._tau), self._rows, self._shapes.copy(),
+        )
+
+    def _free_step(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A step without coupling or moving modulation, as one compiled kernel call."""
+        key = (dt, self._tau)
+        if key != self._fast_key:
+            step_ratio(dt, self._tau)
+            self._fast = self._step_matrix(dt)
+            self._fast_key = key
+        shapes = self._shapes
+        if not self._shapes_valid:
+            # The shape at the current phase, as the last step outside the kernel left it.
+            _, shapes[0], shapes[1] = self._last_shape
+            self._shapes_valid = True
+        rate = 1.0 / self._tau
+        new_phase = self._phase + dt * rate
+        out = periodic_step(
+            new_phase, rate, self._basis, self._weights, self._dof_phase, self._fixed,
+            self._fast, self._rows, shapes,
+        )
+        self._rows = out
+        if new_phase >= TWO_PI:
+            wraps = int(np.floor(new_phase / TWO_PI))
+            new_phase -= TWO_PI * wraps
+            self.cycles += wraps
+        self._phase = new_phase
+        self._coupling = self._zero
+        self.t += dt
+        return out[4], out[5], out[6]
 
     def _forcing(self, phase: float, rate: float, r: np.ndarray, dr) -> tuple[np.ndarray, ...]:
         """``f = r Phi`` and ``df/dt = dr/dt Phi + r m dPhi/dphi dphi/dt``."""
@@ -694,6 +796,14 @@ class RhythmicRunner:
             ``C_c`` of ``tau dphi/dt = 1 + C_c``, held over the step (e.g. for synchronisation).
         """
         dt = positive_float(dt, "dt")
+        if (
+            USE_NUMBA
+            and coupling is None
+            and phase_coupling == 0.0
+            and not self._r_moving
+            and not self._g_moving
+        ):
+            return self._free_step(dt)
         step_ratio(dt, self._tau)
         n = self.n_dof
         c_t = np.zeros(n) if coupling is None else vector(coupling, "coupling", n)
@@ -720,8 +830,8 @@ class RhythmicRunner:
             layout += _MOVING_GOAL
             rows += list(g_quad)
         result = step_map(self.alpha_z, self.beta_z, self._tau, dt, layout) @ np.array(rows)
-        self.y, self.z = result[0], result[1]
         self._r, self._g = r1, g_quad[2]
+        self._fixed = np.array([self._r, self._g])
         self._r_moving = self._r_moving and not np.array_equal(r1, self._r_target)
         self._g_moving = self._g_moving and not np.array_equal(self._g, self._g_target)
         wraps = int(np.floor(new_phase / TWO_PI))
@@ -733,8 +843,12 @@ class RhythmicRunner:
         self.t += dt
         self._f = f1 - c_t if coupling is not None else f1
         self._coupling = c_t
-        self.yd, self.ydd = result[2], result[3]
-        return self.y.copy(), self.yd.copy(), self.ydd.copy()
+        self._shapes_valid = False
+        rows = np.empty((7, n))
+        rows[:4] = result
+        rows[4:] = result[[0, 2, 3]]
+        self._rows = rows
+        return rows[4], rows[5], rows[6]
 
 
 class OnlineRhythmicLearner:
