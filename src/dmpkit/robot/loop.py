@@ -189,6 +189,9 @@ class ExecutionLog:
         Linear velocities (world frame, m/s) of the recorded sites.
     tick_time : array (T,)
         Wall time (s) of the whole tick: sensor events, callbacks and the controller's work.
+    tick_cpu_time : array (T,)
+        CPU time of this thread (s) for the same work: what the tick costs on a core of its
+        own, without the time other processes take the core away (``time.thread_time``).
     """
 
     joint_names: tuple[str, ...]
@@ -208,6 +211,7 @@ class ExecutionLog:
     sim_time: float
     site_velocities: dict[str, np.ndarray] = field(default_factory=dict)
     tick_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tick_cpu_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def real_time_factor(self) -> float:
@@ -652,6 +656,7 @@ class ExecutionLoop:
                 mujoco.mj_step1(model, data)
             if data.time >= next_tick - 1e-9 * period:
                 e0 = time.perf_counter()
+                e0_cpu = time.thread_time()
                 for event in self.events:
                     event.check(self)
                 for fn in self.callbacks:
@@ -672,6 +677,7 @@ class ExecutionLoop:
                 c1 = time.perf_counter()
                 rec.controller_time.append(c1 - c0)
                 rec.tick_time.append(c1 - e0)
+                rec.tick_cpu_time.append(time.thread_time() - e0_cpu)
                 rec.add(self, torque)
                 self.tick += 1
                 next_tick = self._t0 + self.tick * period
@@ -692,6 +698,7 @@ class _Recorder:
     rows: dict[str, list] = field(default_factory=dict)
     controller_time: list[float] = field(default_factory=list)
     tick_time: list[float] = field(default_factory=list)
+    tick_cpu_time: list[float] = field(default_factory=list)
 
     def add(self, loop: ExecutionLoop, torque: np.ndarray) -> None:
         row = {
@@ -735,4 +742,5 @@ class _Recorder:
             sim_time=sim,
             site_velocities={name: arr("site_velocity:" + name, 3) for name in self.site_names},
             tick_time=np.array(self.tick_time),
+            tick_cpu_time=np.array(self.tick_cpu_time),
         )

@@ -1,0 +1,680 @@
+"""The drumming humanoid in simulation: the synthetic stroke, the superposed primitives, the
+controller's events, and the measurements of a performance.
+
+Every joint of the 30-DOF humanoid is driven by one superposed movement (paper section 2.1),
+``theta = theta_o + theta_r``: a rhythmic DMP learned from a synthetic two-cycle demonstration
+oscillates around a rest position ``theta_o`` that a discrete DMP moves. Both arms play the same
+learned stroke, the right arm's DOFs half a cycle later on the one shared phase, so the arms are
+in anti-phase; waist, neck and legs sway gently on the same phase. The left arm's rest position
+moves between the drum and the cymbal, triggered by the measured velocity zero crossing of the
+left stick tip at impact (:meth:`dmpkit.robot.ExecutionLoop.on`); the rest position is planned in
+joint space, or in Cartesian space (the left stick tip) and mapped through inverse kinematics.
+
+References
+----------
+Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans and
+humanoid robotics. In *Adaptive Motion of Animals and Machines*, Springer, 261-280.
+
+Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P. and Schaal, S. (2013). Dynamical
+movement primitives: learning attractor models for motor behaviors. *Neural Computation* 25,
+328-373.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import mujoco
+import numpy as np
+
+from dmpkit._validation import choice, positive_float
+from dmpkit.data.trajectory import Trajectory
+from dmpkit.experiments.drumming_beats import BeatTracker, TempoProfile
+from dmpkit.primitives.events import VelocityZeroCrossing
+from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.superposition import Superposition, point_to_point_dmp
+from dmpkit.robot import (
+    CYMBAL_POSTURE,
+    DRUM_POSTURE,
+    STICK_RADIUS,
+    ExecutionLog,
+    ExecutionLoop,
+    InverseKinematics,
+    humanoid_drummer_model,
+    humanoid_parts,
+    playing_surfaces,
+)
+
+PLANNING = ("joint", "cartesian")
+#: Touches of a stick and an instrument this close (s) are one physical contact.
+CONTACT_MERGE_GAP = 0.05
+TWO_PI = 2.0 * np.pi
+
+#: Stroke amplitude (rad) of each arm joint in the synthetic demonstration: elbow and wrist do
+#: the work, the shoulder follows a little.
+STROKE = {"elbow": 0.10, "wrist_flex": 0.13, "shoulder_flex": 0.02}
+#: Gentle movements of the rest of the body on the same phase: (amplitude in rad, harmonic).
+#: Harmonic 1 sways once per arm cycle, harmonic 2 bobs on every beat.
+SWAY = {
+    "waist_rot": (0.03, 1),
+    "waist_flex": (0.012, 2),
+    "neck_pan": (0.05, 1),
+    "neck_tilt": (0.03, 2),
+    "right_hip_flex": (0.015, 2),
+    "left_hip_flex": (0.015, 2),
+    "right_knee": (0.03, 2),
+    "left_knee": (0.03, 2),
+    "right_ankle": (0.015, 2),
+    "left_ankle": (0.015, 2),
+}
+#: Joints the Cartesian rest position moves (through IK of the left stick tip).
+LEFT_REACH = ("left_shoulder_flex", "left_shoulder_abd", "left_humeral_rot", "left_elbow")
+_HARMONICS = np.arange(1, 5)
+
+
+def stroke_waveform(phase) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The synthetic stroke, its first and second derivative with respect to the phase.
+
+    Four harmonics of the rectified sine (a stick bouncing off a head):
+
+    .. math::
+
+        w(\\varphi) = -\\frac{1}{c} \\sum_{n=1}^{4} \\frac{\\cos n\\varphi}{4n^2 - 1}, \\qquad
+        c = \\sum_{n=1}^{4} \\frac{1}{4n^2 - 1}
+
+    so ``w(0) = -1`` is the sharp bottom of the stroke (the impact), the top at ``pi`` is flat,
+    and the mean over a cycle is 0.
+    """
+    phi = np.asarray(phase, float)[..., None]
+    coef = 1.0 / (4.0 * _HARMONICS**2 - 1.0)
+    c = coef.sum()
+    w = -(coef * np.cos(_HARMONICS * phi)).sum(axis=-1) / c
+    dw = (coef * _HARMONICS * np.sin(_HARMONICS * phi)).sum(axis=-1) / c
+    ddw = (coef * _HARMONICS**2 * np.cos(_HARMONICS * phi)).sum(axis=-1) / c
+    return w, dw, ddw
+
+
+def posture_vector(joint_names, posture: dict[str, float]) -> np.ndarray:
+    """A posture dict (joint -> angle, missing joints 0) as a vector in ``joint_names`` order."""
+    unknown = set(posture) - set(joint_names)
+    if unknown:
+        raise ValueError(f"posture: unknown joints {sorted(unknown)}")
+    return np.array([posture.get(n, 0.0) for n in joint_names])
+
+
+def synthetic_demonstration(
+    joint_names, *, period: float = 1.0, cycles: int = 2, samples_per_cycle: int = 250
+) -> Trajectory:
+    """A made-up demonstration of drumming: ``cycles`` cycles of the stroke at ``period``.
+
+    Both arms make the stroke of :data:`STROKE` (elbow, wrist, a little shoulder) in phase, about
+    the drumming posture; the replay puts the right arm half a cycle later. The body joints of
+    :data:`SWAY` move gently; the rest hold the posture. Positions, velocities and accelerations
+    are exact (analytic derivatives of :func:`stroke_waveform` and the sway's cosines).
+    """
+    period = positive_float(period, "period")
+    n = int(cycles) * int(samples_per_cycle)
+    t = np.arange(n + 1) * period / samples_per_cycle
+    phi = TWO_PI * t / period
+    rate = TWO_PI / period
+    w, dw, ddw = stroke_waveform(phi)
+    names = list(joint_names)
+    base = posture_vector(names, DRUM_POSTURE)
+    y = np.tile(base, (t.size, 1))
+    yd = np.zeros_like(y)
+    ydd = np.zeros_like(y)
+    for side in ("left", "right"):
+        for joint, amp in STROKE.items():
+            j = names.index(f"{side}_{joint}")
+            y[:, j] += amp * w
+            yd[:, j] = amp * dw * rate
+            ydd[:, j] = amp * ddw * rate**2
+    for joint, (amp, h) in SWAY.items():
+        j = names.index(joint)
+        y[:, j] += amp * np.cos(h * phi)
+        yd[:, j] = -amp * h * rate * np.sin(h * phi)
+        ydd[:, j] = -amp * (h * rate) ** 2 * np.cos(h * phi)
+    return Trajectory(t, y, yd, ydd)
+
+
+def planned_contact_phase(
+    dmp: RhythmicDMP, model: mujoco.MjModel, joint_names, instrument: str = "drum"
+) -> float:
+    """The phase (in ``(-pi, 0]``) at which the planned left stick tip reaches an instrument.
+
+    The learned limit cycle around the instrument's posture (``DRUM_POSTURE`` or
+    ``CYMBAL_POSTURE``) is replayed over the half cycle before the stroke's bottom (phase 0); the
+    left tip's height from forward kinematics crosses the playing face (plus the stick's radius)
+    on the way down at this phase. Aligning the drum's with the metronome's beats makes the plan
+    hit on the beat; what the robot adds is its own lag.
+    """
+    choice(instrument, "instrument", ("drum", "cymbal"))
+    names = list(joint_names)
+    samples = 2000
+    period = dmp.period_
+    cycle = dmp.rollout(
+        t_end=0.5 * period,
+        dt=0.5 * period / samples,
+        phase=-np.pi,
+        baseline=np.zeros(len(names)),
+        phase_offsets=phase_offsets(names),
+    )
+    rest = posture_vector(names, DRUM_POSTURE if instrument == "drum" else CYMBAL_POSTURE)
+    head = playing_surfaces(model)[instrument].centre[2] + STICK_RADIUS
+    data = mujoco.MjData(model)
+    site = model.site("left_stick_tip").id
+    heights = np.empty(cycle.n_samples)
+    for k, q in enumerate(cycle.y):
+        data.qpos[: len(names)] = rest + q
+        mujoco.mj_kinematics(model, data)
+        heights[k] = data.site_xpos[site, 2]
+    below = np.flatnonzero(heights <= head)
+    if below.size == 0:
+        raise ValueError("the planned stroke never reaches the drum head")
+    k = int(below[0])
+    if k == 0:
+        return -np.pi
+    frac = (heights[k - 1] - head) / (heights[k - 1] - heights[k])
+    phase = -np.pi + (k - 1 + frac) * np.pi / samples
+    return float(phase)
+
+
+def phase_offsets(joint_names) -> np.ndarray:
+    """``pi`` for the right arm's DOFs (anti-phase), 0 for the others."""
+    right = set(humanoid_parts()["right_arm"])
+    return np.array([np.pi if n in right else 0.0 for n in joint_names])
+
+
+@dataclass
+class _CachedIK:
+    """``ik(x) -> q`` of the whole body: the drumming posture with the left arm's reach joints
+    from IK of the left stick tip; the last few solutions are remembered (a resting rest position
+    asks for the same point at every tick)."""
+
+    ik: InverseKinematics
+    base: np.ndarray
+    index: np.ndarray
+    cache: dict = field(default_factory=dict)
+    calls: int = 0
+
+    def __call__(self, x) -> np.ndarray:
+        key = np.asarray(x, float).tobytes()
+        q = self.cache.get(key)
+        if q is None:
+            self.calls += 1
+            q = self.base.copy()
+            q[self.index] = self.ik(x)
+            if len(self.cache) > 16:
+                self.cache.clear()
+            self.cache[key] = q
+        return q.copy()
+
+
+@dataclass
+class Performance:
+    """What one simulated performance produced (see :func:`perform`)."""
+
+    planning: str
+    model: mujoco.MjModel
+    log: ExecutionLog
+    tempo: TempoProfile
+    tracker: BeatTracker
+    moves: list[tuple[float, float, str]]
+    left_triggers: list[float]
+    right_triggers: list[float]
+    rest_left_elbow: np.ndarray
+    demo: Trajectory
+    dmp: RhythmicDMP
+    contact_phase: float
+    ik_calls: int = 0
+    saturated_ticks: int = 0
+
+
+def perform(
+    pattern,
+    tempo: TempoProfile,
+    duration: float,
+    *,
+    planning: str = "joint",
+    move_fraction: float = 0.6,
+    demo_period: float = 1.0,
+) -> Performance:
+    """Simulate the drumming humanoid for ``duration`` seconds.
+
+    Parameters
+    ----------
+    pattern : sequence of str
+        The 8-beat pattern (validated by :class:`BeatTracker`).
+    tempo : TempoProfile
+        The metronome; the oscillator's period follows it at every tick (two beats a cycle).
+    duration : float
+        Simulated time (s).
+    planning : {"joint", "cartesian"}
+        Where the rest position is planned: joint space (drum and cymbal postures), or the left
+        stick tip's position mapped through IK of the left arm's reach joints.
+    move_fraction : float
+        Duration of a discrete move to or from the cymbal as a fraction of the arm period at its
+        start (it begins at an impact and must arrive before the arm's next one).
+    demo_period : float
+        Period of the synthetic demonstration (s).
+    """
+    choice(planning, "planning", PLANNING)
+    duration = positive_float(duration, "duration")
+    move_fraction = positive_float(move_fraction, "move_fraction")
+    if move_fraction >= 1.0:
+        raise ValueError(f"move_fraction must be < 1 (one arm period), got {move_fraction}")
+    tracker = BeatTracker(pattern)
+    model = humanoid_drummer_model()
+    # A stick touching the same instrument again within 50 ms is its stroke's chatter (the same
+    # stick's next stroke comes at least 0.8 s later).
+    loop = ExecutionLoop(
+        model, sites=["left_stick_tip", "right_stick_tip"], contact_merge_gap=CONTACT_MERGE_GAP
+    )
+    names = loop.joint_names
+    demo = synthetic_demonstration(names, period=demo_period)
+    dmp = RhythmicDMP(n_basis=25).fit(demo, period=demo_period)
+    drum_q = posture_vector(names, DRUM_POSTURE)
+    cymbal_q = posture_vector(names, CYMBAL_POSTURE)
+    arm_period = 120.0 / float(tempo.tempo(0.0))
+    # The plan's left tip reaches the head at the contact phase; it is put on the beats (beat 0
+    # sounds after tempo.lead beats, and the phase advances pi per beat).
+    # It starts between the right stick's leaving the head and the left's reaching it: both
+    # planned tips are above their instruments (the plan is below the head for phases within
+    # |contact| of the stroke's bottom).
+    contact = planned_contact_phase(dmp, model, names)
+    tempo = replace(tempo, lead=0.5 * (np.pi - 2.0 * abs(contact)) / np.pi)
+    start = {"period": arm_period, "phase_offsets": phase_offsets(names)}
+    start["phase"] = contact - np.pi * tempo.lead
+    ik_calls = None
+    if planning == "joint":
+        superposition = Superposition(dmp, point_to_point_dmp(len(names)))
+        rests = {"drum": drum_q, "cymbal": cymbal_q}
+        first = rests[tracker.left_at]
+    else:
+        index = loop.joint_index(LEFT_REACH)
+        ik = _CachedIK(InverseKinematics(model, "left_stick_tip", joints=LEFT_REACH), drum_q, index)
+        superposition = Superposition(dmp, point_to_point_dmp(3), ik=ik)
+        rests = {name: _tip_at(model, q) for name, q in (("drum", drum_q), ("cymbal", cymbal_q))}
+        first = rests[tracker.left_at]
+        ik_calls = ik
+    runner = superposition.start(rest=first, **start)
+    loop.start_from(runner)
+    loop.bind(runner, names)
+    elbow = names.index("left_elbow")
+    moves: list[tuple[float, float, str]] = []
+    rest_trace: list[float] = []
+
+    def follow_metronome(lp: ExecutionLoop) -> None:
+        # The coming step covers [t - P, t]: its period is the metronome's at the midpoint.
+        mid = lp.t - 0.5 * lp.controller.period
+        runner.rhythmic.period = 120.0 / float(tempo.tempo(max(mid, 0.0)))
+        rest_trace.append(float(runner.rest_joint[elbow]))
+        _finish_move(runner)
+
+    def on_left(lp: ExecutionLoop) -> None:
+        beat = tracker.impact("left", lp.t)
+        target = tracker.left_move(beat)
+        if target is not None:
+            move = move_fraction * runner.rhythmic.period
+            runner.shift_rest(rests[target], duration=move)
+            moves.append((lp.t, move, target))
+
+    def on_right(lp: ExecutionLoop) -> None:
+        tracker.impact("right", lp.t)
+
+    # An impact is the measured bottom of a stroke: the tip's vertical velocity turns from
+    # downward to upward. A refractory time of a quarter arm period ignores the stick's small
+    # rebounds on the head.
+    refractory = 0.25 * 120.0 / max(tempo.bpm, tempo.bpm_after)
+    left = loop.on(
+        VelocityZeroCrossing(2, "rising"), on_left, site="left_stick_tip", refractory=refractory
+    )
+    right = loop.on(
+        VelocityZeroCrossing(2, "rising"), on_right, site="right_stick_tip", refractory=refractory
+    )
+    loop.callbacks.append(follow_metronome)
+    log = loop.run(duration)
+    return Performance(
+        planning=planning,
+        model=model,
+        log=log,
+        tempo=tempo,
+        tracker=tracker,
+        moves=moves,
+        left_triggers=list(left.times),
+        right_triggers=list(right.times),
+        rest_left_elbow=np.array(rest_trace),
+        demo=demo,
+        dmp=dmp,
+        contact_phase=contact,
+        ik_calls=0 if ik_calls is None else ik_calls.calls,
+        saturated_ticks=int(loop.controller.n_saturated),
+    )
+
+
+def _finish_move(runner, tolerance: float = 1e-4, speed: float = 1e-3) -> None:
+    """End a rest-position movement that has arrived: once the discrete runner is within
+    ``tolerance`` of its goal (rad or m) and slower than ``speed`` (per s), which happens at its
+    nominal duration, the rest position is set to the goal and the runner dropped. The rest
+    position is then constant again, and its IK is asked once, not at every tick while the
+    discrete DMP creeps about its goal by fractions of a millimetre."""
+    disc = runner.discrete
+    if disc is None:
+        return
+    goal = disc.target_goal
+    if (
+        np.max(np.abs(runner.rest - goal)) < tolerance
+        and np.max(np.abs(runner.rest_velocity)) < speed
+    ):
+        runner.discrete = None
+        runner.rest = goal.copy()
+        runner.rest_velocity = np.zeros_like(goal)
+        runner.rest_acceleration = np.zeros_like(goal)
+
+
+def _tip_at(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
+    """Left stick tip position at the joint vector ``q`` (controller order = model order)."""
+    data = mujoco.MjData(model)
+    data.qpos[: q.size] = q
+    mujoco.mj_kinematics(model, data)
+    return data.site("left_stick_tip").xpos.copy()
+
+
+@dataclass(frozen=True)
+class Hit:
+    """A stick's contact with something, as the analysis sees it."""
+
+    t: float
+    stick: str
+    target: str
+    position: np.ndarray
+    radial: float
+    on_surface: bool
+    tip: bool
+    peak_force: float
+    impulse: float
+    duration: float
+    touches: int = 1
+
+
+def stick_hits(performance: Performance) -> list[Hit]:
+    """Every contact of a stick, classified.
+
+    ``on_surface``: the contact is on the face of the drum head or the cymbal (normal within 25
+    degrees of vertical, point within a stick radius of the face's height, and inside the rim);
+    ``tip``: the stick touched with its tip (the contact point within 1.5 stick radii of the tip
+    site at the nearest tick), not its shaft.
+    """
+    log = performance.log
+    surfaces = playing_surfaces(performance.model)
+    hits = []
+    for c in log.contacts:
+        sticks = [g for g in (c.geom1, c.geom2) if g.endswith("_stick")]
+        if not sticks:
+            continue
+        stick = sticks[0].removesuffix("_stick")
+        target = c.other(sticks[0])
+        point = c.peak_position if c.peak_position is not None else c.position
+        k = min(int(np.searchsorted(log.t, c.t)), len(log.t) - 1)
+        tip_site = log.sites[f"{stick}_stick_tip"][k]
+        tip = bool(np.linalg.norm(point - tip_site) <= 1.5 * STICK_RADIUS + 2e-3)
+        surface = surfaces.get(target)
+        if surface is None:
+            radial, on_surface = float("nan"), False
+        else:
+            radial = surface.radial_distance(point)
+            vertical = c.normal is not None and abs(float(c.normal[2])) >= np.cos(np.radians(25))
+            level = abs(surface.height(point)) <= STICK_RADIUS
+            on_surface = bool(vertical and level and radial <= surface.radius - STICK_RADIUS)
+        hits.append(
+            Hit(
+                c.t,
+                stick,
+                target,
+                np.asarray(point, float),
+                radial,
+                on_surface,
+                tip,
+                c.peak_force,
+                c.impulse,
+                c.duration,
+                c.touches,
+            )
+        )
+    return hits
+
+
+@dataclass
+class BeatRecord:
+    """One metronome beat of a performance and the hit that played it (if exactly one)."""
+
+    index: int
+    time: float
+    arm: str
+    expected: str
+    hits: list[Hit]
+
+    @property
+    def hit(self) -> Hit | None:
+        return self.hits[0] if len(self.hits) == 1 else None
+
+    @property
+    def correct(self) -> bool:
+        """Exactly one hit, by the beat's arm, on the pattern's instrument, on its face."""
+        h = self.hit
+        return bool(
+            h is not None and h.stick == self.arm and h.target == self.expected and h.on_surface
+        )
+
+
+def beat_records(performance: Performance, n_beats: int) -> tuple[list[BeatRecord], list[Hit]]:
+    """The first ``n_beats`` metronome beats with the hits assigned to them (within a quarter of
+    the shortest beat interval), and the hits assigned to no beat."""
+    from dmpkit.experiments.drumming_beats import assign_hits, beat_arm
+
+    hits = stick_hits(performance)
+    tempo = performance.tempo
+    times = tempo.beat_times(n_beats)
+    tolerance = 0.25 * 60.0 / max(tempo.bpm, tempo.bpm_after)
+    window = times[-1] + 0.5 * 60.0 / max(tempo.bpm, tempo.bpm_after) if n_beats else 0.0
+    hits = [h for h in hits if h.t <= window]
+    per_beat, stray = assign_hits([h.t for h in hits], times, tolerance)
+    records = [
+        BeatRecord(
+            k,
+            float(times[k]),
+            beat_arm(k),
+            performance.tracker.instrument(k),
+            [hits[i] for i in per_beat[k]],
+        )
+        for k in range(n_beats)
+    ]
+    return records, [hits[i] for i in stray]
+
+
+def _stats(values) -> dict[str, float]:
+    v = np.asarray(values, float)
+    if v.size == 0:
+        return {
+            "n": 0,
+            "mean": float("nan"),
+            "sd": float("nan"),
+            "min": float("nan"),
+            "max": float("nan"),
+        }
+    return {
+        "n": int(v.size),
+        "mean": float(v.mean()),
+        "sd": float(v.std(ddof=1)) if v.size > 1 else 0.0,
+        "min": float(v.min()),
+        "max": float(v.max()),
+    }
+
+
+def measure(performance: Performance, n_beats: int) -> dict:
+    """Every figure of a performance over its first ``n_beats`` beats (see the experiment's
+    report for what each means)."""
+    from dmpkit.experiments.drumming_beats import relative_phase
+
+    log = performance.log
+    tempo = performance.tempo
+    records, stray = beat_records(performance, n_beats)
+    played = [r for r in records if r.hit is not None]
+    lost = [r.index for r in records if not r.hits]
+    doubled = [r.index for r in records if len(r.hits) > 1]
+    asyn = np.array([1e3 * (r.hit.t - r.time) for r in played])
+    instrument = np.array([r.hit.target for r in played])
+    ramp = (tempo.change_at, tempo.change_at + tempo.ramp)
+    times = np.array([r.time for r in played])
+    segment = np.where(times < ramp[0], "before", np.where(times <= ramp[1], "during", "after"))
+    left = [r.hit.t for r in played if r.hit.stick == "left"]
+    right = [r.hit.t for r in played if r.hit.stick == "right"]
+    rel = relative_phase(left, right, tempo.beats)
+    all_hits = stick_hits(performance)
+    off_surface = [h for h in all_hits if not (h.on_surface and h.tip)]
+    surfaces = playing_surfaces(performance.model)
+    margins = {
+        name: [surfaces[name].radius - h.radial for h in all_hits if h.target == name]
+        for name in ("drum", "cymbal")
+    }
+    # Every trigger of the left arm's moves should come from a real impact: a contact of the
+    # left stick that began at most 60 ms before it.
+    onsets = np.array([h.t for h in all_hits if h.stick == "left"])
+    lags = []
+    for t in performance.left_triggers:
+        before = onsets[onsets <= t + 1e-9]
+        lags.append(1e3 * (t - before.max()) if before.size else float("inf"))
+    lags = np.array(lags)
+    # Each move must arrive before the left arm's next beat.
+    beat_times = np.array([r.time for r in records])
+    arrival = []
+    for t0, dur, _ in performance.moves:
+        nxt = beat_times[(beat_times > t0) & (np.arange(len(records)) % 2 == 0)]
+        if nxt.size:
+            arrival.append(1e3 * (nxt[0] - (t0 + dur)))
+    tick = log.tick_time[1:] * 1e3  # the first tick includes one-off compilation
+    tick_cpu = log.tick_cpu_time[1:] * 1e3
+    budget = 1e3 / 420.0
+    qdd = log.qdd_des
+    jump = np.abs(np.diff(qdd, axis=0)).max(axis=1)
+    tt = log.t[1:]
+    in_ramp = (tt >= ramp[0]) & (tt <= ramp[1])
+    steady = (tt > 1.0) & ~in_ramp
+    names = list(log.joint_names)
+    segment_ranges = {}
+    drum_only = _steady_window(performance)
+    for joint in (
+        "shoulder_flex",
+        "shoulder_abd",
+        "humeral_rot",
+        "elbow",
+        "wrist_pro",
+        "wrist_flex",
+        "wrist_dev",
+    ):
+        j = names.index(f"right_{joint}")
+        segment_ranges[joint] = float(np.ptp(log.q[drum_only, j])) if drum_only.any() else 0.0
+    body = {n: float(np.ptp(log.q[:, names.index(n)])) for n in SWAY}
+    return {
+        "beats": n_beats,
+        "bars": n_beats // 8,
+        "beats_played_once": len(played),
+        "beats_lost": lost,
+        "beats_doubled": doubled,
+        "stray_contacts": len(stray),
+        "correct_beats": int(sum(r.correct for r in records)),
+        "correct_beats_pct": 100.0 * sum(r.correct for r in records) / max(n_beats, 1),
+        "right_instrument_pct": 100.0
+        * sum(r.hit is not None and r.hit.target == r.expected for r in records)
+        / max(n_beats, 1),
+        "right_arm_pct": 100.0
+        * sum(r.hit is not None and r.hit.stick == r.arm for r in records)
+        / max(n_beats, 1),
+        "asynchrony_ms": _stats(asyn),
+        "asynchrony_ms_by_instrument": {
+            name: _stats(asyn[instrument == name]) for name in ("drum", "cymbal")
+        },
+        "asynchrony_ms_by_segment": {
+            name: _stats(asyn[segment == name]) for name in ("before", "during", "after")
+        },
+        "relative_phase_deg": _stats(rel),
+        "hits": len(all_hits),
+        "hits_on_surface_with_tip": len(all_hits) - len(off_surface),
+        "off_surface_contacts": [
+            {"t": h.t, "stick": h.stick, "target": h.target, "radial": h.radial, "tip": h.tip}
+            for h in off_surface
+        ],
+        "rim_margin_m": {name: _stats(v) for name, v in margins.items()},
+        "contact_duration_ms": _stats([1e3 * h.duration for h in all_hits if h.duration > 0]),
+        "peak_force_n": _stats([h.peak_force for h in all_hits]),
+        "touches_per_contact": _stats([h.touches for h in all_hits]),
+        "left_triggers": len(performance.left_triggers),
+        "trigger_lag_after_contact_ms": _stats(lags[np.isfinite(lags)]),
+        "triggers_without_contact": int(np.sum(~(lags <= 60.0))),
+        "tracker_missed_beats": list(performance.tracker.missed),
+        "moves": len(performance.moves),
+        "move_arrival_margin_ms": _stats(arrival),
+        "tick_ms": {
+            "median": float(np.median(tick)),
+            "p99": float(np.percentile(tick, 99)),
+            "max": float(tick.max()),
+            "budget": budget,
+            "median_pct_of_budget": 100.0 * float(np.median(tick)) / budget,
+            "p99_pct_of_budget": 100.0 * float(np.percentile(tick, 99)) / budget,
+            "over_budget_ticks_pct": 100.0 * float(np.mean(tick > budget)),
+        },
+        "tick_cpu_ms": {
+            "median": float(np.median(tick_cpu)),
+            "p99": float(np.percentile(tick_cpu, 99)),
+            "max": float(tick_cpu.max()),
+            "median_pct_of_budget": 100.0 * float(np.median(tick_cpu)) / budget,
+            "p99_pct_of_budget": 100.0 * float(np.percentile(tick_cpu, 99)) / budget,
+            "over_budget_ticks_pct": 100.0 * float(np.mean(tick_cpu > budget)),
+        },
+        "controller_ms_median": float(np.median(log.controller_time[1:]) * 1e3),
+        "real_time_factor": log.real_time_factor,
+        "cpu_real_time_factor": log.cpu_real_time_factor,
+        "sim_time_s": log.sim_time,
+        "ik_calls": performance.ik_calls,
+        "acc_change_per_tick": {
+            "ramp_max": float(jump[in_ramp].max()) if in_ramp.any() else float("nan"),
+            "steady_max": float(jump[steady].max()) if steady.any() else float("nan"),
+        },
+        "right_arm_joint_range_rad": segment_ranges,
+        "body_joint_range_rad": body,
+        "tracking_error_rms_rad": float(np.sqrt(np.mean(log.tracking_error**2))),
+        "saturated_ticks": performance.saturated_ticks,
+        "contact_phase_rad": performance.contact_phase,
+    }
+
+
+def _steady_window(performance: Performance) -> np.ndarray:
+    """Ticks before the tempo change and after the first second (the right arm only drums)."""
+    t = performance.log.t
+    return (t > 1.0) & (t < min(performance.tempo.change_at, t[-1]))
+
+
+def tempo_step_jump(
+    dmp: RhythmicDMP, joint_names, bpm: float, bpm_after: float, rate: float = 420.0
+) -> dict[str, float]:
+    """What an abrupt tempo change would do to the desired accelerations, for comparison.
+
+    The learned oscillation runs one cycle at ``bpm`` (two beats a cycle), then its period is
+    set to that of ``bpm_after`` in one tick, half-way between two impacts. Returns the largest
+    tick-to-tick change of the desired acceleration over all joints in that tick
+    (``step_jump``) and over the steady cycle before it (``steady_max``), in rad/s^2.
+    """
+    names = list(joint_names)
+    runner = dmp.start(
+        period=120.0 / bpm, baseline=np.zeros(len(names)), phase_offsets=phase_offsets(names)
+    )
+    dt = 1.0 / rate
+    last = runner.ydd.copy()
+    steady = 0.0
+    while runner.total_phase < TWO_PI + 0.5 * np.pi:
+        _, _, acc = runner.step(dt)
+        steady = max(steady, float(np.abs(acc - last).max()))
+        last = acc
+    runner.period = 120.0 / bpm_after
+    _, _, acc = runner.step(dt)
+    return {"step_jump": float(np.abs(acc - last).max()), "steady_max": steady}
