@@ -32,6 +32,8 @@ References
    movement primitives. IEEE International Conference on Robotics and Automation, 2997-3004.
 .. [2] Sola, J., Deray, J., Atchuthan, D. (2018). A micro Lie theory for state estimation in
    robotics. arXiv:1812.01537 (the left Jacobian of SO(3), Eq. 143-146).
+.. [3] Markley, F. L., Cheng, Y., Crassidis, J. L., Oshman, Y. (2007). Averaging quaternions.
+   Journal of Guidance, Control, and Dynamics 30(4), 1193-1197.
 """
 
 from __future__ import annotations

@@ -74,7 +74,7 @@ class CartesianState(NamedTuple):
     angular_acceleration: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PoseTrajectory:
     """Sampled poses: positions ``(T, 3)``, unit quaternions ``(T, 4)`` as ``(w, x, y, z)`` and,
     optionally, world-frame velocities, angular velocities and accelerations ``(T, 3)``."""
