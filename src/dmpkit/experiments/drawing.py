@@ -1167,6 +1167,9 @@ class DrawingExperiment:
             f"{100 * v['whole_flatness']:.2f} %",
             f"{1000 * v['path_error_m']:.0f} mm",
         ] for label, v in f8.items()]
+        clearest = max(
+            f8, key=lambda k: f8[k]["crossing_halves_flatness"] / max(f8[k]["lobe_flatness"])
+        )
         f8_table = _table(
             ["W/H ratio", "frequency ratios", "angle between lobe planes", "lobe flatness",
              "halves across the node", "whole 8", "RMS path error (design)"], f8_rows)
@@ -1190,6 +1193,19 @@ class DrawingExperiment:
             "lobe's length. As a control for the segmentation point, the same cycle is also "
             "cut into halves a quarter cycle away from the node.</p>"
             + f8_table
+            + "<p>What the figure 8s show: the requested patterns are planar, and the arm "
+            "bends them. Each lobe is about "
+            f"{np.mean([np.mean(v['lobe_flatness']) for v in f8.values()]) * 100:.1f} % of its "
+            "length out of its own plane, against "
+            f"{np.mean([v['crossing_halves_flatness'] for v in f8.values()]) * 100:.1f} % for "
+            "halves that straddle the node, and the two lobes' planes are "
+            f"{min(v['lobe_angle_deg'] for v in f8.values()):.0f}-"
+            f"{max(v['lobe_angle_deg'] for v in f8.values()):.0f}° apart: cut at the node, the "
+            "8 looks like two planar strokes. The bend is gradual, though (seen edge-on the 8 "
+            "is an arch, not a crease at the node), and the whole figure is itself within "
+            f"{max(v['whole_flatness'] for v in f8.values()) * 100:.1f} % of a plane, so the "
+            "planarity is apparent and a matter of degree; it is clearest for the "
+            f"{clearest} width/height ratio.</p>"
             + "<p>Sequencing: five reaches through targets around the drawing centre, each a "
             "discrete DMP (minimum-jerk shaped) in joint space started from the current "
             "position and velocity of the sequence; the new primitive's acceleration "
