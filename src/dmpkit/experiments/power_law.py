@@ -10,8 +10,8 @@ logged by :class:`dmpkit.robot.ExecutionLoop` or a recording read with
     \\kappa = \\frac{\\lVert \\dot r \\times \\ddot r \\rVert}{\\lVert \\dot r \\rVert^3}, \\qquad
     R = 1 / \\kappa,
 
-and the two-thirds power law ``A = k \\kappa^{2/3}`` between the angular velocity ``A = v / R``
-and the curvature is, equivalently, ``v = k R^{1/3}``. The exponent and the velocity gain factor
+and the two-thirds power law ``A = k kappa^(2/3)`` between the angular velocity ``A = v / R``
+and the curvature is, equivalently, ``v = k R^(1/3)``. The exponent and the velocity gain factor
 are estimated by ordinary least squares on
 
 .. math::
