@@ -411,7 +411,7 @@ def _summary(exp: DrummingExperiment, numbers: dict) -> str:
         "<p>The simulated 30-DOF humanoid (fixed pelvis, two 7-DOF arms holding 0.40 m sticks, "
         "a drum and a cymbal whose face is level with the drum head) is driven at 420 Hz by "
         "computed torque (MuJoCo inverse dynamics plus low-gain PD) with physics at 1 kHz. One "
-        "superposed movement drives all 30 joints: a rhythmic DMP (25 von Mises kernels per "
+        "superposed movement drives all 30 joints: a rhythmic DMP (40 von Mises kernels per "
         "joint) learned from a synthetic two-cycle demonstration oscillates around a rest "
         "position moved by a discrete DMP, <code>θ = θ<sub>o</sub> + θ<sub>r</sub></code>. The "
         "right arm runs half a cycle behind the left on the one shared phase; waist, neck and "

@@ -46,6 +46,10 @@ from dmpkit.robot import (
 )
 
 PLANNING = ("joint", "cartesian")
+#: Kernels per joint of the rhythmic DMP. The stroke's sharp bottom needs more than the usual
+#: 25: with 25 the learned wrist acceleration ripples by 4 rad/s^2 (of 13) about the
+#: demonstration's, with 40 by 0.2 rad/s^2.
+N_BASIS = 40
 #: Touches of a stick and an instrument this close (s) are one physical contact.
 CONTACT_MERGE_GAP = 0.05
 TWO_PI = 2.0 * np.pi
@@ -272,7 +276,7 @@ def perform(
     )
     names = loop.joint_names
     demo = synthetic_demonstration(names, period=demo_period)
-    dmp = RhythmicDMP(n_basis=25).fit(demo, period=demo_period)
+    dmp = RhythmicDMP(n_basis=N_BASIS).fit(demo, period=demo_period)
     drum_q = posture_vector(names, DRUM_POSTURE)
     cymbal_q = posture_vector(names, CYMBAL_POSTURE)
     arm_period = 120.0 / float(tempo.tempo(0.0))
