@@ -20,6 +20,7 @@ References
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -31,6 +32,7 @@ from dmpkit.experiments.tennis_swing import (
     SwingModel,
     SwingPlan,
     check_plan,
+    contact_bounds,
     learn_swing,
     plan_demo,
     plan_via_point,
@@ -51,6 +53,9 @@ from dmpkit.robot.models import (
 AIM_JOINTS = SWING_JOINTS[:7]
 #: The ball's centre sits this far from the racket centre, along the face normal, at contact.
 CONTACT_STANDOFF = TENNIS_BALL_RADIUS + RACKET_HEAD_HALF_THICKNESS
+#: Distance (rad) every planned swing keeps from the joint limits: room for the controller's
+#: tracking error.
+JOINT_CLEARANCE = 0.02
 
 
 @dataclass(frozen=True)
@@ -107,11 +112,14 @@ class TennisScene:
         return site.xpos.copy(), site.xmat.reshape(3, 3)[:, 0].copy()
 
     # ------------------------------------------------------------------ aiming
-    def contact_posture(self, ball_point, *, iterations: int = 4) -> tuple:
+    def contact_posture(self, ball_point, *, bounds=None, iterations: int = 4) -> tuple:
         """Swing-joint angles that put the ball's centre ``CONTACT_STANDOFF`` in front of the
         racket face's centre: IK of the racket centre (joints :data:`AIM_JOINTS`, the
         redundancy pulled towards the teacher's contact), with the face normal of the found
         posture fed back into the target a few times. Returns ``(q, racket_target, normal)``.
+
+        ``bounds = (low, high)`` (arrays over :data:`SWING_JOINTS`) narrows the joint ranges the
+        IK may use, e.g. to those of :func:`~dmpkit.experiments.tennis_swing.contact_bounds`.
 
         Raises
         ------
@@ -122,13 +130,26 @@ class TennisScene:
         q = self.swing.contact.copy()
         normal = self.teacher_normal
         rest = self.swing.contact[self._aim_index]
-        data = mujoco.MjData(self.model)
-        mujoco.mj_resetDataKeyframe(self.model, data, 0)
+        model = self.model
+        if bounds is not None:
+            model = copy.deepcopy(self.model)
+            ids = [model.joint(j).id for j in AIM_JOINTS]
+            low = np.maximum(model.jnt_range[ids, 0], np.asarray(bounds[0])[self._aim_index])
+            high = np.minimum(model.jnt_range[ids, 1], np.asarray(bounds[1])[self._aim_index])
+            if np.any(low > high):
+                j = AIM_JOINTS[int(np.argmax(low - high))]
+                raise ValueError(
+                    f"contact point: no posture of joint {j!r} keeps the swing within its limits"
+                )
+            model.jnt_range[ids, 0], model.jnt_range[ids, 1] = low, high
+            rest = np.clip(rest, low, high)
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, 0)
         for _ in range(iterations):
             target = ball_point - CONTACT_STANDOFF * normal
             data.qpos[self._adr] = q
             result = solve_ik(
-                self.model, RACKET_SITE, target, joints=AIM_JOINTS, q0=rest, rest=rest,
+                model, RACKET_SITE, target, joints=AIM_JOINTS, q0=rest, rest=rest,
                 data=data, restarts=4, reach_tolerance=1e-3,
             )
             if not result.reachable:
@@ -137,6 +158,15 @@ class TennisScene:
             q[self._aim_index] = result.q
             _, normal = self.racket_pose(q)
         return q, ball_point - CONTACT_STANDOFF * normal, normal
+
+    def swing_bounds(self, t_contact: float) -> tuple[np.ndarray, np.ndarray]:
+        """Contact postures whose swing to ``t_contact`` keeps :data:`JOINT_CLEARANCE` from
+        the joint limits (:func:`~dmpkit.experiments.tennis_swing.contact_bounds`)."""
+        ids = [self.model.joint(j).id for j in SWING_JOINTS]
+        return contact_bounds(
+            self.swing, self.t_start, t_contact, self.model.jnt_range[ids, 0],
+            self.model.jnt_range[ids, 1], clearance=JOINT_CLEARANCE,
+        )
 
     def aim(self, ball: BallState, *, torque_headroom: float = 0.9) -> Aim:
         """Plan the re-aimed swing for a thrown ball.
@@ -152,9 +182,15 @@ class TennisScene:
             joint limits or need more than ``torque_headroom`` of a torque limit.
         """
         crossing = predict_crossing(ball, self.plane_x, radius=TENNIS_BALL_RADIUS)
-        q_contact, target, normal = self.contact_posture(crossing.position)
+        q_contact, target, normal = self.contact_posture(
+            crossing.position, bounds=self.swing_bounds(crossing.t)
+        )
         plan = plan_via_point(self.swing, q_contact, self.t_start, crossing.t)
-        validate_plan(check_plan(self.model, plan, self.hold), torque_headroom=torque_headroom)
+        validate_plan(
+            check_plan(self.model, plan, self.hold),
+            torque_headroom=torque_headroom,
+            clearance=JOINT_CLEARANCE - 1e-6,
+        )
         return Aim(ball, crossing.t, crossing.position, target, normal, plan)
 
     def demo_swing(self) -> SwingPlan:
@@ -339,7 +375,9 @@ def compare_designs(scene: TennisScene, ball: BallState) -> list[DesignCompariso
     from dmpkit.experiments.tennis_swing import plan_chained
 
     crossing = predict_crossing(ball, scene.plane_x, radius=TENNIS_BALL_RADIUS)
-    q_contact, _, _ = scene.contact_posture(crossing.position)
+    q_contact, _, _ = scene.contact_posture(
+        crossing.position, bounds=scene.swing_bounds(crossing.t)
+    )
     demo = scene.demo
     k = int(np.argmin(np.abs(demo.t - scene.swing.demo_contact)))
     qd_demo = np.gradient(demo.q_clean, demo.t, axis=0)[k]

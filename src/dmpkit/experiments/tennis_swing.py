@@ -213,6 +213,74 @@ def via_point_goal(
     return g0 + (q_via - base) / response
 
 
+def contact_bounds(
+    model: SwingModel,
+    t_start: float,
+    t_contact: float,
+    lower,
+    upper,
+    *,
+    clearance: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""The contact postures whose via-point swing stays within the joint limits.
+
+    With the goal placed by :func:`via_point_goal`, the planned swing is
+
+    .. math::
+
+        \mathbf y(t) = \mathbf y_0(t) + \mathbf r(t) \odot (\mathbf q_c - \mathbf y_0(t_c)),
+        \qquad \mathbf r(t) = \mathbf H(t) / \mathbf H(t_c),
+
+    (:math:`\mathbf y_0` the swing with the teacher's goal), so
+    :math:`l + c \le \mathbf y(t) \le u - c` for all :math:`t` is an interval of
+    :math:`\mathbf q_c` for each joint. Returns its bounds ``(low, high)``; a joint whose
+    interval is empty has ``low > high``.
+
+    Parameters
+    ----------
+    model : SwingModel
+    t_start, t_contact : float
+        Start of the swing and contact time (s).
+    lower, upper : arrays (10,)
+        Joint limits.
+    clearance : float
+        Distance (rad) the planned swing keeps from every limit.
+    """
+    scale = swing_timing(model, t_start, t_contact)
+    duration = model.demo_duration * scale
+    t_via = t_contact - t_start
+    dmp, start = model.dmp, model.ready
+    n = start.size
+    lower = vector(lower, "lower", n) + positive_float(clearance, "clearance", allow_zero=True)
+    upper = vector(upper, "upper", n) - clearance
+    base = _rollout_until(dmp, start, dmp.goal_, duration, duration)
+    unit = _rollout_until(dmp, start, dmp.goal_ + 1.0, duration, duration)
+    response = unit.y - base.y
+    at = np.array([np.interp(t_via, base.t, col) for col in response.T])
+    y_via = np.array([np.interp(t_via, base.t, col) for col in base.y.T])
+    if np.any(at < MIN_RESPONSE):
+        raise ValueError(
+            f"t_contact: at {t_via:.3f} s of a {duration:.3f} s swing the goal moves the "
+            f"position by only {at.min():.3f} per unit, too little to place a via-point"
+        )
+    ratio = response / at
+    low = np.full(n, -np.inf)
+    high = np.full(n, np.inf)
+    for j in range(n):
+        r, y = ratio[:, j], base.y[:, j]
+        pos, neg, flat = r > 1e-9, r < -1e-9, np.abs(r) <= 1e-9
+        if np.any(flat & ((y < lower[j]) | (y > upper[j]))):
+            low[j], high[j] = np.inf, -np.inf
+            continue
+        if np.any(pos):
+            low[j] = max(low[j], np.max((lower[j] - y[pos]) / r[pos]))
+            high[j] = min(high[j], np.min((upper[j] - y[pos]) / r[pos]))
+        if np.any(neg):
+            low[j] = max(low[j], np.max((upper[j] - y[neg]) / r[neg]))
+            high[j] = min(high[j], np.min((lower[j] - y[neg]) / r[neg]))
+    return y_via + low, y_via + high
+
+
 def swing_timing(model: SwingModel, t_start: float, t_contact: float) -> float:
     """Time scale ``T / T^demo`` that puts the contact at ``t_contact`` for a swing started at
     ``t_start``."""
@@ -338,13 +406,15 @@ def check_plan(mj_model: mujoco.MjModel, plan: SwingPlan, hold: np.ndarray) -> P
     )
 
 
-def validate_plan(check: PlanCheck, *, torque_headroom: float = 0.9) -> None:
-    """Raise a ``ValueError`` naming the problem if a plan leaves the joint limits or needs more
-    than ``torque_headroom`` of a torque limit."""
-    if check.joint_margin < 0.0:
+def validate_plan(
+    check: PlanCheck, *, torque_headroom: float = 0.9, clearance: float = 0.0
+) -> None:
+    """Raise a ``ValueError`` naming the problem if a plan comes closer than ``clearance``
+    (rad) to a joint limit or needs more than ``torque_headroom`` of a torque limit."""
+    if check.joint_margin < clearance:
         raise ValueError(
-            f"contact point: the swing to it would pass {-check.joint_margin:.3f} rad beyond the "
-            f"limit of joint {check.worst_joint!r}"
+            f"contact point: the swing to it would come {check.joint_margin:.3f} rad from the "
+            f"limit of joint {check.worst_joint!r} (at least {clearance:.3f} rad required)"
         )
     if check.torque_ratio > torque_headroom:
         raise ValueError(
