@@ -298,13 +298,13 @@ def simulate_strategy(
 
 
 def recovery_time(seq: ImpactSequence, k_push: int, reference: float, tolerance: float) -> float:
-    """Seconds from impact ``k_push`` until every later apex is within ``tolerance`` of
-    ``reference`` (``inf`` if it never settles, 0 if it never left)."""
+    """Seconds from impact ``k_push`` (the flight it disturbs included) until every later apex
+    is within ``tolerance`` of ``reference`` (``inf`` if it never settles, 0 if it never left)."""
     apex = seq.apex
     if k_push >= apex.size:
         return math.inf
     off = np.abs(apex - reference) > tolerance
-    off[: k_push + 1] = False
+    off[:k_push] = False
     last = np.nonzero(off)[0]
     if last.size == 0:
         return 0.0

@@ -1,0 +1,520 @@
+"""Ball bouncing with the simulated 7-DOF arm: a joint-space oscillation whose rest posture follows
+the ball (the paper's section 2.1 and 3.1).
+
+The racket's up-down movement is a rhythmic DMP in joint space (shoulder, elbow and wrist flexion,
+learned from a synthetic demonstration: the designed racket sine mapped through the inverse of the
+sagittal Jacobian at the rest posture, so the racket moves vertically without tilting to first
+order). The rest posture ``theta_o`` is moved by a discrete DMP planned in Cartesian space: after
+every impact its goal becomes the point where the ball will come down, so the oscillation stays
+under the ball. The Cartesian rest pose is mapped to joints by a Jacobian-based update per control
+tick (differential inverse kinematics with error feedback), not by IK solves:
+
+.. math::
+
+    \\dot\\theta_o = J^+ \\begin{pmatrix} \\dot p_o + K_p (p_o - p(\\theta_o)) \\\\
+        \\omega_o + K_r\\, e_R \\end{pmatrix} + (I - J^+ J)\\, k_n (\\theta_{home} - \\theta_o),
+
+integrated over the tick, with ``J`` the racket site's 6 x 7 Jacobian at ``theta_o``, ``e_R``
+the rotation vector from the racket's orientation to the wanted one and ``J^+`` the damped
+pseudo-inverse; the rest acceleration is the difference of consecutive rest velocities. The
+execution loop adds rest posture and oscillation per joint (``theta = theta_o + theta_r``) and a
+computed-torque controller tracks the sum at 420 Hz.
+
+A frictionless racket can only push along its face normal, so the ball's sideways velocity changes
+only through the racket's tilt. With tracking on, the same discrete movement therefore also tilts
+the face by a few milliradians: the tilt that sends the ball, at the next impact, back towards the
+workspace centre (an addition of ours, which the paper does not describe; without it a tilt error
+of a milliradian makes the ball's sideways speed grow bounce after bounce).
+
+References
+----------
+.. [1] S. Schaal, "Dynamic movement primitives - a framework for motor control in humans and
+   humanoid robotics," in *Adaptive Motion of Animals and Machines*, Springer, 2006,
+   pp. 261-280.
+.. [2] D. E. Whitney, "Resolved motion rate control of manipulators and human prostheses," *IEEE
+   Transactions on Man-Machine Systems* 10(2), 1969 (the Jacobian-based rest update).
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from dmpkit._validation import positive_float
+from dmpkit.experiments.impact_map import SineDesign
+from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.superposition import point_to_point_dmp
+from dmpkit.robot.control import CONTROL_RATE, ComputedTorqueController
+from dmpkit.robot.loop import ExecutionLoop
+from dmpkit.robot.models import ball_bouncing_model
+
+ARM_JOINTS = (
+    "shoulder_flex",
+    "shoulder_abd",
+    "humeral_rot",
+    "elbow",
+    "wrist_pro",
+    "wrist_flex",
+    "wrist_dev",
+)
+#: Joints of the oscillation: the three flexion hinges, parallel at the rest posture.
+OSCILLATION_JOINTS = ("shoulder_flex", "elbow", "wrist_flex")
+SITE = "racket_center"
+
+
+def _rotation_xy(tilt: np.ndarray) -> np.ndarray:
+    """World rotation tipping the z axis towards ``(tilt_x, tilt_y)``: ``R e_z`` has horizontal
+    components ``(sin b cos c, -sin c)`` ~ ``(tilt_x, tilt_y)`` for small angles."""
+    b, c = float(tilt[0]), -float(tilt[1])
+    cb, sb, cc, sc = math.cos(b), math.sin(b), math.cos(c), math.sin(c)
+    ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cc, -sc], [0.0, sc, cc]])
+    return rx @ ry
+
+
+class CartesianRestRunner:
+    """The arm's rest posture following a Cartesian rest pose of the racket: position ``p_o`` and
+    face tilt, both moved by one discrete DMP, mapped to joints by a Jacobian update per step.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    q_home : array (7,)
+        Rest posture at the start (the racket's pose there is the initial rest pose).
+    gain : float
+        Error feedback ``K_p = K_r`` (1/s) of the differential IK.
+    null_gain : float
+        Pull of the redundant DOF towards ``q_home`` (1/s).
+    damping : float
+        Damping of the pseudo-inverse.
+    duration : float
+        Duration of the discrete DMP moving the rest pose (s); new goals reach it through the
+        DMP's goal filter.
+
+    Attributes
+    ----------
+    y, yd, ydd : arrays (7,)
+        Joint rest posture, velocity and acceleration.
+    pose : array (5,)
+        Wanted rest pose ``(x, y, z, tilt_x, tilt_y)``.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        q_home: np.ndarray,
+        *,
+        gain: float = 60.0,
+        null_gain: float = 2.0,
+        damping: float = 1e-3,
+        duration: float = 0.3,
+    ) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.sid = model.site(SITE).id
+        self.qadr = np.array([model.joint(n).qposadr[0] for n in ARM_JOINTS])
+        self.dadr = np.array([model.joint(n).dofadr[0] for n in ARM_JOINTS])
+        self.q_home = np.asarray(q_home, float).copy()
+        self.gain = positive_float(gain, "gain")
+        self.null_gain = positive_float(null_gain, "null_gain", allow_zero=True)
+        self.damping = positive_float(damping, "damping")
+        self._jp = np.zeros((3, model.nv))
+        self._jr = np.zeros((3, model.nv))
+        p, rot = self._fk(self.q_home)
+        self.home_rotation = rot.copy()
+        self.pose = np.concatenate([p, [0.0, 0.0]])
+        self.pose_velocity = np.zeros(5)
+        self.pose_acceleration = np.zeros(5)
+        self.discrete = point_to_point_dmp(5).start(
+            start=self.pose, start_velocity=np.zeros(5), goal=self.pose, duration=duration,
+            goal_filter=True,
+        )
+        self.y = self.q_home.copy()
+        self.yd = np.zeros(7)
+        self.ydd = np.zeros(7)
+        self.t = 0.0
+
+    def _fk(self, q: np.ndarray):
+        self.data.qpos[self.qadr] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        return self.data.site_xpos[self.sid].copy(), self.data.site_xmat[self.sid].reshape(3, 3)
+
+    def shift(self, goal: np.ndarray) -> None:
+        """Send the rest pose to ``goal = (x, y, z, tilt_x, tilt_y)``: the goal of the discrete
+        DMP moves there through its goal filter (one runner for the whole run, so no step
+        matrices are recomputed at a new goal)."""
+        self.discrete.set_goal(goal)
+
+    def step(self, dt: float):
+        """Advance the Cartesian rest pose and the joint rest posture by ``dt``."""
+        self.pose, self.pose_velocity, self.pose_acceleration = self.discrete.step(dt)
+        m, d = self.model, self.data
+        q = self.y
+        p, rot = self._fk(q)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_jacSite(m, d, self._jp, self._jr, self.sid)
+        jac = np.vstack([self._jp[:, self.dadr], self._jr[:, self.dadr]])
+        want = _rotation_xy(self.pose[3:]) @ self.home_rotation
+        err_rot = _rotation_vector(want @ rot.T)
+        omega = np.array([-self.pose_velocity[4], self.pose_velocity[3], 0.0])
+        task = np.concatenate(
+            [
+                self.pose_velocity[:3] + self.gain * (self.pose[:3] - p),
+                omega + self.gain * err_rot,
+            ]
+        )
+        jjt = jac @ jac.T + self.damping**2 * np.eye(6)
+        pinv = jac.T @ np.linalg.solve(jjt, np.eye(6))
+        qd = pinv @ task
+        if self.null_gain > 0:
+            qd += (np.eye(7) - pinv @ jac) @ (self.null_gain * (self.q_home - q))
+        self.ydd = (qd - self.yd) / dt
+        self.yd = qd
+        self.y = q + qd * dt
+        self.t += dt
+        return self.y.copy(), self.yd.copy(), self.ydd.copy()
+
+
+def _rotation_vector(rot: np.ndarray) -> np.ndarray:
+    """Axis times angle of a rotation matrix."""
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, rot.reshape(-1))
+    vel = np.empty(3)
+    mujoco.mju_quat2Vel(vel, quat, 1.0)
+    return vel
+
+
+class _Embedded:
+    """A runner of some joints as a runner of all arm joints (zeros elsewhere)."""
+
+    def __init__(self, runner, index: np.ndarray, size: int) -> None:
+        self.runner = runner
+        self.index = index
+        self.size = size
+        self._sync()
+
+    def _sync(self):
+        self.y, self.yd, self.ydd = (np.zeros(self.size) for _ in range(3))
+        self.y[self.index] = self.runner.y
+        self.yd[self.index] = self.runner.yd
+        self.ydd[self.index] = self.runner.ydd
+
+    def step(self, dt: float):
+        self.runner.step(dt)
+        self._sync()
+        return self.y.copy(), self.yd.copy(), self.ydd.copy()
+
+
+class _Timed:
+    """Times each ``step`` of a runner (wall and thread CPU seconds) into ``sink``."""
+
+    def __init__(self, runner, sink: list) -> None:
+        self.runner = runner
+        self.sink = sink
+
+    def __getattr__(self, name):
+        return getattr(self.runner, name)
+
+    def step(self, dt: float, **kwargs):
+        c0, p0 = time.perf_counter(), time.thread_time()
+        out = self.runner.step(dt, **kwargs)
+        self.sink.append((time.perf_counter() - c0, time.thread_time() - p0))
+        return out
+
+
+class _TimedController(ComputedTorqueController):
+    """The computed-torque controller, timing each ``apply`` (wall and thread CPU seconds)."""
+
+    def __init__(self, model, sink: list, **kwargs) -> None:
+        super().__init__(model, **kwargs)
+        self.sink = sink
+
+    def apply(self, data, q, qd, qdd):
+        c0, p0 = time.perf_counter(), time.thread_time()
+        out = super().apply(data, q, qd, qdd)
+        self.sink.append((time.perf_counter() - c0, time.thread_time() - p0))
+        return out
+
+
+def oscillation_direction(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
+    """Joint velocities of the three flexion hinges that move the racket straight up at unit
+    speed without tilting it (the inverse of the sagittal Jacobian: rows x, z and pitch)."""
+    data = mujoco.MjData(model)
+    qadr = [model.joint(n).qposadr[0] for n in ARM_JOINTS]
+    data.qpos[qadr] = q
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    jp = np.zeros((3, model.nv))
+    jr = np.zeros((3, model.nv))
+    sid = model.site(SITE).id
+    mujoco.mj_jacSite(model, data, jp, jr, sid)
+    cols = [model.joint(n).dofadr[0] for n in OSCILLATION_JOINTS]
+    sag = np.vstack([jp[0, cols], jp[2, cols], jr[1, cols]])
+    return np.linalg.solve(sag, np.array([0.0, 1.0, 0.0]))
+
+
+def joint_oscillator(design: SineDesign, direction: np.ndarray, *, n_basis: int = 50):
+    """A 3-DOF :class:`RhythmicDMP` learned from the racket sine mapped to the flexion joints
+    (synthetic demonstration ``theta_r(t) = direction x_P(t)``, one period at 1 ms)."""
+    t = np.linspace(0.0, design.period, 1001)
+    x, xd, xdd = design.racket()(t)
+    demo = [np.outer(v, direction) for v in (x, xd, xdd)]
+    return RhythmicDMP(n_basis).fit(t, *demo, period=design.period)
+
+
+@dataclass
+class ArmRun:
+    """What one run of the arm recorded (one row per controller tick unless stated)."""
+
+    t: np.ndarray
+    ball: np.ndarray
+    ball_velocity: np.ndarray
+    racket: np.ndarray
+    racket_velocity: np.ndarray
+    impacts: np.ndarray
+    impact_rows: np.ndarray
+    lost_at: float
+    tick_time: np.ndarray
+    tick_cpu: np.ndarray
+    qpos: np.ndarray
+    tracking: bool
+    duration: float
+    wall_time: float
+    notes: dict = field(default_factory=dict)
+
+    @property
+    def n_bounces(self) -> int:
+        return int(self.impacts.size)
+
+
+class BallTracker:
+    """Tick callback: reads the ball (perfect perception), detects impacts, and after each one
+    sends the rest pose to where the ball will land, tilted to send it back to the centre."""
+
+    def __init__(
+        self,
+        model,
+        rest: CartesianRestRunner | None,
+        *,
+        design: SineDesign,
+        impact_height: float,
+        alpha: float,
+        centre: np.ndarray,
+        return_bounces: float = 3.0,
+        max_tilt: float = 0.05,
+        reach: float = 0.15,
+    ) -> None:
+        self.rest = rest
+        self.design = design
+        self.impact_height = impact_height
+        self.alpha = alpha
+        self.centre = np.asarray(centre, float)
+        self.return_bounces = return_bounces
+        self.max_tilt = max_tilt
+        self.reach = reach
+        j = model.joint("ball")
+        self.qadr = j.qposadr[0]
+        self.dadr = j.dofadr[0]
+        self.sid = model.site(SITE).id
+        self.radius = float(model.geom("ball").size[0])
+        self.rows: list = []
+        self.impacts: list[float] = []
+        self.impact_rows: list[int] = []
+        self.lost_at = math.nan
+        self.sink: list[tuple[float, float]] = []
+        self._vel = np.zeros(6)
+        self._falling = False
+        self.n_ticks = 0
+
+    def __call__(self, loop: ExecutionLoop) -> None:
+        c0, p0 = time.perf_counter(), time.thread_time()
+        d = loop.data
+        pos = d.qpos[self.qadr : self.qadr + 3].copy()
+        vel = d.qvel[self.dadr : self.dadr + 3].copy()
+        mujoco.mj_objectVelocity(loop.model, d, mujoco.mjtObj.mjOBJ_SITE, self.sid, self._vel, 0)
+        racket = d.site_xpos[self.sid].copy()
+        self.rows.append((d.time, *pos, *vel, *racket, *self._vel[3:]))
+        self.n_ticks += 1
+        if vel[2] < -0.3:
+            self._falling = True
+        elif self._falling and vel[2] > 0.3 and pos[2] < racket[2] + 0.1:
+            self._falling = False
+            self.impacts.append(float(d.time))
+            self.impact_rows.append(len(self.rows) - 1)
+            if self.rest is not None:
+                self._plan(pos, vel)
+        if math.isnan(self.lost_at) and pos[2] < racket[2] - 0.1:
+            self.lost_at = float(d.time)
+        self.sink.append((time.perf_counter() - c0, time.thread_time() - p0))
+
+    def _plan(self, pos: np.ndarray, vel: np.ndarray) -> None:
+        g = self.design.g
+        dz = pos[2] - (self.impact_height + self.radius)
+        flight = (vel[2] + math.sqrt(max(vel[2] ** 2 + 2.0 * g * dz, 0.0))) / g
+        land = pos[:2] + vel[:2] * flight
+        offset = land - self.centre
+        dist = float(np.linalg.norm(offset))
+        if dist > self.reach:
+            land = self.centre + offset * (self.reach / dist)
+        # Sideways velocity wanted after the next impact: back to the centre in a few flights.
+        u_want = -(land - self.centre) / (self.return_bounces * self.design.period)
+        v_rel = self.design.v_star + self.design.racket_velocity
+        tilt = (u_want - vel[:2]) / ((1.0 + self.alpha) * v_rel)
+        norm = float(np.linalg.norm(tilt))
+        if norm > self.max_tilt:
+            tilt *= self.max_tilt / norm
+        goal = np.array([land[0], land[1], self.rest.pose[2], tilt[0], tilt[1]])
+        self.rest.shift(goal)
+
+
+def _arm_scene(restitution: float, timestep: float, g: float):
+    model = ball_bouncing_model(restitution=restitution, timestep=timestep)
+    model.opt.gravity[:] = (0.0, 0.0, -g)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    return model, data
+
+
+def _place_ball(model, data, position) -> None:
+    bj = model.joint("ball")
+    data.qpos[bj.qposadr[0] : bj.qposadr[0] + 7] = [*position, 1.0, 0.0, 0.0, 0.0]
+    data.qvel[bj.dofadr[0] : bj.dofadr[0] + 6] = 0.0
+
+
+def arm_drop_test(
+    *, height: float = 0.35, restitution: float = 0.5, timestep: float = 0.0005, g: float = 9.81
+) -> float:
+    """Coefficient of restitution of the arm's racket, measured as ``sqrt(h2 / h1)``: the ball
+    falls from ``height`` above the face of the racket, held still by the controller, and
+    rebounds to ``h2``."""
+    model, data = _arm_scene(restitution, timestep, g)
+    sid = model.site(SITE).id
+    mujoco.mj_forward(model, data)
+    face = data.site_xpos[sid].copy()
+    radius = float(model.geom("ball").size[0])
+    _place_ball(model, data, face + np.array([0.0, 0.0, radius + height]))
+    mujoco.mj_forward(model, data)
+    loop = ExecutionLoop(model, ComputedTorqueController(model, joints=ARM_JOINTS), data=data)
+    zs = []
+    loop.callbacks.append(lambda lp: zs.append(lp.data.qpos[model.joint("ball").qposadr[0] + 2]))
+    loop.run(math.sqrt(2.0 * height / g) * 2.2)
+    z = np.array(zs) - radius - face[2]
+    k = int(np.argmin(z))
+    return float(math.sqrt(max(z[k:].max(), 0.0) / height))
+
+
+def _warm_up(dmp: RhythmicDMP, dt: float) -> None:
+    """Compile the primitives' step kernels and fill their caches for the tick ``dt`` before the
+    timed run."""
+    dmp.start().step(dt)
+    runner = point_to_point_dmp(5).start(
+        start=np.zeros(5), start_velocity=np.zeros(5), goal=np.ones(5), duration=0.3,
+        goal_filter=True,
+    )
+    runner.step(dt)
+    runner.set_goal(np.zeros(5))
+    runner.step(dt)
+
+
+def run_arm(
+    design: SineDesign,
+    duration: float,
+    *,
+    tracking: bool = True,
+    alpha: float,
+    restitution: float = 0.5,
+    timestep: float = 0.0005,
+    frame_every: int = 17,
+) -> ArmRun:
+    """Bounce the ball on the arm's racket for ``duration`` seconds, or until it falls.
+
+    ``alpha`` is the restitution the tilt law assumes (the drop-test value), ``restitution`` the
+    model's nominal one. With ``tracking`` off the rest posture stays where it started (open
+    loop). The configuration is kept every ``frame_every`` ticks for a video.
+    """
+    duration = positive_float(duration, "duration")
+    model, data = _arm_scene(restitution, timestep, design.g)
+    qadr = [model.joint(n).qposadr[0] for n in ARM_JOINTS]
+    dadr = [model.joint(n).dofadr[0] for n in ARM_JOINTS]
+    q_home = data.qpos[qadr].copy()
+    rest = CartesianRestRunner(model, q_home)
+    direction = oscillation_direction(model, q_home)
+    dmp = joint_oscillator(design, direction)
+    _warm_up(dmp, 1.0 / CONTROL_RATE)
+    # The oscillator starts half a period before the impact phase and the ball at the apex
+    # above the impact point, so the first impact is on the designed orbit.
+    osc = dmp.start(phase=(design.impact_phase - math.pi) % (2.0 * math.pi))
+    index = np.array([ARM_JOINTS.index(n) for n in OSCILLATION_JOINTS])
+    q0 = q_home.copy()
+    q0[index] += osc.y
+    dq0 = np.zeros(7)
+    dq0[index] = osc.yd
+    data.qpos[qadr] = q0
+    data.qvel[dadr] = dq0
+    centre = rest.pose[:2].copy()
+    impact_height = rest.pose[2] + design.impact_height
+    radius = float(model.geom("ball").size[0])
+    _place_ball(model, data, [centre[0], centre[1], impact_height + radius + design.height])
+    mujoco.mj_forward(model, data)
+    sinks: dict[str, list] = {"controller": [], "rest": [], "oscillator": []}
+    controller = _TimedController(model, sinks["controller"], joints=ARM_JOINTS)
+    tracker = BallTracker(
+        model,
+        rest if tracking else None,
+        design=design,
+        impact_height=impact_height,
+        alpha=alpha,
+        centre=centre,
+    )
+    loop = ExecutionLoop(model, controller, data=data, callbacks=[tracker])
+    loop.bind(_Timed(rest, sinks["rest"]), ARM_JOINTS)
+    loop.bind(_Timed(_Embedded(osc, index, 7), sinks["oscillator"]), ARM_JOINTS)
+    frames = []
+    wall0 = time.perf_counter()
+    gc_was = gc.isenabled()
+    gc.disable()
+    try:
+        remaining = duration
+        while remaining > 1e-9:
+            step = min(5.0, remaining)
+            frames.append(loop.run(step).qpos[::frame_every])
+            remaining -= step
+            if not math.isnan(tracker.lost_at) and data.time > tracker.lost_at + 0.5:
+                break
+    finally:
+        if gc_was:
+            gc.enable()
+    wall = time.perf_counter() - wall0
+    rows = np.array(tracker.rows)
+    n = min(len(tracker.sink), *(len(v) for v in sinks.values()))
+    parts = [np.array(tracker.sink[:n])] + [np.array(v[:n]) for v in sinks.values()]
+    tick = sum(p for p in parts)
+    return ArmRun(
+        t=rows[:, 0],
+        ball=rows[:, 1:4],
+        ball_velocity=rows[:, 4:7],
+        racket=rows[:, 7:10],
+        racket_velocity=rows[:, 10:13],
+        impacts=np.array(tracker.impacts),
+        impact_rows=np.array(tracker.impact_rows, int),
+        lost_at=tracker.lost_at,
+        tick_time=tick[:, 0],
+        tick_cpu=tick[:, 1],
+        qpos=np.concatenate(frames),
+        tracking=tracking,
+        duration=float(data.time),
+        wall_time=wall,
+        notes={
+            "impact_height": impact_height,
+            "centre": centre,
+            "direction": direction,
+            "frame_dt": frame_every * controller.period,
+            "budget": controller.period,
+            "parts": {k: np.array(v[:n]) for k, v in sinks.items()},
+        },
+    )

@@ -1,0 +1,144 @@
+"""The vertical ball-and-racket task simulated in MuJoCo, for comparison with the exact impact map.
+
+The scene (:func:`dmpkit.robot.models.vertical_bouncing_model`) has a ball and a heavy racket on
+vertical slide joints; the racket rides a joint spring, so started on the designed sine it keeps
+to it with no control, and a whole run is one call of MuJoCo's ``rollout`` (no Python per
+physics step). Impacts are read off the recorded states: contact onset and release are where the
+ball-racket gap crosses zero (interpolated between physics steps), touches less than 2 ms apart
+are one impact, and the ball's velocity after an impact is its release velocity taken back
+ballistically to the onset, so that ``(t_n, v_n)`` is the state of the impact map. The racket
+acceleration of an impact is taken at the middle of the contact (onset and release averaged), the
+effective instant of a soft impact: the racket's acceleration changes by several per cent over
+the few milliseconds the contact lasts.
+
+The contact is MuJoCo's soft contact with the ``solref`` of
+:func:`dmpkit.robot.models.restitution_solref`; its effective coefficient of restitution is
+measured by a drop test (:func:`drop_test`) and that value is used in all predictions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from dmpkit.experiments.impact_map import ImpactSequence, SineDesign, orbit_residuals
+from dmpkit.robot.models import vertical_bouncing_model
+
+_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+@dataclass(frozen=True)
+class VerticalSetup:
+    """Simulation settings of the vertical scene: nominal restitution, contact natural
+    frequency (rad/s) and physics step (s)."""
+
+    restitution: float = 0.5
+    contact_frequency: float = 400.0
+    timestep: float = 0.0001
+
+    def model(self, g: float, racket_frequency: float = 0.0) -> mujoco.MjModel:
+        return vertical_bouncing_model(
+            restitution=self.restitution,
+            contact_frequency=self.contact_frequency,
+            timestep=self.timestep,
+            gravity=g,
+            racket_frequency=racket_frequency,
+        )
+
+
+def _roll(model: mujoco.MjModel, qpos, qvel, t0: float, nstep: int) -> np.ndarray:
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    data.qvel[:] = qvel
+    data.time = t0
+    state = np.empty(mujoco.mj_stateSize(model, _STATE))
+    mujoco.mj_getState(model, data, state, _STATE)
+    out, _ = rollout.rollout(model, data, state[None], nstep=int(nstep))
+    return out[0]
+
+
+def impacts_from_states(states: np.ndarray, g: float, merge: float = 0.002):
+    """Impacts ``(t_n, v_n, x_n, release times)`` from rollout states
+    ``[time, racket_z, ball_z, racket_vz, ball_vz]``."""
+    t, zr, zb, _vr, vb = (states[:, i] for i in range(5))
+    gap = zb - zr
+    inside = gap < 0.0
+    on = np.nonzero(inside[1:] & ~inside[:-1])[0] + 1
+    off = np.nonzero(~inside[1:] & inside[:-1])[0] + 1
+    if on.size == 0:
+        return (np.zeros(0),) * 4
+    off = off[off > on[0]]
+    n = min(on.size, off.size)
+    on, off = on[:n], off[:n]
+
+    def cross(k):
+        g0, g1 = gap[k - 1], gap[k]
+        return t[k - 1] + (t[k] - t[k - 1]) * g0 / (g0 - g1)
+
+    t_on, t_off = cross(on), cross(off)
+    first = np.concatenate([[0], np.nonzero(t_on[1:] - t_off[:-1] > merge)[0] + 1])
+    last = np.append(first[1:] - 1, n - 1)
+    t_imp = t_on[first]
+    t_rel = t_off[last]
+    v_rel = vb[off[last]] + g * (t[off[last]] - t_rel)
+    v_imp = v_rel + g * (t_rel - t_imp)
+    w = (t_imp - t[on[first] - 1]) / (t[on[first]] - t[on[first] - 1])
+    x_imp = zr[on[first] - 1] * (1 - w) + zr[on[first]] * w
+    return t_imp, v_imp, x_imp, t_rel
+
+
+def drop_test(setup: VerticalSetup, g: float, speed: float) -> float:
+    """Effective coefficient of restitution: the ball hits the resting racket at ``speed`` and
+    the ratio of its speeds after (taken back to the onset) and before is returned."""
+    model = setup.model(g)
+    h = 0.01
+    states = _roll(model, [0.0, h], [0.0, -speed], 0.0, int(0.1 / setup.timestep))
+    t_imp, v_imp, _, _ = impacts_from_states(states, g)
+    if t_imp.size == 0:
+        raise RuntimeError("drop test: the ball never reached the racket")
+    v_in = -speed - g * t_imp[0]
+    return float(v_imp[0] / -v_in)
+
+
+def simulate_sine(
+    setup: VerticalSetup, design: SineDesign, n_bounces: int, kick: float
+) -> ImpactSequence:
+    """Bounce the ball ``n_bounces`` times on the designed sine, starting on the orbit with the
+    ball's velocity after the first impact multiplied by ``1 + kick``."""
+    g = design.g
+    model = setup.model(g, design.omega)
+    x, xd, _ = (float(c) for c in design.racket()(design.impact_time))
+    nstep = math.ceil((n_bounces + 0.5) * design.period / setup.timestep)
+    states = _roll(
+        model, [x, x + 1e-9], [xd, design.v_star * (1.0 + kick)], design.impact_time, nstep
+    )
+    t_imp, v_imp, x_imp, t_rel = impacts_from_states(states, g)
+    t = np.concatenate([[design.impact_time], t_imp])
+    v = np.concatenate([[design.v_star * (1.0 + kick)], v_imp])
+    xs = np.concatenate([[x], x_imp])
+    mid = np.concatenate([[design.impact_time], 0.5 * (t_imp + t_rel)])
+    acc = np.asarray(design.racket()(mid)[2], float)
+    xd_all = np.asarray(design.racket()(t)[1], float)
+    short = np.diff(t) < 0.25 * design.period
+    lost = bool(np.any(short)) or t.size < n_bounces // 2
+    if np.any(short):
+        k = int(np.argmax(short)) + 1
+        t, v, xs, acc, xd_all = t[:k], v[:k], xs[:k], acc[:k], xd_all[:k]
+    v_in = np.concatenate([[math.nan], v[:-1] - g * np.diff(t)])
+    return ImpactSequence(
+        t, v, v_in, xs, xd_all, acc, g=g, lost=lost,
+        reason="the ball stopped bouncing (flights shorter than a quarter period)" if lost else "",
+    )
+
+
+def residual_ratio(seq: ImpactSequence, period: float, window: int = 10) -> float:
+    """Largest orbit residual over the last ``window`` bounces over that of the first
+    ``window`` (< 1: the perturbation decays; a period-2 or lost ball stays >= 1)."""
+    res = np.linalg.norm(orbit_residuals(seq.t, seq.v, period, seq.g), axis=1)
+    if res.size < 2 * window:
+        return math.inf
+    return float(res[-window:].max() / res[:window].max())
