@@ -287,9 +287,9 @@ class TennisExperiment:
                 "correlation_joint_min": float(np.nanmin(corr)) if corr.size else None,
             }
 
-        ticks = np.concatenate(
-            [v[1].controller_time for k, v in logs.items() if k[0] != "baseline"]
-        )
+        reaimed_logs = [v[1] for k, v in logs.items() if k[0] != "baseline"]
+        ticks = np.concatenate([log.controller_time for log in reaimed_logs])
+        cpu_factor = float(np.median([log.cpu_real_time_factor for log in reaimed_logs]))
         period = scene.controller.period
         per_ball = [
             {
@@ -303,7 +303,12 @@ class TennisExperiment:
             for t in trials
         ]
         demo = scene.demo
+        tilt = [
+            float(np.degrees(np.arccos(np.clip(aim.normal @ scene.teacher_normal, -1.0, 1.0))))
+            for k, (aim, _) in ((k, v) for k, v in logs.items() if k[0] != "baseline")
+        ]
         return {
+            "face_normal_change_deg": _spread(np.array(tilt)),
             "grid": {
                 "lateral_m": self.lateral,
                 "height_m": self.height,
@@ -336,6 +341,7 @@ class TennisExperiment:
                 "tick_p99_s": float(np.quantile(ticks, 0.99)),
                 "tick_max_s": float(ticks.max()),
                 "ticks": int(ticks.size),
+                "cpu_real_time_factor_median": cpu_factor,
             },
             "follow_through_designs": designs,
             "aim_joints": list(AIM_JOINTS),
@@ -396,9 +402,13 @@ class TennisExperiment:
                 "computed-torque control at 420 Hz",
                 f"controller work per tick: median {1e6 * ctrl['tick_median_s']:.0f} us, "
                 f"99th percentile {1e6 * ctrl['tick_p99_s']:.0f} us, max "
-                f"{1e6 * ctrl['tick_max_s']:.0f} us of {1e6 * ctrl['period_s']:.0f} us",
+                f"{1e6 * ctrl['tick_max_s']:.0f} us of {1e6 * ctrl['period_s']:.0f} us; the "
+                "whole simulation (physics at 2 kHz included) runs "
+                f"{ctrl['cpu_real_time_factor_median']:.1f}x faster than real time per CPU "
+                "second",
                 ctrl["tick_p99_s"] < ctrl["period_s"],
-                "Measured on a shared machine; re-measure on an idle one for a latency figure.",
+                "Wall-clock times per tick on the machine that ran the report; other load on "
+                "it shows up in the tail (99th percentile, max).",
             ),
             Claim(
                 "Follow-through design: one DMP with a via-point at contact rather than two "
@@ -418,23 +428,31 @@ class TennisExperiment:
 
     def _summary(self, scene: TennisScene, n: dict) -> str:
         g = n["grid"]
-        return (
-            "<p>A synthetic teacher demonstrates a forehand on the humanoid (right arm and "
-            "torso, 10 joints); one 10-DOF discrete DMP learns it. For each new ball the "
-            "robot predicts where and when the ball crosses the hitting plane (a parabola "
-            "from the ball's initial state), places the racket centre so the ball meets the "
-            "face's centre, turns that point into a joint goal by IK of torso, shoulder and "
-            "elbow, and sets the DMP's duration so the contact falls at the predicted time; "
-            "the DMP's goal is placed so the swing passes that joint goal at contact and then "
-            "follows through (the swing is affine in the goal, so one extra rollout gives the "
-            "goal exactly). Each swing starts from the ready posture "
-            f"{1000 * g['reaction_time_s']:.0f} ms after the throw and runs on the simulated "
-            "humanoid under computed-torque control at 420 Hz with the ball in flight (MuJoCo, "
-            "0.5 ms step, coefficient of restitution 0.75). Grid: "
-            f"{len(g['lateral_m'])} x {len(g['height_m'])} contact points, "
-            f"{len(g['speeds_m_s'])} ball speed(s) ({', '.join(f'{v:g}' for v in g['speeds_m_s'])}"
-            " m/s). Baseline: the same balls played with the teacher's swing unchanged.</p>"
-        )
+        tilt = _num(n["face_normal_change_deg"] and n["face_normal_change_deg"]["max"], 0)
+        speeds = ", ".join(f"{v:g}" for v in g["speeds_m_s"])
+        paragraphs = [
+            "A synthetic teacher demonstrates a forehand on the humanoid (right arm and torso, "
+            "10 joints); one 10-DOF discrete DMP learns it.",
+            "For each new ball the robot predicts where and when the ball crosses the hitting "
+            "plane (a parabola from the ball's initial state) and places the racket centre so "
+            "the ball meets the face's centre. IK of torso, shoulder and elbow turns that point "
+            "into a joint goal (the wrist keeps the teacher's contact angles, so the face turns "
+            f"only with the arm, by {tilt} degrees at most), and the DMP's duration is set so "
+            "the contact falls at the predicted time.",
+            "The DMP's goal is placed so the swing passes that joint goal at contact and then "
+            "follows through as learned. The swing is affine in the goal, so one extra "
+            "rollout gives the goal exactly, and the same relation tells which contact "
+            "postures keep the whole swing 0.02 rad inside the joint limits: the IK searches "
+            "only those. A plan that would still leave the limits, or need more than 90 % of "
+            "a torque limit (inverse dynamics of the plan), is refused before the swing.",
+            f"Each swing starts from the ready posture {1000 * g['reaction_time_s']:.0f} ms "
+            "after the throw and runs on the simulated humanoid under computed-torque control "
+            "at 420 Hz with the ball in flight (MuJoCo, 0.5 ms step, coefficient of "
+            f"restitution 0.75). Grid: {len(g['lateral_m'])} x {len(g['height_m'])} contact "
+            f"points, {len(g['speeds_m_s'])} ball speed(s) ({speeds} m/s). Baseline: the same "
+            "balls played with the teacher's swing unchanged (its goal and duration).",
+        ]
+        return "".join(f"<p>{p}</p>" for p in paragraphs)
 
 
 def _spread(values: np.ndarray) -> dict | None:

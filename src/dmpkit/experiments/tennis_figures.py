@@ -150,8 +150,8 @@ def plot_grid(experiment, trials, path: Path) -> Path:
                         color="white" if err[i, j] > 0.6 * vmax else "black")
             image = ax.imshow(err, origin="lower", cmap="viridis", vmin=0, vmax=vmax,
                               aspect="auto")
-            ax.set_xticks(range(lat.size), [f"{100 * v:+.0f}" for v in lat])
-            ax.set_yticks(range(hgt.size), [f"{100 * v:+.0f}" for v in hgt])
+            ax.set_xticks(range(lat.size), [f"{100 * v:+g}" for v in lat])
+            ax.set_yticks(range(hgt.size), [f"{100 * v:+g}" for v in hgt])
             ax.grid(False)
             ax.set_title(f"{which}, {speed:g} m/s")
             if r == 1:
