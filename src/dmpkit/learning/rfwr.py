@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dmpkit._estimator import ParamsMixin
-from dmpkit._jit import jit
+from dmpkit._jit import jit, warm
 from dmpkit._validation import as_float_array, choice, positive_float, positive_int
 
 KERNELS = ("gaussian", "bisquare")
@@ -492,6 +492,28 @@ def _update_until_event(
         if w_max <= w_gen or w_second > w_prune:
             return i, w_max, k_max, w_second, k_second
     return X.shape[0], 0.0, -1, 0.0, -1
+
+
+def compile_kernels() -> None:
+    """Compile the per-sample update kernels (or load them from the cache) now.
+
+    A learner fed in a control loop (:class:`dmpkit.primitives.streaming.StreamingDMP`) calls
+    this before its first sample, so no compilation lands inside a tick. Without numba it does
+    nothing.
+    """
+
+    def arguments():
+        prm = RFWR()._make_params(1, 1, False)
+        st = FieldStore(1, 1, prm.n_reg)
+        x = np.zeros((1, 1))
+        return (
+            x, x, x, False, 0, 0, st.centres, st.M, st.D, st.alpha, st.log_alpha, st.meta_h,
+            st.mean_x, st.var_z, st.b0, st.B, st.P, st.H, st.R, st.sum_w, st.sum_e_cv2,
+            st.sum_e2, st.n_data, st.lam, st.trust, st.n_updates, prm.metric_mask, prm.hyper,
+            float(prm.update_threshold), float(prm.w_gen), float(prm.w_prune),
+        )  # fmt: skip
+
+    warm(_update_until_event, arguments)
 
 
 def _hyper(prm: RFWRParams) -> np.ndarray:

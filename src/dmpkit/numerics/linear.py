@@ -13,8 +13,46 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.signal import lfilter
+
+TAYLOR_NORM = 0.5
+""":func:`small_expm` halves its argument until its infinity norm is at most this."""
+TAYLOR_TERMS = 20
+"""Most Taylor terms :func:`small_expm` sums: at norm 1/2 the remainder after 20 terms is
+below ``0.5**21 / 21!``, far under double precision."""
+
+
+def small_expm(m: np.ndarray) -> np.ndarray:
+    r"""Matrix exponential of a small matrix by scaling and squaring of its Taylor series.
+
+    .. math::
+
+        e^{M} = \left(e^{M / 2^s}\right)^{2^s}, \qquad
+        e^{X} = \sum_{k \ge 0} X^k / k!, \quad \|X\|_\infty \le 1/2
+
+    Only matrix products of the small matrix are used, no LAPACK solve: computed in an online
+    step (a new step length), a threaded LAPACK call can wait milliseconds for a worker thread on
+    a busy machine, which a product of matrices this size never does. The series stops once a
+    term no longer changes the sum.
+
+    References
+    ----------
+    Moler, C. and Van Loan, C. (2003). Nineteen dubious ways to compute the exponential of a
+    matrix, twenty-five years later. *SIAM Review* 45(1), 3-49 (methods 1 and 3).
+    """
+    norm = float(np.max(np.sum(np.abs(m), axis=1))) if m.size else 0.0
+    squarings = int(np.ceil(np.log2(norm / TAYLOR_NORM))) if norm > TAYLOR_NORM else 0
+    x = m / 2.0**squarings
+    term = np.eye(m.shape[0])
+    result = term.copy()
+    for k in range(1, TAYLOR_TERMS + 1):
+        term = term @ x / k
+        result += term
+        if not np.any(np.abs(term) > 1e-17 * np.abs(result)):
+            break
+    for _ in range(squarings):
+        result = result @ result
+    return result
 
 
 def hermite_to_taylor(h: float) -> np.ndarray:
@@ -70,7 +108,7 @@ def hermite_step_matrices(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.nd
         lo = n + 4 * j
         big[:n, lo] = b[:, j]
         big[lo : lo + 4, lo : lo + 4] = shift
-    e = expm(big * h)
+    e = small_expm(big * h)
     taylor = e[:n, n:]
     h2t = hermite_to_taylor(h)
     gamma = np.concatenate([taylor[:, 4 * j : 4 * j + 4] @ h2t for j in range(m)], axis=1)

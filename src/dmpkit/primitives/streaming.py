@@ -33,7 +33,7 @@ import copy
 import numpy as np
 
 from dmpkit._validation import as_float_array, choice, positive_float, vector
-from dmpkit.learning.rfwr import RFWR
+from dmpkit.learning.rfwr import RFWR, compile_kernels
 from dmpkit.numerics.basis import centres_in_time, gaussian_activations
 from dmpkit.numerics.linear import cached_hermite_step
 from dmpkit.numerics.phase import phase_at
@@ -133,6 +133,8 @@ class StreamingDMP:
             raise ValueError("goal is required by the 'rfwr' learner: its targets depend on it")
         self.goal = None if goal is None else as_float_array(goal, "goal", ndim=(0, 1))
         self.rfwr_params = dict(rfwr_params or {})
+        if learner == "rfwr":
+            compile_kernels()  # before the first sample, not inside the stream
         self.keep_rows = bool(keep_rows)
         self.hold = positive_float(getattr(dmp, "hold", 0.0), "hold", allow_zero=True)
         self.form = get_formulation(dmp.formulation)
