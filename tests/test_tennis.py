@@ -242,3 +242,18 @@ def test_model_has_a_racket_and_a_free_ball():
     assert {model.geom(model.pair_geom1[0]).name, model.geom(model.pair_geom2[0]).name} == {
         "ball", "racket"
     }
+
+
+def test_the_experiment_reports_claims_figures_video_and_numbers(tmp_path):
+    from dmpkit.experiments.base import jsonable
+    from dmpkit.experiments.tennis import TennisExperiment
+
+    report = TennisExperiment(quick=True, lateral=[0.0], height=[0.0]).run(tmp_path)
+    assert report.name == "tennis" and report.synthetic_data
+    assert all(a.path.exists() for a in report.figures + report.videos)
+    n = report.numbers
+    assert n["reaimed"]["n_hit"] == 1 and n["baseline"]["n_balls"] == 1
+    assert n["reaimed"]["contact_error_median_m"] < 0.02
+    assert set(n["follow_through_designs"]) == {"via-point", "chained"}
+    assert report.claims[0].holds is True
+    jsonable(n)  # every number has a JSON form
