@@ -161,7 +161,7 @@ def performance():
 
 
 def test_performance_plays_the_pattern_in_anti_phase_on_the_playing_surfaces(performance):
-    from dmpkit.experiments.drumming_sim import beat_records, measure
+    from dmpkit.experiments.drumming_analysis import beat_records, measure
 
     numbers = measure(performance, 24)
     records, stray = beat_records(performance, 24)
@@ -181,7 +181,7 @@ def test_performance_plays_the_pattern_in_anti_phase_on_the_playing_surfaces(per
 def test_cymbal_moves_are_triggered_by_the_measured_zero_crossing_at_impact(performance):
     """Every left trigger comes from the measured tip velocity turning upward after the left
     stick hit something (not from the plan, whose bottom is 20 ms later than the contact)."""
-    from dmpkit.experiments.drumming_sim import stick_hits
+    from dmpkit.experiments.drumming_analysis import stick_hits
 
     left_onsets = np.array([h.t for h in stick_hits(performance) if h.stick == "left"])
     assert len(performance.left_triggers) == left_onsets.size
@@ -199,7 +199,7 @@ def test_cymbal_moves_are_triggered_by_the_measured_zero_crossing_at_impact(perf
 
 
 def test_tempo_change_has_no_acceleration_jump(performance):
-    from dmpkit.experiments.drumming_sim import measure, tempo_step_jump
+    from dmpkit.experiments.drumming_analysis import measure, tempo_step_jump
 
     numbers = measure(performance, 24)
     change = numbers["acc_change_per_tick"]

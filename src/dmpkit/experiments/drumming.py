@@ -25,6 +25,7 @@ import numpy as np
 
 from dmpkit._validation import positive_int
 from dmpkit.experiments.base import Artifact, Claim, ExperimentReport, ProgressCallback, stage
+from dmpkit.experiments.drumming_analysis import measure, stick_hits, tempo_step_jump
 from dmpkit.experiments.drumming_beats import PAPER_PATTERN, TempoProfile, validate_pattern
 from dmpkit.experiments.drumming_figures import (
     plot_elbows,
@@ -32,15 +33,7 @@ from dmpkit.experiments.drumming_figures import (
     plot_tempo_change,
     plot_timing,
 )
-from dmpkit.experiments.drumming_sim import (
-    STROKE,
-    Performance,
-    measure,
-    perform,
-    planned_contact_phase,
-    stick_hits,
-    tempo_step_jump,
-)
+from dmpkit.experiments.drumming_sim import STROKE, Performance, perform, planned_contact_phase
 
 #: The paper's real-time budget: one tick of the 420 Hz servo loop (ms).
 BUDGET_MS = 1000.0 / 420.0
@@ -250,10 +243,10 @@ def _video(performance: Performance, path: Path, *, quick: bool) -> Path:
     from dmpkit.robot import log_frames, save_video
 
     log = performance.log
-    seconds = 2.5 if quick else 8.0
+    seconds = 2.0 if quick else 8.0
     keep = log.t <= seconds
     clip = types.SimpleNamespace(t=log.t[keep], qpos=log.qpos[keep])
-    fps = 20.0 if quick else 25.0
+    fps = 15.0 if quick else 25.0
     size = (320, 240) if quick else (480, 360)
     frames = log_frames(
         performance.model,
@@ -319,10 +312,7 @@ def _claims(exp: DrummingExperiment, numbers: dict) -> list[Claim]:
             f"{_fmt(j['asynchrony_ms_by_instrument']['drum'], 'ms')}, cymbal "
             f"{_fmt(j['asynchrony_ms_by_instrument']['cymbal'], 'ms')}",
             j["asynchrony_ms"]["sd"] <= 5.0,
-            "The cymbal is hit earlier than the drum: the planned stroke itself reaches the "
-            f"cymbal {numbers['planned_cymbal_lead_ms']:.1f} ms before the drum head at "
-            f"{exp.tempo:g} bpm (same learned stroke about a different arm posture), and the "
-            "rest is the servo's lag.",
+            _cymbal_note(exp, numbers),
         ),
         Claim(
             f"The tempo changes from {exp.tempo:g} to {exp.tempo_after:g} bpm mid-performance "
@@ -402,6 +392,27 @@ def _claims(exp: DrummingExperiment, numbers: dict) -> list[Claim]:
             )
         )
     return claims
+
+
+def _cymbal_note(exp: DrummingExperiment, numbers: dict) -> str:
+    """Why the cymbal's hits differ in time from the drum's, from the measurements."""
+    lag = numbers["joint"]["left_tip_lag_before_hits"]
+    planned = numbers["planned_cymbal_lead_ms"]
+    text = (
+        f"The plan alone reaches the cymbal {abs(planned):.1f} ms "
+        f"{'earlier' if planned > 0 else 'later'} than the drum head at {exp.tempo:g} bpm (the "
+        "same learned stroke about another arm posture)."
+    )
+    if "cymbal" in lag and "drum" in lag:
+        c, d = lag["cymbal"], lag["drum"]
+        text += (
+            f" 20 ms before a hit the left tip is {c['tip_error_mm'][2]:+.1f} mm from its plan "
+            f"in height over the cymbal ({d['tip_error_mm'][2]:+.1f} mm over the drum); the "
+            f"largest joint error there is {c['worst_joint']} "
+            f"({c['worst_joint_error_mrad']:+.0f} mrad): the low-gain servo lags its plan "
+            "after the move to the cymbal."
+        )
+    return text
 
 
 def _summary(exp: DrummingExperiment, numbers: dict) -> str:

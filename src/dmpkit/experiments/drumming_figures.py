@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dmpkit.experiments.drumming_sim import Performance, beat_records, stick_hits
+from dmpkit.experiments.drumming_analysis import beat_records, stick_hits
+from dmpkit.experiments.drumming_sim import Performance
 from dmpkit.robot import playing_surfaces
 
 COLOURS = {"drum": "#b03030", "cymbal": "#c99a10", "left": "#1f5fa8", "right": "#2b8a3e"}
