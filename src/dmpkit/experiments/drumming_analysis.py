@@ -22,7 +22,9 @@ from dmpkit.experiments.drumming_sim import (
     phase_offsets,
 )
 from dmpkit.primitives.rhythmic import RhythmicDMP
-from dmpkit.robot import STICK_RADIUS, playing_surfaces
+from dmpkit.robot import STICK_RADIUS, humanoid_parts, playing_surfaces
+
+LEFT_ARM = frozenset(humanoid_parts()["left_arm"])
 
 
 @dataclass(frozen=True)
@@ -295,7 +297,8 @@ def tip_lag_before_hits(performance: Performance, lead: float = 0.02) -> dict[st
 
     ``lead`` seconds before each left-stick contact, the measured tip position minus the tip's
     position at the desired joint angles (forward kinematics), in mm (x, y, z), averaged over
-    the hits on each instrument; and the joint with the largest tracking error there (mrad).
+    the hits on each instrument; and the left-arm joint with the largest tracking error there
+    (mrad).
     """
     log = performance.log
     model = performance.model
@@ -313,10 +316,11 @@ def tip_lag_before_hits(performance: Performance, lead: float = 0.02) -> dict[st
         rows[h.target].append(1e3 * (log.sites["left_stick_tip"][k] - data.site_xpos[site]))
         joints[h.target].append(1e3 * (log.q[k] - log.q_des[k]))
     out = {}
+    left_arm = np.array([n.startswith("left_") and n in LEFT_ARM for n in log.joint_names])
     for name, values in rows.items():
         if not values:
             continue
-        err = np.mean(joints[name], axis=0)
+        err = np.where(left_arm, np.mean(joints[name], axis=0), 0.0)
         worst = int(np.argmax(np.abs(err)))
         out[name] = {
             "tip_error_mm": np.mean(values, axis=0).tolist(),
