@@ -60,7 +60,25 @@ def test_design_rows_are_normalised():
     centres, widths = von_mises_centres(25)
     design = periodic_design(np.linspace(0, 7, 50), centres, widths)
     np.testing.assert_allclose(design.sum(axis=1), 1.0)
-    assert widths[0] == pytest.approx(2.5 * 25)
+    # Default width: each kernel's standard deviation 1/sqrt(h) equals the spacing 2 pi / N.
+    assert 1.0 / np.sqrt(widths[0]) == pytest.approx(2 * np.pi / 25)
+
+
+@pytest.mark.parametrize("n_basis", [10, 25, 50])
+def test_default_width_reproduces_accelerations(n_basis):
+    # Narrow kernels (h = 2.5 N) left a ripple at the kernel spacing: 25 kernels reproduced a
+    # sine's position to 0.1 % but its acceleration only to 70 % of the amplitude.
+    t = np.arange(0.0, 2.0, 0.002)
+    w = 2 * np.pi
+    dmp = RhythmicDMP(n_basis).fit(
+        t, np.sin(w * t)[:, None], w * np.cos(w * t)[:, None], -(w**2) * np.sin(w * t)[:, None],
+        period=1.0,
+    )
+    replay = dmp.rollout(t_end=3.0, dt=0.002)
+    late = replay.t > 1.0
+    tt = replay.t[late]
+    assert np.max(np.abs(replay.y[late, 0] - np.sin(w * tt))) < 2e-3
+    assert np.max(np.abs(replay.ydd[late, 0] + w**2 * np.sin(w * tt))) < 0.02 * w**2
 
 
 @pytest.mark.parametrize("period", [0.45, 0.8, 1.37, 2.2])
@@ -330,7 +348,7 @@ def test_model_file_round_trip_replays_bit_for_bit(tmp_path, ratios):
     assert loaded.rollout(t_end=PERIOD, amplitude=2.0) == dmp.rollout(t_end=PERIOD, amplitude=2.0)
     data = model_to_dict(dmp)
     assert data["model_type"] == "RhythmicDMP"
-    assert data["hyperparameters"]["width"] == pytest.approx(2.5 * 25)
+    assert data["hyperparameters"]["width"] == pytest.approx((25 / (2 * np.pi)) ** 2)
 
 
 def test_model_file_rejects_bad_values(tmp_path):

@@ -48,6 +48,7 @@ from dmpkit.numerics.forcing import periodic_step
 from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.periodic import (
     TWO_PI,
+    default_width,
     estimate_period,
     periodic_design,
     periodic_shape,
@@ -79,7 +80,9 @@ class RhythmicDMP(ParamsMixin):
     alpha_z, beta_z : float
         Transformation gains (default 25 and ``alpha_z / 4``, critical damping, as RCP06).
     width : float, optional
-        Kernel width ``h`` (default ``2.5 n_basis``, SPEC 2.1; RCP06 used ``0.1 n_basis^2``).
+        Kernel width ``h`` (default from :func:`dmpkit.numerics.periodic.default_width`:
+        ``(n_basis / 2 pi)^2`` for the ridge learner, each kernel's standard deviation equal to
+        the centre spacing; ``2.5 n_basis`` for the locally weighted learner).
     frequency_ratios : sequence of int, optional
         Integer multiplier ``m_j`` of each DOF's phase on the shared phase (default all 1). A DOF
         with ``m_j = 2`` runs two cycles per period, e.g. the vertical axis of a figure 8; with all
@@ -151,7 +154,7 @@ class RhythmicDMP(ParamsMixin):
     def _basis(self) -> tuple[np.ndarray, np.ndarray]:
         n = n_basis_count(self.n_basis)
         width = (
-            None
+            default_width(n, local=self.learner == "lwr")
             if self.width is None
             else bounded_float(
                 self.width, "width", 1e-3, 10.0 * n**2,
@@ -897,7 +900,10 @@ class OnlineRhythmicLearner:
         learning_rate: float = 2.0,
         n_harmonics: int = 10,
     ) -> None:
-        self.template = RhythmicDMP(n_basis, alpha_z=alpha_z, beta_z=beta_z, width=width)
+        # Incremental locally weighted learning: the narrow kernels of local learners.
+        self.template = RhythmicDMP(
+            n_basis, alpha_z=alpha_z, beta_z=beta_z, width=width, learner="lwr"
+        )
         self.alpha_z, self.beta_z = self.template._gains()
         self.centres, self.widths = self.template._basis()
         self.oscillator = AdaptiveFourierOscillator(
@@ -957,7 +963,8 @@ class OnlineRhythmicLearner:
             self.template.n_basis,
             alpha_z=self.alpha_z,
             beta_z=self.beta_z,
-            width=self.template.width,
+            width=float(self.widths[0]),
+            learner="lwr",
         )
         dmp.centres_, dmp.widths_ = self.centres.copy(), self.widths.copy()
         dmp.weights_ = self.rls.weights.copy()
