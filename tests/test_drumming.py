@@ -206,3 +206,25 @@ def test_tempo_change_has_no_acceleration_jump(performance):
     assert change["ramp_max"] <= change["steady_max"] * 1.001
     abrupt = tempo_step_jump(performance.dmp, performance.log.joint_names, 120.0, 150.0)
     assert abrupt["step_jump"] > 3.0 * abrupt["steady_max"]  # what the ramp avoids
+
+
+@pytest.mark.slow
+def test_quick_report_from_the_registry_has_every_artefact(tmp_path):
+    import json
+
+    from dmpkit.experiments.base import jsonable
+    from dmpkit.experiments.registry import make_experiment
+
+    report = make_experiment("drumming", quick=True).run(tmp_path)
+    # Every claim holds but the real-time one, which depends on the machine's load.
+    failed = [
+        (c.statement, c.measured)
+        for c in report.claims
+        if c.holds is False and not c.statement.startswith("All computations run in real time")
+    ]
+    assert not failed
+    for artifact in report.figures + report.videos:
+        assert artifact.path.exists() and artifact.path.stat().st_size > 1000
+    assert report.videos[0].path.suffix in (".mp4", ".gif")
+    assert "synthetic" in report.synthetic_data
+    json.dumps(jsonable(report.numbers))  # strict JSON for results.json
