@@ -21,6 +21,7 @@ from dmpkit.primitives.cartesian import (
 from dmpkit.primitives.discrete import DegenerateAmplitudeWarning, DiscreteDMP, DiscreteRunner
 from dmpkit.primitives.events import EventRunner
 from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
+from dmpkit.primitives.sequence import Segment, Sequence, SequenceRunner
 from dmpkit.primitives.streaming import StreamingDMP
 from dmpkit.primitives.superposition import SuperposedRunner, Superposition
 
@@ -37,6 +38,9 @@ __all__ = [
     "PoseTrajectory",
     "RhythmicDMP",
     "RhythmicRunner",
+    "Segment",
+    "Sequence",
+    "SequenceRunner",
     "StreamingDMP",
     "SuperposedRunner",
     "Superposition",
