@@ -13,6 +13,7 @@ from dmpkit import Trajectory
 from dmpkit.cli import main
 from dmpkit.data.io import read_csv, read_npz, write_csv
 from dmpkit.data.modelfile import load_model
+from dmpkit.primitives.discrete import DEFAULT_FORMULATION
 
 
 @pytest.fixture
@@ -46,7 +47,7 @@ def test_fit_rollout_info_plot(tmp_path, demo_csv, capsys):
 
     assert run("info", model_path) == 0
     info = capsys.readouterr().out
-    for fragment in ("DiscreteDMP", "DOF, kernels    2, 30", "hoffmann2009", "alpha_z"):
+    for fragment in ("DiscreteDMP", "DOF, kernels    2, 30", DEFAULT_FORMULATION, "alpha_z"):
         assert fragment in info
 
     fig = tmp_path / "f.png"

@@ -118,7 +118,7 @@ def _replay(args: argparse.Namespace, model):
 
 def cmd_fit(args: argparse.Namespace) -> None:
     from dmpkit.data.modelfile import save_model
-    from dmpkit.primitives.discrete import DiscreteDMP
+    from dmpkit.primitives.discrete import DEFAULT_FORMULATION, DiscreteDMP
     from dmpkit.primitives.rhythmic import RhythmicDMP
 
     if args.rhythmic:
@@ -151,7 +151,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
             )
         model = RhythmicDMP(25 if args.basis is None else args.basis, learner=learner)
     else:
-        formulation = args.formulation or "hoffmann2009"
+        formulation = args.formulation or DEFAULT_FORMULATION
         model = DiscreteDMP(50 if args.basis is None else args.basis, formulation, learner=learner)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -320,7 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--basis", type=int, metavar="N", help="kernels per DOF (50 discrete, 25 rhythmic)"
     )
     p.add_argument(
-        "--formulation", choices=FORMULATIONS, help="discrete formulation (hoffmann2009)"
+        "--formulation", choices=FORMULATIONS, help="discrete formulation (minjerk)"
     )
     p.add_argument("--learner", choices=LEARNERS, help="(ridge)")
     p.add_argument(
@@ -457,7 +457,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        args.func(args)
+        # Floating-point warnings are left to the checks that turn a non-finite result into
+        # an error naming its cause; other warnings are printed one line each on success.
+        with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
+            warnings.simplefilter("always")
+            args.func(args)
     except KeyboardInterrupt:
         print(f"dmpkit {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -468,6 +472,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         print(f"dmpkit {args.command}: error: {error_line(exc)}", file=sys.stderr)
         return 1
+    for w in caught:
+        if not issubclass(w.category, (RuntimeWarning, DeprecationWarning)) or args.debug:
+            message = " ".join(str(w.message).split())
+            print(f"dmpkit {args.command}: warning: {message}", file=sys.stderr)
     return 0
 
 

@@ -168,6 +168,7 @@ def model_from_dict(data: Any, source: str = "model") -> Any:
     entry, hyper, learned = _check_document(data, source)
     try:
         model = entry.decode(hyper, learned)
+        _check_replay(model)
     except (TypeError, ValueError) as exc:
         raise FileFormatError(source, f"invalid {entry.name}: {exc}") from None
     names = data.get("dof_names")
@@ -176,6 +177,17 @@ def model_from_dict(data: Any, source: str = "model") -> Any:
     if names is not None:
         model.dof_names_ = names
     return model
+
+
+def _check_replay(model: Any) -> None:
+    """Replay a decoded model on a coarse grid (100 steps of its duration or period): values
+    that pass every check one by one but together give a non-finite movement (kernels so narrow
+    that all vanish between their centres, weights near the largest double) are refused when the
+    file is loaded, not in the middle of a later rollout."""
+    if hasattr(model, "duration_") and hasattr(model, "rollout"):
+        model.rollout(dt=model.duration_ / 100.0)
+    elif hasattr(model, "period_") and hasattr(model, "frequency_ratios_"):
+        model.rollout(dt=model.period_ / (100.0 * float(np.max(model.frequency_ratios_))))
 
 
 def save_model(model: Any, path: str | os.PathLike) -> Path:
