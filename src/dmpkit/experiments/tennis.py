@@ -307,7 +307,16 @@ class TennisExperiment:
             float(np.degrees(np.arccos(np.clip(aim.normal @ scene.teacher_normal, -1.0, 1.0))))
             for k, (aim, _) in ((k, v) for k, v in logs.items() if k[0] != "baseline")
         ]
+        by_speed = {
+            f"{speed:g}": {
+                "reaimed": float(np.mean([t.reaimed is not None and t.reaimed.hit
+                                          for t in trials if t.speed == speed])),
+                "baseline": float(np.mean([t.baseline.hit for t in trials if t.speed == speed])),
+            }
+            for speed in self.speeds
+        }
         return {
+            "hit_rate_by_speed": by_speed,
             "face_normal_change_deg": _spread(np.array(tilt)),
             "grid": {
                 "lateral_m": self.lateral,
@@ -411,6 +420,16 @@ class TennisExperiment:
                 "it shows up in the tail (99th percentile, max).",
             ),
             Claim(
+                "The hit ball leaves forwards",
+                "a forehand returns the ball (no figure given)",
+                _direction(r),
+                None,
+                "Azimuth from the forward direction towards the robot's left, elevation above "
+                "the horizontal, mean and standard deviation over the re-aimed hits; the face "
+                "is frictionless, so the ball leaves along the face normal and the racket's "
+                "velocity.",
+            ),
+            Claim(
                 "Follow-through design: one DMP with a via-point at contact rather than two "
                 "chained DMPs",
                 "follow-through continues past the contact as learned",
@@ -476,6 +495,16 @@ def _trial_numbers(r: TrialResult) -> dict:
         "torque_ratio": r.torque_ratio,
         "correlation": r.correlation,
     }
+
+
+def _direction(r: dict) -> str:
+    az, el, sp = r["outgoing_azimuth_deg"], r["outgoing_elevation_deg"], r["outgoing_speed_m_s"]
+    if az is None:
+        return "no hit"
+    return (
+        f"azimuth {az['mean']:.0f} +- {az['std']:.0f} deg, elevation {el['mean']:.0f} +- "
+        f"{el['std']:.0f} deg, speed {sp['mean']:.1f} +- {sp['std']:.1f} m/s"
+    )
 
 
 def _num(value, digits: int = 3) -> str:
