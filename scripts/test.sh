@@ -13,3 +13,8 @@ fi
 .venv/bin/python -m pip install -q -e '.[test]'
 .venv/bin/python -m ruff check src tests examples benchmarks
 MUJOCO_GL=egl .venv/bin/python -m pytest -q "$@"
+# The same kernels as plain Python (what runs without numba): the files that exercise every
+# compiled kernel, its callers and the compiled-versus-plain comparisons.
+NUMBA_DISABLE_JIT=1 .venv/bin/python -m pytest -q -p no:cacheprovider \
+    tests/test_kernels.py tests/test_rfwr.py tests/test_discrete.py tests/test_rhythmic.py \
+    tests/test_superposition.py
