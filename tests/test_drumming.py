@@ -123,10 +123,12 @@ def test_experiment_parameters_are_validated():
         DrummingExperiment(pattern=PAPER_PATTERN[:4])
     with pytest.raises(ValueError, match="unknown instrument 'gong'"):
         DrummingExperiment(pattern=("gong", *PAPER_PATTERN[1:]))
-    with pytest.raises(ValueError, match="tempo > 0"):
+    with pytest.raises(ValueError, match=r"^tempo must be a tempo > 0"):
         DrummingExperiment(tempo=0)
-    with pytest.raises(ValueError, match="tempo > 0"):
+    with pytest.raises(ValueError, match=r"^tempo_after must be a tempo > 0"):
         DrummingExperiment(tempo_after=-150)
+    with pytest.raises(ValueError, match=r"^tempo must be"):
+        DrummingExperiment(tempo="fast")
     with pytest.raises(ValueError, match="bars"):
         DrummingExperiment(bars=2)
 

@@ -26,7 +26,12 @@ import numpy as np
 from dmpkit._validation import positive_int
 from dmpkit.experiments.base import Artifact, Claim, ExperimentReport, ProgressCallback, stage
 from dmpkit.experiments.drumming_analysis import measure, stick_hits, tempo_step_jump
-from dmpkit.experiments.drumming_beats import PAPER_PATTERN, TempoProfile, validate_pattern
+from dmpkit.experiments.drumming_beats import (
+    PAPER_PATTERN,
+    TempoProfile,
+    check_tempo,
+    validate_pattern,
+)
 from dmpkit.experiments.drumming_figures import (
     plot_elbows,
     plot_landing,
@@ -77,12 +82,9 @@ class DrummingExperiment:
     ) -> None:
         self.quick = bool(quick)
         self.pattern = validate_pattern(pattern)
-        TempoProfile(tempo, tempo_after)  # checks both tempi
-        self.tempo = float(tempo)
-        self.tempo_after = float(tempo_after)
-        self.bars = positive_int(3 if quick else 12 if bars is None else bars, "bars", minimum=3)
-        if bars is not None:
-            self.bars = positive_int(bars, "bars", minimum=3)
+        self.tempo = check_tempo(tempo, "tempo")
+        self.tempo_after = check_tempo(tempo_after, "tempo_after")
+        self.bars = positive_int((3 if quick else 12) if bars is None else bars, "bars", minimum=3)
         default_cart = 2 if quick else self.bars
         self.cartesian_bars = (
             default_cart

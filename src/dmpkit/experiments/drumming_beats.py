@@ -145,6 +145,17 @@ class BeatTracker:
         return target
 
 
+def check_tempo(value, name: str) -> float:
+    """A tempo in beats a minute: a finite number > 0 (``ValueError`` naming ``name``)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ValueError(f"{name} must be a tempo > 0 beats a minute, got {value!r}")
+    if not value > 0:
+        raise ValueError(f"{name} must be a tempo > 0 beats a minute, got {value!r}")
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
 def minimum_jerk(u: np.ndarray) -> np.ndarray:
     """``s(u) = 10 u^3 - 15 u^4 + 6 u^5`` on ``[0, 1]``, 0 before and 1 after."""
     u = np.clip(u, 0.0, 1.0)
@@ -184,11 +195,7 @@ class TempoProfile:
 
     def __post_init__(self) -> None:
         for name in ("bpm", "bpm_after"):
-            value = getattr(self, name)
-            if not isinstance(value, int | float | np.floating | np.integer) or not value > 0:
-                raise ValueError(f"{name} must be a tempo > 0 beats a minute, got {value!r}")
-            if not np.isfinite(value):
-                raise ValueError(f"{name} must be finite, got {value!r}")
+            check_tempo(getattr(self, name), name)
         if not self.change_at >= 0:
             raise ValueError(f"change_at must be >= 0 s, got {self.change_at!r}")
         positive_float(self.ramp, "ramp")
