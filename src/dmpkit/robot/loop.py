@@ -5,9 +5,12 @@ Every primitive is a *runner* (the house's online API): an object whose
 ``DiscreteDMP(...).fit(...).start()`` gives one. A runner is *bound* to a set of joints. At
 each controller tick (420 Hz by default):
 
-1. the tick callbacks run (``callback(loop)``): they read the simulated sensors (``loop.q``,
-   ``loop.qd``, ``loop.site(...)``, ``loop.contacts``) and may bind or unbind runners, e.g. to
-   trigger a discrete movement at an impact;
+1. the sensor events of :meth:`ExecutionLoop.on` are checked (a condition on a measured signal,
+   e.g. the velocity zero crossing of a stick tip), then the tick callbacks run
+   (``callback(loop)``); both read the simulated sensors (``loop.q``, ``loop.qd``,
+   ``loop.site(...)``, ``loop.site_velocity(...)``, ``loop.body_velocity(...)``,
+   ``loop.contacts``) and may bind or unbind runners, e.g. to trigger a discrete movement at an
+   impact;
 2. each bound runner steps by the controller period, with the keyword arguments its ``kwargs``
    function returns for this tick (coupling terms from the sensors, ``measured=`` for phase
    stopping, ...);
@@ -20,6 +23,8 @@ each controller tick (420 Hz by default):
 The physics step is the model's ``opt.timestep`` (1 ms in the models of this package) and need not
 divide the controller period: a tick happens at the first physics step at or after ``k / rate``, and
 the desired state is extrapolated over the delay (``q_d + delta qd_d + delta^2 qdd_d / 2``).
+Contacts are checked after every physics step and merged per physical contact
+(:class:`ContactEvent`, with onset, end, impulse and peak force).
 """
 
 from __future__ import annotations
