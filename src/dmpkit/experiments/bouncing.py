@@ -208,25 +208,22 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
         sweep.append(SweepPoint(f * lower, measured_a.get(f * lower, math.nan), outcome,
                                 math.nan, math.nan))
     rates = []
-    fine = setup if quick else type(setup)(
-        setup.restitution, setup.contact_frequency, setup.timestep / 2
-    )
-    alpha_fine = drop_test(fine, g, 2 * v_star / 1.5)
-    for f in ((0.5,) if quick else (0.2, 0.35, 0.5, 0.9)):
-        d = design_sine(height, f * lower, g=g, alpha=alpha_fine)
-        runs, acc = [], []
-        for k in (0.03, -0.03):
-            seq = simulate_sine(fine, d, 20, k)
-            runs.append(orbit_residuals(seq.t, seq.v, d.period, g))
-            acc.append(np.mean(seq.xdd[-8:]))
-        floor = 3.0 * float(np.median(np.linalg.norm(runs[0][-6:], axis=1)))
+    kicks = (0.03, -0.03) if quick else (0.04, 0.02, -0.02, -0.04)
+    for f in ((0.6,) if quick else (0.4, 0.6, 0.8, 0.95)):
+        d = design_sine(height, f * lower, g=g, alpha=alpha)
+        runs, acc, floors = [], [], []
+        for k in kicks:
+            seq = simulate_sine(setup, d, 16, k)
+            res = orbit_residuals(seq.t, seq.v, d.period, g)
+            runs.append(res)
+            acc.append(np.mean(seq.xdd[-6:]))
+            floors.append(np.median(np.linalg.norm(res[-6:], axis=1)))
         a_meas = float(np.mean(acc))
         rates.append(SweepPoint(d.a_star, a_meas, "stable",
-                                spectral_radius(a_meas, g=g, alpha=alpha_fine),
-                                identify_rate(runs, floor=floor)))
+                                spectral_radius(a_meas, g=g, alpha=alpha),
+                                identify_rate(runs, floor=2.0 * float(np.median(floors)))))
     result["sweep"] = sweep
     result["rates"] = rates
-    result["alpha_fine"] = alpha_fine
     return result
 
 
@@ -733,8 +730,9 @@ class BouncingExperiment:
                      "budget."),
         ]
         videos = [Artifact(figs.arm_video(tracked, out / "bouncing_arm",
-                                          seconds=3.0 if quick else 12.0,
-                                          size=(320, 240) if quick else (480, 360)),
+                                          seconds=2.0 if quick else 10.0,
+                                          fps=8.0 if quick else 12.0,
+                                          size=(320, 240) if quick else (400, 300)),
                            "The arm bouncing the ball with rest-position tracking.")]
         timings["figures_s"] = time.perf_counter() - t0
         numbers["timings_s"] = timings

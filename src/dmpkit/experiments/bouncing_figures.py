@@ -43,7 +43,7 @@ def plot_stability(exact: dict, sim: dict, path: Path) -> Path:
         sp = [p for p in s["rates"] if math.isfinite(p.rate_measured)]
         ax.plot([p.a_measured for p in sp], [p.rate_measured for p in sp], "s", ms=6,
                 mfc="none", color="tab:orange", label="MuJoCo, identified")
-        alpha_sim = s["alpha_fine"]
+        alpha_sim = s["alpha"]
         aa = np.linspace(1.5 * lo, -0.3 * lo, 300)
         ax.plot(aa, [spectral_radius(x, g=g, alpha=alpha_sim) for x in aa], ":",
                 color="tab:orange", lw=1, label=f"predicted, α = {alpha_sim:.3f}")
@@ -171,16 +171,19 @@ def plot_arm(tracked, open_loop, summary: dict, path: Path) -> Path:
     return path
 
 
-def arm_video(run, path: Path, *, seconds: float = 12.0, size=(480, 360)) -> Path:
-    """A video (MP4, else GIF) of the first ``seconds`` of an arm run, framed on the arm and
-    ball."""
+def arm_video(
+    run, path: Path, *, seconds: float = 12.0, fps: float = 12.0, size=(480, 360)
+) -> Path:
+    """A video (MP4, else GIF) of the first ``seconds`` of an arm run at about ``fps`` frames per
+    second, framed on the arm and ball."""
     from dmpkit.robot.models import ball_bouncing_model
     from dmpkit.robot.render import framing_camera, render_qpos, save_video
 
     model = ball_bouncing_model()
     dt = float(run.notes["frame_dt"])
+    every = max(1, round(1.0 / (fps * dt)))
     n = min(run.qpos.shape[0], int(seconds / dt))
-    qpos = run.qpos[:n]
+    qpos = run.qpos[:n:every]
     camera = framing_camera(model, qpos, "iso")
     frames = render_qpos(model, qpos, camera=camera, width=size[0], height=size[1])
-    return save_video(frames, path.with_suffix(".mp4"), fps=1.0 / dt)
+    return save_video(frames, path.with_suffix(".mp4"), fps=1.0 / (dt * every))
