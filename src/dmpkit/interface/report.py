@@ -18,6 +18,7 @@ header { background: linear-gradient(120deg, #174ea6, #1a73e8 60%, #4285f4); col
 header .wrap, main, footer .wrap { max-width: 1080px; margin: 0 auto; }
 header h1 { margin: 0 0 8px; font-size: 30px; letter-spacing: -0.5px; }
 header p { margin: 0; max-width: 820px; font-size: 16px; opacity: .95; }
+header code { background: rgba(255,255,255,.18); color: #fff; }
 nav { position: sticky; top: 0; z-index: 2; background: #fff; border-bottom: 1px solid
   var(--line); }
 nav .wrap { max-width: 1080px; margin: 0 auto; padding: 8px 24px; display: flex; flex-wrap: wrap;
