@@ -515,9 +515,10 @@ def ball_bouncing_mjcf(
     """MJCF text of the arm with a racket and a free ball ``ball_height`` above the racket.
 
     The ball touches only the racket face and the floor, through explicit contact pairs whose
-    ``solref`` comes from :func:`restitution_solref` (frictionless, ``condim = 1``: the vertical
-    bouncing task of SPEC 4). The physics step defaults to 0.5 ms (2 kHz) so that the contact
-    (natural frequency ``contact_frequency``, about 8 ms long) is resolved.
+    ``solref`` comes from :func:`restitution_solref` (frictionless, ``condim = 1``: only the
+    tilt of the racket's face steers the ball sideways). The physics step defaults to 0.5 ms
+    (2 kHz) so that the contact (natural frequency ``contact_frequency``, about 8 ms long) is
+    resolved.
     """
     geo = ArmGeometry()
     arm, joints = _arm_body("", "right", (0.0, 0.0, 0.0), geo, _racket(""))
