@@ -434,11 +434,14 @@ class TennisExperiment:
                 "chained DMPs",
                 "follow-through continues past the contact as learned",
                 f"via-point: {d['via-point']['within_limits']}/{d['via-point']['n']} plans "
-                f"within limits, largest acceleration jump "
-                f"{_num(d['via-point']['acceleration_jump_max'], 0)} rad/s^2; chained: "
-                f"{d['chained']['within_limits']}/{d['chained']['n']}, jump "
-                f"{_num(d['chained']['acceleration_jump_max'], 0)} rad/s^2 (torque up to "
-                f"{_pct(d['chained']['torque_ratio_max'])} of a limit)",
+                "within limits, largest acceleration jump "
+                f"{_num(d['via-point']['acceleration_jump_max'], 0)} rad/s^2, joint velocity "
+                f"at contact within {_num(d['via-point']['contact_velocity_error_max'], 2)} "
+                f"rad/s of the teacher's; chained: {d['chained']['within_limits']}/"
+                f"{d['chained']['n']}, jump {_num(d['chained']['acceleration_jump_max'], 0)} "
+                f"rad/s^2 at the junction (torque up to {_pct(d['chained']['torque_ratio_max'])}"
+                " of a limit), velocity within "
+                f"{_num(d['chained']['contact_velocity_error_max'], 2)} rad/s",
                 None,
                 "Measured on the plans (inverse dynamics of the planned swing), no simulation.",
             ),
