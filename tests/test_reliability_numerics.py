@@ -352,3 +352,21 @@ def test_stream_memory_is_constant_and_its_fit_equals_the_batch_fit():
     kept.extend(demo.t, demo.y, demo.yd, demo.ydd)
     s_rows, _, _ = kept.regression_rows()
     assert s_rows.size > n
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-150, 1e150, 1e300])
+def test_extreme_amplitudes_are_learned_like_unit_ones(scale):
+    unit = DiscreteDMP().fit(T, Y).rollout().y
+    np.testing.assert_allclose(DiscreteDMP().fit(T, scale * Y).rollout().y / scale, unit,
+                               rtol=1e-6, atol=1e-9)
+    unit = RhythmicDMP().fit(TR, YR).rollout().y
+    np.testing.assert_allclose(RhythmicDMP().fit(TR, scale * YR).rollout().y / scale, unit,
+                               rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-10, 1e10, 1e300])
+def test_demonstration_time_scales_out_of_range_are_refused(scale):
+    with pytest.raises(ValueError, match=r"duration must be in \[1e-09, 1e\+09\]"):
+        DiscreteDMP().fit(T * scale, Y)
+    with pytest.raises(ValueError, match=r"duration must be in \[1e-09, 1e\+09\]"):
+        RhythmicDMP().fit(TR * scale, YR)

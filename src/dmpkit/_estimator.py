@@ -28,7 +28,7 @@ class ParamsMixin:
         return names
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
-        """The hyperparameters, as given to ``__init__`` (or :meth:`set_params`).
+        """Return the hyperparameters, as given to ``__init__`` (or :meth:`set_params`).
 
         Parameters
         ----------
@@ -120,5 +120,5 @@ def check_dof_names(names: Any, n_dof: int, argument: str = "names") -> list[str
 
 
 def default_dof_names(n_dof: int) -> list[str]:
-    """The names used when none are given: ``y0, y1, ...``."""
+    """Return the names used when none are given: ``y0, y1, ...``."""
     return [f"y{j}" for j in range(n_dof)]

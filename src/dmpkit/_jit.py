@@ -37,8 +37,11 @@ USE_NUMBA = (
 
 
 def cache_directory() -> Path:
-    """Where compiled kernels are cached: ``$NUMBA_CACHE_DIR`` if set, else
-    ``$XDG_CACHE_HOME/dmpkit/numba`` (``~/.cache/dmpkit/numba`` without ``XDG_CACHE_HOME``)."""
+    """Where compiled kernels are cached.
+
+    ``$NUMBA_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/dmpkit/numba`` (``~/.cache/dmpkit/numba``
+    without ``XDG_CACHE_HOME``).
+    """
     explicit = os.environ.get("NUMBA_CACHE_DIR", "")
     if explicit:
         return Path(explicit)
@@ -88,5 +91,5 @@ def warm(kernel, arguments) -> None:
 
 
 def signatures(kernel) -> int:
-    """Number of compiled specialisations of ``kernel`` (0 without numba)."""
+    """Return the number of compiled specialisations of ``kernel`` (0 without numba)."""
     return len(kernel.signatures) if USE_NUMBA else 0

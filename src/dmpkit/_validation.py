@@ -40,6 +40,11 @@ MIN_STEPS_PER_DURATION = 20
 of the movement's amplitude of the finely sampled one; with 1 step it misses by a third, and a
 duration of 1e-9 steps overshoots the goal 45-fold."""
 
+TIME_RANGE = (1e-9, 1e9)
+"""Accepted duration of a demonstration, in seconds (a nanosecond to 30 years). The exact step
+matrices hold a sample step ``h`` through ``1 / h^3``; at 1e-300 s it underflows to zero, at
+1e300 s the matrix exponential overflows."""
+
 MIN_STEP_RATIO = 1e-12
 """Smallest step as a fraction of the time constant ``tau``. The exact step matrices hold the
 inputs as cubics over the step, whose Taylor coefficients scale as ``1 / h^3``; below about
@@ -92,7 +97,8 @@ def positive_int(value: Any, name: str, minimum: int = 1) -> int:
 def vector(value: Any, name: str, size: int) -> np.ndarray:
     """A finite vector of ``size`` entries, always a new array (never the caller's, so a later
     change of the caller's array cannot reach the state it was stored in); a scalar is accepted
-    when ``size == 1``."""
+    when ``size == 1``.
+    """
     arr = np.array(as_float_array(value, name, ndim=(0, 1)), dtype=float, ndmin=1)
     if arr.shape != (size,):
         raise ValueError(f"{name} must have {size} entries (one per DOF), got shape {arr.shape}")
@@ -116,12 +122,17 @@ def bounded_float(value: Any, name: str, low: float, high: float, why: str = "")
 
 
 def gain(value: Any, name: str) -> float:
-    """A dimensionless gain within :data:`GAIN_RANGE`."""
+    """Return a dimensionless gain within :data:`GAIN_RANGE`."""
     return bounded_float(value, name, *GAIN_RANGE, why="a dimensionless gain of the DMP")
 
 
+def demo_duration(value: float, name: str = "the demonstration's duration") -> float:
+    """Return a demonstration's duration within :data:`TIME_RANGE`."""
+    return bounded_float(value, name, *TIME_RANGE, why="seconds")
+
+
 def n_basis_count(value: Any, name: str = "n_basis") -> int:
-    """A number of kernels per DOF, 1 to :data:`MAX_BASIS`."""
+    """Return a number of kernels per DOF, 1 to :data:`MAX_BASIS`."""
     n = positive_int(value, name)
     if n > MAX_BASIS:
         raise ValueError(
@@ -133,7 +144,8 @@ def n_basis_count(value: Any, name: str = "n_basis") -> int:
 
 def check_memory(n_values: float, what: str, hint: str) -> None:
     """Refuse work that would hold ``n_values`` float64 numbers at once above
-    :data:`MEMORY_LIMIT`; ``what`` names the work, ``hint`` which argument to change."""
+    :data:`MEMORY_LIMIT`; ``what`` names the work, ``hint`` which argument to change.
+    """
     need = 8.0 * float(n_values)
     if not need <= MEMORY_LIMIT:
         raise ValueError(
@@ -153,7 +165,8 @@ def _bytes(n: float) -> str:
 
 def grid_steps(t_end: float, dt: float, n_dof: int, per_sample: int, what: str) -> int:
     """Number of steps ``floor(t_end / dt)`` of a sampled run, after checking that they fit in
-    memory: ``per_sample`` float64 arrays of ``n_dof`` columns are held per sample."""
+    memory: ``per_sample`` float64 arrays of ``n_dof`` columns are held per sample.
+    """
     ratio = t_end / dt
     check_memory(
         (ratio + 1.0) * per_sample * max(n_dof, 1),
@@ -176,8 +189,10 @@ def step_ratio(dt: float, tau: float, name: str = "dt") -> None:
 
 
 def finite_output(value: Any, name: str, source: str) -> np.ndarray:
-    """Check the output of a user-supplied callable: a finite float array. ``source`` names the
-    callable in the message (e.g. ``"ik(x)"``)."""
+    """Check the output of a user-supplied callable.
+
+    A finite float array. ``source`` names the callable in the message (e.g. ``"ik(x)"``).
+    """
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

@@ -101,7 +101,7 @@ def _check_options(args: argparse.Namespace, model, command: str) -> None:
 
 
 def _replay(args: argparse.Namespace, model):
-    """The model's rollout with the command line's options."""
+    """Return the model's rollout with the command line's options."""
     _check_options(args, model, "rollout")
     vectors = ("start", "start_velocity", "goal", "baseline", "amplitude")
     options = {}

@@ -134,7 +134,8 @@ def differentiate(
 
 def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory:
     """``trajectory`` with missing ``yd``/``ydd`` filled by
-    :func:`dmpkit.data.differentiation.differentiate` (given ones are kept)."""
+    :func:`dmpkit.data.differentiation.differentiate` (given ones are kept).
+    """
     if not isinstance(trajectory, Trajectory):
         raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
     if trajectory.yd is not None and trajectory.ydd is not None:

@@ -59,7 +59,8 @@ _COUNT_PATTERN = re.compile(r"#\s*dmpkit trajectory:\s*(\d+)\s+samples\s*$")
 
 class FileFormatError(ValueError):
     """A file that cannot be read as what it claims to be; the message names the file (and the
-    line, where there is one) and the problem."""
+    line, where there is one) and the problem.
+    """
 
     def __init__(self, path: str | os.PathLike, problem: str, line: int | None = None) -> None:
         self.path = str(path)
@@ -71,7 +72,8 @@ class FileFormatError(ValueError):
 
 class WriteError(OSError):
     """A file could not be written; the message names it and the reason, and says that the file
-    previously at that path (if any) is unchanged."""
+    previously at that path (if any) is unchanged.
+    """
 
     def __init__(self, path: str | os.PathLike, reason: OSError) -> None:
         super().__init__(reason.errno, reason.strerror or str(reason), str(path))
@@ -151,7 +153,7 @@ def _sync_folder(folder: Path) -> None:
 
 
 def read_text(path: str | os.PathLike) -> str:
-    """A text file's content as UTF-8, with or without a byte-order mark.
+    """Return a text file's content as UTF-8, with or without a byte-order mark.
 
     Raises
     ------
@@ -375,8 +377,9 @@ def _find_header(path: Path) -> tuple[int, list[str], int | None]:
 
 
 def _fast_rows(path: Path, header_line: int, width: int) -> np.ndarray | None:
-    """The numeric table after the header in one vectorised pass, or ``None`` when anything
-    is wrong with it (the row-by-row pass then names the line)."""
+    """Return the numeric table after the header in one vectorised pass, or ``None`` when anything
+    is wrong with it (the row-by-row pass then names the line).
+    """
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
@@ -450,7 +453,8 @@ def write_npz(
     path: str | os.PathLike, trajectory: Trajectory, names: Sequence[str] | None = None
 ) -> Path:
     """Write ``trajectory`` to an uncompressed NPZ file with arrays ``t``, ``y`` (and ``yd``,
-    ``ydd``, ``names`` where present). ``numpy.savez`` appends ``.npz`` to a name without it."""
+    ``ydd``, ``names`` where present). ``numpy.savez`` appends ``.npz`` to a name without it.
+    """
     if not isinstance(trajectory, Trajectory):
         raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
     arrays = {"t": trajectory.t, "y": trajectory.y}
@@ -567,7 +571,7 @@ def write_trajectory(
 
 
 def quintic_hermite(t: np.ndarray, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray) -> PPoly:
-    """The piecewise quintic through positions, velocities and accelerations at every sample.
+    """Return the piecewise quintic through positions, velocities and accelerations at every sample.
 
     On ``[t_i, t_i + h]`` with ``u = (t - t_i) / h``, ``p(u) = sum_k a_k u^k`` where
     ``a_0 = y_i``, ``a_1 = h yd_i``, ``a_2 = h^2 ydd_i / 2`` and, with ``P = y_{i+1} - y_i``,

@@ -29,13 +29,14 @@ def _package():
 
 
 def shape_names() -> list[str]:
-    """The names of the 30 LASA shapes, in the data set's order."""
+    """Return the names of the 30 LASA shapes, in the data set's order."""
     return list(_package()[1])
 
 
 def load_shape(name: str) -> list[Trajectory]:
     """The demonstrations of one LASA shape as trajectories with ``t`` (s), ``y``, ``yd``, ``ydd``
-    (mm, mm/s, mm/s^2), one row per sample and one column per axis."""
+    (mm, mm/s, mm/s^2), one row per sample and one column per axis.
+    """
     lasa, names = _package()
     if not isinstance(name, str) or name not in names:
         raise ValueError(f"name must be one of the LASA shapes ({', '.join(names)}), got {name!r}")

@@ -139,7 +139,7 @@ def _model_type_of(model: Any) -> ModelType:
 
 
 def model_to_dict(model: Any) -> dict:
-    """The JSON-ready dict of a fitted model (see the module docstring)."""
+    """Return the JSON-ready dict of a fitted model (see the module docstring)."""
     from dmpkit._version import __version__
 
     entry = _model_type_of(model)
@@ -180,10 +180,12 @@ def model_from_dict(data: Any, source: str = "model") -> Any:
 
 
 def _check_replay(model: Any) -> None:
-    """Replay a decoded model on a coarse grid (100 steps of its duration or period): values
-    that pass every check one by one but together give a non-finite movement (kernels so narrow
-    that all vanish between their centres, weights near the largest double) are refused when the
-    file is loaded, not in the middle of a later rollout."""
+    """Replay a decoded model on a coarse grid (100 steps of its duration or period).
+
+    Values that pass every check one by one but together give a non-finite movement (kernels so
+    narrow that all vanish between their centres, weights near the largest double) are refused when
+    the file is loaded, not in the middle of a later rollout.
+    """
     if hasattr(model, "duration_") and hasattr(model, "rollout"):
         model.rollout(dt=model.duration_ / 100.0)
     elif hasattr(model, "period_") and hasattr(model, "frequency_ratios_"):
@@ -281,7 +283,7 @@ def _check_document(data: Any, source: str) -> tuple[ModelType, dict, dict]:
 
 
 def _dof_count(names: Any, dims: dict[str, int]) -> int:
-    """The number of DOF the file's arrays give (their ``D`` dimension), else the names'."""
+    """Return the number of DOF the file's arrays give (their ``D`` dimension), else the names'."""
     if "D" in dims:
         return dims["D"]
     return len(names) if isinstance(names, list) else 0
@@ -409,7 +411,7 @@ def _check_plain(value: Any, label: str, depth: int = 0) -> None:
 
 
 def _nested_floats(value: Any, label: str, ndim: int) -> np.ndarray:
-    """A rectangular nested list of numbers of depth ``ndim`` as a float64 array."""
+    """Return a rectangular nested list of numbers of depth ``ndim`` as a float64 array."""
 
     def walk(item, depth):
         if depth == ndim:
@@ -440,7 +442,7 @@ def _nested_floats(value: Any, label: str, ndim: int) -> np.ndarray:
 
 
 def _plain(value: Any) -> Any:
-    """A hyperparameter value as plain JSON data (arrays to nested lists)."""
+    """Return a hyperparameter value as plain JSON data (arrays to nested lists)."""
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):

@@ -99,7 +99,7 @@ class ExperimentReport:
     wall_time: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
-        """The report as plain JSON data (paths relative to the output folder's files)."""
+        """Return the report as plain JSON data (paths relative to the output folder's files)."""
         return {
             "name": self.name,
             "title": self.title,

@@ -78,9 +78,12 @@ def impact_phase_error(seq: ImpactSequence, design) -> float:
 
 def classify(seq: ImpactSequence, design, n_bounces: int, *, phase_offset: float = 0.0,
              phase_tolerance: float = 0.05) -> str:
-    """What the bouncing did: ``"stable"`` (the kick decayed and the ball stays on the designed
-    period-1 orbit), ``"period-2"``, ``"irregular"`` (bounded but neither), ``"left orbit"``
-    (period-1 again but on another orbit of the racket) or ``"lost"``."""
+    """Return what the bouncing did.
+
+    ``"stable"`` (the kick decayed and the ball stays on the designed period-1 orbit),
+    ``"period-2"``, ``"irregular"`` (bounded but neither), ``"left orbit"`` (period-1 again but on
+    another orbit of the racket) or ``"lost"``.
+    """
     if seq.lost or seq.n_bounces < n_bounces:
         return "lost"
     res = orbit_residuals(seq.t, seq.v, design.period, seq.g)
@@ -99,7 +102,8 @@ def classify(seq: ImpactSequence, design, n_bounces: int, *, phase_offset: float
 
 def bisect_boundary(stable_at, inside: float, outside: float, iterations: int):
     """Bisection between an ``inside`` (stable) and an ``outside`` (unstable) value of ``a*``;
-    ``stable_at(a) -> bool``. Returns the final bracket ``(inside, outside)``."""
+    ``stable_at(a) -> bool``. Returns the final bracket ``(inside, outside)``.
+    """
     for _ in range(iterations):
         mid = 0.5 * (inside + outside)
         if stable_at(mid):
@@ -119,7 +123,7 @@ class SweepPoint:
 
 
 def exact_sweep(g, alpha, height, a_values, n_bounces, kick):
-    """The exact map at each designed ``a*``: outcome and identified convergence rate."""
+    """Return the exact map at each designed ``a*``: outcome and identified convergence rate."""
     out = []
     for a in a_values:
         d = design_sine(height, a, g=g, alpha=alpha)
@@ -154,7 +158,8 @@ def exact_boundaries(g, alpha, height, n_bounces, kick, iterations):
 
 def bifurcation_data(g, alpha, height, a_values, n_bounces, keep):
     """Ball velocity after impact over the last ``keep`` of ``n_bounces`` bounces, per ``a*``
-    (NaN where the ball was lost), from a small kick off the designed orbit."""
+    (NaN where the ball was lost), from a small kick off the designed orbit.
+    """
     rows = np.full((len(a_values), keep), np.nan)
     for i, a in enumerate(a_values):
         d = design_sine(height, a, g=g, alpha=alpha)
@@ -230,7 +235,7 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
 # ---------------------------------------------------------------------------------------------
 # strategies
 def compare_strategies(g, alpha, height, n_bounces, seed):
-    """The three strategies under noise, a push and a wrong restitution estimate."""
+    """Return the three strategies under noise, a push and a wrong restitution estimate."""
     design = design_sine(height, -0.5 * g, g=g, alpha=alpha)
     dmp = fit_oscillator(design)
     duration = (n_bounces + 5) * design.period
@@ -346,7 +351,7 @@ def amplitude_changes(g, alpha, height, factors, new_height, change_at, settle):
 
 
 def _two_stage_racket(dmp, change_at, settle, r_new, period_new):
-    """The oscillator with a new amplitude and period from ``change_at`` (exact rollouts)."""
+    """Return the oscillator with a new amplitude and period from ``change_at`` (exact rollouts)."""
     from dmpkit.experiments.impact_map import SampledRacket
 
     dt = 0.001

@@ -1,5 +1,6 @@
-"""Ball bouncing with the simulated 7-DOF arm: a joint-space oscillation whose rest posture follows
-the ball (the paper's section 2.1 and 3.1).
+r"""Ball bouncing with the simulated 7-DOF arm.
+
+A joint-space oscillation whose rest posture follows the ball (the paper's section 2.1 and 3.1).
 
 The racket's up-down movement is a rhythmic DMP in joint space (shoulder, elbow and wrist flexion,
 learned from a synthetic demonstration: the designed racket sine mapped through the inverse of the
@@ -11,8 +12,8 @@ tick (differential inverse kinematics with error feedback), not by IK solves:
 
 .. math::
 
-    \\dot\\theta_o = J^+ \\begin{pmatrix} \\dot p_o + K_p (p_o - p(\\theta_o)) \\\\
-        \\omega_o + K_r\\, e_R \\end{pmatrix} + (I - J^+ J)\\, k_n (\\theta_{home} - \\theta_o),
+    \dot\theta_o = J^+ \begin{pmatrix} \dot p_o + K_p (p_o - p(\theta_o)) \\
+        \omega_o + K_r\, e_R \end{pmatrix} + (I - J^+ J)\, k_n (\theta_{home} - \theta_o),
 
 integrated over the tick, with ``J`` the racket site's 6 x 7 Jacobian at ``theta_o``, ``e_R``
 the rotation vector from the racket's orientation to the wanted one and ``J^+`` the damped
@@ -68,8 +69,11 @@ SITE = "racket_center"
 
 
 def _rotation_xy(tilt: np.ndarray) -> np.ndarray:
-    """World rotation tipping the z axis towards ``(tilt_x, tilt_y)``: ``R e_z`` has horizontal
-    components ``(sin b cos c, -sin c)`` ~ ``(tilt_x, tilt_y)`` for small angles."""
+    """World rotation tipping the z axis towards ``(tilt_x, tilt_y)``.
+
+    ``R e_z`` has horizontal components ``(sin b cos c, -sin c)`` ~ ``(tilt_x, tilt_y)`` for small
+    angles.
+    """
     b, c = float(tilt[0]), -float(tilt[1])
     cb, sb, cc, sc = math.cos(b), math.sin(b), math.cos(c), math.sin(c)
     ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
@@ -78,8 +82,10 @@ def _rotation_xy(tilt: np.ndarray) -> np.ndarray:
 
 
 class CartesianRestRunner:
-    """The arm's rest posture following a Cartesian rest pose of the racket: position ``p_o`` and
-    face tilt, both moved by one discrete DMP, mapped to joints by a Jacobian update per step.
+    """The arm's rest posture following a Cartesian rest pose of the racket.
+
+    Position ``p_o`` and face tilt, both moved by one discrete DMP, mapped to joints by a Jacobian
+    update per step.
 
     Parameters
     ----------
@@ -145,9 +151,11 @@ class CartesianRestRunner:
         return self.data.site_xpos[self.sid].copy(), self.data.site_xmat[self.sid].reshape(3, 3)
 
     def shift(self, goal: np.ndarray) -> None:
-        """Send the rest pose to ``goal = (x, y, z, tilt_x, tilt_y)``: the goal of the discrete
-        DMP moves there through its goal filter (one runner for the whole run, so no step
-        matrices are recomputed at a new goal)."""
+        """Send the rest pose to ``goal = (x, y, z, tilt_x, tilt_y)``.
+
+        The goal of the discrete DMP moves there through its goal filter (one runner for the whole
+        run, so no step matrices are recomputed at a new goal).
+        """
         self.discrete.set_goal(goal)
 
     def step(self, dt: float):
@@ -243,7 +251,8 @@ class _TimedController(ComputedTorqueController):
 
 def oscillation_direction(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
     """Joint velocities of the three flexion hinges that move the racket straight up at unit
-    speed without tilting it (the inverse of the sagittal Jacobian: rows x, z and pitch)."""
+    speed without tilting it (the inverse of the sagittal Jacobian: rows x, z and pitch).
+    """
     data = mujoco.MjData(model)
     qadr = [model.joint(n).qposadr[0] for n in ARM_JOINTS]
     data.qpos[qadr] = q
@@ -259,8 +268,9 @@ def oscillation_direction(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
 
 
 def joint_oscillator(design: SineDesign, direction: np.ndarray, *, n_basis: int = 50):
-    """A 3-DOF :class:`RhythmicDMP` learned from the racket sine mapped to the flexion joints
-    (synthetic demonstration ``theta_r(t) = direction x_P(t)``, one period at 1 ms)."""
+    """Return a 3-DOF :class:`RhythmicDMP` learned from the racket sine mapped to the flexion joints
+    (synthetic demonstration ``theta_r(t) = direction x_P(t)``, one period at 1 ms).
+    """
     t = np.linspace(0.0, design.period, 1001)
     x, xd, xdd = design.racket()(t)
     demo = [np.outer(v, direction) for v in (x, xd, xdd)]
@@ -294,7 +304,8 @@ class ArmRun:
 
 class BallTracker:
     """Tick callback: reads the ball (perfect perception), detects impacts, and after each one
-    sends the rest pose to where the ball will land, tilted to send it back to the centre."""
+    sends the rest pose to where the ball will land, tilted to send it back to the centre.
+    """
 
     def __init__(
         self,
@@ -389,9 +400,11 @@ def _place_ball(model, data, position) -> None:
 def arm_drop_test(
     *, height: float = 0.35, restitution: float = 0.5, timestep: float = 0.0005, g: float = 9.81
 ) -> float:
-    """Coefficient of restitution of the arm's racket, measured as ``sqrt(h2 / h1)``: the ball
-    falls from ``height`` above the face of the racket, held still by the controller, and
-    rebounds to ``h2``."""
+    """Coefficient of restitution of the arm's racket, measured as ``sqrt(h2 / h1)``.
+
+    The ball falls from ``height`` above the face of the racket, held still by the controller, and
+    rebounds to ``h2``.
+    """
     model, data = _arm_scene(restitution, timestep, g)
     sid = model.site(SITE).id
     mujoco.mj_forward(model, data)
@@ -410,7 +423,8 @@ def arm_drop_test(
 
 def _warm_up(dmp: RhythmicDMP, dt: float) -> None:
     """Compile the primitives' step kernels and fill their caches for the tick ``dt`` before the
-    timed run."""
+    timed run.
+    """
     dmp.start().step(dt)
     runner = point_to_point_dmp(5).start(
         start=np.zeros(5), start_velocity=np.zeros(5), goal=np.ones(5), duration=0.3,

@@ -175,7 +175,8 @@ def arm_video(
     run, path: Path, *, seconds: float = 12.0, fps: float = 12.0, size=(480, 360)
 ) -> Path:
     """A video (MP4, else GIF) of the first ``seconds`` of an arm run at about ``fps`` frames per
-    second, framed on the arm and ball."""
+    second, framed on the arm and ball.
+    """
     from dmpkit.robot.models import ball_bouncing_model
     from dmpkit.robot.render import framing_camera, render_qpos, save_video
 

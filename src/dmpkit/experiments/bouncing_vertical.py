@@ -33,8 +33,10 @@ _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 @dataclass(frozen=True)
 class VerticalSetup:
-    """Simulation settings of the vertical scene: nominal restitution, contact natural
-    frequency (rad/s) and physics step (s)."""
+    """Simulation settings of the vertical scene.
+
+    Nominal restitution, contact natural frequency (rad/s) and physics step (s).
+    """
 
     restitution: float = 0.5
     contact_frequency: float = 400.0
@@ -63,7 +65,8 @@ def _roll(model: mujoco.MjModel, qpos, qvel, t0: float, nstep: int) -> np.ndarra
 
 def impacts_from_states(states: np.ndarray, g: float, merge: float = 0.002):
     """Impacts ``(t_n, v_n, x_n, release times)`` from rollout states
-    ``[time, racket_z, ball_z, racket_vz, ball_vz]``."""
+    ``[time, racket_z, ball_z, racket_vz, ball_vz]``.
+    """
     t, zr, zb, _vr, vb = (states[:, i] for i in range(5))
     gap = zb - zr
     inside = gap < 0.0
@@ -93,7 +96,8 @@ def impacts_from_states(states: np.ndarray, g: float, merge: float = 0.002):
 
 def drop_test(setup: VerticalSetup, g: float, speed: float) -> float:
     """Effective coefficient of restitution: the ball hits the resting racket at ``speed`` and
-    the ratio of its speeds after (taken back to the onset) and before is returned."""
+    the ratio of its speeds after (taken back to the onset) and before is returned.
+    """
     model = setup.model(g)
     h = 0.01
     states = _roll(model, [0.0, h], [0.0, -speed], 0.0, int(0.1 / setup.timestep))
@@ -108,7 +112,8 @@ def simulate_sine(
     setup: VerticalSetup, design: SineDesign, n_bounces: int, kick: float
 ) -> ImpactSequence:
     """Bounce the ball ``n_bounces`` times on the designed sine, starting on the orbit with the
-    ball's velocity after the first impact multiplied by ``1 + kick``."""
+    ball's velocity after the first impact multiplied by ``1 + kick``.
+    """
     g = design.g
     model = setup.model(g, design.omega)
     x, xd, _ = (float(c) for c in design.racket()(design.impact_time))
@@ -137,7 +142,8 @@ def simulate_sine(
 
 def residual_ratio(seq: ImpactSequence, period: float, window: int = 10) -> float:
     """Largest orbit residual over the last ``window`` bounces over that of the first
-    ``window`` (< 1: the perturbation decays; a period-2 or lost ball stays >= 1)."""
+    ``window`` (< 1: the perturbation decays; a period-2 or lost ball stays >= 1).
+    """
     res = np.linalg.norm(orbit_residuals(seq.t, seq.v, period, seq.g), axis=1)
     if res.size < 2 * window:
         return math.inf

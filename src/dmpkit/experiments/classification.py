@@ -50,7 +50,7 @@ def _with_derivatives(demos: Trajectory | Sequence[Trajectory]) -> list[Trajecto
 def regression_rows(
     demos: Trajectory | Sequence[Trajectory], **dmp_params
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The rows ``(s, xi, target)`` that ``DiscreteDMP(**dmp_params).fit(demos)`` regresses.
+    """Return the rows ``(s, xi, target)`` that ``DiscreteDMP(**dmp_params).fit(demos)`` regresses.
 
     Built sample by sample by :class:`~dmpkit.primitives.streaming.StreamingDMP` (whose LWR
     result equals the batch fit's, as the tests check) and stacked over the demonstrations, each
@@ -78,7 +78,7 @@ def fit_dmp(
     rfwr_params: dict | None = None,
     **dmp_params,
 ) -> DiscreteDMP:
-    """A :class:`DiscreteDMP` learned with ``learner`` in ``{"ridge", "lwr", "rfwr"}``.
+    """Return a :class:`DiscreteDMP` learned with ``learner`` in ``{"ridge", "lwr", "rfwr"}``.
 
     For ``"rfwr"`` the kernels (number, centres, widths) and weights come from
     :func:`~dmpkit.learning.rfwr.fit_forcing_rfwr` with ``rfwr_params`` (``n_basis`` is
@@ -115,7 +115,7 @@ def phase_grid(dmp: DiscreteDMP, n_points: int = 400) -> tuple[np.ndarray, np.nd
 
 
 def weight_profile(dmp: DiscreteDMP, n_bins: int = 20, n_points: int = 400) -> np.ndarray:
-    """The gated weight profile of a fitted DMP, independent of its number of kernels.
+    """Return the gated weight profile of a fitted DMP, independent of its number of kernels.
 
     ``gate(s) * Phi_j(s)`` with ``Phi_j(s) = sum_i psi_i(s) w_ij / sum_i psi_i(s)`` (paper Eq. 6,
     the part of the forcing term the weights decide), sampled on :func:`phase_grid` and averaged

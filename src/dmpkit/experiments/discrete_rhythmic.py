@@ -198,7 +198,7 @@ def _output(u, v, s, p):
 
 
 def _maxima(x: np.ndarray, floor: float) -> np.ndarray:
-    """Indices of strict local maxima of ``x`` (T,) above ``floor``."""
+    """Return the indices of strict local maxima of ``x`` (T,) above ``floor``."""
     inner = (x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:]) & (x[1:-1] > floor)
     return np.flatnonzero(inner) + 1
 
@@ -212,7 +212,8 @@ def _refine(x: np.ndarray, k: np.ndarray) -> np.ndarray:
 
 def limit_cycle(p: Matsuoka, dt: float = 0.001, cycles: int = 12):
     """Run the free oscillator to its limit cycle and return ``(u, v, period)`` with the state
-    at a maximum of ``theta_r`` (phase 0)."""
+    at a maximum of ``theta_r`` (phase 0).
+    """
     u = np.array([0.1, 0.0])
     v = np.zeros(2)
     zero = np.zeros(2)
@@ -429,7 +430,8 @@ class CircularStats:
 
 def circular_statistics(angles: np.ndarray) -> CircularStats:
     """Mean direction, resultant length, circular variance and Rayleigh's test (Zar's
-    approximation ``p = exp(sqrt(1 + 4 n + 4 (n^2 - (n R)^2)) - (1 + 2 n))``)."""
+    approximation ``p = exp(sqrt(1 + 4 n + 4 (n^2 - (n R)^2)) - (1 + 2 n))``).
+    """
     a = np.asarray(angles, float)
     n = a.size
     if n == 0:
@@ -484,7 +486,7 @@ def plot_onset_histograms(on: ElbowResult, off: ElbowResult, path: str | Path) -
 
 
 def plot_phase_resetting(on: ElbowResult, off: ElbowResult, path: str | Path) -> Path:
-    """The phase-resetting curve: asymptotic phase shift over cue phase, saved as PNG."""
+    """Return the phase-resetting curve: asymptotic phase shift over cue phase, saved as PNG."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -208,7 +208,7 @@ def design_oscillation(
     n_samples: int = 64,
     regularisation: float = 1e-6,
 ) -> JointOscillation:
-    """Find, once and offline, the joint sinusoids whose fingertip draws ``pattern``.
+    r"""Find, once and offline, the joint sinusoids whose fingertip draws ``pattern``.
 
     The midpoint posture ``q_c`` puts the fingertip at the pattern's centre (damped least squares
     from the model's home posture). The first guess of the oscillation maps the pattern through
@@ -219,8 +219,8 @@ def design_oscillation(
 
     .. math::
 
-        \\min_{c, a, b} \\sum_k \\lVert \\mathrm{FK}(q(\\phi_k)) - p(\\phi_k) \\rVert^2
-        + \\lambda \\lVert (c - q_c, a, b) \\rVert^2 ,
+        \min_{c, a, b} \sum_k \lVert \mathrm{FK}(q(\phi_k)) - p(\phi_k) \rVert^2
+        + \lambda \lVert (c - q_c, a, b) \rVert^2 ,
 
     with ``lambda`` (``regularisation``, m^2 / rad^2) choosing among the redundant solutions.
 
@@ -298,7 +298,7 @@ def design_oscillation(
 
 
 def joint_dmp(oscillation: JointOscillation, *, n_basis: int = 50) -> RhythmicDMP:
-    """A rhythmic DMP in joint space learned from one period of the oscillation.
+    """Return a rhythmic DMP in joint space learned from one period of the oscillation.
 
     Joints at twice the pattern's frequency get the frequency ratio 2 on the shared phase.
     """
@@ -352,8 +352,9 @@ TRACE_MARGIN = 0.05
 
 
 def drawing_model() -> mujoco.MjModel:
-    """The 7-DOF arm with a physics step of half the 420 Hz controller period, so the ticks
-    (and the fingertip samples) are exactly uniform at 420 Hz."""
+    """Return the 7-DOF arm with a physics step of half the 420 Hz controller period, so the ticks
+    (and the fingertip samples) are exactly uniform at 420 Hz.
+    """
     return arm_model(timestep=0.5 / CONTROL_RATE)
 
 
@@ -363,14 +364,14 @@ def ellipse(size: float, plane: str, frequency: float = 1.0) -> DrawingPattern:
 
 
 def figure8(ratio: float, frequency: float = 1.0) -> DrawingPattern:
-    """A frontal figure 8 of height :data:`FIGURE8_HEIGHT` and width ``ratio`` times that."""
+    """Return a frontal figure 8 of height :data:`FIGURE8_HEIGHT` and width ``ratio`` times that."""
     return DrawingPattern("figure8", ratio * FIGURE8_HEIGHT, FIGURE8_HEIGHT, "frontal", frequency)
 
 
 def harmonic_trace(
     pattern: DrawingPattern, cycles: int, rate: float = CONTROL_RATE
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The pattern drawn by an ideal harmonic Cartesian generator, sampled at ``rate`` over
+    """Return the pattern drawn by an ideal harmonic Cartesian generator, sampled at ``rate`` over
     ``cycles`` periods and :data:`TRACE_MARGIN` on either side.
 
     For an ellipse ``u = a cos wt, v = b sin wt`` the law is exact:
@@ -456,7 +457,8 @@ def branch_gain_difference(analysis: PowerLawAnalysis, phase: np.ndarray) -> flo
 def half_flatness(trial: DrawingTrial, shift: float) -> float:
     """Mean flatness of the two half-cycles ``[shift, shift + pi)`` and the rest of every
     cycle of a figure 8 (the lobes for ``shift = 0``; halves that cross the node for
-    ``shift = pi / 2``)."""
+    ``shift = pi / 2``).
+    """
     period = trial.pattern.period
     cycle = np.floor((trial.t - trial.t[0]) / period + 1e-9).astype(int)
     half = np.mod(trial.phase - shift, 2.0 * np.pi) < np.pi
@@ -508,7 +510,8 @@ class SequenceTrial:
 
 def reach_goals(model: mujoco.MjModel, targets: np.ndarray) -> np.ndarray:
     """Joint goals of :data:`DRAWING_JOINTS` that put the fingertip on each target (the wrist
-    at the home posture), each solved from the previous goal."""
+    at the home posture), each solved from the previous goal.
+    """
     home = np.array([ARM_HOME.get(j, 0.0) for j in DRAWING_JOINTS])
     scratch = mujoco.MjData(model)
     if model.nkey > 0:
@@ -536,7 +539,8 @@ def run_sequence(
 ) -> SequenceTrial:
     """Reach through :data:`REACH_TARGETS` with a :class:`Sequence` of joint-space discrete
     DMPs (minimum-jerk shaped, :func:`~dmpkit.primitives.superposition.point_to_point_dmp`),
-    driven through computed torque from the home posture."""
+    driven through computed torque from the home posture.
+    """
     model = drawing_model() if model is None else model
     targets = np.asarray(PATTERN_CENTRE) + np.array(REACH_TARGETS)
     goals = reach_goals(model, targets)
@@ -580,7 +584,8 @@ def join_jumps(t: np.ndarray, x: np.ndarray, join_times: np.ndarray, window: int
 
 def sequence_measures(trial: SequenceTrial) -> dict:
     """Continuity at the joins (desired and measured joint velocity and acceleration, measured
-    fingertip velocity and acceleration) and the fingertip's distance to each target."""
+    fingertip velocity and acceleration) and the fingertip's distance to each target.
+    """
     log = trial.log
     dt = float(np.mean(np.diff(log.t)))
     tip = log.sites[SITE]
@@ -641,7 +646,8 @@ def plot_power_law(
     trials: dict[str, list[DrawingTrial]], analyses: dict[str, list[PowerLawAnalysis]], path
 ) -> Path:
     """Fig. 5 (robot panels): ``v`` against ``R^{1/3}`` for three sizes in each plane, with the
-    law's line through the origin fitted to each size."""
+    law's line through the origin fitted to each size.
+    """
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(trials), figsize=(5.2 * len(trials), 4.4))
     for ax, plane in zip(np.atleast_1d(axes), trials, strict=True):
@@ -680,7 +686,8 @@ def _edge_on_axes(lobes) -> tuple[np.ndarray, np.ndarray]:
 
 def plot_figure8(trials: list[DrawingTrial], planarity: list, path) -> Path:
     """Fig. 6 (robot panels): planar projections of the figure 8s, and each seen along the
-    intersection of its lobes' planes, where the two planes appear edge-on as two lines."""
+    intersection of its lobes' planes, where the two planes appear edge-on as two lines.
+    """
     plt = _pyplot()
     fig, axes = plt.subplots(2, len(trials), figsize=(3.4 * len(trials), 6.6))
     for col, (trial, cycles) in enumerate(zip(trials, planarity, strict=True)):
@@ -731,8 +738,11 @@ def plot_beta_distribution(
 
 
 def plot_sequence(trials: list[SequenceTrial], path) -> Path:
-    """Reach sequences on the arm: fingertip paths, and one joint's desired and measured
-    velocity and acceleration around the joins."""
+    """Reach sequences on the arm.
+
+    Fingertip paths, and one joint's desired and measured velocity and acceleration around the
+    joins.
+    """
     plt = _pyplot()
     fig, axes = plt.subplots(3, len(trials), figsize=(4.2 * len(trials), 8.5), squeeze=False)
     j = DRAWING_JOINTS.index("shoulder_flex")
@@ -777,8 +787,9 @@ VIDEO_CAMERA = {"azimuth": 150.0, "elevation": -15.0}
 
 
 def lasa_power_law(min_speed: float = 0.1) -> dict[str, list[PowerLawAnalysis]]:
-    """The power law of every demonstration of every LASA handwriting shape (2-D, one segment
-    per demonstration, the final stop left out by ``min_speed``)."""
+    """Return the power law of every demonstration of every LASA handwriting shape (2-D, one segment
+    per demonstration, the final stop left out by ``min_speed``).
+    """
     from dmpkit.data.lasa import load_shape, shape_names
 
     return {

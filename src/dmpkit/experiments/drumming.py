@@ -94,8 +94,10 @@ class DrummingExperiment:
         self.video = bool(video)
 
     def tempo_profile(self, bars: int) -> TempoProfile:
-        """The metronome for ``bars`` bars: the change starts after a third of them (at least
-        one) and lasts one bar at the mean tempo."""
+        """Return the metronome for ``bars`` bars.
+
+        The change starts after a third of them (at least one) and lasts one bar at the mean tempo.
+        """
         change_bar = max(1, bars // 3)
         return TempoProfile(
             self.tempo,
@@ -106,7 +108,8 @@ class DrummingExperiment:
 
     def perform(self, planning: str = "joint", bars: int | None = None) -> Performance:
         """Simulate ``bars`` bars (default :attr:`bars`) with the rest position planned in
-        ``"joint"`` or ``"cartesian"`` space."""
+        ``"joint"`` or ``"cartesian"`` space.
+        """
         bars = self.bars if bars is None else positive_int(bars, "bars")
         tempo = self.tempo_profile(bars)
         # The performance's lead-in is at most half a beat: this covers every beat of the bars.

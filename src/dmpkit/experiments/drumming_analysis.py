@@ -1,5 +1,7 @@
-"""Measurements of a drumming performance: the sticks' contacts classified, the beats they
-played, timing, phase, landing points, tick times and the tempo change.
+"""Measurements of a drumming performance.
+
+The sticks' contacts classified, the beats they played, timing, phase, landing points, tick times
+and the tempo change.
 
 References
 ----------
@@ -116,7 +118,8 @@ class BeatRecord:
 
 def beat_records(performance: Performance, n_beats: int) -> tuple[list[BeatRecord], list[Hit]]:
     """The first ``n_beats`` metronome beats with the hits assigned to them (within a quarter of
-    the shortest beat interval), and the hits assigned to no beat."""
+    the shortest beat interval), and the hits assigned to no beat.
+    """
     hits = stick_hits(performance)
     tempo = performance.tempo
     times = tempo.beat_times(n_beats)
@@ -158,7 +161,8 @@ def _stats(values) -> dict[str, float]:
 
 def measure(performance: Performance, n_beats: int) -> dict:
     """Every figure of a performance over its first ``n_beats`` beats (see the experiment's
-    report for what each means)."""
+    report for what each means).
+    """
     log = performance.log
     tempo = performance.tempo
     records, stray = beat_records(performance, n_beats)
@@ -339,7 +343,7 @@ def _steady_window(performance: Performance) -> np.ndarray:
 def tempo_step_jump(
     dmp: RhythmicDMP, joint_names, bpm: float, bpm_after: float, rate: float = 420.0
 ) -> dict[str, float]:
-    """What an abrupt tempo change would do to the desired accelerations, for comparison.
+    """Return what an abrupt tempo change would do to the desired accelerations, for comparison.
 
     The learned oscillation runs one cycle at ``bpm`` (two beats a cycle), then its period is
     set to that of ``bpm_after`` in one tick, half-way between two impacts. Returns the largest

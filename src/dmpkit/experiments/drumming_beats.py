@@ -1,5 +1,6 @@
-"""Beat bookkeeping of the drumming humanoid: the 8-beat pattern, the metronome, and the
-assignment of measured hits to beats.
+"""Beat bookkeeping of the drumming humanoid.
+
+The 8-beat pattern, the metronome, and the assignment of measured hits to beats.
 
 Paper section 2.2: the two arms drum in anti-phase and the left arm hits the cymbal on beats 3, 5
 and 7 of an 8-beat pattern, moving there by a discrete movement triggered at the velocity zero
@@ -74,8 +75,10 @@ def validate_pattern(pattern: Sequence[str]) -> tuple[str, ...]:
 
 
 def beat_arm(beat: int) -> str:
-    """The arm playing beat ``beat`` (0-based, counted over the whole performance): the left on
-    even beats (1, 3, 5, 7 of a bar), the right on odd ones."""
+    """Return the arm playing beat ``beat`` (0-based, counted over the whole performance).
+
+    The left on even beats (1, 3, 5, 7 of a bar), the right on odd ones.
+    """
     return "left" if int(beat) % 2 == 0 else "right"
 
 
@@ -130,12 +133,15 @@ class BeatTracker:
         return beat
 
     def instrument(self, beat: int) -> str:
-        """The instrument the pattern gives beat ``beat``."""
+        """Return the instrument the pattern gives beat ``beat``."""
         return self.pattern[int(beat) % BAR]
 
     def left_move(self, beat: int) -> str | None:
-        """At the left impact of ``beat``: the instrument to move the left arm to for its next
-        beat (``beat + 2``), or ``None`` when it is already there. Updates :attr:`left_at`."""
+        """At the left impact of ``beat``.
+
+        The instrument to move the left arm to for its next beat (``beat + 2``), or ``None`` when it
+        is already there. Updates :attr:`left_at`.
+        """
         if beat_arm(beat) != "left":
             raise ValueError(f"beat {beat} is the right arm's")
         target = self.instrument(beat + 2)
@@ -146,7 +152,7 @@ class BeatTracker:
 
 
 def check_tempo(value, name: str) -> float:
-    """A tempo in beats a minute: a finite number > 0 (``ValueError`` naming ``name``)."""
+    """Return a tempo in beats a minute: a finite number > 0 (``ValueError`` naming ``name``)."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
         raise ValueError(f"{name} must be a tempo > 0 beats a minute, got {value!r}")
     if not value > 0:
@@ -164,12 +170,12 @@ def minimum_jerk(u: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class TempoProfile:
-    """A metronome whose tempo changes smoothly from ``bpm`` to ``bpm_after``.
+    r"""A metronome whose tempo changes smoothly from ``bpm`` to ``bpm_after``.
 
     .. math::
 
-        b(t) = b_0 + (b_1 - b_0)\\, s\\!\\left(\\frac{t - t_c}{T}\\right), \\qquad
-        n(t) = \\int_0^t \\frac{b(t')}{60}\\, dt'
+        b(t) = b_0 + (b_1 - b_0)\, s\!\left(\frac{t - t_c}{T}\right), \qquad
+        n(t) = \int_0^t \frac{b(t')}{60}\, dt'
 
     with the minimum-jerk ramp ``s`` of duration ``T`` from ``t_c`` on, so the tempo and its
     first two derivatives are continuous; ``n(t)`` counts beats (closed form with
@@ -215,8 +221,11 @@ class TempoProfile:
         return (self.bpm * t + (self.bpm_after - self.bpm) * self.ramp * ramp_integral) / 60.0
 
     def beat_times(self, count: int) -> np.ndarray:
-        """Times of beats ``0 .. count - 1`` (s): solutions of ``n(t) = k + lead`` by Newton's
-        method (``n`` is increasing and smooth, ``n' = b / 60``)."""
+        """Return the times of beats ``0 .. count - 1`` (s).
+
+        Solutions of ``n(t) = k + lead`` by Newton's method (``n`` is increasing and smooth, ``n' =
+        b / 60``).
+        """
         k = np.arange(int(count), dtype=float) + self.lead
         t = 60.0 * k / self.bpm
         for _ in range(50):
@@ -227,7 +236,7 @@ class TempoProfile:
         return t
 
     def duration_of(self, beats: float) -> float:
-        """The time at which ``beats`` beats (after the lead) have sounded."""
+        """Return the time at which ``beats`` beats (after the lead) have sounded."""
         return float(self.beat_times(int(np.ceil(beats)) + 1)[-1])
 
 
@@ -261,11 +270,11 @@ def assign_hits(hit_times, beat_times, tolerance: float) -> tuple[list[list[int]
 
 
 def relative_phase(left_times, right_times, clock=None) -> np.ndarray:
-    """Relative phase (degrees) of the right arm's hits within the left arm's cycles.
+    r"""Relative phase (degrees) of the right arm's hits within the left arm's cycles.
 
     For a right hit at ``t_R`` between consecutive left hits ``t_L < t_R < t_L'``:
 
-    .. math:: \\Delta\\phi = 360^\\circ \\, \\frac{c(t_R) - c(t_L)}{c(t_L') - c(t_L)}
+    .. math:: \Delta\phi = 360^\circ \, \frac{c(t_R) - c(t_L)}{c(t_L') - c(t_L)}
 
     with the clock ``c`` (default the time itself; :meth:`TempoProfile.beats` measures in beats,
     so that a cycle shortening during a tempo change does not bias the phase). 180 degrees is

@@ -31,7 +31,8 @@ def _save(fig, path: str | Path) -> Path:
 def plot_elbows(performance: Performance, path: str | Path, bars: float = 2.0) -> Path:
     """Fig. 2b: left and right elbow angles over the first ``bars`` bars, with the metronome's
     beats (coloured by the pattern's instrument), the hits, the left arm's rest position and
-    its discrete moves to and from the cymbal."""
+    its discrete moves to and from the cymbal.
+    """
     log = performance.log
     names = list(log.joint_names)
     n_beats = round(8 * bars)
@@ -92,7 +93,8 @@ def plot_elbows(performance: Performance, path: str | Path, bars: float = 2.0) -
 
 def plot_timing(performances: dict[str, Performance], n_beats: int, path: str | Path) -> Path:
     """Hit time minus metronome beat for every beat (top) and the right arm's phase in the left
-    arm's cycle (bottom), for each planning variant, with the tempo on a second axis."""
+    arm's cycle (bottom), for each planning variant, with the tempo on a second axis.
+    """
     from dmpkit.experiments.drumming_beats import relative_phase
 
     fig, axes = _figure(9.0, 5.6, 2, 1, sharex=True)
@@ -144,7 +146,8 @@ def plot_timing(performances: dict[str, Performance], n_beats: int, path: str | 
 
 def plot_landing(performances: dict[str, Performance], path: str | Path) -> Path:
     """Where the sticks touched: a top view of the drum head and the cymbal with every contact
-    (filled: tip on the face; crosses: anything else)."""
+    (filled: tip on the face; crosses: anything else).
+    """
     perf = next(iter(performances.values()))
     surfaces = playing_surfaces(perf.model)
     fig, axes = _figure(5.4, 5.4)
@@ -187,7 +190,8 @@ def plot_landing(performances: dict[str, Performance], path: str | Path) -> Path
 
 def plot_tempo_change(performance: Performance, path: str | Path) -> Path:
     """Desired acceleration of both elbows and wrists across the tempo change, and the
-    tick-to-tick change of the desired acceleration of all joints."""
+    tick-to-tick change of the desired acceleration of all joints.
+    """
     log = performance.log
     tempo = performance.tempo
     names = list(log.joint_names)

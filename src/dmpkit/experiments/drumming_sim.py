@@ -1,5 +1,7 @@
-"""The drumming humanoid in simulation: the synthetic stroke, the superposed primitives and the
-controller's events (measurements: :mod:`dmpkit.experiments.drumming_analysis`).
+"""The drumming humanoid in simulation.
+
+The synthetic stroke, the superposed primitives and the controller's events (measurements:
+:mod:`dmpkit.experiments.drumming_analysis`).
 
 Every joint of the 30-DOF humanoid is driven by one superposed movement (paper section 2.1),
 ``theta = theta_o + theta_r``: a rhythmic DMP learned from a synthetic two-cycle demonstration
@@ -77,14 +79,14 @@ _HARMONICS = np.arange(1, 5)
 
 
 def stroke_waveform(phase) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The synthetic stroke, its first and second derivative with respect to the phase.
+    r"""Return the synthetic stroke, its first and second derivative with respect to the phase.
 
     Four harmonics of the rectified sine (a stick bouncing off a head):
 
     .. math::
 
-        w(\\varphi) = -\\frac{1}{c} \\sum_{n=1}^{4} \\frac{\\cos n\\varphi}{4n^2 - 1}, \\qquad
-        c = \\sum_{n=1}^{4} \\frac{1}{4n^2 - 1}
+        w(\varphi) = -\frac{1}{c} \sum_{n=1}^{4} \frac{\cos n\varphi}{4n^2 - 1}, \qquad
+        c = \sum_{n=1}^{4} \frac{1}{4n^2 - 1}
 
     so ``w(0) = -1`` is the sharp bottom of the stroke (the impact), the top at ``pi`` is flat,
     and the mean over a cycle is 0.
@@ -109,7 +111,7 @@ def posture_vector(joint_names, posture: dict[str, float]) -> np.ndarray:
 def synthetic_demonstration(
     joint_names, *, period: float = 1.0, cycles: int = 2, samples_per_cycle: int = 250
 ) -> Trajectory:
-    """A made-up demonstration of drumming: ``cycles`` cycles of the stroke at ``period``.
+    """Return a made-up demonstration of drumming: ``cycles`` cycles of the stroke at ``period``.
 
     Both arms make the stroke of :data:`STROKE` (elbow, wrist, a little shoulder) in phase, about
     the drumming posture; the replay puts the right arm half a cycle later. The body joints of
@@ -144,7 +146,7 @@ def synthetic_demonstration(
 def planned_contact_phase(
     dmp: RhythmicDMP, model: mujoco.MjModel, joint_names, instrument: str = "drum"
 ) -> float:
-    """The phase (in ``(-pi, 0]``) at which the planned left stick tip reaches an instrument.
+    """Return the phase (in ``(-pi, 0]``) at which the planned left stick tip reaches an instrument.
 
     The learned limit cycle around the instrument's posture (``DRUM_POSTURE`` or
     ``CYMBAL_POSTURE``) is replayed over the half cycle before the stroke's bottom (phase 0); the
@@ -191,9 +193,11 @@ def phase_offsets(joint_names) -> np.ndarray:
 
 @dataclass
 class _CachedIK:
-    """``ik(x) -> q`` of the whole body: the drumming posture with the left arm's reach joints
-    from IK of the left stick tip; the last few solutions are remembered (a resting rest position
-    asks for the same point at every tick)."""
+    """``ik(x) -> q`` of the whole body.
+
+    The drumming posture with the left arm's reach joints from IK of the left stick tip; the last
+    few solutions are remembered (a resting rest position asks for the same point at every tick).
+    """
 
     ik: InverseKinematics
     base: np.ndarray
@@ -357,11 +361,13 @@ def perform(
 
 
 def _finish_move(runner, tolerance: float = 1e-4, speed: float = 1e-3) -> None:
-    """End a rest-position movement that has arrived: once the discrete runner is within
-    ``tolerance`` of its goal (rad or m) and slower than ``speed`` (per s), which happens at its
-    nominal duration, the rest position is set to the goal and the runner dropped. The rest
-    position is then constant again, and its IK is asked once, not at every tick while the
-    discrete DMP creeps about its goal by fractions of a millimetre."""
+    """End a rest-position movement that has arrived.
+
+    Once the discrete runner is within ``tolerance`` of its goal (rad or m) and slower than
+    ``speed`` (per s), which happens at its nominal duration, the rest position is set to the goal
+    and the runner dropped. The rest position is then constant again, and its IK is asked once, not
+    at every tick while the discrete DMP creeps about its goal by fractions of a millimetre.
+    """
     disc = runner.discrete
     if disc is None:
         return

@@ -1,4 +1,4 @@
-"""Ball bouncing on a racket, vertically: the exact impact map and its local stability.
+r"""Ball bouncing on a racket, vertically: the exact impact map and its local stability.
 
 A ball flies ballistically under gravity ``g`` and is hit by a racket whose height is a given
 function of time, ``x_P(t)``, infinitely heavy, with coefficient of restitution ``alpha``. With
@@ -6,9 +6,9 @@ function of time, ``x_P(t)``, infinitely heavy, with coefficient of restitution 
 
 .. math::
 
-    x_P(t_n) + v_n (t_{n+1} - t_n) - \\tfrac{g}{2} (t_{n+1} - t_n)^2 = x_P(t_{n+1}),
+    x_P(t_n) + v_n (t_{n+1} - t_n) - \tfrac{g}{2} (t_{n+1} - t_n)^2 = x_P(t_{n+1}),
 
-    v_{n+1} = (1 + \\alpha)\\, \\dot x_P(t_{n+1}) - \\alpha \\left(v_n - g (t_{n+1} - t_n)\\right),
+    v_{n+1} = (1 + \alpha)\, \dot x_P(t_{n+1}) - \alpha \left(v_n - g (t_{n+1} - t_n)\right),
 
 with ``t_{n+1}`` the first root after ``t_n`` (found here by scanning and Brent's method). For a
 racket of period ``T`` a period-1 orbit has flight time ``T``, ball speed ``v* = g T / 2`` and
@@ -17,18 +17,18 @@ impact ``a*`` is free. Linearising the map about the orbit gives
 
 .. math::
 
-    J = \\begin{pmatrix} 1 & (1+\\alpha)/g \\\\ (1+\\alpha) a^* &
-        \\alpha^2 + (1+\\alpha)^2 a^*/g \\end{pmatrix},\\qquad \\det J = \\alpha^2,
+    J = \begin{pmatrix} 1 & (1+\alpha)/g \\ (1+\alpha) a^* &
+        \alpha^2 + (1+\alpha)^2 a^*/g \end{pmatrix},\qquad \det J = \alpha^2,
 
-so the orbit is stable iff :math:`|\\operatorname{tr} J| < 1 + \\alpha^2`, i.e.
+so the orbit is stable iff :math:`|\operatorname{tr} J| < 1 + \alpha^2`, i.e.
 
 .. math::
 
-    -\\frac{2 g (1 + \\alpha^2)}{(1 + \\alpha)^2} < a^* < 0,
+    -\frac{2 g (1 + \alpha^2)}{(1 + \alpha)^2} < a^* < 0,
 
 the racket must be *decelerating* at impact [1]_ [2]_. The eigenvalues are complex with the
 smallest possible modulus ``alpha`` (fastest convergence) for
-:math:`-g < a^* < -g (1-\\alpha)^2/(1+\\alpha)^2`, the band of maximal local stability.
+:math:`-g < a^* < -g (1-\alpha)^2/(1+\alpha)^2`, the band of maximal local stability.
 Past the lower bound an eigenvalue crosses -1 (the orbit period-doubles); past the upper bound one
 crosses +1 (the orbit is a saddle and the ball leaves it).
 
@@ -63,7 +63,7 @@ Racket = Callable[[float | np.ndarray], tuple]
 # ---------------------------------------------------------------------------------------------
 # parameters
 def restitution(alpha, name: str = "alpha") -> float:
-    """A coefficient of restitution, checked to lie in the open interval (0, 1)."""
+    """Return a coefficient of restitution, checked to lie in the open interval (0, 1)."""
     a = positive_float(alpha, name)
     if not 0.0 < a < 1.0:
         raise ValueError(f"{name} (coefficient of restitution) must be in (0, 1), got {a}")
@@ -71,7 +71,7 @@ def restitution(alpha, name: str = "alpha") -> float:
 
 
 def gravity(g, name: str = "g") -> float:
-    """A gravitational acceleration, checked to be > 0 (m/s^2, pointing down)."""
+    """Return a gravitational acceleration, checked to be > 0 (m/s^2, pointing down)."""
     return positive_float(g, name)
 
 
@@ -108,8 +108,10 @@ class SineRacket:
 
 
 class SampledRacket:
-    """A racket trajectory given by samples (e.g. a DMP rollout): position and velocity as a
-    cubic Hermite spline through ``(t, x, xd)``, acceleration linearly interpolated.
+    """A racket trajectory given by samples (e.g. a DMP rollout).
+
+    Position and velocity as a cubic Hermite spline through ``(t, x, xd)``, acceleration linearly
+    interpolated.
 
     Outside the sampled span the racket holds its last (or first) position at rest.
     """
@@ -126,7 +128,7 @@ class SampledRacket:
 
     @classmethod
     def from_trajectory(cls, trajectory, dof: int = 0) -> SampledRacket:
-        """The racket of one DOF of a :class:`~dmpkit.data.trajectory.Trajectory`."""
+        """Return the racket of one DOF of a :class:`~dmpkit.data.trajectory.Trajectory`."""
         if trajectory.yd is None or trajectory.ydd is None:
             raise ValueError("trajectory must carry velocities and accelerations")
         return cls(
@@ -363,7 +365,8 @@ def iterate_map(
 @dataclass(frozen=True)
 class Orbit:
     """A period-1 orbit: impact time (within one racket period), ball speed after impact,
-    racket position, velocity and acceleration at impact."""
+    racket position, velocity and acceleration at impact.
+    """
 
     t: float
     v: float
@@ -374,7 +377,8 @@ class Orbit:
 
 def orbit_speeds(period: float, g: float, alpha: float) -> tuple[float, float]:
     """Ball speed ``v* = g T / 2`` after impact and racket velocity
-    ``xd* = v* (1 - alpha) / (1 + alpha)`` at impact of a period-1 orbit of period ``T``."""
+    ``xd* = v* (1 - alpha) / (1 + alpha)`` at impact of a period-1 orbit of period ``T``.
+    """
     period = positive_float(period, "period")
     g, alpha = gravity(g), restitution(alpha)
     v = 0.5 * g * period
@@ -384,8 +388,10 @@ def orbit_speeds(period: float, g: float, alpha: float) -> tuple[float, float]:
 def period_one_orbits(
     racket: Racket, period: float, *, g: float = 9.81, alpha: float = 0.5, samples: int = 2048
 ) -> list[Orbit]:
-    """The period-1 orbits of a racket of period ``period``: impact phases where the racket's
-    velocity is ``xd*`` and the ball, launched there, first meets the racket one period later.
+    """Return the period-1 orbits of a racket of period ``period``.
+
+    Impact phases where the racket's velocity is ``xd*`` and the ball, launched there, first meets
+    the racket one period later.
 
     The phases are the roots of ``xd_P(t) = xd*`` in one period (bracketed on ``samples``
     points and refined by Brent's method); each candidate is checked with :func:`next_impact`.
@@ -414,12 +420,12 @@ def period_one_orbits(
 
 
 def orbit_jacobian(a_star: float, *, g: float = 9.81, alpha: float = 0.5) -> np.ndarray:
-    """Jacobian of the exact impact map at a period-1 orbit, in the state ``(t_n, v_n)``.
+    r"""Jacobian of the exact impact map at a period-1 orbit, in the state ``(t_n, v_n)``.
 
     .. math::
 
-        J = \\begin{pmatrix} 1 & (1+\\alpha)/g \\\\ (1+\\alpha) a^* &
-            \\alpha^2 + (1+\\alpha)^2 a^*/g \\end{pmatrix}
+        J = \begin{pmatrix} 1 & (1+\alpha)/g \\ (1+\alpha) a^* &
+            \alpha^2 + (1+\alpha)^2 a^*/g \end{pmatrix}
 
     It follows from implicit differentiation of the flight equation, using ``g T = 2 v*`` and
     ``v* + xd* = 2 v* / (1 + alpha)`` [1]_.
@@ -441,8 +447,10 @@ def orbit_eigenvalues(a_star: float, *, g: float = 9.81, alpha: float = 0.5) -> 
 
 
 def spectral_radius(a_star: float, *, g: float = 9.81, alpha: float = 0.5) -> float:
-    """Largest eigenvalue modulus at the orbit: the per-bounce rate at which perturbations decay
-    (< 1: stable)."""
+    """Largest eigenvalue modulus at the orbit.
+
+    The per-bounce rate at which perturbations decay (< 1: stable).
+    """
     return float(np.max(np.abs(orbit_eigenvalues(a_star, g=g, alpha=alpha))))
 
 
@@ -464,19 +472,19 @@ def numerical_jacobian(
 
 
 def stable_band(g: float = 9.81, alpha: float = 0.5) -> tuple[float, float]:
-    """Racket accelerations at impact for which the period-1 orbit is stable:
+    r"""Racket accelerations at impact for which the period-1 orbit is stable:
 
-    .. math:: -\\frac{2 g (1 + \\alpha^2)}{(1 + \\alpha)^2} < a^* < 0
+    .. math:: -\frac{2 g (1 + \alpha^2)}{(1 + \alpha)^2} < a^* < 0
     """
     g, alpha = gravity(g), restitution(alpha)
     return -2.0 * g * (1.0 + alpha**2) / (1.0 + alpha) ** 2, 0.0
 
 
 def maximal_stability_band(g: float = 9.81, alpha: float = 0.5) -> tuple[float, float]:
-    """Accelerations where both eigenvalues are complex with modulus ``alpha`` (the smallest
+    r"""Accelerations where both eigenvalues are complex with modulus ``alpha`` (the smallest.
     possible, since ``det J = alpha^2``):
 
-    .. math:: -g < a^* < -g \\frac{(1 - \\alpha)^2}{(1 + \\alpha)^2}
+    .. math:: -g < a^* < -g \frac{(1 - \alpha)^2}{(1 + \alpha)^2}
     """
     g, alpha = gravity(g), restitution(alpha)
     return -g, -g * (1.0 - alpha) ** 2 / (1.0 + alpha) ** 2
@@ -487,7 +495,8 @@ def maximal_stability_band(g: float = 9.81, alpha: float = 0.5) -> tuple[float, 
 @dataclass(frozen=True)
 class SineDesign:
     """A sinusoidal racket ``x_P = offset + A sin(omega t)`` with a period-1 orbit of the wanted
-    height and impact acceleration (see :func:`design_sine`)."""
+    height and impact acceleration (see :func:`design_sine`).
+    """
 
     height: float
     a_star: float
@@ -521,7 +530,8 @@ class SineDesign:
     @property
     def gamma(self) -> float:
         """Dimensionless racket acceleration ``A omega^2 / g`` (the map depends only on it and
-        ``alpha`` up to scaling)."""
+        ``alpha`` up to scaling).
+        """
         return self.amplitude * self.omega**2 / self.g
 
     def racket(self) -> SineRacket:
@@ -531,16 +541,16 @@ class SineDesign:
 def design_sine(
     height: float, a_star: float, *, g: float = 9.81, alpha: float = 0.5, offset: float = 0.0
 ) -> SineDesign:
-    """Amplitude, frequency and impact phase of a sine racket for a bounce of ``height`` above
+    r"""Amplitude, frequency and impact phase of a sine racket for a bounce of ``height`` above
     the impact point with racket acceleration ``a_star`` at impact.
 
     .. math::
 
-        T = \\sqrt{8 h / g},\\quad \\omega = 2\\pi/T,\\quad v^* = g T / 2,\\quad
-        \\dot x^* = v^* \\frac{1 - \\alpha}{1 + \\alpha},
+        T = \sqrt{8 h / g},\quad \omega = 2\pi/T,\quad v^* = g T / 2,\quad
+        \dot x^* = v^* \frac{1 - \alpha}{1 + \alpha},
 
-        A = \\sqrt{(\\dot x^*/\\omega)^2 + (a^*/\\omega^2)^2},\\quad
-        A \\omega \\cos\\theta = \\dot x^*,\\quad -A \\omega^2 \\sin\\theta = a^*.
+        A = \sqrt{(\dot x^*/\omega)^2 + (a^*/\omega^2)^2},\quad
+        A \omega \cos\theta = \dot x^*,\quad -A \omega^2 \sin\theta = a^*.
     """
     height = positive_float(height, "height")
     g, alpha = gravity(g), restitution(alpha)
@@ -556,9 +566,11 @@ def design_sine(
 
 
 def sine_orbit_at_amplitude(design: SineDesign, amplitude: float) -> SineDesign:
-    """The decelerating orbit of the same sine period with a new amplitude ``A``: the impact
-    velocity is fixed by the period, so ``cos theta = xd* / (A omega)`` and the impact
-    acceleration becomes ``a* = -A omega^2 sin theta`` (``A`` must exceed ``xd* / omega``)."""
+    """Return the decelerating orbit of the same sine period with a new amplitude ``A``.
+
+    The impact velocity is fixed by the period, so ``cos theta = xd* / (A omega)`` and the impact
+    acceleration becomes ``a* = -A omega^2 sin theta`` (``A`` must exceed ``xd* / omega``).
+    """
     amplitude = positive_float(amplitude, "amplitude")
     c = design.racket_velocity / (amplitude * design.omega)
     if c >= 1.0:
@@ -595,10 +607,12 @@ def orbit_residuals(times, velocities, period: float, g: float) -> np.ndarray:
 def decay_rate(
     residuals, *, floor: float = 1e-9, skip: int = 1, max_points: int | None = None
 ) -> tuple[float, int]:
-    """Per-bounce geometric rate of ``|residual_n|``: ``exp`` of the least-squares slope of
-    ``log |r_n|`` against ``n``, over the bounces from ``skip`` until the norm first drops
-    below ``floor`` (the noise floor of the measurement). Returns ``(rate, points used)``;
-    ``(nan, n)`` when fewer than three points lie above the floor."""
+    """Per-bounce geometric rate of ``|residual_n|``.
+
+    ``exp`` of the least-squares slope of ``log |r_n|`` against ``n``, over the bounces from
+    ``skip`` until the norm first drops below ``floor`` (the noise floor of the measurement).
+    Returns ``(rate, points used)``; ``(nan, n)`` when fewer than three points lie above the floor.
+    """
     r = np.linalg.norm(np.atleast_2d(as_float_array(residuals, "residuals")), axis=-1)
     if r.ndim == 0:
         r = np.atleast_1d(r)

@@ -1,4 +1,4 @@
-"""The two-thirds power law and piecewise planarity of a 3-D (or 2-D) movement trace.
+r"""The two-thirds power law and piecewise planarity of a 3-D (or 2-D) movement trace.
 
 Pure analysis functions for any recorded or simulated endpoint trajectory, e.g. a fingertip
 logged by :class:`dmpkit.robot.ExecutionLoop` or a recording read with
@@ -6,9 +6,9 @@ logged by :class:`dmpkit.robot.ExecutionLoop` or a recording read with
 
 .. math::
 
-    v = \\lVert \\dot r \\rVert, \\qquad
-    \\kappa = \\frac{\\lVert \\dot r \\times \\ddot r \\rVert}{\\lVert \\dot r \\rVert^3}, \\qquad
-    R = 1 / \\kappa,
+    v = \lVert \dot r \rVert, \qquad
+    \kappa = \frac{\lVert \dot r \times \ddot r \rVert}{\lVert \dot r \rVert^3}, \qquad
+    R = 1 / \kappa,
 
 and the two-thirds power law ``A = k kappa^(2/3)`` between the angular velocity ``A = v / R``
 and the curvature is, equivalently, ``v = k R^(1/3)``. The exponent and the velocity gain factor
@@ -16,7 +16,7 @@ are estimated by ordinary least squares on
 
 .. math::
 
-    \\log v = \\log k + \\beta \\log R
+    \log v = \log k + \beta \log R
 
 per cycle (the law predicts ``beta = 1/3``), with ``r^2`` as the goodness of fit. Samples near
 inflection points, where the curvature vanishes and ``R`` diverges, are left out.
@@ -274,12 +274,12 @@ def curve_kinematics(
 
 
 def fit_plane(points: np.ndarray) -> PlaneFit:
-    """Least-squares plane through points (N, 3) by principal components.
+    r"""Least-squares plane through points (N, 3) by principal components.
 
     .. math::
 
-        C = \\frac{1}{N} \\sum_i (p_i - \\bar p)(p_i - \\bar p)^T, \\qquad
-        n = e_{\\min}(C), \\qquad \\mathrm{rms} = \\sqrt{\\lambda_{\\min}(C)}
+        C = \frac{1}{N} \sum_i (p_i - \bar p)(p_i - \bar p)^T, \qquad
+        n = e_{\min}(C), \qquad \mathrm{rms} = \sqrt{\lambda_{\min}(C)}
     """
     p = as_float_array(points, "points", ndim=2)
     if p.shape[1] != 3 or p.shape[0] < 3:
@@ -307,13 +307,13 @@ def normal_angle(a: np.ndarray, b: np.ndarray) -> float:
 def fit_power_law(
     speed: np.ndarray, radius: np.ndarray, t: np.ndarray | None = None
 ) -> PowerLawFit:
-    """Regress ``log v`` on ``log R`` (and ``v`` on ``R^{1/3}`` through the origin).
+    r"""Regress ``log v`` on ``log R`` (and ``v`` on ``R^{1/3}`` through the origin).
 
     .. math::
 
-        \\beta = \\frac{\\mathrm{cov}(\\log R, \\log v)}{\\mathrm{var}(\\log R)}, \\qquad
-        \\log k = \\overline{\\log v} - \\beta\\, \\overline{\\log R}, \\qquad
-        k_0 = \\frac{\\sum v R^{1/3}}{\\sum R^{2/3}}
+        \beta = \frac{\mathrm{cov}(\log R, \log v)}{\mathrm{var}(\log R)}, \qquad
+        \log k = \overline{\log v} - \beta\, \overline{\log R}, \qquad
+        k_0 = \frac{\sum v R^{1/3}}{\sum R^{2/3}}
     """
     v = as_float_array(speed, "speed", ndim=1)
     r = np.asarray(radius, float)
@@ -367,7 +367,7 @@ def _segments(t: np.ndarray, period: float | None, trim: int) -> list[np.ndarray
 def _regular(
     kin: CurveKinematics, index: np.ndarray, threshold: float, min_speed: float = 0.0
 ) -> np.ndarray:
-    """The samples of ``index`` away from inflection points and stops."""
+    """Return the samples of ``index`` away from inflection points and stops."""
     kappa = kin.curvature[index]
     speed = kin.speed[index]
     ok = np.isfinite(kappa) & (speed > 0)

@@ -52,8 +52,9 @@ from dmpkit.primitives.rhythmic import RhythmicDMP
 # ---------------------------------------------------------------------------------------------
 # the oscillator: a rhythmic DMP learned from a designed sine
 def fit_oscillator(design: SineDesign, *, n_basis: int = 50) -> RhythmicDMP:
-    """A one-DOF :class:`RhythmicDMP` learned from one period of the designed racket sine
-    (synthetic demonstration, sampled at 1 ms)."""
+    """Return a one-DOF :class:`RhythmicDMP` learned from one period of the designed racket sine
+    (synthetic demonstration, sampled at 1 ms).
+    """
     t = np.linspace(0.0, design.period, 1001)
     x, xd, xdd = design.racket()(t)
     return RhythmicDMP(n_basis).fit(t, x[:, None], xd[:, None], xdd[:, None], period=design.period)
@@ -66,7 +67,7 @@ def oscillator_racket(
     dt: float = 0.001,
     amplitude_change: tuple[float, float] | None = None,
 ) -> SampledRacket:
-    """The racket trajectory the rhythmic DMP produces open loop over ``duration`` seconds,
+    """Return the racket trajectory the rhythmic DMP produces open loop over ``duration`` seconds,
     starting on its limit cycle at phase 0.
 
     ``amplitude_change = (time, r)`` gives the oscillator the new amplitude ``r`` from ``time``
@@ -154,14 +155,14 @@ def _quintic(t0, x0, v0, a0, t1, x1, v1, a1) -> np.ndarray:
 
 
 class ConstantVelocityController:
-    """Plans each impact at height ``level`` with the racket velocity that restores the ball to
+    r"""Plans each impact at height ``level`` with the racket velocity that restores the ball to
     the target speed, at zero acceleration.
 
     From the ball's velocity ``v_n`` after impact at ``level``, the ball returns after
     ``2 v_n / g`` with ``-v_n``; the racket velocity giving ``v* `` after the next impact under
     the controller's restitution estimate ``alpha_hat`` is
 
-    .. math:: \\dot x_P = \\frac{v^* - \\hat\\alpha v_n}{1 + \\hat\\alpha}.
+    .. math:: \dot x_P = \frac{v^* - \hat\alpha v_n}{1 + \hat\alpha}.
 
     The racket reaches it on a quintic from its state at the last impact and keeps that velocity
     through the impact.
@@ -299,7 +300,8 @@ def simulate_strategy(
 
 def recovery_time(seq: ImpactSequence, k_push: int, reference: float, tolerance: float) -> float:
     """Seconds from impact ``k_push`` (the flight it disturbs included) until every later apex
-    is within ``tolerance`` of ``reference`` (``inf`` if it never settles, 0 if it never left)."""
+    is within ``tolerance`` of ``reference`` (``inf`` if it never settles, 0 if it never left).
+    """
     apex = seq.apex
     if k_push >= apex.size:
         return math.inf

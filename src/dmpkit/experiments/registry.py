@@ -22,12 +22,12 @@ EXPERIMENTS: dict[str, tuple[str, str]] = {
 
 
 def experiment_names() -> tuple[str, ...]:
-    """The names ``dmpkit reproduce`` accepts, in report order."""
+    """Return the names ``dmpkit reproduce`` accepts, in report order."""
     return tuple(EXPERIMENTS)
 
 
 def experiment_class(name: str) -> type:
-    """The class of the experiment called ``name``.
+    """Return the class of the experiment called ``name``.
 
     Raises
     ------

@@ -1,11 +1,11 @@
-"""Ball flight for the tennis forehand: where and when a thrown ball reaches the hitting zone.
+r"""Ball flight for the tennis forehand: where and when a thrown ball reaches the hitting zone.
 
 The ball flies without air drag, so its flight is the parabola
 
 .. math::
 
-    \\mathbf p(t) = \\mathbf p_0 + \\mathbf v_0 t + \\tfrac12 \\mathbf g t^2,
-    \\qquad \\mathbf g = (0, 0, -9.81)\\ \\mathrm{m/s^2},
+    \mathbf p(t) = \mathbf p_0 + \mathbf v_0 t + \tfrac12 \mathbf g t^2,
+    \qquad \mathbf g = (0, 0, -9.81)\ \mathrm{m/s^2},
 
 and it reaches the hitting zone, the vertical plane :math:`x = x_h` in front of the robot, at
 :math:`t_h = (x_h - x_0) / v_{0x}` (the horizontal velocity is constant). The simulator
@@ -143,7 +143,7 @@ def launch_state(
     height: float = 1.0,
     t: float = 0.0,
 ) -> BallState:
-    """The throw from a launcher ``distance`` in front of ``target`` that passes through it.
+    """Return the throw from a launcher ``distance`` in front of ``target`` that passes through it.
 
     The launcher stands at ``(target_x + distance, target_y, height)``; the ball leaves it with
     the horizontal speed ``speed`` towards ``-x`` and the vertical speed that brings it through

@@ -168,7 +168,8 @@ def save_trial_video(
     scene, aim, log, path: Path, *, fps: float = 25.0, slow_motion: float = 2.0, size: int = 320
 ) -> Path:
     """A video of one trial from 0.1 s before the swing to its end, ``slow_motion`` times slower
-    than real time (MP4 where available, else GIF)."""
+    than real time (MP4 where available, else GIF).
+    """
     model = scene.model
     t0 = max(float(log.t[0]), aim.plan.t_start - 0.1)
     times = np.arange(t0, log.t[-1], 1.0 / (fps * slow_motion))

@@ -161,7 +161,8 @@ class TennisScene:
 
     def swing_bounds(self, t_contact: float) -> tuple[np.ndarray, np.ndarray]:
         """Contact postures whose swing to ``t_contact`` keeps :data:`JOINT_CLEARANCE` from
-        the joint limits (:func:`~dmpkit.experiments.tennis_swing.contact_bounds`)."""
+        the joint limits (:func:`~dmpkit.experiments.tennis_swing.contact_bounds`).
+        """
         ids = [self.model.joint(j).id for j in SWING_JOINTS]
         return contact_bounds(
             self.swing, self.t_start, t_contact, self.model.jnt_range[ids, 0],
@@ -194,7 +195,7 @@ class TennisScene:
         return Aim(ball, crossing.t, crossing.position, target, normal, plan)
 
     def demo_swing(self) -> SwingPlan:
-        """The teacher's swing as learned, started at the reaction time (the baseline)."""
+        """Return the teacher's swing as learned, started at the reaction time (the baseline)."""
         return plan_demo(self.swing, self.t_start)
 
     # ------------------------------------------------------------------ running
@@ -281,13 +282,13 @@ class TrialResult:
 def shape_correlation(
     t: np.ndarray, q: np.ndarray, t0: float, duration: float, teacher_t, teacher_q, n: int = 200
 ) -> np.ndarray:
-    """Per-DOF Pearson correlation of ``q`` over ``[t0, t0 + duration]`` with the teacher's
+    r"""Per-DOF Pearson correlation of ``q`` over ``[t0, t0 + duration]`` with the teacher's.
     joint angles, both resampled on the normalised time ``u in [0, 1]``:
 
     .. math::
 
-        r_j = \\frac{\\sum_k (q_j(u_k) - \\bar q_j)(q^T_j(u_k) - \\bar q^T_j)}
-        {\\sqrt{\\sum_k (q_j(u_k) - \\bar q_j)^2 \\sum_k (q^T_j(u_k) - \\bar q^T_j)^2}}.
+        r_j = \frac{\sum_k (q_j(u_k) - \bar q_j)(q^T_j(u_k) - \bar q^T_j)}
+        {\sqrt{\sum_k (q_j(u_k) - \bar q_j)^2 \sum_k (q^T_j(u_k) - \bar q^T_j)^2}}.
     """
     u = np.linspace(0.0, 1.0, n)
     tt = np.asarray(teacher_t, float)
@@ -361,7 +362,8 @@ class DesignComparison:
     :mod:`dmpkit.experiments.tennis_swing`): joint-limit margin (rad), inverse-dynamics torque
     as a fraction of the limit, the largest jump of the planned acceleration between two
     samples (rad/s^2), and the largest difference of the joint velocities at contact from the
-    teacher's, time-scaled (rad/s)."""
+    teacher's, time-scaled (rad/s).
+    """
 
     design: str
     joint_margin: float
@@ -401,6 +403,6 @@ def compare_designs(scene: TennisScene, ball: BallState) -> list[DesignCompariso
 
 
 def launch_for(scene: TennisScene, dy: float, dz: float, speed: float) -> BallState:
-    """The throw that crosses the hitting plane ``(dy, dz)`` from the teacher's contact."""
+    """Return the throw that crosses the hitting plane ``(dy, dz)`` from the teacher's contact."""
     b = scene.nominal_ball
     return launch_state([scene.plane_x, b[1] + dy, b[2] + dz], speed)

@@ -1,27 +1,27 @@
-"""Re-aiming the learned forehand: a joint goal from the contact point, a speed from the ball.
+r"""Re-aiming the learned forehand: a joint goal from the contact point, a speed from the ball.
 
 The forehand is one multi-joint discrete DMP learned from the teacher's joint angles. For a new
 ball, inverse kinematics turns the racket-centre position at contact (with the teacher's racket
-orientation there) into joint angles :math:`\\mathbf q_c`; the movement must pass through them at
+orientation there) into joint angles :math:`\mathbf q_c`; the movement must pass through them at
 the contact time and then follow through. Two ways of doing this are provided and compared by
 the tennis experiment:
 
 * **one DMP with a via-point** (:func:`plan_via_point`): the DMP spans the whole demonstration,
-  ready posture to the end of the follow-through, and its goal :math:`\\mathbf g` is placed so
-  that the movement passes through :math:`\\mathbf q_c` at the contact time. The transformation
+  ready posture to the end of the follow-through, and its goal :math:`\mathbf g` is placed so
+  that the movement passes through :math:`\mathbf q_c` at the contact time. The transformation
   system is linear in its goal, so for a fixed start, duration and forcing term the position at
   any time is affine in the goal,
 
   .. math::
 
-      \\mathbf y(t_c; \\mathbf g) = \\mathbf y(t_c; \\mathbf g_0)
-          + \\mathbf H(t_c) \\odot (\\mathbf g - \\mathbf g_0),
+      \mathbf y(t_c; \mathbf g) = \mathbf y(t_c; \mathbf g_0)
+          + \mathbf H(t_c) \odot (\mathbf g - \mathbf g_0),
 
-  with :math:`\\mathbf H` the response to a unit goal step (one rollout), and the goal that puts
-  the contact on :math:`\\mathbf q_c` is solved for exactly, DOF by DOF;
+  with :math:`\mathbf H` the response to a unit goal step (one rollout), and the goal that puts
+  the contact on :math:`\mathbf q_c` is solved for exactly, DOF by DOF;
 * **two chained DMPs** (:func:`plan_chained`): one from the ready posture to the contact posture
   (learned from the demonstration up to the contact, its goal solved in the same way so that it
-  is at :math:`\\mathbf q_c` at the contact time) and one for the follow-through, started from the
+  is at :math:`\mathbf q_c` at the contact time) and one for the follow-through, started from the
   first one's state at the contact, its goal the teacher's end of the follow-through shifted by
   the same joint offset as the contact.
 
@@ -193,7 +193,7 @@ def _rollout_until(dmp: DiscreteDMP, start, goal, duration, t_end, start_velocit
 def via_point_goal(
     dmp: DiscreteDMP, start, duration: float, t_via: float, q_via, start_velocity=None
 ) -> np.ndarray:
-    """The goal that makes ``dmp`` (from ``start``, lasting ``duration``) pass ``q_via`` at
+    """Return the goal that makes ``dmp`` (from ``start``, lasting ``duration``) pass ``q_via`` at
     ``t_via``, from the goal's affine action on the rollout (see the module notes).
 
     Raises
@@ -222,7 +222,7 @@ def contact_bounds(
     *,
     clearance: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    r"""The contact postures whose via-point swing stays within the joint limits.
+    r"""Return the contact postures whose via-point swing stays within the joint limits.
 
     With the goal placed by :func:`via_point_goal`, the planned swing is
 
@@ -283,7 +283,8 @@ def contact_bounds(
 
 def swing_timing(model: SwingModel, t_start: float, t_contact: float) -> float:
     """Time scale ``T / T^demo`` that puts the contact at ``t_contact`` for a swing started at
-    ``t_start``."""
+    ``t_start``.
+    """
     t_start = float(t_start)
     t_contact = float(t_contact)
     if not np.isfinite(t_start) or not np.isfinite(t_contact):
@@ -331,7 +332,7 @@ def plan_chained(
 
 
 def plan_demo(model: SwingModel, t_start: float) -> SwingPlan:
-    """The teacher's swing as learned, unchanged (goal and duration of the demonstration)."""
+    """Return the teacher's swing as learned, unchanged (goal and duration of the demonstration)."""
     d = model.demo_duration
     traj = _rollout_until(model.dmp, model.ready, model.dmp.goal_, d, d)
     k = int(np.argmin(np.abs(traj.t - model.demo_contact)))
@@ -369,8 +370,11 @@ def contact_posture(
 
 @dataclass(frozen=True)
 class PlanCheck:
-    """Limits of a planned swing: the smallest distance to a joint limit (rad, negative when
-    outside) and the largest inverse-dynamics torque as a fraction of the limit."""
+    """Limits of a planned swing.
+
+    The smallest distance to a joint limit (rad, negative when outside) and the largest
+    inverse-dynamics torque as a fraction of the limit.
+    """
 
     joint_margin: float
     torque_ratio: float
@@ -380,7 +384,8 @@ class PlanCheck:
 
 def check_plan(mj_model: mujoco.MjModel, plan: SwingPlan, hold: np.ndarray) -> PlanCheck:
     """Joint-limit margin and inverse-dynamics torque of a planned swing, the joints outside the
-    swing held at ``hold`` (the full controller vector of :func:`actuated_joints`)."""
+    swing held at ``hold`` (the full controller vector of :func:`actuated_joints`).
+    """
     joints = actuated_joints(mj_model)
     index = joints.subset(SWING_JOINTS)
     ids = [mj_model.joint(j).id for j in SWING_JOINTS]
@@ -410,7 +415,8 @@ def validate_plan(
     check: PlanCheck, *, torque_headroom: float = 0.9, clearance: float = 0.0
 ) -> None:
     """Raise a ``ValueError`` naming the problem if a plan comes closer than ``clearance``
-    (rad) to a joint limit or needs more than ``torque_headroom`` of a torque limit."""
+    (rad) to a joint limit or needs more than ``torque_headroom`` of a torque limit.
+    """
     if check.joint_margin < clearance:
         raise ValueError(
             f"contact point: the swing to it would come {check.joint_margin:.3f} rad from the "

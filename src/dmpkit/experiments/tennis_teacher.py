@@ -66,17 +66,17 @@ CONTACT_SPEED = 3.0
 
 
 def quintic(p0, v0, a0, p1, v1, a1, duration: float, t):
-    """The quintic with the given boundary position, velocity and acceleration, and its
+    r"""Return the quintic with the given boundary position, velocity and acceleration, and its
     derivatives, at times ``t`` in ``[0, duration]``.
 
     With zero boundary velocities and accelerations this is the minimum-jerk movement
 
     .. math::
 
-        p(t) = p_0 + (p_1 - p_0)\\,(10 \\sigma^3 - 15 \\sigma^4 + 6 \\sigma^5),
-        \\qquad \\sigma = t / T,
+        p(t) = p_0 + (p_1 - p_0)\,(10 \sigma^3 - 15 \sigma^4 + 6 \sigma^5),
+        \qquad \sigma = t / T,
 
-    of Flash & Hogan (1985); in general it minimises :math:`\\int_0^T \\dddot p^2 dt` among
+    of Flash & Hogan (1985); in general it minimises :math:`\int_0^T \dddot p^2 dt` among
     the paths with those boundary conditions.
 
     Parameters
@@ -187,7 +187,7 @@ class TeacherDemo:
         return float(self.t[-1] - self.t[0])
 
     def trajectory(self) -> Trajectory:
-        """The recorded joint angles as a :class:`~dmpkit.Trajectory` (positions only)."""
+        """Return the recorded joint angles as a :class:`~dmpkit.Trajectory` (positions only)."""
         return Trajectory(self.t, self.q)
 
 
@@ -220,7 +220,7 @@ def make_teacher_demo(
     noise_std: float = 0.002,
     seed: int = 0,
 ) -> TeacherDemo:
-    """The synthetic forehand demonstration on the tennis humanoid.
+    """Return the synthetic forehand demonstration on the tennis humanoid.
 
     Parameters
     ----------

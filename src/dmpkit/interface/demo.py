@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dmpkit.data.io import atomic_write
 from dmpkit.data.lasa import load_shape, shape_names
 from dmpkit.data.modelfile import save_model
 from dmpkit.data.trajectory import Trajectory
@@ -431,16 +432,15 @@ def run_demo(
     for res in results:
         save_model(res.models[0], out / "models" / f"{res.name}.json")
     errors_csv = out / "errors.csv"
-    with open(errors_csv, "w", encoding="utf-8") as fh:
-        fh.write("shape,demo,relative_rms_error\n")
-        for res in results:
-            for k, e in enumerate(res.errors):
-                fh.write(f"{res.name},{k},{float(e)!r}\n")
+    rows = [
+        f"{res.name},{k},{float(e)!r}\n" for res in results for k, e in enumerate(res.errors)
+    ]
+    atomic_write(errors_csv, "shape,demo,relative_rms_error\n" + "".join(rows))
     bar.step("writing report")
     wall = time.perf_counter() - started
     html = _compose(report, results, featured, images, wall, quick)
     index = out / "index.html"
-    index.write_text(html, encoding="utf-8")
+    atomic_write(index, html)
     bar.finish(f"report: {index}")
     return index
 

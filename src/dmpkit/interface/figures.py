@@ -41,7 +41,7 @@ STYLE = {
 
 
 def new_figure(width: float, height: float) -> Figure:
-    """A figure with the house style and constrained layout."""
+    """Return a figure with the house style and constrained layout."""
     import matplotlib
 
     matplotlib.rcParams.update(STYLE)
@@ -49,7 +49,7 @@ def new_figure(width: float, height: float) -> Figure:
 
 
 def png_bytes(fig: Figure, dpi: int = 100) -> bytes:
-    """The figure as PNG bytes."""
+    """Return the figure as PNG bytes."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=dpi, facecolor="white")
     return buffer.getvalue()

@@ -71,7 +71,7 @@ class Report:
         self._footer = ""
 
     def lead(self, text_html: str) -> None:
-        """The paragraph under the title (trusted HTML)."""
+        """Return the paragraph under the title (trusted HTML)."""
         self._lead = text_html
 
     def facts(self, items: dict[str, str]) -> None:
@@ -83,7 +83,7 @@ class Report:
         self._facts = f'<div class="facts">{tiles}</div>'
 
     def section(self, key: str, text_html: str, png: bytes | None = None) -> None:
-        """A section: explanatory HTML and optionally one figure."""
+        """Return a section: explanatory HTML and optionally one figure."""
         body = text_html
         if png is not None:
             data = base64.b64encode(png).decode("ascii")
@@ -92,7 +92,10 @@ class Report:
         self.parts[key] = body
 
     def error_table(self, key: str, text_html: str, rows: Sequence[tuple[str, np.ndarray]]) -> None:
-        """The per-shape table of relative errors: median and worst over the demos, and a bar."""
+        """Return the per-shape table of relative errors.
+
+        Median and worst over the demos, and a bar.
+        """
         top = max(float(np.max(e)) for _, e in rows)
         worst = max(rows, key=lambda r: float(np.max(r[1])))[0]
         half = (len(rows) + 1) // 2
@@ -121,7 +124,7 @@ class Report:
         self._footer = html.escape(text)
 
     def html(self) -> str:
-        """The page. Every declared section must have been filled."""
+        """Return the page. Every declared section must have been filled."""
         missing = [k for k in self.order if k not in self.parts]
         if missing:
             raise ValueError(f"report sections not filled: {missing}")

@@ -15,6 +15,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from dmpkit.data.io import atomic_write
 from dmpkit.experiments.base import ExperimentReport
 from dmpkit.experiments.registry import experiment_names, make_experiment
 from dmpkit.interface.progress import Progress
@@ -100,11 +101,9 @@ def run_reproduce(
         "machine": {"python": platform.python_version(), "cpu": _cpu_model()},
         "experiments": {r.name: r.to_json() for r in reports},
     }
-    (out / "results.json").write_text(
-        json.dumps(results, indent=1, allow_nan=False) + "\n", encoding="utf-8"
-    )
+    atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n")
     index = out / "index.html"
-    index.write_text(compose(reports, out, wall, quick), encoding="utf-8")
+    atomic_write(index, compose(reports, out, wall, quick))
     bar.finish(f"report: {index}")
     return index
 

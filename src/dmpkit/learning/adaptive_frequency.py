@@ -46,13 +46,13 @@ def afo_rates(
     learning_rate: float,
     scale: float = 1.0,
 ) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
-    """Time derivatives of the adaptive Fourier series (Petric et al. 2011).
+    r"""Time derivatives of the adaptive Fourier series (Petric et al. 2011).
 
     .. math::
 
-        \\dot\\phi = \\Omega - K \\frac{\\sum_j e_j}{A} \\sin\\phi, \\quad
-        \\dot\\Omega = -K \\frac{\\sum_j e_j}{A} \\sin\\phi, \\quad
-        \\dot\\alpha_c = \\eta e \\cos c\\phi, \\quad \\dot\\beta_c = \\eta e \\sin c\\phi
+        \dot\phi = \Omega - K \frac{\sum_j e_j}{A} \sin\phi, \quad
+        \dot\Omega = -K \frac{\sum_j e_j}{A} \sin\phi, \quad
+        \dot\alpha_c = \eta e \cos c\phi, \quad \dot\beta_c = \eta e \sin c\phi
 
     Parameters
     ----------
@@ -146,7 +146,8 @@ class AdaptiveFourierOscillator:
     @property
     def amplitude(self) -> np.ndarray:
         """The running amplitude ``A`` of each DOF (``sqrt 2`` times the RMS of
-        ``y - alpha_0``); 0 for a signal that has not moved."""
+        ``y - alpha_0``); 0 for a signal that has not moved.
+        """
         return np.sqrt(2.0 * self._power)
 
     @property
@@ -155,7 +156,7 @@ class AdaptiveFourierOscillator:
         return self.alpha[:, 0].copy()
 
     def predict(self, phase: float | np.ndarray | None = None) -> np.ndarray:
-        """The learned series ``y_hat`` at ``phase`` (default: the current phase)."""
+        """Return the learned series ``y_hat`` at ``phase`` (default: the current phase)."""
         phase = self.phase if phase is None else np.asarray(phase, float)
         c = np.arange(self.n_harmonics + 1)
         arg = np.multiply.outer(phase, c)
@@ -212,7 +213,8 @@ class AdaptiveFourierOscillator:
 
     def run(self, dt: float, y: np.ndarray) -> np.ndarray:
         """Feed a whole record ``y`` (T, D) sampled every ``dt``; returns the frequency estimate
-        (Hz) after each sample, shape (T,)."""
+        (Hz) after each sample, shape (T,).
+        """
         y = as_float_array(y, "y", ndim=(1, 2))
         if y.ndim == 1:
             y = y[:, None]

@@ -62,7 +62,8 @@ def gram_blocks(
     blocks: list[RegressionBlock], centres: np.ndarray, widths: np.ndarray
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Per demonstration, the gated Gram matrix ``X^T X`` (K, K) and ``X^T target`` (K, D) of
-    the design ``X_ti = gate_t B_i(s_t)``."""
+    the design ``X_ti = gate_t B_i(s_t)``.
+    """
     grams, rhss = [], []
     for block in blocks:
         gated = normalized_design(block.s, centres, widths, block.gate)

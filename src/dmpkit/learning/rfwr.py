@@ -200,7 +200,8 @@ def rf_activations(
 
 def anneal_forgetting(lam, tau_lambda: float, lambda_final: float):
     """One step of the forgetting-factor schedule ``lambda <- tau_l lambda + lambda_f (1 - tau_l)``
-    (SPEC 3.2 step 6)."""
+    (SPEC 3.2 step 6).
+    """
     return tau_lambda * lam + lambda_final * (1.0 - tau_lambda)
 
 
@@ -443,7 +444,8 @@ def _update_all(
     sum_w, sum_e_cv2, sum_e2, n_data, lam, trust, n_updates, mask, hp, threshold,
 ):  # fmt: skip
     """Activations of the first ``size`` RFs at ``x`` (before any update), the update of every RF
-    above ``threshold``, and the two largest activations with their indices."""
+    above ``threshold``, and the two largest activations with their indices.
+    """
     n = x.shape[0]
     gaussian = hp[4] > 0
     w_max, w_second = 0.0, 0.0
@@ -535,9 +537,11 @@ def _hyper(prm: RFWRParams) -> np.ndarray:
 def new_field(
     x: np.ndarray, y: np.ndarray, prm: RFWRParams, template: dict[str, np.ndarray] | None
 ) -> dict[str, np.ndarray]:
-    """A fresh RF centred on ``x`` (SPEC 3.4): metric and learning rates from ``template`` (a
-    trustworthy neighbour) or the initial values; ``P = init_P I``, ``B = 0``, ``b0 = y``,
-    empty traces, ``lambda = lambda_init``."""
+    """Return a fresh RF centred on ``x`` (SPEC 3.4).
+
+    Metric and learning rates from ``template`` (a trustworthy neighbour) or the initial values; ``P
+    = init_P I``, ``B = 0``, ``b0 = y``, empty traces, ``lambda = lambda_init``.
+    """
     m, p = prm.n_out, prm.n_reg
     if template is None:
         M, D, alpha = prm.init_M.copy(), prm.init_D.copy(), prm.init_alpha.copy()
@@ -627,7 +631,8 @@ def _run_kernel(store: FieldStore, rows, use_r: bool, start: int, prm: RFWRParam
 
 def _add_or_prune(store, x, y, prm, w_max, k_max, w_second, k_second) -> str:
     """SPEC 3.4: add an RF at ``x`` (copying a trustworthy neighbour's metric when one is
-    active above ``0.1 w_gen``), or prune the narrower of the two most active RFs."""
+    active above ``0.1 w_gen``), or prune the narrower of the two most active RFs.
+    """
     if w_max <= prm.w_gen:
         template = None
         if k_max >= 0 and w_max > 0.1 * prm.w_gen and store.trust[k_max]:
@@ -648,8 +653,10 @@ def rfwr_predict(
     *,
     return_confidence: bool = False,
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Predictions for normalised inputs ``x`` (N, n): the activation-weighted mean of the
-    trustworthy local models with ``w > cutoff`` (SPEC 3.1), 0 where none qualifies.
+    """Predictions for normalised inputs ``x`` (N, n).
+
+    The activation-weighted mean of the trustworthy local models with ``w > cutoff`` (SPEC 3.1), 0
+    where none qualifies.
 
     The confidence, when asked for, is the standard deviation of the mixture of the local
     predictive distributions, each with the variance ``sum_e_cv2 / W`` of its leave-one-out
@@ -1056,8 +1063,10 @@ class RFWR(ParamsMixin):
 
 
 def _rows(arr: np.ndarray, name: str, single: bool, n: int) -> np.ndarray:
-    """Reshape targets or regressors to (N, m): one sample takes a scalar or (m,), a batch
-    (N,) or (N, m)."""
+    """Reshape targets or regressors to (N, m).
+
+    One sample takes a scalar or (m,), a batch (N,) or (N, m).
+    """
     if single:
         if arr.ndim > 1:
             raise ValueError(f"{name} for a single sample must be a scalar or 1-D, got {arr.shape}")

@@ -30,7 +30,7 @@ def gaussian_activations(s: np.ndarray, centres: np.ndarray, widths: np.ndarray)
 def normalized_shape(
     s, centres: np.ndarray, widths: np.ndarray, weights: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The weighted average ``Phi(s) = sum_i psi_i w_i / sum_i psi_i`` and ``dPhi/ds``.
+    """Return the weighted average ``Phi(s) = sum_i psi_i w_i / sum_i psi_i`` and ``dPhi/ds``.
 
     Parameters
     ----------
@@ -54,7 +54,8 @@ def weighted_average(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``Phi = sum_i psi_i w_i / sum_i psi_i`` and its derivative from the kernels' activations
     ``psi`` (..., K) and their derivatives ``dpsi``, for any kernel family (Gaussian, von Mises):
-    ``dPhi = (sum_i psi_i' w_i - Phi sum_i psi_i') / sum_i psi_i``. Weights (D, K)."""
+    ``dPhi = (sum_i psi_i' w_i - Phi sum_i psi_i') / sum_i psi_i``. Weights (D, K).
+    """
     total = psi.sum(axis=-1, keepdims=True)
     phi = (psi @ weights.T) / total
     dphi = (dpsi @ weights.T - phi * dpsi.sum(axis=-1, keepdims=True)) / total
@@ -65,7 +66,8 @@ def normalized_design(
     s: np.ndarray, centres: np.ndarray, widths: np.ndarray, gate: np.ndarray | None = None
 ) -> np.ndarray:
     """Rows ``psi_i(s_t) / sum_j psi_j(s_t)``, the design matrix of ``Phi`` (shape (T, K)), each
-    row multiplied by ``gate[t]`` when a gate is given."""
+    row multiplied by ``gate[t]`` when a gate is given.
+    """
     psi = gaussian_activations(s, centres, widths)
     scale = 1.0 / psi.sum(axis=-1)
     if gate is not None:

@@ -46,7 +46,7 @@ def forcing(
     spring: float,
     amplitude_rate: float,
 ):
-    """Forcing input ``u`` and its time derivative at T phase values, arrays (T, D).
+    """Return the forcing input ``u`` and its time derivative at T phase values, arrays (T, D).
 
     Parameters
     ----------
@@ -89,7 +89,7 @@ def forcing(
 
 
 def floor_sums(centres: np.ndarray, widths: np.ndarray, weights_t: np.ndarray) -> np.ndarray:
-    """Sums over all kernels that :func:`forcing_sample` needs far from every kernel, (3, D + 1).
+    """Sum over all kernels that :func:`forcing_sample` needs far from every kernel, (3, D + 1).
 
     Rows: ``sum_i v_i``, ``sum_i h_i v_i`` and ``sum_i h_i c_i v_i`` with ``v_i`` the weights
     ``w_i`` (columns ``0 .. D - 1``) and 1 (column ``D``). With every kernel at the floor

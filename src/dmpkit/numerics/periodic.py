@@ -26,7 +26,7 @@ def periodic_phase(t: np.ndarray, tau: float, phase0: float = 0.0) -> np.ndarray
 
 
 def default_width(n_basis: int, local: bool = False) -> float:
-    r"""The default width ``h`` of ``n_basis`` von Mises kernels.
+    r"""Return the default width ``h`` of ``n_basis`` von Mises kernels.
 
     Near its centre a von Mises kernel :math:`\exp(h (\cos(\phi - c) - 1))` is a Gaussian of
     standard deviation :math:`1 / \sqrt{h}`. For a global least-squares fit of the weights
@@ -47,7 +47,8 @@ def default_width(n_basis: int, local: bool = False) -> float:
 
 def von_mises_centres(n_basis: int, width: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Centres ``c_i = 2 pi i / N`` (i = 0..N-1) and a common width ``h`` (default:
-    :func:`default_width` for a ridge fit)."""
+    :func:`default_width` for a ridge fit).
+    """
     centres = TWO_PI * np.arange(n_basis) / n_basis
     h = default_width(n_basis) if width is None else float(width)
     return centres, np.full(n_basis, h)
@@ -103,7 +104,8 @@ def periodic_design(phi: np.ndarray, centres: np.ndarray, widths: np.ndarray) ->
 
 def fourier_residual(t: np.ndarray, y: np.ndarray, period: float, n_harmonics: int) -> float:
     """Relative residual of the least-squares Fourier series of ``n_harmonics`` harmonics of
-    ``period`` fitted to ``y`` (T, D): ``|y - y_hat|^2 / |y - mean(y)|^2``."""
+    ``period`` fitted to ``y`` (T, D): ``|y - y_hat|^2 / |y - mean(y)|^2``.
+    """
     omega = TWO_PI / period
     k = np.arange(1, n_harmonics + 1)
     arg = omega * t[:, None] * k
@@ -119,8 +121,11 @@ def fourier_residual(t: np.ndarray, y: np.ndarray, period: float, n_harmonics: i
 
 
 def periodicity_score(y: np.ndarray, lag: int) -> float:
-    """``1 - mean |y(t + T) - y(t)|^2 / (2 var y)``: 1 for a periodic signal of period ``lag``
-    samples, about 0 for white noise, negative for a trend."""
+    """``1 - mean |y(t + T) - y(t)|^2 / (2 var y)``.
+
+    1 for a periodic signal of period ``lag`` samples, about 0 for white noise, negative for a
+    trend.
+    """
     diff = y[lag:] - y[:-lag]
     var = np.sum(np.var(y, axis=0))
     return float(1.0 - np.mean(np.sum(diff**2, axis=1)) / max(2.0 * var, np.finfo(float).tiny))

@@ -28,7 +28,8 @@ from dmpkit.numerics.linear import cached_hermite_step, propagate
 def critical_convergence_u(fraction: float = 0.95) -> float:
     """Dimensionless time ``u = alpha t / (2 tau)`` at which a critically damped system started at
     rest has covered ``fraction`` of the way: the root of ``(1 + u) exp(-u) = 1 - fraction``
-    (SPEC 1.3; ``u = 4.743865`` for 95 %)."""
+    (SPEC 1.3; ``u = 4.743865`` for 95 %).
+    """
     remaining = 1.0 - fraction
     return float(np.real(-1.0 - lambertw(-remaining / np.e, k=-1)))
 
@@ -70,8 +71,10 @@ class SecondOrderPhase:
         return np.zeros(2)
 
     def tau_for_duration(self, duration: float, fraction: float = 0.95) -> float:
-        """``tau`` such that the phase reaches ``fraction`` at ``duration`` (SPEC 1.3):
-        ``tau = alpha T / (2 u95)`` for the critically damped case."""
+        """``tau`` such that the phase reaches ``fraction`` at ``duration`` (SPEC 1.3).
+
+        ``tau = alpha T / (2 u95)`` for the critically damped case.
+        """
         if self.beta is not None and not np.isclose(self.beta, self.alpha / 4.0):
             return _tau_by_root(self, duration, fraction)
         return self.alpha * duration / (2.0 * critical_convergence_u(fraction))
@@ -167,7 +170,8 @@ def phase_at(system: PhaseSystem, times: np.ndarray, tau: float) -> np.ndarray:
 
 def phase_on_grid(system: PhaseSystem, n_steps: int, dt: float, tau: float) -> np.ndarray:
     """Free-running phase at ``k dt`` for ``k = 0..n_steps``, by the same exact step that
-    :func:`step_phase` uses, so that offline rollouts and online stepping agree to rounding."""
+    :func:`step_phase` uses, so that offline rollouts and online stepping agree to rounding.
+    """
     phi, offset = phase_transition(system, dt / tau)
     inputs = np.broadcast_to(offset, (n_steps, system.n_state))
     return propagate(phi, system.initial_state(), inputs)

@@ -1,4 +1,4 @@
-"""Unit quaternions and rotation vectors: the few maps an orientation DMP needs.
+r"""Unit quaternions and rotation vectors: the few maps an orientation DMP needs.
 
 Quaternions are ``(w, x, y, z)`` arrays (scalar first, as MuJoCo and movement_primitives write
 them), batched over leading axes. A rotation by the angle ``theta`` about the unit axis ``n`` is
@@ -11,8 +11,8 @@ on the rotation vector of an orientation relative to a reference,
 
 .. math::
 
-    q(t) = \\operatorname{Exp}(r(t)) \\otimes q_\\mathrm{ref}, \\qquad
-    r = 2 \\log(q \\otimes \\bar q_\\mathrm{ref}),
+    q(t) = \operatorname{Exp}(r(t)) \otimes q_\mathrm{ref}, \qquad
+    r = 2 \log(q \otimes \bar q_\mathrm{ref}),
 
 and need, besides products and the exponential and logarithmic maps, the left Jacobian of SO(3)
 that turns the rate of ``r`` into the world-frame angular velocity,
@@ -53,7 +53,7 @@ TWO_PI = 2.0 * np.pi
 
 
 def unit_quaternions(value, name: str, n: int | None = None) -> np.ndarray:
-    """Validated unit quaternions ``(..., 4)``, renormalised to rounding error.
+    """Return the validated unit quaternions ``(..., 4)``, renormalised to rounding error.
 
     Raises ``ValueError`` naming ``name`` for NaN or infinite entries, a last axis that is not 4
     long, ``n`` rows expected and another number given, or a norm further than
@@ -100,8 +100,9 @@ def conjugate(q: np.ndarray) -> np.ndarray:
 
 
 def exp(r: np.ndarray) -> np.ndarray:
-    """Unit quaternion of the rotation vector ``r``:
-    :math:`\\operatorname{Exp}(r) = (\\cos(|r|/2), \\sin(|r|/2)\\, r / |r|)`.
+    r"""Return the unit quaternion of the rotation vector ``r``.
+
+    :math:`\operatorname{Exp}(r) = (\cos(|r|/2), \sin(|r|/2)\, r / |r|)`.
 
     Unit to rounding error for every ``r`` (no renormalisation is needed or done), so an
     orientation computed from a rotation vector never leaves the unit sphere.
@@ -146,7 +147,7 @@ def principal_log(q: np.ndarray) -> np.ndarray:
 
 
 def nearest_branch(r: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """The rotation vector of the same rotation as ``r`` that is nearest to ``reference``.
+    """Return the rotation vector of the same rotation as ``r`` that is nearest to ``reference``.
 
     The rotation vectors of one rotation are ``r + 2 pi k r / |r|`` for integer ``k``; the one
     nearest to ``reference`` has ``|r| + 2 pi k`` nearest to the projection of ``reference`` on the
@@ -198,7 +199,8 @@ def continuous(q: np.ndarray) -> np.ndarray:
 def angle_between(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Rotation angle (rad, in ``[0, pi]``) between the orientations ``p`` and ``q``; the same
     for ``-p`` or ``-q``. Computed as ``2 atan2(|v|, |w|)`` of ``p q*``, accurate to rounding
-    for small angles (``arccos`` of the dot product loses half the digits there)."""
+    for small angles (``arccos`` of the dot product loses half the digits there).
+    """
     rel = product(p, conjugate(q))
     return 2.0 * np.arctan2(np.linalg.norm(rel[..., 1:], axis=-1), np.abs(rel[..., 0]))
 
@@ -218,14 +220,16 @@ def to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The vectors ``v`` rotated by ``q``."""
+    """Return the vectors ``v`` rotated by ``q``."""
     return np.einsum("...ij,...j->...i", to_matrix(q), np.asarray(v, float))
 
 
 def mean(q: np.ndarray, iterations: int = 50) -> np.ndarray:
-    """The intrinsic (Karcher) mean of orientations ``(T, 4)``: the ``m`` at which the rotation
-    vectors ``principal_log(q_k m*)`` average to zero, by fixed-point iteration from the
-    eigenvector mean of Markley et al. (2007)."""
+    """Return the intrinsic (Karcher) mean of orientations ``(T, 4)``.
+
+    The ``m`` at which the rotation vectors ``principal_log(q_k m*)`` average to zero, by
+    fixed-point iteration from the eigenvector mean of Markley et al. (2007).
+    """
     q = np.asarray(q, float)
     _, vectors = np.linalg.eigh(q.T @ q)
     m = vectors[:, -1]
@@ -250,7 +254,7 @@ def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 @jit
 def _coefficients(t: float):
-    """``a = (1 - cos t) / t^2``, ``b = (t - sin t) / t^3`` and ``a' / t``, ``b' / t``.
+    """Return ``a = (1 - cos t) / t^2``, ``b = (t - sin t) / t^3`` and ``a' / t``, ``b' / t``.
 
     ``1 - cos t`` is computed as ``2 sin^2(t / 2)``; below :data:`_SMALL` the Taylor series are
     used (the closed forms cancel there: ``b'`` loses ``60 eps / t^4`` of its digits); their
@@ -343,9 +347,10 @@ def angular_acceleration(r: np.ndarray, rd: np.ndarray, rdd: np.ndarray) -> np.n
 def log_rates(
     r: np.ndarray, omega: np.ndarray, alpha: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """The rates ``(dr/dt, d2r/dt2)`` of the rotation vector from the world-frame angular
+    """Return the rates ``(dr/dt, d2r/dt2)`` of the rotation vector from the world-frame angular
     velocity and acceleration: the inverses of :func:`angular_velocity` and
-    :func:`angular_acceleration` (singular at ``|r| = 2 pi k``, ``k >= 1``)."""
+    :func:`angular_acceleration` (singular at ``|r| = 2 pi k``, ``k >= 1``).
+    """
     r, omega = np.asarray(r, float), np.asarray(omega, float)
     jac = left_jacobian(r)
     rd = np.linalg.solve(jac, omega[..., None])[..., 0]
@@ -357,7 +362,7 @@ def log_rates(
 
 
 def left_jacobian(r: np.ndarray) -> np.ndarray:
-    """The left Jacobian ``J_l(r)`` of SO(3), shape ``(..., 3, 3)``."""
+    """Return the left Jacobian ``J_l(r)`` of SO(3), shape ``(..., 3, 3)``."""
     r3 = _rows3(r)
     out = np.empty((r3.shape[0], 3, 3))
     _jacobian_kernel(r3, out)

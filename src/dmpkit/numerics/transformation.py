@@ -20,7 +20,7 @@ from dmpkit.numerics.linear import cached_hermite_step
 
 
 def transformation_matrices(alpha_z: float, beta_z: float, tau: float):
-    """``(A, B)`` of ``d[y, z]/dt = A [y, z] + B [u_y, u_z, g]``."""
+    """Return ``(A, B)`` of ``d[y, z]/dt = A [y, z] + B [u_y, u_z, g]``."""
     k = alpha_z * beta_z
     a = np.array([[0.0, 1.0], [-k, -alpha_z]]) / tau
     b = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, k]]) / tau
@@ -75,8 +75,11 @@ def outputs(
     beta_z: float,
     tau: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity and acceleration of the plan: ``dy/dt = (z + u_y)/tau`` and
-    ``d2y/dt2 = (dz/dt + du_y/dt)/tau`` with ``dz/dt`` from the second equation."""
+    """Velocity and acceleration of the plan.
+
+    ``dy/dt = (z + u_y)/tau`` and ``d2y/dt2 = (dz/dt + du_y/dt)/tau`` with ``dz/dt`` from the second
+    equation.
+    """
     yd = (z + u_y) / tau
     zd = (alpha_z * (beta_z * (goal - y) - z) + u_z) / tau
     return yd, (zd + du_y) / tau

@@ -79,7 +79,7 @@ def _takes_seed(cost: Callable[..., Any]) -> bool:
 
 
 def as_costs(value: Any) -> np.ndarray:
-    """A cost function's result as a float vector: the total first, then any components.
+    """Return a cost function's result as a float vector: the total first, then any components.
 
     Raises
     ------
@@ -366,7 +366,7 @@ def rollout_seed(seed: int, update: int, index: int) -> int:
 
 
 def sample_rng(seed: int, update: int) -> np.random.Generator:
-    """The random generator that draws the samples of update ``update``."""
+    """Return the random generator that draws the samples of update ``update``."""
     return np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(0, update)))
 
 

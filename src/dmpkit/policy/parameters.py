@@ -118,7 +118,7 @@ class PolicyParameters:
         return copy.deepcopy(self._model)
 
     def model(self, theta: np.ndarray) -> Any:
-        """The primitive with the searched parameters set from ``theta`` (a new object).
+        """Return the primitive with the searched parameters set from ``theta`` (a new object).
 
         Raises
         ------

@@ -131,7 +131,7 @@ class PolicySearch:
         raise NotImplementedError
 
     def settings(self) -> dict:
-        """The method's settings as JSON data (with which :meth:`load` rebuilds it)."""
+        """Return the method's settings as JSON data (with which :meth:`load` rebuilds it)."""
         raise NotImplementedError
 
     # -------------------------------------------------------------- the loop
@@ -210,12 +210,12 @@ class PolicySearch:
         return np.arange(len(self.learning_curve)) * self.n_samples
 
     def model(self) -> Any:
-        """The primitive at the distribution's mean."""
+        """Return the primitive at the distribution's mean."""
         return self.parameters.model(self.mean)
 
     # -------------------------------------------------------------- files
     def to_dict(self) -> dict:
-        """The whole state as JSON data (see :meth:`save`)."""
+        """Return the whole state as JSON data (see :meth:`save`)."""
         return {
             "format": FORMAT,
             "schema_version": SCHEMA_VERSION,
@@ -309,7 +309,7 @@ class PIBB(PolicySearch):
         self.min_std = positive_float(min_std, "min_std", allow_zero=True)
 
     def settings(self) -> dict:
-        """The PI^BB settings."""
+        """Return the PI^BB settings."""
         return {
             "eliteness": self.eliteness,
             "covariance_update": self.covariance_update,
@@ -400,7 +400,7 @@ class CMAES(PolicySearch):
         self._asked: np.ndarray | None = None
 
     def settings(self) -> dict:
-        """The CMA-ES options given by the user."""
+        """Return the CMA-ES options given by the user."""
         return {"options": self.options}
 
     def _ask(self, update: int) -> np.ndarray:
@@ -514,7 +514,7 @@ def search_from_dict(data: Any, source: str = "state") -> PolicySearch:
 
 
 def as_covariance(value: Any, size: int, name: str = "covariance") -> np.ndarray:
-    """A covariance matrix from a variance, a vector of variances or a matrix.
+    """Return a covariance matrix from a variance, a vector of variances or a matrix.
 
     Raises
     ------

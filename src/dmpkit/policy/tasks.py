@@ -91,11 +91,11 @@ class ViapointTask:
         positive_float(self.dt, "dt")
 
     def rollout(self, model):
-        """The rollout the cost is computed on (``duration_factor`` times the duration)."""
+        """Return the rollout the cost is computed on (``duration_factor`` times the duration)."""
         return model.rollout(dt=self.dt, t_end=self.duration_factor * model.duration_)
 
     def __call__(self, model) -> np.ndarray:
-        """The cost of ``model``'s rollout: total, via-point, acceleration and goal terms."""
+        """Return the cost of ``model``'s rollout: total, via-point, acceleration and goal terms."""
         traj = self.rollout(model)
         return self.cost_of(traj.t, traj.y, traj.ydd, goal=model.goal_, duration=model.duration_)
 
@@ -108,7 +108,7 @@ class ViapointTask:
         goal: np.ndarray | None = None,
         duration: float | None = None,
     ) -> np.ndarray:
-        """The cost of a sampled trajectory (times, positions, accelerations).
+        """Return the cost of a sampled trajectory (times, positions, accelerations).
 
         Raises
         ------

@@ -1,2 +1,3 @@
 """Primitives layer: discrete, rhythmic and Cartesian pose DMPs, their coupling terms (obstacle
-avoidance, coupled limbs) and superposition, built on the numerics and learning layers."""
+avoidance, coupled limbs) and superposition, built on the numerics and learning layers.
+"""

@@ -1,4 +1,4 @@
-"""Cartesian pose DMPs: a position and a unit-quaternion orientation on one phase.
+r"""Cartesian pose DMPs: a position and a unit-quaternion orientation on one phase.
 
 Discrete (:class:`CartesianDMP`) and periodic (:class:`PeriodicCartesianDMP`) pose primitives,
 and the coupling that keeps two end effectors at a relative pose (:class:`CoupledRunner`).
@@ -9,8 +9,8 @@ oscillation),
 
 .. math::
 
-    r = 2 \\log(q \\otimes \\bar q_\\mathrm{ref}) \\in \\mathbb{R}^3, \\qquad
-    q = \\operatorname{Exp}(r) \\otimes q_\\mathrm{ref}.
+    r = 2 \log(q \otimes \bar q_\mathrm{ref}) \in \mathbb{R}^3, \qquad
+    q = \operatorname{Exp}(r) \otimes q_\mathrm{ref}.
 
 Ude et al. integrate the angular velocity, ``tau deta/dt = alpha_z (beta_z 2 log(g q*) - eta) +
 f``, ``tau dq/dt = eta q / 2``; the goal-relative error then obeys the spring only to first order.
@@ -77,7 +77,8 @@ class CartesianState(NamedTuple):
 @dataclass(frozen=True, eq=False)
 class PoseTrajectory:
     """Sampled poses: positions ``(T, 3)``, unit quaternions ``(T, 4)`` as ``(w, x, y, z)`` and,
-    optionally, world-frame velocities, angular velocities and accelerations ``(T, 3)``."""
+    optionally, world-frame velocities, angular velocities and accelerations ``(T, 3)``.
+    """
 
     t: np.ndarray
     positions: np.ndarray
@@ -102,7 +103,7 @@ class PoseTrajectory:
 
     @classmethod
     def _from_checked(cls, *fields) -> PoseTrajectory:
-        """A trajectory from arrays known to be valid (computed ones), without the checks."""
+        """Return a trajectory from arrays known to be valid (computed ones), without the checks."""
         out = object.__new__(cls)
         for name, value in zip(cls.__dataclass_fields__, fields, strict=False):
             object.__setattr__(out, name, value)
@@ -127,13 +128,13 @@ def _rows(value, name: str, n: int, width: int) -> np.ndarray:
 
 
 def world_rates(r, rd, rdd, omega_ref=None, alpha_ref=None):
-    """Angular velocity and acceleration of ``Exp(r(t)) q_ref(t)``.
+    r"""Angular velocity and acceleration of ``Exp(r(t)) q_ref(t)``.
 
     .. math::
 
-        \\omega = J_l(r) \\dot r + R(r) \\omega_\\mathrm{ref}, \\qquad
-        \\dot\\omega = \\frac{d}{dt}\\big(J_l(r)\\dot r\\big) + R(r)\\dot\\omega_\\mathrm{ref}
-        + (J_l(r)\\dot r) \\times R(r)\\omega_\\mathrm{ref},
+        \omega = J_l(r) \dot r + R(r) \omega_\mathrm{ref}, \qquad
+        \dot\omega = \frac{d}{dt}\big(J_l(r)\dot r\big) + R(r)\dot\omega_\mathrm{ref}
+        + (J_l(r)\dot r) \times R(r)\omega_\mathrm{ref},
 
     with ``R(r)`` the rotation matrix of ``Exp(r)``; the reference's rates are zero by default.
     """
@@ -149,7 +150,7 @@ def world_rates(r, rd, rdd, omega_ref=None, alpha_ref=None):
 
 
 def _pose_demo(t, positions, quaternions, velocities, angular_velocities):
-    """Validated demonstration arrays, quaternions continuous on S^3."""
+    """Return the validated demonstration arrays, quaternions continuous on S^3."""
     if isinstance(t, PoseTrajectory):
         if any(v is not None for v in (positions, quaternions, velocities, angular_velocities)):
             raise ValueError("positions, quaternions and velocities must not be given together "
@@ -168,7 +169,7 @@ def _pose_demo(t, positions, quaternions, velocities, angular_velocities):
 
 
 class CartesianDMP:
-    """A discrete DMP of a pose: 3 position DOF and a unit-quaternion orientation.
+    r"""A discrete DMP of a pose: 3 position DOF and a unit-quaternion orientation.
 
     Parameters
     ----------
@@ -195,7 +196,7 @@ class CartesianDMP:
     -----
     Per DOF of ``x = (p, r)`` the transformation system is the discrete DMP's,
     ``tau dz/dt = alpha_z (beta_z (x_g - x) - z) + u(s)``, ``tau dx/dt = z``, with the goal
-    ``x_g = (g_p, 0)``; the orientation is :math:`q = \\operatorname{Exp}(r) \\otimes g`. Because
+    ``x_g = (g_p, 0)``; the orientation is :math:`q = \operatorname{Exp}(r) \otimes g`. Because
     the system on ``r`` is linear and exactly discretised, ``r -> 0`` and ``q -> g`` exactly as
     ``p -> g_p``.
 
@@ -273,7 +274,7 @@ class CartesianDMP:
     # ------------------------------------------------------------------ replay
     def _resolve(self, start_position, start_orientation, goal_position, goal_orientation,
                  start_velocity, start_angular_velocity):
-        """The six-DOF start, goal and start velocity, and the reference quaternion."""
+        """Return the six-DOF start, goal and start velocity, and the reference quaternion."""
         self._check_fitted()
         p0 = self.start_position_ if start_position is None else vector(
             start_position, "start_position", 3)
@@ -309,8 +310,9 @@ class CartesianDMP:
         duration: float | None = None,
         goal_filter: bool = False,
     ) -> CartesianRunner:
-        """A :class:`CartesianRunner` at ``t = 0`` of a new movement (defaults: the
-        demonstration's poses and duration, its initial velocity scaled to the new duration)."""
+        """Return a :class:`CartesianRunner` at ``t = 0`` of a new movement (defaults: the
+        demonstration's poses and duration, its initial velocity scaled to the new duration).
+        """
         x0, xg, xd0, ref = self._resolve(start_position, start_orientation, goal_position,
                                          goal_orientation, start_velocity, start_angular_velocity)
         runner = self.dmp_.start(start=x0, start_velocity=xd0, goal=xg, duration=duration,
@@ -372,7 +374,7 @@ class CartesianDMP:
 
 
 def _pose_samples(traj: Trajectory, ref: np.ndarray) -> PoseTrajectory:
-    """The poses of a six-DOF ``(p, r)`` trajectory around the fixed reference ``ref``."""
+    """Return the poses of a six-DOF ``(p, r)`` trajectory around the fixed reference ``ref``."""
     r, rd, rdd = traj.y[:, 3:], traj.yd[:, 3:], traj.ydd[:, 3:]
     omega, alpha = world_rates(r, rd, rdd)
     return PoseTrajectory._from_checked(traj.t, traj.y[:, :3], quat.product(quat.exp(r), ref),
@@ -487,7 +489,8 @@ class CartesianRunner:
     def set_goal(self, position: np.ndarray | None = None,
                  orientation: np.ndarray | None = None) -> None:
         """Move the goal pose; the new orientation is reached by the rotation nearest to the
-        current one (its rotation vector is the branch nearest the current ``r``)."""
+        current one (its rotation vector is the branch nearest the current ``r``).
+        """
         target = self.runner.target_goal
         if position is not None:
             target[:3] = vector(position, "position", 3)
@@ -647,7 +650,7 @@ class PeriodicCartesianDMP:
         rest: CartesianRunner | None = None,
         phase: float = 0.0,
     ) -> PeriodicCartesianRunner:
-        """A :class:`PeriodicCartesianRunner` on the limit cycle at ``phase``.
+        """Return a :class:`PeriodicCartesianRunner` on the limit cycle at ``phase``.
 
         Parameters
         ----------
@@ -689,7 +692,8 @@ class PeriodicCartesianDMP:
         phase: float = 0.0,
     ) -> PoseTrajectory:
         """Replay the oscillation around a fixed rest pose (default one period), by the
-        closed-form exact propagation of the rhythmic DMP."""
+        closed-form exact propagation of the rhythmic DMP.
+        """
         self._check_fitted()
         scale = positive_float(amplitude, "amplitude")
         p = self.rest_position_ if rest_position is None else vector(
@@ -764,15 +768,15 @@ class PeriodicCartesianRunner:
 
 @dataclass(frozen=True)
 class RelativePoseCoupling:
-    """A spring-damper between two end effectors that holds ``right = left * T_rel``.
+    r"""A spring-damper between two end effectors that holds ``right = left * T_rel``.
 
     With ``T_rel = (d, q_d)`` given in the left effector's frame, the desired right pose is
     ``p* = p_l + R_l d``, ``q* = q_d`` applied after ``q_l`` (``q* = q_l q_d``), and the errors
 
     .. math::
 
-        e_p = p^* - p_r, \\quad e_o = 2 \\log(q^* \\bar q_r), \\quad
-        \\dot e_p = v_l + \\omega_l \\times R_l d - v_r, \\quad \\dot e_o = \\omega_l - \\omega_r,
+        e_p = p^* - p_r, \quad e_o = 2 \log(q^* \bar q_r), \quad
+        \dot e_p = v_l + \omega_l \times R_l d - v_r, \quad \dot e_o = \omega_l - \omega_r,
 
     give the coupling ``C = tau^2 (k e + c de/dt)`` (world frame, linear and angular), added to the
     right arm with the weight ``1 - leader_weight`` and subtracted from the left arm with
@@ -814,7 +818,7 @@ class RelativePoseCoupling:
 
     @classmethod
     def holding(cls, left: CartesianState, right: CartesianState, **options):
-        """The coupling that keeps the relative pose the two states have now."""
+        """Return the coupling that keeps the relative pose the two states have now."""
         q_rel = quat.product(quat.conjugate(left.orientation), right.orientation)
         d = quat.rotate(quat.conjugate(left.orientation), right.position - left.position)
         return cls(d, q_rel, **options)
@@ -877,8 +881,10 @@ class CoupledRunner:
 
 
 def _model_types():
-    """How :mod:`dmpkit.data.modelfile` writes and reads the two pose DMPs: the inner DMP's own
-    entries (its hyperparameters and learned arrays) plus the reference poses."""
+    """How :mod:`dmpkit.data.modelfile` writes and reads the two pose DMPs.
+
+    The inner DMP's own entries (its hyperparameters and learned arrays) plus the reference poses.
+    """
     from dmpkit.data.modelfile import MODEL_TYPES, Field, ModelType
 
     def pose_fields(names):

@@ -25,6 +25,7 @@ from dmpkit._validation import (
     bounded_float,
     check_memory,
     choice,
+    demo_duration,
     gain,
     grid_steps,
     n_basis_count,
@@ -248,7 +249,9 @@ class DiscreteDMP(ParamsMixin):
         alpha_z = gain(self.alpha_z, "alpha_z")
         beta_z = alpha_z / 4.0 if self.beta_z is None else gain(self.beta_z, "beta_z")
         alpha_phase = None if self.alpha_phase is None else gain(self.alpha_phase, "alpha_phase")
-        goal_gain = alpha_z / 2.0 if self.alpha_goal is None else gain(self.alpha_goal, "alpha_goal")
+        goal_gain = (
+            alpha_z / 2.0 if self.alpha_goal is None else gain(self.alpha_goal, "alpha_goal")
+        )
         bounded_float(
             self.width_scale, "width_scale", 0.1, 10.0,
             "below 0.1 of the spacing neighbouring kernels no longer overlap and the basis has "
@@ -383,6 +386,7 @@ class DiscreteDMP(ParamsMixin):
             )
         blocks, replays = [], []
         for demo in demos:
+            demo_duration(demo.duration)
             tau = system.tau_for_duration(demo.duration, config["convergence"])
             n_recorded = demo.n_samples
             demo = _hold_at_goal(demo, self.hold)

@@ -76,7 +76,7 @@ class VelocityZeroCrossing:
 
 
 def _finite(value, name: str) -> float:
-    """A finite real threshold: a NaN or infinite one would never be reached, silently."""
+    """Return a finite real threshold: a NaN or infinite one would never be reached, silently."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
     out = float(value)
@@ -159,7 +159,8 @@ class EventRunner:
         name: str = "",
     ) -> Event:
         """Register ``action(runner)`` to run after every step in which ``condition`` holds
-        (only the first time with ``once``)."""
+        (only the first time with ``once``).
+        """
         if not callable(condition):
             raise TypeError("condition must be callable, condition(before, after) -> bool")
         if not callable(action):

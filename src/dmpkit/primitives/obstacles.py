@@ -1,4 +1,4 @@
-"""Obstacle avoidance as coupling terms of discrete and Cartesian DMPs.
+r"""Obstacle avoidance as coupling terms of discrete and Cartesian DMPs.
 
 A coupling term is a callable ``term(t, y, yd, tau) -> C`` of the time, the position and velocity
 of the DMP (2 or 3 DOF, or the position of a pose) and its temporal scaling; ``C`` is added to
@@ -6,8 +6,8 @@ of the DMP (2 or 3 DOF, or the position of a pose) and its temporal scaling; ``C
 
 .. math::
 
-    \\tau \\dot z = \\alpha_z(\\beta_z(g - y) - z) + f(s) + C(t, y, \\dot y), \\qquad
-    \\tau \\dot y = z.
+    \tau \dot z = \alpha_z(\beta_z(g - y) - z) + f(s) + C(t, y, \dot y), \qquad
+    \tau \dot y = z.
 
 Both terms below use the scaled velocity ``v = tau dy/dt - tau v_o`` relative to the obstacle
 (``v_o`` its velocity, zero for a static one), so they behave the same at every replay speed, and
@@ -144,12 +144,12 @@ def _pad(v: np.ndarray) -> np.ndarray:
 
 
 class SteeringAngle(_ObstacleTerm):
-    """The steering-angle obstacle term of Hoffmann et al. (2009).
+    r"""The steering-angle obstacle term of Hoffmann et al. (2009).
 
     .. math::
 
-        C = \\gamma\\, R v\\, \\varphi \\exp(-\\beta \\varphi)\\, e^{-\\kappa p}, \\qquad
-        R v = \\hat a \\times v, \\quad \\hat a = \\frac{(o - y) \\times v}{|(o - y) \\times v|},
+        C = \gamma\, R v\, \varphi \exp(-\beta \varphi)\, e^{-\kappa p}, \qquad
+        R v = \hat a \times v, \quad \hat a = \frac{(o - y) \times v}{|(o - y) \times v|},
 
     with ``phi`` the angle between ``v`` and ``o - y`` and ``p`` the distance to the surface.
     Summed over the obstacles; in 2-D the rotation is in the plane.
@@ -196,15 +196,15 @@ class SteeringAngle(_ObstacleTerm):
 
 
 class PotentialField(_ObstacleTerm):
-    """The dynamic potential field of Park et al. (2008).
+    r"""The dynamic potential field of Park et al. (2008).
 
     .. math::
 
-        U = \\lambda (-\\cos\\theta)^\\beta \\frac{|v|}{p} \\quad (\\cos\\theta < 0,
-        \\text{ else } 0), \\qquad
-        C = -\\nabla_y U = \\lambda |v| (-\\cos\\theta)^{\\beta - 1}
-        \\Big(\\beta \\frac{\\hat v - \\cos\\theta\\, \\hat d}{|d|\\, p}
-        - \\cos\\theta \\frac{\\hat d}{p^2}\\Big),
+        U = \lambda (-\cos\theta)^\beta \frac{|v|}{p} \quad (\cos\theta < 0,
+        \text{ else } 0), \qquad
+        C = -\nabla_y U = \lambda |v| (-\cos\theta)^{\beta - 1}
+        \Big(\beta \frac{\hat v - \cos\theta\, \hat d}{|d|\, p}
+        - \cos\theta \frac{\hat d}{p^2}\Big),
 
     with ``d = y - o``, ``cos theta = v . d / (|v| |d|)`` and ``p = |d| - radius`` the distance to
     the surface. The potential grows without bound as the surface is approached head on, and is
@@ -248,7 +248,7 @@ class PotentialField(_ObstacleTerm):
 
 
 def coupling(terms: Sequence, t: float, y: np.ndarray, yd: np.ndarray, tau: float) -> np.ndarray:
-    """The sum of the coupling ``terms`` at one state."""
+    """Return the sum of the coupling ``terms`` at one state."""
     total = np.zeros(np.shape(y))
     for term in terms:
         total += term(t, y, yd, tau)

@@ -32,6 +32,7 @@ from dmpkit._validation import (
     as_float_array,
     bounded_float,
     choice,
+    demo_duration,
     gain,
     grid_steps,
     n_basis_count,
@@ -235,13 +236,14 @@ class RhythmicDMP(ParamsMixin):
                 raise ValueError("y is required when t is an array of times")
             demo = Trajectory(t, y, yd, ydd)
         ratios = self._ratios(demo.n_dof)
+        demo_duration(demo.duration)
         times = demo.t - demo.t[0]
         if period is None:
             if not is_uniform(times):
                 raise ValueError(
                     "t must be uniformly sampled to estimate the period; pass period= instead"
                 )
-            period = estimate_period(times, demo.y)
+            period = estimate_period(times, _unit_scale(demo.y))
         period = positive_float(period, "period")
         _check_resolution(period, ratios, float(np.median(np.diff(times))), "the demonstration")
         if demo.duration < period * (1.0 - 1e-9):
@@ -249,7 +251,7 @@ class RhythmicDMP(ParamsMixin):
                 f"y: the demonstration ({demo.duration:.4g} s) is shorter than one period "
                 f"({period:.4g} s)"
             )
-        score = _periodicity(times, demo.y, period)
+        score = _periodicity(times, _unit_scale(demo.y), period)
         if not score >= self.min_periodicity:  # a NaN score is not periodic either
             raise ValueError(
                 f"y does not look periodic with period {period:.4g} s (periodicity score "
@@ -995,6 +997,14 @@ def _ridge(design: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
     gram = design.T @ design
     lam = ridge * np.trace(gram) / gram.shape[0]
     return np.linalg.solve(gram + lam * np.eye(gram.shape[0]), design.T @ target).T
+
+
+def _unit_scale(y: np.ndarray) -> np.ndarray:
+    """``y`` centred and divided by its largest range: period and periodicity do not depend on
+    the scale, and their products of samples then neither overflow (y ~ 1e300) nor underflow."""
+    centred = y - y.mean(axis=0)
+    extent = float(np.max(np.ptp(centred, axis=0)))
+    return centred / extent if extent > 0 else centred
 
 
 def _wrapped(phase) -> float:
