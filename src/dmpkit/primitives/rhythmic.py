@@ -321,7 +321,8 @@ class RhythmicDMP(ParamsMixin):
         phase_offsets: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Forcing ``f`` (shape ``phase.shape + (D,)``) at shared phases ``phase`` and its
-        derivative with respect to the shared phase, ``df/dphi = r m dPhi/dphi_j``."""
+        derivative with respect to the shared phase, ``df/dphi = r m dPhi/dphi_j``.
+        """
         self._check_fitted()
         shape, dshape = self._shape(np.asarray(phase, float), self._dof_groups(phase_offsets))
         return amplitude * shape, amplitude * dshape
@@ -453,7 +454,8 @@ class RhythmicDMP(ParamsMixin):
 
     def _initial(self, start, start_velocity, phase, tau, r, g, offsets, dt=None):
         """Initial state; by default the limit cycle's, computed on the caller's step when a
-        whole number of steps spans the period (then the discrete orbit is exactly periodic)."""
+        whole number of steps spans the period (then the discrete orbit is exactly periodic).
+        """
         n = r.size
         samples = 512
         if dt is not None:
@@ -488,7 +490,7 @@ class RhythmicDMP(ParamsMixin):
         modulation_filter: bool = True,
         alpha_modulation: float | None = None,
     ) -> RhythmicRunner:
-        """A :class:`RhythmicRunner` at ``t = 0``; arguments as for :meth:`rollout`, plus:
+        """Return a :class:`RhythmicRunner` at ``t = 0``; arguments as for :meth:`rollout`, plus:
 
         Parameters
         ----------
@@ -694,7 +696,8 @@ class RhythmicRunner:
     def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
         """Overwrite the position (and velocity), e.g. with a measured state or a push.
 
-        Both are checked before either is set: a rejected call leaves the runner as it was."""
+        Both are checked before either is set: a rejected call leaves the runner as it was.
+        """
         y = vector(y, "y", self.n_dof)
         yd = None if yd is None else vector(yd, "yd", self.n_dof)
         self.y = y
@@ -709,7 +712,7 @@ class RhythmicRunner:
         self._fixed = np.array([self._r, self._g])
 
     def _step_matrix(self, dt: float) -> np.ndarray:
-        """The free-running step's map (layout ``y, z, f: p0, m0, p1, m1, goal: const``)."""
+        """Return the free-running step's map (layout ``y, z, f: p0, m0, p1, m1, goal: const``)."""
         step = step_map(self.alpha_z, self.beta_z, self._tau, dt, (*_LAYOUT, (GOAL, "const")))
         return np.array(step, order="C")
 
@@ -721,7 +724,7 @@ class RhythmicRunner:
         )
 
     def _free_step(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """A step without coupling or moving modulation, as one compiled kernel call."""
+        """Return a step without coupling or moving modulation, as one compiled kernel call."""
         key = (dt, self._tau)
         if key != self._fast_key:
             step_ratio(dt, self._tau)
@@ -857,8 +860,10 @@ class RhythmicRunner:
 
 
 class OnlineRhythmicLearner:
-    """Learn a rhythmic DMP from a stream: frequency by an adaptive frequency oscillator, waveform
-    by per-kernel RLS with forgetting (Gams et al. 2009's two layers; SPEC 2.2 step 5 and 2.4).
+    """Learn a rhythmic DMP from a stream.
+
+    Frequency by an adaptive frequency oscillator, waveform by per-kernel RLS with forgetting (Gams
+    et al. 2009's two layers; SPEC 2.2 step 5 and 2.4).
 
     Parameters
     ----------
@@ -960,7 +965,8 @@ class OnlineRhythmicLearner:
 
     def to_dmp(self) -> RhythmicDMP:
         """A fitted :class:`RhythmicDMP` with the current frequency, baseline and weights; its
-        phase 0 is the oscillator's phase 0."""
+        phase 0 is the oscillator's phase 0.
+        """
         dmp = RhythmicDMP(
             self.template.n_basis,
             alpha_z=self.alpha_z,
@@ -986,36 +992,47 @@ _MOVING_GOAL = ((GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1"))
 
 def _drive(gamma: np.ndarray, forcing: tuple, goal: tuple) -> np.ndarray:
     """``Gamma q`` of the transformation system with the forcing in ``tau dz/dt`` and the
-    baseline as its goal (both as Hermite data ``(v0, v0', v1, v1')``)."""
+    baseline as its goal (both as Hermite data ``(v0, v0', v1, v1')``).
+    """
     return input_contribution(gamma, ((U_Z, forcing), (GOAL, goal)))
 
 
 def _ridge(design: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
     """Regularised least squares ``min |target - design w|^2 + lambda |w|^2`` for every DOF at
     once (the design is shared), ``lambda = ridge * trace(G) / K`` relative to the Gram matrix
-    ``G``, as :func:`dmpkit.learning.lwr.fit_ridge` does for the Gaussian basis."""
+    ``G``, as :func:`dmpkit.learning.lwr.fit_ridge` does for the Gaussian basis.
+    """
     gram = design.T @ design
     lam = ridge * np.trace(gram) / gram.shape[0]
     return np.linalg.solve(gram + lam * np.eye(gram.shape[0]), design.T @ target).T
 
 
 def _unit_scale(y: np.ndarray) -> np.ndarray:
-    """``y`` centred and divided by its largest range: period and periodicity do not depend on
-    the scale, and their products of samples then neither overflow (y ~ 1e300) nor underflow."""
+    """``y`` centred and divided by its largest range.
+
+    Period and periodicity do not depend on the scale, and their products of samples then neither
+    overflow (y ~ 1e300) nor underflow.
+    """
     centred = y - y.mean(axis=0)
     extent = float(np.max(np.ptp(centred, axis=0)))
     return centred / extent if extent > 0 else centred
 
 
 def _wrapped(phase) -> float:
-    """A phase (rad) wrapped to ``[0, 2 pi)``: the kernels are periodic, and an unwrapped phase
-    of 1e17 has no fraction of a radian left in double precision."""
+    """Return a phase (rad) wrapped to ``[0, 2 pi)``.
+
+    The kernels are periodic, and an unwrapped phase of 1e17 has no fraction of a radian left in
+    double precision.
+    """
     return float(as_float_array(phase, "phase", ndim=0)) % TWO_PI
 
 
 def _check_resolution(period: float, ratios, step: float, what: str) -> None:
-    """Refuse a sampling step that does not resolve the fastest DOF's cycle: one period
-    divided by the largest frequency ratio must span :data:`MIN_STEPS_PER_DURATION` steps."""
+    """Refuse a sampling step that does not resolve the fastest DOF's cycle.
+
+    One period divided by the largest frequency ratio must span :data:`MIN_STEPS_PER_DURATION`
+    steps.
+    """
     fastest = period / float(np.max(ratios))
     if not fastest >= MIN_STEPS_PER_DURATION * step:
         raise ValueError(
@@ -1038,7 +1055,8 @@ def _amplitude(value, n: int) -> np.ndarray:
 
 def _periodicity(times: np.ndarray, y: np.ndarray, period: float) -> float:
     """Periodicity score of ``y`` at ``period``, on a uniform resampling of the record, lowered
-    further when the per-period means drift (a trend is not an oscillation)."""
+    further when the per-period means drift (a trend is not an oscillation).
+    """
     n = max(times.size, 8)
     grid = np.linspace(times[0], times[-1], n)
     ys = np.column_stack([np.interp(grid, times, col) for col in y.T])

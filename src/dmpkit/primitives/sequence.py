@@ -1,4 +1,4 @@
-"""Sequencing of point-to-point movements: discrete DMPs run one after another.
+r"""Sequencing of point-to-point movements: discrete DMPs run one after another.
 
 A :class:`Sequence` is a list of :class:`Segment` (a fitted :class:`~dmpkit.DiscreteDMP`, a goal
 and a duration), e.g. reaches through several targets or the legs of a pick-and-place. Each
@@ -15,10 +15,10 @@ seconds:
 
 .. math::
 
-    e(t) = \\tfrac12 \\Delta a\\, \\delta^2 (1 - u)^3, \\qquad
-    \\delta = t - t_j, \\quad u = \\delta / \\mathrm{blend},
+    e(t) = \tfrac12 \Delta a\, \delta^2 (1 - u)^3, \qquad
+    \delta = t - t_j, \quad u = \delta / \mathrm{blend},
 
-    \\ddot e = \\Delta a \\left[(1 - u)^3 - 6 u (1 - u)^2 + 3 u^2 (1 - u)\\right].
+    \ddot e = \Delta a \left[(1 - u)^3 - 6 u (1 - u)^2 + 3 u^2 (1 - u)\right].
 
 At ``u = 0``, ``e = de/dt = 0`` and ``d^2e/dt^2 = Delta a``, so position, velocity and
 acceleration continue those of the old movement; at ``u = 1`` the transient and its first two
@@ -74,14 +74,14 @@ class Segment:
 def acceleration_transient(
     delta: np.ndarray, elapsed: float, blend: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The transient ``e(t) = Delta a delta^2 (1 - u)^3 / 2`` that carries an acceleration
+    r"""Return the transient ``e(t) = Delta a delta^2 (1 - u)^3 / 2`` that carries an acceleration
     mismatch ``delta`` over a join, with its first two time derivatives (zero for
     ``u = elapsed / blend >= 1``).
 
     .. math::
 
-        \\dot e = \\Delta a\\, \\delta (1 - u)^2 \\left(1 - \\tfrac52 u\\right), \\qquad
-        \\ddot e = \\Delta a \\left[(1 - u)^3 - 6 u (1 - u)^2 + 3 u^2 (1 - u)\\right]
+        \dot e = \Delta a\, \delta (1 - u)^2 \left(1 - \tfrac52 u\right), \qquad
+        \ddot e = \Delta a \left[(1 - u)^3 - 6 u (1 - u)^2 + 3 u^2 (1 - u)\right]
     """
     zero = np.zeros_like(delta)
     if blend <= 0.0 or elapsed >= blend:
@@ -125,7 +125,7 @@ class Sequence:
         self.blend = blend
 
     def _plan(self) -> tuple[list[Segment], np.ndarray, float, float]:
-        """Validated segments, their start times, overlap and blend."""
+        """Return the validated segments, their start times, overlap and blend."""
         if not self.segments:
             raise ValueError("segments must hold at least one Segment")
         overlap = positive_float(self.overlap, "overlap", allow_zero=True)
@@ -183,7 +183,7 @@ class Sequence:
     def start(
         self, start: np.ndarray, start_velocity: np.ndarray | None = None
     ) -> SequenceRunner:
-        """A :class:`SequenceRunner` at ``t = 0`` from ``start`` (and ``start_velocity``)."""
+        """Return a :class:`SequenceRunner` at ``t = 0`` from ``start`` (and ``start_velocity``)."""
         segments, starts, _, blend = self._plan()
         n = segments[0].dmp.n_dof_
         y0 = vector(start, "start", n)

@@ -46,7 +46,7 @@ STREAM_LEARNERS = ("lwr", "rfwr")
 def backward_derivative(
     t_past: np.ndarray, v_past: np.ndarray, t: np.ndarray, v: np.ndarray
 ) -> np.ndarray:
-    """Derivative of ``v`` at the times ``t`` from the current and earlier samples only.
+    """Return the derivative of ``v`` at the times ``t`` from the current and earlier samples only.
 
     Second-order backward differences on a non-uniform grid: with ``h1 = t_k-1 - t_k-2`` and
     ``h2 = t_k - t_k-1``, ``v'_k = v_k-2 h2 / (h1 (h1 + h2)) - v_k-1 (h1 + h2) / (h1 h2)
@@ -262,8 +262,10 @@ class StreamingDMP:
             self._rfwr = RFWR(**params)
 
     def _target_parts(self, elapsed, s, y, yd, ydd) -> tuple[np.ndarray, np.ndarray]:
-        """``target - offset = a + g b`` for each sample (the batch fit's target, SPEC 1.2):
-        ``a`` (N, D), ``b`` (N,)."""
+        """``target - offset = a + g b`` for each sample (the batch fit's target, SPEC 1.2).
+
+        ``a`` (N, D), ``b`` (N,).
+        """
         k, az, tau = self.stiffness, self.alpha_z, self.tau
         if self.form.velocity_form:
             z_a, z_b = self._advance_spring(elapsed, y, yd)
@@ -276,7 +278,8 @@ class StreamingDMP:
     def _advance_spring(self, elapsed, y, yd) -> tuple[np.ndarray, np.ndarray]:
         """``z_demo = z_a + g z_b`` of ``tau dz/dt = alpha_z (beta_z (g - y) - z)`` by the exact
         step for cubic-Hermite inputs (as the batch fit); ``z_a`` carries ``y`` and
-        ``z(0) = tau yd(0)``, ``z_b`` the goal."""
+        ``z(0) = tau yd(0)``, ``z_b`` the goal.
+        """
         k, tau = self.stiffness, self.tau
         a = np.array([[-self.alpha_z / tau]])
         b = np.array([[-k / tau, k / tau]])
@@ -298,7 +301,8 @@ class StreamingDMP:
 
     def _spring_step(self, a: np.ndarray, b: np.ndarray, h: float):
         """Step matrices for a step ``h``, reusing the previous step's when ``h`` equals it to
-        1e-9 (uniform sampling whose steps differ only by rounding)."""
+        1e-9 (uniform sampling whose steps differ only by rounding).
+        """
         cached = getattr(self, "_step", None)
         if cached is None or abs(h - cached[0]) > 1e-9 * cached[0]:
             cached = (h, *cached_hermite_step(a, b, h))
@@ -326,9 +330,11 @@ class StreamingDMP:
         return self._y_last if self.goal is None else self.goal
 
     def _completed(self) -> StreamingDMP:
-        """This stream as ``DiscreteDMP.fit`` would see the recording if it ended now: followed,
-        when the DMP's ``hold`` is positive, by the rest rows of
-        :func:`~dmpkit.primitives.discrete.hold_times`. The stream itself is left unchanged."""
+        """Return this stream as ``DiscreteDMP.fit`` would see the recording if it ended now.
+
+        Followed, when the DMP's ``hold`` is positive, by the rest rows of
+        :func:`~dmpkit.primitives.discrete.hold_times`. The stream itself is left unchanged.
+        """
         if self.n_samples_ == 0:
             raise ValueError("no sample yet: call update(t, y, yd, ydd) first")
         if self.hold == 0.0 or self.n_samples_ < 2:
@@ -341,10 +347,12 @@ class StreamingDMP:
         return done
 
     def regression_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The rows ``(s, xi, target)`` of the samples so far, with the current goal: the phase,
-        the regressor gate times amplitude and the target minus the formulation's offset, as
-        ``DiscreteDMP.fit`` regresses them (arrays (T,), (T, D), (T, D)), including the rows at
-        rest that the DMP's ``hold`` adds after the end. Needs ``keep_rows=True``."""
+        """Return the rows ``(s, xi, target)`` of the samples so far, with the current goal.
+
+        The phase, the regressor gate times amplitude and the target minus the formulation's offset,
+        as ``DiscreteDMP.fit`` regresses them (arrays (T,), (T, D), (T, D)), including the rows at
+        rest that the DMP's ``hold`` adds after the end. Needs ``keep_rows=True``.
+        """
         if not self.keep_rows:
             raise ValueError(
                 "regression_rows needs StreamingDMP(..., keep_rows=True): by default a stream "
@@ -360,7 +368,8 @@ class StreamingDMP:
 
     def forcing_basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The current ``(centres, widths, weights)`` of the forcing term (as if the recording
-        ended now, see :meth:`regression_rows`)."""
+        ended now, see :meth:`regression_rows`).
+        """
         done = self._completed()
         if done is not self:
             return done.forcing_basis()
@@ -382,7 +391,8 @@ class StreamingDMP:
 
     def to_dmp(self) -> DiscreteDMP:
         """A fitted :class:`DiscreteDMP` with the forcing term learned so far, the recorded start,
-        the goal (given, or the latest sample), the first velocity and the expected duration."""
+        the goal (given, or the latest sample), the first velocity and the expected duration.
+        """
         centres, widths, weights = self.forcing_basis()
         dmp = copy.deepcopy(self.template)
         dmp.centres_, dmp.widths_, dmp.weights_ = centres, widths, weights

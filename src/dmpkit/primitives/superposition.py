@@ -1,5 +1,6 @@
-"""Superposition of discrete and rhythmic movement per DOF: ``theta = theta_o + theta_r``
-(paper §2.1 and Fig. 1; SPEC 2.3).
+"""Superposition of discrete and rhythmic movement per DOF.
+
+``theta = theta_o + theta_r`` (paper §2.1 and Fig. 1; SPEC 2.3).
 
 A discrete DMP moves the rest position ``theta_o`` while a rhythmic DMP oscillates around it; the
 rhythmic part runs with baseline 0, so ``theta_r`` is the oscillation relative to the rest
@@ -24,9 +25,12 @@ from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
 
 
 def point_to_point_dmp(n_dof: int, n_basis: int = 20) -> DiscreteDMP:
-    """A discrete DMP for rest-position shifts: fitted to a 1 s minimum-jerk movement from 0 to 1
-    in every DOF with the ``ijspeert2013`` formulation, whose forcing scales with ``g - y0``, so
-    any start and goal give a scaled minimum-jerk-like shift."""
+    """Return a discrete DMP for rest-position shifts.
+
+    Fitted to a 1 s minimum-jerk movement from 0 to 1 in every DOF with the ``ijspeert2013``
+    formulation, whose forcing scales with ``g - y0``, so any start and goal give a scaled
+    minimum-jerk-like shift.
+    """
     t = np.linspace(0.0, 1.0, 501)
     s = t
     y = 10 * s**3 - 15 * s**4 + 6 * s**5
@@ -151,7 +155,7 @@ class Superposition:
         return q, qd, qdd
 
     def start(self, rest: np.ndarray | None = None, **rhythmic_args) -> SuperposedRunner:
-        """A :class:`SuperposedRunner` at rest position ``rest`` (rest space), oscillating.
+        """Return a :class:`SuperposedRunner` at rest position ``rest`` (rest space), oscillating.
 
         ``rhythmic_args`` go to :meth:`RhythmicDMP.start` (period, frequency, amplitude, phase,
         phase_offsets); the oscillation starts on its limit cycle around baseline 0.
@@ -176,7 +180,8 @@ class Superposition:
         """Oscillate around ``rest`` and, from ``shift_time`` on, shift the rest position to
         ``rest_goal`` in ``shift_duration`` (default the discrete DMP's duration). Equal, to
         rounding, to stepping :meth:`start`'s runner and calling ``shift_rest`` at the step
-        nearest ``shift_time``; computed with the vectorised rollouts of both primitives."""
+        nearest ``shift_time``; computed with the vectorised rollouts of both primitives.
+        """
         if "baseline" in rhythmic_args:
             raise ValueError("baseline is the rest position in a Superposition; pass rest")
         rest = self._rest(rest)
@@ -217,8 +222,10 @@ class Superposition:
 
 
 class SuperposedRunner:
-    """A superposed movement in progress: the rhythmic runner and the rest position's discrete
-    runner advanced on one clock by :meth:`step`.
+    """A superposed movement in progress.
+
+    The rhythmic runner and the rest position's discrete runner advanced on one clock by
+    :meth:`step`.
 
     Attributes
     ----------
@@ -262,7 +269,8 @@ class SuperposedRunner:
 
     def shift_rest(self, goal: np.ndarray, duration: float | None = None) -> DiscreteRunner:
         """Start moving the rest position to ``goal`` (rest space) from its current position and
-        velocity, so the plan's position and velocity stay continuous (also mid-shift)."""
+        velocity, so the plan's position and velocity stay continuous (also mid-shift).
+        """
         goal = vector(goal, "goal", self.rest.size)
         disc = self.model._discrete_for(self.rest.size)
         self.discrete = disc.start(
@@ -274,7 +282,9 @@ class SuperposedRunner:
         self, dt: float, *, coupling: np.ndarray | None = None, phase_coupling: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance both primitives by ``dt``; returns the superposed ``(y, yd, ydd)``.
-        ``coupling`` and ``phase_coupling`` go to the rhythmic runner."""
+
+        ``coupling`` and ``phase_coupling`` go to the rhythmic runner.
+        """
         dt = positive_float(dt, "dt")
         self.rhythmic.step(dt, coupling=coupling, phase_coupling=phase_coupling)
         if self.discrete is not None:

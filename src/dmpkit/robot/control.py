@@ -126,11 +126,13 @@ def actuated_joints(model: mujoco.MjModel, joints=None) -> JointMap:
 
 
 def torque_limits(model: mujoco.MjModel, joints: JointMap) -> np.ndarray:
-    """The joint torque each actuator can really deliver: the tightest of its ``ctrlrange``
-    (times gear and gain), its ``forcerange`` (times gear) and the joint's ``actuatorfrcrange``
-    (the joint-level clamp that URDF importers produce from ``effort``), ``inf`` where none is
-    set. MuJoCo applies all three silently, so the controller clips to this limit itself and
-    counts the ticks where it does."""
+    """Return the joint torque each actuator can really deliver.
+
+    The tightest of its ``ctrlrange`` (times gear and gain), its ``forcerange`` (times gear) and the
+    joint's ``actuatorfrcrange`` (the joint-level clamp that URDF importers produce from
+    ``effort``), ``inf`` where none is set. MuJoCo applies all three silently, so the controller
+    clips to this limit itself and counts the ticks where it does.
+    """
     act = joints.actuator
     limit = np.full(joints.size, np.inf)
     ctrl = np.max(np.abs(model.actuator_ctrlrange[act]), axis=1) * np.abs(joints.gear)
@@ -147,7 +149,8 @@ def torque_limits(model: mujoco.MjModel, joints: JointMap) -> np.ndarray:
 
 def uses_discrete_inverse(model: mujoco.MjModel) -> bool:
     """Whether the model's integrator needs ``mjENBL_INVDISCRETE`` for ``mj_inverse`` to match one
-    physics step: ``implicit``, ``implicitfast``, and ``Euler`` with implicit damping on."""
+    physics step: ``implicit``, ``implicitfast``, and ``Euler`` with implicit damping on.
+    """
     integrator = model.opt.integrator
     if integrator == mujoco.mjtIntegrator.mjINT_RK4:
         return False
@@ -158,8 +161,11 @@ def uses_discrete_inverse(model: mujoco.MjModel) -> bool:
 
 
 def inverse_dynamics_model(model: mujoco.MjModel, *, discrete: bool | None = None):
-    """A private copy of ``model`` for feedforward: contacts off, ``mjENBL_INVDISCRETE`` on when
-    ``discrete`` (default :func:`uses_discrete_inverse`)."""
+    """Return a private copy of ``model`` for feedforward.
+
+    Contacts off, ``mjENBL_INVDISCRETE`` on when ``discrete`` (default
+    :func:`uses_discrete_inverse`).
+    """
     inv = copy.deepcopy(model)
     inv.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     discrete = uses_discrete_inverse(model) if discrete is None else bool(discrete)
@@ -306,7 +312,8 @@ class ComputedTorqueController:
 
     def feedforward_torque(self, q, qd, qdd, data: mujoco.MjData | None = None) -> np.ndarray:
         """``InvDyn(q, qd, qdd)`` on the scratch data; the uncontrolled DOFs (e.g. a free ball)
-        are copied from ``data`` when given."""
+        are copied from ``data`` when given.
+        """
         if data is not None and self.joints.size < self.model.nv:
             self.scratch.qpos[:] = data.qpos
             self.scratch.qvel[:] = data.qvel
@@ -351,7 +358,7 @@ def _index(addresses: np.ndarray) -> slice | np.ndarray:
 
 
 def _per_joint(value, name: str, n: int) -> np.ndarray:
-    """A finite, non-negative value per joint; a scalar applies to every joint."""
+    """Return a finite, non-negative value per joint; a scalar applies to every joint."""
     arr = np.atleast_1d(as_float_array(value, name, ndim=(0, 1)))
     if arr.size == 1:
         arr = np.full(n, arr[0])

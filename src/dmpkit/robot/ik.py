@@ -360,7 +360,8 @@ class InverseKinematics:
 
     def solve(self, position, quat=None) -> IKResult:
         """:func:`solve_ik` from ``q0`` (or the last solution with ``warm_start``); the result
-        is returned, never raised."""
+        is returned, never raised.
+        """
         result = solve_ik(
             self.model,
             self.site,

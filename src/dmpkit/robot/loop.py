@@ -100,7 +100,7 @@ class ContactEvent:
         return float("nan") if self.t_end is None else self.t_end - self.t
 
     def involves(self, geom: str) -> bool:
-        """True when ``geom`` is one of the two geoms."""
+        """Return True when ``geom`` is one of the two geoms."""
         return geom in (self.geom1, self.geom2)
 
     def other(self, geom: str) -> str:
@@ -139,8 +139,10 @@ class SensorEvent:
         return not (self.once and self.times)
 
     def check(self, loop: ExecutionLoop) -> bool:
-        """Take this tick's snapshot; fire the action if the condition holds. Returns whether it
-        fired."""
+        """Take this tick's snapshot; fire the action if the condition holds.
+
+        Returns whether it fired.
+        """
         y, yd = self.signal(loop)
         now = Snapshot(loop.t, np.asarray(y, float), np.asarray(yd, float), None)
         before, self.last = self.last, now
@@ -225,8 +227,10 @@ class ExecutionLog:
 
     @property
     def cpu_real_time_factor(self) -> float:
-        """Simulated seconds per second of this process's CPU time: the real-time factor on a
-        core of its own, unaffected by other load on the machine."""
+        """Simulated seconds per second of this process's CPU time.
+
+        The real-time factor on a core of its own, unaffected by other load on the machine.
+        """
         return self.sim_time / self.cpu_time if self.cpu_time > 0 else float("inf")
 
     @property
@@ -246,8 +250,11 @@ class ExecutionLog:
 
 
 class TrajectoryRunner:
-    """A recorded trajectory replayed as a runner: ``step(dt)`` returns the sample at ``t + dt``,
-    linearly interpolated, and holds the last sample (at rest) after the end."""
+    """A recorded trajectory replayed as a runner.
+
+    ``step(dt)`` returns the sample at ``t + dt``, linearly interpolated, and holds the last sample
+    (at rest) after the end.
+    """
 
     def __init__(self, trajectory: Trajectory) -> None:
         if not isinstance(trajectory, Trajectory):
@@ -385,17 +392,21 @@ class ExecutionLoop:
         return self.controller.joints.subset(joints)
 
     def site(self, name: str) -> np.ndarray:
-        """Current world position of a site."""
+        """Return the current world position of a site."""
         return self.data.site_xpos[self._id(mujoco.mjtObj.mjOBJ_SITE, name, "site")].copy()
 
     def site_velocity(self, name: str, *, angular: bool = False) -> np.ndarray:
-        """Measured velocity of a site in the world frame: linear (m/s) at the site, or angular
-        (rad/s) with ``angular=True`` (``mj_objectVelocity``)."""
+        """Measured velocity of a site in the world frame.
+
+        Linear (m/s) at the site, or angular (rad/s) with ``angular=True`` (``mj_objectVelocity``).
+        """
         return self._velocity(mujoco.mjtObj.mjOBJ_SITE, name, "site", angular)
 
     def body_velocity(self, name: str, *, angular: bool = False) -> np.ndarray:
-        """Measured velocity of a body's frame origin in the world frame: linear (m/s), or
-        angular (rad/s) with ``angular=True``."""
+        """Measured velocity of a body's frame origin in the world frame.
+
+        Linear (m/s), or angular (rad/s) with ``angular=True``.
+        """
         return self._velocity(mujoco.mjtObj.mjOBJ_BODY, name, "body", angular)
 
     def _id(self, kind, name: str, what: str) -> int:
@@ -421,7 +432,8 @@ class ExecutionLoop:
     def set_state(self, q, qd=None, joints: Sequence[str] | None = None) -> None:
         """Place the robot: measured positions ``q`` (and velocities ``qd``, default zero) of
         ``joints`` (default all the loop's joints). The desired state and the held posture of
-        those joints become the same, so nothing jumps at the next tick."""
+        those joints become the same, so nothing jumps at the next tick.
+        """
         index = np.arange(self.controller.joints.size) if joints is None else self._joints(joints)
         q = np.asarray(q, float).reshape(-1)
         qd = np.zeros(index.size) if qd is None else np.asarray(qd, float).reshape(-1)
@@ -554,7 +566,8 @@ class ExecutionLoop:
 
     def unbind(self, binding: Binding) -> None:
         """Stop a binding; its joints hold the desired posture they last had if nothing else
-        drives them."""
+        drives them.
+        """
         self.bindings.remove(binding)
         driven = set()
         for b in self.bindings:
@@ -603,7 +616,8 @@ class ExecutionLoop:
 
     def _check_contacts(self, now: float) -> None:
         """Update the contact events from the contacts of the state at time ``now`` (after a
-        physics step, whose forward pass found them and computed their forces)."""
+        physics step, whose forward pass found them and computed their forces).
+        """
         model, data = self.model, self.data
         touching: dict[tuple[int, int], list] = {}
         force = np.zeros(6)

@@ -86,7 +86,7 @@ class ArmGeometry:
 
 
 def arm_joints(prefix: str = "", side: str = "right") -> list[JointSpec]:
-    """The seven hinges of an arm, proximal to distal.
+    """Return the seven hinges of an arm, proximal to distal.
 
     The arm hangs along ``-z`` at zero angles. Positive shoulder/elbow/wrist flexion moves the
     segment forward (``+x``), positive abduction moves it away from the body, so the same angles
@@ -140,7 +140,7 @@ def _fingertip(prefix: str, geo: ArmGeometry) -> str:
 
 
 def _drumstick(prefix: str, length: float = STICK_LENGTH) -> str:
-    """A stick held in the fist, continuing the hand's long axis, with a tip site."""
+    """Return a stick held in the fist, continuing the hand's long axis, with a tip site."""
     return f"""<geom name="{prefix}stick" type="capsule" fromto="0 0 -0.06 0 0 {-0.06 - length:g}"
           size="{STICK_RADIUS:g}" mass="0.05" {_TOUCH} rgba="0.85 0.75 0.5 1"/>
           <site name="{prefix}stick_tip" pos="0 0 {-0.06 - length:g}" size="0.012"
@@ -222,7 +222,7 @@ def arm_mjcf(
 
 
 def arm_model(**kwargs) -> mujoco.MjModel:
-    """The compiled 7-DOF arm (keyword arguments of :func:`arm_mjcf`)."""
+    """Return the compiled 7-DOF arm (keyword arguments of :func:`arm_mjcf`)."""
     return mujoco.MjModel.from_xml_string(arm_mjcf(**kwargs))
 
 
@@ -288,8 +288,11 @@ CYMBAL_RADIUS = 0.20
 
 
 def humanoid_parts() -> dict[str, tuple[str, ...]]:
-    """The humanoid's joint names by part: ``waist``, ``neck``, ``right_arm``, ``left_arm``,
-    ``right_leg``, ``left_leg`` (model order within each part)."""
+    """Return the humanoid's joint names by part.
+
+    ``waist``, ``neck``, ``right_arm``, ``left_arm``, ``right_leg``, ``left_leg`` (model order
+    within each part).
+    """
     names = [j.name for j in humanoid_joints()]
     parts = {
         "waist": names[0:3],
@@ -331,8 +334,9 @@ class PlayingSurface:
 
 
 def playing_surfaces(model: mujoco.MjModel) -> dict[str, PlayingSurface]:
-    """The drum head and the cymbal of a compiled :func:`humanoid_drummer_model`, by name
-    (``"drum"``, ``"cymbal"``), read from the model (body positions and cylinder sizes)."""
+    """Return the drum head and the cymbal of a compiled :func:`humanoid_drummer_model`, by name
+    (``"drum"``, ``"cymbal"``), read from the model (body positions and cylinder sizes).
+    """
     out = {}
     for name in ("drum", "cymbal"):
         g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
@@ -428,7 +432,7 @@ def humanoid_drummer_mjcf(
 
 
 def humanoid_drummer_model(**kwargs) -> mujoco.MjModel:
-    """The compiled 30-DOF drumming humanoid (arguments of :func:`humanoid_drummer_mjcf`)."""
+    """Return the compiled 30-DOF drumming humanoid (arguments of :func:`humanoid_drummer_mjcf`)."""
     return mujoco.MjModel.from_xml_string(humanoid_drummer_mjcf(**kwargs))
 
 
@@ -550,7 +554,7 @@ def ball_bouncing_mjcf(
 
 
 def ball_bouncing_model(**kwargs) -> mujoco.MjModel:
-    """The compiled ball-bouncing scene (keyword arguments of :func:`ball_bouncing_mjcf`)."""
+    """Return the compiled ball-bouncing scene (keyword arguments of :func:`ball_bouncing_mjcf`)."""
     return mujoco.MjModel.from_xml_string(ball_bouncing_mjcf(**kwargs))
 
 
@@ -569,8 +573,10 @@ def vertical_bouncing_mjcf(
     ball_radius: float = 0.02,
     ball_mass: float = 0.0027,
 ) -> str:
-    """MJCF text of the vertical-only bouncing task: a ball and a racket, each on a vertical
-    slide joint (``ball_z``, ``racket_z``), touching through one frictionless contact pair.
+    """MJCF text of the vertical-only bouncing task.
+
+    A ball and a racket, each on a vertical slide joint (``ball_z``, ``racket_z``), touching through
+    one frictionless contact pair.
 
     The racket is a heavy slab (``racket_mass``, gravity-compensated) on a joint spring of
     natural frequency ``racket_frequency`` (rad/s, 0 for none) around height 0: started on a
@@ -610,14 +616,18 @@ def vertical_bouncing_mjcf(
 
 
 def vertical_bouncing_model(**kwargs) -> mujoco.MjModel:
-    """The compiled vertical bouncing scene (keyword arguments of
-    :func:`vertical_bouncing_mjcf`)."""
+    """Return the compiled vertical bouncing scene (keyword arguments of
+    :func:`vertical_bouncing_mjcf`).
+    """
     return mujoco.MjModel.from_xml_string(vertical_bouncing_mjcf(**kwargs))
 
 
 def joint_table(model: mujoco.MjModel) -> str:
-    """A markdown table of the model's hinges: axis, range, torque limit, damping, armature,
-    friction loss (the tables of ``docs/robot.md`` are produced by this function)."""
+    """Return a markdown table of the model's hinges.
+
+    Axis, range, torque limit, damping, armature, friction loss (the tables of ``docs/robot.md`` are
+    produced by this function).
+    """
     rows = [
         "| # | joint | axis | range (rad) | torque limit (N m) | damping | armature "
         "| frictionloss |",
@@ -757,5 +767,5 @@ def humanoid_tennis_mjcf(
 
 
 def humanoid_tennis_model(**kwargs) -> mujoco.MjModel:
-    """The compiled tennis humanoid (keyword arguments of :func:`humanoid_tennis_mjcf`)."""
+    """Return the compiled tennis humanoid (keyword arguments of :func:`humanoid_tennis_mjcf`)."""
     return mujoco.MjModel.from_xml_string(humanoid_tennis_mjcf(**kwargs))

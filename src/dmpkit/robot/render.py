@@ -32,9 +32,11 @@ CAMERA_PRESETS: dict[str, dict[str, float]] = {
 
 
 def robot_bodies(model: mujoco.MjModel) -> tuple[str, ...]:
-    """Names of the bodies of the model's moving kinematic trees: every body whose root (the
-    child of the world it hangs from) carries at least one degree of freedom somewhere below it.
-    Static props welded to the world (a drum, a table) are left out."""
+    """Names of the bodies of the model's moving kinematic trees.
+
+    Every body whose root (the child of the world it hangs from) carries at least one degree of
+    freedom somewhere below it. Static props welded to the world (a drum, a table) are left out.
+    """
     dofs = np.zeros(model.nbody, dtype=int)
     for b in range(1, model.nbody):
         dofs[model.body_rootid[b]] += int(model.body_dofnum[b])
@@ -72,7 +74,7 @@ def framing_camera(
     sites=(),
     margin: float = 1.1,
 ):
-    """A free camera aimed at the robot (or at given bodies and sites) that fits it in view.
+    """Return a free camera aimed at the robot (or at given bodies and sites) that fits it in view.
 
     The framed points are the centres of the geoms of ``bodies`` and their subtrees (default
     :func:`robot_bodies`, the moving parts) with their bounding radii, and the ``sites``, over
@@ -139,7 +141,8 @@ def framing_camera(
 
 def make_camera(model: mujoco.MjModel, preset: str | dict = "iso", *, lookat=None):
     """A free ``mujoco.MjvCamera`` from a preset name of :data:`CAMERA_PRESETS` or a dict with
-    ``azimuth``, ``elevation``, ``distance`` (in model extents) and optionally ``lookat``."""
+    ``azimuth``, ``elevation``, ``distance`` (in model extents) and optionally ``lookat``.
+    """
     if isinstance(preset, str):
         if preset not in CAMERA_PRESETS:
             raise ValueError(
@@ -198,7 +201,7 @@ class FrameRenderer:
             ) from exc
 
     def render(self, data: mujoco.MjData, camera=None) -> np.ndarray:
-        """The scene of ``data`` (kinematics must be current) as an (H, W, 3) uint8 image."""
+        """Return the scene of ``data`` (kinematics must be current) as an (H, W, 3) uint8 image."""
         if camera is None:
             cam = self.camera
         elif isinstance(camera, mujoco.MjvCamera):
@@ -293,7 +296,8 @@ def mp4_available() -> bool:
 
 def save_mp4(frames: Iterable[np.ndarray], path: str | Path, *, fps: float = 25.0) -> Path:
     """Write frames as an H.264 MP4 video (``imageio-ffmpeg``); frame sizes must be even and
-    equal (H.264 in ``yuv420p``). Raises ``RuntimeError`` without ``imageio-ffmpeg``."""
+    equal (H.264 in ``yuv420p``). Raises ``RuntimeError`` without ``imageio-ffmpeg``.
+    """
     fps = positive_float(fps, "fps")
     try:
         import imageio_ffmpeg
@@ -327,9 +331,11 @@ def save_mp4(frames: Iterable[np.ndarray], path: str | Path, *, fps: float = 25.
 
 
 def save_video(frames: Iterable[np.ndarray], path: str | Path, *, fps: float = 25.0) -> Path:
-    """Write frames as a video: MP4 where :func:`mp4_available`, else an animated GIF next to
-    it (same name, suffix ``.gif``). A path ending in ``.gif`` always gives a GIF. Returns the
-    path written."""
+    """Write frames as a video.
+
+    MP4 where :func:`mp4_available`, else an animated GIF next to it (same name, suffix ``.gif``). A
+    path ending in ``.gif`` always gives a GIF. Returns the path written.
+    """
     path = Path(path)
     frames = list(frames)
     if path.suffix.lower() != ".gif" and mp4_available():
@@ -349,9 +355,11 @@ def log_frames(
     bodies=None,
     sites=(),
 ) -> list[np.ndarray]:
-    """Images of an :class:`~dmpkit.robot.loop.ExecutionLog` (its recorded ``qpos``) at
-    ``fps``. With ``frame`` (default) a preset camera is aimed by :func:`framing_camera` at
-    the robot (or ``bodies`` and ``sites``) over the whole log, instead of the model's centre."""
+    """Images of an :class:`~dmpkit.robot.loop.ExecutionLog` (its recorded ``qpos``) at ``fps``.
+
+    With ``frame`` (default) a preset camera is aimed by :func:`framing_camera` at the robot (or
+    ``bodies`` and ``sites``) over the whole log, instead of the model's centre.
+    """
     fps = positive_float(fps, "fps")
     t = np.asarray(log.t)
     if t.size == 0:
@@ -376,9 +384,11 @@ def animate_log(
     bodies=None,
     sites=(),
 ) -> Path:
-    """A video of an :class:`~dmpkit.robot.loop.ExecutionLog` subsampled to ``fps``: MP4 or GIF
-    as :func:`save_video` decides from ``path``; framing as :func:`log_frames`. Returns the path
-    written."""
+    """Return a video of an :class:`~dmpkit.robot.loop.ExecutionLog` subsampled to ``fps``.
+
+    MP4 or GIF as :func:`save_video` decides from ``path``; framing as :func:`log_frames`. Returns
+    the path written.
+    """
     frames = log_frames(
         model,
         log,
@@ -394,9 +404,10 @@ def animate_log(
 
 
 def _needs_own_egl() -> bool:
-    """True on a Linux machine without a display where mujoco was imported with its default
+    """Return True on a Linux machine without a display where mujoco was imported with its default
     (GLFW) backend, because ``MUJOCO_GL`` was set too late or not at all: ``mujoco.Renderer``
-    would then fail, so an EGL context is made directly (``mujoco.egl``)."""
+    would then fail, so an EGL context is made directly (``mujoco.egl``).
+    """
     if sys.platform != "linux" or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         return False
     return _backend_at_import().lower().strip() in ("", "glfw", "enable", "enabled", "on", "1")
@@ -404,7 +415,8 @@ def _needs_own_egl() -> bool:
 
 class _EGLTarget:
     """Offscreen rendering through an EGL context made here, with MuJoCo's public rendering
-    calls (``mjv_updateScene``, ``mjr_render``, ``mjr_readPixels``)."""
+    calls (``mjv_updateScene``, ``mjr_render``, ``mjr_readPixels``).
+    """
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
         from mujoco.egl import GLContext
@@ -446,7 +458,7 @@ class _EGLTarget:
 
 
 def _backend_at_import() -> str:
-    """The ``MUJOCO_GL`` value mujoco read when it was imported (for error messages)."""
+    """Return the ``MUJOCO_GL`` value mujoco read when it was imported (for error messages)."""
     try:
         from mujoco.rendering.classic import gl_context
     except ImportError:
