@@ -75,18 +75,34 @@ def speed(repeats: int) -> list[tuple[str, float, float, str]]:
     roll_ours = best_time(lambda: ours.rollout(dt=0.001), repeats, 3)
     roll_peer = best_time(peer.open_loop, max(3, repeats // 3))
     rows.append(("rollout, 1000 steps", roll_ours, roll_peer, "open_loop (rk4-cython)"))
-    runner = ours.start()
-    peer.reset()
-    peer.configure(start_y=y[0], goal_y=y[-1])
-    last_y, last_yd = y[0].copy(), np.zeros(N_DOF)
-    step_ours = best_time(lambda: runner.step(0.001), repeats, 500)
-    step_rk4 = best_time(lambda: peer.step(last_y, last_yd), repeats, 500)
-    step_euler = best_time(
-        lambda: peer.step(last_y, last_yd, step_function="euler-cython"), repeats, 500
+    step_ours = per_step(ours.start, lambda r: (r.step(0.001), r)[1], repeats)
+
+    def peer_start():
+        peer.reset()
+        peer.configure(start_y=y[0], goal_y=y[-1])
+        return y[0].copy(), np.zeros(N_DOF)
+
+    step_rk4 = per_step(peer_start, lambda s: peer.step(*s), repeats)
+    step_euler = per_step(
+        peer_start, lambda s: peer.step(*s, step_function="euler-cython"), repeats
     )
     rows.append(("online step", step_ours, step_rk4, "step (rk4-cython, default)"))
     rows.append(("online step", step_ours, step_euler, "step (euler-cython)"))
     return rows
+
+
+def per_step(start, step, repeats: int, n_steps: int = 1000) -> float:
+    """Minimum over ``repeats`` fresh movements of the process time per ``step`` (s), each run
+    over ``n_steps`` steps from ``start()`` (not timed): steps along the movement itself, where
+    the kernels are active, not long after its end."""
+    best = np.inf
+    for _ in range(repeats):
+        state = start()
+        t0 = time.process_time()
+        for _ in range(n_steps):
+            state = step(state)
+        best = min(best, (time.process_time() - t0) / n_steps)
+    return best
 
 
 def relative_rms(a: np.ndarray, b: np.ndarray) -> float:
