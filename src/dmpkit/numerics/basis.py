@@ -1,4 +1,22 @@
-"""Gaussian basis functions on the phase and the normalised forcing-term shape (paper Eq. 6)."""
+r"""Gaussian basis functions on the phase and the normalised forcing-term shape.
+
+The forcing term of a discrete DMP (Schaal 2006 [1]_, Eq. 6; Ijspeert et al. 2013 [2]_, Eq. 2.3)
+is a normalised weighted average of Gaussian kernels on the phase :math:`s`,
+
+.. math::
+
+    \psi_i(s) = \exp\left(-h_i (s - c_i)^2\right), \qquad
+    \Phi(s) = \frac{\sum_i \psi_i(s) w_i}{\sum_i \psi_i(s)} .
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
+.. [2] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
+"""
 
 from __future__ import annotations
 
@@ -23,7 +41,7 @@ def _offsets_and_activations(s, centres: np.ndarray, widths: np.ndarray):
 
 
 def gaussian_activations(s: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
-    """``psi_i(s) = exp(-h_i (s - c_i)^2)`` (paper Eq. 6), shape ``s.shape + (K,)``."""
+    """``psi_i(s) = exp(-h_i (s - c_i)^2)`` (Schaal 2006, Eq. 6), shape ``s.shape + (K,)``."""
     return _offsets_and_activations(s, centres, widths)[1]
 
 
@@ -43,7 +61,7 @@ def normalized_shape(
     -------
     phi, dphi : arrays (T, D) (or (D,) for a scalar ``s``)
         ``dPhi/ds = (sum psi_i' w_i - Phi sum psi_i') / sum psi_i`` with
-        ``psi_i' = -2 h_i (s - c_i) psi_i`` (SPEC 1.1).
+        ``psi_i' = -2 h_i (s - c_i) psi_i``.
     """
     d, psi = _offsets_and_activations(s, centres, widths)
     return weighted_average(psi, (-2.0 * widths) * d * psi, weights)
@@ -52,9 +70,11 @@ def normalized_shape(
 def weighted_average(
     psi: np.ndarray, dpsi: np.ndarray, weights: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``Phi = sum_i psi_i w_i / sum_i psi_i`` and its derivative from the kernels' activations
-    ``psi`` (..., K) and their derivatives ``dpsi``, for any kernel family (Gaussian, von Mises):
-    ``dPhi = (sum_i psi_i' w_i - Phi sum_i psi_i') / sum_i psi_i``. Weights (D, K).
+    """Return ``Phi = sum_i psi_i w_i / sum_i psi_i`` and its derivative.
+
+    From the kernels' activations ``psi`` (..., K) and their derivatives ``dpsi``, for any kernel
+    family (Gaussian, von Mises): ``dPhi = (sum_i psi_i' w_i - Phi sum_i psi_i') / sum_i psi_i``.
+    Weights (D, K).
     """
     total = psi.sum(axis=-1, keepdims=True)
     phi = (psi @ weights.T) / total
@@ -65,8 +85,9 @@ def weighted_average(
 def normalized_design(
     s: np.ndarray, centres: np.ndarray, widths: np.ndarray, gate: np.ndarray | None = None
 ) -> np.ndarray:
-    """Rows ``psi_i(s_t) / sum_j psi_j(s_t)``, the design matrix of ``Phi`` (shape (T, K)), each
-    row multiplied by ``gate[t]`` when a gate is given.
+    """Return the design matrix of ``Phi``: rows ``psi_i(s_t) / sum_j psi_j(s_t)``, shape (T, K).
+
+    Each row is multiplied by ``gate[t]`` when a gate is given.
     """
     psi = gaussian_activations(s, centres, widths)
     scale = 1.0 / psi.sum(axis=-1)
@@ -83,9 +104,9 @@ def centres_in_time(
     """Kernel centres equally spaced in time, mapped through the phase, and widths from spacing.
 
     The centres are the phase at ``n_basis`` equally spaced times over the nominal movement (until
-    the phase has covered ``fraction`` of its way, SPEC 1.3). As in DCP07 each kernel's standard
-    deviation is ``width_scale`` times the distance to the next centre, the last reusing the
-    previous one: ``h_i = 1 / (2 (width_scale * |c_{i+1} - c_i|)^2)`` (SPEC 1.4).
+    the phase has covered ``fraction`` of its way). As in Schaal's reference implementation, each
+    kernel's standard deviation is ``width_scale`` times the distance to the next centre, the last
+    reusing the previous one: ``h_i = 1 / (2 (width_scale * |c_{i+1} - c_i|)^2)``.
     """
     tau = 1.0
     duration = _nominal_duration(system, fraction)

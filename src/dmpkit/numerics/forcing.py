@@ -1,8 +1,12 @@
-"""The forcing term of every discrete formulation, one sample at a time (paper Eq. 6).
+r"""The forcing term of every discrete formulation, one sample at a time.
 
-All three formulations of :mod:`dmpkit.primitives.formulations` share the form
+All three formulations of :mod:`dmpkit.primitives.formulations` share the form of Schaal (2006)
+[1]_, Eq. 6, extended by the spring-cancelling term of Hoffmann et al. (2009) [2]_:
 
-    u = gate * A * Phi(s) + c * s * (g - y0),     Phi(s) = sum_i psi_i w_i / sum_i psi_i
+.. math::
+
+    u = \mathrm{gate}(s)\, A\, \Phi(s) + c\, s\, (g - y_0), \qquad
+    \Phi(s) = \frac{\sum_i \psi_i(s) w_i}{\sum_i \psi_i(s)},
 
 with ``A`` the per-DOF amplitude (``g - y0``, or the stiffness for ``hoffmann2009``) and ``c`` the
 spring-cancelling coefficient (``-alpha_z beta_z`` for ``hoffmann2009``, else 0). Its time
@@ -12,6 +16,15 @@ when it is installed (and that runs as plain numpy or Python otherwise): :func:`
 vectorised over time, for a rollout's whole grid and for every step that is coupled or has a
 moving goal, and :func:`forcing_sample`, plain loops over the active kernels of one sample,
 inside :func:`free_running_step`, the compiled online step. Tests hold the two to rounding error.
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
+.. [2] Hoffmann, H., Pastor, P., Park, D.-H., Schaal, S. (2009). Biologically-inspired dynamical
+   systems for movement generation: automatic real-time goal adaptation and obstacle avoidance.
+   IEEE International Conference on Robotics and Automation, 2587-2592.
 """
 
 from __future__ import annotations

@@ -1,10 +1,27 @@
-"""The periodic phase, von Mises kernels and the normalised periodic shape (SPEC 2.1).
+r"""The periodic phase, von Mises kernels and the normalised periodic shape.
 
 The rhythmic DMP's canonical system is ``tau dphi/dt = 1`` with ``tau = period / (2 pi)``, so the
 phase is linear in time, ``phi(t) = phi0 + t / tau``, taken modulo ``2 pi`` wherever it enters a
 kernel. Its basis functions are von Mises kernels ``psi_i(phi) = exp(h_i (cos(phi - c_i) - 1))``,
 the periodic counterpart of the Gaussians of :mod:`dmpkit.numerics.basis`. This module also
-estimates the period of a sampled signal (SPEC 2.2 step 1).
+estimates the period of a sampled signal, the first step of learning a rhythmic DMP.
+
+.. math::
+
+    \tau \dot\phi = 1, \qquad
+    \psi_i(\phi) = \exp\left(h_i (\cos(\phi - c_i) - 1)\right), \qquad
+    \Phi(\phi) = \frac{\sum_i \psi_i(\phi) w_i}{\sum_i \psi_i(\phi)}
+
+(Ijspeert, Nakanishi and Schaal [1]_; Ijspeert et al. 2013 [2]_, Section 2.2).
+
+References
+----------
+.. [1] Ijspeert, A. J., Nakanishi, J., Schaal, S. (2003). Learning attractor landscapes for
+   learning motor primitives. Advances in Neural Information Processing Systems 15,
+   1547-1554. MIT Press.
+.. [2] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
 """
 
 from __future__ import annotations
@@ -18,7 +35,7 @@ TWO_PI = 2.0 * np.pi
 
 
 def periodic_phase(t: np.ndarray, tau: float, phase0: float = 0.0) -> np.ndarray:
-    """Exact solution of ``tau dphi/dt = 1`` (SPEC 2.1): ``phi(t) = phase0 + t / tau``.
+    """Return the exact solution of ``tau dphi/dt = 1``: ``phi(t) = phase0 + t / tau``.
 
     The phase is returned unwrapped; the kernels are 2 pi periodic, so no wrapping is needed.
     """
@@ -46,8 +63,9 @@ def default_width(n_basis: int, local: bool = False) -> float:
 
 
 def von_mises_centres(n_basis: int, width: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Centres ``c_i = 2 pi i / N`` (i = 0..N-1) and a common width ``h`` (default:
-    :func:`default_width` for a ridge fit).
+    """Return centres ``c_i = 2 pi i / N`` (i = 0..N-1) and a common width ``h``.
+
+    The width defaults to :func:`default_width` for a ridge fit.
     """
     centres = TWO_PI * np.arange(n_basis) / n_basis
     h = default_width(n_basis) if width is None else float(width)
@@ -57,7 +75,7 @@ def von_mises_centres(n_basis: int, width: float | None = None) -> tuple[np.ndar
 def von_mises_activations(
     phi: np.ndarray, centres: np.ndarray, widths: np.ndarray
 ) -> np.ndarray:
-    """``psi_i(phi) = exp(h_i (cos(phi - c_i) - 1))`` (SPEC 2.1), shape ``phi.shape + (K,)``."""
+    """Return ``psi_i(phi) = exp(h_i (cos(phi - c_i) - 1))``, shape ``phi.shape + (K,)``."""
     return np.exp(widths * (np.cos(np.asarray(phi, float)[..., None] - centres) - 1.0))
 
 
@@ -73,8 +91,9 @@ def von_mises_derivative(
 def periodic_shape(
     phi: np.ndarray, centres: np.ndarray, widths: np.ndarray, weights: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The normalised periodic shape ``Phi(phi) = sum psi_i w_i / sum psi_i`` and ``dPhi/dphi``
-    for DOF that share the phase ``phi``.
+    """Return the normalised periodic shape ``Phi(phi)`` and ``dPhi/dphi``.
+
+    ``Phi(phi) = sum psi_i w_i / sum psi_i``, for DOF that share the phase ``phi``.
 
     Parameters
     ----------
@@ -87,7 +106,7 @@ def periodic_shape(
     -------
     shape, dshape : arrays (T, D) (or (D,) for scalar ``phi``)
         ``dPhi/dphi = (sum psi_i' w_i - Phi sum psi_i') / sum psi_i`` with
-        ``psi_i' = -h_i sin(phi - c_i) psi_i`` (SPEC 2.1).
+        ``psi_i' = -h_i sin(phi - c_i) psi_i``.
     """
     psi, dpsi = von_mises_derivative(phi, centres, widths)
     return weighted_average(psi, dpsi, weights)
@@ -103,8 +122,10 @@ def periodic_design(phi: np.ndarray, centres: np.ndarray, widths: np.ndarray) ->
 
 
 def fourier_residual(t: np.ndarray, y: np.ndarray, period: float, n_harmonics: int) -> float:
-    """Relative residual of the least-squares Fourier series of ``n_harmonics`` harmonics of
-    ``period`` fitted to ``y`` (T, D): ``|y - y_hat|^2 / |y - mean(y)|^2``.
+    """Return the relative residual of a least-squares Fourier series fitted to ``y`` (T, D).
+
+    The series has ``n_harmonics`` harmonics of ``period``; the residual is
+    ``|y - y_hat|^2 / |y - mean(y)|^2``.
     """
     omega = TWO_PI / period
     k = np.arange(1, n_harmonics + 1)
@@ -139,7 +160,7 @@ def estimate_period(
     max_period: float | None = None,
     n_harmonics: int = 8,
 ) -> float:
-    """Fundamental period of a uniformly sampled, (nearly) periodic signal (SPEC 2.2 step 1).
+    """Estimate the fundamental period of a uniformly sampled, (nearly) periodic signal.
 
     Parameters
     ----------

@@ -1,16 +1,36 @@
-"""Phase (canonical) systems shared by all DOF of a discrete DMP.
+r"""Phase (canonical) systems shared by all DOF of a discrete DMP.
 
 Two systems are provided, both linear so they can be stepped exactly:
 
-* :class:`SecondOrderPhase`, the paper's Eq. 5 integrated once with goal 1 (SPEC 1.1):
-  ``tau dv/dt = alpha (beta (1 - x) - v)``, ``tau dx/dt = v``, from ``x = v = 0``. The phase
-  ``s = x`` rises from 0 to 1 and ``v`` gates the forcing term. Because Eq. 5 is linear with zero
-  initial conditions, the per-DOF canonical system with goal ``g`` is ``g`` times this one.
-* :class:`ExponentialPhase`, the first-order system of the later formulation (SPEC 1.5):
-  ``tau dx/dt = -alpha x`` from ``x = 1``; the phase ``s = x`` and the gate ``x`` decay to 0.
+* :class:`SecondOrderPhase`, the canonical system of Schaal (2006) [1]_, Eq. 5, integrated once
+  with goal 1, from :math:`x = v = 0`:
 
-Both accept a phase coupling term ``C_c`` added to the equation of ``x`` and a slow-down factor
-``1 + alpha_px |e|^2`` for phase stopping, which divides every time derivative of the phase.
+  .. math::
+
+      \tau \dot v = \alpha_v (\beta_v (1 - x) - v), \qquad \tau \dot x = v .
+
+  The phase :math:`s = x` rises from 0 to 1 and :math:`v` gates the forcing term. Because Eq. 5
+  is linear with zero initial conditions, the per-DOF canonical system with goal :math:`g` is
+  :math:`g` times this one.
+* :class:`ExponentialPhase`, the first-order system of Ijspeert et al. (2013) [2]_, Eq. 2.2,
+  from :math:`x = 1`; the phase :math:`s = x` and the gate :math:`x` decay to 0:
+
+  .. math::
+
+      \tau \dot x = -\alpha_x x .
+
+Both accept a phase coupling term :math:`C_c` added to the equation of :math:`x` and a slow-down
+factor :math:`1 + \alpha_{px} \lVert \tilde y - y \rVert^2` for phase stopping [2]_, which
+divides every time derivative of the phase.
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
+.. [2] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
 """
 
 from __future__ import annotations
@@ -26,9 +46,16 @@ from dmpkit.numerics.linear import cached_hermite_step, propagate
 
 
 def critical_convergence_u(fraction: float = 0.95) -> float:
-    """Dimensionless time ``u = alpha t / (2 tau)`` at which a critically damped system started at
-    rest has covered ``fraction`` of the way: the root of ``(1 + u) exp(-u) = 1 - fraction``
-    (SPEC 1.3; ``u = 4.743865`` for 95 %).
+    r"""Return the dimensionless time at which a critically damped system has converged.
+
+    The time :math:`u = \alpha t / (2 \tau)` at which a critically damped second-order system
+    started at rest has covered ``fraction`` of its way is the root of
+
+    .. math::
+
+        (1 + u) e^{-u} = 1 - \mathrm{fraction},
+
+    :math:`u = 4.743865` for 95 %, found with the Lambert W function.
     """
     remaining = 1.0 - fraction
     return float(np.real(-1.0 - lambertw(-remaining / np.e, k=-1)))
@@ -36,12 +63,18 @@ def critical_convergence_u(fraction: float = 0.95) -> float:
 
 @dataclass(frozen=True)
 class SecondOrderPhase:
-    """The paper's canonical system, Eq. 5, with goal 1 (SPEC 1.1).
+    r"""The canonical system of Schaal (2006), Eq. 5, with goal 1.
+
+    .. math::
+
+        \tau \dot v = \alpha_v (\beta_v (1 - x) - v), \qquad \tau \dot x = v,
+        \qquad x(0) = v(0) = 0.
 
     Parameters
     ----------
     alpha : float
-        ``alpha_v`` (default 25, as ``alpha_z`` in DCP07).
+        ``alpha_v`` (default 25, the transformation system's ``alpha_z`` in Schaal's reference
+        implementation).
     beta : float, optional
         ``beta_v``; default ``alpha / 4``, critical damping.
     """
@@ -53,12 +86,14 @@ class SecondOrderPhase:
     n_state = 2
 
     def __post_init__(self) -> None:
+        """Check the gains (positive and finite)."""
         positive_float(self.alpha, "phase alpha")
         if self.beta is not None:
             positive_float(self.beta, "phase beta")
 
     @property
     def beta_value(self) -> float:
+        """``beta_v``: the given value, else ``alpha / 4`` (critical damping)."""
         return self.alpha / 4.0 if self.beta is None else float(self.beta)
 
     @cached_property
@@ -68,10 +103,11 @@ class SecondOrderPhase:
         return np.array([[0.0, 1.0], [-ab, -self.alpha]]), np.array([0.0, ab])
 
     def initial_state(self) -> np.ndarray:
+        """Return the state ``[x, v] = [0, 0]`` at the start of a movement."""
         return np.zeros(2)
 
     def tau_for_duration(self, duration: float, fraction: float = 0.95) -> float:
-        """``tau`` such that the phase reaches ``fraction`` at ``duration`` (SPEC 1.3).
+        """Return ``tau`` such that the phase reaches ``fraction`` at ``duration``.
 
         ``tau = alpha T / (2 u95)`` for the critically damped case.
         """
@@ -81,12 +117,12 @@ class SecondOrderPhase:
 
     @staticmethod
     def phase(state: np.ndarray) -> np.ndarray:
-        """Basis variable ``s = x`` (``x / g`` in the paper's per-DOF notation)."""
+        """Return the basis variable ``s = x`` (``x / g`` in Schaal's (2006) per-DOF notation)."""
         return state[..., 0]
 
     @staticmethod
     def gate(state: np.ndarray) -> np.ndarray:
-        """Gating term ``v`` of Eq. 6, for goal 1."""
+        """Return the gating term ``v`` of Schaal's (2006) Eq. 6, for goal 1."""
         return state[..., 1]
 
     def rates(self, state: np.ndarray, tau: float, coupling: float = 0.0) -> np.ndarray:
@@ -99,12 +135,16 @@ class SecondOrderPhase:
 
 @dataclass(frozen=True)
 class ExponentialPhase:
-    """First-order canonical system ``tau dx/dt = -alpha x``, ``x(0) = 1`` (SPEC 1.5, NC13 Eq. 2.2).
+    r"""First-order canonical system of Ijspeert et al. (2013), Eq. 2.2.
+
+    .. math::
+
+        \tau \dot x = -\alpha_x x, \qquad x(0) = 1.
 
     Parameters
     ----------
     alpha : float
-        ``alpha_x``; default ``25 / 3``, as in DCP07 and NC13.
+        ``alpha_x``; default ``25 / 3``, as in Ijspeert et al. (2013).
     """
 
     alpha: float = 25.0 / 3.0
@@ -113,28 +153,34 @@ class ExponentialPhase:
     n_state = 1
 
     def __post_init__(self) -> None:
+        """Check the gain (positive and finite)."""
         positive_float(self.alpha, "phase alpha")
 
     @cached_property
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, b)`` of ``tau dx/dt = A x + b``: ``A = -alpha``, ``b = 0``."""
         return np.array([[-self.alpha]]), np.array([0.0])
 
     def initial_state(self) -> np.ndarray:
+        """Return the state ``x = 1`` at the start of a movement."""
         return np.ones(1)
 
     def tau_for_duration(self, duration: float, fraction: float = 0.95) -> float:
-        """``tau`` with ``x(T) = 1 - fraction``: ``tau = alpha T / ln(1 / (1 - fraction))``."""
+        """Return ``tau`` with ``x(T) = 1 - fraction``: ``alpha T / ln(1 / (1 - fraction))``."""
         return self.alpha * duration / np.log(1.0 / (1.0 - fraction))
 
     @staticmethod
     def phase(state: np.ndarray) -> np.ndarray:
+        """Return the basis variable ``s = x``."""
         return state[..., 0]
 
     @staticmethod
     def gate(state: np.ndarray) -> np.ndarray:
+        """Return the gating term, ``x`` itself."""
         return state[..., 0]
 
     def rates(self, state: np.ndarray, tau: float, coupling: float = 0.0) -> np.ndarray:
+        """Return ``dx/dt``, with the coupling ``C_c`` added."""
         a, _ = self.matrices
         return (state @ a.T + coupling) / tau
 
@@ -169,8 +215,10 @@ def phase_at(system: PhaseSystem, times: np.ndarray, tau: float) -> np.ndarray:
 
 
 def phase_on_grid(system: PhaseSystem, n_steps: int, dt: float, tau: float) -> np.ndarray:
-    """Free-running phase at ``k dt`` for ``k = 0..n_steps``, by the same exact step that
-    :func:`step_phase` uses, so that offline rollouts and online stepping agree to rounding.
+    """Return the free-running phase at ``k dt`` for ``k = 0..n_steps``.
+
+    The grid is built by the same exact step that :func:`step_phase` uses, so that offline
+    rollouts and online stepping agree to rounding.
     """
     phi, offset = phase_transition(system, dt / tau)
     inputs = np.broadcast_to(offset, (n_steps, system.n_state))

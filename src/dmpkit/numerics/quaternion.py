@@ -16,7 +16,9 @@ on the rotation vector of an orientation relative to a reference,
 
 and need, besides products and the exponential and logarithmic maps, the left Jacobian of SO(3)
 that turns the rate of ``r`` into the world-frame angular velocity,
-``omega = J_l(r) dr/dt``, and its time derivative for the angular acceleration.
+``omega = J_l(r) dr/dt`` [2]_, and its time derivative for the angular acceleration. Ude et al.
+[1]_ formulate the orientation DMP this way; :func:`mean` averages orientations as Markley et al.
+[3]_ discuss.
 
 Why no library: ``pytransform3d`` (a dependency of movement_primitives) and ``numpy-quaternion``
 both offer products and exp/log maps, but neither the time derivative of the left Jacobian nor the
@@ -197,9 +199,10 @@ def continuous(q: np.ndarray) -> np.ndarray:
 
 
 def angle_between(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Rotation angle (rad, in ``[0, pi]``) between the orientations ``p`` and ``q``; the same
-    for ``-p`` or ``-q``. Computed as ``2 atan2(|v|, |w|)`` of ``p q*``, accurate to rounding
-    for small angles (``arccos`` of the dot product loses half the digits there).
+    """Return the rotation angle (rad, in ``[0, pi]``) between the orientations ``p`` and ``q``.
+
+    The same for ``-p`` or ``-q``. Computed as ``2 atan2(|v|, |w|)`` of ``p q*``, accurate to
+    rounding for small angles (``arccos`` of the dot product loses half the digits there).
     """
     rel = product(p, conjugate(q))
     return 2.0 * np.arctan2(np.linalg.norm(rel[..., 1:], axis=-1), np.abs(rel[..., 0]))
@@ -315,12 +318,14 @@ def _rows3(v) -> np.ndarray:
 
 
 def rates(r: np.ndarray, rd: np.ndarray, rdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World-frame angular velocity and acceleration of ``Exp(r(t)) q_ref`` (fixed ``q_ref``):
+    r"""Return the world-frame angular velocity and acceleration of ``Exp(r(t)) q_ref``.
+
+    For a fixed ``q_ref``:
 
     .. math::
 
-        \\omega = J_l(r)\\,\\dot r, \\qquad
-        \\dot\\omega = J_l(r)\\,\\ddot r + \\dot J_l\\,\\dot r, \\qquad
+        \omega = J_l(r)\,\dot r, \qquad
+        \dot\omega = J_l(r)\,\ddot r + \dot J_l\,\dot r, \qquad
         J_l(r) = I + a(\theta) [r]_\times + b(\theta) [r]_\times^2,
 
     with ``theta = |r|``, ``a = (1 - cos theta) / theta^2``, ``b = (theta - sin theta) /
@@ -347,9 +352,10 @@ def angular_acceleration(r: np.ndarray, rd: np.ndarray, rdd: np.ndarray) -> np.n
 def log_rates(
     r: np.ndarray, omega: np.ndarray, alpha: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Return the rates ``(dr/dt, d2r/dt2)`` of the rotation vector from the world-frame angular
-    velocity and acceleration: the inverses of :func:`angular_velocity` and
-    :func:`angular_acceleration` (singular at ``|r| = 2 pi k``, ``k >= 1``).
+    """Return the rates ``(dr/dt, d2r/dt2)`` of the rotation vector.
+
+    From the world-frame angular velocity and acceleration: the inverses of :func:`angular_velocity`
+    and :func:`angular_acceleration` (singular at ``|r| = 2 pi k``, ``k >= 1``).
     """
     r, omega = np.asarray(r, float), np.asarray(omega, float)
     jac = left_jacobian(r)

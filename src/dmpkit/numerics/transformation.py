@@ -1,13 +1,30 @@
-"""The linear transformation system shared by every DMP, discretised exactly.
+r"""The linear transformation system shared by every DMP, discretised exactly.
 
-Per DOF (SPEC 1.1, 1.5, 1.6, 2.1):
+Per DOF, every discrete formulation (Schaal 2006 [1]_, Eq. 4; Ijspeert et al. 2013 [2]_,
+Eq. 2.1; Hoffmann et al. 2009 [3]_) and the rhythmic DMP share the linear system
 
-    tau dy/dt = z + u_y(t)
-    tau dz/dt = alpha_z (beta_z (g(t) - y) - z) + u_z(t)
+.. math::
+
+    \tau \dot y = z + u_y(t), \qquad
+    \tau \dot z = \alpha_z (\beta_z (g(t) - y) - z) + u_z(t),
+
+where each formulation puts its forcing term into :math:`u_y` or :math:`u_z`.
 
 The three inputs ``u_y``, ``u_z`` and ``g`` are held as cubic Hermite polynomials over each step
 (:mod:`dmpkit.numerics.linear`), so one step is ``[y, z] <- Phi [y, z] + Gamma q`` with ``q`` the
 inputs' values and derivatives at both ends. All DOF share ``Phi`` and ``Gamma``.
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
+.. [2] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
+.. [3] Hoffmann, H., Pastor, P., Park, D.-H., Schaal, S. (2009). Biologically-inspired dynamical
+   systems for movement generation: automatic real-time goal adaptation and obstacle avoidance.
+   IEEE International Conference on Robotics and Automation, 2587-2592.
 """
 
 from __future__ import annotations
