@@ -56,8 +56,9 @@ def small_expm(m: np.ndarray) -> np.ndarray:
 
 
 def hermite_to_taylor(h: float) -> np.ndarray:
-    """Matrix mapping cubic-Hermite data ``(p0, p0', p1, p1')`` on ``[0, h]`` to
-    ``(p, p', p'', p''')`` at the start of the interval.
+    """Return the matrix from cubic-Hermite data to the derivatives at the interval's start.
+
+    It maps ``(p0, p0', p1, p1')`` on ``[0, h]`` to ``(p, p', p'', p''')`` at ``s = 0``.
 
     With ``p(s) = c0 + c1 s + c2 s^2 + c3 s^3``, the Hermite conditions give
     ``c2 = (3 (p1 - p0)/h - 2 p0' - p1')/h`` and ``c3 = (2 (p0 - p1)/h + p0' + p1')/h^2``; the
