@@ -32,7 +32,6 @@ previous file byte for byte as it was.
 from __future__ import annotations
 
 import csv
-import errno
 import os
 import re
 import tempfile

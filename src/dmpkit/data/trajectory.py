@@ -28,7 +28,9 @@ def _as_samples(values, name: str, n_samples: int, n_dof: int | None) -> np.ndar
     if arr.ndim == 1:
         arr = arr[:, None]
     if arr.shape[1] == 0:
-        raise ValueError(f"{name} must have at least one column (one per DOF), got shape {arr.shape}")
+        raise ValueError(
+            f"{name} must have at least one column (one per DOF), got shape {arr.shape}"
+        )
     if arr.shape[0] != n_samples:
         raise ValueError(
             f"{name} must have one row per time sample ({n_samples}), got shape {arr.shape}"
