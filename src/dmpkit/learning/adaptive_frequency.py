@@ -1,16 +1,19 @@
-"""Adaptive frequency oscillators: learning the frequency of a periodic signal online (SPEC 2.4).
+r"""Adaptive frequency oscillators: learning the frequency of a periodic signal online.
 
-The adaptive Fourier series of Petric et al. (2011, as recalled in SPEC 2.4) is one phase
-oscillator whose frequency follows the input and a truncated Fourier series on its phase that
-learns the input's waveform; the feedback error drives both:
+The adaptive frequency oscillator of Righetti, Buchli and Ijspeert [1]_ lets a phase oscillator's
+frequency follow a periodic input. The adaptive Fourier series of Petric et al. [2]_ is one such
+oscillator together with a truncated Fourier series on its phase that learns the input's
+waveform; the feedback error drives both:
 
-    e          = y(t) - y_hat,   y_hat = sum_{c=0..M} (alpha_c cos(c phi) + beta_c sin(c phi))
-    dphi/dt    = Omega - K e sin(phi)
-    dOmega/dt  = -K e sin(phi)
-    dalpha_c/dt = eta e cos(c phi),   dbeta_c/dt = eta e sin(c phi)
+.. math::
+
+    e &= y(t) - \hat y, \qquad
+    \hat y = \sum_{c=0}^{M} \left(\alpha_c \cos(c\phi) + \beta_c \sin(c\phi)\right), \\
+    \dot\phi &= \Omega - K e \sin\phi, \qquad \dot\Omega = -K e \sin\phi, \\
+    \dot\alpha_c &= \eta\, e \cos(c\phi), \qquad \dot\beta_c = \eta\, e \sin(c\phi) .
 
 Because the series contains every harmonic, the oscillator locks to the fundamental, not to a
-harmonic, which avoids choosing the fundamental from a pool of oscillators (Gams et al. 2009).
+harmonic, which avoids choosing the fundamental from a pool of oscillators (Gams et al. [3]_).
 Several DOF of one signal share the oscillator: their errors' couplings are summed. ``alpha_0``
 estimates each DOF's baseline.
 
@@ -23,6 +26,17 @@ published law for a signal of unit amplitude and the same law at any scale; the 
 coefficients keep the signal's units. ``alpha_0`` starts at the first sample, so a constant
 input leaves the error zero and the frequency where it started, instead of drifting with the
 transient of a zero-initialised mean.
+
+References
+----------
+.. [1] Righetti, L., Buchli, J., Ijspeert, A. J. (2006). Dynamic Hebbian learning in adaptive
+   frequency oscillators. Physica D, 216(2), 269-281.
+.. [2] Petric, T., Gams, A., Ijspeert, A. J., Zlajpah, L. (2011). On-line frequency adaptation
+   and movement imitation for rhythmic robotic tasks. The International Journal of Robotics
+   Research, 30(14), 1775-1788.
+.. [3] Gams, A., Ijspeert, A. J., Schaal, S., Lenarcic, J. (2009). On-line learning and
+   modulation of periodic movements with nonlinear dynamical systems. Autonomous Robots, 27(1),
+   3-23.
 """
 
 from __future__ import annotations
@@ -87,7 +101,7 @@ def afo_rates(
 
 
 class AdaptiveFourierOscillator:
-    """An adaptive frequency oscillator with a learned Fourier series (SPEC 2.4).
+    """An adaptive frequency oscillator with a learned Fourier series (Petric et al. 2011).
 
     Parameters
     ----------
@@ -145,8 +159,9 @@ class AdaptiveFourierOscillator:
 
     @property
     def amplitude(self) -> np.ndarray:
-        """The running amplitude ``A`` of each DOF (``sqrt 2`` times the RMS of
-        ``y - alpha_0``); 0 for a signal that has not moved.
+        """The running amplitude ``A`` of each DOF.
+
+        ``sqrt 2`` times the RMS of ``y - alpha_0``; 0 for a signal that has not moved.
         """
         return np.sqrt(2.0 * self._power)
 
@@ -212,8 +227,9 @@ class AdaptiveFourierOscillator:
         return self.phase
 
     def run(self, dt: float, y: np.ndarray) -> np.ndarray:
-        """Feed a whole record ``y`` (T, D) sampled every ``dt``; returns the frequency estimate
-        (Hz) after each sample, shape (T,).
+        """Feed a whole record ``y`` (T, D) sampled every ``dt``.
+
+        Returns the frequency estimate (Hz) after each sample, shape (T,).
         """
         y = as_float_array(y, "y", ndim=(1, 2))
         if y.ndim == 1:

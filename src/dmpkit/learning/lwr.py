@@ -1,10 +1,20 @@
-"""Batch learners for a normalised-basis forcing term (paper Eq. 6).
+"""Batch learners for a normalised-basis forcing term (Schaal 2006 [1]_, Eq. 6).
 
 Per DOF ``j`` the forcing input is modelled as ``u_j(t) = a_j * gate(t) * B(s_t) @ w_j`` with
 ``B_i(s) = psi_i(s) / sum_k psi_k(s)``, ``psi_i(s) = exp(-h_i (s - c_i)^2)``, ``gate`` the
 formulation's gating term and ``a_j`` its per-demonstration amplitude factor. The data arrive as
 one :class:`RegressionBlock` per demonstration; sharing ``s`` and ``gate`` across DOF inside a
 block makes the normal equations cost ``O(T K^2)`` once per demonstration, not once per DOF.
+Locally weighted regression fits each kernel alone, as in Ijspeert et al. (2013) [2]_.
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
+.. [2] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
 """
 
 from __future__ import annotations
@@ -61,8 +71,9 @@ def fit_ridge(
 def gram_blocks(
     blocks: list[RegressionBlock], centres: np.ndarray, widths: np.ndarray
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Per demonstration, the gated Gram matrix ``X^T X`` (K, K) and ``X^T target`` (K, D) of
-    the design ``X_ti = gate_t B_i(s_t)``.
+    """Return, per demonstration, the gated Gram matrix and right-hand side.
+
+    ``X^T X`` (K, K) and ``X^T target`` (K, D) of the design ``X_ti = gate_t B_i(s_t)``.
     """
     grams, rhss = [], []
     for block in blocks:
@@ -116,11 +127,18 @@ def solve_ridge(
 def fit_lwr(
     blocks: list[RegressionBlock], centres: np.ndarray, widths: np.ndarray, eps: float = 1e-10
 ) -> np.ndarray:
-    """Locally weighted regression, one regression through the origin per kernel (SPEC 1.2).
+    r"""Fit by locally weighted regression, one regression through the origin per kernel.
 
-    ``w_ij = sum_t psi_i(t) xi_tj target_tj / (sum_t psi_i(t) xi_tj^2 + eps)`` with
-    ``xi_tj = a_j gate_t``: each kernel fits the slope of the target against the regressor inside
-    its receptive field, independently of the others, as DCP07 does. Returns (D, K).
+    .. math::
+
+        w_{ij} = \frac{\sum_t \psi_i(t)\, \xi_{tj}\, f_{tj}}{\sum_t \psi_i(t)\, \xi_{tj}^2
+        + \epsilon}, \qquad \xi_{tj} = a_j\, \mathrm{gate}_t,
+
+    with :math:`f` the forcing target: each kernel fits the slope of the target against the
+    regressor inside its receptive field, independently of the others, as in Ijspeert et al.
+    (2013).
+
+    Returns (D, K).
     """
     num = 0.0
     den = 0.0

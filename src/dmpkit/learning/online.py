@@ -1,10 +1,24 @@
-"""Per-kernel recursive least squares with forgetting, the online learner of a rhythmic DMP's
-waveform (Gams et al. 2009; SPEC 2.2 step 5).
+r"""Per-kernel recursive least squares with forgetting, the online learner of a rhythmic DMP.
+
+The waveform of a rhythmic DMP is learned online as Gams et al. [1]_ do.
 
 Each kernel ``i`` of each DOF keeps its own weight ``w_i`` and scalar inverse covariance ``P_i``
 and regresses the forcing target on the amplitude ``r`` inside its receptive field ``psi_i``,
 independently of the other kernels, exactly like the batch locally weighted regression of
-:func:`dmpkit.learning.lwr.fit_lwr` but sample by sample and with exponential forgetting.
+:func:`dmpkit.learning.lwr.fit_lwr` but sample by sample and with exponential forgetting
+:math:`\lambda`:
+
+.. math::
+
+    P_i \leftarrow \frac{1}{\lambda}\left(P_i - \frac{P_i^2 r^2}{\lambda / \psi_i + P_i r^2}
+    \right), \qquad
+    w_i \leftarrow w_i + \psi_i P_i r (f_\mathrm{target} - w_i r) .
+
+References
+----------
+.. [1] Gams, A., Ijspeert, A. J., Schaal, S., Lenarcic, J. (2009). On-line learning and
+   modulation of periodic movements with nonlinear dynamical systems. Autonomous Robots, 27(1),
+   3-23.
 """
 
 from __future__ import annotations
@@ -24,7 +38,7 @@ def rls_update(
     amplitude: np.ndarray,
     forgetting: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One sample of per-kernel RLS with forgetting (SPEC 2.2 step 5).
+    """Update the weights with one sample of per-kernel RLS with forgetting.
 
         P_i <- (1/lambda) (P_i - P_i^2 r^2 / (lambda / psi_i + P_i r^2))
         w_i <- w_i + psi_i P_i r (f_target - w_i r)
@@ -54,14 +68,15 @@ def rls_update(
 
 
 class KernelRLS:
-    """Per-kernel RLS state for ``n_dof`` DOF and ``n_basis`` kernels, initialised as in SPEC 2.2
-    (``P_i = 1``, ``w_i = 0``).
+    """Per-kernel RLS state for ``n_dof`` DOF and ``n_basis`` kernels.
+
+    Initialised with ``P_i = 1`` and ``w_i = 0``, as Gams et al. (2009) do.
 
     Parameters
     ----------
     n_dof, n_basis : int
     forgetting : float
-        ``lambda`` (default 0.995, pDMP).
+        ``lambda`` (default 0.995, a common choice for online periodic DMPs).
     """
 
     def __init__(self, n_dof: int, n_basis: int, forgetting: float = 0.995) -> None:

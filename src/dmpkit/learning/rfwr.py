@@ -1,30 +1,45 @@
-"""Receptive Field Weighted Regression (Schaal & Atkeson 1998), incremental, numpy only.
+r"""Receptive Field Weighted Regression (Schaal & Atkeson 1998 [1]_), incremental, numpy only.
 
 RFWR approximates a function by a growing set of receptive fields (RFs). Each RF ``k`` has a
 centre ``c_k``, fixed at creation, a distance metric ``D_k = M_k^T M_k`` learned by gradient
 descent on a leave-one-out cost, and a local linear model fitted by weighted recursive least
-squares. Prediction is the activation-weighted mean of the local models (SPEC 3.1):
+squares. Prediction is the activation-weighted mean of the local models:
 
-    w_k = exp(-1/2 (x - c_k)^T D_k (x - c_k)),     y_hat = sum_k w_k y_k(x) / sum_k w_k.
+.. math::
+
+    w_k = \exp\left(-\tfrac12 (x - c_k)^T D_k (x - c_k)\right), \qquad
+    \hat y = \frac{\sum_k w_k\, y_k(x)}{\sum_k w_k} .
 
 Two kinds of local model are supported:
 
-* **affine** (the default, SPEC 3.1): ``y_k = B_k^T (x - xbar_k) + b0_k``;
-* **regressor** (SPEC 1.2, "slope times v"): when ``partial_fit`` is given ``regressor=r`` with
+* **affine** (the default, as in [1]_): ``y_k = B_k^T (x - xbar_k) + b0_k``;
+* **regressor** ("slope times v"): when ``partial_fit`` is given ``regressor=r`` with
   one scalar per output, each output ``j`` of each RF is ``y_kj = b_kj r_j``: no centring, no
-  offset. Activations still use ``x``. This keeps the form of the paper's Eq. 6 when RFWR learns a
-  DMP forcing term (input the phase, regressor the gate times the amplitude).
+  offset. Activations still use ``x``. This keeps the form of Schaal's (2006) [2]_ Eq. 6 when RFWR
+  learns a DMP forcing term (input the phase, regressor the gate times the amplitude).
 
 Both are one computation: output ``j`` of an RF regresses ``y_j`` on its own regression vector
 ``z_j`` (``x - xbar`` for every output in the affine model, the scalar ``r_j`` in the regressor
 model), with its own inverse covariance ``P_j``. In the affine case all ``P_j`` are equal and the
-rules reduce exactly to RFWR02's shared ``P``.
+rules reduce exactly to the shared ``P`` of Schaal's reference implementation (``rfwr.m``).
 
 The functions of this module are the numerics; :class:`RFWR` is a thin scikit-learn-style handle.
 :func:`fit_forcing_rfwr` turns RFWR into a DMP learner with the output form of
 :func:`dmpkit.learning.lwr.fit_lwr`. The per-sample update is written as plain loops over small
 arrays; when numba is installed it is compiled (unless ``DMPKIT_DISABLE_NUMBA=1``), otherwise the
-same source runs as ordinary Python, about 250 times slower. See ``docs/rfwr.md``.
+same source runs as ordinary Python, about 250 times slower. The optional meta learning of the
+learning rates is Sutton's IDBD [3]_. See the RFWR page of the guide.
+
+References
+----------
+.. [1] Schaal, S., Atkeson, C. G. (1998). Constructive incremental learning from only local
+   information. Neural Computation, 10(8), 2047-2084.
+.. [2] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
+.. [3] Sutton, R. S. (1992). Adapting bias by gradient descent: an incremental version of
+   delta-bar-delta. Proceedings of the Tenth National Conference on Artificial Intelligence
+   (AAAI-92), 171-176.
 """
 
 from __future__ import annotations
@@ -93,6 +108,7 @@ class RFWRParams:
     hyper: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
+        """Derive the packed hyperparameters and the mask of the metric's free elements."""
         self.hyper = _hyper(self)
         n = self.n_in
         self.metric_mask = (
@@ -163,6 +179,7 @@ class FieldStore:
         self.size -= 1
 
     def get(self, k: int) -> dict[str, np.ndarray]:
+        """Return copies of every array of RF ``k``, by name."""
         return {name: np.copy(getattr(self, name)[k]) for name in _FIELD_ARRAYS}
 
 
@@ -172,7 +189,7 @@ class FieldStore:
 def rf_activations(
     x: np.ndarray, centres: np.ndarray, M: np.ndarray, kernel: str = "gaussian"
 ) -> np.ndarray:
-    """Activations of receptive fields at inputs ``x`` (SPEC 3.1).
+    """Return the activations of receptive fields at inputs ``x``.
 
     ``w = exp(-q/2)`` (Gaussian) or ``(1 - q/2)^2`` for ``q/2 <= 1``, else 0 (bisquare), with
     ``q = (x - c)^T D (x - c) = |M (x - c)|^2``.
@@ -199,8 +216,9 @@ def rf_activations(
 
 
 def anneal_forgetting(lam, tau_lambda: float, lambda_final: float):
-    """One step of the forgetting-factor schedule ``lambda <- tau_l lambda + lambda_f (1 - tau_l)``
-    (SPEC 3.2 step 6).
+    """Return one step of the forgetting-factor schedule.
+
+    ``lambda <- tau_l lambda + lambda_f (1 - tau_l)``, applied after each update of an RF.
     """
     return tau_lambda * lam + lambda_final * (1.0 - tau_lambda)
 
@@ -222,8 +240,10 @@ def metric_gradient(
     mask: np.ndarray,
     gaussian: bool,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Gradient ``dJ/dM`` of one RF's penalised leave-one-out cost and its diagonal second
-    derivative (SPEC 3.3; RFWR02 ``dist_derivatives``).
+    """Return the gradient ``dJ/dM`` of one RF's penalised leave-one-out cost and its curvature.
+
+    The diagonal second derivative comes with the gradient, as in ``dist_derivatives`` of the
+    reference implementation, following Schaal and Atkeson (1998).
 
     ``dq/dM_nm = 2 (x - c)_m (M (x - c))_n``; ``dw/dM = -w/2 dq/dM`` (Gaussian) or
     ``-sqrt(w) dq/dM`` (bisquare); ``dJ2/dM = 4 (gamma/n_in) M D``;
@@ -289,7 +309,7 @@ def _update_field(
     k, w, x, y, r, use_r, centres, M, D, alpha, log_alpha, meta_h, mean_x, var_z, b0, B, P, H, R,
     sum_w, sum_e_cv2, sum_e2, n_data, lam, trust, n_updates, mask, hp,
 ):  # fmt: skip
-    """Update RF ``k`` (activation ``w``) with one normalised sample (SPEC 3.2-3.3).
+    """Update RF ``k`` (activation ``w``) with one normalised sample (Schaal & Atkeson 1998).
 
     In order: the weighted means; weighted RLS with forgetting (``e_cv`` before, ``e`` after the
     update); the VIF trustworthiness test; the distance-metric step with the transient multiplier,
@@ -443,8 +463,10 @@ def _update_all(
     x, y, r, use_r, size, centres, M, D, alpha, log_alpha, meta_h, mean_x, var_z, b0, B, P, H, R,
     sum_w, sum_e_cv2, sum_e2, n_data, lam, trust, n_updates, mask, hp, threshold,
 ):  # fmt: skip
-    """Activations of the first ``size`` RFs at ``x`` (before any update), the update of every RF
-    above ``threshold``, and the two largest activations with their indices.
+    """Update every RF above ``threshold`` at ``x``.
+
+    Returns the activations of the first ``size`` RFs at ``x`` (before any update) and the two
+    largest activations with their indices.
     """
     n = x.shape[0]
     gaussian = hp[4] > 0
@@ -537,7 +559,7 @@ def _hyper(prm: RFWRParams) -> np.ndarray:
 def new_field(
     x: np.ndarray, y: np.ndarray, prm: RFWRParams, template: dict[str, np.ndarray] | None
 ) -> dict[str, np.ndarray]:
-    """Return a fresh RF centred on ``x`` (SPEC 3.4).
+    """Return a fresh RF centred on ``x``.
 
     Metric and learning rates from ``template`` (a trustworthy neighbour) or the initial values; ``P
     = init_P I``, ``B = 0``, ``b0 = y``, empty traces, ``lambda = lambda_init``.
@@ -574,12 +596,12 @@ def new_field(
 def rfwr_step(
     store: FieldStore, x: np.ndarray, y: np.ndarray, r: np.ndarray | None, prm: RFWRParams
 ) -> tuple[str | None, float]:
-    """One RFWR update with a normalised sample ``(x, y)`` (regressor ``r``): SPEC 3.2-3.4.
+    """Update the model with one normalised sample ``(x, y)`` (regressor ``r``).
 
     Every RF with activation above ``update_threshold`` is updated; then an RF is added at ``x``
     if no activation exceeds ``w_gen``, or, if the two largest activations both exceed
     ``w_prune``, the narrower of the two (larger sum of ``D`` entries) is deleted. Activations
-    are those before the update, as in RFWR02.
+    are those before the update, as in the reference implementation.
 
     Returns
     -------
@@ -630,8 +652,9 @@ def _run_kernel(store: FieldStore, rows, use_r: bool, start: int, prm: RFWRParam
 
 
 def _add_or_prune(store, x, y, prm, w_max, k_max, w_second, k_second) -> str:
-    """SPEC 3.4: add an RF at ``x`` (copying a trustworthy neighbour's metric when one is
-    active above ``0.1 w_gen``), or prune the narrower of the two most active RFs.
+    """Add an RF at ``x`` or prune the narrower of the two most active RFs.
+
+    A new RF copies a trustworthy neighbour's metric when one is active above ``0.1 w_gen``.
     """
     if w_max <= prm.w_gen:
         template = None
@@ -655,7 +678,7 @@ def rfwr_predict(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Predictions for normalised inputs ``x`` (N, n).
 
-    The activation-weighted mean of the trustworthy local models with ``w > cutoff`` (SPEC 3.1), 0
+    The activation-weighted mean of the trustworthy local models with ``w > cutoff``, 0
     where none qualifies.
 
     The confidence, when asked for, is the standard deviation of the mixture of the local
@@ -695,7 +718,8 @@ def rfwr_predict(
 class RFWR(ParamsMixin):
     """Receptive Field Weighted Regression (Schaal & Atkeson 1998), an incremental learner.
 
-    Defaults are those of Schaal's RFWR02 code (SPEC 3.5).
+    Defaults are those of Schaal's reference implementation (``rfwr.m``, 2002) of Schaal and
+    Atkeson (1998).
 
     Parameters
     ----------
@@ -707,11 +731,11 @@ class RFWR(ParamsMixin):
         Initial distance metric, a multiple of the identity for a scalar (25, for inputs in about
         [-1, 1] after normalisation).
     init_alpha : float
-        Initial learning rate of every metric element (250, the "safe learning rate" of RFWR02's
-        test script).
+        Initial learning rate of every metric element (250, the "safe learning rate" of the
+        reference implementation's test script).
     penalty : float
         Smoothness penalty ``gamma`` on the distance metric, divided by the input dimension (1e-7,
-        the RFWR02 test value).
+        the reference implementation's test value).
     lambda_init, lambda_final, tau_lambda : float
         Forgetting factor schedule ``lambda <- tau lambda + lambda_final (1 - tau)`` from
         ``lambda_init`` (0.999, 0.9999, 0.99999).
@@ -727,8 +751,9 @@ class RFWR(ParamsMixin):
     update_D : bool
         Adapt the distance metrics (True); False keeps every RF at its initial metric.
     meta : bool
-        Adapt the learning rates by second-order meta learning (IDBD, SPEC 3.3; off, as in
-        RFWR02). Faster, and by RFWR02's own note numerically more delicate.
+        Adapt the learning rates by second-order meta learning (IDBD; off, as in
+        the reference implementation). Faster, and by that code's own note numerically more
+        delicate.
     meta_rate : float
         Meta learning rate (250).
     norm_in, norm_out : float or array, optional
@@ -889,8 +914,8 @@ class RFWR(ParamsMixin):
             fitted).
         y : array (N, m), (N,) or scalar
         regressor : array (N, m), (N,) or scalar, optional
-            If given, the local models are ``y_j = b_j * regressor_j`` (no centring, no offset;
-            SPEC 1.2); must then be given at every call and at prediction.
+            If given, the local models are ``y_j = b_j * regressor_j`` (no centring, no
+            offset); must then be given at every call and at prediction.
 
         Returns
         -------
@@ -1008,36 +1033,43 @@ class RFWR(ParamsMixin):
 
     @property
     def n_receptive_fields_(self) -> int:
+        """Number of receptive fields."""
         return self._fitted_store().size
 
     @property
     def n_features_in_(self) -> int:
+        """Number of inputs."""
         self._fitted_store()
         return self.params_.n_in
 
     @property
     def n_outputs_(self) -> int:
+        """Number of outputs."""
         self._fitted_store()
         return self.params_.n_out
 
     @property
     def uses_regressor_(self) -> bool:
+        """Whether the local models are regressor models ``y_j = b_j r_j``."""
         self._fitted_store()
         return self.params_.regressor_model
 
     @property
     def centres_(self) -> np.ndarray:
+        """Centres of the receptive fields in user units, (K, n)."""
         st = self._fitted_store()
         return st.centres[: st.size] * self.params_.norm_in
 
     @property
     def distance_metrics_(self) -> np.ndarray:
+        """Distance metrics ``D_k`` in user units, (K, n, n)."""
         st = self._fitted_store()
         scale = 1.0 / self.params_.norm_in
         return st.D[: st.size] * scale[:, None] * scale[None, :]
 
     @property
     def trustworthy_(self) -> np.ndarray:
+        """Whether each receptive field has passed the trustworthiness test, (K,)."""
         st = self._fitted_store()
         return st.trust[: st.size].copy()
 
@@ -1053,11 +1085,13 @@ class RFWR(ParamsMixin):
 
     @property
     def forgetting_factors_(self) -> np.ndarray:
+        """Current forgetting factor ``lambda`` of each receptive field, (K,)."""
         st = self._fitted_store()
         return st.lam[: st.size].copy()
 
     @property
     def n_data_(self) -> np.ndarray:
+        """Effective number of samples each receptive field has seen, (K,)."""
         st = self._fitted_store()
         return st.n_data[: st.size].copy()
 
@@ -1122,8 +1156,8 @@ def fit_forcing_rfwr(
 
     One RFWR model with input the phase ``s`` learns all DOF at once: the receptive fields are
     shared, and each field's local model of DOF ``j`` is ``target_j ~ b_kj xi_j`` (slope times
-    the regressor, no offset; SPEC 1.2). The learned model is exactly the forcing term of paper
-    Eq. 6 in the form :class:`~dmpkit.primitives.discrete.DiscreteDMP` evaluates,
+    the regressor, no offset). The learned model is exactly the forcing term of Schaal (2006),
+    Eq. 6, in the form :class:`~dmpkit.primitives.discrete.DiscreteDMP` evaluates,
 
         forcing_j(s) = xi_j * sum_k psi_k(s) w_jk / sum_k psi_k(s),
         psi_k(s) = exp(-h_k (s - c_k)^2),   h_k = D_k / 2,   w_jk = b_kj,
@@ -1143,13 +1177,13 @@ def fit_forcing_rfwr(
     random_state : int or Generator, optional
         Seed of the orders (0: reproducible).
     **rfwr_params
-        Hyperparameters of :class:`RFWR`. Defaults here differ from the general ones where the
-        phase needs it: ``init_D=3e5`` (initial fields of standard deviation 0.0018 in ``s``,
-        as narrow as 50 time-equidistant kernels near the end of the movement), ``w_gen=0.3``
-        (more overlap), ``init_alpha=1`` and ``norm_out`` the targets' standard deviations. On
-        recorded demonstrations (LASA) the leave-one-out cost, fed by noisy accelerations, widens
-        the fields and costs reproduction accuracy, so the metric is adapted slowly; the
-        penalty stays at the small RFWR02 test value (a larger one widens the fields further).
+        Hyperparameters of :class:`RFWR`. Defaults here differ from the general ones where the phase
+        needs it: ``init_D=3e5`` (initial fields of standard deviation 0.0018 in ``s``, as narrow as
+        50 time-equidistant kernels near the end of the movement), ``w_gen=0.3`` (more overlap),
+        ``init_alpha=1`` and ``norm_out`` the targets' standard deviations. On recorded
+        demonstrations (LASA) the leave-one-out cost, fed by noisy accelerations, widens the fields
+        and costs reproduction accuracy, so the metric is adapted slowly; the penalty stays at the
+        small test value of the reference implementation (a larger one widens the fields further).
 
     Returns
     -------
