@@ -1,11 +1,15 @@
-"""Rhythmic (limit-cycle) DMPs: learn a periodic movement, replay it, modulate it online.
+r"""Rhythmic (limit-cycle) DMPs: learn a periodic movement, replay it, modulate it online.
 
-A :class:`RhythmicDMP` is the NC13 / RCP06 rhythmic DMP of SPEC 2.1, per DOF ``j``:
+A :class:`RhythmicDMP` is the rhythmic DMP of Ijspeert, Nakanishi and Schaal [1]_ in the
+acceleration form of Ijspeert et al. (2013) [2]_, per DOF :math:`j`:
 
-    tau dz/dt = alpha_z (beta_z (g_j - y_j) - z_j) + f_j
-    tau dy/dt = z_j
-    tau dphi/dt = 1,                 tau = period / (2 pi)
-    f_j = r_j sum_i psi_i(phi_j) w_ji / sum_i psi_i(phi_j),   phi_j = m_j phi + delta_j
+.. math::
+
+    \tau \dot z_j &= \alpha_z (\beta_z (g_j - y_j) - z_j) + f_j, \qquad
+    \tau \dot y_j = z_j, \qquad \tau \dot\phi = 1, \qquad
+    \tau = \frac{\mathrm{period}}{2\pi}, \\
+    f_j &= r_j \frac{\sum_i \psi_i(\phi_j) w_{ji}}{\sum_i \psi_i(\phi_j)}, \qquad
+    \phi_j = m_j \phi + \delta_j,
 
 with von Mises kernels ``psi_i`` (:mod:`dmpkit.numerics.periodic`), baseline ``g_j``, amplitude
 ``r_j``, a fixed phase offset ``delta_j`` and an integer frequency ratio ``m_j`` of each DOF on the
@@ -15,7 +19,21 @@ Hermite polynomial whose derivative ``df_j/dt = r_j m_j dPhi/dphi dphi/dt`` is a
 offline :meth:`RhythmicDMP.rollout` and online :class:`RhythmicRunner` steps agree to rounding.
 
 For fixed weights the system is a stable linear filter driven by a periodic input, so its state
-converges to one periodic orbit whatever the initial state (the limit cycle; SPEC 2.1).
+converges to one periodic orbit whatever the initial state (the limit cycle). The online
+learner follows Gams et al. [3]_: an adaptive frequency oscillator for the frequency and
+per-kernel recursive least squares for the waveform.
+
+References
+----------
+.. [1] Ijspeert, A. J., Nakanishi, J., Schaal, S. (2003). Learning attractor landscapes for
+   learning motor primitives. Advances in Neural Information Processing Systems 15,
+   1547-1554. MIT Press.
+.. [2] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
+.. [3] Gams, A., Ijspeert, A. J., Schaal, S., Lenarcic, J. (2009). On-line learning and
+   modulation of periodic movements with nonlinear dynamical systems. Autonomous Robots, 27(1),
+   3-23.
 """
 
 from __future__ import annotations
@@ -72,14 +90,14 @@ AMPLITUDES = ("extent", "one")
 
 
 class RhythmicDMP(ParamsMixin):
-    """A multi-DOF rhythmic DMP on one shared periodic phase (SPEC 2.1, NC13 / RCP06 form).
+    """A multi-DOF rhythmic DMP on one shared periodic phase (Ijspeert et al. 2013).
 
     Parameters
     ----------
     n_basis : int
         Number of von Mises kernels per DOF, centred at ``c_i = 2 pi i / N``.
     alpha_z, beta_z : float
-        Transformation gains (default 25 and ``alpha_z / 4``, critical damping, as RCP06).
+        Transformation gains (default 25 and ``alpha_z / 4``, critical damping).
     width : float, optional
         Kernel width ``h`` (default from :func:`dmpkit.numerics.periodic.default_width`:
         ``(n_basis / 2 pi)^2`` for the ridge learner, each kernel's standard deviation equal to
@@ -97,7 +115,7 @@ class RhythmicDMP(ParamsMixin):
         unit-amplitude shape, so a new ``r`` is a new amplitude in the demo's units.
     learner : {"ridge", "lwr"}
         Batch learner on the normalised von Mises basis: global regularised least squares, or
-        the per-kernel weighted average ``w_i = sum psi_i f / sum psi_i`` of SPEC 2.2 step 4.
+        the per-kernel weighted average ``w_i = sum psi_i f / sum psi_i``.
     ridge : float
         Relative regularisation of the "ridge" learner.
     min_periodicity : float
@@ -178,6 +196,7 @@ class RhythmicDMP(ParamsMixin):
 
     @property
     def n_dof_(self) -> int:
+        """Number of degrees of freedom of the fitted model."""
         self._check_fitted()
         return int(self.weights_.shape[0])
 
@@ -195,7 +214,7 @@ class RhythmicDMP(ParamsMixin):
         *,
         period: float | None = None,
     ) -> RhythmicDMP:
-        """Learn the limit cycle from a periodic demonstration (SPEC 2.2).
+        """Learn the limit cycle from a periodic demonstration.
 
         Parameters
         ----------
@@ -219,7 +238,7 @@ class RhythmicDMP(ParamsMixin):
         Only whole periods are used. With ``tau = period / 2 pi`` and the phase
         ``phi(t) = (t - t0) / tau``, the target ``f_target = tau^2 ydd - alpha_z (beta_z (g - y) -
         tau yd)`` divided by ``r`` is regressed on the normalised von Mises basis at each DOF's
-        phase ``m_j phi`` (SPEC 2.2 steps 2-4).
+        phase ``m_j phi``.
         """
         alpha_z, beta_z = self._gains()
         centres, widths = self._basis()
@@ -320,8 +339,9 @@ class RhythmicDMP(ParamsMixin):
         amplitude: np.ndarray,
         phase_offsets: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Forcing ``f`` (shape ``phase.shape + (D,)``) at shared phases ``phase`` and its
-        derivative with respect to the shared phase, ``df/dphi = r m dPhi/dphi_j``.
+        """Return the forcing ``f`` (shape ``phase.shape + (D,)``) at shared phases ``phase``.
+
+        Also its derivative with respect to the shared phase, ``df/dphi = r m dPhi/dphi_j``.
         """
         self._check_fitted()
         shape, dshape = self._shape(np.asarray(phase, float), self._dof_groups(phase_offsets))
@@ -453,8 +473,10 @@ class RhythmicDMP(ParamsMixin):
         return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
 
     def _initial(self, start, start_velocity, phase, tau, r, g, offsets, dt=None):
-        """Initial state; by default the limit cycle's, computed on the caller's step when a
-        whole number of steps spans the period (then the discrete orbit is exactly periodic).
+        """Return the initial state; by default the limit cycle's.
+
+        It is computed on the caller's step when a whole number of steps spans the period (then
+        the discrete orbit is exactly periodic).
         """
         n = r.size
         samples = 512
@@ -490,14 +512,16 @@ class RhythmicDMP(ParamsMixin):
         modulation_filter: bool = True,
         alpha_modulation: float | None = None,
     ) -> RhythmicRunner:
-        """Return a :class:`RhythmicRunner` at ``t = 0``; arguments as for :meth:`rollout`, plus:
+        """Return a :class:`RhythmicRunner` at ``t = 0``.
+
+        Arguments as for :meth:`rollout`, plus the following.
 
         Parameters
         ----------
         modulation_filter : bool
             New amplitudes and baselines are approached through ``tau dr/dt = alpha (R - r)`` and
-            ``tau dg/dt = alpha (G - g)`` (as the goal filter of SPEC 1.5), which keeps the
-            acceleration continuous too; without it they jump.
+            ``tau dg/dt = alpha (G - g)`` (as the goal filter of Ijspeert et al. 2013), which keeps
+            the acceleration continuous too; without it they jump.
         alpha_modulation : float, optional
             ``alpha`` of that filter (default ``alpha_z / 2``).
         """
@@ -581,6 +605,7 @@ class RhythmicRunner:
 
     @property
     def n_dof(self) -> int:
+        """Number of degrees of freedom."""
         return int(self._rows.shape[1])
 
     def _replace_row(self, index: int, value) -> None:
@@ -636,6 +661,7 @@ class RhythmicRunner:
 
     @property
     def tau(self) -> float:
+        """Time constant ``tau = period / (2 pi)``."""
         return self._tau
 
     @property
@@ -687,10 +713,12 @@ class RhythmicRunner:
 
     @property
     def amplitude_target(self) -> np.ndarray:
+        """Amplitude the filtered modulation is heading for, (D,)."""
         return self._r_target.copy()
 
     @property
     def baseline_target(self) -> np.ndarray:
+        """Baseline the filtered modulation is heading for, (D,)."""
         return self._g_target.copy()
 
     def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
@@ -862,14 +890,14 @@ class RhythmicRunner:
 class OnlineRhythmicLearner:
     """Learn a rhythmic DMP from a stream.
 
-    Frequency by an adaptive frequency oscillator, waveform by per-kernel RLS with forgetting (Gams
-    et al. 2009's two layers; SPEC 2.2 step 5 and 2.4).
+    Frequency by an adaptive frequency oscillator, waveform by per-kernel RLS with forgetting (the
+    two layers of Gams et al. 2009).
 
     Parameters
     ----------
     n_dof : int
     n_basis : int
-        Kernels per DOF (default 25, pDMP).
+        Kernels per DOF (default 25).
     frequency : float
         Initial frequency guess (Hz), or the known frequency when ``adapt_frequency`` is False.
     adapt_frequency : bool
@@ -964,8 +992,9 @@ class OnlineRhythmicLearner:
             osc.omega = self._fixed_omega
 
     def to_dmp(self) -> RhythmicDMP:
-        """A fitted :class:`RhythmicDMP` with the current frequency, baseline and weights; its
-        phase 0 is the oscillator's phase 0.
+        """Return a fitted :class:`RhythmicDMP` with the current frequency, baseline and weights.
+
+        Its phase 0 is the oscillator's phase 0.
         """
         dmp = RhythmicDMP(
             self.template.n_basis,
@@ -991,16 +1020,18 @@ _MOVING_GOAL = ((GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1"))
 
 
 def _drive(gamma: np.ndarray, forcing: tuple, goal: tuple) -> np.ndarray:
-    """``Gamma q`` of the transformation system with the forcing in ``tau dz/dt`` and the
-    baseline as its goal (both as Hermite data ``(v0, v0', v1, v1')``).
+    """Return ``Gamma q`` of the transformation system with the forcing in ``tau dz/dt``.
+
+    The baseline is its goal; both are given as Hermite data ``(v0, v0', v1, v1')``.
     """
     return input_contribution(gamma, ((U_Z, forcing), (GOAL, goal)))
 
 
 def _ridge(design: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
-    """Regularised least squares ``min |target - design w|^2 + lambda |w|^2`` for every DOF at
-    once (the design is shared), ``lambda = ridge * trace(G) / K`` relative to the Gram matrix
-    ``G``, as :func:`dmpkit.learning.lwr.fit_ridge` does for the Gaussian basis.
+    """Solve the regularised least squares ``min |target - design w|^2 + lambda |w|^2``.
+
+    For every DOF at once (the design is shared), ``lambda = ridge * trace(G) / K`` relative to
+    the Gram matrix ``G``, as :func:`dmpkit.learning.lwr.fit_ridge` does for the Gaussian basis.
     """
     gram = design.T @ design
     lam = ridge * np.trace(gram) / gram.shape[0]
@@ -1054,8 +1085,9 @@ def _amplitude(value, n: int) -> np.ndarray:
 
 
 def _periodicity(times: np.ndarray, y: np.ndarray, period: float) -> float:
-    """Periodicity score of ``y`` at ``period``, on a uniform resampling of the record, lowered
-    further when the per-period means drift (a trend is not an oscillation).
+    """Return the periodicity score of ``y`` at ``period``, on a uniform resampling of the record.
+
+    The score is lowered further when the per-period means drift (a trend is not an oscillation).
     """
     n = max(times.size, 8)
     grid = np.linspace(times[0], times[-1], n)
