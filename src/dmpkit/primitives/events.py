@@ -1,6 +1,6 @@
 """Events: act on a running primitive when a condition on its state holds.
 
-The drumming robot of the paper (§2.2, SPEC 7.1) starts the discrete movement of the left arm
+The drumming robot of Schaal (2006) [1]_, Section 2.2, starts the discrete movement of the left arm
 towards the cymbal at the velocity zero crossing of the left drumstick at impact. Here a
 condition is a callable ``condition(before, after) -> bool`` on two :class:`Snapshot` of a
 runner, taken before and after one step, so crossings are detected within the step in which they
@@ -10,6 +10,12 @@ after that step. The action therefore takes effect from the next step on, a late
 one step, as on a robot. Actions that start movements from the current state (e.g.
 :meth:`~dmpkit.primitives.superposition.SuperposedRunner.shift_rest`) keep position and velocity
 continuous.
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ class Snapshot:
 
     @classmethod
     def of(cls, runner: Any) -> Snapshot:
+        """Take the snapshot of ``runner`` now (with its total phase, else its phase, if any)."""
         phase = getattr(runner, "total_phase", getattr(runner, "phase", None))
         return cls(
             float(runner.t),
@@ -58,6 +65,7 @@ class VelocityZeroCrossing:
     direction: str = "any"
 
     def __post_init__(self) -> None:
+        """Check the DOF index and the direction."""
         if isinstance(self.dof, bool) or not isinstance(self.dof, (int, np.integer)):
             raise TypeError(f"dof must be an integer, got {type(self.dof).__name__}")
         if self.dof < 0:
@@ -65,6 +73,7 @@ class VelocityZeroCrossing:
         choice(self.direction, "direction", DIRECTIONS)
 
     def __call__(self, before: Snapshot, after: Snapshot) -> bool:
+        """Return whether the velocity of the DOF crossed zero in the given direction."""
         v0, v1 = before.yd[self.dof], after.yd[self.dof]
         rising = v0 < 0 <= v1
         falling = v0 > 0 >= v1
@@ -92,9 +101,11 @@ class PhaseReached:
     phase: float
 
     def __post_init__(self) -> None:
+        """Check that the phase is finite."""
         object.__setattr__(self, "phase", _finite(self.phase, "phase"))
 
     def __call__(self, before: Snapshot, after: Snapshot) -> bool:
+        """Return whether the unwrapped phase passed ``phase + 2 pi k`` during the step."""
         if before.phase is None or after.phase is None:
             raise ValueError("PhaseReached needs a runner with a phase")
         k0 = np.floor((before.phase - self.phase) / TWO_PI)
@@ -109,9 +120,11 @@ class TimeReached:
     time: float
 
     def __post_init__(self) -> None:
+        """Check that the time is finite."""
         object.__setattr__(self, "time", _finite(self.time, "time"))
 
     def __call__(self, before: Snapshot, after: Snapshot) -> bool:
+        """Return whether the step passed ``time``."""
         return before.t < self.time <= after.t
 
 
@@ -127,6 +140,7 @@ class Event:
 
     @property
     def active(self) -> bool:
+        """Whether the event may still fire (not a ``once`` event that has fired)."""
         return not (self.once and self.times)
 
 
@@ -148,6 +162,7 @@ class EventRunner:
         self.log: list[tuple[float, str]] = []
 
     def __getattr__(self, name: str) -> Any:
+        """Reach the wrapped runner's attributes."""
         return getattr(self.runner, name)
 
     def on(
@@ -158,8 +173,9 @@ class EventRunner:
         once: bool = False,
         name: str = "",
     ) -> Event:
-        """Register ``action(runner)`` to run after every step in which ``condition`` holds
-        (only the first time with ``once``).
+        """Register ``action(runner)`` to run after every step in which ``condition`` holds.
+
+        With ``once``, only the first time.
         """
         if not callable(condition):
             raise TypeError("condition must be callable, condition(before, after) -> bool")

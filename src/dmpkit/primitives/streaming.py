@@ -1,20 +1,27 @@
-"""Learning a discrete DMP while the demonstration is being recorded.
+r"""Learning a discrete DMP while the demonstration is being recorded.
 
 A :class:`StreamingDMP` is fed one sample ``(t, y, yd, ydd)`` at a time and keeps the forcing-term
 fit of a :class:`~dmpkit.primitives.discrete.DiscreteDMP` up to date. The movement's expected
 duration must be known when recording starts, because it fixes ``tau`` and so the phase of every
-sample (SPEC 1.3). Two incremental learners are offered:
+sample. Two incremental learners are offered:
 
-* ``"lwr"``: DCP07's incremental per-kernel regression (SPEC 1.2),
-  ``S2_i <- lambda S2_i + psi_i xi^2``, ``Sf_i <- lambda Sf_i + psi_i xi f``,
-  ``w_i = Sf_i / (S2_i + eps)``, on the fixed kernels of the DMP. The goal need not be known: the
+* ``"lwr"``: the incremental per-kernel regression of Schaal's reference implementation and of
+  Ijspeert et al. [1]_,
+
+  .. math::
+
+      S^2_i \leftarrow \lambda S^2_i + \psi_i \xi^2, \qquad
+      S^f_i \leftarrow \lambda S^f_i + \psi_i \xi f, \qquad
+      w_i = \frac{S^f_i}{S^2_i + \epsilon},
+
+  on the fixed kernels of the DMP. The goal need not be known: the
   target is affine in the goal, ``f_t = a_t + g b_t``, so the sums of ``a`` and ``b`` are kept
   apart and combined with the goal when weights are asked for (by default the latest sample, which
   is the batch fit's goal once the recording ends). With ``lambda = 1`` the result equals
   ``DiscreteDMP(learner="lwr").fit`` on the whole recording, for recordings with at least
   ``SAMPLES_PER_KERNEL`` (10) samples per kernel; the batch fit interpolates rows between the
   samples of coarser ones, which a stream cannot do ahead of time.
-* ``"rfwr"``: one :func:`~dmpkit.learning.rfwr.RFWR` update per sample (input the phase,
+* ``"rfwr"``: one :class:`~dmpkit.learning.rfwr.RFWR` update per sample [2]_ (input the phase,
   regressor gate times amplitude), growing its own receptive fields. The target needs the goal,
   which must then be given up front.
 
@@ -24,6 +31,14 @@ integrated sample by sample with the same exact cubic-Hermite step as the batch 
 A stream keeps only its sufficient statistics (the per-kernel sums, the last two samples, the
 spring state): its memory does not grow with the length of the recording. The regression rows
 themselves (:meth:`StreamingDMP.regression_rows`) are kept only on request (``keep_rows=True``).
+
+References
+----------
+.. [1] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
+.. [2] Schaal, S., Atkeson, C. G. (1998). Constructive incremental learning from only local
+   information. Neural Computation, 10(8), 2047-2084.
 """
 
 from __future__ import annotations
@@ -262,7 +277,7 @@ class StreamingDMP:
             self._rfwr = RFWR(**params)
 
     def _target_parts(self, elapsed, s, y, yd, ydd) -> tuple[np.ndarray, np.ndarray]:
-        """``target - offset = a + g b`` for each sample (the batch fit's target, SPEC 1.2).
+        """``target - offset = a + g b`` for each sample (the batch fit's target).
 
         ``a`` (N, D), ``b`` (N,).
         """
@@ -276,8 +291,9 @@ class StreamingDMP:
         return a + c * self._start_y * s[:, None], -k - c * s
 
     def _advance_spring(self, elapsed, y, yd) -> tuple[np.ndarray, np.ndarray]:
-        """``z_demo = z_a + g z_b`` of ``tau dz/dt = alpha_z (beta_z (g - y) - z)`` by the exact
-        step for cubic-Hermite inputs (as the batch fit); ``z_a`` carries ``y`` and
+        """Integrate ``z_demo = z_a + g z_b`` of ``tau dz/dt = alpha_z (beta_z (g - y) - z)``.
+
+        By the exact step for cubic-Hermite inputs (as the batch fit); ``z_a`` carries ``y`` and
         ``z(0) = tau yd(0)``, ``z_b`` the goal.
         """
         k, tau = self.stiffness, self.tau
@@ -300,8 +316,10 @@ class StreamingDMP:
         return z_a, z_b
 
     def _spring_step(self, a: np.ndarray, b: np.ndarray, h: float):
-        """Step matrices for a step ``h``, reusing the previous step's when ``h`` equals it to
-        1e-9 (uniform sampling whose steps differ only by rounding).
+        """Return the step matrices for a step ``h``.
+
+        The previous step's are reused when ``h`` equals it to 1e-9 (uniform sampling whose steps
+        differ only by rounding).
         """
         cached = getattr(self, "_step", None)
         if cached is None or abs(h - cached[0]) > 1e-9 * cached[0]:
@@ -367,8 +385,9 @@ class StreamingDMP:
         return s, gate[:, None] * amp, a + b[:, None] * goal
 
     def forcing_basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The current ``(centres, widths, weights)`` of the forcing term (as if the recording
-        ended now, see :meth:`regression_rows`).
+        """Return the current ``(centres, widths, weights)`` of the forcing term.
+
+        As if the recording ended now, see :meth:`regression_rows`.
         """
         done = self._completed()
         if done is not self:
@@ -390,8 +409,10 @@ class StreamingDMP:
         return self.centres.copy(), self.widths.copy(), num / den
 
     def to_dmp(self) -> DiscreteDMP:
-        """A fitted :class:`DiscreteDMP` with the forcing term learned so far, the recorded start,
-        the goal (given, or the latest sample), the first velocity and the expected duration.
+        """Return a fitted :class:`DiscreteDMP` with the forcing term learned so far.
+
+        With the recorded start, the goal (given, or the latest sample), the first velocity and
+        the expected duration.
         """
         centres, widths, weights = self.forcing_basis()
         dmp = copy.deepcopy(self.template)

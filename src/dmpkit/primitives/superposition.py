@@ -1,6 +1,10 @@
-"""Superposition of discrete and rhythmic movement per DOF.
+r"""Superposition of discrete and rhythmic movement per DOF.
 
-``theta = theta_o + theta_r`` (paper §2.1 and Fig. 1; SPEC 2.3).
+.. math::
+
+    \theta = \theta_o + \theta_r
+
+(Schaal 2006 [1]_, Section 2.1 and Fig. 1).
 
 A discrete DMP moves the rest position ``theta_o`` while a rhythmic DMP oscillates around it; the
 rhythmic part runs with baseline 0, so ``theta_r`` is the oscillation relative to the rest
@@ -10,6 +14,12 @@ space by an inverse-kinematics callable ``ik(x) -> q`` supplied by the caller; t
 movement is always in joint space. Joint velocities and accelerations of the rest position are
 the chain rule ``dq/dt = J dx/dt`` and ``d2q/dt2 = J d2x/dt2 + dx/dt' H dx/dt``, with the
 directional derivatives of ``ik`` taken by central differences of step ``ik_step``.
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
 """
 
 from __future__ import annotations
@@ -86,8 +96,9 @@ def ik_derivatives(
 
 
 class Superposition:
-    """A rhythmic DMP around a rest position moved by a discrete DMP, per DOF
-    ``theta = theta_o + theta_r`` (SPEC 2.3).
+    """A rhythmic DMP around a rest position moved by a discrete DMP.
+
+    Per DOF ``theta = theta_o + theta_r`` (Schaal 2006, Section 2.1).
 
     Parameters
     ----------
@@ -177,10 +188,12 @@ class Superposition:
         dt: float = 0.001,
         **rhythmic_args,
     ) -> Trajectory:
-        """Oscillate around ``rest`` and, from ``shift_time`` on, shift the rest position to
-        ``rest_goal`` in ``shift_duration`` (default the discrete DMP's duration). Equal, to
-        rounding, to stepping :meth:`start`'s runner and calling ``shift_rest`` at the step
-        nearest ``shift_time``; computed with the vectorised rollouts of both primitives.
+        """Oscillate around ``rest`` and shift the rest position to ``rest_goal``.
+
+        The shift starts at ``shift_time`` and lasts ``shift_duration`` (default the discrete DMP's
+        duration). Equal, to rounding, to stepping :meth:`start`'s runner and calling ``shift_rest``
+        at the step nearest ``shift_time``; computed with the vectorised rollouts of both
+        primitives.
         """
         if "baseline" in rhythmic_args:
             raise ValueError("baseline is the rest position in a Superposition; pass rest")
@@ -249,6 +262,7 @@ class SuperposedRunner:
 
     @property
     def n_dof(self) -> int:
+        """Number of degrees of freedom."""
         return self.model.n_dof
 
     @property
@@ -258,6 +272,7 @@ class SuperposedRunner:
 
     @property
     def total_phase(self) -> float:
+        """The unwrapped rhythmic phase."""
         return self.rhythmic.total_phase
 
     def _combine(self) -> None:
@@ -268,8 +283,10 @@ class SuperposedRunner:
         self.ydd = qdd + self.rhythmic.ydd
 
     def shift_rest(self, goal: np.ndarray, duration: float | None = None) -> DiscreteRunner:
-        """Start moving the rest position to ``goal`` (rest space) from its current position and
-        velocity, so the plan's position and velocity stay continuous (also mid-shift).
+        """Start moving the rest position to ``goal`` (rest space).
+
+        The move starts from the rest position's current position and velocity, so the plan's
+        position and velocity stay continuous (also mid-shift).
         """
         goal = vector(goal, "goal", self.rest.size)
         disc = self.model._discrete_for(self.rest.size)
