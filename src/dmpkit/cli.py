@@ -203,7 +203,8 @@ def cmd_plot(args: argparse.Namespace) -> None:
                 models.append((f"{label} (model)", model))
             elif kind == "RhythmicDMP":
                 # No phase decaying to zero to draw: the replay of two periods stands for it.
-                replay = model.rollout(t_end=2.0 * model.period_)
+                fastest = model.period_ / float(np.max(model.frequency_ratios_))
+                replay = model.rollout(t_end=2.0 * model.period_, dt=fastest / 200.0)
                 trajectories.append((f"{label} (model, 2 periods)", replay))
             else:
                 raise CommandError(f"plot does not support {kind} models ({path})")
