@@ -9,6 +9,8 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.cli import main
@@ -215,3 +217,37 @@ def _with_info(parser, func):
     for action in parser._subparsers._group_actions:
         action.choices["info"].set_defaults(func=func)
     return parser
+
+
+_NUMBERS = st.sampled_from(
+    ["0", "-1", "1e-300", "1e-12", "1e-9", "0.001", "0.5", "1", "2", "1e7", "1e300", "nan",
+     "inf", "-inf", "1e999", "abc"]
+)
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    option=st.sampled_from(["--dt", "--duration", "--t-end", "--period", "--frequency", "--phase",
+                            "--goal", "--start", "--amplitude", "--baseline"]),
+    value=_NUMBERS,
+    rhythmic=st.booleans(),
+)
+def test_random_rollout_arguments_exit_cleanly(tmp_path, capsys, option, value, rhythmic):
+    model = tmp_path / ("beat.json" if rhythmic else "reach.json")
+    if not model.exists():
+        save_model(RhythmicDMP().fit(beat()) if rhythmic else DiscreteDMP(10).fit(reach()), model)
+    vector = option in ("--goal", "--start", "--amplitude", "--baseline")
+    argv = ["rollout", str(model), option, *([value, value] if vector else [value]),
+            "-o", str(tmp_path / "r.csv")]
+    try:
+        status = main(argv)
+    except SystemExit as exc:  # argparse: a value that is not a number
+        status = exc.code
+    captured = capsys.readouterr()
+    if status == 0:
+        assert read_csv(tmp_path / "r.csv").n_samples >= 2
+    else:
+        assert status in (1, 2) and captured.err.count("\n") == 1, captured.err
+        assert "Traceback" not in captured.err
