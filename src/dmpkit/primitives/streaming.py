@@ -146,7 +146,8 @@ class StreamingDMP:
             raise ValueError(f"forgetting must be in (0, 1], got {self.forgetting}")
         if learner == "rfwr" and goal is None:
             raise ValueError("goal is required by the 'rfwr' learner: its targets depend on it")
-        self.goal = None if goal is None else as_float_array(goal, "goal", ndim=(0, 1))
+        # A copy: the caller's array may change later; the stream's goal must not.
+        self.goal = None if goal is None else np.array(as_float_array(goal, "goal", ndim=(0, 1)))
         self.rfwr_params = dict(rfwr_params or {})
         if learner == "rfwr":
             compile_kernels()  # before the first sample, not inside the stream
