@@ -68,12 +68,12 @@ def jit(func):
         return func
     directory = cache_directory()
     if not _writable(directory):
-        return _numba.njit(cache=False)(func)
+        return _numba.njit(cache=False, error_model="numpy")(func)
     # numba resolves a kernel's cache location when it is decorated, from config.CACHE_DIR.
     saved = _numba_config.CACHE_DIR
     _numba_config.CACHE_DIR = str(directory)
     try:
-        return _numba.njit(cache=True)(func)
+        return _numba.njit(cache=True, error_model="numpy")(func)
     finally:
         _numba_config.CACHE_DIR = saved
 

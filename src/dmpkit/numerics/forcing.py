@@ -152,12 +152,10 @@ def forcing_sample(
     """
     n_dof = weights_t.shape[1]
     n_kernels = centres.shape[0]
-    exponents = np.empty(n_kernels)
     highest = MIN_EXPONENT
     for k in range(n_kernels):
         d = s - centres[k]
-        exponents[k] = max(-widths[k] * d * d, MIN_EXPONENT)
-        highest = max(highest, exponents[k])
+        highest = max(highest, -widths[k] * d * d)
     total = 0.0
     dtotal = 0.0
     if highest - RELEVANCE >= MIN_EXPONENT:
@@ -166,10 +164,12 @@ def forcing_sample(
             u[j] = 0.0
             du[j] = 0.0
         for k in range(n_kernels):
-            if exponents[k] < highest - RELEVANCE:
+            d = s - centres[k]
+            exponent = -widths[k] * d * d
+            if exponent < highest - RELEVANCE:
                 continue
-            psi = np.exp(exponents[k])
-            dpsi = -2.0 * widths[k] * (s - centres[k]) * psi
+            psi = np.exp(exponent)
+            dpsi = -2.0 * widths[k] * d * psi
             total += psi
             dtotal += dpsi
             for j in range(n_dof):
@@ -184,10 +184,12 @@ def forcing_sample(
         total = floor * floor_sums[0, n_dof]
         dtotal = -2.0 * floor * (s * floor_sums[1, n_dof] - floor_sums[2, n_dof])
         for k in range(n_kernels):
-            if exponents[k] <= MIN_EXPONENT:
+            d = s - centres[k]
+            exponent = -widths[k] * d * d
+            if exponent <= MIN_EXPONENT:
                 continue
-            psi = np.exp(exponents[k]) - floor
-            dpsi = -2.0 * widths[k] * (s - centres[k]) * psi
+            psi = np.exp(exponent) - floor
+            dpsi = -2.0 * widths[k] * d * psi
             total += psi
             dtotal += dpsi
             for j in range(n_dof):
@@ -246,17 +248,25 @@ def free_running_step(
     array (3, D)
         ``y1, yd1, ydd1``, a new array.
     """
+    out = np.empty((3, state.shape[1]))
+    _advance(phase, phase_pack, basis, weights_t, sums, fixed, params, step_map, state, out[0],
+             out[1], out[2])  # fmt: skip
+    return out
+
+
+@jit
+def _advance(phase, phase_pack, basis, weights_t, sums, fixed, params, step_map, state, y, yd, ydd):
+    """The body of :func:`free_running_step`, writing ``y1, yd1, ydd1`` into the rows given."""
     n = phase.shape[0]
     n_dof = state.shape[1]
     tau_phase = params[0]
     gate_index = int(params[1])
-    # The phase has one or two states: plain loops, cheap compiled or not.
-    old = phase.copy()
-    for i in range(n):
-        acc = phase_pack[i, n]
-        for j in range(n):
-            acc += phase_pack[i, j] * old[j]
-        phase[i] = acc
+    # The phase has one or two states: its transition written out, no temporary array.
+    x0 = phase[0]
+    x1 = phase[1] if n == 2 else 0.0
+    phase[0] = phase_pack[0, n] + phase_pack[0, 0] * x0 + (phase_pack[0, 1] * x1 if n == 2 else 0.0)
+    if n == 2:
+        phase[1] = phase_pack[1, n] + phase_pack[1, 0] * x0 + phase_pack[1, 1] * x1
     s = phase[0]
     gate = phase[gate_index]
     ds = phase_pack[0, 2 * n + 1]
@@ -264,30 +274,37 @@ def free_running_step(
     for j in range(n):
         ds += phase_pack[0, n + 1 + j] * phase[j]
         dgate += phase_pack[gate_index, n + 1 + j] * phase[j]
-    out = np.empty((3, n_dof))
     # u1 and du1 go to the rows of yd1 and ydd1 until those are known.
     forcing_sample(
         s, ds / tau_phase, gate, dgate / tau_phase, basis[0], basis[1], weights_t, sums,
-        fixed[0], fixed[1], params[2], out[1], out[2],
+        fixed[0], fixed[1], params[2], yd, ydd,
     )
     for j in range(n_dof):
-        u1 = out[1, j]
-        du1 = out[2, j]
-        rows = (state[0, j], state[1, j], state[2, j], state[3, j], u1, du1, fixed[2, j])
-        for i in range(4):
-            acc = 0.0
-            for c in range(7):
-                acc += step_map[i, c] * rows[c]
-            if i == 0:
-                out[0, j] = acc
-                state[0, j] = acc
-            elif i == 1:
-                state[1, j] = acc
-            else:
-                out[i - 1, j] = acc
+        u1 = yd[j]
+        du1 = ydd[j]
+        y0, z0, u0, du0, g = state[0, j], state[1, j], state[2, j], state[3, j], fixed[2, j]
+        y1 = _row(step_map, 0, y0, z0, u0, du0, u1, du1, g)
+        z1 = _row(step_map, 1, y0, z0, u0, du0, u1, du1, g)
+        yd[j] = _row(step_map, 2, y0, z0, u0, du0, u1, du1, g)
+        ydd[j] = _row(step_map, 3, y0, z0, u0, du0, u1, du1, g)
+        y[j] = y1
+        state[0, j] = y1
+        state[1, j] = z1
         state[2, j] = u1
         state[3, j] = du1
-    return out
+
+
+@jit
+def _row(m, i, a0, a1, a2, a3, a4, a5, a6):
+    """Row ``i`` of the step map times the seven values of one DOF, summed in column order."""
+    acc = m[i, 0] * a0
+    acc += m[i, 1] * a1
+    acc += m[i, 2] * a2
+    acc += m[i, 3] * a3
+    acc += m[i, 4] * a4
+    acc += m[i, 5] * a5
+    acc += m[i, 6] * a6
+    return acc
 
 
 @jit
@@ -399,3 +416,26 @@ def periodic_step(
         shapes[0, j] = shape1
         shapes[1, j] = dshape1
     return out
+
+
+@jit
+def free_running_rollout(
+    phase: np.ndarray,
+    phase_pack: np.ndarray,
+    basis: np.ndarray,
+    weights_t: np.ndarray,
+    sums: np.ndarray,
+    fixed: np.ndarray,
+    params: np.ndarray,
+    step_map: np.ndarray,
+    state: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`free_running_step` ``out.shape[1]`` times, a whole open-loop replay in one call.
+
+    Arguments as for :func:`free_running_step` (``phase`` and ``state`` are advanced in place);
+    ``out`` (3, N, D) receives ``y``, ``yd`` and ``ydd`` after each of the N steps.
+    """
+    for k in range(out.shape[1]):
+        _advance(phase, phase_pack, basis, weights_t, sums, fixed, params, step_map, state,
+                 out[0, k], out[1, k], out[2, k])  # fmt: skip

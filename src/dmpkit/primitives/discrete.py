@@ -37,7 +37,12 @@ from dmpkit.data.differentiation import is_uniform, with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, gram_blocks, solve_ridge
 from dmpkit.numerics.basis import centres_in_time, gaussian_activations
-from dmpkit.numerics.forcing import floor_sums, forcing, free_running_step
+from dmpkit.numerics.forcing import (
+    floor_sums,
+    forcing,
+    free_running_rollout,
+    free_running_step,
+)
 from dmpkit.numerics.linear import cached_hermite_step, propagate
 from dmpkit.numerics.phase import (
     PhaseSystem,
@@ -530,6 +535,9 @@ class DiscreteDMP(ParamsMixin):
         plan = self._plan()
         tau = plan.tau_for(duration)
         step_ratio(dt, tau)
+        if USE_NUMBA:
+            # Compiled: the online step's kernel, run for every step in one call.
+            return DiscreteRunner(plan, start, start_velocity, goal, duration)._replay(dt, n_steps)
         states = phase_on_grid(plan.system, n_steps, dt, tau)
         u, du = plan.forcing_on_grid(states, plan.system.rates(states, tau), goal, start)
         _check_forcing(u, du, plan)
@@ -758,6 +766,27 @@ class DiscreteRunner:
             self.phase_state.copy(), pack, plan.basis, plan.weights_t, plan.floor_sums,
             self._fixed, params, step, self._state.copy(),
         )
+
+    def _replay(self, dt: float, n_steps: int) -> Trajectory:
+        """Take ``n_steps`` free-running steps of ``dt`` in one compiled call.
+
+        They start from the current state; returns a trajectory that starts with it.
+        """
+        pack, step, params = self._fast_pair(dt)
+        plan = self._plan
+        out = np.empty((3, n_steps + 1, self.n_dof))
+        out[0, 0], out[1, 0], out[2, 0] = self._yz[0], self.yd, self.ydd
+        free_running_rollout(
+            self.phase_state, pack, plan.basis, plan.weights_t, plan.floor_sums, self._fixed,
+            params, step, self._state, out[:, 1:],
+        )
+        if not np.all(np.isfinite(out[:, -1])):
+            # A non-finite forcing value stays in every later sample of the linear recursion.
+            _check_forcing(out, out, plan)
+        times = self.t + np.arange(n_steps + 1) * dt
+        self.t = float(times[-1])
+        self.yd, self.ydd = out[1, -1].copy(), out[2, -1].copy()
+        return Trajectory(times, out[0], out[1], out[2])
 
     def _free_step(self, dt: float):
         """The common case, uncoupled with a fixed goal, as one compiled kernel call."""
