@@ -370,3 +370,11 @@ def test_demonstration_time_scales_out_of_range_are_refused(scale):
         DiscreteDMP().fit(T * scale, Y)
     with pytest.raises(ValueError, match=r"duration must be in \[1e-09, 1e\+09\]"):
         RhythmicDMP().fit(TR * scale, YR)
+
+
+def test_stream_keeps_a_copy_of_its_goal():
+    goal = np.array([1.0, 0.5])
+    stream = StreamingDMP(DiscreteDMP(10), 1.0, goal=goal)
+    goal[:] = 1e9
+    stream.extend(T, Y)
+    np.testing.assert_array_equal(stream.to_dmp().goal_, [1.0, 0.5])
