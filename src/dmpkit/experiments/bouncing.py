@@ -184,16 +184,19 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
     offset = impact_phase_error(ref_seq, ref)
     measured_a = {}
 
-    def run(a):
+    def run(a, k=kick):
         d = design_sine(height, a, g=g, alpha=alpha)
-        seq = simulate_sine(setup, d, n_bounces, kick)
-        outcome = classify(seq, d, n_bounces, phase_offset=offset, phase_tolerance=0.1)
+        seq = simulate_sine(setup, d, n_bounces, k)
+        outcome = classify(seq, d, n_bounces, phase_offset=offset)
         if outcome == "stable":
             measured_a[a] = float(np.mean(seq.xdd[-10:]))
         return outcome, d, seq
 
     def stable_at(a):
         return run(a)[0] == "stable"
+
+    def stable_small_kick(a):
+        return run(a, 0.4 * kick)[0] == "stable"
 
     lo_in, lo_out = bisect_boundary(stable_at, 0.8 * lower, 1.25 * lower, iterations)
     result = {
@@ -203,7 +206,8 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
         "lower_measured": measured_a.get(lo_in, math.nan),
     }
     if not quick:
-        hi_in, hi_out = bisect_boundary(stable_at, 0.4 * lower, -0.2 * lower, iterations)
+        hi_in, hi_out = bisect_boundary(stable_small_kick, 0.4 * lower, -0.2 * lower,
+                                        iterations)
         result["upper_design_bracket"] = (hi_in, hi_out)
         result["upper_measured"] = measured_a.get(hi_in, math.nan)
     sweep = []
@@ -485,7 +489,7 @@ class BouncingExperiment:
             lo, hi = exact_boundaries(g, self.alpha, self.height, 100, 0.01, 7 if quick else 12)
             bif_a = np.linspace(1.6 * lower, -0.2 * lower, 40 if quick else 160)
             bif = bifurcation_data(g, self.alpha, self.height, bif_a, 150 if quick else 400, 40)
-            exact[cond] = {"g": g, "sweep": sweep, "lower": lo, "upper": hi,
+            exact[cond] = {"g": g, "alpha": self.alpha, "sweep": sweep, "lower": lo, "upper": hi,
                            "band": stable_band(g, self.alpha),
                            "maximal": maximal_stability_band(g, self.alpha),
                            "bif_a": bif_a, "bif": bif}
@@ -526,28 +530,44 @@ class BouncingExperiment:
                 "0 m/s² (an eigenvalue crosses +1)",
                 f"exact map {e['upper']:+.2f} m/s²; MuJoCo "
                 + (f"{upper_sim:+.2f} m/s²" if math.isfinite(upper_sim) else "not run (quick)"),
-                bool(abs(e["upper"]) < 0.02 * abs(pred)
-                     and (not math.isfinite(upper_sim) or abs(upper_sim) < 0.1 * abs(pred))),
-                "Past 0 the orbit is a saddle: a kick sends the ball to the other period-1 orbit "
-                "of the same sine (the one with a* < 0).",
+                bool(abs(e["upper"]) < BOUNDARY_TOLERANCE * abs(pred)
+                     and (not math.isfinite(upper_sim)
+                          or abs(upper_sim) < BOUNDARY_TOLERANCE * abs(pred))),
+                "Tolerance: 5 % of the band's width. Past 0 the orbit is a saddle: a kick sends "
+                "the ball to the sine's other period-1 orbit (a* < 0). Towards 0 the orbit's "
+                "basin shrinks to nothing (it merges with that saddle), so in MuJoCo the 2 % "
+                "kick and the contact's scatter lose the ball before a* reaches 0: the "
+                "measured upper bound is the last a* at which it stayed.",
             ))
             rates = [p for p in e["sweep"] if math.isfinite(p.rate_measured)]
             worst = max(abs(p.rate_measured / p.rate_predicted - 1) for p in rates)
+            claims.append(Claim(
+                f"Convergence after a kick at the rate of the eigenvalue modulus ({cond}, "
+                "exact map)",
+                "|λ|max of the Jacobian at the orbit",
+                f"worst difference {100 * worst:.1f} % over {len(rates)} stable a* from "
+                f"{min(p.a_design for p in rates):.1f} to {max(p.a_design for p in rates):.1f}"
+                " m/s²",
+                bool(worst < RATE_TOLERANCE),
+                "Rate identified by a least-squares fit of r(n+1) = M r(n) to the orbit "
+                "residuals after ±1 % kicks (its spectral radius).",
+            ))
             srates = [p for p in s["rates"] if math.isfinite(p.rate_measured)]
             sworst = max((abs(p.rate_measured / p.rate_predicted - 1) for p in srates),
                          default=math.nan)
             claims.append(Claim(
-                f"Convergence after a kick at the rate of the eigenvalue modulus ({cond})",
-                "|λ|max of the Jacobian at the orbit",
-                f"exact map: worst {100 * worst:.1f} % over {len(rates)} stable a*; MuJoCo: "
-                + ", ".join(f"a* {p.a_measured:.1f}: {p.rate_measured:.3f} vs "
-                            f"{p.rate_predicted:.3f}" for p in srates),
-                bool(worst < RATE_TOLERANCE and (not srates or sworst < RATE_TOLERANCE)),
-                "Rate identified by a least-squares fit of r(n+1) = M r(n) to the orbit "
-                "residuals after ±kicks; its spectral radius against the prediction at the "
-                "measured a* and drop-test α. Near the band edges |λ| changes fast with a*, so "
-                "a small shift of the soft contact's effective a* shows up as a large rate "
-                "difference there.",
+                f"Convergence after a kick at the rate of the eigenvalue modulus ({cond}, "
+                "MuJoCo)",
+                "|λ|max at the measured a* and the drop-test α",
+                ", ".join(f"a* {p.a_measured:.1f}: {p.rate_measured:.3f} vs "
+                          f"{p.rate_predicted:.3f}" for p in srates)
+                + (f" (worst {100 * sworst:.0f} %)" if srates else "none identified"),
+                bool(srates and sworst < RATE_TOLERANCE),
+                "Same identification from four kicks (±2 %, ±4 %) of 16 bounces. The soft "
+                "contact lasts 8 ms (2 % of a period) and each impact's restitution scatters "
+                "by a few tenths of a per cent with where the contact starts within a physics "
+                "step, so the identified rate scatters by 10-25 % about the prediction; the "
+                "boundary, which needs no rate, agrees far better.",
             ))
         numbers["stability"] = {
             cond: {

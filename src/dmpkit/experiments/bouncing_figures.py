@@ -33,9 +33,8 @@ def plot_stability(exact: dict, sim: dict, path: Path) -> Path:
         ax.axvspan(lo, hi, color="tab:green", alpha=0.12, lw=0)
         ax.axvspan(mlo, mhi, color="tab:green", alpha=0.22, lw=0)
         a = np.linspace(1.5 * lo, -0.3 * lo, 400)
-        rad = [p.rate_predicted for p in e["sweep"]]
-        ax.plot([p.a_design for p in e["sweep"]], rad, "-", color="k", lw=1.2,
-                label="predicted |λ|max")
+        ax.plot(a, [spectral_radius(x, g=g, alpha=e["alpha"]) for x in a], "-", color="k",
+                lw=1.2, label=f"predicted |λ|max, α = {e['alpha']:g}")
         pts = [p for p in e["sweep"] if math.isfinite(p.rate_measured)]
         ax.plot([p.a_design for p in pts], [p.rate_measured for p in pts], "o", ms=4,
                 color="tab:blue", label="exact map, identified")
@@ -71,7 +70,7 @@ def plot_bifurcation(exact: dict, path: Path) -> Path:
         lo, hi = e["band"]
         ax.axvspan(lo, hi, color="tab:green", alpha=0.12, lw=0)
         a = np.repeat(e["bif_a"], e["bif"].shape[1])
-        ax.plot(a, e["bif"].ravel(), ",", color="k", alpha=0.6)
+        ax.plot(a, e["bif"].ravel(), ".", ms=1.5, color="k", alpha=0.6)
         lost = np.all(np.isnan(e["bif"]), axis=1)
         ax.plot(e["bif_a"][lost], np.full(lost.sum(), 0.05), "x", color="tab:red", ms=3,
                 label="ball lost")
@@ -145,15 +144,19 @@ def plot_arm(tracked, open_loop, summary: dict, path: Path) -> Path:
         apex = [run.ball[a:b, 2].max() for a, b in itertools.pairwise(rows)]
         axes[0].plot(run.t[rows[:-1]], apex, ".", ms=3, color=colour,
                      label=f"{label}: {run.n_bounces} bounces")
-        axes[1].plot(run.ball[:, 0], run.ball[:, 1], lw=0.6, color=colour, label=f"ball, {label}")
-        axes[1].plot(run.racket[:, 0], run.racket[:, 1], lw=0.6, ls="--", color=colour,
+        keep = run.t < run.lost_at if math.isfinite(run.lost_at) else slice(None)
+        axes[1].plot(run.ball[keep, 0], run.ball[keep, 1], lw=0.6, color=colour,
+                     label=f"ball, {label}")
+        axes[1].plot(run.racket[keep, 0], run.racket[keep, 1], lw=0.6, ls="--", color=colour,
                      alpha=0.6)
+        axes[1].plot(run.ball[rows, 0], run.ball[rows, 1], ".", ms=3, color=colour)
     axes[0].set_xlabel("time (s)")
     axes[0].set_ylabel("ball apex (m)")
     axes[0].legend(fontsize=8)
     axes[1].set_xlabel("x (m)")
     axes[1].set_ylabel("y (m)")
-    axes[1].set_title("ball (solid) and racket (dashed), top view", fontsize=9)
+    axes[1].set_title("ball (solid, dots at impacts) and racket (dashed), top view, until the "
+                      "ball falls", fontsize=8)
     axes[1].axis("equal")
     axes[1].legend(fontsize=7)
     budget = summary["tick_budget_ms"]
