@@ -1,3 +1,5 @@
-"""Primitives layer: discrete, rhythmic and Cartesian pose DMPs, their coupling terms (obstacle
-avoidance, coupled limbs) and superposition, built on the numerics and learning layers.
+"""Primitives layer: discrete, rhythmic and Cartesian pose DMPs.
+
+Also their coupling terms (obstacle avoidance, coupled limbs) and superposition, built on the
+numerics and learning layers.
 """

@@ -30,6 +30,9 @@ The double cover: demonstration quaternions are first made continuous on S^3 (a 
 short way round. A new start is put on the branch nearest the demonstration's, so ``q0`` and
 ``-q0`` replay the same movement.
 
+Two arms are coupled through their relative pose (:class:`RelativePoseCoupling`), as in the
+bimanual coupling of Gams et al. [4]_.
+
 References
 ----------
 .. [1] Ude, A., Nemec, B., Petric, T., Morimoto, J. (2014). Orientation in Cartesian space dynamic
@@ -76,8 +79,9 @@ class CartesianState(NamedTuple):
 
 @dataclass(frozen=True, eq=False)
 class PoseTrajectory:
-    """Sampled poses: positions ``(T, 3)``, unit quaternions ``(T, 4)`` as ``(w, x, y, z)`` and,
-    optionally, world-frame velocities, angular velocities and accelerations ``(T, 3)``.
+    """Sampled poses: positions ``(T, 3)`` and unit quaternions ``(T, 4)`` as ``(w, x, y, z)``.
+
+    Optionally also world-frame velocities, angular velocities and accelerations ``(T, 3)``.
     """
 
     t: np.ndarray
@@ -89,6 +93,7 @@ class PoseTrajectory:
     angular_accelerations: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        """Check the arrays: shapes, finite values, unit quaternions made continuous."""
         t = as_float_array(self.t, "t", ndim=1)
         n = t.size
         object.__setattr__(self, "t", t)
@@ -113,9 +118,11 @@ class PoseTrajectory:
 
     @property
     def n_samples(self) -> int:
+        """Number of samples."""
         return int(self.t.size)
 
     def __len__(self) -> int:
+        """Return the number of samples."""
         return self.n_samples
 
 
@@ -310,8 +317,10 @@ class CartesianDMP:
         duration: float | None = None,
         goal_filter: bool = False,
     ) -> CartesianRunner:
-        """Return a :class:`CartesianRunner` at ``t = 0`` of a new movement (defaults: the
-        demonstration's poses and duration, its initial velocity scaled to the new duration).
+        """Return a :class:`CartesianRunner` at ``t = 0`` of a new movement.
+
+        Defaults: the demonstration's poses and duration, its initial velocity scaled to the new
+        duration.
         """
         x0, xg, xd0, ref = self._resolve(start_position, start_orientation, goal_position,
                                          goal_orientation, start_velocity, start_angular_velocity)
@@ -431,18 +440,22 @@ class CartesianRunner:
 
     @property
     def position(self) -> np.ndarray:
+        """Position of the pose, (3,)."""
         return self._state.position.copy()
 
     @property
     def orientation(self) -> np.ndarray:
+        """Orientation as a unit quaternion ``(w, x, y, z)``."""
         return self._state.orientation.copy()
 
     @property
     def velocity(self) -> np.ndarray:
+        """Linear velocity in the world frame, (3,)."""
         return self._state.velocity.copy()
 
     @property
     def angular_velocity(self) -> np.ndarray:
+        """Angular velocity in the world frame, (3,)."""
         return self._state.angular_velocity.copy()
 
     @property
@@ -452,14 +465,17 @@ class CartesianRunner:
 
     @property
     def t(self) -> float:
+        """Time since the start of the movement (s)."""
         return self.runner.t
 
     @property
     def tau(self) -> float:
+        """Temporal scaling ``tau`` of the movement."""
         return self.runner.tau
 
     @property
     def phase(self) -> float:
+        """Phase of the canonical system."""
         return self.runner.phase
 
     @property
@@ -473,6 +489,7 @@ class CartesianRunner:
 
     @property
     def target_goal_position(self) -> np.ndarray:
+        """The goal position the filtered goal is heading for, (3,)."""
         return self.runner.target_goal[:3]
 
     @property
@@ -488,8 +505,10 @@ class CartesianRunner:
 
     def set_goal(self, position: np.ndarray | None = None,
                  orientation: np.ndarray | None = None) -> None:
-        """Move the goal pose; the new orientation is reached by the rotation nearest to the
-        current one (its rotation vector is the branch nearest the current ``r``).
+        """Move the goal pose.
+
+        The new orientation is reached by the rotation nearest to the current one (its rotation
+        vector is the branch nearest the current ``r``).
         """
         target = self.runner.target_goal
         if position is not None:
@@ -691,8 +710,9 @@ class PeriodicCartesianDMP:
         rest_orientation: np.ndarray | None = None,
         phase: float = 0.0,
     ) -> PoseTrajectory:
-        """Replay the oscillation around a fixed rest pose (default one period), by the
-        closed-form exact propagation of the rhythmic DMP.
+        """Replay the oscillation around a fixed rest pose (default one period).
+
+        By the closed-form exact propagation of the rhythmic DMP.
         """
         self._check_fitted()
         scale = positive_float(amplitude, "amplitude")
@@ -742,14 +762,17 @@ class PeriodicCartesianRunner:
 
     @property
     def state(self) -> CartesianState:
+        """The current pose and its rates."""
         return self._state
 
     @property
     def phase(self) -> float:
+        """The rhythmic phase, wrapped to ``[0, 2 pi)``."""
         return self.runner.phase
 
     @property
     def total_phase(self) -> float:
+        """The unwrapped rhythmic phase."""
         return self.runner.total_phase
 
     def step(self, dt: float, *, coupling: np.ndarray | None = None) -> CartesianState:
@@ -802,6 +825,7 @@ class RelativePoseCoupling:
     leader_weight: float = 0.0
 
     def __post_init__(self) -> None:
+        """Check the relative pose and the gains; the damping defaults to critical."""
         object.__setattr__(self, "relative_position",
                            vector(self.relative_position, "relative_position", 3))
         object.__setattr__(self, "relative_orientation", quat.unit_quaternions(

@@ -73,6 +73,7 @@ class Obstacle:
     velocity: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        """Check and store the centre, radius and velocity."""
         c = as_float_array(self.center, "center", ndim=1)
         if c.size not in (2, 3):
             raise ValueError(f"center must have 2 or 3 entries, got {c.size}")
@@ -85,9 +86,11 @@ class Obstacle:
 
     @property
     def n_dim(self) -> int:
+        """Number of dimensions (2 or 3)."""
         return int(self.center.size)
 
     def center_at(self, t: float) -> np.ndarray:
+        """Return the centre at time ``t`` (it moves with constant velocity)."""
         return self.center + self.velocity * t
 
     def distance(self, y: np.ndarray, t: float | np.ndarray = 0.0) -> np.ndarray:
@@ -174,6 +177,7 @@ class SteeringAngle(_ObstacleTerm):
         self.decay = positive_float(decay, "decay", allow_zero=True)
 
     def __call__(self, t: float, y: np.ndarray, yd: np.ndarray, tau: float = 1.0) -> np.ndarray:
+        """Return the coupling term ``C`` at the state ``(y, yd)`` and time ``t``."""
         y, yd = self._check_state(y, yd)
         out = np.zeros(3)
         for o in self.obstacles:
@@ -228,6 +232,7 @@ class PotentialField(_ObstacleTerm):
             raise ValueError(f"beta must be >= 1, got {self.beta}")
 
     def __call__(self, t: float, y: np.ndarray, yd: np.ndarray, tau: float = 1.0) -> np.ndarray:
+        """Return the coupling term ``C`` at the state ``(y, yd)`` and time ``t``."""
         y, yd = self._check_state(y, yd)
         out = np.zeros(y.size)
         for o in self.obstacles:

@@ -1,10 +1,11 @@
 r"""Sequencing of point-to-point movements: discrete DMPs run one after another.
 
-A :class:`Sequence` is a list of :class:`Segment` (a fitted :class:`~dmpkit.DiscreteDMP`, a goal
-and a duration), e.g. reaches through several targets or the legs of a pick-and-place. Each
-primitive starts from the *current state* of the sequence (position and velocity) at its start
-time, so the movement never jumps, and it starts either when the previous one ends
-(``overlap = 0``: the target is reached, then left) or ``overlap`` seconds before (the previous
+Schaal (2006) [1]_ builds the robot's skills from point-to-point movements run in sequence. A
+:class:`Sequence` is a list of :class:`Segment` (a fitted :class:`~dmpkit.DiscreteDMP`, a goal and a
+duration), e.g. reaches through several targets or the legs of a pick-and-place. Each primitive
+starts (as a DMP may, from any state [2]_) from the *current state* of the sequence (position and
+velocity) at its start time, so the movement never jumps, and it starts either when the previous one
+ends (``overlap = 0``: the target is reached, then left) or ``overlap`` seconds before (the previous
 target becomes a via-point).
 
 The acceleration of a freshly started DMP is fixed by its own dynamics, not by the previous
@@ -74,8 +75,9 @@ class Segment:
 def acceleration_transient(
     delta: np.ndarray, elapsed: float, blend: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    r"""Return the transient ``e(t) = Delta a delta^2 (1 - u)^3 / 2`` that carries an acceleration
-    mismatch ``delta`` over a join, with its first two time derivatives (zero for
+    r"""Return the transient that carries an acceleration mismatch over a join.
+
+    ``e(t) = Delta a delta^2 (1 - u)^3 / 2`` with its first two time derivatives (zero for
     ``u = elapsed / blend >= 1``).
 
     .. math::
@@ -167,6 +169,7 @@ class Sequence:
 
     @property
     def n_dof(self) -> int:
+        """Number of degrees of freedom."""
         return self._plan()[0][0].dmp.n_dof_
 
     @property
@@ -252,6 +255,7 @@ class SequenceRunner:
 
     @property
     def n_dof(self) -> int:
+        """Number of degrees of freedom."""
         return int(self.y.size)
 
     @property
