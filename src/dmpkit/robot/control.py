@@ -1,9 +1,15 @@
-"""Computed-torque control: MuJoCo inverse dynamics as feedforward plus low-gain PD (SPEC 8.2).
+r"""Computed-torque control: MuJoCo inverse dynamics as feedforward plus low-gain PD.
 
-The servo law of SL's "PD + feedforward" controller, PAPER §2.2 and SPEC 8.2::
+The servo law of the "PD + feedforward" controller of the SL simulation and control software
+that ran the Sarcos humanoid of Schaal (2006) [1]_, Section 2.2:
 
-    u = u_ff + K_P (q_d - q) + K_D (qd_d - qd),   u_ff = InvDyn(q_d, qd_d, qdd_d)
-    u <- clip(u, -u_max, u_max);   u <- 0 if any entry of u is NaN
+.. math::
+
+    u = u_\mathrm{ff} + K_P (q_d - q) + K_D (\dot q_d - \dot q), \qquad
+    u_\mathrm{ff} = \mathrm{InvDyn}(q_d, \dot q_d, \ddot q_d),
+
+then :math:`u \leftarrow \mathrm{clip}(u, -u_\max, u_\max)`, and :math:`u \leftarrow 0` if any
+entry of :math:`u` is NaN.
 
 ``InvDyn`` is ``mujoco.mj_inverse`` evaluated on a *scratch* ``MjData`` of a private copy of the
 model (never the live simulation data), with contacts disabled in that copy: the feedforward is the
@@ -17,6 +23,12 @@ from ``qvel + h qacc``. With the ``mjENBL_INVDISCRETE`` flag ``mj_inverse`` read
 discrete velocity change ``(qvel_next - qvel) / h`` of the integrator in use and returns the force
 that produces it. :class:`ComputedTorqueController` sets that flag on its private model copy
 whenever the integrator is not RK4 (which has no discrete inverse).
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
 """
 
 from __future__ import annotations
@@ -31,7 +43,7 @@ import numpy as np
 from dmpkit._validation import as_float_array, positive_float, vector
 from dmpkit.robot.models import joint_ids
 
-#: The paper's servo rate (Hz): the Sarcos humanoid ran its controller at 420 Hz.
+#: The servo rate of Schaal (2006) (Hz): the Sarcos humanoid ran its controller at 420 Hz.
 CONTROL_RATE = 420.0
 _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
@@ -62,11 +74,13 @@ class JointMap:
     actuator_index: slice | np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        """Resolve the index arrays of the joints' positions, velocities and actuators."""
         for name in ("qpos", "dof", "actuator"):
             object.__setattr__(self, name + "_index", _index(getattr(self, name)))
 
     @property
     def size(self) -> int:
+        """Number of controlled joints."""
         return len(self.names)
 
     def subset(self, names) -> np.ndarray:
@@ -79,7 +93,7 @@ class JointMap:
 
 
 def actuated_joints(model: mujoco.MjModel, joints=None) -> JointMap:
-    """The hinge/slide joints driven by a joint-transmission actuator (all of them by default).
+    """Return the hinge/slide joints driven by a joint-transmission actuator (all by default).
 
     Parameters
     ----------
@@ -148,8 +162,10 @@ def torque_limits(model: mujoco.MjModel, joints: JointMap) -> np.ndarray:
 
 
 def uses_discrete_inverse(model: mujoco.MjModel) -> bool:
-    """Whether the model's integrator needs ``mjENBL_INVDISCRETE`` for ``mj_inverse`` to match one
-    physics step: ``implicit``, ``implicitfast``, and ``Euler`` with implicit damping on.
+    """Return whether the model's integrator needs ``mjENBL_INVDISCRETE`` for ``mj_inverse``.
+
+    That flag makes ``mj_inverse`` match one physics step of ``implicit``, ``implicitfast``, and
+    ``Euler`` with implicit damping on.
     """
     integrator = model.opt.integrator
     if integrator == mujoco.mjtIntegrator.mjINT_RK4:
@@ -186,7 +202,7 @@ def inverse_dynamics(
     qd: np.ndarray,
     qdd: np.ndarray,
 ) -> np.ndarray:
-    """Joint torques ``tau = M(q) qdd + c(q, qd) - passive(q, qd) - constraint`` (SPEC 8.2).
+    """Joint torques ``tau = M(q) qdd + c(q, qd) - passive(q, qd) - constraint``.
 
     Writes ``q``, ``qd``, ``qdd`` into the controlled entries of ``scratch`` (the other entries keep
     what ``scratch`` holds), runs ``mj_inverse`` and returns ``qfrc_inverse`` of the controlled
@@ -209,7 +225,7 @@ def pd_gains(
     frequency: float = 2.0,
     damping_ratio: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Low PD gains from a closed-loop error bandwidth (SPEC 8.2).
+    """Return low PD gains from a closed-loop error bandwidth.
 
     ``K_P,i = m_ii w^2`` and ``K_D,i = 2 zeta m_ii w`` with ``w = 2 pi frequency`` and ``m_ii`` the
     diagonal of the joint-space inertia (armature included) at posture ``q`` (default the model's
@@ -229,7 +245,7 @@ def pd_gains(
 
 
 class ComputedTorqueController:
-    """SL's "PD + feedforward" servo on a MuJoCo model (SPEC 8.2).
+    """The "PD + feedforward" servo of SL on a MuJoCo model.
 
     Parameters
     ----------
@@ -243,9 +259,9 @@ class ComputedTorqueController:
     feedforward : bool
         Add the inverse-dynamics torque (``False``: PD alone, for comparison).
     rate : float
-        Controller rate in Hz (420, the paper's); used by the execution loop.
+        Controller rate in Hz (420, that of Schaal 2006); used by the execution loop.
     inverse_state : {"desired", "measured"}
-        Evaluate ``M`` and ``c`` at the desired state (SPEC 8.2, the default) or at the measured
+        Evaluate ``M`` and ``c`` at the desired state (the default, as SL does) or at the measured
         one (classic computed torque), always with the desired acceleration.
     discrete_inverse : bool, optional
         Use MuJoCo's discrete inverse (default: :func:`uses_discrete_inverse`).
@@ -308,11 +324,13 @@ class ComputedTorqueController:
 
     @property
     def discrete_inverse(self) -> bool:
+        """Whether the feedforward uses MuJoCo's discrete inverse."""
         return bool(self.inverse_model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
 
     def feedforward_torque(self, q, qd, qdd, data: mujoco.MjData | None = None) -> np.ndarray:
-        """``InvDyn(q, qd, qdd)`` on the scratch data; the uncontrolled DOFs (e.g. a free ball)
-        are copied from ``data`` when given.
+        """Return ``InvDyn(q, qd, qdd)`` evaluated on the scratch data.
+
+        The uncontrolled DOFs (e.g. a free ball) are copied from ``data`` when given.
         """
         if data is not None and self.joints.size < self.model.nv:
             self.scratch.qpos[:] = data.qpos
@@ -320,7 +338,7 @@ class ComputedTorqueController:
         return inverse_dynamics(self.inverse_model, self.scratch, self.joints, q, qd, qdd)
 
     def torque(self, data: mujoco.MjData, q_des, qd_des, qdd_des) -> np.ndarray:
-        """The clipped, NaN-guarded servo torque for the live state in ``data`` (SPEC 8.2)."""
+        """Return the clipped, NaN-guarded servo torque for the live state in ``data``."""
         jm = self.joints
         q, qd = data.qpos[jm.qpos_index], data.qvel[jm.dof_index]
         u = self.kp * (q_des - q) + self.kd * (qd_des - qd)
