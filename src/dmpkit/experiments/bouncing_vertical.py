@@ -117,7 +117,7 @@ def simulate_sine(
     g = design.g
     model = setup.model(g, design.omega)
     x, xd, _ = (float(c) for c in design.racket()(design.impact_time))
-    nstep = math.ceil((n_bounces + 0.5) * design.period / setup.timestep)
+    nstep = math.ceil((n_bounces + 2.0) * design.period / setup.timestep)
     states = _roll(
         model, [x, x + 1e-9], [xd, design.v_star * (1.0 + kick)], design.impact_time, nstep
     )
@@ -127,9 +127,11 @@ def simulate_sine(
     xs = np.concatenate([[x], x_imp])
     mid = np.concatenate([[design.impact_time], 0.5 * (t_imp + t_rel)])
     acc = np.asarray(design.racket()(mid)[2], float)
+    keep = slice(0, n_bounces + 1)
+    t, v, xs, acc = t[keep], v[keep], xs[keep], acc[keep]
     xd_all = np.asarray(design.racket()(t)[1], float)
     short = np.diff(t) < 0.25 * design.period
-    lost = bool(np.any(short)) or t.size < n_bounces // 2
+    lost = bool(np.any(short)) or t.size < n_bounces + 1
     if np.any(short):
         k = int(np.argmax(short)) + 1
         t, v, xs, acc, xd_all = t[:k], v[:k], xs[:k], acc[:k], xd_all[:k]
