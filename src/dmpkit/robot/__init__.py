@@ -1,5 +1,7 @@
-"""The robot layer: MuJoCo models built in code, computed-torque control at 420 Hz, inverse
-kinematics, an execution loop that drives primitives on a simulated robot, and rendering.
+"""The robot layer: primitives driving simulated robots in MuJoCo.
+
+MuJoCo models built in code, computed-torque control at 420 Hz, inverse kinematics, an execution
+loop that drives primitives on a simulated robot, and rendering.
 
 This package imports ``mujoco`` and Pillow; nothing in the core imports it. ``MUJOCO_GL`` defaults
 to ``egl`` (headless rendering) when this package is imported before ``mujoco``.

@@ -356,11 +356,13 @@ class InverseKinematics:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
+        """Names of the chain's joints."""
         return self.chain.names
 
     def solve(self, position, quat=None) -> IKResult:
-        """:func:`solve_ik` from ``q0`` (or the last solution with ``warm_start``); the result
-        is returned, never raised.
+        """Solve with :func:`solve_ik` from ``q0`` (or the last solution with ``warm_start``).
+
+        The result is returned, never raised.
         """
         result = solve_ik(
             self.model,

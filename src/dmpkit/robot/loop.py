@@ -14,9 +14,9 @@ each controller tick (420 Hz by default):
 2. each bound runner steps by the controller period, with the keyword arguments its ``kwargs``
    function returns for this tick (coupling terms from the sensors, ``measured=`` for phase
    stopping, ...);
-3. the outputs of all runners bound to a joint are *added* (the paper's superposition
-   ``theta = theta_o + theta_r``); a joint with no runner holds the posture it had when the loop
-   was made;
+3. the outputs of all runners bound to a joint are *added* (the superposition
+   ``theta = theta_o + theta_r`` of Schaal 2006, Section 2.1); a joint with no runner holds the
+   posture it had when the loop was made;
 4. the controller turns the desired state into torques, which are held (zero-order hold) over the
    physics steps until the next tick.
 
@@ -104,7 +104,7 @@ class ContactEvent:
         return geom in (self.geom1, self.geom2)
 
     def other(self, geom: str) -> str:
-        """The geom touching ``geom`` (a ``ValueError`` when ``geom`` is not in the contact)."""
+        """Return the geom touching ``geom`` (``ValueError`` when it is not in the contact)."""
         if geom == self.geom1:
             return self.geom2
         if geom == self.geom2:
@@ -136,6 +136,7 @@ class SensorEvent:
 
     @property
     def active(self) -> bool:
+        """Whether the event may still fire (not a ``once`` event that has fired)."""
         return not (self.once and self.times)
 
     def check(self, loop: ExecutionLoop) -> bool:
@@ -274,6 +275,7 @@ class TrajectoryRunner:
         )
 
     def step(self, dt: float):
+        """Advance by ``dt`` and return the sample ``(y, yd, ydd)`` there."""
         self.t += positive_float(dt, "dt")
         self.y, self.yd, self.ydd = self._at(self.t)
         return self.y.copy(), self.yd.copy(), self.ydd.copy()
@@ -370,6 +372,7 @@ class ExecutionLoop:
     # ------------------------------------------------------------------ sensors
     @property
     def joint_names(self) -> tuple[str, ...]:
+        """Names of the controlled joints."""
         return self.controller.joints.names
 
     @property
@@ -430,8 +433,9 @@ class ExecutionLoop:
 
     # ------------------------------------------------------------------ state
     def set_state(self, q, qd=None, joints: Sequence[str] | None = None) -> None:
-        """Place the robot: measured positions ``q`` (and velocities ``qd``, default zero) of
-        ``joints`` (default all the loop's joints). The desired state and the held posture of
+        """Place the robot at measured positions ``q`` (and velocities ``qd``, default zero).
+
+        On ``joints`` (default all the loop's joints). The desired state and the held posture of
         those joints become the same, so nothing jumps at the next tick.
         """
         index = np.arange(self.controller.joints.size) if joints is None else self._joints(joints)
@@ -455,8 +459,9 @@ class ExecutionLoop:
     def start_from(
         self, runner, joints: Sequence[str] | None = None, *, settle: float = 0.0
     ) -> None:
-        """Start the robot in the current state of ``runner`` (its ``y`` and ``yd``) on
-        ``joints`` (default all the loop's joints).
+        """Start the robot in the current state of ``runner`` (its ``y`` and ``yd``).
+
+        On ``joints`` (default all the loop's joints).
 
         With ``settle > 0`` the robot is placed at ``y`` at rest and held there for ``settle``
         seconds of simulation (bound runners paused, nothing recorded), so it starts from a
@@ -565,8 +570,9 @@ class ExecutionLoop:
         return binding
 
     def unbind(self, binding: Binding) -> None:
-        """Stop a binding; its joints hold the desired posture they last had if nothing else
-        drives them.
+        """Stop a binding.
+
+        Its joints hold the desired posture they last had if nothing else drives them.
         """
         self.bindings.remove(binding)
         driven = set()
@@ -615,8 +621,9 @@ class ExecutionLoop:
         self.q_des, self.qd_des, self.qdd_des = q, qd, qdd
 
     def _check_contacts(self, now: float) -> None:
-        """Update the contact events from the contacts of the state at time ``now`` (after a
-        physics step, whose forward pass found them and computed their forces).
+        """Update the contact events from the contacts of the state at time ``now``.
+
+        Called after a physics step, whose forward pass found them and computed their forces.
         """
         model, data = self.model, self.data
         touching: dict[tuple[int, int], list] = {}

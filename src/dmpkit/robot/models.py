@@ -54,6 +54,7 @@ class JointSpec:
     frictionloss: float
 
     def mjcf(self) -> str:
+        """Return the MJCF ``<joint>`` element of this hinge."""
         axis = " ".join(f"{a:g}" for a in self.axis)
         return (
             f'<joint name="{self.name}" type="hinge" axis="{axis}" limited="true" '
@@ -62,6 +63,7 @@ class JointSpec:
         )
 
     def actuator(self) -> str:
+        """Return the MJCF ``<motor>`` element that drives this hinge."""
         t = self.torque
         return (
             f'<motor name="{self.name}" joint="{self.name}" gear="1" ctrllimited="true" '
@@ -148,7 +150,7 @@ def _drumstick(prefix: str, length: float = STICK_LENGTH) -> str:
 
 
 def _racket(prefix: str) -> str:
-    """A table-tennis-like racket: handle along the hand axis, face normal along the hand's x."""
+    """Return a table-tennis-like racket: handle along the hand axis, face normal along x."""
     return f"""<geom name="{prefix}racket_handle" type="capsule" fromto="0 0 -0.04 0 0 -0.14"
           size="0.012" mass="0.05" {_GHOST} rgba="0.5 0.3 0.2 1"/>
           <geom name="{prefix}racket" type="cylinder" pos="0 0 -0.24" zaxis="1 0 0"
@@ -227,7 +229,7 @@ def arm_model(**kwargs) -> mujoco.MjModel:
 
 
 def humanoid_joints() -> list[JointSpec]:
-    """The 30 hinges of the humanoid in model order (waist, neck, right arm, left arm, legs)."""
+    """Return the 30 hinges of the humanoid in model order (waist, neck, arms, legs)."""
     out = [
         JointSpec("waist_flex", (0, -1, 0), (-0.5, 0.8), 150.0, 5.0, 0.1, 0.5),
         JointSpec("waist_lat", (1, 0, 0), (-0.5, 0.5), 150.0, 5.0, 0.1, 0.5),
@@ -334,8 +336,9 @@ class PlayingSurface:
 
 
 def playing_surfaces(model: mujoco.MjModel) -> dict[str, PlayingSurface]:
-    """Return the drum head and the cymbal of a compiled :func:`humanoid_drummer_model`, by name
-    (``"drum"``, ``"cymbal"``), read from the model (body positions and cylinder sizes).
+    """Return the drum head and the cymbal of a compiled :func:`humanoid_drummer_model`.
+
+    By name (``"drum"``, ``"cymbal"``), read from the model (body positions and cylinder sizes).
     """
     out = {}
     for name in ("drum", "cymbal"):
@@ -616,8 +619,9 @@ def vertical_bouncing_mjcf(
 
 
 def vertical_bouncing_model(**kwargs) -> mujoco.MjModel:
-    """Return the compiled vertical bouncing scene (keyword arguments of
-    :func:`vertical_bouncing_mjcf`).
+    """Return the compiled vertical bouncing scene.
+
+    Keyword arguments are those of :func:`vertical_bouncing_mjcf`.
     """
     return mujoco.MjModel.from_xml_string(vertical_bouncing_mjcf(**kwargs))
 

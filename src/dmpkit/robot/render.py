@@ -140,8 +140,10 @@ def framing_camera(
 
 
 def make_camera(model: mujoco.MjModel, preset: str | dict = "iso", *, lookat=None):
-    """A free ``mujoco.MjvCamera`` from a preset name of :data:`CAMERA_PRESETS` or a dict with
-    ``azimuth``, ``elevation``, ``distance`` (in model extents) and optionally ``lookat``.
+    """Return a free ``mujoco.MjvCamera`` from a preset.
+
+    The preset is a name of :data:`CAMERA_PRESETS` or a dict with ``azimuth``, ``elevation``,
+    ``distance`` (in model extents) and optionally ``lookat``.
     """
     if isinstance(preset, str):
         if preset not in CAMERA_PRESETS:
@@ -214,6 +216,7 @@ class FrameRenderer:
         return self._renderer.render().copy()
 
     def close(self) -> None:
+        """Release the renderer's OpenGL context (safe to call twice)."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -222,9 +225,11 @@ class FrameRenderer:
             self._egl = None
 
     def __enter__(self) -> FrameRenderer:
+        """Return this renderer, for a ``with`` block."""
         return self
 
     def __exit__(self, *exc) -> None:
+        """Close the renderer at the end of a ``with`` block."""
         self.close()
 
 
@@ -284,7 +289,7 @@ def save_gif(frames: Iterable[np.ndarray], path: str | Path, *, fps: float = 25.
 
 
 def mp4_available() -> bool:
-    """True where MP4 videos can be written (``imageio-ffmpeg`` and its ffmpeg are installed)."""
+    """Return whether MP4 videos can be written (``imageio-ffmpeg`` and its ffmpeg installed)."""
     try:
         import imageio_ffmpeg
 
@@ -295,8 +300,10 @@ def mp4_available() -> bool:
 
 
 def save_mp4(frames: Iterable[np.ndarray], path: str | Path, *, fps: float = 25.0) -> Path:
-    """Write frames as an H.264 MP4 video (``imageio-ffmpeg``); frame sizes must be even and
-    equal (H.264 in ``yuv420p``). Raises ``RuntimeError`` without ``imageio-ffmpeg``.
+    """Write frames as an H.264 MP4 video (``imageio-ffmpeg``).
+
+    Frame sizes must be even and equal (H.264 in ``yuv420p``). Raises ``RuntimeError`` without
+    ``imageio-ffmpeg``.
     """
     fps = positive_float(fps, "fps")
     try:
@@ -404,9 +411,11 @@ def animate_log(
 
 
 def _needs_own_egl() -> bool:
-    """Return True on a Linux machine without a display where mujoco was imported with its default
-    (GLFW) backend, because ``MUJOCO_GL`` was set too late or not at all: ``mujoco.Renderer``
-    would then fail, so an EGL context is made directly (``mujoco.egl``).
+    """Return whether mujoco runs on a Linux machine without a display with its GLFW backend.
+
+    True when mujoco was imported with its default (GLFW) backend there, because ``MUJOCO_GL`` was
+    set too late or not at all: ``mujoco.Renderer`` would then fail, so an EGL context is made
+    directly (``mujoco.egl``).
     """
     if sys.platform != "linux" or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         return False
@@ -414,8 +423,10 @@ def _needs_own_egl() -> bool:
 
 
 class _EGLTarget:
-    """Offscreen rendering through an EGL context made here, with MuJoCo's public rendering
-    calls (``mjv_updateScene``, ``mjr_render``, ``mjr_readPixels``).
+    """Offscreen rendering through an EGL context made here.
+
+    With MuJoCo's public rendering calls (``mjv_updateScene``, ``mjr_render``,
+    ``mjr_readPixels``).
     """
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
