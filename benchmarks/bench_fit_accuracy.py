@@ -12,10 +12,12 @@ extent), median and worst over
 3. rest-to-rest synthetic demonstrations (made here): 2-D, 500 samples over 1-2 s, a
    minimum-jerk transfer plus smooth bumps, starting and ending at rest;
 
-each with 50 kernels and otherwise default settings, for ``objective="forcing"`` (the
-acceleration-level fit) and ``objective="replay"`` (the default with the ridge learner). The last
-rows give the fit time of both objectives (median process CPU time of one fit over the LASA set)
-and their ratio. Timings depend on the machine; the accuracy figures do not.
+each with 50 kernels and otherwise default settings, for the former defaults (formulation
+``hoffmann2009``, ``objective="forcing"``, the acceleration-level fit), the new default
+formulation ``minjerk`` with the forcing fit, and the new defaults (``minjerk`` with
+``objective="replay"``). The last rows give the fit times (median process CPU time of one fit
+over the LASA set) and their ratio to the former default's. Timings depend on the machine; the
+accuracy figures do not.
 """
 
 from __future__ import annotations
@@ -92,11 +94,18 @@ def rest_to_rest(n: int, seed: int = 1) -> list[tuple[np.ndarray, np.ndarray]]:
     return demos
 
 
-def errors(demos, objective: str) -> tuple[np.ndarray, list[float]]:
+CONFIGS = (
+    ("before: hoffmann2009, forcing fit", "hoffmann2009", "forcing"),
+    ("minjerk, forcing fit", "minjerk", "forcing"),
+    ("now: minjerk, replay fit (defaults)", "minjerk", "replay"),
+)
+
+
+def errors(demos, formulation: str, objective: str) -> tuple[np.ndarray, list[float]]:
     out, times = [], []
     for t, y in demos:
         start = time.process_time()
-        dmp = DiscreteDMP(N_BASIS, objective=objective).fit(t, y)
+        dmp = DiscreteDMP(N_BASIS, formulation, objective=objective).fit(t, y)
         times.append(time.process_time() - start)
         replay = dmp.rollout(dt=float(np.mean(np.diff(t))))
         out.append(relative_rms(replay.y[: len(y)], y))
@@ -114,22 +123,21 @@ def main() -> None:
         f"noisy human-like recordings (synthetic), {args.noisy}": noisy_recordings(args.noisy),
         f"rest-to-rest (synthetic), {args.synthetic}": rest_to_rest(args.synthetic),
     }
-    print("| data | forcing fit: median | worst | replay fit: median | worst |")
-    print("|---|---|---|---|---|")
+    print("| data | " + " | ".join(f"{label}: median | worst" for label, _, _ in CONFIGS) + " |")
+    print("|---|" + "---|---|" * len(CONFIGS))
     fit_times = {}
     for name, demos in sets.items():
         row = [name]
-        for objective in ("forcing", "replay"):
-            err, times = errors(demos, objective)
+        for label, formulation, objective in CONFIGS:
+            err, times = errors(demos, formulation, objective)
             row += [f"{100 * np.median(err):.4f} %", f"{100 * np.max(err):.4f} %"]
             if name.startswith("LASA"):
-                fit_times[objective] = float(np.median(times))
+                fit_times[label] = float(np.median(times))
         print("| " + " | ".join(row) + " |")
-    forcing, replay = fit_times["forcing"], fit_times["replay"]
-    print(
-        f"fit time, one LASA demo (1000 samples, 2 DOF): forcing {1e3 * forcing:.2f} ms, "
-        f"replay {1e3 * replay:.2f} ms ({replay / forcing:.2f}x)"
-    )
+    print("fit time, one LASA demo (1000 samples, 2 DOF), median process CPU time:")
+    before = fit_times[CONFIGS[0][0]]
+    for label, _, _ in CONFIGS:
+        print(f"  {label}: {1e3 * fit_times[label]:.2f} ms ({fit_times[label] / before:.2f}x)")
 
 
 if __name__ == "__main__":

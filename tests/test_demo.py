@@ -85,12 +85,14 @@ def test_push_and_goal_jump_scenarios_converge():
         assert np.linalg.norm(y[-1] - new_goal) < 0.02 * d.extent
         effect = np.linalg.norm(ydd - ydd_nominal, axis=1)
         assert np.all(effect[:201] == 0.0)
-        # The raw goal changes the acceleration at once, by K (1 - s) |dg| / tau^2; the filtered
-        # goal starts changing it from zero.
+        # The raw goal changes the acceleration at once, by |K dg + du| / tau^2 with du the
+        # forcing term's change with the goal (-K s dg for hoffmann2009, the minimum-jerk
+        # transport's for the default); the filtered goal starts changing it from zero.
         tau = model.tau_for(model.duration_)
-        s = np.exp(-model.phase_system.alpha * 200 * (model.duration_ / 500) / tau)
         stiffness = model.alpha_z * model.alpha_z / 4.0  # K = alpha_z beta_z, beta_z = alpha_z / 4
-        immediate = stiffness * (1 - s) * np.linalg.norm(new_goal - model.goal_) / tau**2
+        when = np.array([201 * model.duration_ / 500])
+        du = model.forcing_term(when, goal=new_goal)[1] - model.forcing_term(when)[1]
+        immediate = np.linalg.norm(stiffness * (new_goal - model.goal_) + du[0]) / tau**2
         if goal_filter:
             assert effect[201] < 0.05 * immediate
         else:

@@ -12,8 +12,9 @@ from scipy.integrate import solve_ivp
 
 from dmpkit import DegenerateAmplitudeWarning, DiscreteDMP, Trajectory
 from dmpkit.numerics.phase import critical_convergence_u
+from dmpkit.primitives.discrete import minimum_jerk_step, transport_weights
 
-FORMULATIONS = ("schaal2003", "ijspeert2013", "hoffmann2009")
+FORMULATIONS = ("schaal2003", "ijspeert2013", "hoffmann2009", "minjerk")
 
 
 def minimum_jerk(t: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -160,6 +161,12 @@ def _reference(dmp: DiscreteDMP, duration: float, t_eval: np.ndarray):
         psi = np.exp(-h * (s - c) ** 2)
         return w @ psi / psi.sum()
 
+    transport = transport_weights(dmp.phase_system, alpha_z, beta_z, 0.95, c, h)
+
+    def carried(s):
+        psi = np.exp(-h * (s - c) ** 2)
+        return transport @ psi / psi.sum()
+
     if name == "schaal2003":
         alpha_v = alpha_z
         tau = alpha_v * duration / (2 * critical_convergence_u(0.95))
@@ -185,6 +192,8 @@ def _reference(dmp: DiscreteDMP, duration: float, t_eval: np.ndarray):
             x, y, z = state[0], state[1 : 1 + n], state[1 + n :]
             if name == "ijspeert2013":
                 f = phi(x) * x * (g - y0)
+            elif name == "minjerk":
+                f = k * x * phi(x) + (g - y0) * x * carried(x)
             else:
                 f = k * (x * phi(x) - (g - y0) * x)
             return np.concatenate(
@@ -532,7 +541,7 @@ def test_replay_design_is_the_rollout_affine_in_the_weights(formulation):
     grid = np.arange(401) * 0.0025
     design, free = replay_design(
         plan.form, plan.system, plan.alpha_z, plan.beta_z, tau, grid, plan.centres, plan.widths,
-        start, velocity, goal,
+        start, velocity, goal, plan.transport,
     )
     replay = dmp.rollout(start=start, goal=goal, start_velocity=velocity, dt=0.0025)
     amplitude = plan.amplitude(goal, start)
@@ -590,3 +599,77 @@ def test_objective_auto_and_bad_values():
         DiscreteDMP(learner="lwr", objective="replay").fit(t, y)
     with pytest.raises(ValueError, match="forcing_weight"):
         DiscreteDMP(forcing_weight=-1.0).fit(t, y)
+
+
+# ---------------------------------------------------------------------- moved goals on time
+
+
+def _chord_deviation(y, t, start, goal, duration):
+    return y - start - (goal - start) * minimum_jerk_step(t / duration)[0][:, None]
+
+
+def test_default_reaches_moved_goals_at_the_duration_unmirrored_and_gently():
+    """A 1-D reach, a 2-D curve and a loop (start = goal), replayed from new starts to goals
+    moved up to twice the extent, across the start too: within 0.05 % of the displacement at T,
+    the shape's deviation from its chord kept, peak acceleration below 10x the reproduction's."""
+    t = np.linspace(0.0, 1.0, 1001)
+    m = minimum_jerk_step(t)[0]
+    bump = np.sin(np.pi * t) ** 3 * np.sin(3 * np.pi * t)
+    curve = np.column_stack([m, 0.5 * m]) + 0.3 * bump[:, None] * np.array([-0.5, 1.0])
+    loop = np.column_stack([np.sin(2 * np.pi * m), 0.6 * (1 - np.cos(2 * np.pi * m))])
+    angles = np.linspace(0.0, 2 * np.pi, 8, endpoint=False)
+    circle = [np.array([np.cos(a), np.sin(a)]) for a in angles]
+    cases = [
+        (m[:, None], [np.array([d]) for d in (2.0, 0.5, -1.0, -2.0)]),
+        (curve, [r * d for r, d in zip(np.linspace(0.25, 2.0, 8), circle, strict=True)]),
+        (loop, [2.0 * d for d in circle]),
+    ]
+    assert DiscreteDMP().formulation == "minjerk"
+    for y, moves in cases:
+        extent = np.max(np.ptp(y, axis=0))
+        dmp = DiscreteDMP().fit(t, y)
+        own = dmp.rollout(dt=0.001, t_end=1.5)
+        own_dev = _chord_deviation(own.y[:1001], own.t[:1001], y[0], y[-1], 1.0)
+        own_peak = np.max(np.linalg.norm(own.ydd, axis=1))
+        for move in moves:
+            start = y[0] + 0.1
+            goal = start + move * extent
+            replay = dmp.rollout(start=start, goal=goal, dt=0.001, t_end=1.5)
+            assert np.linalg.norm(replay.y[1000] - goal) <= 5e-4 * np.linalg.norm(goal - start)
+            dev = _chord_deviation(replay.y[:1001], replay.t[:1001], start, goal, 1.0)
+            np.testing.assert_allclose(dev, own_dev, atol=1e-3 * extent)
+            assert np.max(np.linalg.norm(replay.ydd, axis=1)) < 10 * own_peak
+
+
+def test_hoffmann2009_by_name_keeps_the_late_arrival():
+    t = np.linspace(0.0, 1.0, 1001)
+    y = minimum_jerk_step(t)[0][:, None]
+    late = DiscreteDMP(formulation="hoffmann2009").fit(t, y).rollout(goal=[2.0], dt=0.001)
+    on_time = DiscreteDMP().fit(t, y).rollout(goal=[2.0], dt=0.001)
+    assert 1.6 < late.y[-1, 0] < 1.9
+    assert abs(on_time.y[-1, 0] - 2.0) < 1e-3
+
+
+def test_minjerk_transport_is_the_minimum_jerk_step():
+    """The transport weights alone replay the unit minimum-jerk step (an ijspeert2013 DMP with
+    them as its weights), whatever the duration."""
+    dmp = DiscreteDMP(50, "ijspeert2013").fit(np.linspace(0, 1, 101), np.linspace(0, 1, 101))
+    plan = DiscreteDMP(50).fit(np.linspace(0, 1, 101), np.zeros(101))._plan()
+    dmp.weights_ = plan.transport[None, :].copy()
+    for duration in (0.5, 1.0, 3.0):
+        replay = dmp.rollout(
+            start=[0.0], goal=[1.0], start_velocity=[0.0], duration=duration, dt=duration / 1000
+        )
+        expected = minimum_jerk_step(replay.t / duration)[0]
+        assert np.max(np.abs(replay.y[:, 0] - expected)) < 2e-4
+
+
+def test_runner_follows_the_rollout_to_a_moved_goal():
+    t, y = curved_demo(2, 501)
+    dmp = DiscreteDMP(30).fit(t, y)
+    goal, start = np.array([-1.5, 0.2]), np.array([0.4, 0.4])
+    replay = dmp.rollout(start=start, goal=goal, dt=0.002)
+    runner = dmp.start(start=start, goal=goal)
+    for _ in range(replay.n_samples - 1):
+        position, _, _ = runner.step(0.002)
+    np.testing.assert_allclose(position, replay.y[-1], atol=1e-9)

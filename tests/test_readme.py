@@ -64,5 +64,5 @@ def test_ten_line_example_runs(tmp_path):
         [sys.executable, "-c", example], cwd=tmp_path, capture_output=True, text=True, timeout=120
     )
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "[1.49 0.2 ]"
+    assert done.stdout.strip() == "[1.5 0.2]"
     assert (tmp_path / "reach.json").exists()

@@ -487,8 +487,9 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
         "overview",
         "<p>Grey: the seven demonstrations of each shape (recorded on a tablet, in mm). Blue: "
         "the replay of the DMP learned from each one, with the library's defaults "
-        "(<code>DiscreteDMP()</code>: formulation <code>hoffmann2009</code>, 50 Gaussian "
-        "kernels, ridge regression). Every shape ends at the origin (orange star). The number "
+        "(<code>DiscreteDMP()</code>: formulation <code>minjerk</code>, 50 Gaussian "
+        "kernels, ridge regression of the replay's position error). Every shape ends at the "
+        "origin (orange star). The number "
         "after a name is its median reproduction error. Each model learns from the recorded "
         "positions alone (the data set's stored velocities, integrated, drift from its "
         "positions by up to 0.4 % of the extent). The recordings stop while still moving (on "
@@ -518,17 +519,18 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
         "goals",
         "<p>The same models replayed to six new goals (stars) around the original one, "
         "from the original start (black dot), for three times the demonstrated duration. The "
-        "movement keeps its character and arrives: the goal is a point attractor. With the "
-        "default formulation a moved goal pulls harder as the phase decays, so the last part "
-        "of the movement bends towards it.</p>",
+        "movement keeps its character and arrives: the goal is a point attractor. The "
+        "default formulation carries the goal's displacement along a minimum-jerk profile "
+        "added to the learned shape, so every replay is at its new goal at the demonstrated "
+        "duration and the shape keeps its orientation.</p>",
         images["goals"],
     )
     report.section(
         "starts",
         "<p>Six new starts (dots) for the same goal (orange star), for three times the "
         "demonstrated duration. The transformation system is translation invariant; the "
-        "forcing term's spring-cancelling offset (<code>hoffmann2009</code>) keeps the start "
-        "smooth.</p>",
+        "forcing term's minimum-jerk transport term cancels the spring's pull at the start, "
+        "which keeps the start smooth.</p>",
         images["starts"],
     )
     report.section(
@@ -558,12 +560,14 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
     )
     report.section(
         "formulations",
-        "<p>Three transformation systems learned from the same demonstration (grey), "
+        "<p>The transformation systems learned from the same demonstration (grey), "
         "replayed with their own goal (blue) and with the goal mirrored through the start "
         "along x (orange). <code>schaal2003</code> (the paper's Eq. 4–6) and "
         "<code>ijspeert2013</code> scale the forcing term by (g − y<sub>0</sub>), so "
-        "the learned shape mirrors; <code>hoffmann2009</code> does not scale it and keeps "
-        "the shape's orientation. See <code>docs/formulations.md</code>.</p>",
+        "the learned shape mirrors; <code>hoffmann2009</code> and <code>minjerk</code> (the "
+        "default) do not scale it and keep the shape's orientation, and <code>minjerk</code> "
+        "also arrives at the moved goal at the demonstrated duration. See "
+        "<code>docs/formulations.md</code>.</p>",
         images["formulations"],
     )
     report.section(

@@ -1,10 +1,34 @@
-"""Discrete (point-attractor) DMPs: learn from demonstrations, replay offline or step online.
+r"""Discrete (point-attractor) DMPs: learn from demonstrations, replay offline or step online.
 
 A :class:`DiscreteDMP` is a thin handle on pure functions: the phase systems and basis of
 :mod:`dmpkit.numerics`, the exact discretisation of the transformation system, the formulations
 of :mod:`dmpkit.primitives.formulations` and the learners of :mod:`dmpkit.learning`. Offline
 ``rollout`` and online :class:`DiscreteRunner` steps go through the same step matrices and forcing
 evaluation, so they agree to rounding error.
+
+Per DOF, the model is the point attractor of Schaal (2006) [1]_ in one of three formulations
+(:mod:`dmpkit.primitives.formulations`); in the acceleration form of Ijspeert et al. (2013) [2]_
+
+.. math::
+
+    \tau \dot z = \alpha_z (\beta_z (g - y) - z) + f(x), \qquad \tau \dot y = z, \qquad
+    f(x) = \frac{\sum_i \psi_i(x) w_i}{\sum_i \psi_i(x)}\, x\, (g - y_0),
+
+with the canonical system of :mod:`dmpkit.numerics.phase`. Learning regresses the forcing target
+computed from a demonstration on the normalised basis; the online runner adds the goal filter,
+the coupling terms and phase stopping of [2]_ and the moving-goal form of Hoffmann et al. [3]_.
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
+.. [2] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
+.. [3] Hoffmann, H., Pastor, P., Park, D.-H., Schaal, S. (2009). Biologically-inspired dynamical
+   systems for movement generation: automatic real-time goal adaptation and obstacle avoidance.
+   IEEE International Conference on Robotics and Automation, 2587-2592.
 """
 
 from __future__ import annotations
@@ -12,7 +36,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -36,7 +60,7 @@ from dmpkit._validation import (
 from dmpkit.data.differentiation import is_uniform, with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, gram_blocks, solve_ridge
-from dmpkit.numerics.basis import centres_in_time, gaussian_activations
+from dmpkit.numerics.basis import centres_in_time, gaussian_activations, normalized_design
 from dmpkit.numerics.forcing import (
     floor_sums,
     forcing,
@@ -62,7 +86,7 @@ from dmpkit.numerics.transformation import (
 )
 from dmpkit.primitives.formulations import Formulation, get_formulation
 
-DEFAULT_FORMULATION = "hoffmann2009"
+DEFAULT_FORMULATION = "minjerk"
 OBJECTIVES = ("auto", "replay", "forcing")
 HOLD_SPACING = 4
 """The rows of the learned hold at the goal are this many demo sample steps apart."""
@@ -88,6 +112,8 @@ class _Plan:
     centres: np.ndarray
     widths: np.ndarray
     weights: np.ndarray
+    transport: np.ndarray | None = None
+    """Weights ``v`` (K,) of the minimum-jerk transport term, for the ``minjerk`` form."""
 
     @property
     def stiffness(self) -> float:
@@ -124,9 +150,22 @@ class _Plan:
     def amplitude(self, goal: np.ndarray, start: np.ndarray) -> np.ndarray:
         return self.form.amplitude(goal, start, self.stiffness)
 
+    def for_goal(self, goal: np.ndarray, start: np.ndarray) -> _Plan:
+        """Return the plan of a movement from ``start`` to ``goal``.
+
+        With a transport term the weights of DOF ``j`` become ``w_j + (g_j - y0_j) v / K``, so
+        that ``K gate Phi(s; w_j) + (g_j - y0_j) gate Phi(s; v)`` is one kernel average; other
+        plans are returned as they are.
+        """
+        if self.transport is None:
+            return self
+        span = (goal - start) / self.stiffness
+        return replace(self, weights=self.weights + np.outer(span, self.transport), transport=None)
+
     def forcing_on_grid(self, states, rates, goal, start):
-        """Forcing input and its rate, arrays (T, D), along a free-running phase."""
-        system = self.system
+        """Return the forcing input and its rate, arrays (T, D), along a free-running phase."""
+        plan = self.for_goal(goal, start)
+        system = plan.system
         s, ds, gate, dgate = (
             np.ascontiguousarray(v)
             for v in (
@@ -137,8 +176,8 @@ class _Plan:
             )
         )
         return forcing(
-            s, ds, gate, dgate, self.centres, self.widths, self.weights,
-            self.amplitude(goal, start), goal - start, np.zeros(goal.size), self.spring, 0.0,
+            s, ds, gate, dgate, plan.centres, plan.widths, plan.weights,
+            plan.amplitude(goal, start), goal - start, np.zeros(goal.size), plan.spring, 0.0,
         )
 
 
@@ -149,13 +188,16 @@ class DiscreteDMP(ParamsMixin):
     ----------
     n_basis : int
         Number of Gaussian kernels per DOF (ignored by the ``"rfwr"`` learner, which grows its own).
-    formulation : {"hoffmann2009", "schaal2003", "ijspeert2013"}
+    formulation : {"minjerk", "hoffmann2009", "schaal2003", "ijspeert2013"}
         Transformation system; see :mod:`dmpkit.primitives.formulations`. The default,
-        ``"hoffmann2009"``, has no ``(g - y0)`` factor, so movements whose start equals their goal
-        are learned and goals on the other side of the start are not mirrored.
+        ``"minjerk"``, has no ``(g - y0)`` factor, so movements whose start equals their goal
+        are learned and goals on the other side of the start are not mirrored, and it carries a
+        moved goal's displacement along a minimum-jerk profile, so a replay to a new goal arrives
+        at the duration itself. ``"hoffmann2009"`` (the default before) lets the goal's pull grow
+        as the phase decays instead, and arrives late.
     learner : {"ridge", "lwr", "rfwr"}
         ``"ridge"``: global regularised least squares on the normalised basis (the default, the
-        most accurate); ``"lwr"``: per-kernel locally weighted regression, the paper's family;
+        most accurate); ``"lwr"``: per-kernel locally weighted regression, as in Schaal (2006);
         ``"rfwr"``: receptive field weighted regression, which grows its own kernels
         (:mod:`dmpkit.learning.rfwr`).
     alpha_z, beta_z : float
@@ -167,12 +209,13 @@ class DiscreteDMP(ParamsMixin):
         Goal-filter gain of ``tau dg/dt = alpha_g (G - g)`` used by online goal changes (default
         ``alpha_z / 2``).
     width_scale : float
-        Kernel standard deviation as a fraction of the centre spacing (0.55, as DCP07).
+        Kernel standard deviation as a fraction of the centre spacing (0.55, as in Schaal's
+        reference implementation).
     ridge : float
         Relative regularisation of the ``"ridge"`` learner.
     convergence : float
         Fraction of the nominal movement completed at the demo's end, which fixes ``tau``
-        (0.95 as in the paper).
+        (0.95 as in Schaal 2006).
     differentiation : {"auto", "whittaker", "spline", "savgol", "gradient"}
         How ``fit`` differentiates demonstrations given without velocities or accelerations
         (:func:`dmpkit.data.differentiation.differentiate`; ``"auto"`` is the Whittaker
@@ -206,13 +249,13 @@ class DiscreteDMP(ParamsMixin):
         The demonstrations' mean start, goal and initial velocity.
     duration_ : float
         The demonstrations' mean duration.
+    dof_names_ : list of str
+        One name per DOF (``fit``'s ``names``, default ``y0, y1, ...``).
     """
 
     def __init__(
         self,
         n_basis: int = 50,
-    dof_names_ : list of str
-        One name per DOF (``fit``'s ``names``, default ``y0, y1, ...``).
         formulation: str = DEFAULT_FORMULATION,
         *,
         learner: str = "ridge",
@@ -295,8 +338,16 @@ class DiscreteDMP(ParamsMixin):
 
     def _plan(self) -> _Plan:
         self._check_fitted()
+        config = self._config()
+        transport = None
+        if config["form"].transport:
+            transport = transport_weights(
+                config["system"], config["alpha_z"], config["beta_z"], config["convergence"],
+                self.centres_, self.widths_,
+            )
         return _Plan(
-            **self._config(), centres=self.centres_, widths=self.widths_, weights=self.weights_
+            **config, centres=self.centres_, widths=self.widths_, weights=self.weights_,
+            transport=transport,
         )
 
     @property
@@ -305,14 +356,17 @@ class DiscreteDMP(ParamsMixin):
         return self._config()["system"]
 
     def tau_for(self, duration: float) -> float:
-        """Temporal scaling ``tau`` that makes the nominal system ``convergence`` done at
-        ``duration`` (SPEC 1.3)."""
+        """Return the temporal scaling ``tau`` that makes the nominal system ``convergence`` done.
+
+        At ``duration``, the phase has covered the fraction ``convergence`` of its way.
+        """
         duration = positive_float(duration, "duration")
         config = self._config()
         return config["system"].tau_for_duration(duration, config["convergence"])
 
     @property
     def n_dof_(self) -> int:
+        """Number of degrees of freedom of the fitted model."""
         self._check_fitted()
         return int(self.weights_.shape[0])
 
@@ -327,13 +381,13 @@ class DiscreteDMP(ParamsMixin):
         y: np.ndarray | None = None,
         yd: np.ndarray | None = None,
         ydd: np.ndarray | None = None,
+        *,
+        names: Sequence[str] | None = None,
     ) -> DiscreteDMP:
         """Learn the forcing term from one or several demonstrations.
 
         Parameters
         ----------
-        *,
-        names: Sequence[str] | None = None,
         t : array (T,), Trajectory, or sequence of Trajectory
             Sample times (need not be uniform), or demonstrations. Several demonstrations are
             fitted jointly: their regression rows are stacked.
@@ -341,23 +395,23 @@ class DiscreteDMP(ParamsMixin):
             Positions, when ``t`` is an array.
         yd, ydd : arrays (T, D), optional
             Velocities and accelerations; differentiated from ``y`` when missing.
+        names : sequence of str, optional
+            One name per DOF (e.g. a CSV header's), kept as :attr:`dof_names_` and written to
+            model files and replay CSVs (default ``y0, y1, ...``).
 
         Returns
         -------
         self
 
-        names : sequence of str, optional
-            One name per DOF (e.g. a CSV header's), kept as :attr:`dof_names_` and written to
-            model files and replay CSVs (default ``y0, y1, ...``).
         Notes
         -----
         Each demonstration is translated so its start is ``y0`` and its goal is the last sample;
-        ``tau`` makes the nominal system 95 % converged at its end (SPEC 1.3). The forcing target
+        ``tau`` makes the nominal system 95 % converged at its end. The forcing target
         is ``f_target = tau^2 ydd - alpha_z (beta_z (g - y) - tau yd)`` for the acceleration forms,
-        and the paper's ``f_target = tau yd - z_demo`` for ``schaal2003``, with ``z_demo`` the
+        and Schaal's (2006) ``f_target = tau yd - z_demo`` for ``schaal2003``, with ``z_demo`` the
         exact solution of ``tau dz/dt = alpha_z (beta_z (g - y_demo) - z)`` along the demo
         (started at ``tau yd(0)`` so a demo that begins in motion is matched from its first
-        sample; for a demo at rest this is the paper's zero). The target minus the formulation's
+        sample; for a demo at rest this is Schaal's zero). The target minus the formulation's
         offset is regressed on ``A(g, y0) * gate * Phi(s)``.
         """
         config = self._config()
@@ -371,12 +425,12 @@ class DiscreteDMP(ParamsMixin):
                     f"demonstrations must share one number of DOF; demo 0 has {n_dof}, "
                     f"demo {k} has {demo.n_dof}"
                 )
+        dof_names = default_dof_names(n_dof) if names is None else check_dof_names(names, n_dof)
         stiffness = alpha_z * beta_z
         rows = sum(
             max(d.n_samples, SAMPLES_PER_KERNEL * self.n_basis + 1)
             + self.hold * (d.n_samples - 1) / HOLD_SPACING
             for d in demos
-        dof_names = default_dof_names(n_dof) if names is None else check_dof_names(names, n_dof)
         )
         check_memory(
             rows * (self.n_basis + 6 * n_dof),
@@ -385,10 +439,9 @@ class DiscreteDMP(ParamsMixin):
             "use fewer kernels (n_basis), a shorter hold or a coarser demonstration",
         )
         replay = self.learner == "ridge" and self.objective != "forcing"
-        if self.learner != "rfwr":
-            centres, widths = centres_in_time(
-                system, self.n_basis, self.width_scale, config["convergence"]
-            )
+        centres, widths = centres_in_time(
+            system, self.n_basis, self.width_scale, config["convergence"]
+        )
         blocks, replays = [], []
         for demo in demos:
             demo_duration(demo.duration)
@@ -410,11 +463,20 @@ class DiscreteDMP(ParamsMixin):
                 target += (alpha_z * tau) * demo.yd
                 target += stiffness * (demo.y - goal)
             target -= form.offset(goal, start, s, stiffness)
+            transport = None
+            if form.transport:
+                # On the time-spaced kernels, for RFWR too: its replay carries the transport on
+                # the kernels it grew (the same minimum-jerk step, fitted on those).
+                transport = transport_weights(
+                    system, alpha_z, beta_z, config["convergence"], centres, widths
+                )
+                carried = normalized_design(s, centres, widths, gate) @ transport
+                target -= np.outer(carried, goal - start)
             if replay:
                 # Positions on the recorded samples; the hold is constrained by the forcing rows.
                 design, free = replay_design(
                     form, system, alpha_z, beta_z, tau, times[:n_recorded], centres, widths,
-                    start, demo.yd[0], goal,
+                    start, demo.yd[0], goal, transport,
                 )
                 replays.append((design.T @ design, design.T @ (demo.y[:n_recorded] - free)))
             dense = SAMPLES_PER_KERNEL * self.n_basis + 1
@@ -455,12 +517,12 @@ class DiscreteDMP(ParamsMixin):
         self.goal_ = sum(d.y[-1] for d in demos) / len(demos)
         self.start_velocity_ = sum(d.yd[0] for d in demos) / len(demos)
         self.duration_ = sum(d.duration for d in demos) / len(demos)
+        self.dof_names_ = dof_names
         return self
 
     # ------------------------------------------------------------------ evaluation
     def _resolve(self, start, start_velocity, goal, duration):
         """Rollout arguments with the demonstration's values as defaults."""
-        self.dof_names_ = dof_names
         self._check_fitted()
         n = self.n_dof_
         duration = self.duration_ if duration is None else positive_float(duration, "duration")
@@ -574,7 +636,7 @@ class DiscreteDMP(ParamsMixin):
         duration: float | None = None,
         goal_filter: bool = False,
     ) -> DiscreteRunner:
-        """A :class:`DiscreteRunner` at ``t = 0`` of a new movement, to be stepped online."""
+        """Return a :class:`DiscreteRunner` at ``t = 0`` of a new movement, to be stepped online."""
         start, start_velocity, goal, duration = self._resolve(
             start, start_velocity, goal, duration
         )
@@ -608,7 +670,7 @@ class DiscreteRunner:
         duration: float,
         goal_filter: bool = False,
     ) -> None:
-        self._plan = plan
+        self._plan = self._base_plan = plan
         self._channel = U_Y if plan.form.velocity_form else U_Z
         ch = self._channel
         self._layout = ("y", "z", (ch, "p0"), (ch, "m0"), (ch, "p1"), (ch, "m1"))
@@ -650,6 +712,7 @@ class DiscreteRunner:
 
     @property
     def n_dof(self) -> int:
+        """Number of degrees of freedom."""
         return int(self._yz.shape[1])
 
     @property
@@ -674,6 +737,7 @@ class DiscreteRunner:
 
     @property
     def tau(self) -> float:
+        """Temporal scaling ``tau`` of the movement."""
         return self._tau
 
     @property
@@ -685,10 +749,10 @@ class DiscreteRunner:
         """Move the goal.
 
         With ``goal_filter`` the effective goal ``g`` follows the new goal ``G`` through two
-        cascaded first-order stages, ``tau dh/dt = alpha_g (G - h)`` and
-        ``tau dg/dt = alpha_g (h - g)``: the first is the goal filter of SPEC 1.5, the second
-        makes ``dg/dt`` continuous as well. The acceleration forms' ``ydd`` depends on ``g`` and
-        the velocity form's (``schaal2003``) on ``dg/dt``, so neither acceleration jumps.
+        cascaded first-order stages, ``tau dh/dt = alpha_g (G - h)`` and ``tau dg/dt = alpha_g (h -
+        g)``: the first is the goal filter of Ijspeert et al. (2013), the second makes ``dg/dt``
+        continuous as well. The acceleration forms' ``ydd`` depends on ``g`` and the velocity form's
+        (``schaal2003``) on ``dg/dt``, so neither acceleration jumps.
         """
         goal = vector(goal, "goal", self.n_dof)
         self._target = goal
@@ -700,7 +764,8 @@ class DiscreteRunner:
     def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
         """Overwrite the planned position (and velocity) with, e.g., the measured robot state.
 
-        Both are checked before either is set: a rejected call leaves the runner as it was."""
+        Both are checked before either is set: a rejected call leaves the runner as it was.
+        """
         y = vector(y, "y", self.n_dof)
         if yd is not None:
             yd = vector(yd, "yd", self.n_dof)
@@ -711,7 +776,7 @@ class DiscreteRunner:
 
     # ------------------------------------------------------------------ internals
     def _forcing_now(self, tau_phase: float, phase_coupling: float, dgoal):
-        """Forcing input and rate at the current phase, cached while the rates are unchanged."""
+        """Return the forcing input and rate at the current phase (cached while unchanged)."""
         key = (tau_phase, phase_coupling)
         if dgoal is None and key == self._rates_key:
             return self._u, self._du
@@ -722,6 +787,7 @@ class DiscreteRunner:
         return self._u, self._du
 
     def _set_span(self, goal: np.ndarray) -> None:
+        self._plan = self._base_plan.for_goal(goal, self.start_position)
         self._span = goal - self.start_position
         self._amplitude = self._plan.amplitude(goal, self.start_position)
         self._fixed = np.array([self._amplitude, self._span, goal])
@@ -734,11 +800,24 @@ class DiscreteRunner:
             amplitude, span, dgoal = self._amplitude, self._span, self._still
         else:
             amplitude, span = plan.amplitude(goal, self.start_position), goal - self.start_position
-        u, du = forcing(
+            plan = self._base_plan.for_goal(goal, self.start_position)
+        phase = (
             system.phase(phase_state)[None], system.phase(rates)[None],
-            system.gate(phase_state)[None], system.gate(rates)[None], plan.centres,
-            plan.widths, plan.weights, amplitude, span, dgoal, plan.spring, plan.amplitude_rate,
+            system.gate(phase_state)[None], system.gate(rates)[None],
         )
+        u, du = forcing(
+            *phase, plan.centres, plan.widths, plan.weights, amplitude, span, dgoal, plan.spring,
+            plan.amplitude_rate,
+        )
+        transport = self._base_plan.transport
+        if transport is not None and np.any(dgoal):
+            # d/dt of (g - y0) gate Phi(s; v) through the moving goal.
+            none = np.zeros(1)
+            carried, _ = forcing(
+                *phase, plan.centres, plan.widths, transport[None], np.ones(1), none, none, 0.0,
+                0.0,
+            )
+            du = du + carried[0, 0] * dgoal
         return u[0], du[0]
 
     def _goal_moving(self) -> bool:
@@ -789,7 +868,7 @@ class DiscreteRunner:
         return Trajectory(times, out[0], out[1], out[2])
 
     def _free_step(self, dt: float):
-        """The common case, uncoupled with a fixed goal, as one compiled kernel call."""
+        """Return the common case, uncoupled with a fixed goal, as one compiled kernel call."""
         key = (dt, self._tau)
         if key != self._fast_key:
             self._fast = self._fast_pair(dt)
@@ -832,12 +911,13 @@ class DiscreteRunner:
         dt : float
             Step length (> 0); may change from step to step.
         coupling : array (D,), optional
-            Transformation coupling ``C_t`` added to ``tau dz/dt`` (NC13 §3.2), held over the step.
+            Transformation coupling ``C_t`` added to ``tau dz/dt`` (Ijspeert et al. 2013, Section
+            3.2), held over the step.
         phase_coupling : float
             Canonical coupling ``C_c`` added to ``tau dx/dt``, held over the step.
         measured : array (D,), optional
-            Measured position ``y~`` for phase stopping (SPEC 1.5): the phase runs slower by
-            ``1 + alpha_phase_stop |y~ - y|^2`` and ``alpha_pull (y~ - y)`` is added to
+            Measured position ``y~`` for phase stopping (Ijspeert et al. 2013): the phase runs
+            slower by ``1 + alpha_phase_stop |y~ - y|^2`` and ``alpha_pull (y~ - y)`` is added to
             ``tau dy/dt``, pulling the plan towards the robot.
         alpha_phase_stop, alpha_pull : float
             Gains ``alpha_px`` and ``alpha_py`` of phase stopping.
@@ -927,8 +1007,11 @@ class DiscreteRunner:
 
 
 def _check_forcing(u: np.ndarray, du: np.ndarray, plan: _Plan) -> None:
-    """Refuse a forcing term that is not finite (e.g. kernels so narrow that all of them vanish
-    between their centres), naming the model's parameters rather than a symptom downstream."""
+    """Refuse a forcing term that is not finite.
+
+    E.g. kernels so narrow that all of them vanish between their centres; the message names the
+    model's parameters rather than a symptom downstream.
+    """
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(du))):
         raise ValueError(
             "the model's forcing term is not finite: its kernels (widths from "
@@ -958,7 +1041,9 @@ def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
 
 
 def _replay_objective(grams, rhss, replays, forcing_weight):
-    """Normal equations of ``|e_replay|^2 / S_p + mu |e_forcing|^2 / S_f`` per demonstration.
+    """Return the normal equations of ``|e_replay|^2 / S_p + mu |e_forcing|^2 / S_f``.
+
+    One set per demonstration.
 
     ``S_p`` and ``S_f`` are the summed traces of the replay and forcing Gram matrices, so
     ``mu`` (``forcing_weight``) is dimensionless; the result is scaled by ``S_p``.
@@ -984,8 +1069,9 @@ def replay_design(
     start: np.ndarray,
     start_velocity: np.ndarray,
     goal: np.ndarray,
+    transport: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    r"""The replay's positions at ``times`` as an affine function of the weights.
+    r"""Return the replay's positions at ``times`` as an affine function of the weights.
 
     For a fixed start, goal and ``tau`` the transformation system is linear and the forcing input
     is linear in the weights, so the replay of DOF ``j`` is
@@ -998,6 +1084,9 @@ def replay_design(
     transformation system to the gated basis function ``gate(t) B_i(s(t))`` alone. All columns
     and ``y_free`` are one pass of the exact discretisation that :meth:`DiscreteDMP.rollout`
     uses (a linear filter, :func:`dmpkit.numerics.linear.propagate`) per run of equal steps.
+
+    ``transport`` holds the weights ``v`` of a minimum-jerk transport term
+    ``(g - y0) gate Phi(s; v)``, part of ``y_free`` (``minjerk`` formulation).
 
     Returns
     -------
@@ -1026,9 +1115,13 @@ def replay_design(
     spring = form.spring_coefficient(alpha_z * beta_z)
     span = goal - start
     # Columns: the K unit kernels, then the weight-free part of every DOF.
-    u = np.concatenate([gate[:, None] * shape, spring * s[:, None] * span], axis=1)
+    offset, doffset = spring * s, spring * ds
+    if transport is not None:
+        offset = offset + gate * (shape @ transport)
+        doffset = doffset + dgate * (shape @ transport) + gate * ds * (dshape @ transport)
+    u = np.concatenate([gate[:, None] * shape, offset[:, None] * span], axis=1)
     du = np.concatenate(
-        [dgate[:, None] * shape + (gate * ds)[:, None] * dshape, spring * ds[:, None] * span],
+        [dgate[:, None] * shape + (gate * ds)[:, None] * dshape, doffset[:, None] * span],
         axis=1,
     )
     goal_row = np.concatenate([np.zeros(n_basis), goal])
@@ -1049,6 +1142,100 @@ def replay_design(
         positions[lo + 1 : hi + 1] = run[1:, 0]
         state = run[-1]
     return positions[:, :n_basis], positions[:, n_basis:]
+
+
+TRANSPORT_SAMPLES = 1000
+"""Samples per unit duration on which the minimum-jerk transport weights are fitted."""
+TRANSPORT_HOLD = 0.5
+"""The transport is also fitted to stay at 1 for this fraction of the duration after it."""
+TRANSPORT_FORCING_WEIGHT = 1.0
+"""``forcing_weight`` of the transport's replay fit: its forcing target is exact, so it weighs as
+much as the replay (of the settings tried, the smallest error at the duration, 6e-5)."""
+
+
+def minimum_jerk_step(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""Return the minimum-jerk step from 0 to 1 over ``u`` in [0, 1] and its first two derivatives.
+
+    .. math::
+
+        m(u) = 10 u^3 - 15 u^4 + 6 u^5, \qquad m = 1 \text{ for } u > 1
+
+    References
+    ----------
+    Flash, T. and Hogan, N. (1985). The coordination of arm movements: an experimentally
+    confirmed mathematical model. *Journal of Neuroscience* 5(7), 1688-1703.
+    """
+    u = np.clip(u, 0.0, 1.0)
+    m = u**3 * (10.0 + u * (-15.0 + 6.0 * u))
+    dm = 30.0 * u**2 * (1.0 - u) ** 2
+    ddm = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
+    return m, dm, ddm
+
+
+def transport_forcing(
+    u: np.ndarray, tau: float, alpha_z: float, beta_z: float, duration: float
+) -> np.ndarray:
+    r"""Return the forcing input that moves the transformation system along the minimum-jerk step.
+
+    The step ``m(t / T)`` goes from 0 to 1 exactly, at ``u = t / T``:
+
+    .. math::
+
+        f_m = \tau^2 \ddot m + \alpha_z \tau \dot m - \alpha_z \beta_z (1 - m)
+    """
+    m, dm, ddm = minimum_jerk_step(u)
+    rate = tau / duration
+    return rate**2 * ddm + alpha_z * rate * dm - alpha_z * beta_z * (1.0 - m)
+
+
+def transport_weights(
+    system: PhaseSystem,
+    alpha_z: float,
+    beta_z: float,
+    convergence: float,
+    centres: np.ndarray,
+    widths: np.ndarray,
+) -> np.ndarray:
+    r"""Return the weights ``v`` (K,) whose forcing term moves a DMP along the minimum-jerk step.
+
+    With the forcing term ``gate Phi(s; v)``, the replay from 0 to goal 1 over the duration ``T``
+    is ``m(t / T)`` (:func:`minimum_jerk_step`) and stays at 1 afterwards.
+
+    They are the weights the ``ijspeert2013`` form learns from that unit step, with its exact
+    derivatives and the replay objective (:data:`TRANSPORT_FORCING_WEIGHT`), on the given
+    kernels; by the system's time invariance one set serves every duration. The replay of the
+    step then ends within about 1e-4 of 1 at the duration (50 kernels) and stays within about
+    0.15 % of it afterwards. Memoised on the kernels and gains.
+
+    .. math::
+
+        f_{target}(t) = \tau^2 \ddot m + \alpha_z \tau \dot m - \alpha_z \beta_z (1 - m)
+    """
+    return _transport_cached(
+        system, float(alpha_z), float(beta_z), float(convergence),
+        tuple(np.asarray(centres, float)), tuple(np.asarray(widths, float)),
+    )
+
+
+@lru_cache(maxsize=32)
+def _transport_cached(system, alpha_z, beta_z, convergence, centres, widths) -> np.ndarray:
+    centres, widths = np.array(centres), np.array(widths)
+    times = np.arange(round(TRANSPORT_SAMPLES * (1.0 + TRANSPORT_HOLD)) + 1) / TRANSPORT_SAMPLES
+    tau = system.tau_for_duration(1.0, convergence)
+    m = minimum_jerk_step(times)[0]
+    target = transport_forcing(times, tau, alpha_z, beta_z, 1.0)
+    states = phase_at(system, times, tau)
+    block = RegressionBlock(system.phase(states), system.gate(states), np.ones(1), target[:, None])
+    grams, rhss = gram_blocks([block], centres, widths)
+    design, free = replay_design(
+        get_formulation("ijspeert2013"), system, alpha_z, beta_z, tau, times, centres, widths,
+        np.zeros(1), np.zeros(1), np.ones(1),
+    )
+    replays = [(design.T @ design, design.T @ (m[:, None] - free))]
+    grams, rhss = _replay_objective(grams, rhss, replays, TRANSPORT_FORCING_WEIGHT)
+    weights = solve_ridge(grams, rhss, np.ones((1, 1)), 1e-10)[0]
+    weights.setflags(write=False)
+    return weights
 
 
 def _uniform_runs(times: np.ndarray, rtol: float = 1e-9) -> list[tuple[int, int]]:
@@ -1089,7 +1276,7 @@ def hold_times(t_last: float, duration: float, n_samples: int, hold: float) -> n
 
 
 def _hold_at_goal(demo: Trajectory, hold: float) -> Trajectory:
-    """The demonstration followed by ``hold`` times its duration at rest at its last sample."""
+    """Return the demonstration followed by ``hold`` times its duration at rest at its end."""
     if hold == 0.0:
         return demo
     extra_t = hold_times(demo.t[-1], demo.duration, demo.n_samples, hold)
@@ -1109,7 +1296,7 @@ def _warn_degenerate(amplitude: np.ndarray, extent: np.ndarray) -> None:
         warnings.warn(
             f"DOF {np.flatnonzero(small).tolist()}: goal equals start to 0.1 % of the extent; an "
             "amplitude-scaled formulation cannot represent this movement. Use "
-            "formulation='hoffmann2009'.",
+            "formulation='minjerk' (the default) or 'hoffmann2009'.",
             DegenerateAmplitudeWarning,
             stacklevel=3,
         )
@@ -1118,8 +1305,10 @@ def _warn_degenerate(amplitude: np.ndarray, extent: np.ndarray) -> None:
 def _integrate_spring(
     demo: Trajectory, times: np.ndarray, goal: np.ndarray, alpha_z: float, beta_z: float, tau: float
 ) -> np.ndarray:
-    """``z_demo`` of ``tau dz/dt = alpha_z (beta_z (g - y_demo) - z)``, exact for a cubic-Hermite
-    interpolation of the demo through its positions and velocities (SPEC 1.2 step 4)."""
+    """Return ``z_demo`` of ``tau dz/dt = alpha_z (beta_z (g - y_demo) - z)``.
+
+    Exact for a cubic-Hermite interpolation of the demo through its positions and velocities.
+    """
     k = alpha_z * beta_z
     a = np.array([[-alpha_z / tau]])
     b = np.array([[-k / tau, k / tau]])

@@ -49,10 +49,10 @@ import numpy as np
 
 from dmpkit._validation import as_float_array, choice, positive_float, vector
 from dmpkit.learning.rfwr import RFWR, compile_kernels
-from dmpkit.numerics.basis import centres_in_time, gaussian_activations
+from dmpkit.numerics.basis import centres_in_time, gaussian_activations, normalized_design
 from dmpkit.numerics.linear import cached_hermite_step
 from dmpkit.numerics.phase import phase_at
-from dmpkit.primitives.discrete import DiscreteDMP, hold_times
+from dmpkit.primitives.discrete import DiscreteDMP, hold_times, transport_weights
 from dmpkit.primitives.formulations import get_formulation
 
 STREAM_LEARNERS = ("lwr", "rfwr")
@@ -289,7 +289,15 @@ class StreamingDMP:
         a = tau**2 * ydd + k * y + az * tau * yd
         # Minus the offset O = c s (g - y0): its y0 part joins a, its g part joins b.
         c = self.form.spring_coefficient(k)
-        return a + c * self._start_y * s[:, None], -k - c * s
+        offset = c * s
+        if self.form.transport:
+            # And the minimum-jerk transport (g - y0) q as the batch fit subtracts it, on the
+            # time-spaced kernels (gate = s on the exponential phase).
+            carried = transport_weights(
+                self.system, az, self.beta_z, self.template.convergence, self.centres, self.widths
+            )
+            offset = offset + normalized_design(s, self.centres, self.widths, s) @ carried
+        return a + self._start_y * offset[:, None], -k - offset
 
     def _advance_spring(self, elapsed, y, yd) -> tuple[np.ndarray, np.ndarray]:
         """Integrate ``z_demo = z_a + g z_b`` of ``tau dz/dt = alpha_z (beta_z (g - y) - z)``.
