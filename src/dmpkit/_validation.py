@@ -32,7 +32,7 @@ samples, so 10^4 kernels already ask for 10^5 samples per DOF)."""
 
 GAIN_RANGE = (1e-3, 1e5)
 """Accepted range of the dimensionless gains of a DMP (``alpha_z``, ``beta_z``, the phase and
-goal gains; 25 in the paper). Replays stay within 2e-4 of the demonstration over all of it; at
+goal gains; 25 in Schaal 2006). Replays stay within 2e-4 of the demonstration over all of it; at
 1e-300 the spring constant ``alpha_z beta_z`` underflows to zero and the step matrices overflow."""
 
 MIN_STEPS_PER_DURATION = 20
@@ -95,9 +95,10 @@ def positive_int(value: Any, name: str, minimum: int = 1) -> int:
 
 
 def vector(value: Any, name: str, size: int) -> np.ndarray:
-    """A finite vector of ``size`` entries, always a new array (never the caller's, so a later
-    change of the caller's array cannot reach the state it was stored in); a scalar is accepted
-    when ``size == 1``.
+    """Return a finite vector of ``size`` entries, always a new array.
+
+    Never the caller's, so a later change of the caller's array cannot reach the state it was
+    stored in; a scalar is accepted when ``size == 1``.
     """
     arr = np.array(as_float_array(value, name, ndim=(0, 1)), dtype=float, ndmin=1)
     if arr.shape != (size,):
@@ -143,8 +144,9 @@ def n_basis_count(value: Any, name: str = "n_basis") -> int:
 
 
 def check_memory(n_values: float, what: str, hint: str) -> None:
-    """Refuse work that would hold ``n_values`` float64 numbers at once above
-    :data:`MEMORY_LIMIT`; ``what`` names the work, ``hint`` which argument to change.
+    """Refuse work that would hold ``n_values`` float64 numbers at once above the memory limit.
+
+    The limit is :data:`MEMORY_LIMIT`; ``what`` names the work, ``hint`` which argument to change.
     """
     need = 8.0 * float(n_values)
     if not need <= MEMORY_LIMIT:
@@ -164,8 +166,10 @@ def _bytes(n: float) -> str:
 
 
 def grid_steps(t_end: float, dt: float, n_dof: int, per_sample: int, what: str) -> int:
-    """Number of steps ``floor(t_end / dt)`` of a sampled run, after checking that they fit in
-    memory: ``per_sample`` float64 arrays of ``n_dof`` columns are held per sample.
+    """Return the number of steps ``floor(t_end / dt)`` of a sampled run.
+
+    After checking that they fit in memory: ``per_sample`` float64 arrays of ``n_dof`` columns are
+    held per sample.
     """
     ratio = t_end / dt
     check_memory(

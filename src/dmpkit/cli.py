@@ -117,6 +117,7 @@ def _replay(args: argparse.Namespace, model):
 
 
 def cmd_fit(args: argparse.Namespace) -> None:
+    """Run ``dmpkit fit``: learn a discrete or rhythmic DMP from a CSV or NPZ recording."""
     from dmpkit.data.modelfile import save_model
     from dmpkit.primitives.discrete import DEFAULT_FORMULATION, DiscreteDMP
     from dmpkit.primitives.rhythmic import RhythmicDMP
@@ -177,6 +178,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
 
 
 def cmd_rollout(args: argparse.Namespace) -> None:
+    """Run ``dmpkit rollout``: replay a model file and write the trajectory."""
     model = _load_model(args.model)
     traj = _replay(args, model)
     # The model's DOF names (from its demonstration's header) name the columns.
@@ -185,6 +187,7 @@ def cmd_rollout(args: argparse.Namespace) -> None:
 
 
 def cmd_plot(args: argparse.Namespace) -> None:
+    """Run ``dmpkit plot``: draw a model's replay (PNG)."""
     try:
         from dmpkit.interface.figures import plot_overview, png_bytes
     except ImportError as exc:
@@ -219,6 +222,7 @@ def cmd_plot(args: argparse.Namespace) -> None:
 
 
 def cmd_info(args: argparse.Namespace) -> None:
+    """Run ``dmpkit info``: print a model file's summary."""
     import json
 
     from dmpkit.data.io import read_text
@@ -264,6 +268,7 @@ def cmd_info(args: argparse.Namespace) -> None:
 
 
 def cmd_demo(args: argparse.Namespace) -> None:
+    """Run ``dmpkit demo``: the LASA report."""
     try:
         from dmpkit.interface.demo import run_demo
     except ImportError as exc:
@@ -277,6 +282,7 @@ def cmd_demo(args: argparse.Namespace) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> None:
+    """Run ``dmpkit reproduce``: the robot experiments and their HTML report."""
     from dmpkit.interface.reproduce import resolve_names, run_reproduce
 
     names = resolve_names(args.experiments)
@@ -290,6 +296,7 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of the ``dmpkit`` command."""
     from dmpkit._version import __version__
     from dmpkit.learning.lwr import LEARNERS
     from dmpkit.primitives.formulations import FORMULATIONS
@@ -402,7 +409,7 @@ def build_parser() -> argparse.ArgumentParser:
     choices = (*experiment_names(), "all")
     p = sub.add_parser(
         "reproduce",
-        help="run the paper's robot experiments and write an HTML report",
+        help="run the robot experiments of Schaal (2006) and write an HTML report",
         description="Run the experiments of Schaal's movement-primitives paper in simulation "
         f"({', '.join(experiment_names())}) and write one HTML report, with the paper's "
         "claims beside the measurements, figures and videos, and results.json with every "

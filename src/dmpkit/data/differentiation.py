@@ -133,8 +133,9 @@ def differentiate(
 
 
 def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory:
-    """``trajectory`` with missing ``yd``/``ydd`` filled by
-    :func:`dmpkit.data.differentiation.differentiate` (given ones are kept).
+    """Return ``trajectory`` with missing ``yd``/``ydd`` filled in.
+
+    By :func:`dmpkit.data.differentiation.differentiate`; given ones are kept.
     """
     if not isinstance(trajectory, Trajectory):
         raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")

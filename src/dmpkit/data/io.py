@@ -57,8 +57,9 @@ _COUNT_PATTERN = re.compile(r"#\s*dmpkit trajectory:\s*(\d+)\s+samples\s*$")
 
 
 class FileFormatError(ValueError):
-    """A file that cannot be read as what it claims to be; the message names the file (and the
-    line, where there is one) and the problem.
+    """A file that cannot be read as what it claims to be.
+
+    The message names the file (and the line, where there is one) and the problem.
     """
 
     def __init__(self, path: str | os.PathLike, problem: str, line: int | None = None) -> None:
@@ -70,8 +71,10 @@ class FileFormatError(ValueError):
 
 
 class WriteError(OSError):
-    """A file could not be written; the message names it and the reason, and says that the file
-    previously at that path (if any) is unchanged.
+    """A file could not be written.
+
+    The message names it and the reason, and says that the file previously at that path (if any)
+    is unchanged.
     """
 
     def __init__(self, path: str | os.PathLike, reason: OSError) -> None:
@@ -79,6 +82,7 @@ class WriteError(OSError):
         self.reason = reason
 
     def __str__(self) -> str:
+        """Return the file name, the reason and that any earlier file there is unchanged."""
         why = self.strerror or type(self.reason).__name__
         return f"{self.filename}: not written ({why}); any file there before is unchanged"
 
@@ -376,8 +380,9 @@ def _find_header(path: Path) -> tuple[int, list[str], int | None]:
 
 
 def _fast_rows(path: Path, header_line: int, width: int) -> np.ndarray | None:
-    """Return the numeric table after the header in one vectorised pass, or ``None`` when anything
-    is wrong with it (the row-by-row pass then names the line).
+    """Return the numeric table after the header in one vectorised pass.
+
+    ``None`` when anything is wrong with it (the row-by-row pass then names the line).
     """
     try:
         with warnings.catch_warnings():
@@ -451,8 +456,10 @@ def _checked_rows(path: Path, header_line: int, header: list[str]) -> np.ndarray
 def write_npz(
     path: str | os.PathLike, trajectory: Trajectory, names: Sequence[str] | None = None
 ) -> Path:
-    """Write ``trajectory`` to an uncompressed NPZ file with arrays ``t``, ``y`` (and ``yd``,
-    ``ydd``, ``names`` where present). ``numpy.savez`` appends ``.npz`` to a name without it.
+    """Write ``trajectory`` to an uncompressed NPZ file.
+
+    The arrays are ``t``, ``y`` (and ``yd``, ``ydd``, ``names`` where present). ``numpy.savez``
+    appends ``.npz`` to a name without it.
     """
     if not isinstance(trajectory, Trajectory):
         raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
@@ -600,11 +607,11 @@ def quintic_hermite(t: np.ndarray, y: np.ndarray, yd: np.ndarray, ydd: np.ndarra
 def extend_to_rest(trajectory: Trajectory, duration: float) -> Trajectory:
     """Append ``duration`` seconds in which the movement comes to rest at its last position.
 
-    A DMP assumes a demonstration that ends at rest at its goal (SPEC 1.7, pitfall 8); recordings
-    cut while still moving teach it a forcing term that keeps pushing after the end. The appended
-    samples follow the quintic from the last ``(y, yd, ydd)`` to ``(y_end, 0, 0)`` (see
-    :func:`quintic_hermite`), at the trajectory's mean sampling step (``duration`` is rounded to
-    a whole number of steps). Missing ``yd``/``ydd`` are differentiated first.
+    A DMP assumes a demonstration that ends at rest at its goal (Schaal 2006; Ijspeert et al. 2013);
+    recordings cut while still moving teach it a forcing term that keeps pushing after the end. The
+    appended samples follow the quintic from the last ``(y, yd, ydd)`` to ``(y_end, 0, 0)`` (see
+    :func:`quintic_hermite`), at the trajectory's mean sampling step (``duration`` is rounded to a
+    whole number of steps). Missing ``yd``/``ydd`` are differentiated first.
     """
     duration = positive_float(duration, "duration")
     traj = with_derivatives(trajectory)

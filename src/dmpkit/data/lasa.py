@@ -34,8 +34,10 @@ def shape_names() -> list[str]:
 
 
 def load_shape(name: str) -> list[Trajectory]:
-    """The demonstrations of one LASA shape as trajectories with ``t`` (s), ``y``, ``yd``, ``ydd``
-    (mm, mm/s, mm/s^2), one row per sample and one column per axis.
+    """Return the demonstrations of one LASA shape as trajectories.
+
+    With ``t`` (s), ``y``, ``yd``, ``ydd`` (mm, mm/s, mm/s^2), one row per sample and one column
+    per axis.
     """
     lasa, names = _package()
     if not isinstance(name, str) or name not in names:

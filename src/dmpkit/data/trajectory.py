@@ -60,6 +60,7 @@ class Trajectory:
     ydd: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        """Check and store the arrays: increasing finite times, one row per sample."""
         t = check_times(self.t)
         y = _as_samples(self.y, "y", t.shape[0], None)
         object.__setattr__(self, "t", t)
@@ -71,7 +72,7 @@ class Trajectory:
 
     @classmethod
     def _from_checked(cls, t, y, yd=None, ydd=None) -> Trajectory:
-        """A trajectory from arrays already validated and shaped (internal use: derived data)."""
+        """Return a trajectory from arrays already validated and shaped (for derived data)."""
         obj = object.__new__(cls)
         for name, value in (("t", t), ("y", y), ("yd", yd), ("ydd", ydd)):
             object.__setattr__(obj, name, value)
@@ -108,9 +109,11 @@ class Trajectory:
         return float(np.max(np.ptp(self.y, axis=0)))
 
     def __len__(self) -> int:
+        """Return the number of samples."""
         return self.n_samples
 
     def __eq__(self, other: object) -> bool:
+        """Return whether both trajectories hold equal arrays."""
         if not isinstance(other, Trajectory):
             return NotImplemented
 
