@@ -64,8 +64,9 @@ def plot_overview(
     models: Sequence[tuple[str, object]] = (),
     names: Sequence[str] | None = None,
 ) -> Figure:
-    """Positions and velocities against time for trajectories and model replays, the path of the
-    first two DOF, and each model's phase and forcing term.
+    """Plot trajectories and model replays: positions and velocities against time, and more.
+
+    Also the path of the first two DOF, and each model's phase and forcing term.
 
     Parameters
     ----------

@@ -121,6 +121,7 @@ class Report:
         self.parts[key] = text_html + f'<div class="cols">{"".join(tables)}</div>'
 
     def footer(self, text: str) -> None:
+        """Set the page's footer (plain text, escaped)."""
         self._footer = html.escape(text)
 
     def html(self) -> str:

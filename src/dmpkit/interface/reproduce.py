@@ -1,6 +1,6 @@
-"""``dmpkit reproduce``: run the paper's experiments and write one report with every number.
+"""``dmpkit reproduce``: run the experiments of Schaal (2006) and write one report.
 
-The report (``index.html``) has one section per experiment: what the paper claims beside what
+The report (``index.html``) has one section per experiment: what Schaal (2006) claims beside what
 the simulation measured, the prose of the experiment, its figures (embedded) and its videos
 (files beside the page). ``results.json`` holds every number of every experiment.
 """

@@ -58,6 +58,7 @@ class Evaluator:
         return cls(cost, parameters, _takes_seed(cost))
 
     def __call__(self, theta: np.ndarray, seed: int) -> np.ndarray:
+        """Return the costs of the rollout of the primitive with parameters ``theta``."""
         model = self.parameters.model(theta)
         value = self.cost(model, seed) if self.pass_seed else self.cost(model)
         return as_costs(value)
@@ -132,9 +133,11 @@ class SerialBackend:
         """Nothing to release."""
 
     def __enter__(self) -> SerialBackend:
+        """Return this backend, for a ``with`` block."""
         return self
 
     def __exit__(self, *exc) -> None:
+        """Close the backend at the end of a ``with`` block."""
         self.close()
 
 
@@ -254,9 +257,11 @@ class LocalBackend:
             self._payload = None
 
     def __enter__(self) -> LocalBackend:
+        """Return this backend, for a ``with`` block."""
         return self
 
     def __exit__(self, *exc) -> None:
+        """Close the backend at the end of a ``with`` block."""
         self.close()
 
 
@@ -353,14 +358,16 @@ class RayBackend:
         self._started_here = False
 
     def __enter__(self) -> RayBackend:
+        """Return this backend, for a ``with`` block."""
         return self
 
     def __exit__(self, *exc) -> None:
+        """Close the backend at the end of a ``with`` block."""
         self.close()
 
 
 def rollout_seed(seed: int, update: int, index: int) -> int:
-    """The seed of rollout ``index`` in update ``update`` of a search seeded with ``seed``."""
+    """Return the seed of rollout ``index`` in update ``update`` of the search seeded ``seed``."""
     sequence = np.random.SeedSequence(entropy=seed, spawn_key=(1, update, index))
     return int(sequence.generate_state(1, dtype=np.uint32)[0])
 

@@ -72,6 +72,7 @@ class ViapointTask:
     dt: float = 0.005
 
     def __post_init__(self) -> None:
+        """Check the via-point, its time and the cost weights."""
         point = np.asarray(self.viapoint, dtype=float)
         if point.ndim != 1 or point.size == 0 or not np.all(np.isfinite(point)):
             raise ValueError("viapoint must be a finite vector")
