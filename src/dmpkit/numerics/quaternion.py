@@ -78,20 +78,25 @@ def unit_quaternions(value, name: str, n: int | None = None) -> np.ndarray:
     return q / norm
 
 
+@jit
+def _product_kernel(p, q, out):
+    for i in range(p.shape[0]):
+        pw, px, py, pz = p[i, 0], p[i, 1], p[i, 2], p[i, 3]
+        qw, qx, qy, qz = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+        out[i, 0] = pw * qw - px * qx - py * qy - pz * qz
+        out[i, 1] = pw * qx + px * qw + py * qz - pz * qy
+        out[i, 2] = pw * qy - px * qz + py * qw + pz * qx
+        out[i, 3] = pw * qz + px * qy - py * qx + pz * qw
+
+
 def product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton product ``p q``; the rotation ``q`` followed by ``p``."""
-    p, q = np.asarray(p, float), np.asarray(q, float)
-    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
-    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ],
-        axis=-1,
-    )
+    """Hamilton product ``p q`` (broadcast over leading axes); the rotation ``q`` followed by
+    ``p``."""
+    p, q = np.broadcast_arrays(np.asarray(p, float), np.asarray(q, float))
+    out = np.empty(p.shape)
+    _product_kernel(np.ascontiguousarray(p.reshape(-1, 4)), np.ascontiguousarray(q.reshape(-1, 4)),
+                    out.reshape(-1, 4))
+    return out
 
 
 def conjugate(q: np.ndarray) -> np.ndarray:
