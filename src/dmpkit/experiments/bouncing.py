@@ -1,4 +1,4 @@
-"""Ball bouncing on a racket as a task of ``dmpkit reproduce`` (paper section 3.1, Fig. 4).
+"""Ball bouncing on a racket as a task of ``dmpkit reproduce`` (Schaal 2006 [1]_, Fig. 4).
 
 Four parts, each measured against the theory of :mod:`dmpkit.experiments.impact_map`:
 
@@ -101,7 +101,8 @@ def classify(seq: ImpactSequence, design, n_bounces: int, *, phase_offset: float
 
 
 def bisect_boundary(stable_at, inside: float, outside: float, iterations: int):
-    """Bisection between an ``inside`` (stable) and an ``outside`` (unstable) value of ``a*``;
+    """Bisect between an ``inside`` (stable) and an ``outside`` (unstable) value of ``a*``.
+
     ``stable_at(a) -> bool``. Returns the final bracket ``(inside, outside)``.
     """
     for _ in range(iterations):
@@ -115,6 +116,8 @@ def bisect_boundary(stable_at, inside: float, outside: float, iterations: int):
 
 @dataclass
 class SweepPoint:
+    """One ``a*`` of a simulated sweep: designed and measured acceleration at impact, outcome."""
+
     a_design: float
     a_measured: float
     outcome: str
@@ -143,6 +146,7 @@ def exact_sweep(g, alpha, height, a_values, n_bounces, kick):
 
 
 def exact_boundaries(g, alpha, height, n_bounces, kick, iterations):
+    """Return the bisected boundaries of the stable band on the exact impact map."""
     lower, _ = stable_band(g, alpha)
 
     def stable_at(a):
@@ -157,8 +161,9 @@ def exact_boundaries(g, alpha, height, n_bounces, kick, iterations):
 
 
 def bifurcation_data(g, alpha, height, a_values, n_bounces, keep):
-    """Ball velocity after impact over the last ``keep`` of ``n_bounces`` bounces, per ``a*``
-    (NaN where the ball was lost), from a small kick off the designed orbit.
+    """Return the ball velocity after impact over the last ``keep`` of ``n_bounces`` bounces.
+
+    Per ``a*`` (NaN where the ball was lost), from a small kick off the designed orbit.
     """
     rows = np.full((len(a_values), keep), np.nan)
     for i, a in enumerate(a_values):
@@ -417,8 +422,9 @@ def arm_summary(run, design) -> dict:
 # ---------------------------------------------------------------------------------------------
 # the experiment
 class BouncingExperiment:
-    """Ball bouncing: the impact map's stability band against simulation, the three strategies,
-    amplitude changes, and the 7-DOF arm with a racket.
+    """Ball bouncing: the impact map's stability band against simulation, and more.
+
+    Also the three strategies, amplitude changes, and the 7-DOF arm with a racket.
 
     Parameters
     ----------

@@ -1,6 +1,7 @@
 r"""Ball bouncing with the simulated 7-DOF arm.
 
-A joint-space oscillation whose rest posture follows the ball (the paper's section 2.1 and 3.1).
+A joint-space oscillation whose rest posture follows the ball (Schaal 2006 [1]_, Sections 2.1
+and 3.1).
 
 The racket's up-down movement is a rhythmic DMP in joint space (shoulder, elbow and wrist flexion,
 learned from a synthetic demonstration: the designed racket sine mapped through the inverse of the
@@ -24,8 +25,8 @@ computed-torque controller tracks the sum at 420 Hz.
 A frictionless racket can only push along its face normal, so the ball's sideways velocity changes
 only through the racket's tilt. With tracking on, the same discrete movement therefore also tilts
 the face by a few milliradians: the tilt that sends the ball, at the next impact, back towards the
-workspace centre (an addition of ours, which the paper does not describe; without it a tilt error
-of a milliradian makes the ball's sideways speed grow bounce after bounce).
+workspace centre (an addition of ours, which Schaal (2006) does not describe; without it a tilt
+error of a milliradian makes the ball's sideways speed grow bounce after bounce).
 
 References
 ----------
@@ -250,8 +251,9 @@ class _TimedController(ComputedTorqueController):
 
 
 def oscillation_direction(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
-    """Joint velocities of the three flexion hinges that move the racket straight up at unit
-    speed without tilting it (the inverse of the sagittal Jacobian: rows x, z and pitch).
+    """Return the joint velocities of the three flexion hinges that move the racket straight up.
+
+    At unit speed without tilting it (the inverse of the sagittal Jacobian: rows x, z and pitch).
     """
     data = mujoco.MjData(model)
     qadr = [model.joint(n).qposadr[0] for n in ARM_JOINTS]
@@ -268,8 +270,10 @@ def oscillation_direction(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
 
 
 def joint_oscillator(design: SineDesign, direction: np.ndarray, *, n_basis: int = 50):
-    """Return a 3-DOF :class:`RhythmicDMP` learned from the racket sine mapped to the flexion joints
-    (synthetic demonstration ``theta_r(t) = direction x_P(t)``, one period at 1 ms).
+    """Return a 3-DOF :class:`RhythmicDMP` learned from the racket sine mapped to the joints.
+
+    The flexion joints follow the synthetic demonstration ``theta_r(t) = direction x_P(t)``, one
+    period at 1 ms.
     """
     t = np.linspace(0.0, design.period, 1001)
     x, xd, xdd = design.racket()(t)
@@ -299,12 +303,15 @@ class ArmRun:
 
     @property
     def n_bounces(self) -> int:
+        """Number of impacts recorded."""
         return int(self.impacts.size)
 
 
 class BallTracker:
-    """Tick callback: reads the ball (perfect perception), detects impacts, and after each one
-    sends the rest pose to where the ball will land, tilted to send it back to the centre.
+    """Tick callback: reads the ball (perfect perception) and detects impacts.
+
+    After each one it sends the rest pose to where the ball will land, tilted to send it back to
+    the centre.
     """
 
     def __init__(
@@ -343,6 +350,7 @@ class BallTracker:
         self.n_ticks = 0
 
     def __call__(self, loop: ExecutionLoop) -> None:
+        """Read the ball, detect an impact and move the rest pose (one control tick)."""
         c0, p0 = time.perf_counter(), time.thread_time()
         d = loop.data
         pos = d.qpos[self.qadr : self.qadr + 3].copy()
@@ -422,8 +430,9 @@ def arm_drop_test(
 
 
 def _warm_up(dmp: RhythmicDMP, dt: float) -> None:
-    """Compile the primitives' step kernels and fill their caches for the tick ``dt`` before the
-    timed run.
+    """Compile the primitives' step kernels and fill their caches for the tick ``dt``.
+
+    Done before the timed run.
     """
     dmp.start().step(dt)
     runner = point_to_point_dmp(5).start(

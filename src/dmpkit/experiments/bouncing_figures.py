@@ -64,6 +64,7 @@ def plot_stability(exact: dict, sim: dict, path: Path) -> Path:
 
 
 def plot_bifurcation(exact: dict, path: Path) -> Path:
+    """Plot the bifurcation diagram of the ball's velocity against ``a*`` (PNG at ``path``)."""
     plt = _plt()
     fig, axes = plt.subplots(1, len(exact), figsize=(5.2 * len(exact), 3.6), squeeze=False)
     for ax, (cond, e) in zip(axes[0], exact.items(), strict=True):
@@ -87,6 +88,7 @@ def plot_bifurcation(exact: dict, path: Path) -> Path:
 
 
 def plot_strategy_histogram(strat: dict, path: Path) -> Path:
+    """Plot the histogram of the racket acceleration at impact under noise, per strategy."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.0, 3.4))
     values = np.concatenate([r["noise_accel"] for r in strat.values()])
@@ -104,6 +106,7 @@ def plot_strategy_histogram(strat: dict, path: Path) -> Path:
 
 
 def plot_push(strat: dict, path: Path) -> Path:
+    """Plot the apex height after a push, per strategy."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.0, 3.2))
     for name, r in strat.items():
@@ -121,6 +124,7 @@ def plot_push(strat: dict, path: Path) -> Path:
 
 
 def plot_amplitude(traces, path: Path) -> Path:
+    """Plot the apex height during amplitude changes of the oscillator, with the prediction."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.0, 3.2))
     for k, (label, t, apex, predicted) in enumerate(traces):
@@ -136,6 +140,7 @@ def plot_amplitude(traces, path: Path) -> Path:
 
 
 def plot_arm(tracked, open_loop, summary: dict, path: Path) -> Path:
+    """Plot the arm runs: ball height, racket and impact positions, with tracking on and off."""
     plt = _plt()
     fig, axes = plt.subplots(1, 3, figsize=(14.0, 3.6))
     for run, label, colour in ((tracked, "tracking on", "tab:blue"),
@@ -177,8 +182,9 @@ def plot_arm(tracked, open_loop, summary: dict, path: Path) -> Path:
 def arm_video(
     run, path: Path, *, seconds: float = 12.0, fps: float = 12.0, size=(480, 360)
 ) -> Path:
-    """A video (MP4, else GIF) of the first ``seconds`` of an arm run at about ``fps`` frames per
-    second, framed on the arm and ball.
+    """Return a video (MP4, else GIF) of the first ``seconds`` of an arm run.
+
+    At about ``fps`` frames per second, framed on the arm and ball.
     """
     from dmpkit.robot.models import ball_bouncing_model
     from dmpkit.robot.render import framing_camera, render_qpos, save_video

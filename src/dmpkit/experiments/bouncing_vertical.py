@@ -43,6 +43,7 @@ class VerticalSetup:
     timestep: float = 0.0001
 
     def model(self, g: float, racket_frequency: float = 0.0) -> mujoco.MjModel:
+        """Return the compiled vertical scene for gravity ``g`` (and a racket frequency)."""
         return vertical_bouncing_model(
             restitution=self.restitution,
             contact_frequency=self.contact_frequency,
@@ -64,8 +65,9 @@ def _roll(model: mujoco.MjModel, qpos, qvel, t0: float, nstep: int) -> np.ndarra
 
 
 def impacts_from_states(states: np.ndarray, g: float, merge: float = 0.002):
-    """Impacts ``(t_n, v_n, x_n, release times)`` from rollout states
-    ``[time, racket_z, ball_z, racket_vz, ball_vz]``.
+    """Return the impacts ``(t_n, v_n, x_n, release times)`` from rollout states.
+
+    The states are rows ``[time, racket_z, ball_z, racket_vz, ball_vz]``.
     """
     t, zr, zb, _vr, vb = (states[:, i] for i in range(5))
     gap = zb - zr
@@ -95,8 +97,10 @@ def impacts_from_states(states: np.ndarray, g: float, merge: float = 0.002):
 
 
 def drop_test(setup: VerticalSetup, g: float, speed: float) -> float:
-    """Effective coefficient of restitution: the ball hits the resting racket at ``speed`` and
-    the ratio of its speeds after (taken back to the onset) and before is returned.
+    """Return the effective coefficient of restitution.
+
+    The ball hits the resting racket at ``speed``; the ratio of its speeds after (taken back to
+    the onset) and before is returned.
     """
     model = setup.model(g)
     h = 0.01
@@ -111,8 +115,10 @@ def drop_test(setup: VerticalSetup, g: float, speed: float) -> float:
 def simulate_sine(
     setup: VerticalSetup, design: SineDesign, n_bounces: int, kick: float
 ) -> ImpactSequence:
-    """Bounce the ball ``n_bounces`` times on the designed sine, starting on the orbit with the
-    ball's velocity after the first impact multiplied by ``1 + kick``.
+    """Bounce the ball ``n_bounces`` times on the designed sine.
+
+    Starting on the orbit with the ball's velocity after the first impact multiplied by
+    ``1 + kick``.
     """
     g = design.g
     model = setup.model(g, design.omega)
@@ -143,8 +149,9 @@ def simulate_sine(
 
 
 def residual_ratio(seq: ImpactSequence, period: float, window: int = 10) -> float:
-    """Largest orbit residual over the last ``window`` bounces over that of the first
-    ``window`` (< 1: the perturbation decays; a period-2 or lost ball stays >= 1).
+    """Return the largest orbit residual over the last ``window`` bounces over the first's.
+
+    Below 1 the perturbation decays; a period-2 or lost ball stays >= 1.
     """
     res = np.linalg.norm(orbit_residuals(seq.t, seq.v, period, seq.g), axis=1)
     if res.size < 2 * window:
