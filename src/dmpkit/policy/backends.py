@@ -242,9 +242,14 @@ class LocalBackend:
                 for k in lost:
                     attempts[k] += 1
                     if attempts[k] > self.max_retries:
+                        hint = "" if self.start_method == "fork" else (
+                            f"; workers start with {self.start_method!r} and import the main "
+                            "module again: a script must run its search under "
+                            "`if __name__ == '__main__':`"
+                        )
                         raise RolloutError(
                             f"rollout {k}: its worker process died {attempts[k]} times "
-                            f"(max_retries={self.max_retries})"
+                            f"(max_retries={self.max_retries}){hint}"
                         )
             pending = sorted(lost)
         return results  # type: ignore[return-value]
