@@ -6,8 +6,8 @@ Measures, in one run, on synthetic data made here (stated as such):
    (through the double-cover boundary; the demonstrations' quaternions are given with w >= 0, so
    their sign flips on the way): position error as % of the largest extent and orientation error in
    degrees at the demonstration's samples, for dmpkit's ``CartesianDMP`` and movement_primitives'
-   ``CartesianDMP`` (Ude et al. 2014, RK4/Euler), 50 kernels per DOF, with the online step time of
-   each;
+   ``CartesianDMP`` (Ude et al. 2014, its default step functions), 50 kernels per DOF, with the
+   online step time of each (minimum CPU time per step over repeated batches of 200 steps);
 2. the quaternion norm error over 10,000 online steps;
 3. a new goal pose (rotated 40 deg, moved 23 cm) at 1.2 x the duration, for the default
    ``hoffmann2009`` and the amplitude-scaled ``ijspeert2013`` formulation;
@@ -76,13 +76,14 @@ def wiping_demo(n_periods: int = 3, period: float = 1.0, n: int = 200):
     return t, p, q * np.where(q[:, :1] < 0.0, -1.0, 1.0)
 
 
-def median_time(fn, repeats: int) -> float:
+def min_time(fn, repeats: int) -> float:
+    """Minimum process CPU time of ``fn`` over ``repeats`` calls (as the other benchmarks)."""
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+        times.append(time.process_time() - t0)
+    return float(np.min(times))
 
 
 # ---------------------------------------------------------------------- 1-3 discrete poses
@@ -111,7 +112,7 @@ def reproduction(repeats: int):
         runner = dmp.start()
 
         def ours_steps(runner=runner):
-            for _ in range(100):
+            for _ in range(200):
                 runner.step(DT)
 
         mp.configure(start_y=np.r_[p[0], q[0]], goal_y=np.r_[p[-1], q[-1]])
@@ -119,11 +120,11 @@ def reproduction(repeats: int):
         state = [np.r_[p[0], q[0]], np.zeros(6)]
 
         def mp_steps(mp=mp, state=state):
-            for _ in range(100):
+            for _ in range(200):
                 state[0], state[1] = mp.step(state[0], state[1])
 
-        step_ours = median_time(ours_steps, repeats) / 100 * 1e6
-        step_mp = median_time(mp_steps, repeats) / 100 * 1e6
+        step_ours = min_time(ours_steps, repeats) / 200 * 1e6
+        step_mp = min_time(mp_steps, repeats) / 200 * 1e6
         rows.append((turn, *ours, *theirs, step_ours, step_mp))
     return rows
 
