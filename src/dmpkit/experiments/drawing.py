@@ -1,9 +1,9 @@
 """3-D drawing from joint-space oscillations: the 2/3 power law and apparent planarity.
 
-The paper's robot drew ellipses and figure 8s with nothing but oscillations of its joints, and
-its fingertip showed the same "invariants" as human drawing: the two-thirds power law for small
-patterns, its breakdown (two branches of ``v`` against ``R^{1/3}``) for large ones, and figure 8s
-that look piecewise planar. This module repeats that on the simulated 7-DOF arm:
+The robot of Schaal (2006) [1]_ drew ellipses and figure 8s with nothing but oscillations of its
+joints, and its fingertip showed the same "invariants" as human drawing: the two-thirds power law
+for small patterns, its breakdown (two branches of ``v`` against ``R^{1/3}``) for large ones, and
+figure 8s that look piecewise planar. This module repeats that on the simulated 7-DOF arm:
 
 1. a requested pattern (an ellipse or a figure 8 in a plane in front of the arm) is turned once,
    offline, into joint oscillations ``q_j(t) = c_j + a_j cos(m_j w t) + b_j sin(m_j w t)``, each
@@ -58,8 +58,8 @@ from dmpkit.robot.models import ARM_HOME, arm_model
 
 KINDS = ("ellipse", "figure8")
 PLANES = ("frontal", "oblique")
-#: The joints that oscillate; the wrist holds its posture (drawing with the arm, as the paper's
-#: subjects did).
+#: The joints that oscillate; the wrist holds its posture (drawing with the arm, as the subjects
+#: of Schaal and Sternad did).
 DRAWING_JOINTS = ("shoulder_flex", "shoulder_abd", "humeral_rot", "elbow")
 #: Centre of every pattern (m, world frame): in front of the right shoulder, at chest height.
 PATTERN_CENTRE = (0.40, -0.12, 1.00)
@@ -97,6 +97,7 @@ class DrawingPattern:
     centre: tuple[float, float, float] = PATTERN_CENTRE
 
     def __post_init__(self) -> None:
+        """Check the kind, plane, sizes, frequency and centre."""
         choice(self.kind, "kind", KINDS)
         choice(self.plane, "plane", PLANES)
         positive_float(self.width, "width")
@@ -107,14 +108,16 @@ class DrawingPattern:
 
     @property
     def period(self) -> float:
+        """Period of the pattern (s)."""
         return 1.0 / self.frequency
 
     def axes(self) -> tuple[np.ndarray, np.ndarray]:
-        """Unit vectors ``u`` (horizontal) and ``v`` (vertical) of the pattern's plane."""
+        """Return the unit vectors ``u`` (horizontal) and ``v`` (vertical) of the plane."""
         a = np.radians(OBLIQUE_ANGLE if self.plane == "oblique" else 0.0)
         return np.array([np.sin(a), np.cos(a), 0.0]), np.array([0.0, 0.0, 1.0])
 
     def normal(self) -> np.ndarray:
+        """Return the unit normal of the pattern's plane."""
         u, v = self.axes()
         return np.cross(u, v)
 
@@ -317,8 +320,9 @@ def draw(
     model: mujoco.MjModel | None = None,
     margin: float = 0.0,
 ) -> ExecutionLog:
-    """Drive the arm with the joint-space DMP of ``oscillation`` for ``cycles`` periods (and
-    ``margin`` seconds more).
+    """Drive the arm with the joint-space DMP of ``oscillation`` for ``cycles`` periods.
+
+    And ``margin`` seconds more.
 
     The arm starts on the DMP's limit cycle (posture and velocity of phase 0); the computed-torque
     controller runs at 420 Hz and the log holds the fingertip at every tick.
@@ -352,14 +356,15 @@ TRACE_MARGIN = 0.05
 
 
 def drawing_model() -> mujoco.MjModel:
-    """Return the 7-DOF arm with a physics step of half the 420 Hz controller period, so the ticks
-    (and the fingertip samples) are exactly uniform at 420 Hz.
+    """Return the 7-DOF arm with a physics step of half the 420 Hz controller period.
+
+    The ticks (and the fingertip samples) are then exactly uniform at 420 Hz.
     """
     return arm_model(timestep=0.5 / CONTROL_RATE)
 
 
 def ellipse(size: float, plane: str, frequency: float = 1.0) -> DrawingPattern:
-    """An ellipse of major axis ``size`` (horizontal) and minor axis ``ELLIPSE_ASPECT size``."""
+    """Return an ellipse of major axis ``size`` (horizontal), minor ``ELLIPSE_ASPECT size``."""
     return DrawingPattern("ellipse", size, ELLIPSE_ASPECT * size, plane, frequency)
 
 
@@ -371,8 +376,9 @@ def figure8(ratio: float, frequency: float = 1.0) -> DrawingPattern:
 def harmonic_trace(
     pattern: DrawingPattern, cycles: int, rate: float = CONTROL_RATE
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Return the pattern drawn by an ideal harmonic Cartesian generator, sampled at ``rate`` over
-    ``cycles`` periods and :data:`TRACE_MARGIN` on either side.
+    """Return the pattern drawn by an ideal harmonic Cartesian generator.
+
+    Sampled at ``rate`` over ``cycles`` periods and :data:`TRACE_MARGIN` on either side.
 
     For an ellipse ``u = a cos wt, v = b sin wt`` the law is exact:
     ``v = w (a b)^{1/3} R^{1/3}`` (so ``beta = 1/3`` and ``k = w (ab)^{1/3}``).
@@ -455,9 +461,10 @@ def branch_gain_difference(analysis: PowerLawAnalysis, phase: np.ndarray) -> flo
 
 
 def half_flatness(trial: DrawingTrial, shift: float) -> float:
-    """Mean flatness of the two half-cycles ``[shift, shift + pi)`` and the rest of every
-    cycle of a figure 8 (the lobes for ``shift = 0``; halves that cross the node for
-    ``shift = pi / 2``).
+    """Return the mean flatness of the two half-cycles of every cycle of a figure 8.
+
+    The halves are ``[shift, shift + pi)`` and the rest of the cycle (the lobes for ``shift = 0``;
+    halves that cross the node for ``shift = pi / 2``).
     """
     period = trial.pattern.period
     cycle = np.floor((trial.t - trial.t[0]) / period + 1e-9).astype(int)
@@ -509,8 +516,9 @@ class SequenceTrial:
 
 
 def reach_goals(model: mujoco.MjModel, targets: np.ndarray) -> np.ndarray:
-    """Joint goals of :data:`DRAWING_JOINTS` that put the fingertip on each target (the wrist
-    at the home posture), each solved from the previous goal.
+    """Return the joint goals of :data:`DRAWING_JOINTS` that put the fingertip on each target.
+
+    The wrist stays at the home posture; each goal is solved from the previous one.
     """
     home = np.array([ARM_HOME.get(j, 0.0) for j in DRAWING_JOINTS])
     scratch = mujoco.MjData(model)
@@ -537,9 +545,11 @@ def run_sequence(
     hold: float = 0.6,
     model: mujoco.MjModel | None = None,
 ) -> SequenceTrial:
-    """Reach through :data:`REACH_TARGETS` with a :class:`Sequence` of joint-space discrete
-    DMPs (minimum-jerk shaped, :func:`~dmpkit.primitives.superposition.point_to_point_dmp`),
-    driven through computed torque from the home posture.
+    """Reach through :data:`REACH_TARGETS` with a :class:`Sequence` of joint-space DMPs.
+
+    The discrete DMPs are (minimum-jerk shaped,
+    :func:`~dmpkit.primitives.superposition.point_to_point_dmp`), driven through computed torque
+    from the home posture.
     """
     model = drawing_model() if model is None else model
     targets = np.asarray(PATTERN_CENTRE) + np.array(REACH_TARGETS)
@@ -583,8 +593,10 @@ def join_jumps(t: np.ndarray, x: np.ndarray, join_times: np.ndarray, window: int
 
 
 def sequence_measures(trial: SequenceTrial) -> dict:
-    """Continuity at the joins (desired and measured joint velocity and acceleration, measured
-    fingertip velocity and acceleration) and the fingertip's distance to each target.
+    """Return the continuity at the joins and the fingertip's distance to each target.
+
+    Continuity of the desired and measured joint velocity and acceleration, and of the measured
+    fingertip velocity and acceleration.
     """
     log = trial.log
     dt = float(np.mean(np.diff(log.t)))
@@ -645,8 +657,9 @@ def _save(fig, path) -> Path:
 def plot_power_law(
     trials: dict[str, list[DrawingTrial]], analyses: dict[str, list[PowerLawAnalysis]], path
 ) -> Path:
-    """Fig. 5 (robot panels): ``v`` against ``R^{1/3}`` for three sizes in each plane, with the
-    law's line through the origin fitted to each size.
+    """Plot Fig. 5 (robot panels): ``v`` against ``R^{1/3}`` for three sizes in each plane.
+
+    With the law's line through the origin fitted to each size.
     """
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(trials), figsize=(5.2 * len(trials), 4.4))
@@ -685,8 +698,10 @@ def _edge_on_axes(lobes) -> tuple[np.ndarray, np.ndarray]:
 
 
 def plot_figure8(trials: list[DrawingTrial], planarity: list, path) -> Path:
-    """Fig. 6 (robot panels): planar projections of the figure 8s, and each seen along the
-    intersection of its lobes' planes, where the two planes appear edge-on as two lines.
+    """Plot Fig. 6 (robot panels): planar projections of the figure 8s.
+
+    And each seen along the intersection of its lobes' planes, where the two planes appear
+    edge-on as two lines.
     """
     plt = _pyplot()
     fig, axes = plt.subplots(2, len(trials), figsize=(3.4 * len(trials), 6.6))
@@ -787,8 +802,9 @@ VIDEO_CAMERA = {"azimuth": 150.0, "elevation": -15.0}
 
 
 def lasa_power_law(min_speed: float = 0.1) -> dict[str, list[PowerLawAnalysis]]:
-    """Return the power law of every demonstration of every LASA handwriting shape (2-D, one segment
-    per demonstration, the final stop left out by ``min_speed``).
+    """Return the power law of every demonstration of every LASA handwriting shape.
+
+    2-D, one segment per demonstration, the final stop left out by ``min_speed``.
     """
     from dmpkit.data.lasa import load_shape, shape_names
 
