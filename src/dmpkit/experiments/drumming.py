@@ -1,4 +1,4 @@
-"""The drumming humanoid of the paper (section 2.2, Fig. 2) as a task of ``dmpkit reproduce``.
+"""The drumming humanoid of Schaal (2006) [1]_ (Fig. 2) as a task of ``dmpkit reproduce``.
 
 The 30-DOF humanoid drums with both arms in anti-phase, mainly with elbows and wrists, while the
 rest of its body moves gently on the same oscillator; every joint is a rest position (discrete
@@ -40,7 +40,7 @@ from dmpkit.experiments.drumming_figures import (
 )
 from dmpkit.experiments.drumming_sim import STROKE, Performance, perform, planned_contact_phase
 
-#: The paper's real-time budget: one tick of the 420 Hz servo loop (ms).
+#: The real-time budget of Schaal (2006): one tick of the 420 Hz servo loop (ms).
 BUDGET_MS = 1000.0 / 420.0
 
 
@@ -107,8 +107,9 @@ class DrummingExperiment:
         )
 
     def perform(self, planning: str = "joint", bars: int | None = None) -> Performance:
-        """Simulate ``bars`` bars (default :attr:`bars`) with the rest position planned in
-        ``"joint"`` or ``"cartesian"`` space.
+        """Simulate ``bars`` bars (default :attr:`bars`).
+
+        The rest position is planned in ``"joint"`` or ``"cartesian"`` space.
         """
         bars = self.bars if bars is None else positive_int(bars, "bars")
         tempo = self.tempo_profile(bars)

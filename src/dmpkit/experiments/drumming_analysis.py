@@ -105,6 +105,7 @@ class BeatRecord:
 
     @property
     def hit(self) -> Hit | None:
+        """The beat's hit, when exactly one hit was assigned to it."""
         return self.hits[0] if len(self.hits) == 1 else None
 
     @property
@@ -117,8 +118,10 @@ class BeatRecord:
 
 
 def beat_records(performance: Performance, n_beats: int) -> tuple[list[BeatRecord], list[Hit]]:
-    """The first ``n_beats`` metronome beats with the hits assigned to them (within a quarter of
-    the shortest beat interval), and the hits assigned to no beat.
+    """Return the first ``n_beats`` metronome beats with the hits assigned to them.
+
+    A hit is assigned within a quarter of the shortest beat interval; the hits assigned to no beat
+    are returned too.
     """
     hits = stick_hits(performance)
     tempo = performance.tempo
@@ -160,8 +163,9 @@ def _stats(values) -> dict[str, float]:
 
 
 def measure(performance: Performance, n_beats: int) -> dict:
-    """Every figure of a performance over its first ``n_beats`` beats (see the experiment's
-    report for what each means).
+    """Return every figure of a performance over its first ``n_beats`` beats.
+
+    See the experiment's report for what each means.
     """
     log = performance.log
     tempo = performance.tempo

@@ -4,12 +4,12 @@ The 8-beat pattern, the metronome, and the assignment of measured hits to beats.
 
 Paper section 2.2: the two arms drum in anti-phase and the left arm hits the cymbal on beats 3, 5
 and 7 of an 8-beat pattern, moving there by a discrete movement triggered at the velocity zero
-crossing of the left stick at impact. The paper does not say how beats are counted. Here the beats
-are the union of both arms' impacts: in anti-phase the arms alternate, so the left arm plays the
-odd beats 1, 3, 5, 7 and the right arm the even beats 2, 4, 6, 8, and the beat rate is twice the
-arm frequency. At the left impact of a beat the arm moves, if needed, to the instrument of its
-next beat (two beats later): with the paper's pattern it goes to the cymbal at beat 1 and back to
-the drum at beat 7.
+crossing of the left stick at impact. Schaal (2006) does not say how beats are counted. Here the
+beats are the union of both arms' impacts: in anti-phase the arms alternate, so the left arm plays
+the odd beats 1, 3, 5, 7 and the right arm the even beats 2, 4, 6, 8, and the beat rate is twice the
+arm frequency. At the left impact of a beat the arm moves, if needed, to the instrument of its next
+beat (two beats later): with the paper's pattern it goes to the cymbal at beat 1 and back to the
+drum at beat 7.
 
 Everything here is pure (no simulation): it is used by the experiment's controller at run time
 and by its analysis afterwards.
@@ -33,7 +33,7 @@ from dmpkit._validation import positive_float
 INSTRUMENTS = ("drum", "cymbal")
 #: Beats per bar.
 BAR = 8
-#: The paper's pattern: the cymbal on beats 3, 5 and 7, the drum otherwise.
+#: The pattern of Schaal (2006): the cymbal on beats 3, 5 and 7, the drum otherwise.
 PAPER_PATTERN = ("drum", "drum", "cymbal", "drum", "cymbal", "drum", "cymbal", "drum")
 ARMS = ("left", "right")
 
@@ -117,6 +117,7 @@ class BeatTracker:
     next_beat: int = 0
 
     def __post_init__(self) -> None:
+        """Check the pattern and start the left arm at the instrument of beat 1."""
         self.pattern = validate_pattern(self.pattern)
         self.left_at = self.pattern[0]
 
@@ -200,6 +201,7 @@ class TempoProfile:
     lead: float = 0.5
 
     def __post_init__(self) -> None:
+        """Check the tempi and the time of the change."""
         for name in ("bpm", "bpm_after"):
             check_tempo(getattr(self, name), name)
         if not self.change_at >= 0:

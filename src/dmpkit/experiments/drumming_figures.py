@@ -29,9 +29,10 @@ def _save(fig, path: str | Path) -> Path:
 
 
 def plot_elbows(performance: Performance, path: str | Path, bars: float = 2.0) -> Path:
-    """Fig. 2b: left and right elbow angles over the first ``bars`` bars, with the metronome's
-    beats (coloured by the pattern's instrument), the hits, the left arm's rest position and
-    its discrete moves to and from the cymbal.
+    """Plot Fig. 2b: left and right elbow angles over the first ``bars`` bars.
+
+    With the metronome's beats (coloured by the pattern's instrument), the hits, the left arm's rest
+    position and its discrete moves to and from the cymbal.
     """
     log = performance.log
     names = list(log.joint_names)
@@ -92,8 +93,10 @@ def plot_elbows(performance: Performance, path: str | Path, bars: float = 2.0) -
 
 
 def plot_timing(performances: dict[str, Performance], n_beats: int, path: str | Path) -> Path:
-    """Hit time minus metronome beat for every beat (top) and the right arm's phase in the left
-    arm's cycle (bottom), for each planning variant, with the tempo on a second axis.
+    """Plot hit time minus metronome beat for every beat and the arms' relative phase.
+
+    Top: hit minus beat; bottom: the right arm's phase in the left arm's cycle; for each planning
+    variant, with the tempo on a second axis.
     """
     from dmpkit.experiments.drumming_beats import relative_phase
 
@@ -145,8 +148,9 @@ def plot_timing(performances: dict[str, Performance], n_beats: int, path: str | 
 
 
 def plot_landing(performances: dict[str, Performance], path: str | Path) -> Path:
-    """Where the sticks touched: a top view of the drum head and the cymbal with every contact
-    (filled: tip on the face; crosses: anything else).
+    """Plot where the sticks touched: a top view of the drum head and the cymbal.
+
+    Every contact is marked (filled: tip on the face; crosses: anything else).
     """
     perf = next(iter(performances.values()))
     surfaces = playing_surfaces(perf.model)
@@ -189,8 +193,9 @@ def plot_landing(performances: dict[str, Performance], path: str | Path) -> Path
 
 
 def plot_tempo_change(performance: Performance, path: str | Path) -> Path:
-    """Desired acceleration of both elbows and wrists across the tempo change, and the
-    tick-to-tick change of the desired acceleration of all joints.
+    """Plot the desired acceleration of both elbows and wrists across the tempo change.
+
+    Also the tick-to-tick change of the desired acceleration of all joints.
     """
     log = performance.log
     tempo = performance.tempo

@@ -3,7 +3,7 @@
 The synthetic stroke, the superposed primitives and the controller's events (measurements:
 :mod:`dmpkit.experiments.drumming_analysis`).
 
-Every joint of the 30-DOF humanoid is driven by one superposed movement (paper section 2.1),
+Every joint of the 30-DOF humanoid is driven by one superposed movement (Schaal 2006, Section 2.1),
 ``theta = theta_o + theta_r``: a rhythmic DMP learned from a synthetic two-cycle demonstration
 oscillates around a rest position ``theta_o`` that a discrete DMP moves. Both arms play the same
 learned stroke, the right arm's DOFs half a cycle later on the one shared phase, so the arms are
@@ -101,7 +101,7 @@ def stroke_waveform(phase) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def posture_vector(joint_names, posture: dict[str, float]) -> np.ndarray:
-    """A posture dict (joint -> angle, missing joints 0) as a vector in ``joint_names`` order."""
+    """Return a posture dict (joint -> angle, missing 0) as a vector in ``joint_names`` order."""
     unknown = set(posture) - set(joint_names)
     if unknown:
         raise ValueError(f"posture: unknown joints {sorted(unknown)}")
