@@ -1133,11 +1133,15 @@ def replay_design(
     channel = U_Y if form.velocity_form else U_Z
     positions = np.empty((times.size, n_basis + n_dof))
     positions[0] = state[0]
+    hermite = np.stack([u, du], axis=1)  # (T, 2, C): each column's value and rate
     for lo, hi in _uniform_runs(times):
         phi, gamma = step_matrices(alpha_z, beta_z, tau, (times[hi] - times[lo]) / (hi - lo))
-        g = np.broadcast_to(goal_row, (hi - lo, goal_row.size))
-        inputs = (u[lo:hi], du[lo:hi], u[lo + 1 : hi + 1], du[lo + 1 : hi + 1])
-        drive = input_contribution(gamma, [(channel, inputs), (GOAL, (g, None, g, None))])
+        # input_contribution's product, as two batched (2, 2) x (2, C) products: the input's
+        # (value, rate) at the start and at the end of each step, plus the constant goal.
+        ch = 4 * channel
+        drive = gamma[:, ch : ch + 2] @ hermite[lo:hi]
+        drive += gamma[:, ch + 2 : ch + 4] @ hermite[lo + 1 : hi + 1]
+        drive += np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
         run = propagate(phi, state, drive)
         positions[lo + 1 : hi + 1] = run[1:, 0]
         state = run[-1]
