@@ -77,13 +77,17 @@ def impact_phase_error(seq: ImpactSequence, design) -> float:
 
 
 def classify(seq: ImpactSequence, design, n_bounces: int, *, phase_offset: float = 0.0,
-             phase_tolerance: float = 0.05) -> str:
+             phase_tolerance: float | None = None) -> str:
     """Return what the bouncing did.
 
     ``"stable"`` (the kick decayed and the ball stays on the designed period-1 orbit),
     ``"period-2"``, ``"irregular"`` (bounded but neither), ``"left orbit"`` (period-1 again but on
-    another orbit of the racket) or ``"lost"``.
+    another orbit of the racket) or ``"lost"``. The last impact's phase must be within
+    ``phase_tolerance`` of the designed one (after ``phase_offset``); by default within
+    ``|theta|``, half the distance to the sine's other period-1 orbit at ``-theta``.
     """
+    if phase_tolerance is None:
+        phase_tolerance = max(abs(design.impact_phase), 0.02)
     if seq.lost or seq.n_bounces < n_bounces:
         return "lost"
     res = orbit_residuals(seq.t, seq.v, design.period, seq.g)

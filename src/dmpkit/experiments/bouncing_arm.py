@@ -67,6 +67,8 @@ ARM_JOINTS = (
 #: Joints of the oscillation: the three flexion hinges, parallel at the rest posture.
 OSCILLATION_JOINTS = ("shoulder_flex", "elbow", "wrist_flex")
 SITE = "racket_center"
+#: Radius of the racket face (m): an impact farther from its centre is not on the racket.
+RACKET_RADIUS = 0.10
 
 
 def _rotation_xy(tilt: np.ndarray) -> np.ndarray:
@@ -361,7 +363,13 @@ class BallTracker:
         self.n_ticks += 1
         if vel[2] < -0.3:
             self._falling = True
-        elif self._falling and vel[2] > 0.3 and pos[2] < racket[2] + 0.1:
+        elif (
+            self._falling
+            and vel[2] > 0.3
+            and math.isnan(self.lost_at)
+            and abs(pos[2] - racket[2]) < 0.1
+            and math.hypot(pos[0] - racket[0], pos[1] - racket[1]) < RACKET_RADIUS
+        ):
             self._falling = False
             self.impacts.append(float(d.time))
             self.impact_rows.append(len(self.rows) - 1)
