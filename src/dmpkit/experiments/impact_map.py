@@ -93,14 +93,17 @@ class SineRacket:
     phase: float = 0.0
 
     def __post_init__(self) -> None:
+        """Check the amplitude and the angular frequency."""
         positive_float(self.amplitude, "amplitude", allow_zero=True)
         positive_float(self.omega, "omega")
 
     @property
     def period(self) -> float:
+        """Period ``2 pi / omega`` (s)."""
         return 2.0 * math.pi / self.omega
 
     def __call__(self, t):
+        """Return the racket position, velocity and acceleration at times ``t``."""
         arg = self.omega * np.asarray(t, float) + self.phase
         s, c = np.sin(arg), np.cos(arg)
         a = self.amplitude
@@ -136,6 +139,7 @@ class SampledRacket:
         )
 
     def __call__(self, t):
+        """Return the racket position, velocity and acceleration at times ``t``."""
         t = np.asarray(t, float)
         tc = np.clip(t, self.t[0], self.t[-1])
         x = self._spline(tc)
@@ -308,6 +312,7 @@ class ImpactSequence:
 
     @property
     def flight_times(self) -> np.ndarray:
+        """Flight times between successive impacts (s)."""
         return np.diff(self.t)
 
 
@@ -364,8 +369,10 @@ def iterate_map(
 # period-1 orbits and their stability
 @dataclass(frozen=True)
 class Orbit:
-    """A period-1 orbit: impact time (within one racket period), ball speed after impact,
-    racket position, velocity and acceleration at impact.
+    """A period-1 orbit of the ball on the racket.
+
+    Impact time (within one racket period), ball speed after impact, racket position, velocity
+    and acceleration at impact.
     """
 
     t: float
@@ -376,8 +383,9 @@ class Orbit:
 
 
 def orbit_speeds(period: float, g: float, alpha: float) -> tuple[float, float]:
-    """Ball speed ``v* = g T / 2`` after impact and racket velocity
-    ``xd* = v* (1 - alpha) / (1 + alpha)`` at impact of a period-1 orbit of period ``T``.
+    """Return the ball speed after impact and the racket velocity at impact of a period-1 orbit.
+
+    For the period ``T``: ``v* = g T / 2`` and ``xd* = v* (1 - alpha) / (1 + alpha)``.
     """
     period = positive_float(period, "period")
     g, alpha = gravity(g), restitution(alpha)
@@ -472,7 +480,7 @@ def numerical_jacobian(
 
 
 def stable_band(g: float = 9.81, alpha: float = 0.5) -> tuple[float, float]:
-    r"""Racket accelerations at impact for which the period-1 orbit is stable:
+    r"""Return the racket accelerations at impact for which the period-1 orbit is stable.
 
     .. math:: -\frac{2 g (1 + \alpha^2)}{(1 + \alpha)^2} < a^* < 0
     """
@@ -481,8 +489,9 @@ def stable_band(g: float = 9.81, alpha: float = 0.5) -> tuple[float, float]:
 
 
 def maximal_stability_band(g: float = 9.81, alpha: float = 0.5) -> tuple[float, float]:
-    r"""Accelerations where both eigenvalues are complex with modulus ``alpha`` (the smallest.
-    possible, since ``det J = alpha^2``):
+    r"""Return the accelerations where both eigenvalues are complex with modulus ``alpha``.
+
+    That modulus is the smallest possible, since ``det J = alpha^2``:
 
     .. math:: -g < a^* < -g \frac{(1 - \alpha)^2}{(1 + \alpha)^2}
     """
@@ -494,8 +503,9 @@ def maximal_stability_band(g: float = 9.81, alpha: float = 0.5) -> tuple[float, 
 # design recipe
 @dataclass(frozen=True)
 class SineDesign:
-    """A sinusoidal racket ``x_P = offset + A sin(omega t)`` with a period-1 orbit of the wanted
-    height and impact acceleration (see :func:`design_sine`).
+    """A sinusoidal racket ``x_P = offset + A sin(omega t)`` with a period-1 orbit.
+
+    The orbit has the wanted height and impact acceleration (see :func:`design_sine`).
     """
 
     height: float
@@ -511,6 +521,7 @@ class SineDesign:
 
     @property
     def period(self) -> float:
+        """Period ``2 pi / omega`` of the racket (s)."""
         return 2.0 * math.pi / self.omega
 
     @property
@@ -520,6 +531,7 @@ class SineDesign:
 
     @property
     def impact_height(self) -> float:
+        """Racket height at impact."""
         return self.offset + self.amplitude * math.sin(self.impact_phase)
 
     @property
@@ -529,20 +541,24 @@ class SineDesign:
 
     @property
     def gamma(self) -> float:
-        """Dimensionless racket acceleration ``A omega^2 / g`` (the map depends only on it and
-        ``alpha`` up to scaling).
+        """Dimensionless racket acceleration ``A omega^2 / g``.
+
+        The map depends only on it and ``alpha`` up to scaling.
         """
         return self.amplitude * self.omega**2 / self.g
 
     def racket(self) -> SineRacket:
+        """Return the racket of this design as a :class:`SineRacket`."""
         return SineRacket(self.amplitude, self.omega, self.offset)
 
 
 def design_sine(
     height: float, a_star: float, *, g: float = 9.81, alpha: float = 0.5, offset: float = 0.0
 ) -> SineDesign:
-    r"""Amplitude, frequency and impact phase of a sine racket for a bounce of ``height`` above
-    the impact point with racket acceleration ``a_star`` at impact.
+    r"""Return the amplitude, frequency and impact phase of a sine racket for a wanted bounce.
+
+    The bounce rises ``height`` above the impact point, with racket acceleration ``a_star`` at
+    impact.
 
     .. math::
 
@@ -629,8 +645,10 @@ def decay_rate(
 
 
 def identify_rate(residual_runs, *, floor: float = 0.0) -> float:
-    """Spectral radius of the linear map ``r_{n+1} = M r_n`` fitted by least squares to the
-    residual sequences of one or more runs (pairs where both norms exceed ``floor``).
+    """Return the spectral radius of the linear map ``r_{n+1} = M r_n`` fitted to residuals.
+
+    Fitted by least squares to the residual sequences of one or more runs (pairs where both norms
+    exceed ``floor``).
 
     Near a period-1 orbit the residuals of :func:`orbit_residuals` obey
     ``r_{n+1} = P J P^{-1} r_n`` with ``P = diag(g, 1)``, so the fitted ``M`` has the

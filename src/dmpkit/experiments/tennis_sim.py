@@ -113,10 +113,12 @@ class TennisScene:
 
     # ------------------------------------------------------------------ aiming
     def contact_posture(self, ball_point, *, bounds=None, iterations: int = 4) -> tuple:
-        """Swing-joint angles that put the ball's centre ``CONTACT_STANDOFF`` in front of the
-        racket face's centre: IK of the racket centre (joints :data:`AIM_JOINTS`, the
-        redundancy pulled towards the teacher's contact), with the face normal of the found
-        posture fed back into the target a few times. Returns ``(q, racket_target, normal)``.
+        """Return the swing-joint angles that put the ball ``CONTACT_STANDOFF`` before the face.
+
+        The ball's centre goes in front of the racket face's centre: IK of the racket centre (joints
+        :data:`AIM_JOINTS`, the redundancy pulled towards the teacher's contact), with the face
+        normal of the found posture fed back into the target a few times. Returns ``(q,
+        racket_target, normal)``.
 
         ``bounds = (low, high)`` (arrays over :data:`SWING_JOINTS`) narrows the joint ranges the
         IK may use, e.g. to those of :func:`~dmpkit.experiments.tennis_swing.contact_bounds`.
@@ -160,8 +162,10 @@ class TennisScene:
         return q, ball_point - CONTACT_STANDOFF * normal, normal
 
     def swing_bounds(self, t_contact: float) -> tuple[np.ndarray, np.ndarray]:
-        """Contact postures whose swing to ``t_contact`` keeps :data:`JOINT_CLEARANCE` from
-        the joint limits (:func:`~dmpkit.experiments.tennis_swing.contact_bounds`).
+        """Return the contact postures whose swing keeps clear of the joint limits.
+
+        The swing to ``t_contact`` keeps :data:`JOINT_CLEARANCE` from the limits
+        (:func:`~dmpkit.experiments.tennis_swing.contact_bounds`).
         """
         ids = [self.model.joint(j).id for j in SWING_JOINTS]
         return contact_bounds(
@@ -282,8 +286,9 @@ class TrialResult:
 def shape_correlation(
     t: np.ndarray, q: np.ndarray, t0: float, duration: float, teacher_t, teacher_q, n: int = 200
 ) -> np.ndarray:
-    r"""Per-DOF Pearson correlation of ``q`` over ``[t0, t0 + duration]`` with the teacher's.
-    joint angles, both resampled on the normalised time ``u in [0, 1]``:
+    r"""Return the per-DOF Pearson correlation of ``q`` with the teacher's joint angles.
+
+    Over ``[t0, t0 + duration]``, both resampled on the normalised time ``u in [0, 1]``:
 
     .. math::
 
@@ -358,8 +363,9 @@ def measure_trial(scene: TennisScene, plan: SwingPlan, log: ExecutionLog) -> Tri
 
 @dataclass(frozen=True)
 class DesignComparison:
-    """Kinematic comparison of the two follow-through designs on one ball (see
-    :mod:`dmpkit.experiments.tennis_swing`): joint-limit margin (rad), inverse-dynamics torque
+    """Compare the two follow-through designs kinematically on one ball.
+
+    See :mod:`dmpkit.experiments.tennis_swing`: joint-limit margin (rad), inverse-dynamics torque
     as a fraction of the limit, the largest jump of the planned acceleration between two
     samples (rad/s^2), and the largest difference of the joint velocities at contact from the
     teacher's, time-scaled (rad/s).
