@@ -57,23 +57,28 @@ def _writable(directory: Path) -> bool:
     return os.access(directory, os.W_OK)
 
 
-def jit(func):
+def jit(func=None, *, inline: bool = False):
     """Compile ``func`` with numba when available, else return it unchanged.
 
     The compiled kernel is cached in :func:`cache_directory`. Numba's own fallback, the
     ``__pycache__`` folder beside the source, is never used: where the per-user directory cannot
-    be written the kernel is compiled without a disk cache.
+    be written the kernel is compiled without a disk cache. ``inline=True`` (``@jit(inline=True)``)
+    marks a small kernel that other kernels call once per sample: numba inlines it into its
+    callers, which saves the call and the reference counting of its array arguments.
     """
+    if func is None:
+        return lambda f: jit(f, inline=inline)
     if not USE_NUMBA:
         return func
+    options = {"error_model": "numpy", "inline": "always" if inline else "never"}
     directory = cache_directory()
     if not _writable(directory):
-        return _numba.njit(cache=False, error_model="numpy")(func)
+        return _numba.njit(cache=False, **options)(func)
     # numba resolves a kernel's cache location when it is decorated, from config.CACHE_DIR.
     saved = _numba_config.CACHE_DIR
     _numba_config.CACHE_DIR = str(directory)
     try:
-        return _numba.njit(cache=True, error_model="numpy")(func)
+        return _numba.njit(cache=True, **options)(func)
     finally:
         _numba_config.CACHE_DIR = saved
 

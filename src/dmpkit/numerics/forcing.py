@@ -113,7 +113,7 @@ def floor_sums(centres: np.ndarray, widths: np.ndarray, weights_t: np.ndarray) -
     return np.array(np.array([np.ones(centres.size), widths, widths * centres]) @ values, order="C")
 
 
-@jit
+@jit(inline=True)
 def forcing_sample(
     s: float,
     ds: float,
@@ -254,7 +254,7 @@ def free_running_step(
     return out
 
 
-@jit
+@jit(inline=True)
 def _advance(phase, phase_pack, basis, weights_t, sums, fixed, params, step_map, state, y, yd, ydd):
     """The body of :func:`free_running_step`, writing ``y1, yd1, ydd1`` into the rows given."""
     n = phase.shape[0]
@@ -294,7 +294,7 @@ def _advance(phase, phase_pack, basis, weights_t, sums, fixed, params, step_map,
         state[3, j] = du1
 
 
-@jit
+@jit(inline=True)
 def _row(m, i, a0, a1, a2, a3, a4, a5, a6):
     """Row ``i`` of the step map times the seven values of one DOF, summed in column order."""
     acc = m[i, 0] * a0
