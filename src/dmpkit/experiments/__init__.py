@@ -1,1 +1,1 @@
-"""Experiments layer: the paper's tasks, their analyses and figures."""
+"""Experiments layer: the tasks of Schaal (2006), their analyses and figures."""

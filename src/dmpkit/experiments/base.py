@@ -1,16 +1,22 @@
 """The shape every experiment of ``dmpkit reproduce`` shares: a task object and its findings.
 
 An experiment is a small object in the manner of dm_control's tasks: it is configured in its
-constructor (plain, validated parameters, no work), :meth:`Experiment.run` performs it and
-returns an :class:`ExperimentReport`, and the report carries everything a reader needs: what the
-paper claims beside what was measured (:class:`Claim`), figures and videos written into the
-output folder, and every number as JSON-serialisable data for ``results.json``.
+constructor (plain, validated parameters, no work), :meth:`Experiment.run` performs it and returns
+an :class:`ExperimentReport`, and the report carries everything a reader needs: what the paper,
+Schaal (2006) [1]_, claims beside what was measured (:class:`Claim`), figures and videos written
+into the output folder, and every number as JSON-serialisable data for ``results.json``.
 
 Experiments are usable from Python without the command line::
 
     from dmpkit.experiments.registry import make_experiment
     report = make_experiment("coupling", quick=True).run("out")
     print(report.claims[0].measured)
+
+References
+----------
+.. [1] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
+   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
+   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ ProgressCallback = Callable[[str], None]
 
 @dataclass(frozen=True)
 class Claim:
-    """One statement of the paper set beside what the simulation shows.
+    """One statement of the paper (Schaal 2006) set beside what the simulation shows.
 
     Attributes
     ----------

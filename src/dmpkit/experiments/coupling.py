@@ -1,9 +1,10 @@
 """The discrete-rhythmic coupling experiment as a task of ``dmpkit reproduce``.
 
-Schaal [1]_ explains the findings of the oscillation-and-shift experiments of Sternad and
-colleagues [2]_ by a coupling between a discrete and a rhythmic movement primitive. The model and its analyses live in :mod:`dmpkit.experiments.discrete_rhythmic`; this module runs
-both conditions (coupling on and off), sets the three findings the paper explains beside the
-measurements, and writes the figures.
+Schaal [1]_ explains the findings of the oscillation-and-shift experiments of Sternad and colleagues
+[2]_ by a coupling between a discrete and a rhythmic movement primitive. The model and its analyses
+live in :mod:`dmpkit.experiments.discrete_rhythmic`; this module runs both conditions (coupling on
+and off), sets the three findings the paper explains beside the measurements, and writes the
+figures.
 
 References
 ----------

@@ -54,7 +54,7 @@ _SCENES: dict[tuple[float, int], TennisScene] = {}
 
 
 def scene_for(reaction_time: float = 0.1, seed: int = 0) -> TennisScene:
-    """The tennis scene, built once per process (it learns the teacher's swing)."""
+    """Return the tennis scene, built once per process (it learns the teacher's swing)."""
     key = (float(reaction_time), int(seed))
     if key not in _SCENES:
         _SCENES[key] = TennisScene(reaction_time=reaction_time, seed=seed)
@@ -62,8 +62,10 @@ def scene_for(reaction_time: float = 0.1, seed: int = 0) -> TennisScene:
 
 
 def swing_plan(scene: TennisScene, dmp) -> SwingPlan:
-    """The swing of ``dmp`` (goal and duration as searched) from the ready posture, its contact
-    at the teacher's time scaled by the duration."""
+    """Return the swing of ``dmp`` (goal and duration as searched) from the ready posture.
+
+    Its contact is at the teacher's time scaled by the duration.
+    """
     d = float(dmp.duration_)
     n = max(int(np.ceil(d / PLAN_DT)), 1)
     ready = scene.swing.ready
@@ -95,6 +97,7 @@ class ForehandTrial:
     reaction_time: float = 0.1
 
     def __call__(self, dmp) -> np.ndarray:
+        """Return the cost terms of the swing of ``dmp`` on the tennis scene."""
         scene = scene_for(self.reaction_time)
         plan = swing_plan(scene, dmp)
         try:

@@ -1,4 +1,4 @@
-"""The three racket strategies of the paper's ball-bouncing study, as controllers of the 1-D task.
+"""The three racket strategies of Schaal's (2006) [1]_ ball-bouncing study, for the 1-D task.
 
 Each controller plans the racket's trajectory for the coming flight from what it sees just after
 an impact (the time, the ball's height and velocity), and the flight is then resolved exactly by
@@ -52,8 +52,9 @@ from dmpkit.primitives.rhythmic import RhythmicDMP
 # ---------------------------------------------------------------------------------------------
 # the oscillator: a rhythmic DMP learned from a designed sine
 def fit_oscillator(design: SineDesign, *, n_basis: int = 50) -> RhythmicDMP:
-    """Return a one-DOF :class:`RhythmicDMP` learned from one period of the designed racket sine
-    (synthetic demonstration, sampled at 1 ms).
+    """Return a one-DOF :class:`RhythmicDMP` learned from one period of the designed sine.
+
+    The racket sine is a synthetic demonstration, sampled at 1 ms.
     """
     t = np.linspace(0.0, design.period, 1001)
     x, xd, xdd = design.racket()(t)
@@ -67,8 +68,9 @@ def oscillator_racket(
     dt: float = 0.001,
     amplitude_change: tuple[float, float] | None = None,
 ) -> SampledRacket:
-    """Return the racket trajectory the rhythmic DMP produces open loop over ``duration`` seconds,
-    starting on its limit cycle at phase 0.
+    """Return the racket trajectory the rhythmic DMP produces open loop over ``duration`` seconds.
+
+    The DMP starts on its limit cycle at phase 0.
 
     ``amplitude_change = (time, r)`` gives the oscillator the new amplitude ``r`` from ``time``
     on (the rollout continues from the state and phase it had): re-parameterising only the
@@ -110,6 +112,7 @@ class OscillatorController:
         self.racket = racket
 
     def plan(self, t: float, x: float, v: float):
+        """Return the fixed racket trajectory, whatever the ball does."""
         return self.racket
 
 
@@ -155,8 +158,9 @@ def _quintic(t0, x0, v0, a0, t1, x1, v1, a1) -> np.ndarray:
 
 
 class ConstantVelocityController:
-    r"""Plans each impact at height ``level`` with the racket velocity that restores the ball to
-    the target speed, at zero acceleration.
+    r"""Plans each impact at height ``level`` with the racket velocity for the target speed.
+
+    That velocity restores the ball to the target speed, at zero acceleration.
 
     From the ball's velocity ``v_n`` after impact at ``level``, the ball returns after
     ``2 v_n / g`` with ``-v_n``; the racket velocity giving ``v* `` after the next impact under
@@ -178,6 +182,7 @@ class ConstantVelocityController:
         self._state = (0.0, 0.0)
 
     def plan(self, t: float, x: float, v: float):
+        """Plan the next impact from the state ``(x, v)`` of the ball just after impact at ``t``."""
         g, a = self.g, self.alpha_hat
         drop = max(x - self.level, 0.0)
         flight = (max(v, 0.0) + math.sqrt(max(v, 0.0) ** 2 + 2.0 * g * drop)) / g
@@ -210,8 +215,9 @@ class _MirrorFlight:
 
 
 class MirrorLawController:
-    """The mirror law: ``x_P = -kappa x_B`` about the impact level, with
-    ``kappa = kappa_0 + kappa_1 (E* - E)`` and ``E = g x_B + xd_B^2 / 2``.
+    """The mirror law: ``x_P = -kappa x_B`` about the impact level.
+
+    With ``kappa = kappa_0 + kappa_1 (E* - E)`` and ``E = g x_B + xd_B^2 / 2``.
 
     ``kappa_0 = (1 - alpha_hat) / (1 + alpha_hat)`` returns a ball of the target energy to it;
     ``kappa_1`` feeds the energy error back (default: half the deadbeat gain
@@ -238,6 +244,7 @@ class MirrorLawController:
         self.level = float(level)
 
     def plan(self, t: float, x: float, v: float):
+        """Return the racket of the next flight by the mirror law, from the ball after impact."""
         energy = self.g * (x - self.level) + 0.5 * v * v
         target = 0.5 * self.v_star**2
         kappa = max(self.kappa0 + self.kappa1 * (target - energy), 0.0)
@@ -299,8 +306,10 @@ def simulate_strategy(
 
 
 def recovery_time(seq: ImpactSequence, k_push: int, reference: float, tolerance: float) -> float:
-    """Seconds from impact ``k_push`` (the flight it disturbs included) until every later apex
-    is within ``tolerance`` of ``reference`` (``inf`` if it never settles, 0 if it never left).
+    """Return the seconds from impact ``k_push`` until every later apex is near ``reference``.
+
+    The flight it disturbs is included; near means within ``tolerance`` (``inf`` if it never
+    settles, 0 if it never left).
     """
     apex = seq.apex
     if k_push >= apex.size:

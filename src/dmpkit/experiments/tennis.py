@@ -1,4 +1,4 @@
-"""The tennis forehand of the paper's imitation example as a task of ``dmpkit reproduce``.
+"""The tennis forehand of Schaal's (2006) [1]_ imitation example, a ``dmpkit reproduce`` task.
 
 A synthetic teacher (:mod:`dmpkit.experiments.tennis_teacher`) demonstrates a forehand on the
 humanoid; one 10-DOF discrete DMP learns it; for each ball of a grid of contact points and

@@ -44,6 +44,7 @@ class BallState:
     t: float = 0.0
 
     def __post_init__(self) -> None:
+        """Check the position, velocity and time of the ball."""
         object.__setattr__(self, "position", vector(self.position, "position", 3))
         object.__setattr__(self, "velocity", vector(self.velocity, "velocity", 3))
         t = float(self.t)

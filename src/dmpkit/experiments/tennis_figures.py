@@ -59,7 +59,7 @@ def plot_joint_angles(scene, logs: dict, nominal: tuple, path: Path) -> Path:
 
 
 def plot_racket_paths(scene, logs: dict, path: Path) -> Path:
-    """The racket-centre paths of the teacher and of every re-aimed swing, top and front view."""
+    """Plot the racket-centre paths of the teacher and of every re-aimed swing (top, front)."""
     demo = scene.demo
     fig = new_figure(11, 4.5)
     top, front = fig.subplots(1, 2)
@@ -167,8 +167,9 @@ def plot_grid(experiment, trials, path: Path) -> Path:
 def save_trial_video(
     scene, aim, log, path: Path, *, fps: float = 25.0, slow_motion: float = 2.0, size: int = 320
 ) -> Path:
-    """A video of one trial from 0.1 s before the swing to its end, ``slow_motion`` times slower
-    than real time (MP4 where available, else GIF).
+    """Return a video of one trial from 0.1 s before the swing to its end.
+
+    ``slow_motion`` times slower than real time (MP4 where available, else GIF).
     """
     model = scene.model
     t0 = max(float(log.t[0]), aim.plan.t_start - 0.1)

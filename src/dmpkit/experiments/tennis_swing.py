@@ -71,7 +71,7 @@ MIN_RESPONSE = 0.05
 #: Bandwidth of the smoother that differentiates the recorded joint angles (fraction of the
 #: demonstration's duration: 13 ms for the 1.3 s forehand).
 SMOOTHING = 0.01
-#: Fraction of the nominal movement completed at the end of the demonstration. The paper's 95 %
+#: Fraction of the nominal movement completed at the end of the demonstration. Schaal's 95 %
 #: leaves the goal's pull only half complete at the contact (65 % of the swing), so a via-point
 #: there would need the goal moved twice as far as the contact; at 99.9 % it is 93 % complete.
 CONVERGENCE = 0.999
@@ -169,6 +169,7 @@ class SwingPlan:
 
     @property
     def duration(self) -> float:
+        """Total duration of the plan (s)."""
         return float(sum(self.durations))
 
     def contact_error(self) -> np.ndarray:
@@ -193,8 +194,10 @@ def _rollout_until(dmp: DiscreteDMP, start, goal, duration, t_end, start_velocit
 def via_point_goal(
     dmp: DiscreteDMP, start, duration: float, t_via: float, q_via, start_velocity=None
 ) -> np.ndarray:
-    """Return the goal that makes ``dmp`` (from ``start``, lasting ``duration``) pass ``q_via`` at
-    ``t_via``, from the goal's affine action on the rollout (see the module notes).
+    """Return the goal that makes ``dmp`` pass ``q_via`` at ``t_via``.
+
+    The DMP starts at ``start`` and lasts ``duration``; the goal comes from the goal's affine action
+    on the rollout (see the module notes).
 
     Raises
     ------
@@ -282,8 +285,9 @@ def contact_bounds(
 
 
 def swing_timing(model: SwingModel, t_start: float, t_contact: float) -> float:
-    """Time scale ``T / T^demo`` that puts the contact at ``t_contact`` for a swing started at
-    ``t_start``.
+    """Return the time scale ``T / T^demo`` that puts the contact at ``t_contact``.
+
+    For a swing started at ``t_start``.
     """
     t_start = float(t_start)
     t_contact = float(t_contact)
@@ -345,8 +349,9 @@ def plan_demo(model: SwingModel, t_start: float) -> SwingPlan:
 def contact_posture(
     mj_model: mujoco.MjModel, target, quat, q_rest, *, tolerance: float = 0.002
 ) -> np.ndarray:
-    """Joint angles (:data:`SWING_JOINTS`) that put the racket centre at ``target`` with the
-    orientation ``quat``, the redundancy pulled towards ``q_rest`` (the teacher's contact).
+    """Return the joint angles (:data:`SWING_JOINTS`) that put the racket centre at ``target``.
+
+    With the orientation ``quat``, the redundancy pulled towards ``q_rest`` (the teacher's contact).
 
     Raises
     ------
@@ -383,8 +388,10 @@ class PlanCheck:
 
 
 def check_plan(mj_model: mujoco.MjModel, plan: SwingPlan, hold: np.ndarray) -> PlanCheck:
-    """Joint-limit margin and inverse-dynamics torque of a planned swing, the joints outside the
-    swing held at ``hold`` (the full controller vector of :func:`actuated_joints`).
+    """Return the joint-limit margin and inverse-dynamics torque of a planned swing.
+
+    The joints outside the swing are held at ``hold`` (the full controller vector of
+    :func:`actuated_joints`).
     """
     joints = actuated_joints(mj_model)
     index = joints.subset(SWING_JOINTS)
@@ -414,8 +421,10 @@ def check_plan(mj_model: mujoco.MjModel, plan: SwingPlan, hold: np.ndarray) -> P
 def validate_plan(
     check: PlanCheck, *, torque_headroom: float = 0.9, clearance: float = 0.0
 ) -> None:
-    """Raise a ``ValueError`` naming the problem if a plan comes closer than ``clearance``
-    (rad) to a joint limit or needs more than ``torque_headroom`` of a torque limit.
+    """Raise a ``ValueError`` naming the problem if a plan is unsafe.
+
+    Unsafe: it comes closer than ``clearance`` (rad) to a joint limit or needs more than
+    ``torque_headroom`` of a torque limit.
     """
     if check.joint_margin < clearance:
         raise ValueError(

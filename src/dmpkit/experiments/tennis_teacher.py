@@ -66,8 +66,9 @@ CONTACT_SPEED = 3.0
 
 
 def quintic(p0, v0, a0, p1, v1, a1, duration: float, t):
-    r"""Return the quintic with the given boundary position, velocity and acceleration, and its
-    derivatives, at times ``t`` in ``[0, duration]``.
+    r"""Return the quintic with the given boundary position, velocity and acceleration.
+
+    With its derivatives, at times ``t`` in ``[0, duration]``.
 
     With zero boundary velocities and accelerations this is the minimum-jerk movement
 
@@ -184,6 +185,7 @@ class TeacherDemo:
 
     @property
     def duration(self) -> float:
+        """Duration of the demonstration (s)."""
         return float(self.t[-1] - self.t[0])
 
     def trajectory(self) -> Trajectory:

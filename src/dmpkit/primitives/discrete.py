@@ -929,16 +929,14 @@ class DiscreteRunner:
         forcing and the goal held as cubic Hermite polynomials, by the same step matrices that
         ``rollout`` uses (:func:`dmpkit.numerics.transformation.step_map`).
         """
-        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)):
-            raise TypeError(f"dt must be a real number, got {type(dt).__name__}")
-        dt = float(dt)
+        if type(dt) is not float:
+            if isinstance(dt, bool) or not isinstance(dt, (int, np.floating, np.integer)):
+                raise TypeError(f"dt must be a real number, got {type(dt).__name__}")
+            dt = float(dt)
         if not 0.0 < dt < np.inf:
             raise ValueError(f"dt must be > 0 and finite, got {dt}")
         if dt < 1e-12 * self._tau:
             step_ratio(dt, self._tau)
-        plan = self._plan
-        system = plan.system
-        tau_phase = self._tau
         if (
             USE_NUMBA
             and coupling is None
@@ -947,6 +945,9 @@ class DiscreteRunner:
             and not (self.goal_filter and self._goal_moving())
         ):
             return self._free_step(dt)
+        plan = self._plan
+        system = plan.system
+        tau_phase = self._tau
         layout = self._layout
         rows = [None, None, None, None, None, None]
         if phase_coupling:
