@@ -256,7 +256,7 @@ def free_running_step(
 
 @jit(inline=True)
 def _advance(phase, phase_pack, basis, weights_t, sums, fixed, params, step_map, state, y, yd, ydd):
-    """The body of :func:`free_running_step`, writing ``y1, yd1, ydd1`` into the rows given."""
+    """Run the body of :func:`free_running_step`, writing ``y1, yd1, ydd1`` into the rows given."""
     n = phase.shape[0]
     n_dof = state.shape[1]
     tau_phase = params[0]

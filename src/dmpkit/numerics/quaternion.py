@@ -90,8 +90,10 @@ def _product_kernel(p, q, out):
 
 
 def product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton product ``p q`` (broadcast over leading axes); the rotation ``q`` followed by
-    ``p``."""
+    """Return the Hamilton product ``p q`` (broadcast over leading axes).
+
+    It is the rotation ``q`` followed by ``p``.
+    """
     p, q = np.broadcast_arrays(np.asarray(p, float), np.asarray(q, float))
     out = np.empty(p.shape)
     _product_kernel(np.ascontiguousarray(p.reshape(-1, 4)), np.ascontiguousarray(q.reshape(-1, 4)),
