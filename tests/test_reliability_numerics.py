@@ -378,3 +378,22 @@ def test_stream_keeps_a_copy_of_its_goal():
     goal[:] = 1e9
     stream.extend(T, Y)
     np.testing.assert_array_equal(stream.to_dmp().goal_, [1.0, 0.5])
+
+
+@pytest.mark.parametrize("formulation", ["hoffmann2009", "schaal2003"])
+def test_queued_updates_equal_one_chunk_and_refusals_change_nothing(formulation):
+    one = StreamingDMP(DiscreteDMP(20, formulation), 1.0)
+    chunk = StreamingDMP(DiscreteDMP(20, formulation), 1.0)
+    for k in range(T.size):
+        one.update(T[k], Y[k])
+        if k == 50:
+            with pytest.raises(ValueError, match="t must increase"):
+                one.update(T[k], Y[k])
+            with pytest.raises(ValueError, match="y must have 2 entries"):
+                one.update(T[k] + 1e-6, Y[k, :1])
+            assert one.n_samples_ == 51
+    chunk.extend(T, Y)
+    assert one.n_samples_ == chunk.n_samples_ == T.size
+    scale = np.abs(chunk.to_dmp().weights_).max()
+    np.testing.assert_allclose(one.to_dmp().weights_, chunk.to_dmp().weights_,
+                               atol=1e-12 * scale)

@@ -56,6 +56,8 @@ from dmpkit.primitives.discrete import DiscreteDMP, hold_times, transport_weight
 from dmpkit.primitives.formulations import get_formulation
 
 STREAM_LEARNERS = ("lwr", "rfwr")
+CHUNK = 256
+"""Most samples :meth:`StreamingDMP.update` queues before absorbing them in one pass."""
 
 
 def backward_derivative(
@@ -123,6 +125,13 @@ class StreamingDMP:
     Attributes
     ----------
     n_samples_ : int
+
+    Notes
+    -----
+    :meth:`update` checks each sample at once and absorbs samples in chunks of up to
+    :data:`CHUNK` (one vectorised :meth:`extend`), so the Python cost per sample is that of its
+    checks; every result (:meth:`forcing_basis`, :meth:`to_dmp`, ...) absorbs the pending
+    samples first, and the result is the same as absorbing them one by one.
     """
 
     def __init__(
@@ -162,7 +171,17 @@ class StreamingDMP:
         self.centres, self.widths = centres_in_time(
             self.system, dmp.n_basis, dmp.width_scale, dmp.convergence
         )
-        self.n_samples_ = 0
+        self._absorbed = 0
+        self._pending: list[tuple] = []
+
+    @property
+    def n_samples_(self) -> int:
+        """Samples streamed so far."""
+        return self._absorbed + len(self.__dict__.get("_pending", ()))
+
+    def __getstate__(self) -> dict:
+        self._flush()
+        return self.__dict__.copy()
 
     # ------------------------------------------------------------------ streaming
     def update(
@@ -190,13 +209,41 @@ class StreamingDMP:
         -------
         self
         """
-        t = as_float_array(t, "t", ndim=0)
-        y = np.atleast_1d(as_float_array(y, "y", ndim=(0, 1)))
-        if yd is not None:
-            yd = np.atleast_1d(as_float_array(yd, "yd", ndim=(0, 1)))[None]
-        if ydd is not None:
-            ydd = np.atleast_1d(as_float_array(ydd, "ydd", ndim=(0, 1)))[None]
-        return self.extend(t[None], y[None], yd, ydd)
+        t = float(as_float_array(t, "t", ndim=0))
+        sample = [t, np.array(as_float_array(y, "y", ndim=(0, 1)), ndmin=1)]
+        for name, value in (("yd", yd), ("ydd", ydd)):
+            sample.append(
+                None if value is None
+                else np.array(as_float_array(value, name, ndim=(0, 1)), ndmin=1)
+            )
+        pending = self._pending
+        first = pending[0] if pending else None
+        n_dof = self.n_dof if self._absorbed else (first[1].size if first else sample[1].size)
+        for name, arr in zip(("y", "yd", "ydd"), sample[1:], strict=True):
+            if arr is not None and arr.shape != (n_dof,):
+                raise ValueError(f"{name} must have {n_dof} entries (one per DOF), got {arr.shape}")
+        last = pending[-1][0] if pending else (self._t_last if self._absorbed else -np.inf)
+        if not t > last:
+            raise ValueError(f"t must increase from sample to sample, got {t} after {last}")
+        if first is not None and (first[2] is None, first[3] is None) != (
+            sample[2] is None,
+            sample[3] is None,
+        ):
+            self._flush()  # a chunk gives derivatives for all of its rows or for none
+        self._pending.append(tuple(sample))
+        if len(self._pending) >= CHUNK:
+            self._flush()
+        return self
+
+    def _flush(self) -> None:
+        """Absorb the samples :meth:`update` has checked and queued."""
+        pending = self.__dict__.get("_pending")
+        if not pending:
+            return
+        self._pending = []
+        columns = list(zip(*pending, strict=True))
+        derivatives = [None if col[0] is None else np.array(col) for col in columns[2:]]
+        self._absorb(np.array(columns[0]), np.array(columns[1]), *derivatives)
 
     def extend(
         self,
@@ -213,23 +260,27 @@ class StreamingDMP:
         y : array (N, D)
         yd, ydd : arrays (N, D), optional
         """
+        self._flush()
+        return self._absorb(t, y, yd, ydd)
+
+    def _absorb(self, t, y, yd, ydd) -> StreamingDMP:
         t = as_float_array(t, "t", ndim=1)
         y = as_float_array(y, "y", ndim=2)
         if t.size == 0:
             raise ValueError("t must hold at least one sample, got an empty chunk")
-        if self.n_samples_ and y.shape[1:] != (self.n_dof,):
+        if self._absorbed and y.shape[1:] != (self.n_dof,):
             raise ValueError(f"y must have {self.n_dof} DOF per row, got shape {y.shape}")
         if y.shape[0] != t.size:
             raise ValueError(f"y must have one row per time ({t.size}), got shape {y.shape}")
-        t_hist, y_hist, yd_hist = self._history if self.n_samples_ else (t[:0], y[:0], y[:0])
+        t_hist, y_hist, yd_hist = self._history if self._absorbed else (t[:0], y[:0], y[:0])
         if yd is None:
             yd = backward_derivative(t_hist, y_hist, t, y)
         yd = as_float_array(yd, "yd", ndim=2)
         if ydd is None and not self.form.velocity_form:
             ydd = backward_derivative(t_hist, yd_hist, t, yd)
-        if self.n_samples_ == 0:
+        if self._absorbed == 0:
             self._start(float(t[0]), y[0], yd[0])
-        previous = self._t_last if self.n_samples_ else -np.inf
+        previous = self._t_last if self._absorbed else -np.inf
         steps = np.diff(np.concatenate([[previous], t]))
         if np.any(steps <= 0):
             k = int(np.argmax(steps <= 0))
@@ -256,7 +307,7 @@ class StreamingDMP:
             np.concatenate([y_hist, y])[-2:],
             np.concatenate([yd_hist, yd])[-2:],
         )
-        self.n_samples_ += t.size
+        self._absorbed += t.size
         return self
 
     def _start(self, t: float, y: np.ndarray, yd: np.ndarray) -> None:
@@ -362,6 +413,7 @@ class StreamingDMP:
         Followed, when the DMP's ``hold`` is positive, by the rest rows of
         :func:`~dmpkit.primitives.discrete.hold_times`. The stream itself is left unchanged.
         """
+        self._flush()
         if self.n_samples_ == 0:
             raise ValueError("no sample yet: call update(t, y, yd, ydd) first")
         if self.hold == 0.0 or self.n_samples_ < 2:
