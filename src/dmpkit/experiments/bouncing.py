@@ -16,6 +16,9 @@ Four parts, each measured against the theory of :mod:`dmpkit.experiments.impact_
 4. **The arm** (:mod:`dmpkit.experiments.bouncing_arm`): the 7-DOF arm with a racket in MuJoCo,
    joint-space oscillation from a rhythmic DMP, rest posture following the ball, at 420 Hz.
 
+The stability analysis of the impact map and the negative racket acceleration at impact follow
+Schaal, Sternad and Atkeson [2]_ and Sternad et al. [3]_.
+
 References
 ----------
 .. [1] S. Schaal, "Dynamic movement primitives - a framework for motor control in humans and

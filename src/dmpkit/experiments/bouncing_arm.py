@@ -9,7 +9,8 @@ sagittal Jacobian at the rest posture, so the racket moves vertically without ti
 order). The rest posture ``theta_o`` is moved by a discrete DMP planned in Cartesian space: after
 every impact its goal becomes the point where the ball will come down, so the oscillation stays
 under the ball. The Cartesian rest pose is mapped to joints by a Jacobian-based update per control
-tick (differential inverse kinematics with error feedback), not by IK solves:
+tick (differential inverse kinematics with error feedback, resolved motion rate control [2]_), not
+by IK solves:
 
 .. math::
 

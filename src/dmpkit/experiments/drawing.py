@@ -10,9 +10,10 @@ figure 8s that look piecewise planar. This module repeats that on the simulated 
    joint a pure sinusoid at the pattern's frequency (``m_j = 1``) or, for the figure 8's
    horizontal stroke, at twice it (``m_j = 2``): amplitudes, phases and midpoints are the least
    squares fit of the fingertip's path to the pattern (:func:`design_oscillation`);
-2. a rhythmic DMP learns those oscillations in joint space (:func:`joint_dmp`) and drives the arm
-   in MuJoCo through computed torque at 420 Hz, which records the fingertip (:func:`draw`);
-3. :mod:`dmpkit.experiments.power_law` measures the law and the lobes' planes.
+2. a rhythmic DMP [3]_ learns those oscillations in joint space (:func:`joint_dmp`) and drives
+   the arm in MuJoCo through computed torque at 420 Hz, which records the fingertip (:func:`draw`);
+3. :mod:`dmpkit.experiments.power_law` measures the law and the lobes' planes, as Schaal and
+   Sternad [2]_ did for human subjects.
 
 It also shows the sequencing of point-to-point movements (:class:`dmpkit.primitives.sequence.
 Sequence`) on the same arm: reaches through several targets, each starting from the state the

@@ -1,5 +1,7 @@
 r"""Ball bouncing on a racket, vertically: the exact impact map and its local stability.
 
+This is the analysis behind the ball-bouncing study of Schaal (2006) [3]_, Section 3.1.
+
 A ball flies ballistically under gravity ``g`` and is hit by a racket whose height is a given
 function of time, ``x_P(t)``, infinitely heavy, with coefficient of restitution ``alpha``. With
 ``v_n`` the ball's velocity just after impact ``n`` at time ``t_n``, the *exact* impact map is

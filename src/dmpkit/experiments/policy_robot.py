@@ -1,5 +1,8 @@
 r"""Trial and error on the robot: the imitated forehand learns to hit balls it misses.
 
+Schaal (2006) [2]_ writes a movement primitive as a parameterised policy; here the parameters of
+the imitated one are improved by trial and error.
+
 The forehand the tennis humanoid learns from its (synthetic) teacher hits only the balls that
 come where the teacher's did; the tennis experiment re-aims it with a model of the ball's flight
 and inverse kinematics. This task does without both: the swing DMP's joint goal and its duration

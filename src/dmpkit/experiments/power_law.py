@@ -10,7 +10,7 @@ logged by :class:`dmpkit.robot.ExecutionLoop` or a recording read with
     \kappa = \frac{\lVert \dot r \times \ddot r \rVert}{\lVert \dot r \rVert^3}, \qquad
     R = 1 / \kappa,
 
-and the two-thirds power law ``A = k kappa^(2/3)`` between the angular velocity ``A = v / R``
+and the two-thirds power law [3]_ ``A = k kappa^(2/3)`` between the angular velocity ``A = v / R``
 and the curvature is, equivalently, ``v = k R^(1/3)``. The exponent and the velocity gain factor
 are estimated by ordinary least squares on
 
@@ -21,7 +21,8 @@ are estimated by ordinary least squares on
 per cycle (the law predicts ``beta = 1/3``), with ``r^2`` as the goodness of fit. Samples near
 inflection points, where the curvature vanishes and ``R`` diverges, are left out.
 
-Piecewise planarity is measured on figure-8 patterns: the cycle is split into its two lobes by
+Schaal (2006) [1]_ and Schaal and Sternad [2]_ report both on rhythmic arm movements. Piecewise
+planarity [4]_ is measured on figure-8 patterns: the cycle is split into its two lobes by
 the sign of the curvature of its projection onto the best-fitting plane, a plane is fitted to
 each lobe by principal components (its normal is the direction of least variance), and the
 report gives each lobe's out-of-plane RMS over its size and the angle between the two normals.

@@ -1,5 +1,8 @@
 r"""Ball flight for the tennis forehand: where and when a thrown ball reaches the hitting zone.
 
+Schaal (2006) [1]_ turns the ball's predicted position into the forehand's goal; this module
+predicts it.
+
 The ball flies without air drag, so its flight is the parabola
 
 .. math::

@@ -1,5 +1,7 @@
 """One forehand trial in MuJoCo: a thrown ball, a planned swing, and what happened.
 
+The trial is the imitation example of Schaal (2006) [1]_ (Fig. 3) on the simulated humanoid.
+
 A :class:`TennisScene` holds the tennis humanoid
 (:func:`dmpkit.robot.models.humanoid_tennis_model`), the learned swing
 (:mod:`dmpkit.experiments.tennis_swing`) and the teacher's contact geometry.

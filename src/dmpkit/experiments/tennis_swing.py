@@ -1,6 +1,7 @@
 r"""Re-aiming the learned forehand: a joint goal from the contact point, a speed from the ball.
 
-The forehand is one multi-joint discrete DMP learned from the teacher's joint angles. For a new
+The forehand of Schaal (2006) [1]_ is one multi-joint discrete DMP learned from the teacher's
+joint angles, re-aimed through its goal and temporal scaling [2]_. For a new
 ball, inverse kinematics turns the racket-centre position at contact (with the teacher's racket
 orientation there) into joint angles :math:`\mathbf q_c`; the movement must pass through them at
 the contact time and then follow through. Two ways of doing this are provided and compared by

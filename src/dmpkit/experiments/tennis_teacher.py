@@ -1,6 +1,7 @@
 """A synthetic teacher for the tennis forehand: a minimum-jerk racket path turned into joint angles.
 
-No recording of a human forehand is available, so the demonstration is made. The teacher passes
+Schaal (2006) [2]_ taught the forehand with an exoskeleton. No recording of a human forehand is
+available, so the demonstration is made. The teacher passes
 through four key postures of the right arm and torso: ready, end of the backswing, contact and
 end of the follow-through. A joint-space guide joins them with minimum-jerk segments (quintic
 polynomials with the boundary position, velocity and acceleration of each segment, the solution

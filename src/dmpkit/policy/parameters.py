@@ -1,9 +1,10 @@
 """Which parameters of a primitive a policy search changes: a flat vector and back.
 
-A DMP is a parameterised policy ``pi(x, alpha, t)``: imitation gives the parameters ``alpha`` a
-first value and trial and error improves them. :class:`PolicyParameters` picks a subset of a
-fitted primitive's learned parameters (the forcing-term weights, the goal or baseline, the
-duration or period, the amplitude) and maps it to a flat search vector ``theta`` and back.
+A DMP is a parameterised policy ``pi(x, alpha, t)`` (Schaal 2006 [1]_): imitation gives the
+parameters ``alpha`` a first value and trial and error improves them. :class:`PolicyParameters`
+picks a subset of a fitted primitive's learned parameters (the forcing-term weights, the goal or
+baseline, the duration or period, the amplitude) and maps it to a flat search vector ``theta`` and
+back.
 
 Quantities that must stay positive (duration, period, amplitude) are searched in log space,
 ``theta = log(duration)``, so every sample of an unbounded Gaussian gives a valid primitive; the

@@ -1,5 +1,7 @@
 """Policy search over a primitive's parameters: PI^BB and CMA-ES behind one interface.
 
+PI^BB is the method of Stulp and Sigaud [1]_, CMA-ES that of Hansen and Ostermeier [2]_.
+
 Both methods keep a Gaussian search distribution over the parameter vector ``theta`` of
 :class:`~dmpkit.policy.parameters.PolicyParameters`. An *update* draws ``n_samples`` vectors,
 rolls them out (on any backend of :mod:`dmpkit.policy.backends`) together with one evaluation
