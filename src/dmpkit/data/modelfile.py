@@ -324,40 +324,51 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _check_value(value: Any, field: Field, label: str, dims: dict[str, int]) -> Any:
-    if field.kind == "int":
-        if type(value) is not int:
-            raise ValueError(f"{label} must be an integer, got {_short(value)}")
-        if field.positive and value <= 0:
-            raise ValueError(f"{label} must be > 0, got {_short(value)}")
-        if abs(value) > 2**53:
-            raise ValueError(f"{label} is out of range, got {_short(value)}")
-        return value
-    if field.kind == "str":
-        if not isinstance(value, str):
-            raise ValueError(f"{label} must be a string, got {value!r}")
-        if field.options and value not in field.options:
-            raise ValueError(
-                f"{label} must be one of {', '.join(map(repr, field.options))}, got {value!r}"
-            )
-        return value
-    if field.kind == "float":
-        if not _is_number(value):
-            raise ValueError(f"{label} must be a number, got {_short(value)}")
-        try:
-            value = float(value)
-        except OverflowError:
-            raise ValueError(f"{label} is too large for a float ({_short(value)})") from None
-        if not math.isfinite(value):
-            raise ValueError(f"{label} must be finite, got {value!r}")
-        if field.positive and value <= 0:
-            raise ValueError(f"{label} must be > 0, got {value!r}")
-        return value
-    if field.kind == "json":
-        _check_plain(value, label)
-        return value
-    if field.kind != "array":
-        raise ValueError(f"{label}: unknown field kind {field.kind!r}")
+def _check_int(value: Any, field: Field, label: str, dims: dict[str, int]) -> int:
+    """Check an integer field (no bool, no float), positive where required, within 2^53."""
+    if type(value) is not int:
+        raise ValueError(f"{label} must be an integer, got {_short(value)}")
+    if field.positive and value <= 0:
+        raise ValueError(f"{label} must be > 0, got {_short(value)}")
+    if abs(value) > 2**53:
+        raise ValueError(f"{label} is out of range, got {_short(value)}")
+    return value
+
+
+def _check_str(value: Any, field: Field, label: str, dims: dict[str, int]) -> str:
+    """Check a string field, one of the field's options where it has them."""
+    if not isinstance(value, str):
+        raise ValueError(f"{label} must be a string, got {value!r}")
+    if field.options and value not in field.options:
+        raise ValueError(
+            f"{label} must be one of {', '.join(map(repr, field.options))}, got {value!r}"
+        )
+    return value
+
+
+def _check_float(value: Any, field: Field, label: str, dims: dict[str, int]) -> float:
+    """Check a finite number, positive where required, and return it as a float."""
+    if not _is_number(value):
+        raise ValueError(f"{label} must be a number, got {_short(value)}")
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ValueError(f"{label} is too large for a float ({_short(value)})") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{label} must be finite, got {value!r}")
+    if field.positive and value <= 0:
+        raise ValueError(f"{label} must be > 0, got {value!r}")
+    return value
+
+
+def _check_json(value: Any, field: Field, label: str, dims: dict[str, int]) -> Any:
+    """Check plain JSON data (see :func:`_check_plain`)."""
+    _check_plain(value, label)
+    return value
+
+
+def _check_array(value: Any, field: Field, label: str, dims: dict[str, int]) -> np.ndarray:
+    """Check a finite array whose named axes agree with the other arrays' (``dims``)."""
     arr = _nested_floats(value, label, len(field.shape))
     for axis, name in enumerate(field.shape):
         size = arr.shape[axis]
@@ -374,6 +385,22 @@ def _check_value(value: Any, field: Field, label: str, dims: dict[str, int]) -> 
         raise ValueError(f"{label} must be > 0 everywhere")
     return arr
 
+
+_CHECKERS = {
+    "int": _check_int,
+    "str": _check_str,
+    "float": _check_float,
+    "json": _check_json,
+    "array": _check_array,
+}
+
+
+def _check_value(value: Any, field: Field, label: str, dims: dict[str, int]) -> Any:
+    """Check one value read from a model file against its field, by the field's kind."""
+    checker = _CHECKERS.get(field.kind)
+    if checker is None:
+        raise ValueError(f"{label}: unknown field kind {field.kind!r}")
+    return checker(value, field, label, dims)
 
 MAX_DEPTH = 32
 """Deepest nesting of lists and objects accepted in a plain-JSON hyperparameter."""
