@@ -1,5 +1,6 @@
-"""``dmpkit demo``: learn every LASA handwriting shape, replay it in new situations, and write an
-HTML report.
+"""``dmpkit demo``: learn every LASA handwriting shape and write an HTML report.
+
+Every shape is replayed in new situations.
 
 The job, in order: fit one :class:`~dmpkit.DiscreteDMP` (library defaults, 50 kernels) to every
 demonstration of every shape and replay it on the demonstration's time grid (the reproduction
@@ -60,9 +61,11 @@ class ShapeResult:
 
 
 def relative_rms_error(replay: np.ndarray, demo: Trajectory) -> float:
-    """``sqrt(mean_t |y_replay(t) - y_demo(t)|^2) / extent``: the RMS distance between replayed
-    positions (T, D) and the demo's at the same times, relative to the demo's largest per-DOF
-    range."""
+    """``sqrt(mean_t |y_replay(t) - y_demo(t)|^2) / extent``.
+
+    The RMS distance between replayed positions (T, D) and the demo's at the same times, relative to
+    the demo's largest per-DOF range.
+    """
     diff = replay - demo.y
     return float(np.sqrt(np.mean(np.sum(diff**2, axis=1))) / demo.extent)
 
@@ -107,8 +110,11 @@ def _unit_normal(velocity: np.ndarray) -> np.ndarray:
 
 
 def run_push(model: DiscreteDMP, demo: Trajectory, *, push_fraction: float = 0.2):
-    """Step the runner; at half the duration displace the planned position sideways by
-    ``push_fraction`` of the extent (velocity kept) and keep stepping to ``HORIZON`` durations."""
+    """Step the runner with a push at half the duration.
+
+    The push displaces the planned position sideways by ``push_fraction`` of the extent (velocity
+    kept); stepping goes on to ``HORIZON`` durations.
+    """
     dt = model.duration_ / 500
     runner = model.start()
     push_at = 250
@@ -126,8 +132,10 @@ def run_push(model: DiscreteDMP, demo: Trajectory, *, push_fraction: float = 0.2
 
 
 def run_goal_jump(model: DiscreteDMP, new_goal: np.ndarray | None, goal_filter: bool):
-    """Step the runner; at 40 % of the duration move the goal to ``new_goal`` (``None``: no
-    jump). Returns times, positions and accelerations."""
+    """Step the runner; at 40 % of the duration move the goal to ``new_goal`` (``None``: no jump).
+
+    Returns times, positions and accelerations.
+    """
     dt = model.duration_ / 500
     runner = model.start(goal_filter=goal_filter)
     t, ys, ydds = [0.0], [runner.y.copy()], [runner.ydd.copy()]
@@ -150,6 +158,7 @@ def _ring(centre: np.ndarray, radius: float, n: int) -> np.ndarray:
 
 
 def fig_gallery(results: list[ShapeResult]):
+    """Return the figure of every shape's demonstrations and replays."""
     n = len(results)
     cols = min(6, n)
     rows = int(np.ceil(n / cols))
@@ -172,6 +181,7 @@ def fig_gallery(results: list[ShapeResult]):
 
 
 def fig_closeup(res: ShapeResult):
+    """Return the close-up figure of one shape: path, positions, velocities, accelerations."""
     demo, model, replay = res.demos[0], res.models[0], res.replays[0]
     fig = F.new_figure(11, 6.2)
     grid = fig.add_gridspec(3, 2, width_ratios=[1.1, 1.6])
@@ -225,6 +235,7 @@ def _path_panel(ax, res: ShapeResult, title: str):
 
 
 def fig_new_goals(results: list[ShapeResult]):
+    """Return the figure of replays to new goals."""
     fig = F.new_figure(3.6 * len(results), 3.6)
     for k, res in enumerate(results):
         ax = fig.add_subplot(1, len(results), k + 1)
@@ -241,6 +252,7 @@ def fig_new_goals(results: list[ShapeResult]):
 
 
 def fig_new_starts(results: list[ShapeResult]):
+    """Return the figure of replays from new starts."""
     fig = F.new_figure(3.6 * len(results), 3.6)
     for k, res in enumerate(results):
         ax = fig.add_subplot(1, len(results), k + 1)
@@ -259,6 +271,7 @@ def fig_new_starts(results: list[ShapeResult]):
 
 
 def fig_durations(res: ShapeResult):
+    """Return the figure of replays at half, the same and twice the duration."""
     model = res.models[0]
     scales = (0.5, 1.0, 2.0)
     fig = F.new_figure(11, 3.6)
@@ -280,6 +293,7 @@ def fig_durations(res: ShapeResult):
 
 
 def fig_push(res: ShapeResult):
+    """Return the figure of a push in the middle of the movement."""
     model, demo = res.models[0], res.demos[0]
     pushed, p_from, p_to, dt = run_push(model, demo)
     nominal = model.rollout(dt=dt, t_end=HORIZON * model.duration_)
@@ -312,6 +326,7 @@ def fig_push(res: ShapeResult):
 
 
 def fig_goal_jump(res: ShapeResult):
+    """Return the figure of a goal that jumps during the movement."""
     model, demo = res.models[0], res.demos[0]
     new_goal = model.goal_ + 0.35 * demo.extent * np.array([1.0, -0.6])
     fig = F.new_figure(11, 4.0)
@@ -340,6 +355,7 @@ def fig_goal_jump(res: ShapeResult):
 
 
 def fig_formulations(res: ShapeResult):
+    """Return the figure of the four formulations replayed to a goal mirrored through the start."""
     demo = Trajectory(res.demos[0].t, res.demos[0].y)
     start, goal = demo.y[0], demo.y[-1]
     # Mirror the goal through the start along x: (g - y0) changes sign in x.
@@ -562,7 +578,7 @@ def _compose(report: Report, results, featured, images, wall: float, quick: bool
         "formulations",
         "<p>The transformation systems learned from the same demonstration (grey), "
         "replayed with their own goal (blue) and with the goal mirrored through the start "
-        "along x (orange). <code>schaal2003</code> (the paper's Eq. 4–6) and "
+        "along x (orange). <code>schaal2003</code> (Schaal 2006, Eq. 4–6) and "
         "<code>ijspeert2013</code> scale the forcing term by (g − y<sub>0</sub>), so "
         "the learned shape mirrors; <code>hoffmann2009</code> and <code>minjerk</code> (the "
         "default) do not scale it and keep the shape's orientation, and <code>minjerk</code> "

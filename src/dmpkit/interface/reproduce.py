@@ -36,7 +36,7 @@ CLAIMS_CSS = (
 
 
 def resolve_names(names: Sequence[str]) -> list[str]:
-    """The experiments to run: ``all`` (or nothing) means every one, in report order.
+    """Return the experiments to run: ``all`` (or nothing) means every one, in report order.
 
     Raises
     ------
@@ -109,7 +109,7 @@ def run_reproduce(
 
 
 def compose(reports: Sequence[ExperimentReport], out: Path, wall: float, quick: bool) -> str:
-    """The HTML page of the experiments' reports (figures embedded, videos linked)."""
+    """Return the HTML page of the experiments' reports (figures embedded, videos linked)."""
     page = Report(
         "dmpkit reproduce: the experiments of Schaal's movement-primitives paper",
         [(r.name, f"{r.title} ({r.paper_section})") for r in reports],
@@ -139,7 +139,7 @@ def compose(reports: Sequence[ExperimentReport], out: Path, wall: float, quick: 
 
 
 def claims_table(report: ExperimentReport) -> str:
-    """The claims of one experiment as an HTML table: paper, measured, verdict."""
+    """Return the claims of one experiment as an HTML table: paper, measured, verdict."""
     rows = ["<table><tr><th>claim</th><th>paper</th><th>measured</th><th></th></tr>"]
     for c in report.claims:
         verdict, cls = {True: ("holds", "holds"), False: ("does not hold", "fails")}.get(
@@ -189,7 +189,7 @@ def section_html(report: ExperimentReport, out: Path) -> str:
 
 
 def _cpu_model() -> str:
-    """The CPU model from /proc/cpuinfo where there is one, else the platform's processor."""
+    """Return the CPU model from /proc/cpuinfo where there is one, else the platform's processor."""
     try:
         for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
             if line.startswith("model name"):
