@@ -9,8 +9,9 @@ Measures, in one run, on synthetic data made here (stated as such):
    ``CartesianDMP`` (Ude et al. 2014, its default step functions), 50 kernels per DOF, with the
    online step time of each (minimum CPU time per step over repeated batches of 200 steps);
 2. the quaternion norm error over 10,000 online steps;
-3. a new goal pose (rotated 40 deg, moved 23 cm) at 1.2 x the duration, for the default
-   ``hoffmann2009`` and the amplitude-scaled ``ijspeert2013`` formulation;
+3. a new goal pose (rotated 40 deg, moved 23 cm) at 1.2 x and 2 x the duration, for the default
+   ``minjerk``, the ``hoffmann2009`` and the amplitude-scaled ``ijspeert2013`` formulation,
+   without (the default) and with similarity scaling;
 4. a periodic orientation (synthetic wiping stroke) replayed for 1,000 cycles: drift of the
    orientation orbit between the first and the last cycle;
 5. obstacle avoidance on random start/goal/sphere layouts with a free path (default 1,000): share
@@ -144,14 +145,16 @@ def new_goal():
     goal_q = Q.product(Q.exp(np.array([0.5, 0.3, -0.4])), q[-1])
     goal_p = p[-1] + np.array([0.1, -0.2, 0.05])
     out = {}
-    for form in ("hoffmann2009", "ijspeert2013"):
+    for form, scaling in (("minjerk", "none"), ("minjerk", "similarity"),
+                          ("hoffmann2009", "none"), ("hoffmann2009", "similarity"),
+                          ("ijspeert2013", "none")):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            dmp = CartesianDMP(N_BASIS, form).fit(t, p, q)
+            dmp = CartesianDMP(N_BASIS, form, scaling=scaling).fit(t, p, q)
         for factor in (1.2, 2.0):
             replay = dmp.rollout(goal_position=goal_p, goal_orientation=goal_q, duration=2.0,
                                  t_end=2.0 * factor, dt=DT)
-            out[form, factor] = (
+            out[f"{form}, scaling={scaling}", factor] = (
                 1000 * float(np.linalg.norm(replay.positions[-1] - goal_p)),
                 float(np.degrees(Q.angle_between(replay.quaternions[-1], goal_q))),
             )
@@ -263,7 +266,7 @@ def main() -> None:
     print(f"\n2. quaternion norm error over 10,000 steps: {norm_error():.2e}")
     print("\n3. new goal pose (40 deg, 23 cm away), error at k x the duration (mm, deg)")
     for (form, factor), (mm, deg) in new_goal().items():
-        print(f"{form:13s} {factor:.1f}x: {mm:.3f} mm, {deg:.4f} deg")
+        print(f"{form:36s} {factor:.1f}x: {mm:.3f} mm, {deg:.4f} deg")
     drift, repro, norm = periodic_drift()
     print(f"\n4. periodic orientation (synthetic wiping): drift over 1,000 cycles {drift:.2e} deg,"
           f" reproduction {repro:.3f} deg, norm error {norm:.1e}")

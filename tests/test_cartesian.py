@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from dmpkit import CartesianDMP, CoupledRunner, PeriodicCartesianDMP, PoseTrajectory
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.numerics import quaternion as Q
-from dmpkit.primitives.cartesian import RelativePoseCoupling
+from dmpkit.primitives.cartesian import RelativePoseCoupling, similarity
 
 
 def minimum_jerk(s):
@@ -182,13 +182,18 @@ def test_converges_exactly_to_a_new_goal_pose(dmp, demo):
     assert degrees(out.quaternions[-1], goal_q) < 1e-4
 
 
-def test_new_goal_within_a_tenth_degree_and_a_millimetre_at_1_2_durations(demo):
-    # The amplitude-scaled formulation scales the forcing with the new span, so it arrives on
-    # time; the default (hoffmann2009) arrives late after a large goal change (see docs).
+@pytest.mark.parametrize(
+    "formulation, scaling",
+    [("minjerk", "none"), ("minjerk", "similarity"), ("hoffmann2009", "similarity"),
+     ("ijspeert2013", "none")],
+)
+def test_new_goal_within_a_tenth_degree_and_a_millimetre_at_1_2_durations(
+    demo, formulation, scaling
+):
     t, p, q = demo
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        dmp = CartesianDMP(50, "ijspeert2013").fit(t, p, q)
+        dmp = CartesianDMP(50, formulation, scaling=scaling).fit(t, p, q)
     goal_q = Q.product(Q.exp([0.5, 0.3, -0.4]), q[-1])
     goal_p = p[-1] + [0.1, -0.2, 0.05]
     out = dmp.rollout(goal_position=goal_p, goal_orientation=goal_q, duration=2.0, t_end=2.4)
@@ -196,9 +201,46 @@ def test_new_goal_within_a_tenth_degree_and_a_millimetre_at_1_2_durations(demo):
     assert degrees(out.quaternions[-1], goal_q) < 0.1
 
 
-def test_online_goal_change_and_state_overwrite(dmp, demo):
-    _, p, q = demo
-    runner = dmp.start(goal_filter=True)
+def test_hoffmann2009_without_similarity_scaling_arrives_late(demo):
+    t, p, q = demo
+    dmp = CartesianDMP(50, "hoffmann2009").fit(t, p, q)
+    goal_q = Q.product(Q.exp([0.5, 0.3, -0.4]), q[-1])
+    goal_p = p[-1] + [0.1, -0.2, 0.05]
+    late = dmp.rollout(goal_position=goal_p, goal_orientation=goal_q, duration=2.0, t_end=2.4)
+    assert np.linalg.norm(late.positions[-1] - goal_p) > 0.01
+    settled = dmp.rollout(goal_position=goal_p, goal_orientation=goal_q, duration=2.0,
+                          t_end=24.0, dt=0.01)
+    assert np.linalg.norm(settled.positions[-1] - goal_p) < 1e-6
+
+
+def test_similarity_replay_is_the_demonstration_turned_and_stretched(demo):
+    t, p, q = demo
+    dmp = CartesianDMP(50, scaling="similarity").fit(t, p, q)
+    goal_p = p[-1] + [0.1, -0.2, 0.05]
+    start_p = p[0] + [0.0, 0.05, -0.02]
+    out = dmp.rollout(start_position=start_p, goal_position=goal_p, dt=0.005)
+    own = dmp.rollout(dt=0.005)
+    s = similarity(p[-1] - p[0], goal_p - start_p)
+    assert np.allclose(s @ (p[-1] - p[0]), goal_p - start_p)
+    rot = s / np.linalg.norm(s[:, 0])
+    assert np.allclose(rot @ rot.T, np.eye(3)) and np.linalg.det(rot) > 0
+    assert np.allclose(out.positions, goal_p + (own.positions - p[-1]) @ s.T, atol=1e-12)
+    assert np.max(degrees(out.quaternions, own.quaternions)) < 1e-9  # orientation unchanged
+
+
+def test_similarity_of_opposite_and_zero_displacements():
+    a = np.array([0.0, 0.0, 2.0])
+    s = similarity(a, -0.5 * a)
+    assert np.allclose(s @ a, -0.5 * a) and np.isclose(abs(np.linalg.det(s)), 0.25**3 * 8)
+    assert np.array_equal(similarity(np.zeros(3), a), np.eye(3))
+    assert np.array_equal(similarity(a, np.zeros(3)), np.eye(3))
+
+
+@pytest.mark.parametrize("scaling", ["none", "similarity"])
+def test_online_goal_change_and_state_overwrite(demo, scaling):
+    t, p, q = demo
+    dmp = CartesianDMP(50, scaling=scaling).fit(t, p, q)
+    runner = dmp.start(goal_filter=scaling == "none")
     for _ in range(200):
         runner.step(0.005)
     goal_q = Q.product(Q.exp([0.0, 0.0, 0.6]), q[-1])
@@ -274,6 +316,12 @@ def test_model_file_round_trip(dmp, tmp_path):
     assert isinstance(loaded, CartesianDMP)
     a, b = dmp.rollout(), loaded.rollout()
     assert np.array_equal(a.quaternions, b.quaternions)
+    scaled = CartesianDMP(20, scaling="similarity").fit(*pose_demo())
+    again = load_model(save_model(scaled, tmp_path / "scaled.json"))
+    assert again.scaling == "similarity"
+    goal = scaled.goal_position_ + 0.1
+    assert np.array_equal(again.rollout(goal_position=goal).positions,
+                          scaled.rollout(goal_position=goal).positions)
     periodic = PeriodicCartesianDMP().fit(*wiping_demo(), period=1.0)
     back = load_model(save_model(periodic, tmp_path / "wipe.json"))
     assert np.array_equal(back.rollout().quaternions, periodic.rollout().quaternions)

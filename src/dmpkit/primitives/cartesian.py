@@ -55,7 +55,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dmpkit._validation import as_float_array, positive_float, vector
+from dmpkit._validation import as_float_array, choice, positive_float, vector
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics import quaternion as quat
 from dmpkit.primitives.discrete import DEFAULT_FORMULATION, DiscreteDMP, DiscreteRunner
@@ -174,6 +174,86 @@ def _pose_demo(t, positions, quaternions, velocities, angular_velocities):
 
 # ---------------------------------------------------------------------- discrete
 
+SCALINGS = ("none", "similarity")
+"""How a replay to a new start and goal maps the demonstration (see :class:`CartesianDMP`)."""
+
+
+def similarity(a: np.ndarray, b: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    r"""Return the matrix ``S = (|b| / |a|) R`` with ``S a = b``.
+
+    ``R`` is the smallest rotation taking the direction of ``a`` to that of ``b`` (about ``a x b``,
+    Rodrigues' formula); the identity when ``a`` or ``b`` is shorter than ``tol``.
+
+    .. math::
+
+        R = I + [k]_\times + \frac{1 - c}{|k|^2} [k]_\times^2, \qquad
+        k = \hat a \times \hat b, \quad c = \hat a \cdot \hat b,
+
+    and, for opposite directions (``c = -1``), the half turn about an axis normal to ``a``.
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    if na < tol or nb < tol:
+        return np.eye(3)
+    ua, ub = a / na, b / nb
+    k = np.cross(ua, ub)
+    c = float(ua @ ub)
+    sk = float(np.linalg.norm(k))
+    if sk < 1e-12 and c < 0.0:
+        normal = np.cross(ua, np.eye(3)[int(np.argmin(np.abs(ua)))])
+        normal /= np.linalg.norm(normal)
+        rot = 2.0 * np.outer(normal, normal) - np.eye(3)
+    else:
+        kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+        rot = np.eye(3) + kx + (kx @ kx) * ((1.0 - c) / sk**2 if sk > 0.0 else 0.5)
+    return (nb / na) * rot
+
+
+@dataclass
+class _Frame:
+    """The map from the inner DMP's coordinates ``x`` to the replay's coordinates ``y``.
+
+    ``y = goal + S (x - anchor)`` (``S`` block-diagonal over position and rotation vector), and
+    the orientation's reference quaternion.
+    """
+
+    goal: np.ndarray
+    anchor: np.ndarray
+    scale: np.ndarray
+    reference: np.ndarray
+    start: np.ndarray
+    demo: tuple[np.ndarray, np.ndarray]
+    identity: bool
+
+    @classmethod
+    def make(cls, scaling, start, goal, demo_start, demo_goal, reference) -> _Frame:
+        demo = (demo_start.copy(), demo_goal.copy())
+        if scaling == "none":
+            return cls(goal.copy(), goal.copy(), np.eye(6), reference, start.copy(), demo, True)
+        scale = np.zeros((6, 6))
+        scale[:3, :3] = similarity(demo_goal[:3] - demo_start[:3], goal[:3] - start[:3])
+        scale[3:, 3:] = similarity(demo_goal[3:] - demo_start[3:], goal[3:] - start[3:])
+        return cls(goal.copy(), demo_goal.copy(), scale, reference, start.copy(), demo, False)
+
+    def with_goal(self, goal: np.ndarray) -> _Frame:
+        """Return the map of the same movement to another goal."""
+        return _Frame.make("none" if self.identity else "similarity", self.start, goal,
+                           *self.demo, self.reference)
+
+    def to_inner(self, y: np.ndarray, yd: np.ndarray | None = None):
+        """``x`` (and ``dx/dt``) of a replay state."""
+        if self.identity:
+            return y, yd
+        inv = np.linalg.inv(self.scale)
+        return self.anchor + inv @ (y - self.goal), None if yd is None else inv @ yd
+
+    def from_inner(self, x: np.ndarray, xd: np.ndarray, xdd: np.ndarray):
+        """``(y, dy/dt, d2y/dt2)`` (rows or sample arrays) of inner states."""
+        if self.identity:
+            return x, xd, xdd
+        s = self.scale
+        return self.goal + (x - self.anchor) @ s.T, xd @ s.T, xdd @ s.T
+
 
 class CartesianDMP:
     r"""A discrete DMP of a pose: 3 position DOF and a unit-quaternion orientation.
@@ -182,8 +262,22 @@ class CartesianDMP:
     ----------
     n_basis : int
         Gaussian kernels per DOF (six DOF: position and goal-relative rotation vector).
-    formulation : {"hoffmann2009", "schaal2003", "ijspeert2013"}
-        Transformation system of both parts (:mod:`dmpkit.primitives.formulations`).
+    formulation : str
+        Transformation system of both parts, one of
+        :data:`dmpkit.primitives.formulations.FORMULATIONS` (default: the discrete DMP's,
+        ``"minjerk"``, which reaches moved goals at the duration).
+    scaling : {"none", "similarity"}
+        How a replay to a new start and goal generalises the demonstration. ``"none"`` (the
+        default) is the formulation's own generalisation: the forcing term acts unchanged in
+        world coordinates. ``"similarity"`` runs the learned DMP from the demonstration's own
+        start to its goal and maps it by ``y = g + S (x - g_demo)``, with ``S`` the rotation and
+        scaling that takes the demonstrated displacement ``g_demo - y0_demo`` to the new
+        ``g - y0`` (separately for the position and for the rotation vector; the spatial scaling
+        of Koutras and Doulgeri's frame-independent formulation): the replay is the
+        demonstration turned and stretched onto the new start and goal, whatever the
+        formulation. It is the identity for the demonstration's own start and goal and where
+        either displacement is zero; a goal change mid-movement makes the map anew (no goal
+        filter).
     **options
         Further hyperparameters of :class:`~dmpkit.primitives.discrete.DiscreteDMP`
         (``learner``, ``alpha_z``, ``convergence``, ``hold``, ...), checked there.
@@ -214,13 +308,20 @@ class CartesianDMP:
     """
 
     def __init__(
-        self, n_basis: int = 50, formulation: str = DEFAULT_FORMULATION, **options
+        self,
+        n_basis: int = 50,
+        formulation: str = DEFAULT_FORMULATION,
+        *,
+        scaling: str = "none",
+        **options,
     ) -> None:
         self.n_basis = n_basis
         self.formulation = formulation
+        self.scaling = scaling
         self.options = options
 
     def _inner(self) -> DiscreteDMP:
+        choice(self.scaling, "scaling", SCALINGS)
         dmp = DiscreteDMP(self.n_basis, self.formulation, **self.options)
         dmp._config()
         return dmp
@@ -281,8 +382,9 @@ class CartesianDMP:
     # ------------------------------------------------------------------ replay
     def _resolve(self, start_position, start_orientation, goal_position, goal_orientation,
                  start_velocity, start_angular_velocity):
-        """Return the six-DOF start, goal and start velocity, and the reference quaternion."""
+        """Return the inner DMP's start and start velocity (or None) and the :class:`_Frame`."""
         self._check_fitted()
+        scaling = choice(self.scaling, "scaling", SCALINGS)
         p0 = self.start_position_ if start_position is None else vector(
             start_position, "start_position", 3)
         pg = self.goal_position_ if goal_position is None else vector(
@@ -298,12 +400,19 @@ class CartesianDMP:
         ref = g if np.dot(quat.product(quat.exp(r0), g), q0) >= 0.0 else -g
         if (start_velocity is None) != (start_angular_velocity is None):
             raise ValueError("start_velocity and start_angular_velocity must be given together")
+        y0 = np.concatenate([p0, r0])
+        frame = _Frame.make(
+            scaling, y0, np.concatenate([pg, np.zeros(3)]),
+            np.concatenate([self.start_position_, self.start_rotation_]),
+            np.concatenate([self.goal_position_, np.zeros(3)]), ref,
+        )
         yd0 = None
         if start_velocity is not None:
             rd0, _ = quat.log_rates(r0, vector(start_angular_velocity,
                                                "start_angular_velocity", 3))
             yd0 = np.concatenate([vector(start_velocity, "start_velocity", 3), rd0])
-        return np.concatenate([p0, r0]), np.concatenate([pg, np.zeros(3)]), yd0, ref
+        x0, xd0 = frame.to_inner(y0, yd0)
+        return x0, xd0, frame
 
     def start(
         self,
@@ -322,11 +431,14 @@ class CartesianDMP:
         Defaults: the demonstration's poses and duration, its initial velocity scaled to the new
         duration.
         """
-        x0, xg, xd0, ref = self._resolve(start_position, start_orientation, goal_position,
-                                         goal_orientation, start_velocity, start_angular_velocity)
-        runner = self.dmp_.start(start=x0, start_velocity=xd0, goal=xg, duration=duration,
-                                 goal_filter=goal_filter)
-        return CartesianRunner(runner, ref)
+        x0, xd0, frame = self._resolve(start_position, start_orientation, goal_position,
+                                       goal_orientation, start_velocity, start_angular_velocity)
+        if goal_filter and not frame.identity:
+            raise ValueError("goal_filter needs scaling='none' (with 'similarity' a goal change "
+                             "maps the movement anew)")
+        runner = self.dmp_.start(start=x0, start_velocity=xd0, goal=frame.anchor,
+                                 duration=duration, goal_filter=goal_filter)
+        return CartesianRunner(runner, frame)
 
     def rollout(
         self,
@@ -375,11 +487,12 @@ class CartesianDMP:
                            start_angular_velocity=start_angular_velocity, duration=duration),
                 terms, dt, t_end,
             )
-        x0, xg, xd0, ref = self._resolve(start_position, start_orientation, goal_position,
-                                         goal_orientation, start_velocity, start_angular_velocity)
-        traj = self.dmp_.rollout(start=x0, start_velocity=xd0, goal=xg, duration=duration,
-                                 dt=dt, t_end=t_end)
-        return _pose_samples(traj, ref)
+        x0, xd0, frame = self._resolve(start_position, start_orientation, goal_position,
+                                       goal_orientation, start_velocity, start_angular_velocity)
+        traj = self.dmp_.rollout(start=x0, start_velocity=xd0, goal=frame.anchor,
+                                 duration=duration, dt=dt, t_end=t_end)
+        y, yd, ydd = frame.from_inner(traj.y, traj.yd, traj.ydd)
+        return _pose_samples(Trajectory._from_checked(traj.t, y, yd, ydd), frame.reference)
 
 
 def _pose_samples(traj: Trajectory, ref: np.ndarray) -> PoseTrajectory:
@@ -412,21 +525,26 @@ class CartesianRunner:
     """A pose movement of a :class:`CartesianDMP` in progress, advanced by :meth:`step`.
 
     A thin handle on a :class:`~dmpkit.primitives.discrete.DiscreteRunner` of the six DOF
-    ``(p, r)``, with the orientation ``Exp(r) q_ref`` around the fixed reference ``q_ref`` (the
-    goal orientation at the start, with the sign that continues the start quaternion). Goal
-    changes, duration changes, state overwrites and coupling terms act as on the discrete runner.
+    ``x``, mapped to the replay's ``y = (p, r) = g + S (x - x_g)`` (the identity with
+    ``scaling="none"``), with the orientation ``Exp(r) q_ref`` around the fixed reference
+    ``q_ref`` (the goal orientation at the start, with the sign that continues the start
+    quaternion). Goal changes, duration changes, state overwrites and coupling terms act as on
+    the discrete runner, through that map.
     """
 
-    def __init__(self, runner: DiscreteRunner, reference: np.ndarray) -> None:
+    def __init__(self, runner: DiscreteRunner, frame: _Frame) -> None:
         if runner.n_dof != 6:
             raise ValueError(f"runner must have 6 DOF (position and rotation vector), "
                              f"got {runner.n_dof}")
         self.runner = runner
-        self.reference = np.array(reference, float)
+        self.frame = frame
+        self.reference = frame.reference
         self._state = self._state_of(runner.y, runner.yd, runner.ydd)
 
     # ------------------------------------------------------------------ state
-    def _state_of(self, y, yd, ydd) -> CartesianState:
+    def _state_of(self, x, xd, xdd) -> CartesianState:
+        y, yd, ydd = self.frame.from_inner(x, xd, xdd)
+        self._y = y
         r = y[3:]
         omega, alpha = world_rates(r, yd[3:], ydd[3:])
         orientation = quat.product(quat.exp(r), self.reference)
@@ -461,7 +579,7 @@ class CartesianRunner:
     @property
     def rotation_vector(self) -> np.ndarray:
         """``r`` of ``q = Exp(r) q_ref``."""
-        return self.runner.y[3:]
+        return self._y[3:].copy()
 
     @property
     def t(self) -> float:
@@ -490,12 +608,15 @@ class CartesianRunner:
     @property
     def target_goal_position(self) -> np.ndarray:
         """The goal position the filtered goal is heading for, (3,)."""
-        return self.runner.target_goal[:3]
+        return self._target()[:3]
 
     @property
     def goal_orientation(self) -> np.ndarray:
         """The orientation the (filtered) goal is heading to."""
-        return quat.product(quat.exp(self.runner.target_goal[3:]), self.reference)
+        return quat.product(quat.exp(self._target()[3:]), self.reference)
+
+    def _target(self) -> np.ndarray:
+        return self.runner.target_goal if self.frame.identity else self.frame.goal.copy()
 
     def _chart(self, orientation: np.ndarray, name: str, near: np.ndarray) -> np.ndarray:
         q = quat.unit_quaternions(vector(orientation, name, 4), name)
@@ -510,12 +631,21 @@ class CartesianRunner:
         The new orientation is reached by the rotation nearest to the current one (its rotation
         vector is the branch nearest the current ``r``).
         """
-        target = self.runner.target_goal
+        target = self._target()
         if position is not None:
             target[:3] = vector(position, "position", 3)
         if orientation is not None:
             target[3:] = self._chart(orientation, "orientation", self.rotation_vector)
-        self.runner.set_goal(target)
+        if self.frame.identity:
+            self.frame.goal, self.frame.anchor = target.copy(), target.copy()
+            self.runner.set_goal(target)
+            return
+        # Similarity scaling: the map is made anew for the movement's start and the new goal,
+        # and the current state carried over (position and velocity stay continuous).
+        y, yd = self._y.copy(), self.frame.scale @ self.runner.yd
+        self.frame = self.frame.with_goal(target)
+        self.runner.set_state(*self.frame.to_inner(y, yd))
+        self._state = self._state_of(self.runner.y, self.runner.yd, self.runner.ydd)
 
     def set_state(self, position: np.ndarray, orientation: np.ndarray,
                   velocity: np.ndarray | None = None,
@@ -529,7 +659,7 @@ class CartesianRunner:
         if velocity is not None:
             rd, _ = quat.log_rates(r, vector(angular_velocity, "angular_velocity", 3))
             yd = np.concatenate([vector(velocity, "velocity", 3), rd])
-        self.runner.set_state(y, yd)
+        self.runner.set_state(*self.frame.to_inner(y, yd))
         self._state = self._state_of(self.runner.y, self.runner.yd, self.runner.ydd)
 
     # ------------------------------------------------------------------ stepping
@@ -568,9 +698,10 @@ class CartesianRunner:
             total = np.concatenate([push, np.zeros(3)]) if total is None else total + np.r_[
                 push, 0.0, 0.0, 0.0]
         if total is not None:
-            r = self.rotation_vector
             if np.any(total[3:]):
-                total[3:] = np.linalg.solve(quat.left_jacobian(r), total[3:])
+                total[3:] = np.linalg.solve(quat.left_jacobian(self._y[3:]), total[3:])
+            if not self.frame.identity:
+                total = np.linalg.solve(self.frame.scale, total)
         y, yd, ydd = self.runner.step(dt, coupling=total, phase_coupling=phase_coupling)
         self._state = self._state_of(y, yd, ydd)
         return self._state
@@ -922,16 +1053,19 @@ def _model_types():
     def encode_discrete(model: CartesianDMP):
         model._check_fitted()
         h, state = discrete.encode(model.dmp_)
+        h["scaling"] = choice(model.scaling, "scaling", SCALINGS)
         state.update({name: np.asarray(getattr(model, name + "_"), float).tolist()
                       for name in pose})
         return h, state
 
     def decode_discrete(h: dict, state: dict) -> CartesianDMP:
+        scaling = h.get("scaling", "none")
+        h = {k: v for k, v in h.items() if k != "scaling"}
         inner = discrete.decode(h, {k: v for k, v in state.items() if k not in pose})
         if inner.weights_.shape[0] != 6:
             raise ValueError("weights must have 6 rows (position and rotation vector)")
         options = {k: v for k, v in h.items() if k not in ("n_basis", "formulation")}
-        model = CartesianDMP(h["n_basis"], h["formulation"], **options)
+        model = CartesianDMP(h["n_basis"], h["formulation"], scaling=scaling, **options)
         model.dmp_ = inner
         for name in pose:
             value = state[name]
@@ -963,7 +1097,9 @@ def _model_types():
         return model
 
     return (
-        ModelType("CartesianDMP", CartesianDMP, discrete.hyperparameters,
+        ModelType("CartesianDMP", CartesianDMP,
+                  {**discrete.hyperparameters,
+                   "scaling": Field("str", options=SCALINGS, required=False)},
                   {**discrete.learned, **pose_fields(pose)}, encode_discrete, decode_discrete),
         ModelType("PeriodicCartesianDMP", PeriodicCartesianDMP, rhythmic.hyperparameters,
                   {**rhythmic.learned, **pose_fields(("rest_orientation",))}, encode_periodic,
