@@ -194,6 +194,6 @@ def arm_video(
     every = max(1, round(1.0 / (fps * dt)))
     n = min(run.qpos.shape[0], int(seconds / dt))
     qpos = run.qpos[:n:every]
-    camera = framing_camera(model, qpos, "iso")
+    camera = framing_camera(model, qpos, "side", bodies=("forearm", "ball"))
     frames = render_qpos(model, qpos, camera=camera, width=size[0], height=size[1])
     return save_video(frames, path.with_suffix(".mp4"), fps=1.0 / (dt * every))
