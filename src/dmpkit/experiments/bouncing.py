@@ -1,4 +1,4 @@
-"""Ball bouncing on a racket as a task of ``dmpkit reproduce`` (Schaal 2006 [1]_, Fig. 4).
+"""Ball bouncing on a racket as a task of ``dmpkit reproduce`` (Schaal 2006 [1]_, figure 4).
 
 Four parts, each measured against the theory of :mod:`dmpkit.experiments.impact_map`:
 

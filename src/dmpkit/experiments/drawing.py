@@ -658,7 +658,7 @@ def _save(fig, path) -> Path:
 def plot_power_law(
     trials: dict[str, list[DrawingTrial]], analyses: dict[str, list[PowerLawAnalysis]], path
 ) -> Path:
-    """Plot Fig. 5 (robot panels): ``v`` against ``R^{1/3}`` for three sizes in each plane.
+    """Plot figure 5 (robot panels): ``v`` against ``R^{1/3}`` for three sizes in each plane.
 
     With the law's line through the origin fitted to each size.
     """
@@ -699,7 +699,7 @@ def _edge_on_axes(lobes) -> tuple[np.ndarray, np.ndarray]:
 
 
 def plot_figure8(trials: list[DrawingTrial], planarity: list, path) -> Path:
-    """Plot Fig. 6 (robot panels): planar projections of the figure 8s.
+    """Plot figure 6 (robot panels): planar projections of the figure 8s.
 
     And each seen along the intersection of its lobes' planes, where the two planes appear
     edge-on as two lines.

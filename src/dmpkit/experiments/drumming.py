@@ -1,4 +1,4 @@
-"""The drumming humanoid of Schaal (2006) [1]_ (Fig. 2) as a task of ``dmpkit reproduce``.
+"""The drumming humanoid of Schaal (2006) [1]_ (figure 2) as a task of ``dmpkit reproduce``.
 
 The 30-DOF humanoid drums with both arms in anti-phase, mainly with elbows and wrists, while the
 rest of its body moves gently on the same oscillator; every joint is a rest position (discrete

@@ -29,7 +29,7 @@ def _save(fig, path: str | Path) -> Path:
 
 
 def plot_elbows(performance: Performance, path: str | Path, bars: float = 2.0) -> Path:
-    """Plot Fig. 2b: left and right elbow angles over the first ``bars`` bars.
+    """Plot figure 2b: left and right elbow angles over the first ``bars`` bars.
 
     With the metronome's beats (coloured by the pattern's instrument), the hits, the left arm's rest
     position and its discrete moves to and from the cymbal.

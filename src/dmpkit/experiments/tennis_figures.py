@@ -28,7 +28,7 @@ def _far_key(logs: dict, nominal: tuple) -> tuple:
 
 
 def plot_joint_angles(scene, logs: dict, nominal: tuple, path: Path) -> Path:
-    """Teacher vs robot joint angles on normalised time (the joint-angle panels of Fig. 3)."""
+    """Teacher vs robot joint angles on normalised time (the joint-angle panels of figure 3)."""
     demo = scene.demo
     u_demo = (demo.t - demo.t[0]) / demo.duration
     far = _far_key(logs, nominal)

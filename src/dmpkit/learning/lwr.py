@@ -1,4 +1,4 @@
-"""Batch learners for a normalised-basis forcing term (Schaal 2006 [1]_, Eq. 6).
+"""Batch learners for a normalised-basis forcing term (Schaal 2006 [1]_, equation 6).
 
 Per DOF ``j`` the forcing input is modelled as ``u_j(t) = a_j * gate(t) * B(s_t) @ w_j`` with
 ``B_i(s) = psi_i(s) / sum_k psi_k(s)``, ``psi_i(s) = exp(-h_i (s - c_i)^2)``, ``gate`` the

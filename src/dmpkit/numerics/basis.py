@@ -41,7 +41,7 @@ def _offsets_and_activations(s, centres: np.ndarray, widths: np.ndarray):
 
 
 def gaussian_activations(s: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
-    """``psi_i(s) = exp(-h_i (s - c_i)^2)`` (Schaal 2006, Eq. 6), shape ``s.shape + (K,)``."""
+    """``psi_i(s) = exp(-h_i (s - c_i)^2)`` (Schaal 2006, equation 6), shape ``s.shape + (K,)``."""
     return _offsets_and_activations(s, centres, widths)[1]
 
 

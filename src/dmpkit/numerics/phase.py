@@ -63,7 +63,7 @@ def critical_convergence_u(fraction: float = 0.95) -> float:
 
 @dataclass(frozen=True)
 class SecondOrderPhase:
-    r"""The canonical system of Schaal (2006), Eq. 5, with goal 1.
+    r"""The canonical system of Schaal (2006), equation 5, with goal 1.
 
     .. math::
 
@@ -122,7 +122,7 @@ class SecondOrderPhase:
 
     @staticmethod
     def gate(state: np.ndarray) -> np.ndarray:
-        """Return the gating term ``v`` of Schaal's (2006) Eq. 6, for goal 1."""
+        """Return the gating term ``v`` of Schaal's (2006) equation 6, for goal 1."""
         return state[..., 1]
 
     def rates(self, state: np.ndarray, tau: float, coupling: float = 0.0) -> np.ndarray:
@@ -135,7 +135,7 @@ class SecondOrderPhase:
 
 @dataclass(frozen=True)
 class ExponentialPhase:
-    r"""First-order canonical system of Ijspeert et al. (2013), Eq. 2.2.
+    r"""First-order canonical system of Ijspeert et al. (2013), equation 2.2.
 
     .. math::
 

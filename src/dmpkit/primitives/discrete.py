@@ -186,7 +186,7 @@ class _Plan:
 
 
 class DiscreteDMP(ParamsMixin):
-    """A multi-DOF discrete DMP on one shared phase (paper Eq. 4-6 and its later variants).
+    """A multi-DOF discrete DMP on one shared phase (Schaal 2006, equations 4-6, and variants).
 
     Parameters
     ----------
