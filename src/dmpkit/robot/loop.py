@@ -506,7 +506,7 @@ class ExecutionLoop:
         ``joints`` (measured angles and velocities, in the given order) or a ``signal(loop) ->
         (y, yd)`` of one's own. ``VelocityZeroCrossing(2, "rising")`` on a stick-tip site fires
         in the first tick after the tip's measured vertical velocity turns from downward to
-        upward: the bottom of a stroke, the moment of impact (paper section 2.2).
+        upward: the bottom of a stroke, the moment of impact (Schaal 2006, Section 2.2).
         """
         given = [x is not None for x in (site, body, joints, signal)]
         if sum(given) != 1:
