@@ -41,7 +41,11 @@ def plot_stability(exact: dict, sim: dict, path: Path) -> Path:
         s = sim[cond]
         sp = [p for p in s["rates"] if math.isfinite(p.rate_measured)]
         ax.plot([p.a_measured for p in sp], [p.rate_measured for p in sp], "s", ms=6,
-                mfc="none", color="tab:orange", label="MuJoCo, identified")
+                mfc="none", color="tab:orange", label="MuJoCo, 8 ms contact")
+        stiff = [p for p in s.get("rates_stiff", []) if math.isfinite(p.rate_measured)]
+        if stiff:
+            ax.plot([p.a_measured for p in stiff], [p.rate_measured for p in stiff], "^",
+                    ms=6, mfc="none", color="tab:purple", label="MuJoCo, 2 ms contact")
         alpha_sim = s["alpha"]
         aa = np.linspace(1.5 * lo, -0.3 * lo, 300)
         ax.plot(aa, [spectral_radius(x, g=g, alpha=alpha_sim) for x in aa], ":",
