@@ -15,9 +15,9 @@ extent), median and worst over
 each with 50 kernels and otherwise default settings, for the former defaults (formulation
 ``hoffmann2009``, ``objective="forcing"``, the acceleration-level fit), the new default
 formulation ``minjerk`` with the forcing fit, and the new defaults (``minjerk`` with
-``objective="replay"``). The last rows give the fit times (median process CPU time of one fit
-over the LASA set) and their ratio to the former default's. Timings depend on the machine; the
-accuracy figures do not.
+``objective="replay"``). The last rows give the fit times (minimum process CPU time of one
+fit, the configurations interleaved on 6 LASA demonstrations) and their ratio to the former
+default's. Timings depend on the machine; the accuracy figures do not.
 """
 
 from __future__ import annotations
@@ -101,21 +101,32 @@ CONFIGS = (
 )
 
 
-def errors(demos, formulation: str, objective: str) -> tuple[np.ndarray, list[float]]:
-    out, times = [], []
+def errors(demos, formulation: str, objective: str) -> np.ndarray:
+    out = []
     for t, y in demos:
-        start = time.process_time()
         dmp = DiscreteDMP(N_BASIS, formulation, objective=objective).fit(t, y)
-        times.append(time.process_time() - start)
         replay = dmp.rollout(dt=float(np.mean(np.diff(t))))
         out.append(relative_rms(replay.y[: len(y)], y))
-    return np.array(out), times
+    return np.array(out)
+
+
+def fit_times(demos, repeats: int) -> dict[str, float]:
+    """Minimum process CPU time of one fit per configuration, interleaved over the demos."""
+    best = {label: np.inf for label, _, _ in CONFIGS}
+    for _ in range(repeats):
+        for t, y in demos:
+            for label, formulation, objective in CONFIGS:
+                start = time.process_time()
+                DiscreteDMP(N_BASIS, formulation, objective=objective).fit(t, y)
+                best[label] = min(best[label], time.process_time() - start)
+    return best
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--noisy", type=int, default=100, help="number of noisy recordings")
     parser.add_argument("--synthetic", type=int, default=50, help="number of rest-to-rest demos")
+    parser.add_argument("--repeats", type=int, default=10, help="timing rounds")
     args = parser.parse_args()
     print(f"machine: {cpu_description()}")
     sets = {
@@ -125,19 +136,18 @@ def main() -> None:
     }
     print("| data | " + " | ".join(f"{label}: median | worst" for label, _, _ in CONFIGS) + " |")
     print("|---|" + "---|---|" * len(CONFIGS))
-    fit_times = {}
     for name, demos in sets.items():
         row = [name]
-        for label, formulation, objective in CONFIGS:
-            err, times = errors(demos, formulation, objective)
+        for _, formulation, objective in CONFIGS:
+            err = errors(demos, formulation, objective)
             row += [f"{100 * np.median(err):.4f} %", f"{100 * np.max(err):.4f} %"]
-            if name.startswith("LASA"):
-                fit_times[label] = float(np.median(times))
         print("| " + " | ".join(row) + " |")
-    print("fit time, one LASA demo (1000 samples, 2 DOF), median process CPU time:")
-    before = fit_times[CONFIGS[0][0]]
+    lasa = sets["LASA, 210 demonstrations"]
+    times = fit_times(lasa[::35], args.repeats)
+    print("fit time, one LASA demo (1000 samples, 2 DOF), minimum process CPU time, interleaved:")
+    before = times[CONFIGS[0][0]]
     for label, _, _ in CONFIGS:
-        print(f"  {label}: {1e3 * fit_times[label]:.2f} ms ({fit_times[label] / before:.2f}x)")
+        print(f"  {label}: {1e3 * times[label]:.2f} ms ({times[label] / before:.2f}x)")
 
 
 if __name__ == "__main__":
