@@ -38,13 +38,16 @@ References
 .. [1] Ude, A., Nemec, B., Petric, T., Morimoto, J. (2014). Orientation in Cartesian space dynamic
    movement primitives. IEEE International Conference on Robotics and Automation, 2997-3004.
 .. [2] Koutras, L., Doulgeri, Z. (2020). A correct formulation for the orientation dynamic movement
-   primitives for robot control in the Cartesian space. Conference on Robot Learning, PMLR 100,
-   293-302.
+   primitives for robot control in the Cartesian space. Conference on Robot Learning (CoRL 2019),
+   PMLR 100.
 .. [3] Abu-Dakka, F. J., Saveriano, M., Peternel, L. (2021). Periodic DMP formulation for
-   quaternion trajectories. IEEE International Conference on Advanced Robotics (ICAR), 658-663.
+   quaternion trajectories. IEEE International Conference on Advanced Robotics (ICAR).
 .. [4] Gams, A., Nemec, B., Ijspeert, A. J., Ude, A. (2014). Coupling movement primitives:
    interaction with the environment and bimanual tasks. IEEE Transactions on Robotics 30(4),
    816-830.
+.. [5] Koutras, L., Doulgeri, Z. (2020). A novel DMP formulation for global and frame independent
+   spatial scaling in the task space. IEEE International Conference on Robot and Human
+   Interactive Communication (RO-MAN).
 """
 
 from __future__ import annotations
