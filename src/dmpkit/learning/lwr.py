@@ -58,11 +58,18 @@ class RegressionBlock:
 def fit_ridge(
     blocks: list[RegressionBlock], centres: np.ndarray, widths: np.ndarray, ridge: float = 1e-10
 ) -> np.ndarray:
-    """Global regularised least squares on the normalised basis.
+    r"""Fit by global regularised least squares on the normalised basis.
 
-    Minimises ``sum_t (target_tj - a_j gate_t B_t w_j)^2 + lambda_j |w_j|^2`` for every DOF with
-    ``lambda_j = ridge * trace(G_j) / K`` relative to the Gram matrix ``G_j``, so ``ridge`` is
-    dimensionless. Returns the weights, shape (D, K).
+    For every DOF :math:`j`, with the normalised basis row :math:`B_t` and the Gram matrix
+    :math:`G_j` of the design,
+
+    .. math::
+
+        w_j = \arg\min_w \sum_t \left(f_{tj} - a_j\, \mathrm{gate}_t\, B_t w\right)^2
+        + \lambda_j \lVert w \rVert^2, \qquad
+        \lambda_j = \mathrm{ridge}\, \frac{\operatorname{tr} G_j}{K},
+
+    so ``ridge`` is dimensionless. Returns the weights, shape (D, K).
     """
     grams, rhss = gram_blocks(blocks, centres, widths)
     return solve_ridge(grams, rhss, np.array([b.amplitude for b in blocks]), ridge)

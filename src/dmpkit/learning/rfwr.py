@@ -716,7 +716,19 @@ def rfwr_predict(
 
 
 class RFWR(ParamsMixin):
-    """Receptive Field Weighted Regression (Schaal & Atkeson 1998), an incremental learner.
+    r"""Receptive Field Weighted Regression (Schaal & Atkeson 1998), an incremental learner.
+
+    Each receptive field :math:`k` weighs an input by its activation and predicts with its own
+    local linear model; the prediction is their activation-weighted mean,
+
+    .. math::
+
+        w_k = \exp\left(-\tfrac12 (x - c_k)^T D_k (x - c_k)\right), \qquad
+        \hat y = \frac{\sum_k w_k\, (B_k^T (x - \bar x_k) + b_{0,k})}{\sum_k w_k},
+
+    each local model fitted by weighted recursive least squares with forgetting and each
+    distance metric :math:`D_k = M_k^T M_k` by gradient descent on a penalised leave-one-out
+    cost.
 
     Defaults are those of Schaal's reference implementation (``rfwr.m``, 2002) of Schaal and
     Atkeson (1998).

@@ -186,7 +186,27 @@ class _Plan:
 
 
 class DiscreteDMP(ParamsMixin):
-    """A multi-DOF discrete DMP on one shared phase (Schaal 2006, equations 4-6, and variants).
+    r"""A multi-DOF discrete DMP on one shared phase (Schaal 2006, equations 4-6, and variants).
+
+    Per DOF, a linear spring-damper towards the goal :math:`g` carries a learned forcing input,
+    in the velocity equation (``schaal2003``) or, as here for the acceleration forms, in
+
+    .. math::
+
+        \tau \dot z = \alpha_z (\beta_z (g - y) - z) + A\, \mathrm{gate}(s)\,
+        \frac{\sum_i \psi_i(s) w_i}{\sum_i \psi_i(s)} + O(s), \qquad \tau \dot y = z,
+
+    with :math:`\psi_i(s) = \exp(-h_i (s - c_i)^2)` on the phase :math:`s` of the canonical
+    system, the amplitude :math:`A` and offset :math:`O` of the formulation
+    (:mod:`dmpkit.primitives.formulations`). ``fit`` computes the forcing target of each
+    demonstration sample, e.g. for the acceleration forms
+
+    .. math::
+
+        f_\mathrm{target} = \tau^2 \ddot y - \alpha_z (\beta_z (g - y) - \tau \dot y),
+
+    and regresses it on the normalised basis; a replay scales the learned shape to a new start,
+    goal and duration.
 
     Parameters
     ----------
@@ -915,7 +935,19 @@ class DiscreteRunner:
         alpha_phase_stop: float = 0.0,
         alpha_pull: float = 0.0,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Advance the movement by ``dt`` and return the new desired ``(y, yd, ydd)``.
+        r"""Advance the movement by ``dt`` and return the new desired ``(y, yd, ydd)``.
+
+        With the coupling terms and phase stopping of Ijspeert et al. (2013), Section 3.2, the
+        step integrates
+
+        .. math::
+
+            \tau \dot z = \alpha_z (\beta_z (g - y) - z) + f + C_t, \qquad
+            \tau \dot y = z + \alpha_{py} (\tilde y - y), \qquad
+            \tau \dot x = \frac{-\alpha_x x + C_c}{1 + \alpha_{px} \lVert \tilde y - y
+            \rVert^2}
+
+        (shown for the exponential phase; the second-order phase is slowed by the same factor).
 
         Parameters
         ----------

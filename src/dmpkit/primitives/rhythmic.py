@@ -90,7 +90,19 @@ AMPLITUDES = ("extent", "one")
 
 
 class RhythmicDMP(ParamsMixin):
-    """A multi-DOF rhythmic DMP on one shared periodic phase (Ijspeert et al. 2013).
+    r"""A multi-DOF rhythmic DMP on one shared periodic phase (Ijspeert et al. 2013).
+
+    Per DOF :math:`j`, with baseline :math:`g_j`, amplitude :math:`r_j` and von Mises kernels on
+    the DOF's phase :math:`\phi_j = m_j \phi + \delta_j`,
+
+    .. math::
+
+        \tau \dot z_j = \alpha_z (\beta_z (g_j - y_j) - z_j)
+        + r_j \frac{\sum_i \psi_i(\phi_j) w_{ji}}{\sum_i \psi_i(\phi_j)}, \qquad
+        \tau \dot y_j = z_j, \qquad \tau \dot \phi = 1,
+
+    :math:`\psi_i(\phi) = \exp(h (\cos(\phi - c_i) - 1))`, :math:`\tau = T / (2\pi)` for the
+    period :math:`T`.
 
     Parameters
     ----------

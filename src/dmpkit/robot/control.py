@@ -225,11 +225,16 @@ def pd_gains(
     frequency: float = 2.0,
     damping_ratio: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Return low PD gains from a closed-loop error bandwidth.
+    r"""Return low PD gains from a closed-loop error bandwidth.
 
-    ``K_P,i = m_ii w^2`` and ``K_D,i = 2 zeta m_ii w`` with ``w = 2 pi frequency`` and ``m_ii`` the
-    diagonal of the joint-space inertia (armature included) at posture ``q`` (default the model's
-    ``qpos0``): each joint's error dynamics, decoupled, is then ``e'' + 2 zeta w e' + w^2 e = 0``.
+    .. math::
+
+        K_{P,i} = m_{ii}\, \omega^2, \qquad K_{D,i} = 2 \zeta\, m_{ii}\, \omega, \qquad
+        \omega = 2 \pi f,
+
+    with :math:`m_{ii}` the diagonal of the joint-space inertia (armature included) at posture
+    ``q`` (default the model's ``qpos0``): each joint's error dynamics, decoupled, is then
+    :math:`\ddot e + 2 \zeta \omega \dot e + \omega^2 e = 0`.
     """
     frequency = positive_float(frequency, "frequency")
     damping_ratio = positive_float(damping_ratio, "damping_ratio", allow_zero=True)
