@@ -248,8 +248,10 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
 
 
 def _identified(setup, g, height, a_star, alpha, kicks, n_bounces) -> SweepPoint:
-    """Rate identified in MuJoCo from kicked runs on the sine designed for ``a_star``, with the
-    predicted one at the measured acceleration at impact."""
+    """Return the rate identified in MuJoCo from kicked runs on the sine designed for ``a_star``.
+
+    With the predicted one at the measured acceleration at impact.
+    """
     from dmpkit.experiments.bouncing_vertical import simulate_sine
 
     d = design_sine(height, a_star, g=g, alpha=alpha)

@@ -180,6 +180,7 @@ class StreamingDMP:
         return self._absorbed + len(self.__dict__.get("_pending", ()))
 
     def __getstate__(self) -> dict:
+        """Return the state to pickle, with the queued samples absorbed first."""
         self._flush()
         return self.__dict__.copy()
 
