@@ -19,7 +19,7 @@ obstacle, radius = np.array([0.5, 0.02]), 0.1
 
 
 def repulsion(y: np.ndarray, gain: float = 3000.0) -> np.ndarray:
-    """A push away from the obstacle that grows sharply near its surface."""
+    """Return a push away from the obstacle that grows sharply near its surface."""
     away = y - obstacle
     distance = np.linalg.norm(away)
     return gain * np.exp(-10.0 * (distance - radius) / radius) * away / distance
