@@ -41,12 +41,14 @@ LIMITED = textwrap.dedent(
     """
     import resource, sys
     import numpy as np
-    resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
     from dmpkit import DiscreteDMP, Trajectory
     from dmpkit.data.io import write_csv, write_npz
     from dmpkit.data.modelfile import save_model
     t = np.linspace(0.0, 1.0, 1001)
     traj = Trajectory(t, np.c_[t, t ** 2])
+    model = DiscreteDMP(50).fit(traj)
+    model.rollout()  # compiled kernels cached before the limit: only our writes are tested
+    resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
     what, path = sys.argv[1], sys.argv[2]
     try:
         if what == "csv":
@@ -54,7 +56,7 @@ LIMITED = textwrap.dedent(
         elif what == "npz":
             write_npz(path, traj)
         else:
-            save_model(DiscreteDMP(50).fit(traj), path)
+            save_model(model, path)
     except OSError as exc:
         print(f"{type(exc).__name__}: {exc}")
         sys.exit(3)
@@ -91,9 +93,13 @@ def test_cli_fit_over_an_existing_model_with_a_full_disk_keeps_the_old_model(tmp
     write_csv(demo, reach(1001))
     save_model(DiscreteDMP(5).fit(reach()), model)
     old = model.read_bytes()
+    # The kernels are compiled (and numba's cache written) before the limit, so that only
+    # dmpkit's own writes meet it.
     script = (
-        "import resource, sys; resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096)); "
-        "from dmpkit.cli import main; sys.exit(main(sys.argv[1:]))"
+        "import resource, sys; from dmpkit.cli import main; "
+        f"main(['fit', {str(demo)!r}, '-o', {str(tmp_path / 'warm.json')!r}]); "
+        f"main(['rollout', {str(model)!r}, '-o', {str(tmp_path / 'warm.csv')!r}]); "
+        "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096)); sys.exit(main(sys.argv[1:]))"
     )
     for argv in (["fit", str(demo), "-o", str(model)],
                  ["rollout", str(model), "-o", str(demo)]):
