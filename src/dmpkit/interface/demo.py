@@ -6,7 +6,7 @@ The job, in order: fit one :class:`~dmpkit.DiscreteDMP` (library defaults, 50 ke
 demonstration of every shape and replay it on the demonstration's time grid (the reproduction
 error table); replay selected shapes to new goals, from new starts and with new durations; step
 one shape online with the runner through a push in mid-movement and through a goal that jumps in
-mid-movement; compare the three formulations on a mirrored goal. Figures go into one
+mid-movement; compare the formulations on a mirrored goal. Figures go into one
 self-contained ``index.html`` (PNG embedded as base64); the fitted models (JSON) and the error
 table (CSV) are written beside it.
 """
@@ -44,7 +44,7 @@ SECTIONS = (
     ("durations", "New durations"),
     ("push", "Recovery from a push"),
     ("goal-jump", "A goal that jumps"),
-    ("formulations", "Three formulations"),
+    ("formulations", "The formulations"),
     ("files", "Files"),
 )
 
