@@ -2,7 +2,7 @@
 
 Each check runs in a fresh interpreter with an empty numba cache, the situation of a first run
 on a new machine: the runners compile their step kernels in ``start()``, so the first ``step``
-costs what every later one does (microseconds), not a compilation (seconds).
+costs what every later one does (microseconds), not a compilation (seconds of CPU time).
 """
 
 from __future__ import annotations
@@ -38,18 +38,18 @@ out = {}
 for name, dmp in (("discrete", discrete), ("rhythmic", rhythmic)):
     t0 = time.perf_counter()
     runner = dmp.start()
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     runner.step(1.0 / 420.0)
-    t2_ = time.perf_counter()
-    out[name] = {"start": t1 - t0, "first_step": t2_ - t1}
+    c2, t2_ = time.process_time(), time.perf_counter()
+    out[name] = {"start": t1 - t0, "first_step": c2 - c1, "first_step_wall": t2_ - t1}
     for _ in range(200):
         runner.step(1.0 / 420.0)
 out["signatures"] = [len(k.signatures) for k in (free_running_step, periodic_step)]
 stream = StreamingDMP(DiscreteDMP(20), 1.0, learner="rfwr", goal=y[-1])
 compiled = len(_update_until_event.signatures)
-t0 = time.perf_counter()
+t0 = time.process_time()
 stream.update(0.0, y[0])
-out["stream_first_update"] = time.perf_counter() - t0
+out["stream_first_update"] = time.process_time() - t0
 out["stream_compiled_before"] = compiled
 print(json.dumps(out))
 """
@@ -75,7 +75,9 @@ def test_first_step_after_start_is_not_a_compilation(tmp_path):
     before = set(_compiled_files(SRC))
     out = _run(FIRST_STEPS, {"NUMBA_CACHE_DIR": str(cache)})
     for name in ("discrete", "rhythmic"):
-        # A compilation takes seconds; a step, microseconds (plus a one-off step matrix).
+        # A compilation takes seconds of CPU; a step, microseconds (plus a one-off step matrix
+        # for the new step length). CPU time of the process: on a busy machine the wall clock
+        # also counts the time slices other processes took.
         assert out[name]["first_step"] < 5e-3, out
     # Stepping on compiled no second specialisation of either kernel.
     assert out["signatures"] == [1, 1]

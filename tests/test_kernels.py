@@ -19,8 +19,11 @@ from dmpkit.numerics.forcing import (
     floor_sums,
     forcing,
     forcing_sample,
+    free_running_rollout,
     free_running_step,
+    periodic_constants,
     periodic_step,
+    step_constants,
 )
 from dmpkit.numerics.periodic import periodic_shape, von_mises_centres
 from dmpkit.numerics.phase import ExponentialPhase, SecondOrderPhase, phase_transition
@@ -114,15 +117,21 @@ def test_step_kernel_equals_forcing_and_step_map(system):
     params = np.array([tau, gate_index, spring, 1.0])
     weights_t = np.array(weights.T, order="C")
     sums = floor_sums(*basis, weights_t)
+    constants = step_constants(pack, np.array(basis), weights_t, sums, fixed, params, step)
     for kernel in {free_running_step, _plain(free_running_step)}:
         ph, st = phase.copy(), state.copy()
-        result = kernel(
-            ph, pack, np.array(basis), weights_t, sums, fixed, params,
-            np.array(step, order="C"), st,
-        )
+        result = kernel(ph, constants, st)
         _close(ph, new)
         _close(result, out[[0, 2, 3]])
         _close(st, np.array([out[0], out[1], u1, du1]))
+    # The rollout kernel is that step, repeated: its first sample is the step's.
+    for kernel in {free_running_rollout, _plain(free_running_rollout)}:
+        ph, st, rows = phase.copy(), state.copy(), np.empty((3, 5, 4))
+        kernel(ph, constants, st, rows)
+        _close(rows[:, 0], out[[0, 2, 3]])
+        again = phase.copy(), state.copy()
+        for k in range(5):
+            _close(rows[:, k], free_running_step(again[0], constants, again[1]))
 
 
 @compiled_only
@@ -136,10 +145,11 @@ def test_compiled_step_equals_plain_source():
     step = rng.normal(size=(4, 7))
     params = np.array([2.0, 1.0, 0.0, 1.0])
     phase, state = np.array([0.3, 0.7]), rng.normal(size=(4, 4))
+    constants = step_constants(pack, basis, weights_t, sums, fixed, params, step)
     outs = []
     for kernel in (free_running_step, _plain(free_running_step)):
         ph, st = phase.copy(), state.copy()
-        outs.append((kernel(ph, pack, basis, weights_t, sums, fixed, params, step, st), ph, st))
+        outs.append((kernel(ph, constants, st), ph, st))
     for a, b in zip(*outs, strict=True):
         _close(a, b)
 
@@ -179,9 +189,10 @@ def test_periodic_step_equals_periodic_shape_and_step_map():
     rows = np.array([state[0], state[1], r * before[0], r * before[1] * rate, r * after[0],
                      r * after[1] * rate, g])  # fmt: skip
     expected = step @ rows
+    constants = periodic_constants(basis, weights, dof_phase, fixed, step)
     for kernel in {periodic_step, _plain(periodic_step)}:
         shapes = before.copy()
-        out = kernel(phase1, rate, basis, weights, dof_phase, fixed, step, state, shapes)
+        out = kernel(phase1, rate, constants, state, shapes)
         _close(shapes, after)
         _close(out[:4], expected)
         _close(out[4:], expected[[0, 2, 3]])
@@ -191,9 +202,10 @@ def test_periodic_step_equals_periodic_shape_and_step_map():
 def test_compiled_periodic_step_equals_plain_source():
     basis, weights, dof_phase, fixed, step, state = _periodic_case(5)
     shapes = _periodic_shapes(1.0, basis, weights, dof_phase)
+    constants = periodic_constants(basis, weights, dof_phase, fixed, step)
     outs = []
     for kernel in (periodic_step, _plain(periodic_step)):
         buf = shapes.copy()
-        outs.append((kernel(1.02, 1.0, basis, weights, dof_phase, fixed, step, state, buf), buf))
+        outs.append((kernel(1.02, 1.0, constants, state, buf), buf))
     for a, b in zip(*outs, strict=True):
         _close(a, b)

@@ -202,9 +202,7 @@ def forcing_sample(
         du[j] = amplitude[j] * (dgate * shape + gate * ds * dshape) + spring * ds * span[j]
 
 
-@jit
-def free_running_step(
-    phase: np.ndarray,
+def step_constants(
     phase_pack: np.ndarray,
     basis: np.ndarray,
     weights_t: np.ndarray,
@@ -212,21 +210,17 @@ def free_running_step(
     fixed: np.ndarray,
     params: np.ndarray,
     step_map: np.ndarray,
-    state: np.ndarray,
 ) -> np.ndarray:
-    """One online step of an uncoupled discrete DMP with a fixed goal, in one call.
+    """Everything :func:`free_running_step` holds fixed over a movement, packed in one array.
 
-    The phase advances by its exact transition ``x1 = Phi_p x0 + b_p``; the forcing is evaluated
-    at the new phase with the rate from ``tau dx/dt = A x + b`` (:func:`forcing_sample`);
-    ``step_map`` (:func:`dmpkit.numerics.transformation.step_map` for the layout ``y, z,
-    (u: p0, m0, p1, m1), (goal: const)``) then gives ``[y1, z1, yd1, ydd1]``.
+    One argument crosses from Python into the compiled kernel instead of seven: numba checks the
+    type of every argument of every call, which costs about as much as the step itself.
 
     Parameters
     ----------
-    phase : array (n,)
-        Phase state, advanced in place.
     phase_pack : array (n, 2 n + 2)
-        ``[Phi_p | b_p | A | b]`` of the phase system.
+        ``[Phi_p | b_p | A | b]`` of the phase system: its exact transition over the step and its
+        rate matrices ``tau dx/dt = A x + b``.
     basis : array (2, K)
         Kernel centres and widths.
     weights_t : array (K, D)
@@ -240,6 +234,48 @@ def free_running_step(
         coefficient ``c`` and the amplitude-rate flag (1 if ``A = g - y0``; the goal is fixed
         here, so it does not enter).
     step_map : array (4, 7)
+        :func:`dmpkit.numerics.transformation.step_map` for the layout ``y, z,
+        (u: p0, m0, p1, m1), (goal: const)``.
+    """
+    n, k, d = phase_pack.shape[0], basis.shape[1], weights_t.shape[1]
+    parts = (phase_pack, basis, weights_t, sums, fixed, step_map)
+    return np.concatenate([[n, k, d], params, *(np.ravel(p) for p in parts)]).astype(float)
+
+
+@jit(inline=True)
+def _step_views(c):
+    """Return the arrays of :func:`step_constants`, as views of the packed array."""
+    n, k, d = int(c[0]), int(c[1]), int(c[2])
+    params = c[3:7]
+    o = 7
+    pack = c[o : o + n * (2 * n + 2)].reshape((n, 2 * n + 2))
+    o += n * (2 * n + 2)
+    basis = c[o : o + 2 * k].reshape((2, k))
+    o += 2 * k
+    weights_t = c[o : o + k * d].reshape((k, d))
+    o += k * d
+    sums = c[o : o + 3 * (d + 1)].reshape((3, d + 1))
+    o += 3 * (d + 1)
+    fixed = c[o : o + 3 * d].reshape((3, d))
+    o += 3 * d
+    step_map = c[o : o + 28].reshape((4, 7))
+    return pack, basis, weights_t, sums, fixed, params, step_map
+
+
+@jit
+def free_running_step(phase: np.ndarray, constants: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """One online step of an uncoupled discrete DMP with a fixed goal, in one call.
+
+    The phase advances by its exact transition ``x1 = Phi_p x0 + b_p``; the forcing is evaluated
+    at the new phase with the rate from ``tau dx/dt = A x + b`` (:func:`forcing_sample`);
+    the step map then gives ``[y1, z1, yd1, ydd1]``.
+
+    Parameters
+    ----------
+    phase : array (n,)
+        Phase state, advanced in place.
+    constants : array
+        :func:`step_constants` of the movement and the step length.
     state : array (4, D)
         ``y, z, u, du/dt`` at the start of the step, replaced in place by those at its end.
 
@@ -248,8 +284,9 @@ def free_running_step(
     array (3, D)
         ``y1, yd1, ydd1``, a new array.
     """
+    pack, basis, weights_t, sums, fixed, params, step_map = _step_views(constants)
     out = np.empty((3, state.shape[1]))
-    _advance(phase, phase_pack, basis, weights_t, sums, fixed, params, step_map, state, out[0],
+    _advance(phase, pack, basis, weights_t, sums, fixed, params, step_map, state, out[0],
              out[1], out[2])  # fmt: skip
     return out
 
@@ -307,17 +344,25 @@ def _row(m, i, a0, a1, a2, a3, a4, a5, a6):
     return acc
 
 
-@jit
-def periodic_step(
-    phase1: float,
-    rate: float,
+def periodic_constants(
     basis: np.ndarray,
     weights: np.ndarray,
     dof_phase: np.ndarray,
     fixed: np.ndarray,
     step_map: np.ndarray,
-    state: np.ndarray,
-    shapes: np.ndarray,
+) -> np.ndarray:
+    """Pack everything :func:`periodic_step` holds fixed into one array.
+
+    See :func:`step_constants`; the arguments are those of :func:`periodic_step`'s Parameters.
+    """
+    k, d = basis.shape[1], weights.shape[0]
+    parts = (basis, weights, dof_phase, fixed, step_map)
+    return np.concatenate([[k, d], *(np.ravel(p) for p in parts)]).astype(float)
+
+
+@jit
+def periodic_step(
+    phase1: float, rate: float, constants: np.ndarray, state: np.ndarray, shapes: np.ndarray
 ) -> np.ndarray:
     r"""One online step of a free-running rhythmic DMP with fixed amplitude and baseline.
 
@@ -340,6 +385,8 @@ def periodic_step(
         The shared phase at the end of the step (unwrapped).
     rate : float
         ``dphi/dt`` over the step.
+    constants : array
+        :func:`periodic_constants` of the following five arrays.
     basis : array (4, K)
         Kernel centres ``c_i``, widths ``h_i``, ``cos c_i`` and ``sin c_i`` (the kernels take
         ``cos(phi - c_i)`` and ``sin(phi - c_i)`` by the angle-difference identities, so a phase
@@ -368,8 +415,17 @@ def periodic_step(
     movement primitives: learning attractor models for motor behaviors. *Neural Computation*
     25(2), 328-373 (Eq. 2.9-2.11).
     """
-    n_kernels = basis.shape[1]
-    n_dof = state.shape[1]
+    n_kernels, n_dof = int(constants[0]), int(constants[1])
+    o = 2
+    basis = constants[o : o + 4 * n_kernels].reshape((4, n_kernels))
+    o += 4 * n_kernels
+    weights = constants[o : o + n_dof * n_kernels].reshape((n_dof, n_kernels))
+    o += n_dof * n_kernels
+    dof_phase = constants[o : o + 2 * n_dof].reshape((2, n_dof))
+    o += 2 * n_dof
+    fixed = constants[o : o + 2 * n_dof].reshape((2, n_dof))
+    o += 2 * n_dof
+    step_map = constants[o : o + 28].reshape((4, 7))
     psi = np.empty(n_kernels)
     dpsi = np.empty(n_kernels)
     out = np.empty((7, n_dof))
@@ -420,22 +476,14 @@ def periodic_step(
 
 @jit
 def free_running_rollout(
-    phase: np.ndarray,
-    phase_pack: np.ndarray,
-    basis: np.ndarray,
-    weights_t: np.ndarray,
-    sums: np.ndarray,
-    fixed: np.ndarray,
-    params: np.ndarray,
-    step_map: np.ndarray,
-    state: np.ndarray,
-    out: np.ndarray,
+    phase: np.ndarray, constants: np.ndarray, state: np.ndarray, out: np.ndarray
 ) -> None:
     """:func:`free_running_step` ``out.shape[1]`` times, a whole open-loop replay in one call.
 
     Arguments as for :func:`free_running_step` (``phase`` and ``state`` are advanced in place);
     ``out`` (3, N, D) receives ``y``, ``yd`` and ``ydd`` after each of the N steps.
     """
+    pack, basis, weights_t, sums, fixed, params, step_map = _step_views(constants)
     for k in range(out.shape[1]):
-        _advance(phase, phase_pack, basis, weights_t, sums, fixed, params, step_map, state,
+        _advance(phase, pack, basis, weights_t, sums, fixed, params, step_map, state,
                  out[0, k], out[1, k], out[2, k])  # fmt: skip

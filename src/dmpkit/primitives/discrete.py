@@ -69,6 +69,7 @@ from dmpkit.numerics.forcing import (
     forcing,
     free_running_rollout,
     free_running_step,
+    step_constants,
 )
 from dmpkit.numerics.linear import cached_hermite_step, propagate
 from dmpkit.numerics.phase import (
@@ -825,6 +826,7 @@ class DiscreteRunner:
         self._span = goal - self.start_position
         self._amplitude = self._plan.amplitude(goal, self.start_position)
         self._fixed = np.array([self._amplitude, self._span, goal])
+        self._fast_key = None  # the step kernel's constants hold the goal
 
     def _forcing_at(self, phase_state, goal, dgoal, tau_phase, phase_coupling):
         plan = self._plan
@@ -860,42 +862,34 @@ class DiscreteRunner:
             and np.array_equal(self._goal_stage, self._target)
         )
 
-    def _fast_pair(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Phase pack, step map and parameters of the step kernel for step ``dt``."""
+    def _constants(self, dt: float) -> np.ndarray:
+        """The step kernel's packed constants (:func:`step_constants`) for step ``dt``."""
         plan = self._plan
         phi, offset = phase_transition(plan.system, dt / self._tau)
         a, b = plan.system.matrices
         layout = (*self._layout, (GOAL, "const"))
         step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
         params = np.array([self._tau, self._gate_index, plan.spring, plan.amplitude_rate])
-        # Writable contiguous arrays: the kernel is compiled for one array layout.
-        return np.column_stack([phi, offset, a, b]), np.array(step, order="C"), params
+        return step_constants(
+            np.column_stack([phi, offset, a, b]), plan.basis, plan.weights_t, plan.floor_sums,
+            self._fixed, params, step,
+        )
 
     def _warm_arguments(self) -> tuple:
         """Arguments of the step kernel of the types a step passes, on copies of the state."""
-        plan = self._plan
-        pack, step, params = self._fast_pair(1.0)
-        return (
-            self.phase_state.copy(), pack, plan.basis, plan.weights_t, plan.floor_sums,
-            self._fixed, params, step, self._state.copy(),
-        )
+        return self.phase_state.copy(), self._constants(1.0), self._state.copy()
 
     def _replay(self, dt: float, n_steps: int) -> Trajectory:
         """Take ``n_steps`` free-running steps of ``dt`` in one compiled call.
 
         They start from the current state; returns a trajectory that starts with it.
         """
-        pack, step, params = self._fast_pair(dt)
-        plan = self._plan
         out = np.empty((3, n_steps + 1, self.n_dof))
         out[0, 0], out[1, 0], out[2, 0] = self._yz[0], self.yd, self.ydd
-        free_running_rollout(
-            self.phase_state, pack, plan.basis, plan.weights_t, plan.floor_sums, self._fixed,
-            params, step, self._state, out[:, 1:],
-        )
+        free_running_rollout(self.phase_state, self._constants(dt), self._state, out[:, 1:])
         if not np.all(np.isfinite(out[:, -1])):
             # A non-finite forcing value stays in every later sample of the linear recursion.
-            _check_forcing(out, out, plan)
+            _check_forcing(out, out, self._plan)
         times = self.t + np.arange(n_steps + 1) * dt
         self.t = float(times[-1])
         self.yd, self.ydd = out[1, -1].copy(), out[2, -1].copy()
@@ -905,19 +899,16 @@ class DiscreteRunner:
         """Return the common case, uncoupled with a fixed goal, as one compiled kernel call."""
         key = (dt, self._tau)
         if key != self._fast_key:
-            self._fast = self._fast_pair(dt)
+            self._fast = self._constants(dt)
             self._fast_key = key
         if self._rates_key != (self._tau, 0.0):
             self._forcing_now(self._tau, 0.0, None)
-        pack, step, params = self._fast
-        plan = self._plan
-        out = free_running_step(
-            self.phase_state, pack, plan.basis, plan.weights_t, plan.floor_sums, self._fixed,
-            params, step, self._state,
-        )
+        out = free_running_step(self.phase_state, self._fast, self._state)
         self.t += dt
-        self.yd, self.ydd = out[1], out[2]
-        return out[0], self.yd, self.ydd
+        # Rows by index: three views, cheaper than unpacking the array by iteration.
+        yd = self.yd = out[1]
+        ydd = self.ydd = out[2]
+        return out[0], yd, ydd
 
     def _outputs_now(self, u, du):
         plan = self._plan

@@ -63,7 +63,7 @@ from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.online import KernelRLS
-from dmpkit.numerics.forcing import periodic_step
+from dmpkit.numerics.forcing import periodic_constants, periodic_step
 from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.periodic import (
     TWO_PI,
@@ -750,17 +750,21 @@ class RhythmicRunner:
         self._f = self._forcing(self._phase, 1.0 / self._tau, self._r, 0.0)[0]
         self.yd, self.ydd = self._outputs(self._coupling)
         self._fixed = np.array([self._r, self._g])
+        self._fast_key = None  # the step kernel's constants hold amplitude and baseline
 
-    def _step_matrix(self, dt: float) -> np.ndarray:
-        """Return the free-running step's map (layout ``y, z, f: p0, m0, p1, m1, goal: const``)."""
+    def _constants(self, dt: float) -> np.ndarray:
+        """Return the free-running step kernel's packed constants (:func:`periodic_constants`).
+
+        Its step map has the layout ``y, z, f: p0, m0, p1, m1, goal: const``.
+        """
         step = step_map(self.alpha_z, self.beta_z, self._tau, dt, (*_LAYOUT, (GOAL, "const")))
-        return np.array(step, order="C")
+        return periodic_constants(self._basis, self._weights, self._dof_phase, self._fixed, step)
 
     def _warm_arguments(self) -> tuple:
         """Arguments of the step kernel of the types a step passes, on a copy of the buffer."""
         return (
-            self._phase, 1.0 / self._tau, self._basis, self._weights, self._dof_phase,
-            self._fixed, self._step_matrix(self._tau), self._rows, self._shapes.copy(),
+            self._phase, 1.0 / self._tau, self._constants(self._tau), self._rows,
+            self._shapes.copy(),
         )
 
     def _free_step(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -768,7 +772,7 @@ class RhythmicRunner:
         key = (dt, self._tau)
         if key != self._fast_key:
             step_ratio(dt, self._tau)
-            self._fast = self._step_matrix(dt)
+            self._fast = self._constants(dt)
             self._fast_key = key
         shapes = self._shapes
         if not self._shapes_valid:
@@ -777,10 +781,7 @@ class RhythmicRunner:
             self._shapes_valid = True
         rate = 1.0 / self._tau
         new_phase = self._phase + dt * rate
-        out = periodic_step(
-            new_phase, rate, self._basis, self._weights, self._dof_phase, self._fixed,
-            self._fast, self._rows, shapes,
-        )
+        out = periodic_step(new_phase, rate, self._fast, self._rows, shapes)
         self._rows = out
         if new_phase >= TWO_PI:
             wraps = int(np.floor(new_phase / TWO_PI))
@@ -880,6 +881,7 @@ class RhythmicRunner:
         result = step_map(self.alpha_z, self.beta_z, self._tau, dt, layout) @ np.array(rows)
         self._r, self._g = r1, g_quad[2]
         self._fixed = np.array([self._r, self._g])
+        self._fast_key = None  # the step kernel's constants hold amplitude and baseline
         self._r_moving = self._r_moving and not np.array_equal(r1, self._r_target)
         self._g_moving = self._g_moving and not np.array_equal(self._g, self._g_target)
         wraps = int(np.floor(new_phase / TWO_PI))
