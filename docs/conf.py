@@ -5,6 +5,7 @@ Sphinx with autodoc, autosummary and numpydoc renders the package's numpydoc doc
 MyST. ``sphinx-build -W`` (warnings as errors) runs in CI.
 """
 
+import types
 from importlib import metadata
 
 project = "dmpkit"
@@ -43,3 +44,19 @@ suppress_warnings = ["myst.xref_missing"]
 html_theme = "pydata_sphinx_theme"
 html_title = f"dmpkit {release}"
 html_theme_options = {"navigation_depth": 3, "show_toc_level": 2}
+
+
+def _alias_signature(app, what, name, obj, options, signature, return_annotation):
+    """Give a type alias (e.g. ``Job = tuple[np.ndarray, int]``) no signature.
+
+    numpydoc would otherwise try to format the alias's call signature and fail; returning a
+    value here, before numpydoc's handler, stops that.
+    """
+    if what == "data" and isinstance(obj, types.GenericAlias):
+        return None, None
+    return None
+
+
+def setup(app):
+    """Connect :func:`_alias_signature` ahead of numpydoc's signature handler."""
+    app.connect("autodoc-process-signature", _alias_signature, priority=400)

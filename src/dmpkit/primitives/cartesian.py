@@ -30,6 +30,9 @@ The double cover: demonstration quaternions are first made continuous on S^3 (a 
 short way round. A new start is put on the branch nearest the demonstration's, so ``q0`` and
 ``-q0`` replay the same movement.
 
+With ``scaling="similarity"`` a replay to a new start and goal rotates and scales the learned
+movement as a whole, the frame-independent spatial scaling of Koutras and Doulgeri [5]_.
+
 Two arms are coupled through their relative pose (:class:`RelativePoseCoupling`), as in the
 bimanual coupling of Gams et al. [4]_.
 
