@@ -673,3 +673,20 @@ def test_runner_follows_the_rollout_to_a_moved_goal():
     for _ in range(replay.n_samples - 1):
         position, _, _ = runner.step(0.002)
     np.testing.assert_allclose(position, replay.y[-1], atol=1e-9)
+
+
+def test_streaming_fit_of_the_default_formulation_equals_the_batch_fit():
+    """StreamingDMP subtracts the minimum-jerk transport as the batch fit does."""
+    from dmpkit.data.differentiation import with_derivatives
+    from dmpkit.primitives.streaming import StreamingDMP
+
+    t, y = curved_demo(2, 400)
+    demo = with_derivatives(Trajectory(t, y), "auto")
+    stream = StreamingDMP(DiscreteDMP(30), demo.duration)
+    for k in range(demo.n_samples):
+        stream.update(demo.t[k], demo.y[k], demo.yd[k], demo.ydd[k])
+    batch = DiscreteDMP(30, learner="lwr").fit(demo)
+    dmp = stream.to_dmp()
+    scale = np.abs(batch.weights_).max()
+    np.testing.assert_allclose(dmp.weights_, batch.weights_, atol=1e-9 * scale)
+    np.testing.assert_allclose(dmp.rollout().y, batch.rollout().y, atol=1e-8)
