@@ -123,6 +123,12 @@ class _Plan:
     transport: np.ndarray | None = None
     """Weights ``v`` (K,) of the minimum-jerk transport term, for the ``minjerk`` form."""
 
+    def __post_init__(self) -> None:
+        # One memory layout for the compiled kernels: a C- and an F-ordered weight matrix are
+        # two specialisations of a kernel, and numba's disk cache kept only one of them in
+        # memory, loading the other from disk on every call (80 ms each).
+        object.__setattr__(self, "weights", np.ascontiguousarray(self.weights, dtype=float))
+
     @property
     def stiffness(self) -> float:
         return self.alpha_z * self.beta_z
