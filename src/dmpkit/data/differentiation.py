@@ -1,9 +1,12 @@
-"""Velocities and accelerations from sampled positions.
+r"""Velocities and accelerations from sampled positions.
 
 The two smoothing methods minimise the same objective, in units where the demonstration lasts 1
 and each DOF spans 1,
 
-    sum_i (y_i - f(t_i))^2 + lam int f''(t)^2 dt,     lam = n b^4   (n samples),
+.. math::
+
+    \sum_i \left(y_i - f(t_i)\right)^2 + \lambda \int f''(t)^2\, dt, \qquad
+    \lambda = n b^4 \quad (n \text{ samples}),
 
 so their equivalent kernel has a bandwidth of about ``b`` times the duration whatever the
 sampling rate. The default ``b = 0.003`` removes sample-to-sample noise and the recording
@@ -11,16 +14,22 @@ glitches at a demo's ends (LASA's first samples jump) while leaving the movement
 untouched.
 
 * ``method="whittaker"`` (the default, ``"auto"``, any sampling) solves the discretised objective,
-  the Whittaker-Henderson smoother: ``(I + lam D^T W D) f = y`` with ``D`` the second divided
+  the Whittaker-Henderson smoother [1]_: ``(I + lam D^T W D) f = y`` with ``D`` the second divided
   differences on the sample times and ``W`` their quadrature weights, a pentadiagonal system
   solved for every DOF at once; velocities and accelerations are second-order differences of the
   smoothed ``f``.
 * ``method="spline"`` fits scipy's cubic smoothing spline to the same objective and
   differentiates it analytically (about ten times slower).
 * ``method="savgol"`` (uniform sampling) differentiates a cubic fitted to a sliding window
-  (Savitzky-Golay).
+  (Savitzky-Golay [2]_).
 * ``method="gradient"`` is second-order finite differences, exact for clean data but
   noise-amplifying (what most DMP libraries use).
+
+References
+----------
+.. [1] Eilers, P. H. C. (2003). A perfect smoother. Analytical Chemistry, 75(14), 3631-3636.
+.. [2] Savitzky, A., Golay, M. J. E. (1964). Smoothing and differentiation of data by simplified
+   least squares procedures. Analytical Chemistry, 36(8), 1627-1639.
 """
 
 from __future__ import annotations

@@ -1,8 +1,11 @@
-"""Inverse kinematics of a site: damped least squares within the joint limits.
+r"""Inverse kinematics of a site: damped least squares within the joint limits.
 
-Each iteration solves the damped least-squares problem (Wampler 1986; Nakamura & Hanafusa 1986)
+Each iteration solves the damped least-squares problem (Wampler [1]_; Nakamura and Hanafusa [2]_)
 
-    dq = J^T (J J^T + lambda^2 I)^{-1} e + (I - J^+ J) k_rest (q_rest - q)
+.. math::
+
+    \Delta q = J^T (J J^T + \lambda^2 I)^{-1} e + (I - J^+ J)\, k_\mathrm{rest}
+    (q_\mathrm{rest} - q)
 
 for the task error ``e`` (position, and optionally orientation weighted by ``w_rot``), with
 ``J`` the site Jacobian from ``mujoco.mj_jacSite`` restricted to the IK joints, ``J^+`` the damped
@@ -14,6 +17,15 @@ and a joint at a limit whose step points outwards is removed from the Jacobian (
 A target that is not reached to ``reach_tolerance`` is unreachable; the result then carries the
 closest point found (the site position at the final posture), after a few restarts from other
 postures to avoid local minima.
+
+References
+----------
+.. [1] Wampler, C. W. (1986). Manipulator inverse kinematic solutions based on vector
+   formulations and damped least-squares methods. IEEE Transactions on Systems, Man, and
+   Cybernetics, 16(1), 93-101.
+.. [2] Nakamura, Y., Hanafusa, H. (1986). Inverse kinematic solutions with singularity robustness
+   for robot manipulator control. Journal of Dynamic Systems, Measurement, and Control, 108(3),
+   163-171.
 """
 
 from __future__ import annotations
