@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk_reach
 from dmpkit import DiscreteDMP, RhythmicDMP
 from dmpkit.policy import (
     CMAES,
@@ -29,10 +30,7 @@ TARGET = np.array([0.7, -0.4])
 
 def reach(goal=(1.0, 0.5), n_basis=10) -> DiscreteDMP:
     t = np.linspace(0.0, 0.5, 101)
-    s = t / t[-1]
-    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
-    y0, g = np.zeros(2), np.asarray(goal, float)
-    return DiscreteDMP(n_basis).fit(t, y0 + (g - y0) * mj[:, None])
+    return DiscreteDMP(n_basis).fit(t, minimum_jerk_reach(t, np.zeros(2), goal))
 
 
 def goal_cost(model) -> float:
