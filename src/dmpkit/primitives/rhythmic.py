@@ -844,7 +844,8 @@ class RhythmicRunner:
         phase_coupling : float
             ``C_c`` of ``tau dphi/dt = 1 + C_c``, held over the step (e.g. for synchronisation).
         """
-        dt = positive_float(dt, "dt")
+        if not (type(dt) is float and 0.0 < dt < np.inf):
+            dt = positive_float(dt, "dt")
         if (
             USE_NUMBA
             and coupling is None
