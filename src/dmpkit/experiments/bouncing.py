@@ -239,7 +239,7 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
         result["alpha_stiff"] = alpha_stiff
         result["rates_stiff"] = [
             _identified(stiff, g, height, f * stable_band(g, alpha_stiff)[0], alpha_stiff,
-                        (0.03, -0.03), 14)
+                        (0.04, 0.02, -0.02, -0.04), 12)
             for f in (0.6, 0.8)
         ]
     result["sweep"] = sweep
@@ -603,13 +603,13 @@ class BouncingExperiment:
                 + (f"; 2 ms contact: {listing(stiff)} (worst {100 * stiff_worst:.0f} %)"
                    if stiff else ""),
                 bool(stiff and stiff_worst < RATE_TOLERANCE),
-                "Identified as on the exact map, from four kicks (±2 %, ±4 %; ±3 % for the "
-                "2 ms contact). The default soft contact lasts 8 ms, 2 % of a period; over it "
-                "the racket's acceleration changes (its jerk is -ω² times its velocity, about "
-                "-150 m/s³), which enters the map's Jacobian and moves det J, and so the rate, "
-                "away from α². With a contact four times stiffer (2 ms, 10 µs steps) the rate "
-                "approaches the prediction; the boundary, which needs no rate, agrees with "
-                "either contact." if stiff else "Quick run: only the default contact.",
+                "Identified as on the exact map, from four kicks (±2 %, ±4 %). The default "
+                "soft contact lasts 8 ms, 2 % of a period; over it the racket's acceleration "
+                "changes (its jerk is -ω² times its velocity, about -150 m/s³), which enters "
+                "the map's Jacobian and moves det J, and so the rate, away from α². With a "
+                "contact four times stiffer (2 ms, 10 µs steps) the rate approaches the "
+                "prediction; the boundary, which needs no rate, agrees with either contact."
+                if stiff else "Quick run: only the default contact.",
             ))
         numbers["stability"] = {
             cond: {
@@ -803,9 +803,9 @@ class BouncingExperiment:
                      "budget."),
         ]
         videos = [Artifact(figs.arm_video(tracked, out / "bouncing_arm",
-                                          seconds=2.0 if quick else 10.0,
-                                          fps=8.0 if quick else 12.0,
-                                          size=(320, 240) if quick else (400, 300)),
+                                          seconds=2.0 if quick else 8.0,
+                                          fps=8.0 if quick else 10.0,
+                                          size=(320, 240)),
                            "The arm bouncing the ball with rest-position tracking.")]
         timings["figures_s"] = time.perf_counter() - t0
         numbers["timings_s"] = timings
