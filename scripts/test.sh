@@ -17,4 +17,4 @@ MUJOCO_GL=egl .venv/bin/python -m pytest -q "$@"
 # compiled kernel, its callers and the compiled-versus-plain comparisons.
 NUMBA_DISABLE_JIT=1 .venv/bin/python -m pytest -q -p no:cacheprovider \
     tests/test_kernels.py tests/test_rfwr.py tests/test_discrete.py tests/test_rhythmic.py \
-    tests/test_superposition.py
+    tests/test_superposition.py tests/test_cartesian.py
