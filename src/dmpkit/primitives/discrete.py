@@ -124,9 +124,9 @@ class _Plan:
     """Weights ``v`` (K,) of the minimum-jerk transport term, for the ``minjerk`` form."""
 
     def __post_init__(self) -> None:
-        # One memory layout for the compiled kernels: a C- and an F-ordered weight matrix are
-        # two specialisations of a kernel, and numba's disk cache kept only one of them in
-        # memory, loading the other from disk on every call (80 ms each).
+        # One memory layout for the compiled kernels: a C- and an F-ordered weight matrix (the
+        # fit's, and a moved goal's) are two specialisations of a kernel, and the second one
+        # would compile (seconds) at its first use, e.g. at a goal change inside a control loop.
         object.__setattr__(self, "weights", np.ascontiguousarray(self.weights, dtype=float))
 
     @property
