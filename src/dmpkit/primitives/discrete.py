@@ -467,13 +467,16 @@ class DiscreteDMP(ParamsMixin):
             + self.hold * (d.n_samples - 1) / HOLD_SPACING
             for d in demos
         )
+        replay = self.learner == "ridge" and self.objective != "forcing"
+        # The replay design holds about 16 numbers per sample and column (kernels and DOF).
+        largest = max(d.n_samples for d in demos)
         check_memory(
-            rows * (self.n_basis + 6 * n_dof),
+            rows * (self.n_basis + 6 * n_dof)
+            + (16 * largest * (self.n_basis + n_dof) if replay else 0),
             f"the fit of {len(demos)} demonstration(s) ({rows:.3g} regression rows of "
             f"{self.n_basis} kernels)",
             "use fewer kernels (n_basis), a shorter hold or a coarser demonstration",
         )
-        replay = self.learner == "ridge" and self.objective != "forcing"
         centres, widths = centres_in_time(
             system, self.n_basis, self.width_scale, config["convergence"]
         )
