@@ -196,10 +196,10 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
     offset = impact_phase_error(ref_seq, ref)
     measured_a = {}
 
-    def run(a, k=kick):
+    def run(a, k=kick, n=n_bounces):
         d = design_sine(height, a, g=g, alpha=alpha)
-        seq = simulate_sine(setup, d, n_bounces, k)
-        outcome = classify(seq, d, n_bounces, phase_offset=offset)
+        seq = simulate_sine(setup, d, n, k)
+        outcome = classify(seq, d, n, phase_offset=offset)
         if outcome == "stable":
             measured_a[a] = float(np.mean(seq.xdd[-10:]))
         return outcome, d, seq
@@ -225,7 +225,7 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
     sweep = []
     fractions = (1.4, 1.15, 0.95, 0.6, 0.3, -0.1) if not quick else ()
     for f in fractions:
-        outcome = run(f * lower)[0]
+        outcome = run(f * lower, n=60)[0]
         sweep.append(SweepPoint(f * lower, measured_a.get(f * lower, math.nan), outcome,
                                 math.nan, math.nan))
     kicks = (0.03, -0.03) if quick else (0.04, 0.02, -0.02, -0.04)
