@@ -7,6 +7,9 @@ MyST. ``sphinx-build -W`` (warnings as errors) runs in CI.
 
 import types
 from importlib import metadata
+from pathlib import Path
+
+import dmpkit
 
 project = "dmpkit"
 author = "dmpkit developers"
@@ -44,6 +47,25 @@ suppress_warnings = ["myst.xref_missing"]
 html_theme = "pydata_sphinx_theme"
 html_title = f"dmpkit {release}"
 html_theme_options = {"navigation_depth": 3, "show_toc_level": 2}
+
+
+def _write_exports() -> None:
+    """Write the autosummary of the names ``import dmpkit`` gives, each under its own module.
+
+    ``api/index.rst`` includes the file, so the list follows ``dmpkit.__all__`` and every entry
+    links to the page of the module that defines the name.
+    """
+    lines = [".. autosummary::", "   :nosignatures:", ""]
+    for name in dmpkit.__all__:
+        module = getattr(getattr(dmpkit, name), "__module__", None)
+        if module is not None and not name.startswith("_"):
+            lines.append(f"   ~{module}.{name}")
+    out = Path(__file__).parent / "api" / "generated" / "exports.inc"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines) + "\n")
+
+
+_write_exports()
 
 
 def _alias_signature(app, what, name, obj, options, signature, return_annotation):
