@@ -270,7 +270,7 @@ def _identified(setup, g, height, a_star, alpha, kicks, n_bounces) -> SweepPoint
 # ---------------------------------------------------------------------------------------------
 # strategies
 def compare_strategies(g, alpha, height, n_bounces, seed):
-    """Return the three strategies under noise, a push and a wrong restitution estimate."""
+    """Run the three strategies under noise, a push and a wrong restitution estimate."""
     design = design_sine(height, -0.5 * g, g=g, alpha=alpha)
     dmp = fit_oscillator(design)
     duration = (n_bounces + 5) * design.period

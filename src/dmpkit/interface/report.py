@@ -71,7 +71,7 @@ class Report:
         self._footer = ""
 
     def lead(self, text_html: str) -> None:
-        """Return the paragraph under the title (trusted HTML)."""
+        """Set the paragraph under the title (trusted HTML)."""
         self._lead = text_html
 
     def facts(self, items: dict[str, str]) -> None:
@@ -83,7 +83,7 @@ class Report:
         self._facts = f'<div class="facts">{tiles}</div>'
 
     def section(self, key: str, text_html: str, png: bytes | None = None) -> None:
-        """Return a section: explanatory HTML and optionally one figure."""
+        """Fill a section: explanatory HTML and optionally one figure."""
         body = text_html
         if png is not None:
             data = base64.b64encode(png).decode("ascii")
@@ -92,7 +92,7 @@ class Report:
         self.parts[key] = body
 
     def error_table(self, key: str, text_html: str, rows: Sequence[tuple[str, np.ndarray]]) -> None:
-        """Return the per-shape table of relative errors.
+        """Fill a section with the per-shape table of relative errors.
 
         Median and worst over the demos, and a bar.
         """

@@ -905,7 +905,7 @@ class DiscreteRunner:
         return Trajectory(times, out[0], out[1], out[2])
 
     def _free_step(self, dt: float):
-        """Return the common case, uncoupled with a fixed goal, as one compiled kernel call."""
+        """Take the common step, uncoupled with a fixed goal, as one compiled kernel call."""
         key = (dt, self._tau)
         if key != self._fast_key:
             self._fast = self._constants(dt)

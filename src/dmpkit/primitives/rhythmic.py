@@ -768,7 +768,7 @@ class RhythmicRunner:
         )
 
     def _free_step(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return a step without coupling or moving modulation, as one compiled kernel call."""
+        """Take a step without coupling or moving modulation, as one compiled kernel call."""
         key = (dt, self._tau)
         if key != self._fast_key:
             step_ratio(dt, self._tau)
