@@ -10,7 +10,7 @@ if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
 fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e '.[test]'
+.venv/bin/python -m pip install -q -e '.[test,docs]'
 .venv/bin/python -m ruff check src tests examples benchmarks
 MUJOCO_GL=egl .venv/bin/python -m pytest -q "$@"
 # The same kernels as plain Python (what runs without numba): the files that exercise every
@@ -18,3 +18,6 @@ MUJOCO_GL=egl .venv/bin/python -m pytest -q "$@"
 NUMBA_DISABLE_JIT=1 .venv/bin/python -m pytest -q -p no:cacheprovider \
     tests/test_kernels.py tests/test_rfwr.py tests/test_discrete.py tests/test_rhythmic.py \
     tests/test_superposition.py tests/test_cartesian.py
+# The API reference: every public name rendered from its docstring, warnings are errors.
+MUJOCO_GL=egl .venv/bin/python -m sphinx -W --keep-going -q -b html -d docs/_build/doctrees \
+    docs docs/_build/html

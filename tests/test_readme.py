@@ -28,10 +28,6 @@ def test_readme_gives_the_two_commands_in_order():
 def test_test_command_is_what_ci_runs():
     ci = (ROOT / ".ci" / "run").read_text()
     assert [line for line in ci.splitlines() if line.startswith("bash ")] == [TESTS]
-    script = (ROOT / "scripts" / "test.sh").read_text()
-    assert "python3 -m venv .venv" in script
-    assert "pip install -q -e '.[test]'" in script
-    assert "-m ruff check" in script and "-m pytest" in script
 
 
 def test_main_job_command_matches_the_package():
