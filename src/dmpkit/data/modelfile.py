@@ -27,8 +27,11 @@ and a known schema version, name a registered model type, and hold exactly the e
 the expected types and shapes; NaN and infinite numbers are refused. The class that is built is
 looked up in :data:`MODEL_TYPES`, never imported by a name found in the file.
 
-Other model types plug in with :func:`register_model_type`, describing their sections with
-:class:`Field` so the same checks apply.
+The model types themselves (every built-in one, the :class:`Field` and :class:`ModelType`
+schema and the registry) live in :mod:`dmpkit.data.modeltypes`, which this module imports, so
+every built-in type is known as soon as this module is. Other model types plug in with
+:func:`register_model_type`, describing their sections with :class:`Field` so the same checks
+apply.
 """
 
 from __future__ import annotations
@@ -36,15 +39,29 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from dmpkit._estimator import check_dof_names, default_dof_names
+from dmpkit._version import __version__
 from dmpkit.data.io import FileFormatError, atomic_write, read_text
+from dmpkit.data.modeltypes import MODEL_TYPES, Field, ModelType, register_model_type
+
+__all__ = [
+    "FORMAT",
+    "MODEL_TYPES",
+    "READABLE_VERSIONS",
+    "SCHEMA_VERSION",
+    "Field",
+    "ModelType",
+    "load_model",
+    "model_from_dict",
+    "model_to_dict",
+    "register_model_type",
+    "save_model",
+]
 
 FORMAT = "dmpkit-model"
 SCHEMA_VERSION = 2
@@ -58,71 +75,6 @@ TOP_KEYS_V1 = (
     "learned",
 )
 TOP_KEYS = (*TOP_KEYS_V1[:4], "dof_names", *TOP_KEYS_V1[4:])
-
-
-@dataclass(frozen=True)
-class Field:
-    """The expected type of one entry of a model file section.
-
-    ``kind`` is ``"float"``, ``"int"``, ``"str"``, ``"array"`` or ``"json"`` (any plain JSON
-    value with finite numbers, kept as read). An array's ``shape`` names its
-    dimensions symbolically (e.g. ``("D", "K")``); every use of a name must have one length across
-    the file. ``options`` restricts a string; ``positive`` requires values > 0. A key that is not
-    ``required`` may be absent (the decoder then uses its default).
-    """
-
-    kind: str
-    shape: tuple[str, ...] = ()
-    options: tuple[str, ...] = ()
-    positive: bool = False
-    required: bool = True
-
-
-@dataclass(frozen=True)
-class ModelType:
-    """How one model class is written to and read from a model file.
-
-    ``encode(model)`` returns ``(hyperparameters, learned)`` as plain dicts of Python floats, ints,
-    strings and nested lists; ``decode(hyperparameters, learned)`` builds a fitted model from
-    checked values (arrays as float64 ``numpy`` arrays).
-    """
-
-    name: str
-    cls: type
-    hyperparameters: dict[str, Field]
-    learned: dict[str, Field]
-    encode: Callable[[Any], tuple[dict, dict]]
-    decode: Callable[[dict, dict], Any]
-
-
-MODEL_TYPES: dict[str, ModelType] = {}
-
-# dmpkit modules that may register model types when imported (a fixed list in this source, never
-# names taken from a file): a model class can register itself at the bottom of its own module,
-# and a file of that type then loads without the user importing the module first.
-MODEL_MODULES = (
-    "dmpkit.primitives.discrete",
-    "dmpkit.primitives.rhythmic",
-    "dmpkit.primitives.cartesian",
-)
-
-
-def _import_model_modules() -> None:
-    import importlib
-
-    for module in MODEL_MODULES:
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-
-
-def register_model_type(model_type: ModelType) -> None:
-    """Make a model class savable and loadable under ``model_type.name``."""
-    if model_type.name in MODEL_TYPES and MODEL_TYPES[model_type.name] != model_type:
-        raise ValueError(f"model_type {model_type.name!r} is already registered")
-    MODEL_TYPES[model_type.name] = model_type
 
 
 def _model_type_of(model: Any) -> ModelType:
@@ -140,8 +92,6 @@ def _model_type_of(model: Any) -> ModelType:
 
 def model_to_dict(model: Any) -> dict:
     """Return the JSON-ready dict of a fitted model (see the module docstring)."""
-    from dmpkit._version import __version__
-
     entry = _model_type_of(model)
     hyper, learned = entry.encode(model)
     names = getattr(model, "dof_names_", None)
@@ -260,8 +210,6 @@ def _check_document(data: Any, source: str) -> tuple[ModelType, dict, dict]:
         )
     _check_keys(data, TOP_KEYS_V1 if version == 1 else TOP_KEYS, "", source)
     name = data["model_type"]
-    if isinstance(name, str) and name not in MODEL_TYPES:
-        _import_model_modules()
     if not isinstance(name, str) or name not in MODEL_TYPES:
         raise FileFormatError(
             source, f"unknown model_type {name!r}; known: {', '.join(sorted(MODEL_TYPES))}"
@@ -463,105 +411,3 @@ def _nested_floats(value: Any, label: str, ndim: int) -> np.ndarray:
     if arr.ndim != ndim:
         raise ValueError(f"{label} must be a rectangular {ndim}-D list, got shape {arr.shape}")
     return arr
-
-
-# ---------------------------------------------------------------------- DiscreteDMP
-
-
-def _plain(value: Any) -> Any:
-    """Return a hyperparameter value as plain JSON data (arrays to nested lists)."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
-
-
-def _discrete_type() -> ModelType:
-    import inspect
-
-    from dmpkit.data.differentiation import METHODS
-    from dmpkit.learning.lwr import LEARNERS
-    from dmpkit.primitives.discrete import DiscreteDMP
-    from dmpkit.primitives.formulations import FORMULATIONS, get_formulation
-
-    positive = Field("float", positive=True)
-    known = {
-        "n_basis": Field("int", positive=True),
-        "formulation": Field("str", options=FORMULATIONS),
-        "learner": Field("str", options=LEARNERS),
-        "alpha_z": positive,
-        "beta_z": positive,
-        "alpha_phase": positive,
-        "alpha_goal": positive,
-        "width_scale": positive,
-        "ridge": Field("float"),
-        "convergence": positive,
-        "differentiation": Field("str", options=METHODS),
-    }
-    # Every constructor argument is a hyperparameter of the file. Arguments newer than this table
-    # (e.g. a learner's options) are written as plain JSON values and may be absent from older
-    # files, in which case the constructor's default applies.
-    names = [p for p in inspect.signature(DiscreteDMP.__init__).parameters if p != "self"]
-    hyper = {name: known.get(name, Field("json", required=False)) for name in names}
-    learned = {
-        "centres": Field("array", ("K",)),
-        "widths": Field("array", ("K",), positive=True),
-        "weights": Field("array", ("D", "K")),
-        "start": Field("array", ("D",)),
-        "goal": Field("array", ("D",)),
-        "start_velocity": Field("array", ("D",)),
-        "duration": positive,
-    }
-
-    def encode(model: DiscreteDMP) -> tuple[dict, dict]:
-        if not hasattr(model, "weights_"):
-            raise ValueError("model is not fitted yet: call fit before saving it")
-        h = {name: _plain(getattr(model, name)) for name in names}
-        # Derived gains written resolved (DiscreteDMP's documented defaults).
-        alpha_z = float(model.alpha_z)
-        h["alpha_z"] = alpha_z
-        h["beta_z"] = alpha_z / 4.0 if model.beta_z is None else float(model.beta_z)
-        if model.alpha_phase is None:
-            h["alpha_phase"] = float(
-                get_formulation(model.formulation).make_phase(alpha_z, None).alpha
-            )
-        else:
-            h["alpha_phase"] = float(model.alpha_phase)
-        h["alpha_goal"] = alpha_z / 2.0 if model.alpha_goal is None else float(model.alpha_goal)
-        for name in ("width_scale", "ridge", "convergence"):
-            h[name] = float(h[name])
-        state = {
-            "centres": np.asarray(model.centres_, float).tolist(),
-            "widths": np.asarray(model.widths_, float).tolist(),
-            "weights": np.asarray(model.weights_, float).tolist(),
-            "start": np.asarray(model.start_, float).tolist(),
-            "goal": np.asarray(model.goal_, float).tolist(),
-            "start_velocity": np.asarray(model.start_velocity_, float).tolist(),
-            "duration": float(model.duration_),
-        }
-        return h, state
-
-    def decode(h: dict, state: dict) -> DiscreteDMP:
-        n_basis, formulation = h["n_basis"], h["formulation"]
-        options = {k: v for k, v in h.items() if k not in ("n_basis", "formulation")}
-        model = DiscreteDMP(n_basis, formulation, **options)
-        # The model's own checks of its hyperparameters (ridge >= 0, convergence < 1, ...).
-        model.tau_for(1.0)
-        model.centres_ = state["centres"]
-        model.widths_ = state["widths"]
-        model.weights_ = state["weights"]
-        model.start_ = state["start"]
-        model.goal_ = state["goal"]
-        model.start_velocity_ = state["start_velocity"]
-        model.duration_ = state["duration"]
-        return model
-
-    return ModelType("DiscreteDMP", DiscreteDMP, hyper, learned, encode, decode)
-
-
-register_model_type(_discrete_type())

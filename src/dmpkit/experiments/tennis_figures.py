@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dmpkit.experiments.figure_style import ACCENT, DEMO, PALETTE, REPLAY, new_figure
 from dmpkit.experiments.tennis_teacher import KEY_TIMES, SWING_JOINTS
-from dmpkit.interface.figures import ACCENT, DEMO, PALETTE, REPLAY, new_figure
 from dmpkit.robot.render import framing_camera, render_qpos, save_video
 
 #: Camera of the frames and the video: in front of the robot, to its right, a little above.

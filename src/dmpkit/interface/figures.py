@@ -5,54 +5,22 @@ Every function returns a :class:`matplotlib.figure.Figure`; :func:`png_bytes` re
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 
 from matplotlib.figure import Figure
 
 from dmpkit.data.trajectory import Trajectory
-
-DEMO = "#9aa0a6"
-REPLAY = "#1a73e8"
-ACCENT = "#e8710a"
-GOOD = "#188038"
-BAD = "#d93025"
-PALETTE = ("#1a73e8", "#e8710a", "#188038", "#a142f4", "#d93025", "#12b5cb", "#f9ab00")
-
-STYLE = {
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "axes.grid": True,
-    "grid.color": "#e8eaed",
-    "grid.linewidth": 0.8,
-    "axes.edgecolor": "#5f6368",
-    "axes.labelcolor": "#202124",
-    "axes.titlesize": 10,
-    "axes.titleweight": "bold",
-    "axes.labelsize": 9,
-    "xtick.labelsize": 8,
-    "ytick.labelsize": 8,
-    "xtick.color": "#5f6368",
-    "ytick.color": "#5f6368",
-    "legend.fontsize": 8,
-    "legend.frameon": False,
-    "font.family": "DejaVu Sans",
-}
-
-
-def new_figure(width: float, height: float) -> Figure:
-    """Return a figure with the house style and constrained layout."""
-    import matplotlib
-
-    matplotlib.rcParams.update(STYLE)
-    return Figure(figsize=(width, height), layout="constrained")
-
-
-def png_bytes(fig: Figure, dpi: int = 100) -> bytes:
-    """Return the figure as PNG bytes."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi, facecolor="white")
-    return buffer.getvalue()
+from dmpkit.experiments.figure_style import (  # noqa: F401 (the style's names, kept importable here)
+    ACCENT,
+    BAD,
+    DEMO,
+    GOOD,
+    PALETTE,
+    REPLAY,
+    STYLE,
+    new_figure,
+    png_bytes,
+)
 
 
 def _dof_label(names: Sequence[str] | None, j: int) -> str:

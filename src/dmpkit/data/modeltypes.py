@@ -1,0 +1,372 @@
+"""Every model type a model file can hold, and the registry :mod:`dmpkit.data.modelfile` reads.
+
+A model type says how one fitted model class is written to a model file and built back from one:
+the expected entries of its ``hyperparameters`` and ``learned`` sections (each a :class:`Field`)
+and a pair of functions ``encode(model) -> (hyperparameters, learned)`` and
+``decode(hyperparameters, learned) -> model``.
+
+This module sits in the io layer, above the primitives it describes: it imports them, they never
+import it. The built-in types (:class:`~dmpkit.primitives.discrete.DiscreteDMP`,
+:class:`~dmpkit.primitives.rhythmic.RhythmicDMP`,
+:class:`~dmpkit.primitives.cartesian.CartesianDMP` and
+:class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP`) are registered when it is imported;
+other classes plug in with :func:`register_model_type`.
+
+Gains a model derives from others (``beta_z``, ``alpha_phase``, ``alpha_goal``, the rhythmic
+kernel ``width``) are written resolved, so a file replays the same even if a later version
+changes a default.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dmpkit._validation import choice
+from dmpkit.data.differentiation import METHODS
+from dmpkit.learning.lwr import LEARNERS as DISCRETE_LEARNERS
+from dmpkit.numerics import quaternion as quat
+from dmpkit.primitives.cartesian import SCALINGS, CartesianDMP, PeriodicCartesianDMP
+from dmpkit.primitives.discrete import DiscreteDMP
+from dmpkit.primitives.formulations import FORMULATIONS, get_formulation
+from dmpkit.primitives.rhythmic import AMPLITUDES, BASELINES, RhythmicDMP
+from dmpkit.primitives.rhythmic import LEARNERS as RHYTHMIC_LEARNERS
+
+
+@dataclass(frozen=True)
+class Field:
+    """The expected type of one entry of a model file section.
+
+    ``kind`` is ``"float"``, ``"int"``, ``"str"``, ``"array"`` or ``"json"`` (any plain JSON
+    value with finite numbers, kept as read). An array's ``shape`` names its
+    dimensions symbolically (e.g. ``("D", "K")``); every use of a name must have one length across
+    the file. ``options`` restricts a string; ``positive`` requires values > 0. A key that is not
+    ``required`` may be absent (the decoder then uses its default).
+    """
+
+    kind: str
+    shape: tuple[str, ...] = ()
+    options: tuple[str, ...] = ()
+    positive: bool = False
+    required: bool = True
+
+
+@dataclass(frozen=True)
+class ModelType:
+    """How one model class is written to and read from a model file.
+
+    ``encode(model)`` returns ``(hyperparameters, learned)`` as plain dicts of Python floats, ints,
+    strings and nested lists; ``decode(hyperparameters, learned)`` builds a fitted model from
+    checked values (arrays as float64 ``numpy`` arrays).
+    """
+
+    name: str
+    cls: type
+    hyperparameters: dict[str, Field]
+    learned: dict[str, Field]
+    encode: Callable[[Any], tuple[dict, dict]]
+    decode: Callable[[dict, dict], Any]
+
+
+MODEL_TYPES: dict[str, ModelType] = {}
+"""The registered model types by name (the ``model_type`` entry of a file)."""
+
+
+def register_model_type(model_type: ModelType) -> None:
+    """Make a model class savable and loadable under ``model_type.name``.
+
+    Parameters
+    ----------
+    model_type : ModelType
+        The class, its file sections and its encoder and decoder.
+
+    Raises
+    ------
+    ValueError
+        Another model type is already registered under the same name.
+    """
+    if not isinstance(model_type, ModelType):
+        raise TypeError(f"model_type must be a ModelType, got {type(model_type).__name__}")
+    if model_type.name in MODEL_TYPES and MODEL_TYPES[model_type.name] != model_type:
+        raise ValueError(f"model_type {model_type.name!r} is already registered")
+    MODEL_TYPES[model_type.name] = model_type
+
+
+def _plain(value: Any) -> Any:
+    """Return a hyperparameter value as plain JSON data (arrays to nested lists)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _floats(values: Any) -> list:
+    """Return an array-like as nested lists of Python floats."""
+    return np.asarray(values, float).tolist()
+
+
+_POSITIVE = Field("float", positive=True)
+
+
+# ---------------------------------------------------------------------- DiscreteDMP
+
+# Every constructor argument is a hyperparameter of the file. Arguments newer than this table
+# (e.g. a learner's options) are written as plain JSON values and may be absent from older files,
+# in which case the constructor's default applies.
+_DISCRETE_KNOWN = {
+    "n_basis": Field("int", positive=True),
+    "formulation": Field("str", options=FORMULATIONS),
+    "learner": Field("str", options=DISCRETE_LEARNERS),
+    "alpha_z": _POSITIVE,
+    "beta_z": _POSITIVE,
+    "alpha_phase": _POSITIVE,
+    "alpha_goal": _POSITIVE,
+    "width_scale": _POSITIVE,
+    "ridge": Field("float"),
+    "convergence": _POSITIVE,
+    "differentiation": Field("str", options=METHODS),
+}
+_DISCRETE_NAMES = tuple(
+    p for p in inspect.signature(DiscreteDMP.__init__).parameters if p != "self"
+)
+_DISCRETE_STATE = ("centres", "widths", "weights", "start", "goal", "start_velocity")
+
+
+def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
+    """Write a fitted :class:`DiscreteDMP` (its derived gains resolved)."""
+    if not hasattr(model, "weights_"):
+        raise ValueError("model is not fitted yet: call fit before saving it")
+    h = {name: _plain(getattr(model, name)) for name in _DISCRETE_NAMES}
+    alpha_z = float(model.alpha_z)
+    h["alpha_z"] = alpha_z
+    h["beta_z"] = alpha_z / 4.0 if model.beta_z is None else float(model.beta_z)
+    if model.alpha_phase is None:
+        h["alpha_phase"] = float(get_formulation(model.formulation).make_phase(alpha_z, None).alpha)
+    else:
+        h["alpha_phase"] = float(model.alpha_phase)
+    h["alpha_goal"] = alpha_z / 2.0 if model.alpha_goal is None else float(model.alpha_goal)
+    for name in ("width_scale", "ridge", "convergence"):
+        h[name] = float(h[name])
+    state = {name: _floats(getattr(model, name + "_")) for name in _DISCRETE_STATE}
+    state["duration"] = float(model.duration_)
+    return h, state
+
+
+def _decode_discrete(h: dict, state: dict) -> DiscreteDMP:
+    """Build a fitted :class:`DiscreteDMP` from checked file sections."""
+    options = {k: v for k, v in h.items() if k not in ("n_basis", "formulation")}
+    model = DiscreteDMP(h["n_basis"], h["formulation"], **options)
+    # The model's own checks of its hyperparameters (ridge >= 0, convergence < 1, ...).
+    model.tau_for(1.0)
+    for name in _DISCRETE_STATE:
+        setattr(model, name + "_", state[name])
+    model.duration_ = state["duration"]
+    return model
+
+
+DISCRETE_TYPE = ModelType(
+    "DiscreteDMP",
+    DiscreteDMP,
+    {name: _DISCRETE_KNOWN.get(name, Field("json", required=False)) for name in _DISCRETE_NAMES},
+    {
+        "centres": Field("array", ("K",)),
+        "widths": Field("array", ("K",), positive=True),
+        "weights": Field("array", ("D", "K")),
+        "start": Field("array", ("D",)),
+        "goal": Field("array", ("D",)),
+        "start_velocity": Field("array", ("D",)),
+        "duration": _POSITIVE,
+    },
+    _encode_discrete,
+    _decode_discrete,
+)
+"""How a fitted :class:`~dmpkit.primitives.discrete.DiscreteDMP` is written and read."""
+
+
+# ---------------------------------------------------------------------- RhythmicDMP
+
+
+def _encode_rhythmic(model: RhythmicDMP) -> tuple[dict, dict]:
+    """Write a fitted :class:`RhythmicDMP` (``beta_z`` and the kernel ``width`` resolved)."""
+    model._check_fitted()
+    alpha_z, beta_z = model._gains()
+    _, widths = model._basis()
+    h = {
+        "n_basis": int(model.n_basis),
+        "alpha_z": alpha_z,
+        "beta_z": beta_z,
+        "width": float(widths[0]),
+        "baseline": model.baseline,
+        "amplitude": model.amplitude,
+        "learner": model.learner,
+        "ridge": float(model.ridge),
+        "min_periodicity": float(model.min_periodicity),
+        "differentiation": model.differentiation,
+    }
+    if model.frequency_ratios is not None:
+        h["frequency_ratios"] = [int(m) for m in model.frequency_ratios]
+    state = {
+        "centres": _floats(model.centres_),
+        "widths": _floats(model.widths_),
+        "weights": _floats(model.weights_),
+        "period": float(model.period_),
+        "baseline": _floats(model.baseline_),
+        "amplitude": _floats(model.amplitude_),
+        "frequency_ratios": _floats(model.frequency_ratios_),
+    }
+    if np.isfinite(model.periodicity_):
+        state["periodicity"] = float(model.periodicity_)
+    return h, state
+
+
+def _decode_rhythmic(h: dict, state: dict) -> RhythmicDMP:
+    """Build a fitted :class:`RhythmicDMP` from checked file sections."""
+    model = RhythmicDMP(**h)
+    model._gains()
+    model._basis()
+    ratios = state["frequency_ratios"]
+    if np.any(ratios != np.round(ratios)):
+        raise ValueError("frequency_ratios must be integers")
+    model.centres_ = state["centres"]
+    model.widths_ = state["widths"]
+    model.weights_ = state["weights"]
+    model.period_ = state["period"]
+    model.baseline_ = state["baseline"]
+    model.amplitude_ = state["amplitude"]
+    model.frequency_ratios_ = ratios.astype(int)
+    model._ratios(ratios.size)
+    model.periodicity_ = state.get("periodicity", float("nan"))
+    return model
+
+
+RHYTHMIC_TYPE = ModelType(
+    "RhythmicDMP",
+    RhythmicDMP,
+    {
+        "n_basis": Field("int", positive=True),
+        "alpha_z": _POSITIVE,
+        "beta_z": _POSITIVE,
+        "width": _POSITIVE,
+        "frequency_ratios": Field("json", required=False),
+        "baseline": Field("str", options=BASELINES),
+        "amplitude": Field("str", options=AMPLITUDES),
+        "learner": Field("str", options=RHYTHMIC_LEARNERS),
+        "ridge": Field("float"),
+        "min_periodicity": Field("float"),
+        "differentiation": Field("str", options=METHODS),
+    },
+    {
+        "centres": Field("array", ("K",)),
+        "widths": Field("array", ("K",), positive=True),
+        "weights": Field("array", ("D", "K")),
+        "period": _POSITIVE,
+        "baseline": Field("array", ("D",)),
+        "amplitude": Field("array", ("D",), positive=True),
+        "frequency_ratios": Field("array", ("D",), positive=True),
+        "periodicity": Field("float", required=False),
+    },
+    _encode_rhythmic,
+    _decode_rhythmic,
+)
+"""How a fitted :class:`~dmpkit.primitives.rhythmic.RhythmicDMP` is written and read."""
+
+
+# ---------------------------------------------------------------------- pose DMPs
+
+# A pose DMP is written as its inner DMP's entries (hyperparameters and learned arrays) plus the
+# reference poses.
+_POSE = ("start_position", "goal_position", "start_orientation", "goal_orientation",
+         "start_rotation")
+
+
+def _pose_fields(names) -> dict[str, Field]:
+    return {name: Field("array", ("Q",) if "orientation" in name else ("P",)) for name in names}
+
+
+def _six_rows(inner) -> None:
+    if inner.weights_.shape[0] != 6:
+        raise ValueError("weights must have 6 rows (position and rotation vector)")
+
+
+def _encode_cartesian(model: CartesianDMP) -> tuple[dict, dict]:
+    """Write a fitted :class:`CartesianDMP`: its inner DMP, the scaling and the poses."""
+    model._check_fitted()
+    h, state = _encode_discrete(model.dmp_)
+    h["scaling"] = choice(model.scaling, "scaling", SCALINGS)
+    state.update({name: _floats(getattr(model, name + "_")) for name in _POSE})
+    return h, state
+
+
+def _decode_cartesian(h: dict, state: dict) -> CartesianDMP:
+    """Build a fitted :class:`CartesianDMP` from checked file sections."""
+    scaling = h.get("scaling", "none")
+    h = {k: v for k, v in h.items() if k != "scaling"}
+    inner = _decode_discrete(h, {k: v for k, v in state.items() if k not in _POSE})
+    _six_rows(inner)
+    options = {k: v for k, v in h.items() if k not in ("n_basis", "formulation")}
+    model = CartesianDMP(h["n_basis"], h["formulation"], scaling=scaling, **options)
+    model.dmp_ = inner
+    for name in _POSE:
+        value = state[name]
+        if "orientation" in name:
+            value = quat.unit_quaternions(value, name)
+        setattr(model, name + "_", value)
+    model.duration_ = float(inner.duration_)
+    return model
+
+
+def _encode_periodic(model: PeriodicCartesianDMP) -> tuple[dict, dict]:
+    """Write a fitted :class:`PeriodicCartesianDMP`: its inner DMP and the rest orientation."""
+    model._check_fitted()
+    h, state = _encode_rhythmic(model.dmp_)
+    state["rest_orientation"] = _floats(model.rest_orientation_)
+    return h, state
+
+
+def _decode_periodic(h: dict, state: dict) -> PeriodicCartesianDMP:
+    """Build a fitted :class:`PeriodicCartesianDMP` from checked file sections."""
+    inner = _decode_rhythmic(h, {k: v for k, v in state.items() if k != "rest_orientation"})
+    _six_rows(inner)
+    model = PeriodicCartesianDMP(h["n_basis"], **{k: v for k, v in h.items() if k != "n_basis"})
+    model.dmp_ = inner
+    model.rest_position_ = inner.baseline_[:3].copy()
+    model.rest_orientation_ = quat.unit_quaternions(state["rest_orientation"], "rest_orientation")
+    model.period_ = float(inner.period_)
+    return model
+
+
+CARTESIAN_TYPE = ModelType(
+    "CartesianDMP",
+    CartesianDMP,
+    {**DISCRETE_TYPE.hyperparameters, "scaling": Field("str", options=SCALINGS, required=False)},
+    {**DISCRETE_TYPE.learned, **_pose_fields(_POSE)},
+    _encode_cartesian,
+    _decode_cartesian,
+)
+"""How a fitted :class:`~dmpkit.primitives.cartesian.CartesianDMP` is written and read."""
+
+PERIODIC_CARTESIAN_TYPE = ModelType(
+    "PeriodicCartesianDMP",
+    PeriodicCartesianDMP,
+    RHYTHMIC_TYPE.hyperparameters,
+    {**RHYTHMIC_TYPE.learned, **_pose_fields(("rest_orientation",))},
+    _encode_periodic,
+    _decode_periodic,
+)
+"""How a fitted :class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP` is written and read."""
+
+BUILTIN_TYPES = (DISCRETE_TYPE, RHYTHMIC_TYPE, CARTESIAN_TYPE, PERIODIC_CARTESIAN_TYPE)
+"""The model types dmpkit registers itself, in the order they are registered."""
+
+for _entry in BUILTIN_TYPES:
+    register_model_type(_entry)
+del _entry
