@@ -76,15 +76,22 @@ def fit_ridge(
 
 
 def gram_blocks(
-    blocks: list[RegressionBlock], centres: np.ndarray, widths: np.ndarray
+    blocks: list[RegressionBlock],
+    centres: np.ndarray,
+    widths: np.ndarray,
+    designs: list[np.ndarray] | None = None,
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Return, per demonstration, the gated Gram matrix and right-hand side.
 
-    ``X^T X`` (K, K) and ``X^T target`` (K, D) of the design ``X_ti = gate_t B_i(s_t)``.
+    ``X^T X`` (K, K) and ``X^T target`` (K, D) of the design ``X_ti = gate_t B_i(s_t)``;
+    ``designs`` may give each block's ``X`` when the caller has computed it already.
     """
     grams, rhss = [], []
-    for block in blocks:
-        gated = normalized_design(block.s, centres, widths, block.gate)
+    for k, block in enumerate(blocks):
+        if designs is None:
+            gated = normalized_design(block.s, centres, widths, block.gate)
+        else:
+            gated = designs[k]
         grams.append(gated.T @ gated)
         rhss.append(gated.T @ block.target)
     return grams, rhss

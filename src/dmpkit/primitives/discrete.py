@@ -63,7 +63,7 @@ from dmpkit._validation import (
 from dmpkit.data.differentiation import is_uniform, with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, gram_blocks, solve_ridge
-from dmpkit.numerics.basis import centres_in_time, gaussian_activations, normalized_design
+from dmpkit.numerics.basis import centres_in_time, normalized_design
 from dmpkit.numerics.forcing import (
     floor_sums,
     forcing,
@@ -480,7 +480,7 @@ class DiscreteDMP(ParamsMixin):
         centres, widths = centres_in_time(
             system, self.n_basis, self.width_scale, config["convergence"]
         )
-        blocks, replays = [], []
+        blocks, replays, designs = [], [], []
         for demo in demos:
             demo_duration(demo.duration)
             tau = system.tau_for_duration(demo.duration, config["convergence"])
@@ -502,19 +502,23 @@ class DiscreteDMP(ParamsMixin):
                 target += stiffness * (demo.y - goal)
             target -= form.offset(goal, start, s, stiffness)
             transport = None
+            # The normalised basis on every row, computed once for the transport, the replay
+            # design and the Gram matrix.
+            basis = normalized_design(s, centres, widths)
             if form.transport:
                 # On the time-spaced kernels, for RFWR too: its replay carries the transport on
                 # the kernels it grew (the same minimum-jerk step, fitted on those).
                 transport = transport_weights(
                     system, alpha_z, beta_z, config["convergence"], centres, widths
                 )
-                carried = normalized_design(s, centres, widths, gate) @ transport
+                carried = gate * (basis @ transport)
                 target -= np.outer(carried, goal - start)
             if replay:
                 # Positions on the recorded samples; the hold is constrained by the forcing rows.
                 design, free = replay_design(
                     form, system, alpha_z, beta_z, tau, times[:n_recorded], centres, widths,
                     start, demo.yd[0], goal, transport,
+                    states=states[:n_recorded], basis=basis[:n_recorded],
                 )
                 replays.append((design.T @ design, design.T @ (demo.y[:n_recorded] - free)))
             dense = SAMPLES_PER_KERNEL * self.n_basis + 1
@@ -523,12 +527,14 @@ class DiscreteDMP(ParamsMixin):
                 s, gate, target = _densify_rows(
                     system, tau, times, n_recorded, dense, s, gate, target
                 )
+                basis = normalized_design(s, centres, widths)
             n_hold = times.size - n_recorded
             if replay and n_hold:
                 # The replay rows end with the recording: the hold is the forcing rows' to keep.
                 rows = np.ones(gate.size)
                 rows[-n_hold:] = np.sqrt(HOLD_FORCING_WEIGHT)
                 gate, target = gate * rows, target * rows[:, None]
+            designs.append(basis * gate[:, None])
             blocks.append(
                 RegressionBlock(
                     s,
@@ -547,7 +553,7 @@ class DiscreteDMP(ParamsMixin):
                 **(self.rfwr_params or {}),
             )
         elif self.learner == "ridge":
-            grams, rhss = gram_blocks(blocks, centres, widths)
+            grams, rhss = gram_blocks(blocks, centres, widths, designs)
             if replay:
                 grams, rhss = _replay_objective(grams, rhss, replays, self.forcing_weight)
             amplitudes = np.array([block.amplitude for block in blocks])
@@ -1117,6 +1123,9 @@ def replay_design(
     start_velocity: np.ndarray,
     goal: np.ndarray,
     transport: np.ndarray | None = None,
+    *,
+    states: np.ndarray | None = None,
+    basis: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     r"""Return the replay's positions at ``times`` as an affine function of the weights.
 
@@ -1128,12 +1137,24 @@ def replay_design(
         y_j(t_k) = y^{\mathrm{free}}_j(t_k) + A_j \sum_i M_{ki} w_{ji},
 
     with ``y_free`` the replay with every weight zero and column ``M_{:, i}`` the response of the
-    transformation system to the gated basis function ``gate(t) B_i(s(t))`` alone. All columns
-    and ``y_free`` are one pass of the exact discretisation that :meth:`DiscreteDMP.rollout`
-    uses (a linear filter, :func:`dmpkit.numerics.linear.propagate`) per run of equal steps.
+    transformation system to the gated basis function ``gate(t) B_i(s(t))`` alone. By
+    superposition ``y_free`` is itself a combination of four responses shared by every DOF,
+
+    .. math::
+
+        y^{\mathrm{free}}_j = y_{0j}\, r_{y} + \tau \dot y_{0j}\, r_{z} + g_j\, r_{g}
+        + (g_j - y_{0j})\, r_{O},
+
+    to a unit start position, a unit start velocity, a unit goal and the formulation's unit
+    offset ``O(s)`` (with the transport term, for ``minjerk``). The ``K + 4`` columns are one
+    pass of the exact discretisation that :meth:`DiscreteDMP.rollout` uses (a linear filter,
+    :func:`dmpkit.numerics.linear.propagate`) per run of equal steps, whatever the number of DOF.
 
     ``transport`` holds the weights ``v`` of a minimum-jerk transport term
-    ``(g - y0) gate Phi(s; v)``, part of ``y_free`` (``minjerk`` formulation).
+    ``(g - y0) gate Phi(s; v)``, part of ``y_free`` (``minjerk`` formulation). ``states``
+    (the phase states at ``times``, :func:`dmpkit.numerics.phase.phase_at`) and ``basis`` (the
+    normalised basis rows ``B(s(t))``, :func:`dmpkit.numerics.basis.normalized_design` without a
+    gate) may be passed when the caller has them already.
 
     Returns
     -------
@@ -1148,52 +1169,58 @@ def replay_design(
     movement primitives: learning attractor models for motor behaviors. *Neural Computation*
     25(2), 328-373.
     """
-    n_basis, n_dof = centres.size, start.size
-    states = phase_at(system, times, tau)
+    n_basis = centres.size
+    if states is None:
+        states = phase_at(system, times, tau)
     rates = system.rates(states, tau)
     s, ds = system.phase(states), system.phase(rates)
     gate, dgate = system.gate(states), system.gate(rates)
-    # normalized_shape with identity weights, without the (T, K) x (K, K) products.
-    psi = gaussian_activations(s, centres, widths)
-    dpsi = (-2.0 * widths) * (s[:, None] - centres) * psi
-    total = psi.sum(axis=1)[:, None]
-    shape = psi / total
-    dshape = (dpsi - shape * dpsi.sum(axis=1)[:, None]) / total
+    if basis is None:
+        basis = normalized_design(s, centres, widths)
+    # dB_i/ds = B_i (g_i - sum_k B_k g_k), with g_i = psi_i' / psi_i = -2 h_i (s - c_i).
+    slope = s[:, None] - centres
+    slope *= -2.0 * widths
+    dbasis = slope - np.einsum("tk,tk->t", basis, slope)[:, None]
+    dbasis *= basis
     spring = form.spring_coefficient(alpha_z * beta_z)
-    span = goal - start
-    # Columns: the K unit kernels, then the weight-free part of every DOF.
     offset, doffset = spring * s, spring * ds
     if transport is not None:
-        offset = offset + gate * (shape @ transport)
-        doffset = doffset + dgate * (shape @ transport) + gate * ds * (dshape @ transport)
-    u = np.concatenate([gate[:, None] * shape, offset[:, None] * span], axis=1)
-    du = np.concatenate(
-        [dgate[:, None] * shape + (gate * ds)[:, None] * dshape, doffset[:, None] * span],
-        axis=1,
-    )
-    goal_row = np.concatenate([np.zeros(n_basis), goal])
-    state = np.zeros((2, n_basis + n_dof))
-    state[0, n_basis:] = start
-    state[1, n_basis:] = tau * start_velocity
+        carried, dcarried = basis @ transport, dbasis @ transport
+        offset = offset + gate * carried
+        doffset = doffset + dgate * carried + gate * ds * dcarried
+    # hermite[k, 0] and hermite[k, 1]: each column's input and its rate at sample k. Columns:
+    # the K unit kernels, then the unit start, start velocity, goal and offset.
+    hermite = np.zeros((times.size, 2, n_basis + 4))
+    np.multiply(gate[:, None], basis, out=hermite[:, 0, :n_basis])
+    np.multiply(dgate[:, None], basis, out=hermite[:, 1, :n_basis])
+    hermite[:, 1, :n_basis] += (gate * ds)[:, None] * dbasis
+    hermite[:, 0, -1], hermite[:, 1, -1] = offset, doffset
+    goal_row = np.zeros(n_basis + 4)
+    goal_row[-2] = 1.0
+    state = np.zeros((2, n_basis + 4))
+    state[0, -4] = state[1, -3] = 1.0
     if form.velocity_form:
-        state[1] -= u[0]
+        state[1] -= hermite[0, 0]
     channel = U_Y if form.velocity_form else U_Z
-    positions = np.empty((times.size, n_basis + n_dof))
+    positions = np.empty((times.size, n_basis + 4))
     positions[0] = state[0]
-    hermite = np.stack([u, du], axis=1)  # (T, 2, C): each column's value and rate
+    # Sample k's and k + 1's (input, rate) rows are contiguous: a (T - 1, 4, C) window view.
+    pairs = np.lib.stride_tricks.as_strided(
+        hermite,
+        shape=(times.size - 1, 4, n_basis + 4),
+        strides=(hermite.strides[0], hermite.strides[1], hermite.strides[2]),
+        writeable=False,
+    )
     for lo, hi in _uniform_runs(times):
         phi, gamma = step_matrices(alpha_z, beta_z, tau, (times[hi] - times[lo]) / (hi - lo))
-        # input_contribution's product, as two batched (2, 2) x (2, C) products: the input's
-        # (value, rate) at the start and at the end of each step, plus the constant goal.
-        ch = 4 * channel
-        drive = gamma[:, ch : ch + 2] @ hermite[lo:hi]
-        drive += gamma[:, ch + 2 : ch + 4] @ hermite[lo + 1 : hi + 1]
+        # input_contribution's product: (2, 4) x (4, C) per step, plus the constant goal.
+        drive = gamma[:, 4 * channel : 4 * channel + 4] @ pairs[lo:hi]
         drive += np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
         run = propagate(phi, state, drive)
         positions[lo + 1 : hi + 1] = run[1:, 0]
         state = run[-1]
-    return positions[:, :n_basis], positions[:, n_basis:]
-
+    unit = np.array([start, tau * start_velocity, goal, goal - start])
+    return positions[:, :n_basis], positions[:, n_basis:] @ unit
 
 TRANSPORT_SAMPLES = 1000
 """Samples per unit duration on which the minimum-jerk transport weights are fitted."""
