@@ -17,6 +17,7 @@ EXPERIMENTS: dict[str, tuple[str, str]] = {
     "bouncing": ("dmpkit.experiments.bouncing", "BouncingExperiment"),
     "drawing": ("dmpkit.experiments.drawing", "DrawingExperiment"),
     "coupling": ("dmpkit.experiments.coupling", "CouplingExperiment"),
+    "poses": ("dmpkit.experiments.poses", "PosesExperiment"),
     "policy": ("dmpkit.experiments.policy_search", "PolicySearchExperiment"),
 }
 """Experiment name -> (module, class)."""
