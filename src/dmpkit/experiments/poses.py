@@ -438,6 +438,9 @@ def arm_replay(duration: float = 1.5, factor: float = 1.2, video: Path | None = 
         "ik_position_error_mm": 1000 * float(np.max(np.linalg.norm(cmd_p - plan.positions[:n],
                                                                    axis=1))),
         "ik_orientation_error_deg": float(np.max(_degrees(cmd_q, plan.quaternions[:n]))),
+        "plan_final_position_error_mm": 1000 * float(np.linalg.norm(plan.positions[n - 1]
+                                                                    - goal_p)),
+        "plan_final_orientation_error_deg": float(_degrees(plan.quaternions[n - 1], goal_q)),
         "final_position_error_mm": 1000 * float(np.linalg.norm(arm_p[-1] - goal_p)),
         "final_orientation_error_deg": float(_degrees(arm_q[-1], goal_q)),
         "goal_shift_mm": 1000 * float(np.linalg.norm(goal_p - p[-1])),
@@ -455,8 +458,8 @@ def arm_replay(duration: float = 1.5, factor: float = 1.2, video: Path | None = 
     if video is not None:
         from dmpkit.robot.render import animate_log
 
-        out["video"] = animate_log(model, log, video, fps=fps, camera="iso", width=320,
-                                   height=240, sites=[SITE])
+        out["video"] = animate_log(model, log, video, fps=fps, camera="iso", width=400,
+                                   height=300, bodies=("upper_arm",), sites=[SITE])
     return out
 
 
@@ -482,6 +485,15 @@ def _triads(ax, positions, quaternions, every: int, length: float) -> None:
             ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], color=colour, lw=1.0)
 
 
+def _equal_axes(ax, points: np.ndarray) -> None:
+    """Give a 3-D axes the same scale on x, y and z around ``points``."""
+    mid = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    half = 0.55 * float(np.max(np.ptp(points, axis=0)))
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, strict=True):
+        setter(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1))
+
+
 def plot_reproduction(rows: list[dict], goal: dict, path: Path) -> Path:
     """Quaternion components of the 320 deg demonstration and its replay; the new-goal replay."""
     plt = _pyplot()
@@ -501,10 +513,13 @@ def plot_reproduction(rows: list[dict], goal: dict, path: Path) -> Path:
     ax3 = fig.add_subplot(1, 2, 2, projection="3d")
     base = rows[1]["replay"]
     replay = goal["replay"]
-    ax3.plot(*base.positions.T, color="0.6", lw=1, label="replay to the demonstrated goal")
-    ax3.plot(*replay.positions.T, color="tab:purple", lw=1.5, label="replay to the new goal")
-    _triads(ax3, base.positions, base.quaternions, 60, 0.05)
-    _triads(ax3, replay.positions, replay.quaternions, 120, 0.05)
+    ax3.plot(*base.positions.T, color="k", lw=1.8, label="replay to the demonstrated goal")
+    ax3.plot(*replay.positions.T, color="tab:purple", lw=1.8, label="replay to the new goal")
+    ax3.scatter(*base.positions[-1], color="k", marker="*", s=60)
+    ax3.scatter(*goal["goal"][0], color="tab:purple", marker="*", s=60)
+    _triads(ax3, base.positions, base.quaternions, 125, 0.04)
+    _triads(ax3, replay.positions, replay.quaternions, 240, 0.04)
+    _equal_axes(ax3, np.vstack([base.positions, replay.positions]))
     ax3.set_title("new goal pose (tool axes along the path)", fontsize=9)
     ax3.set_xlabel("x (m)")
     ax3.set_ylabel("y (m)")
@@ -565,13 +580,7 @@ def plot_obstacles(paths: list, path: Path) -> Path:
                     ls="--" if name == "none" else "-", label=name)
         ax.scatter(*start, color="k", s=12)
         ax.scatter(*goal, color="k", marker="*", s=40)
-        # A box around the sphere and the path, so the sphere is round.
-        pts = np.vstack(list(ys.values()))
-        mid = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-        half = 0.5 * float(np.max(np.ptp(pts, axis=0)))
-        for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, strict=True):
-            setter(c - half, c + half)
-        ax.set_box_aspect((1, 1, 1))
+        _equal_axes(ax, np.vstack(list(ys.values())))
         ax.set_title(f"layout {k + 1}: sphere r = {100 * radius:.0f} cm", fontsize=9)
         if k == 0:
             ax.legend(fontsize=7, loc="upper left")
@@ -590,7 +599,8 @@ def plot_arm(arm: dict, path: Path) -> Path:
     ax3.plot(*arm["demo_positions"].T, color="0.6", lw=1, label="demonstration")
     ax3.plot(*plan.positions.T, color="tab:purple", lw=1.5, label="plan to the new goal")
     ax3.plot(*arm["arm_positions"].T, ":", color="k", lw=1.2, label="simulated fingertip")
-    _triads(ax3, plan.positions, plan.quaternions, 90, 0.04)
+    _triads(ax3, plan.positions, plan.quaternions, 75, 0.012)
+    _equal_axes(ax3, np.vstack([arm["demo_positions"], plan.positions]))
     ax3.set_title("fingertip pose on the 7-DOF arm", fontsize=9)
     ax3.legend(fontsize=7, loc="upper left")
     ax = fig.add_subplot(1, 3, 2)
@@ -772,12 +782,12 @@ class PosesExperiment:
                   "no paper claim (a measurement); the issue asks for it",
                   f"distance from the fixed-rest stroke carried by the rest pose "
                   f"{moving['carried_error_deg']:.1e} deg; drift relative to the rest between "
-                  f"cycle 1 and cycle {moving['cycles']}: {moving['relative_drift_deg']:.2f} deg "
+                  f"cycle 1 and cycle {moving['cycles']}: {moving['relative_drift_deg']:.1e} deg "
                   f"(the rest turns {moving['rest_turn_deg']:.0f} deg and moves "
                   f"{moving['rest_shift_mm']:.0f} mm in the first 2 s)", None,
-                  "The oscillation is expressed in the world frame, as the position's, so the "
-                  "stroke relative to the moving rest is the same only once the rest has "
-                  "stopped turning."),
+                  "The oscillation is a rotation in the world frame applied to the rest "
+                  "orientation (q = Exp(r) m(t)), so q m(t)* repeats exactly while the rest "
+                  "pose moves."),
         ]
         for name in ("steering angle", "potential field"):
             s = obst["summary"][name]
@@ -803,7 +813,10 @@ class PosesExperiment:
                       + _mm_deg(arm["ik_position_error_mm"], arm["ik_orientation_error_deg"])
                       + "; final vs new goal "
                       + _mm_deg(arm["final_position_error_mm"],
-                                arm["final_orientation_error_deg"]),
+                                arm["final_orientation_error_deg"])
+                      + " (the plan itself "
+                      + _mm_deg(arm["plan_final_position_error_mm"],
+                                arm["plan_final_orientation_error_deg"]) + ")",
                       None,
                       f"Goal {arm['goal_shift_mm']:.0f} mm and {arm['goal_turn_deg']:.0f} deg "
                       f"from the demonstrated one; computed-torque control at "
@@ -838,7 +851,9 @@ class PosesExperiment:
         if arm is not None:
             numbers["arm"] = {k: arm[k] for k in (
                 "rate_hz", "ticks", "max_position_error_mm", "max_orientation_error_deg",
-                "ik_position_error_mm", "ik_orientation_error_deg", "final_position_error_mm",
+                "ik_position_error_mm", "ik_orientation_error_deg",
+                "plan_final_position_error_mm", "plan_final_orientation_error_deg",
+                "final_position_error_mm",
                 "final_orientation_error_deg", "goal_shift_mm", "goal_turn_deg",
                 "median_tick_ms", "p95_tick_ms", "median_tick_cpu_ms", "over_budget_pct")}
         return numbers
