@@ -131,7 +131,9 @@ def cached_hermite_step(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndar
     return _cached_step(tuple(a.ravel()), tuple(b.ravel()), b.shape, float(h))
 
 
-def propagate(phi: np.ndarray, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+def propagate(
+    phi: np.ndarray, x0: np.ndarray, inputs: np.ndarray, output: np.ndarray | None = None
+) -> np.ndarray:
     """Run the recursion ``x[k+1] = phi @ x[k] + inputs[k]`` for all k at once.
 
     Parameters
@@ -142,11 +144,15 @@ def propagate(phi: np.ndarray, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray
         Initial state; trailing axes (DOF) are carried along.
     inputs : array (K, n, ...)
         Per-step input contributions.
+    output : array (n,), optional
+        Return only the output ``c @ x[k]`` of this row ``c`` (e.g. the position of a
+        transformation system): it obeys the same scalar recursion, so one component is filtered
+        instead of ``n``.
 
     Returns
     -------
-    array (K + 1, n, ...)
-        The states ``x[0] ... x[K]``.
+    array (K + 1, n, ...), or (K + 1, ...) with ``output``
+        The states ``x[0] ... x[K]``, or their outputs.
 
     Notes
     -----
@@ -158,27 +164,35 @@ def propagate(phi: np.ndarray, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray
     """
     n = phi.shape[0]
     k_steps = inputs.shape[0]
-    out = np.empty((k_steps + 1, *x0.shape))
-    out[0] = x0
-    for k in range(min(n, k_steps)):
-        out[k + 1] = phi @ out[k] + inputs[k]
+    head = np.empty((min(n, k_steps) + 1, *x0.shape))
+    head[0] = x0
+    for k in range(head.shape[0] - 1):
+        head[k + 1] = phi @ head[k] + inputs[k]
+    if output is not None:
+        output = np.asarray(output, float)
+        head = np.tensordot(output, head, axes=(0, 1))
     if k_steps <= n:
-        return out
+        return head
     a = characteristic_polynomial(phi)
     powers = [np.eye(n)]
     for _ in range(n - 1):
         powers.append(phi @ powers[-1])
-    length = k_steps - n + 1
-    drive = np.zeros((length, *x0.shape))
+    length = k_steps - n
+    drive = np.zeros((length, *head.shape[1:]))
     for j in range(n):
         m_j = sum(a[i] * powers[n - 1 - i - j] for i in range(n - j))
-        window = inputs[j : j + length]
+        window = inputs[j + 1 : j + 1 + length]
+        if output is not None:
+            # c M_j inputs[k + j], without the other components.
+            m_j = output @ m_j
         drive += window @ m_j.T if window.ndim == 2 else m_j @ window
     # Transposed direct form II state that reproduces the n outputs already known, x[1..n].
-    zi = np.zeros((n, *x0.shape))
+    zi = np.zeros((n, *head.shape[1:]))
     for i in range(n):
-        zi[i] = -sum(a[r] * out[n + 1 + i - r] for r in range(i + 1, n + 1))
-    out[n + 1 :], _ = lfilter([1.0], a, drive[1:], axis=0, zi=zi)
+        zi[i] = -sum(a[r] * head[n + 1 + i - r] for r in range(i + 1, n + 1))
+    out = np.empty((k_steps + 1, *head.shape[1:]))
+    out[: n + 1] = head
+    out[n + 1 :], _ = lfilter([1.0], a, drive, axis=0, zi=zi)
     return out
 
 

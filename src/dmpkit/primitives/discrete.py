@@ -1110,6 +1110,10 @@ def _replay_objective(grams, rhss, replays, forcing_weight):
     )
 
 
+_POSITION = np.array([1.0, 0.0])
+"""The position row of the transformation system's state ``(y, z)``."""
+
+
 def replay_design(
     form: Formulation,
     system: PhaseSystem,
@@ -1211,14 +1215,19 @@ def replay_design(
         strides=(hermite.strides[0], hermite.strides[1], hermite.strides[2]),
         writeable=False,
     )
-    for lo, hi in _uniform_runs(times):
+    runs = _uniform_runs(times)
+    for lo, hi in runs:
         phi, gamma = step_matrices(alpha_z, beta_z, tau, (times[hi] - times[lo]) / (hi - lo))
         # input_contribution's product: (2, 4) x (4, C) per step, plus the constant goal.
         drive = gamma[:, 4 * channel : 4 * channel + 4] @ pairs[lo:hi]
         drive += np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
-        run = propagate(phi, state, drive)
-        positions[lo + 1 : hi + 1] = run[1:, 0]
-        state = run[-1]
+        if hi == runs[-1][1]:
+            # The last run: its positions alone (no state to hand on).
+            positions[lo + 1 : hi + 1] = propagate(phi, state, drive, output=_POSITION)[1:]
+        else:
+            run = propagate(phi, state, drive)
+            positions[lo + 1 : hi + 1] = run[1:, 0]
+            state = run[-1]
     unit = np.array([start, tau * start_velocity, goal, goal - start])
     return positions[:, :n_basis], positions[:, n_basis:] @ unit
 
