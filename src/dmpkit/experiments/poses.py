@@ -76,13 +76,13 @@ ARM_GOAL_TURN = np.radians(20.0) * np.array([0.6, 0.0, 0.8])
 
 
 def minimum_jerk(s: np.ndarray) -> np.ndarray:
-    """The minimum-jerk profile ``10 s^3 - 15 s^4 + 6 s^5`` on ``s`` in [0, 1]."""
+    """Return the minimum-jerk profile ``10 s^3 - 15 s^4 + 6 s^5`` on ``s`` in [0, 1]."""
     s = np.asarray(s, float)
     return 10 * s**3 - 15 * s**4 + 6 * s**5
 
 
 def pose_demo(turn_deg: float, n: int = 500, duration: float = 1.0, seed: int = 0):
-    """A synthetic pose demonstration: a curved reach while the tool turns about a drifting axis.
+    """Return a synthetic pose demonstration: a curved reach, the tool turning about a moving axis.
 
     The rotation vector grows along a minimum-jerk profile to ``turn_deg`` about z plus a smaller
     tilt, applied to a random initial orientation; the quaternions are returned with ``w >= 0``,
@@ -106,7 +106,7 @@ def pose_demo(turn_deg: float, n: int = 500, duration: float = 1.0, seed: int = 
 
 
 def wiping_demo(n_periods: int = 3, period: float = 1.0, n: int = 200):
-    """A synthetic wiping stroke: a figure 8 while the tool tilts +-25 deg and twists +-40 deg.
+    """Return a synthetic wiping stroke: a figure 8, the tool tilting +-25 deg, twisting +-40 deg.
 
     Around a downward-pointing rest orientation (a half turn about x); ``n`` samples per period,
     quaternions with ``w >= 0``.
@@ -237,7 +237,7 @@ def periodic(cycles: int, dt: float = 0.005) -> dict:
 
 def moving_rest(dmp: PeriodicCartesianDMP, cycles: int = 8, dt: float = 0.002,
                 shift_time: float = 2.0) -> dict:
-    """The wiping oscillation carried by a rest pose that moves 20 cm and turns 90 deg.
+    """Return the wiping oscillation carried by a rest pose that moves 20 cm and turns 90 deg.
 
     The rest pose is a discrete :class:`CartesianDMP` (minimum-jerk shift over ``shift_time``)
     stepped with the oscillation. Measured: the distance of the superposed orientation from the
@@ -565,7 +565,7 @@ def plot_periodic(fixed: dict, moving: dict, path: Path) -> Path:
 
 
 def plot_obstacles(paths: list, path: Path) -> Path:
-    """A few layouts: the replay without a term, with the steering angle and the potential field."""
+    """Plot a few layouts: the replay without a term, with the steering angle, with the field."""
     plt = _pyplot()
     fig = plt.figure(figsize=(12, 4.2))
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
