@@ -32,7 +32,7 @@ from dmpkit.learning.lwr import LEARNERS as DISCRETE_LEARNERS
 from dmpkit.numerics import quaternion as quat
 from dmpkit.primitives.cartesian import SCALINGS, CartesianDMP, PeriodicCartesianDMP
 from dmpkit.primitives.discrete import DiscreteDMP
-from dmpkit.primitives.formulations import FORMULATIONS, get_formulation
+from dmpkit.primitives.formulations import FORMULATIONS
 from dmpkit.primitives.rhythmic import AMPLITUDES, BASELINES, RhythmicDMP
 from dmpkit.primitives.rhythmic import LEARNERS as RHYTHMIC_LEARNERS
 
@@ -146,16 +146,10 @@ def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
     if not hasattr(model, "weights_"):
         raise ValueError("model is not fitted yet: call fit before saving it")
     h = {name: _plain(getattr(model, name)) for name in _DISCRETE_NAMES}
-    alpha_z = float(model.alpha_z)
-    h["alpha_z"] = alpha_z
-    h["beta_z"] = alpha_z / 4.0 if model.beta_z is None else float(model.beta_z)
-    if model.alpha_phase is None:
-        h["alpha_phase"] = float(get_formulation(model.formulation).make_phase(alpha_z, None).alpha)
-    else:
-        h["alpha_phase"] = float(model.alpha_phase)
-    h["alpha_goal"] = alpha_z / 2.0 if model.alpha_goal is None else float(model.alpha_goal)
-    for name in ("width_scale", "ridge", "convergence"):
-        h[name] = float(h[name])
+    config = model.config
+    for name in ("alpha_z", "beta_z", "alpha_phase", "alpha_goal", "width_scale", "ridge",
+                 "convergence"):
+        h[name] = float(getattr(config, name))
     state = {name: _floats(getattr(model, name + "_")) for name in _DISCRETE_STATE}
     state["duration"] = float(model.duration_)
     return h, state
@@ -166,7 +160,7 @@ def _decode_discrete(h: dict, state: dict) -> DiscreteDMP:
     options = {k: v for k, v in h.items() if k not in ("n_basis", "formulation")}
     model = DiscreteDMP(h["n_basis"], h["formulation"], **options)
     # The model's own checks of its hyperparameters (ridge >= 0, convergence < 1, ...).
-    model.tau_for(1.0)
+    _ = model.config
     for name in _DISCRETE_STATE:
         setattr(model, name + "_", state[name])
     model.duration_ = state["duration"]
@@ -197,14 +191,13 @@ DISCRETE_TYPE = ModelType(
 
 def _encode_rhythmic(model: RhythmicDMP) -> tuple[dict, dict]:
     """Write a fitted :class:`RhythmicDMP` (``beta_z`` and the kernel ``width`` resolved)."""
-    model._check_fitted()
-    alpha_z, beta_z = model._gains()
-    _, widths = model._basis()
+    model.check_fitted()
+    config = model.config
     h = {
         "n_basis": int(model.n_basis),
-        "alpha_z": alpha_z,
-        "beta_z": beta_z,
-        "width": float(widths[0]),
+        "alpha_z": config.alpha_z,
+        "beta_z": config.beta_z,
+        "width": config.width,
         "baseline": model.baseline,
         "amplitude": model.amplitude,
         "learner": model.learner,
@@ -231,8 +224,7 @@ def _encode_rhythmic(model: RhythmicDMP) -> tuple[dict, dict]:
 def _decode_rhythmic(h: dict, state: dict) -> RhythmicDMP:
     """Build a fitted :class:`RhythmicDMP` from checked file sections."""
     model = RhythmicDMP(**h)
-    model._gains()
-    model._basis()
+    config = model.config
     ratios = state["frequency_ratios"]
     if np.any(ratios != np.round(ratios)):
         raise ValueError("frequency_ratios must be integers")
@@ -243,7 +235,7 @@ def _decode_rhythmic(h: dict, state: dict) -> RhythmicDMP:
     model.baseline_ = state["baseline"]
     model.amplitude_ = state["amplitude"]
     model.frequency_ratios_ = ratios.astype(int)
-    model._ratios(ratios.size)
+    config.ratios_for(ratios.size)
     model.periodicity_ = state.get("periodicity", float("nan"))
     return model
 
@@ -299,7 +291,7 @@ def _six_rows(inner) -> None:
 
 def _encode_cartesian(model: CartesianDMP) -> tuple[dict, dict]:
     """Write a fitted :class:`CartesianDMP`: its inner DMP, the scaling and the poses."""
-    model._check_fitted()
+    model.check_fitted()
     h, state = _encode_discrete(model.dmp_)
     h["scaling"] = choice(model.scaling, "scaling", SCALINGS)
     state.update({name: _floats(getattr(model, name + "_")) for name in _POSE})
@@ -326,7 +318,7 @@ def _decode_cartesian(h: dict, state: dict) -> CartesianDMP:
 
 def _encode_periodic(model: PeriodicCartesianDMP) -> tuple[dict, dict]:
     """Write a fitted :class:`PeriodicCartesianDMP`: its inner DMP and the rest orientation."""
-    model._check_fitted()
+    model.check_fitted()
     h, state = _encode_rhythmic(model.dmp_)
     state["rest_orientation"] = _floats(model.rest_orientation_)
     return h, state

@@ -142,7 +142,7 @@ def weight_profile(dmp: DiscreteDMP, n_bins: int = 20, n_points: int = 400) -> n
     -------
     array (D, n_bins)
     """
-    dmp._check_fitted()
+    dmp.check_fitted()
     n_bins = positive_int(n_bins, "n_bins")
     n_points = positive_int(n_points, "n_points", minimum=n_bins)
     if n_points % n_bins:

@@ -112,6 +112,74 @@ def periodic_shape(
     return weighted_average(psi, dpsi, weights)
 
 
+def dof_groups(ratios: np.ndarray, offsets) -> list[tuple[int, float, np.ndarray]]:
+    r"""Group the DOF that share a frequency ratio and a phase offset.
+
+    DOF :math:`j` runs on the phase :math:`\phi_j = m_j \phi + \delta_j`; DOF with the same
+    :math:`(m_j, \delta_j)` share one evaluation of the kernels.
+
+    Parameters
+    ----------
+    ratios : array (D,) of int
+        Frequency ratios :math:`m_j`.
+    offsets : array (D,) or scalar
+        Phase offsets :math:`\delta_j` (a scalar applies to every DOF).
+
+    Returns
+    -------
+    list of (ratio, offset, columns)
+        One entry per distinct pair, in increasing order; ``columns`` are the DOF indices.
+    """
+    m = np.asarray(ratios)
+    offsets = np.broadcast_to(np.asarray(offsets, float), m.shape)
+    pairs = sorted({(int(a), float(b)) for a, b in zip(m, offsets, strict=True)})
+    return [
+        (ratio, offset, np.flatnonzero((m == ratio) & (offsets == offset)))
+        for ratio, offset in pairs
+    ]
+
+
+def grouped_periodic_shape(
+    phase: np.ndarray,
+    groups: list[tuple[int, float, np.ndarray]],
+    centres: np.ndarray,
+    widths: np.ndarray,
+    weights: np.ndarray,
+    ratios: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Return every DOF's shape :math:`\Phi(m_j \phi + \delta_j)` and its phase derivative.
+
+    .. math::
+
+        \frac{d}{d\phi} \Phi(m_j \phi + \delta_j) = m_j \Phi'(m_j \phi + \delta_j).
+
+    Parameters
+    ----------
+    phase : array (T,) or scalar
+        The shared phase :math:`\phi`.
+    groups : list
+        The DOF groups of :func:`dof_groups`.
+    centres, widths : arrays (K,)
+    weights : array (D, K)
+    ratios : array (D,) of int
+
+    Returns
+    -------
+    shape, dshape : arrays (T, D) (or (D,) for a scalar phase)
+    """
+    if len(groups) == 1:
+        ratio, offset, _ = groups[0]
+        shape, dshape = periodic_shape(ratio * phase + offset, centres, widths, weights)
+    else:
+        shape = np.empty((*np.shape(phase), len(ratios)))
+        dshape = np.empty_like(shape)
+        for ratio, offset, cols in groups:
+            shape[..., cols], dshape[..., cols] = periodic_shape(
+                ratio * phase + offset, centres, widths, weights[cols]
+            )
+    return shape, ratios * dshape
+
+
 def periodic_design(phi: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
     """Rows ``psi_i(phi_t) / sum_j psi_j(phi_t)``, the design matrix of ``Phi`` (shape (T, K))."""
     psi = von_mises_activations(phi, centres, widths)

@@ -329,10 +329,11 @@ class CartesianDMP:
     def _inner(self) -> DiscreteDMP:
         choice(self.scaling, "scaling", SCALINGS)
         dmp = DiscreteDMP(self.n_basis, self.formulation, **self.options)
-        dmp._config()
+        _ = dmp.config  # validates the inner hyperparameters
         return dmp
 
-    def _check_fitted(self) -> None:
+    def check_fitted(self) -> None:
+        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file)."""
         if not hasattr(self, "dmp_"):
             raise ValueError("this CartesianDMP is not fitted yet: call fit(t, positions, "
                              "quaternions) first")
@@ -389,7 +390,7 @@ class CartesianDMP:
     def _resolve(self, start_position, start_orientation, goal_position, goal_orientation,
                  start_velocity, start_angular_velocity):
         """Return the inner DMP's start and start velocity (or None) and the :class:`_Frame`."""
-        self._check_fitted()
+        self.check_fitted()
         scaling = choice(self.scaling, "scaling", SCALINGS)
         p0 = self.start_position_ if start_position is None else vector(
             start_position, "start_position", 3)
@@ -755,11 +756,11 @@ class PeriodicCartesianDMP:
 
     def _inner(self) -> RhythmicDMP:
         dmp = RhythmicDMP(self.n_basis, **self.options)
-        dmp._gains()
-        dmp._basis()
+        _ = dmp.config  # validates the inner hyperparameters
         return dmp
 
-    def _check_fitted(self) -> None:
+    def check_fitted(self) -> None:
+        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file)."""
         if not hasattr(self, "dmp_"):
             raise ValueError("this PeriodicCartesianDMP is not fitted yet: call fit first")
 
@@ -822,7 +823,7 @@ class PeriodicCartesianDMP:
         phase : float
             Initial phase (rad).
         """
-        self._check_fitted()
+        self.check_fitted()
         scale = positive_float(amplitude, "amplitude")
         if rest is not None and (rest_position is not None or rest_orientation is not None):
             raise ValueError("give rest or a fixed rest_position/rest_orientation, not both")
@@ -851,7 +852,7 @@ class PeriodicCartesianDMP:
 
         By the closed-form exact propagation of the rhythmic DMP.
         """
-        self._check_fitted()
+        self.check_fitted()
         scale = positive_float(amplitude, "amplitude")
         p = self.rest_position_ if rest_position is None else vector(
             rest_position, "rest_position", 3)

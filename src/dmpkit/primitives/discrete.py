@@ -103,6 +103,50 @@ SAMPLES_PER_KERNEL = 10
 a finer grid, so the forcing term is constrained between its samples too."""
 
 
+@dataclass(frozen=True)
+class DiscreteConfig:
+    """The validated hyperparameters of a :class:`DiscreteDMP`, with their defaults resolved.
+
+    Returned by :attr:`DiscreteDMP.config`: a snapshot (changing the model's hyperparameters
+    afterwards does not change it) of what the model computes with.
+
+    Attributes
+    ----------
+    formulation : str
+        Name of the transformation system's formulation.
+    alpha_z, beta_z : float
+        Transformation gains (``beta_z`` resolved to ``alpha_z / 4`` when not given).
+    alpha_phase : float
+        Gain of the canonical system (resolved from the formulation when not given).
+    alpha_goal : float
+        Gain of the goal filter (resolved to ``alpha_z / 2`` when not given).
+    convergence : float
+        Fraction of its way the phase has covered at the end of the duration.
+    width_scale, ridge : float
+        Kernel width relative to the centre spacing; regularisation of the ridge learner.
+    phase_system : PhaseSystem
+        The canonical system these gains make.
+    """
+
+    formulation: str
+    alpha_z: float
+    beta_z: float
+    alpha_phase: float
+    alpha_goal: float
+    convergence: float
+    width_scale: float
+    ridge: float
+    phase_system: PhaseSystem
+
+    def tau_for(self, duration: float) -> float:
+        """Return the temporal scaling ``tau`` of a movement of ``duration`` seconds.
+
+        At ``duration`` the phase has covered the fraction ``convergence`` of its way.
+        """
+        duration = positive_float(duration, "duration")
+        return self.phase_system.tau_for_duration(duration, self.convergence)
+
+
 class DegenerateAmplitudeWarning(UserWarning):
     """A DOF's goal (nearly) equals its start under an amplitude-scaled formulation."""
 
@@ -400,14 +444,39 @@ class DiscreteDMP(ParamsMixin):
         return config["system"].tau_for_duration(duration, config["convergence"])
 
     @property
+    def config(self) -> DiscreteConfig:
+        """The validated hyperparameters with their defaults resolved (a frozen snapshot).
+
+        Raises
+        ------
+        ValueError, TypeError
+            A hyperparameter is out of its range or of the wrong type.
+        """
+        config = self._config()
+        return DiscreteConfig(
+            formulation=config["form"].name,
+            alpha_z=config["alpha_z"],
+            beta_z=config["beta_z"],
+            alpha_phase=float(config["system"].alpha),
+            alpha_goal=config["goal_gain"],
+            convergence=config["convergence"],
+            width_scale=float(self.width_scale),
+            ridge=float(self.ridge),
+            phase_system=config["system"],
+        )
+
+    @property
     def n_dof_(self) -> int:
         """Number of degrees of freedom of the fitted model."""
         self._check_fitted()
         return int(self.weights_.shape[0])
 
-    def _check_fitted(self) -> None:
+    def check_fitted(self) -> None:
+        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file)."""
         if not hasattr(self, "weights_"):
             raise ValueError("this DiscreteDMP is not fitted yet: call fit(t, y) before rollout")
+
+    _check_fitted = check_fitted
 
     # ------------------------------------------------------------------ learning
     def fit(

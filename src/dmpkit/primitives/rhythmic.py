@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -68,9 +69,10 @@ from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.periodic import (
     TWO_PI,
     default_width,
+    dof_groups,
     estimate_period,
+    grouped_periodic_shape,
     periodic_design,
-    periodic_shape,
     periodicity_score,
     von_mises_activations,
     von_mises_centres,
@@ -87,6 +89,59 @@ from dmpkit.numerics.transformation import (
 LEARNERS = ("ridge", "lwr")
 BASELINES = ("mean", "midrange")
 AMPLITUDES = ("extent", "one")
+
+
+@dataclass(frozen=True, eq=False)
+class RhythmicConfig:
+    """The validated hyperparameters of a :class:`RhythmicDMP`, with their defaults resolved.
+
+    Returned by :attr:`RhythmicDMP.config`; a snapshot (changing the model's hyperparameters
+    afterwards does not change it), with read-only arrays.
+
+    Attributes
+    ----------
+    n_basis : int
+        Number of von Mises kernels per DOF.
+    alpha_z, beta_z : float
+        Transformation gains (``beta_z`` resolved to ``alpha_z / 4`` when not given).
+    width : float
+        Kernel width ``h`` (resolved from the learner when not given).
+    centres, widths : arrays (K,)
+        The kernels' centres ``2 pi i / K`` and widths.
+    frequency_ratios : tuple of int or None
+        The requested ratios ``m_j``, or None (all 1).
+    """
+
+    n_basis: int
+    alpha_z: float
+    beta_z: float
+    width: float
+    centres: np.ndarray
+    widths: np.ndarray
+    frequency_ratios: tuple[int, ...] | None
+
+    def ratios_for(self, n_dof: int) -> np.ndarray:
+        """Return the frequency ratios of a model with ``n_dof`` DOF (all 1 when not given).
+
+        Raises
+        ------
+        ValueError
+            The requested ratios are not ``n_dof`` of them.
+        """
+        if self.frequency_ratios is None:
+            return np.ones(n_dof, dtype=int)
+        if len(self.frequency_ratios) != n_dof:
+            raise ValueError(
+                f"frequency_ratios must have {n_dof} entries (one per DOF), got "
+                f"({len(self.frequency_ratios)},)"
+            )
+        return np.array(self.frequency_ratios, dtype=int)
+
+
+def _read_only(values: np.ndarray) -> np.ndarray:
+    out = np.array(values, dtype=float)
+    out.flags.writeable = False
+    return out
 
 
 class RhythmicDMP(ParamsMixin):
@@ -194,25 +249,52 @@ class RhythmicDMP(ParamsMixin):
         )
         return von_mises_centres(n, width)
 
-    def _ratios(self, n_dof: int) -> np.ndarray:
+    def _requested_ratios(self) -> tuple[int, ...] | None:
         if self.frequency_ratios is None:
-            return np.ones(n_dof, dtype=int)
-        ratios = np.atleast_1d(np.asarray(self.frequency_ratios))
-        if ratios.shape != (n_dof,):
+            return None
+        ratios = np.asarray(self.frequency_ratios)
+        if ratios.ndim > 1:
             raise ValueError(
-                f"frequency_ratios must have {n_dof} entries (one per DOF), got {ratios.shape}"
+                f"frequency_ratios must be a sequence of integers (one per DOF), got shape "
+                f"{ratios.shape}"
             )
+        ratios = np.atleast_1d(ratios)
         if not np.issubdtype(ratios.dtype, np.integer) or np.any(ratios < 1):
             raise ValueError(f"frequency_ratios must be positive integers, got {ratios.tolist()}")
-        return ratios.astype(int)
+        return tuple(int(m) for m in ratios)
+
+    def _ratios(self, n_dof: int) -> np.ndarray:
+        return self.config.ratios_for(n_dof)
+
+    @property
+    def config(self) -> RhythmicConfig:
+        """The validated hyperparameters with their defaults resolved (a frozen snapshot).
+
+        Raises
+        ------
+        ValueError, TypeError
+            A hyperparameter is out of its range or of the wrong type.
+        """
+        alpha_z, beta_z = self._gains()
+        centres, widths = self._basis()
+        return RhythmicConfig(
+            n_basis=int(centres.size),
+            alpha_z=alpha_z,
+            beta_z=beta_z,
+            width=float(widths[0]),
+            centres=_read_only(centres),
+            widths=_read_only(widths),
+            frequency_ratios=self._requested_ratios(),
+        )
 
     @property
     def n_dof_(self) -> int:
         """Number of degrees of freedom of the fitted model."""
-        self._check_fitted()
+        self.check_fitted()
         return int(self.weights_.shape[0])
 
-    def _check_fitted(self) -> None:
+    def check_fitted(self) -> None:
+        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file)."""
         if not hasattr(self, "weights_"):
             raise ValueError("this RhythmicDMP is not fitted yet: call fit(t, y) before rollout")
 
@@ -331,7 +413,7 @@ class RhythmicDMP(ParamsMixin):
 
     # ------------------------------------------------------------------ evaluation
     def _resolve(self, period, frequency, amplitude, baseline, phase_offsets):
-        self._check_fitted()
+        self.check_fitted()
         n = self.n_dof_
         if period is not None and frequency is not None:
             raise ValueError("give period or frequency, not both")
@@ -355,26 +437,15 @@ class RhythmicDMP(ParamsMixin):
 
         Also its derivative with respect to the shared phase, ``df/dphi = r m dPhi/dphi_j``.
         """
-        self._check_fitted()
+        self.check_fitted()
         shape, dshape = self._shape(np.asarray(phase, float), self._dof_groups(phase_offsets))
         return amplitude * shape, amplitude * dshape
 
     def _shape(self, phase: np.ndarray, groups) -> tuple[np.ndarray, np.ndarray]:
         """``Phi(m_j phi + delta_j)`` and ``m_j dPhi/dphi_j`` for every DOF."""
-        m = self.frequency_ratios_
-        if len(groups) == 1:
-            ratio, offset, _ = groups[0]
-            shape, dshape = periodic_shape(
-                ratio * phase + offset, self.centres_, self.widths_, self.weights_
-            )
-        else:
-            shape = np.empty((*phase.shape, m.size))
-            dshape = np.empty_like(shape)
-            for ratio, offset, cols in groups:
-                shape[..., cols], dshape[..., cols] = periodic_shape(
-                    ratio * phase + offset, self.centres_, self.widths_, self.weights_[cols]
-                )
-        return shape, m * dshape
+        return grouped_periodic_shape(
+            phase, groups, self.centres_, self.widths_, self.weights_, self.frequency_ratios_
+        )
 
     def _dof_groups(self, phase_offsets) -> list[tuple[int, float, np.ndarray]]:
         """DOF with the same ratio and offset, which share one evaluation of the kernels."""
@@ -383,11 +454,7 @@ class RhythmicDMP(ParamsMixin):
         key = (m.tobytes(), offsets.tobytes())
         cache = self.__dict__.setdefault("_groups_cache", {})
         if key not in cache:
-            pairs = sorted({(int(a), float(b)) for a, b in zip(m, offsets, strict=True)})
-            cache[key] = [
-                (ratio, offset, np.flatnonzero((m == ratio) & (offsets == offset)))
-                for ratio, offset in pairs
-            ]
+            cache[key] = dof_groups(m, offsets)
         return cache[key]
 
     def limit_cycle_state(
@@ -577,7 +644,8 @@ class RhythmicRunner:
         # A snapshot: refitting or editing the model does not reach a movement in progress.
         dmp = copy.deepcopy(dmp)
         self.dmp = dmp
-        self.alpha_z, self.beta_z = dmp._gains()
+        config = dmp.config
+        self.alpha_z, self.beta_z = config.alpha_z, config.beta_z
         self.alpha_modulation = alpha_modulation
         self._tau = tau
         self._r = amplitude.copy()
@@ -587,7 +655,8 @@ class RhythmicRunner:
         self._g_target = baseline.copy()
         self._g_moving = False
         self.phase_offsets = phase_offsets.copy()
-        self._groups = dmp._dof_groups(self.phase_offsets)
+        self._groups = dof_groups(dmp.frequency_ratios_, self.phase_offsets)
+        self._kernels = (dmp.centres_, dmp.widths_, dmp.weights_, dmp.frequency_ratios_)
         self._last_shape: tuple[float, np.ndarray, np.ndarray] | None = None
         self.cycles = int(np.floor(phase / TWO_PI))
         self._phase = phase - TWO_PI * self.cycles
@@ -798,7 +867,7 @@ class RhythmicRunner:
         if last is not None and last[0] == phase:
             shape, dshape = last[1], last[2]
         else:
-            shape, dshape = self.dmp._shape(np.asarray(phase), self._groups)
+            shape, dshape = grouped_periodic_shape(np.asarray(phase), self._groups, *self._kernels)
             self._last_shape = (phase, shape, dshape)
         rate_term = r * dshape * rate
         return r * shape, rate_term if dr is None else dr * shape + rate_term
@@ -954,8 +1023,9 @@ class OnlineRhythmicLearner:
         self.template = RhythmicDMP(
             n_basis, alpha_z=alpha_z, beta_z=beta_z, width=width, learner="lwr"
         )
-        self.alpha_z, self.beta_z = self.template._gains()
-        self.centres, self.widths = self.template._basis()
+        config = self.template.config
+        self.alpha_z, self.beta_z = config.alpha_z, config.beta_z
+        self.centres, self.widths = np.array(config.centres), np.array(config.widths)
         self.oscillator = AdaptiveFourierOscillator(
             n_dof,
             frequency,

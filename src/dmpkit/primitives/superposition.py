@@ -124,7 +124,7 @@ class Superposition:
     ) -> None:
         if not isinstance(rhythmic, RhythmicDMP):
             raise TypeError(f"rhythmic must be a RhythmicDMP, got {type(rhythmic).__name__}")
-        rhythmic._check_fitted()
+        rhythmic.check_fitted()
         if discrete is not None and not isinstance(discrete, DiscreteDMP):
             raise TypeError(f"discrete must be a DiscreteDMP, got {type(discrete).__name__}")
         if ik is not None and not callable(ik):
