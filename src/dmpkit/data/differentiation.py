@@ -36,9 +36,9 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
-from scipy.linalg import solveh_banded
 from scipy.signal import savgol_filter
 
+from dmpkit._jit import jit
 from dmpkit._validation import choice, positive_float, positive_int
 from dmpkit.data.trajectory import Trajectory, check_times
 
@@ -57,7 +57,8 @@ def whittaker_smooth(u: np.ndarray, z: np.ndarray, lam: float) -> np.ndarray:
     ``f''_i`` is the second divided difference at the interior sample ``i`` and
     ``w_i = (u_{i+1} - u_{i-1}) / 2`` its quadrature weight, so the penalty approximates
     ``lam int f''^2``. The normal equations ``(I + lam D^T W D) f = z`` are pentadiagonal and
-    positive definite (banded Cholesky), solved for every column of ``z`` at once.
+    positive definite (banded Cholesky, :func:`pentadiagonal_solve`), solved for every column
+    of ``z`` at once.
     """
     n = u.size
     h = np.diff(u)
@@ -72,7 +73,58 @@ def whittaker_smooth(u: np.ndarray, z: np.ndarray, lam: float) -> np.ndarray:
         for q in range(p, 3):
             k = q - p
             band[2 - k, q : q + n - 2] += weight * coef[p] * coef[q]
-    return solveh_banded(band, z)
+    return pentadiagonal_solve(band, np.ascontiguousarray(z, dtype=float))
+
+
+@jit
+def pentadiagonal_solve(band: np.ndarray, z: np.ndarray) -> np.ndarray:
+    r"""Solve ``A f = z`` for a symmetric positive definite pentadiagonal ``A``, every column.
+
+    ``band`` is LAPACK's upper banded storage, ``band[2 - k, j] = A[j - k, j]``. With the
+    Cholesky factor ``A = L L^T`` (``L`` lower triangular with two subdiagonals),
+
+    .. math::
+
+        L_{i,i-2} = \frac{A_{i-2,i}}{L_{i-2,i-2}}, \quad
+        L_{i,i-1} = \frac{A_{i-1,i} - L_{i,i-2} L_{i-1,i-2}}{L_{i-1,i-1}}, \quad
+        L_{ii} = \sqrt{A_{ii} - L_{i,i-1}^2 - L_{i,i-2}^2},
+
+    then one forward and one backward substitution along the rows of ``z`` (T, D), each row's
+    DOF contiguous in memory (LAPACK's banded solve goes column by column instead).
+
+    References
+    ----------
+    Golub, G. H. and Van Loan, C. F. (2013). *Matrix Computations*, 4th ed., Johns Hopkins
+    University Press, section 4.3 (banded Cholesky).
+    """
+    n, m = z.shape
+    diag = np.empty(n)
+    sub1 = np.zeros(n)
+    sub2 = np.zeros(n)
+    for i in range(n):
+        if i >= 2:
+            sub2[i] = band[0, i] / diag[i - 2]
+        if i >= 1:
+            sub1[i] = (band[1, i] - sub2[i] * sub1[i - 1]) / diag[i - 1]
+        diag[i] = np.sqrt(band[2, i] - sub1[i] ** 2 - sub2[i] ** 2)
+    out = np.empty((n, m))
+    for i in range(n):
+        for j in range(m):
+            value = z[i, j]
+            if i >= 1:
+                value -= sub1[i] * out[i - 1, j]
+            if i >= 2:
+                value -= sub2[i] * out[i - 2, j]
+            out[i, j] = value / diag[i]
+    for i in range(n - 1, -1, -1):
+        for j in range(m):
+            value = out[i, j]
+            if i + 1 < n:
+                value -= sub1[i + 1] * out[i + 1, j]
+            if i + 2 < n:
+                value -= sub2[i + 2] * out[i + 2, j]
+            out[i, j] = value / diag[i]
+    return out
 
 
 def differentiate(
