@@ -414,17 +414,27 @@ def arm_replay(duration: float = 1.5, factor: float = 1.2, video: Path | None = 
     loop.bind(driver, loop.joint_names)
     log = loop.run(factor * duration)
     period = loop.controller.period
-    plan = dmp.rollout(goal_position=goal_p, goal_orientation=goal_q, dt=period,
-                       t_end=factor * duration)
-    n = min(len(plan.t), len(log.t))
+    # The ticks fall on physics steps (the first at or after each k / 420 s): the plan is sampled
+    # at the physics step, and read at each tick's own time.
+    step = float(model.opt.timestep)
+    plan = dmp.rollout(goal_position=goal_p, goal_orientation=goal_q, dt=step,
+                       t_end=factor * duration + 2 * period)
+    at = np.round(np.asarray(log.t) / step).astype(int)
+    n = int(np.sum(at < len(plan.t)))
+    at = at[:n]
     arm = [_site_pose(model, data, sid, row) for row in log.qpos[:n]]
     arm_p = np.array([a for a, _ in arm])
     arm_q = np.array([b for _, b in arm])
-    cmd = [_site_pose(model, data, sid, row) for row in log.q_des[:n]]
+    # The joints commanded at tick k are the IK of the pose at k / 420 s (the runner's clock).
+    commanded = dmp.rollout(goal_position=goal_p, goal_orientation=goal_q, dt=period,
+                            t_end=(n - 1) * period)
+    n_cmd = min(n, len(commanded.t))
+    cmd_plan_p, cmd_plan_q = commanded.positions[:n_cmd], commanded.quaternions[:n_cmd]
+    cmd = [_site_pose(model, data, sid, row) for row in log.q_des[:n_cmd]]
     cmd_p = np.array([a for a, _ in cmd])
     cmd_q = np.array([b for _, b in cmd])
-    pos_err = 1000 * np.linalg.norm(arm_p - plan.positions[:n], axis=1)
-    ori_err = _degrees(arm_q, plan.quaternions[:n])
+    pos_err = 1000 * np.linalg.norm(arm_p - plan.positions[at], axis=1)
+    ori_err = _degrees(arm_q, plan.quaternions[at])
     out = {
         "rate_hz": 1.0 / period,
         "ticks": len(log.t),
@@ -435,12 +445,12 @@ def arm_replay(duration: float = 1.5, factor: float = 1.2, video: Path | None = 
         "orientation_error_deg": ori_err,
         "max_position_error_mm": float(np.max(pos_err)),
         "max_orientation_error_deg": float(np.max(ori_err)),
-        "ik_position_error_mm": 1000 * float(np.max(np.linalg.norm(cmd_p - plan.positions[:n],
+        "ik_position_error_mm": 1000 * float(np.max(np.linalg.norm(cmd_p - cmd_plan_p,
                                                                    axis=1))),
-        "ik_orientation_error_deg": float(np.max(_degrees(cmd_q, plan.quaternions[:n]))),
-        "plan_final_position_error_mm": 1000 * float(np.linalg.norm(plan.positions[n - 1]
+        "ik_orientation_error_deg": float(np.max(_degrees(cmd_q, cmd_plan_q))),
+        "plan_final_position_error_mm": 1000 * float(np.linalg.norm(plan.positions[at[-1]]
                                                                     - goal_p)),
-        "plan_final_orientation_error_deg": float(_degrees(plan.quaternions[n - 1], goal_q)),
+        "plan_final_orientation_error_deg": float(_degrees(plan.quaternions[at[-1]], goal_q)),
         "final_position_error_mm": 1000 * float(np.linalg.norm(arm_p[-1] - goal_p)),
         "final_orientation_error_deg": float(_degrees(arm_q[-1], goal_q)),
         "goal_shift_mm": 1000 * float(np.linalg.norm(goal_p - p[-1])),
@@ -599,7 +609,7 @@ def plot_arm(arm: dict, path: Path) -> Path:
     ax3.plot(*arm["demo_positions"].T, color="0.6", lw=1, label="demonstration")
     ax3.plot(*plan.positions.T, color="tab:purple", lw=1.5, label="plan to the new goal")
     ax3.plot(*arm["arm_positions"].T, ":", color="k", lw=1.2, label="simulated fingertip")
-    _triads(ax3, plan.positions, plan.quaternions, 75, 0.012)
+    _triads(ax3, plan.positions, plan.quaternions, 180, 0.012)
     _equal_axes(ax3, np.vstack([arm["demo_positions"], plan.positions]))
     ax3.set_title("fingertip pose on the 7-DOF arm", fontsize=9)
     ax3.legend(fontsize=7, loc="upper left")
