@@ -1243,6 +1243,61 @@ def replay_design(
     25(2), 328-373.
     """
     n_basis = centres.size
+    key = (
+        form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
+        widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
+    )
+    responses = _RESPONSES.get(key)
+    if responses is None:
+        responses = _unit_responses(
+            form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
+        )
+        _RESPONSES.put(key, responses)
+    unit = np.array([start, tau * start_velocity, goal, goal - start])
+    return responses[:, :n_basis], responses[:, n_basis:] @ unit
+
+
+class _ResponseCache:
+    """The unit responses of the last few grids, for repeated fits on one time grid.
+
+    Several demonstrations of one length and duration (or a model refitted on new data of the
+    same grid) share their replay design: only its combination with each start and goal
+    differs. Designs above :data:`RESPONSE_CACHE_NUMBERS` numbers are not kept.
+    """
+
+    def __init__(self, entries: int) -> None:
+        self._entries = entries
+        self._store: dict = {}
+
+    def get(self, key):
+        value = self._store.pop(key, None)
+        if value is not None:
+            self._store[key] = value  # most recent last
+        return value
+
+    def put(self, key, value: np.ndarray) -> None:
+        if value.size > RESPONSE_CACHE_NUMBERS:
+            return
+        value.setflags(write=False)
+        self._store[key] = value
+        while len(self._store) > self._entries:
+            self._store.pop(next(iter(self._store)))
+
+
+RESPONSE_CACHE_NUMBERS = 2_000_000
+"""Largest replay design (samples x columns) the fit keeps for reuse (16 MB)."""
+_RESPONSES = _ResponseCache(8)
+
+
+def _unit_responses(
+    form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
+) -> np.ndarray:
+    """Return the positions (T, K + 4) of :func:`replay_design`'s unit responses.
+
+    The columns are the responses to each gated kernel, to a unit start, a unit start velocity, a
+    unit goal and the unit offset, each by one pass of the exact linear filter.
+    """
+    n_basis = centres.size
     if states is None:
         states = phase_at(system, times, tau)
     rates = system.rates(states, tau)
@@ -1297,8 +1352,9 @@ def replay_design(
             run = propagate(phi, state, drive)
             positions[lo + 1 : hi + 1] = run[1:, 0]
             state = run[-1]
-    unit = np.array([start, tau * start_velocity, goal, goal - start])
-    return positions[:, :n_basis], positions[:, n_basis:] @ unit
+    return positions
+
+
 
 TRANSPORT_SAMPLES = 1000
 """Samples per unit duration on which the minimum-jerk transport weights are fitted."""
