@@ -17,7 +17,8 @@ from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.rfwr import RFWR
 from dmpkit.primitives.events import PhaseReached, TimeReached, VelocityZeroCrossing
-from dmpkit.primitives.rhythmic import OnlineRhythmicLearner, RhythmicDMP, _periodicity
+from dmpkit.primitives.rhythmic import OnlineRhythmicLearner, RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import _periodicity
 from dmpkit.primitives.streaming import StreamingDMP
 from dmpkit.primitives.superposition import Superposition
 
@@ -144,7 +145,7 @@ def test_periodicity_ignores_empty_bins_and_a_nan_score_is_refused(monkeypatch):
     times = np.array([0.0, 0.5, 1.0])
     score = _periodicity(times, np.array([[0.0], [1.0], [0.0]]), 0.1)
     assert np.isfinite(score)
-    import dmpkit.primitives.rhythmic as rhythmic_module
+    import dmpkit.primitives.rhythmic_dmp as rhythmic_module
 
     monkeypatch.setattr(rhythmic_module, "_periodicity", lambda *args: float("nan"))
     with pytest.raises(ValueError, match="does not look periodic"):

@@ -106,6 +106,24 @@ def vector(value: Any, name: str, size: int) -> np.ndarray:
     return arr
 
 
+def positive_vector(value: Any, name: str, size: int) -> np.ndarray:
+    """Return a vector of ``size`` entries all > 0, a scalar applying to every entry (a new array).
+
+    Raises
+    ------
+    ValueError
+        The value is not finite, has another number of entries, or an entry is not > 0.
+    """
+    arr = np.array(as_float_array(value, name, ndim=(0, 1)), dtype=float, ndmin=1)
+    if arr.size == 1:
+        arr = np.full(size, float(arr[0]))
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have {size} entries (one per DOF), got shape {arr.shape}")
+    if np.any(arr <= 0):
+        raise ValueError(f"{name} must be > 0, got {arr.tolist()}")
+    return arr
+
+
 def choice(value: Any, name: str, options: tuple[str, ...]) -> str:
     """Check that ``value`` is one of ``options``."""
     if not isinstance(value, str) or value not in options:

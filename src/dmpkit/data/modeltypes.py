@@ -7,7 +7,7 @@ and a pair of functions ``encode(model) -> (hyperparameters, learned)`` and
 
 This module sits in the io layer, above the primitives it describes: it imports them, they never
 import it. The built-in types (:class:`~dmpkit.primitives.discrete.DiscreteDMP`,
-:class:`~dmpkit.primitives.rhythmic.RhythmicDMP`,
+:class:`~dmpkit.primitives.rhythmic_dmp.RhythmicDMP`,
 :class:`~dmpkit.primitives.cartesian.CartesianDMP` and
 :class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP`) are registered when it is imported;
 other classes plug in with :func:`register_model_type`.
@@ -269,7 +269,7 @@ RHYTHMIC_TYPE = ModelType(
     _encode_rhythmic,
     _decode_rhythmic,
 )
-"""How a fitted :class:`~dmpkit.primitives.rhythmic.RhythmicDMP` is written and read."""
+"""How a fitted :class:`~dmpkit.primitives.rhythmic_dmp.RhythmicDMP` is written and read."""
 
 
 # ---------------------------------------------------------------------- pose DMPs

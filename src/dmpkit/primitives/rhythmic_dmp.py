@@ -1,0 +1,705 @@
+r"""The rhythmic (limit-cycle) DMP model: learn a periodic movement and replay it.
+
+A :class:`RhythmicDMP` is the rhythmic DMP of Ijspeert, Nakanishi and Schaal [1]_ in the
+acceleration form of Ijspeert et al. (2013) [2]_, per DOF :math:`j`:
+
+.. math::
+
+    \tau \dot z_j &= \alpha_z (\beta_z (g_j - y_j) - z_j) + f_j, \qquad
+    \tau \dot y_j = z_j, \qquad \tau \dot\phi = 1, \qquad
+    \tau = \frac{\mathrm{period}}{2\pi}, \\
+    f_j &= r_j \frac{\sum_i \psi_i(\phi_j) w_{ji}}{\sum_i \psi_i(\phi_j)}, \qquad
+    \phi_j = m_j \phi + \delta_j,
+
+with von Mises kernels ``psi_i`` (:mod:`dmpkit.numerics.periodic`), baseline ``g_j``, amplitude
+``r_j``, a fixed phase offset ``delta_j`` and an integer frequency ratio ``m_j`` of each DOF on the
+one shared phase. The transformation system is the one every DMP of dmpkit uses
+(:mod:`dmpkit.numerics.transformation`), discretised exactly with the forcing held as a cubic
+Hermite polynomial whose derivative ``df_j/dt = r_j m_j dPhi/dphi dphi/dt`` is analytic, so
+offline :meth:`RhythmicDMP.rollout` and the online steps of a
+:class:`~dmpkit.primitives.rhythmic_runner.RhythmicRunner` agree to rounding.
+
+For fixed weights the system is a stable linear filter driven by a periodic input, so its state
+converges to one periodic orbit whatever the initial state (the limit cycle). The online
+learner of Gams et al. [3]_ (:mod:`dmpkit.primitives.rhythmic_online`) builds this model from
+a signal as it arrives.
+
+References
+----------
+.. [1] Ijspeert, A. J., Nakanishi, J., Schaal, S. (2003). Learning attractor landscapes for
+   learning motor primitives. Advances in Neural Information Processing Systems 15,
+   1547-1554. MIT Press.
+.. [2] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
+.. [3] Gams, A., Ijspeert, A. J., Schaal, S., Lenarcic, J. (2009). On-line learning and
+   modulation of periodic movements with nonlinear dynamical systems. Autonomous Robots, 27(1),
+   3-23.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmpkit._estimator import ParamsMixin
+from dmpkit._validation import (
+    MIN_STEPS_PER_DURATION,
+    as_float_array,
+    bounded_float,
+    choice,
+    demo_duration,
+    gain,
+    grid_steps,
+    n_basis_count,
+    positive_float,
+    positive_int,
+    positive_vector,
+    step_ratio,
+    vector,
+)
+from dmpkit.data.differentiation import differentiate, is_uniform
+from dmpkit.data.trajectory import Trajectory
+from dmpkit.numerics.linear import propagate
+from dmpkit.numerics.periodic import (
+    TWO_PI,
+    default_width,
+    dof_groups,
+    estimate_period,
+    grouped_periodic_shape,
+    periodic_design,
+    periodicity_score,
+    von_mises_activations,
+    von_mises_centres,
+)
+from dmpkit.numerics.transformation import (
+    GOAL,
+    U_Z,
+    input_contribution,
+    outputs,
+    step_matrices,
+)
+from dmpkit.primitives.rhythmic_runner import RhythmicRunner
+
+LEARNERS = ("ridge", "lwr")
+BASELINES = ("mean", "midrange")
+AMPLITUDES = ("extent", "one")
+
+
+@dataclass(frozen=True, eq=False)
+class RhythmicConfig:
+    """The validated hyperparameters of a :class:`RhythmicDMP`, with their defaults resolved.
+
+    Returned by :attr:`RhythmicDMP.config`; a snapshot (changing the model's hyperparameters
+    afterwards does not change it), with read-only arrays.
+
+    Attributes
+    ----------
+    n_basis : int
+        Number of von Mises kernels per DOF.
+    alpha_z, beta_z : float
+        Transformation gains (``beta_z`` resolved to ``alpha_z / 4`` when not given).
+    width : float
+        Kernel width ``h`` (resolved from the learner when not given).
+    centres, widths : arrays (K,)
+        The kernels' centres ``2 pi i / K`` and widths.
+    frequency_ratios : tuple of int or None
+        The requested ratios ``m_j``, or None (all 1).
+    """
+
+    n_basis: int
+    alpha_z: float
+    beta_z: float
+    width: float
+    centres: np.ndarray
+    widths: np.ndarray
+    frequency_ratios: tuple[int, ...] | None
+
+    def ratios_for(self, n_dof: int) -> np.ndarray:
+        """Return the frequency ratios of a model with ``n_dof`` DOF (all 1 when not given).
+
+        Raises
+        ------
+        ValueError
+            The requested ratios are not ``n_dof`` of them.
+        """
+        if self.frequency_ratios is None:
+            return np.ones(n_dof, dtype=int)
+        if len(self.frequency_ratios) != n_dof:
+            raise ValueError(
+                f"frequency_ratios must have {n_dof} entries (one per DOF), got "
+                f"({len(self.frequency_ratios)},)"
+            )
+        return np.array(self.frequency_ratios, dtype=int)
+
+
+def _read_only(values: np.ndarray) -> np.ndarray:
+    out = np.array(values, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+class RhythmicDMP(ParamsMixin):
+    r"""A multi-DOF rhythmic DMP on one shared periodic phase (Ijspeert et al. 2013).
+
+    Per DOF :math:`j`, with baseline :math:`g_j`, amplitude :math:`r_j` and von Mises kernels on
+    the DOF's phase :math:`\phi_j = m_j \phi + \delta_j`,
+
+    .. math::
+
+        \tau \dot z_j = \alpha_z (\beta_z (g_j - y_j) - z_j)
+        + r_j \frac{\sum_i \psi_i(\phi_j) w_{ji}}{\sum_i \psi_i(\phi_j)}, \qquad
+        \tau \dot y_j = z_j, \qquad \tau \dot \phi = 1,
+
+    :math:`\psi_i(\phi) = \exp(h (\cos(\phi - c_i) - 1))`, :math:`\tau = T / (2\pi)` for the
+    period :math:`T`.
+
+    Parameters
+    ----------
+    n_basis : int
+        Number of von Mises kernels per DOF, centred at ``c_i = 2 pi i / N``.
+    alpha_z, beta_z : float
+        Transformation gains (default 25 and ``alpha_z / 4``, critical damping).
+    width : float, optional
+        Kernel width ``h`` (default from :func:`dmpkit.numerics.periodic.default_width`:
+        ``(n_basis / 2 pi)^2`` for the ridge learner, each kernel's standard deviation equal to
+        the centre spacing; ``2.5 n_basis`` for the locally weighted learner).
+    frequency_ratios : sequence of int, optional
+        Integer multiplier ``m_j`` of each DOF's phase on the shared phase (default all 1). A DOF
+        with ``m_j = 2`` runs two cycles per period, e.g. the vertical axis of a figure 8; with all
+        ratios 1 the same figure 8 is learned into the weights instead (both are exact; ratios
+        spend the kernels on one cycle of the faster DOF). Must match the demonstration's DOF.
+    baseline : {"mean", "midrange"}
+        How ``g`` is taken from the demonstration (over whole periods): the mean, or the midpoint
+        of minimum and maximum (pydmps).
+    amplitude : {"extent", "one"}
+        ``r`` of the demonstration: half its extent, or 1. With "extent" the weights describe a
+        unit-amplitude shape, so a new ``r`` is a new amplitude in the demo's units.
+    learner : {"ridge", "lwr"}
+        Batch learner on the normalised von Mises basis: global regularised least squares, or
+        the per-kernel weighted average ``w_i = sum psi_i f / sum psi_i``.
+    ridge : float
+        Relative regularisation of the "ridge" learner.
+    min_periodicity : float
+        The smallest accepted periodicity score of a demonstration (``1 - |y(t+T) - y(t)|^2 /
+        (2 var y)``; 1 is exactly periodic); below it ``fit`` raises ``ValueError``.
+    differentiation : {"auto", "savgol", "spline", "gradient"}
+        How ``fit`` differentiates demonstrations given without velocities.
+
+    Attributes
+    ----------
+    weights_ : array (D, K)
+    centres_, widths_ : arrays (K,)
+    period_ : float
+        The demonstration's period (given or estimated).
+    baseline_, amplitude_ : arrays (D,)
+        ``g`` and ``r`` of the demonstration.
+    frequency_ratios_ : array (D,) of int
+    periodicity_ : float
+        The demonstration's periodicity score.
+    """
+
+    def __init__(
+        self,
+        n_basis: int = 25,
+        *,
+        alpha_z: float = 25.0,
+        beta_z: float | None = None,
+        width: float | None = None,
+        frequency_ratios: Sequence[int] | None = None,
+        baseline: str = "mean",
+        amplitude: str = "extent",
+        learner: str = "ridge",
+        ridge: float = 1e-8,
+        min_periodicity: float = 0.8,
+        differentiation: str = "auto",
+    ) -> None:
+        self.n_basis = n_basis
+        self.alpha_z = alpha_z
+        self.beta_z = beta_z
+        self.width = width
+        self.frequency_ratios = frequency_ratios
+        self.baseline = baseline
+        self.amplitude = amplitude
+        self.learner = learner
+        self.ridge = ridge
+        self.min_periodicity = min_periodicity
+        self.differentiation = differentiation
+
+    # ------------------------------------------------------------------ configuration
+    def _gains(self) -> tuple[float, float]:
+        alpha_z = gain(self.alpha_z, "alpha_z")
+        beta_z = alpha_z / 4.0 if self.beta_z is None else gain(self.beta_z, "beta_z")
+        return alpha_z, beta_z
+
+    def _basis(self) -> tuple[np.ndarray, np.ndarray]:
+        n = n_basis_count(self.n_basis)
+        width = (
+            default_width(n, local=self.learner == "lwr")
+            if self.width is None
+            else bounded_float(
+                self.width, "width", 1e-3, 10.0 * n**2,
+                "above 10 n_basis^2 every kernel vanishes between its neighbours' centres",
+            )
+        )
+        return von_mises_centres(n, width)
+
+    def _requested_ratios(self) -> tuple[int, ...] | None:
+        if self.frequency_ratios is None:
+            return None
+        ratios = np.asarray(self.frequency_ratios)
+        if ratios.ndim > 1:
+            raise ValueError(
+                f"frequency_ratios must be a sequence of integers (one per DOF), got shape "
+                f"{ratios.shape}"
+            )
+        ratios = np.atleast_1d(ratios)
+        if not np.issubdtype(ratios.dtype, np.integer) or np.any(ratios < 1):
+            raise ValueError(f"frequency_ratios must be positive integers, got {ratios.tolist()}")
+        return tuple(int(m) for m in ratios)
+
+    def _ratios(self, n_dof: int) -> np.ndarray:
+        return self.config.ratios_for(n_dof)
+
+    @property
+    def config(self) -> RhythmicConfig:
+        """The validated hyperparameters with their defaults resolved (a frozen snapshot).
+
+        Raises
+        ------
+        ValueError, TypeError
+            A hyperparameter is out of its range or of the wrong type.
+        """
+        alpha_z, beta_z = self._gains()
+        centres, widths = self._basis()
+        return RhythmicConfig(
+            n_basis=int(centres.size),
+            alpha_z=alpha_z,
+            beta_z=beta_z,
+            width=float(widths[0]),
+            centres=_read_only(centres),
+            widths=_read_only(widths),
+            frequency_ratios=self._requested_ratios(),
+        )
+
+    @property
+    def n_dof_(self) -> int:
+        """Number of degrees of freedom of the fitted model."""
+        self.check_fitted()
+        return int(self.weights_.shape[0])
+
+    def check_fitted(self) -> None:
+        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file)."""
+        if not hasattr(self, "weights_"):
+            raise ValueError("this RhythmicDMP is not fitted yet: call fit(t, y) before rollout")
+
+    # ------------------------------------------------------------------ learning
+    def fit(
+        self,
+        t: np.ndarray | Trajectory,
+        y: np.ndarray | None = None,
+        yd: np.ndarray | None = None,
+        ydd: np.ndarray | None = None,
+        *,
+        period: float | None = None,
+    ) -> RhythmicDMP:
+        """Learn the limit cycle from a periodic demonstration.
+
+        Parameters
+        ----------
+        t : array (T,) or Trajectory
+            Sample times, or the demonstration.
+        y : array (T, D) or (T,)
+            Positions (several periods and DOF at once).
+        yd, ydd : arrays (T, D), optional
+            Velocities and accelerations; differentiated from ``y`` when missing.
+        period : float, optional
+            The period in seconds; estimated from ``y`` when missing
+            (:func:`dmpkit.numerics.periodic.estimate_period`; needs uniform sampling and at least
+            two periods).
+
+        Returns
+        -------
+        self
+
+        Notes
+        -----
+        Only whole periods are used. With ``tau = period / 2 pi`` and the phase
+        ``phi(t) = (t - t0) / tau``, the target ``f_target = tau^2 ydd - alpha_z (beta_z (g - y) -
+        tau yd)`` divided by ``r`` is regressed on the normalised von Mises basis at each DOF's
+        phase ``m_j phi``.
+        """
+        alpha_z, beta_z = self._gains()
+        centres, widths = self._basis()
+        choice(self.learner, "learner", LEARNERS)
+        choice(self.baseline, "baseline", BASELINES)
+        choice(self.amplitude, "amplitude", AMPLITUDES)
+        positive_float(self.ridge, "ridge", allow_zero=True)
+        if isinstance(t, Trajectory):
+            if y is not None or yd is not None or ydd is not None:
+                raise ValueError("y, yd and ydd must not be given together with a Trajectory")
+            demo = t
+        else:
+            if y is None:
+                raise ValueError("y is required when t is an array of times")
+            demo = Trajectory(t, y, yd, ydd)
+        ratios = self._ratios(demo.n_dof)
+        demo_duration(demo.duration)
+        times = demo.t - demo.t[0]
+        if period is None:
+            if not is_uniform(times):
+                raise ValueError(
+                    "t must be uniformly sampled to estimate the period; pass period= instead"
+                )
+            period = estimate_period(times, _unit_scale(demo.y))
+        period = positive_float(period, "period")
+        _check_resolution(period, ratios, float(np.median(np.diff(times))), "the demonstration")
+        if demo.duration < period * (1.0 - 1e-9):
+            raise ValueError(
+                f"y: the demonstration ({demo.duration:.4g} s) is shorter than one period "
+                f"({period:.4g} s)"
+            )
+        score = _periodicity(times, _unit_scale(demo.y), period)
+        if not score >= self.min_periodicity:  # a NaN score is not periodic either
+            raise ValueError(
+                f"y does not look periodic with period {period:.4g} s (periodicity score "
+                f"{score:.3f} < min_periodicity {self.min_periodicity})"
+            )
+        if demo.yd is None or demo.ydd is None:
+            vel, acc = differentiate(demo.t, demo.y, self.differentiation)
+            demo = Trajectory(
+                demo.t,
+                demo.y,
+                vel if demo.yd is None else demo.yd,
+                acc if demo.ydd is None else demo.ydd,
+            )
+        n_periods = int(np.floor(demo.duration / period + 1e-9))
+        keep = times < n_periods * period - 1e-9 * period
+        ys, yds, ydds = demo.y[keep], demo.yd[keep], demo.ydd[keep]
+        if self.baseline == "mean":
+            g = ys.mean(axis=0)
+        else:
+            g = 0.5 * (ys.min(axis=0) + ys.max(axis=0))
+        if self.amplitude == "extent":
+            half = 0.5 * np.ptp(ys, axis=0)
+            r = np.where(half > 1e-12 * max(1.0, float(np.max(np.abs(ys)))), half, 1.0)
+        else:
+            r = np.ones(demo.n_dof)
+        tau = period / TWO_PI
+        target = (tau**2 * ydds - alpha_z * (beta_z * (g - ys) - tau * yds)) / r
+        phi = times[keep] / tau
+        weights = np.empty((demo.n_dof, centres.size))
+        for m in np.unique(ratios):
+            cols = np.flatnonzero(ratios == m)
+            if self.learner == "ridge":
+                design = periodic_design(m * phi, centres, widths)
+                weights[cols] = _ridge(design, target[:, cols], self.ridge)
+            else:
+                psi = von_mises_activations(m * phi, centres, widths)
+                weights[cols] = (target[:, cols].T @ psi) / (psi.sum(axis=0) + 1e-10)
+        self.centres_, self.widths_ = centres, widths
+        self.weights_ = weights
+        self.period_ = float(period)
+        self.baseline_ = g
+        self.amplitude_ = r
+        self.frequency_ratios_ = ratios
+        self.periodicity_ = score
+        return self
+
+    # ------------------------------------------------------------------ evaluation
+    def _resolve(self, period, frequency, amplitude, baseline, phase_offsets):
+        self.check_fitted()
+        n = self.n_dof_
+        if period is not None and frequency is not None:
+            raise ValueError("give period or frequency, not both")
+        if frequency is not None:
+            period = 1.0 / positive_float(frequency, "frequency")
+        period = self.period_ if period is None else positive_float(period, "period")
+        r = (
+            self.amplitude_.copy()
+            if amplitude is None
+            else positive_vector(amplitude, "amplitude", n)
+        )
+        g = self.baseline_.copy() if baseline is None else vector(baseline, "baseline", n)
+        offsets = (
+            np.zeros(n) if phase_offsets is None else vector(phase_offsets, "phase_offsets", n)
+        )
+        return period / TWO_PI, r, g, offsets
+
+    def forcing(
+        self,
+        phase: np.ndarray,
+        amplitude: np.ndarray,
+        phase_offsets: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Return the forcing ``f`` (shape ``phase.shape + (D,)``) at shared phases ``phase``.
+
+        Also its derivative with respect to the shared phase, ``df/dphi = r m dPhi/dphi_j``.
+        """
+        self.check_fitted()
+        shape, dshape = self._shape(np.asarray(phase, float), self._dof_groups(phase_offsets))
+        return amplitude * shape, amplitude * dshape
+
+    def _shape(self, phase: np.ndarray, groups) -> tuple[np.ndarray, np.ndarray]:
+        """``Phi(m_j phi + delta_j)`` and ``m_j dPhi/dphi_j`` for every DOF."""
+        return grouped_periodic_shape(
+            phase, groups, self.centres_, self.widths_, self.weights_, self.frequency_ratios_
+        )
+
+    def _dof_groups(self, phase_offsets) -> list[tuple[int, float, np.ndarray]]:
+        """DOF with the same ratio and offset, which share one evaluation of the kernels."""
+        m = self.frequency_ratios_
+        offsets = np.broadcast_to(np.asarray(phase_offsets, float), m.shape)
+        key = (m.tobytes(), offsets.tobytes())
+        cache = self.__dict__.setdefault("_groups_cache", {})
+        if key not in cache:
+            cache[key] = dof_groups(m, offsets)
+        return cache[key]
+
+    def limit_cycle_state(
+        self,
+        phase: float = 0.0,
+        *,
+        period: float | None = None,
+        frequency: float | None = None,
+        amplitude: np.ndarray | float | None = None,
+        baseline: np.ndarray | None = None,
+        phase_offsets: np.ndarray | None = None,
+        samples: int = 512,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity (D,) on the limit cycle at shared phase ``phase``.
+
+        The periodic orbit ``x0 = Phi^M x0 + c`` of the exact one-period map (``M = samples``
+        steps, ``c`` the response to one period of forcing from rest) is
+        ``x0 = (I - Phi^M)^{-1} c``.
+        """
+        tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
+        samples = positive_int(samples, "samples", minimum=4)
+        alpha_z, beta_z = self._gains()
+        h = TWO_PI * tau / samples
+        phi_mat, gamma = step_matrices(alpha_z, beta_z, tau, h)
+        grid = _wrapped(phase) + np.arange(samples + 1) * (h / tau)
+        f, dfdphi = self.forcing(grid, r, offsets)
+        df = dfdphi / tau
+        n = r.size
+        g_row = np.broadcast_to(g, (samples, n))
+        drive = _drive(gamma, (f[:-1], df[:-1], f[1:], df[1:]), (g_row, None, g_row, None))
+        response = propagate(phi_mat, np.zeros((2, n)), drive)[-1]
+        power = np.linalg.matrix_power(phi_mat, samples)
+        yz = np.linalg.solve(np.eye(2) - power, response)
+        return yz[0], yz[1] / tau
+
+    def rollout(
+        self,
+        *,
+        t_end: float | None = None,
+        dt: float = 0.001,
+        period: float | None = None,
+        frequency: float | None = None,
+        amplitude: np.ndarray | float | None = None,
+        baseline: np.ndarray | None = None,
+        phase: float = 0.0,
+        phase_offsets: np.ndarray | None = None,
+        start: np.ndarray | None = None,
+        start_velocity: np.ndarray | None = None,
+    ) -> Trajectory:
+        """Replay the oscillation open loop with constant parameters.
+
+        Parameters
+        ----------
+        t_end : float, optional
+            Duration (default one period).
+        dt : float
+            Sampling step.
+        period, frequency : float, optional
+            New period (s) or frequency (Hz); default the demonstration's.
+        amplitude : array (D,) or float, optional
+            New amplitude ``r`` (> 0); default the demonstration's.
+        baseline : array (D,), optional
+            New baseline ``g``.
+        phase : float
+            Initial shared phase (rad).
+        phase_offsets : array (D,), optional
+            Constant offsets ``delta_j`` added to each DOF's phase (e.g. ``[0, pi]`` for arms in
+            anti-phase); the demonstrated phase relations are already in the weights.
+        start, start_velocity : arrays (D,), optional
+            Initial state (default: on the limit cycle at ``phase``).
+
+        Returns
+        -------
+        Trajectory
+            Samples at ``k dt`` with ``y``, ``yd``, ``ydd``.
+        """
+        tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
+        dt = positive_float(dt, "dt")
+        _check_resolution(TWO_PI * tau, self.frequency_ratios_, dt, "the rollout")
+        step_ratio(dt, tau)
+        t_end = TWO_PI * tau if t_end is None else positive_float(t_end, "t_end")
+        n_steps = grid_steps(t_end, dt, r.size, 12, "a rollout")
+        phase = _wrapped(phase)
+        y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets, dt)
+        alpha_z, beta_z = self._gains()
+        grid = phase + np.arange(n_steps + 1) * (dt / tau)
+        f, dfdphi = self.forcing(grid, r, offsets)
+        df = dfdphi / tau
+        phi_mat, gamma = step_matrices(alpha_z, beta_z, tau, dt)
+        g_row = np.broadcast_to(g, (n_steps, g.size))
+        drive = _drive(gamma, (f[:-1], df[:-1], f[1:], df[1:]), (g_row, None, g_row, None))
+        yz = propagate(phi_mat, np.stack([y0, tau * yd0]), drive)
+        zero = np.zeros_like(f)
+        yd, ydd = outputs(yz[:, 0], yz[:, 1], zero, zero, f, g, alpha_z, beta_z, tau)
+        return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
+
+    def _initial(self, start, start_velocity, phase, tau, r, g, offsets, dt=None):
+        """Return the initial state; by default the limit cycle's.
+
+        It is computed on the caller's step when a whole number of steps spans the period (then
+        the discrete orbit is exactly periodic).
+        """
+        n = r.size
+        samples = 512
+        if dt is not None:
+            per = TWO_PI * tau / dt
+            if 4 <= round(per) <= 2**17 and abs(per - round(per)) < 1e-9 * per:
+                samples = round(per)
+        if start is None or start_velocity is None:
+            y_lc, yd_lc = self.limit_cycle_state(
+                phase,
+                period=TWO_PI * tau,
+                amplitude=r,
+                baseline=g,
+                phase_offsets=offsets,
+                samples=samples,
+            )
+        y0 = y_lc if start is None else vector(start, "start", n)
+        yd0 = yd_lc if start_velocity is None else vector(start_velocity, "start_velocity", n)
+        return y0, yd0
+
+    # ------------------------------------------------------------------ online execution
+    def start(
+        self,
+        *,
+        period: float | None = None,
+        frequency: float | None = None,
+        amplitude: np.ndarray | float | None = None,
+        baseline: np.ndarray | None = None,
+        phase: float = 0.0,
+        phase_offsets: np.ndarray | None = None,
+        start: np.ndarray | None = None,
+        start_velocity: np.ndarray | None = None,
+        modulation_filter: bool = True,
+        alpha_modulation: float | None = None,
+    ) -> RhythmicRunner:
+        """Return a :class:`RhythmicRunner` at ``t = 0``.
+
+        Arguments as for :meth:`rollout`, plus the following.
+
+        Parameters
+        ----------
+        modulation_filter : bool
+            New amplitudes and baselines are approached through ``tau dr/dt = alpha (R - r)`` and
+            ``tau dg/dt = alpha (G - g)`` (as the goal filter of Ijspeert et al. 2013), which keeps
+            the acceleration continuous too; without it they jump.
+        alpha_modulation : float, optional
+            ``alpha`` of that filter (default ``alpha_z / 2``).
+        """
+        tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
+        phase = _wrapped(phase)
+        y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets)
+        alpha_z, _ = self._gains()
+        alpha = (
+            alpha_z / 2.0
+            if alpha_modulation is None
+            else positive_float(alpha_modulation, "alpha_modulation")
+        )
+        return RhythmicRunner(
+            self, tau, r, g, offsets, phase, y0, yd0, alpha if modulation_filter else None
+        )
+
+
+# ---------------------------------------------------------------------- helpers
+
+
+def _drive(gamma: np.ndarray, forcing: tuple, goal: tuple) -> np.ndarray:
+    """Return ``Gamma q`` of the transformation system with the forcing in ``tau dz/dt``.
+
+    The baseline is its goal; both are given as Hermite data ``(v0, v0', v1, v1')``.
+    """
+    return input_contribution(gamma, ((U_Z, forcing), (GOAL, goal)))
+
+
+def _ridge(design: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
+    """Solve the regularised least squares ``min |target - design w|^2 + lambda |w|^2``.
+
+    For every DOF at once (the design is shared), ``lambda = ridge * trace(G) / K`` relative to
+    the Gram matrix ``G``, as :func:`dmpkit.learning.lwr.fit_ridge` does for the Gaussian basis.
+    """
+    gram = design.T @ design
+    lam = ridge * np.trace(gram) / gram.shape[0]
+    return np.linalg.solve(gram + lam * np.eye(gram.shape[0]), design.T @ target).T
+
+
+def _unit_scale(y: np.ndarray) -> np.ndarray:
+    """``y`` centred and divided by its largest range.
+
+    Period and periodicity do not depend on the scale, and their products of samples then neither
+    overflow (y ~ 1e300) nor underflow.
+    """
+    centred = y - y.mean(axis=0)
+    extent = float(np.max(np.ptp(centred, axis=0)))
+    return centred / extent if extent > 0 else centred
+
+
+def _wrapped(phase) -> float:
+    """Return a phase (rad) wrapped to ``[0, 2 pi)``.
+
+    The kernels are periodic, and an unwrapped phase of 1e17 has no fraction of a radian left in
+    double precision.
+    """
+    return float(as_float_array(phase, "phase", ndim=0)) % TWO_PI
+
+
+def _check_resolution(period: float, ratios, step: float, what: str) -> None:
+    """Refuse a sampling step that does not resolve the fastest DOF's cycle.
+
+    One period divided by the largest frequency ratio must span :data:`MIN_STEPS_PER_DURATION`
+    steps.
+    """
+    fastest = period / float(np.max(ratios))
+    if not fastest >= MIN_STEPS_PER_DURATION * step:
+        raise ValueError(
+            f"period: {what} samples every {step:.4g} s, {fastest / step:.3g} samples per cycle "
+            f"of the fastest DOF (period {period:.4g} s / frequency ratio {int(np.max(ratios))}); "
+            f"at least {MIN_STEPS_PER_DURATION} are needed"
+        )
+
+
+def _periodicity(times: np.ndarray, y: np.ndarray, period: float) -> float:
+    """Return the periodicity score of ``y`` at ``period``, on a uniform resampling of the record.
+
+    The score is lowered further when the per-period means drift (a trend is not an oscillation).
+    """
+    n = max(times.size, 8)
+    grid = np.linspace(times[0], times[-1], n)
+    ys = np.column_stack([np.interp(grid, times, col) for col in y.T])
+    dt = grid[1] - grid[0]
+    lag = min(max(1, round(period / dt)), n - 1)
+    score = periodicity_score(ys, lag)
+    n_periods = int(np.floor(times[-1] / period + 1e-9))
+    if n_periods >= 2:
+        # Per-period means in one pass; a period with no sample of the grid is left out.
+        idx = np.minimum(np.floor(grid / period).astype(int), n_periods)
+        keep = idx < n_periods
+        counts = np.bincount(idx[keep], minlength=n_periods)
+        sums = np.stack(
+            [np.bincount(idx[keep], col[keep], minlength=n_periods) for col in ys.T], axis=1
+        )
+        means = sums[counts > 0] / counts[counts > 0, None]
+        extent = np.maximum(np.ptp(ys, axis=0), np.finfo(float).tiny)
+        drift = float(np.max(np.ptp(means, axis=0) / extent))
+        if not (np.isfinite(score) and np.isfinite(drift)):
+            return float("nan")
+        score = min(score, 1.0 - 2.0 * drift)
+    return score

@@ -1,0 +1,402 @@
+r"""The online execution of a rhythmic DMP: :class:`RhythmicRunner`, advanced step by step.
+
+A runner integrates the transformation system of a fitted
+:class:`~dmpkit.primitives.rhythmic_dmp.RhythmicDMP` one step at a time with the exact
+discretisation of :mod:`dmpkit.numerics.transformation` (the forcing held as a cubic Hermite
+polynomial between steps), so its steps agree with the model's offline rollout to rounding; the
+frequency, amplitude and baseline may change between steps (Ijspeert et al. 2013 [1]_).
+
+References
+----------
+.. [1] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dmpkit._jit import USE_NUMBA, warm
+from dmpkit._validation import (
+    as_float_array,
+    positive_float,
+    positive_vector,
+    step_ratio,
+    vector,
+)
+from dmpkit.numerics.forcing import periodic_constants, periodic_step
+from dmpkit.numerics.periodic import (
+    TWO_PI,
+    dof_groups,
+    grouped_periodic_shape,
+)
+from dmpkit.numerics.transformation import (
+    GOAL,
+    U_Z,
+    outputs,
+    step_map,
+)
+
+if TYPE_CHECKING:
+    from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
+
+_LAYOUT = ("y", "z", (U_Z, "p0"), (U_Z, "m0"), (U_Z, "p1"), (U_Z, "m1"))
+_MOVING_GOAL = ((GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1"))
+
+
+
+class RhythmicRunner:
+    """An oscillation of a :class:`RhythmicDMP` in progress, advanced by :meth:`step`.
+
+    Frequency (:attr:`period`, :attr:`frequency`), amplitude (:attr:`amplitude`) and baseline
+    (:attr:`baseline`) may be changed between steps. The state ``(y, z)`` is continuous, and a
+    frequency change rescales ``z = tau dy/dt`` so that the velocity is continuous too. Amplitude
+    and baseline move to their new values through a first-order filter (unless it was switched
+    off), so the acceleration stays continuous as well. The new orbit is then reached with the
+    transformation system's time constant, ``2 tau / alpha_z``.
+    """
+
+    def __init__(
+        self,
+        dmp: RhythmicDMP,
+        tau: float,
+        amplitude: np.ndarray,
+        baseline: np.ndarray,
+        phase_offsets: np.ndarray,
+        phase: float,
+        y: np.ndarray,
+        yd: np.ndarray,
+        alpha_modulation: float | None = None,
+    ) -> None:
+        # A snapshot: refitting or editing the model does not reach a movement in progress.
+        dmp = copy.deepcopy(dmp)
+        self.dmp = dmp
+        config = dmp.config
+        self.alpha_z, self.beta_z = config.alpha_z, config.beta_z
+        self.alpha_modulation = alpha_modulation
+        self._tau = tau
+        self._r = amplitude.copy()
+        self._r_target = amplitude.copy()
+        self._r_moving = False
+        self._g = baseline.copy()
+        self._g_target = baseline.copy()
+        self._g_moving = False
+        self.phase_offsets = phase_offsets.copy()
+        self._groups = dof_groups(dmp.frequency_ratios_, self.phase_offsets)
+        self._kernels = (dmp.centres_, dmp.widths_, dmp.weights_, dmp.frequency_ratios_)
+        self._last_shape: tuple[float, np.ndarray, np.ndarray] | None = None
+        self.cycles = int(np.floor(phase / TWO_PI))
+        self._phase = phase - TWO_PI * self.cycles
+        self.t = 0.0
+        # Rows y, z, yd, ydd (and y, yd, ydd again: what step hands out). A rows array is never
+        # written once built: a step or a change of state makes a new one.
+        self._rows = np.zeros((7, y.size))
+        self._rows[0] = y
+        self._rows[1] = tau * yd
+        self._coupling = np.zeros(self.n_dof)
+        # The free-running step kernel's constant arrays and its buffer of the shape at the
+        # current phase (rows Phi and m dPhi/dphi), which it advances in place.
+        self._basis = np.array(
+            [dmp.centres_, dmp.widths_, np.cos(dmp.centres_), np.sin(dmp.centres_)]
+        )
+        self._weights = np.array(dmp.weights_, dtype=float, order="C")
+        self._dof_phase = np.array(
+            [np.asarray(dmp.frequency_ratios_, dtype=float), self.phase_offsets], order="C"
+        )
+        self._shapes = np.empty((2, self.n_dof))
+        self._shapes_valid = False
+        self._zero = np.zeros(self.n_dof)
+        self._fast_key = None
+        self._refresh()
+        # Compile the step kernel now (or load it from the cache), never inside a control tick.
+        warm(periodic_step, self._warm_arguments)
+
+    @property
+    def n_dof(self) -> int:
+        """Number of degrees of freedom."""
+        return int(self._rows.shape[1])
+
+    def _replace_row(self, index: int, value) -> None:
+        rows = self._rows.copy()
+        rows[index] = value
+        self._rows = rows
+
+    @property
+    def y(self) -> np.ndarray:
+        """Desired position."""
+        return self._rows[0]
+
+    @y.setter
+    def y(self, value) -> None:
+        self._replace_row(0, value)
+
+    @property
+    def z(self) -> np.ndarray:
+        """Scaled velocity ``z = tau dy/dt``."""
+        return self._rows[1]
+
+    @z.setter
+    def z(self, value) -> None:
+        self._replace_row(1, value)
+
+    @property
+    def yd(self) -> np.ndarray:
+        """Desired velocity."""
+        return self._rows[2]
+
+    @yd.setter
+    def yd(self, value) -> None:
+        self._replace_row(2, value)
+
+    @property
+    def ydd(self) -> np.ndarray:
+        """Desired acceleration."""
+        return self._rows[3]
+
+    @ydd.setter
+    def ydd(self, value) -> None:
+        self._replace_row(3, value)
+
+    @property
+    def phase(self) -> float:
+        """The shared phase, wrapped to ``[0, 2 pi)``."""
+        return self._phase
+
+    @property
+    def total_phase(self) -> float:
+        """The unwrapped shared phase, ``phase + 2 pi cycles``."""
+        return self._phase + TWO_PI * self.cycles
+
+    @property
+    def tau(self) -> float:
+        """Time constant ``tau = period / (2 pi)``."""
+        return self._tau
+
+    @property
+    def period(self) -> float:
+        """Period in s; setting it keeps position and velocity continuous."""
+        return TWO_PI * self._tau
+
+    @period.setter
+    def period(self, value: float) -> None:
+        tau = positive_float(value, "period") / TWO_PI
+        self.z = self.z * (tau / self._tau)
+        self._tau = tau
+        self._refresh()
+
+    @property
+    def frequency(self) -> float:
+        """Frequency in Hz; setting it keeps position and velocity continuous."""
+        return 1.0 / self.period
+
+    @frequency.setter
+    def frequency(self, value: float) -> None:
+        self.period = 1.0 / positive_float(value, "frequency")
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        """Amplitude ``r`` of each DOF (> 0); setting it sets the filter's target."""
+        return self._r.copy()
+
+    @amplitude.setter
+    def amplitude(self, value) -> None:
+        self._r_target = positive_vector(value, "amplitude", self.n_dof)
+        self._r_moving = self.alpha_modulation is not None
+        if self.alpha_modulation is None:
+            self._r = self._r_target.copy()
+            self._refresh()
+
+    @property
+    def baseline(self) -> np.ndarray:
+        """Baseline ``g`` of each DOF; setting it sets the filter's target."""
+        return self._g.copy()
+
+    @baseline.setter
+    def baseline(self, value) -> None:
+        self._g_target = vector(value, "baseline", self.n_dof)
+        self._g_moving = self.alpha_modulation is not None
+        if self.alpha_modulation is None:
+            self._g = self._g_target.copy()
+            self._refresh()
+
+    @property
+    def amplitude_target(self) -> np.ndarray:
+        """Amplitude the filtered modulation is heading for, (D,)."""
+        return self._r_target.copy()
+
+    @property
+    def baseline_target(self) -> np.ndarray:
+        """Baseline the filtered modulation is heading for, (D,)."""
+        return self._g_target.copy()
+
+    def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
+        """Overwrite the position (and velocity), e.g. with a measured state or a push.
+
+        Both are checked before either is set: a rejected call leaves the runner as it was.
+        """
+        y = vector(y, "y", self.n_dof)
+        yd = None if yd is None else vector(yd, "yd", self.n_dof)
+        self.y = y
+        if yd is not None:
+            self.z = self._tau * yd
+        self._refresh()
+
+    def _refresh(self) -> None:
+        """Recompute the outputs after a change of state or parameters."""
+        self._f = self._forcing(self._phase, 1.0 / self._tau, self._r, 0.0)[0]
+        self.yd, self.ydd = self._outputs(self._coupling)
+        self._fixed = np.array([self._r, self._g])
+        self._fast_key = None  # the step kernel's constants hold amplitude and baseline
+
+    def _constants(self, dt: float) -> np.ndarray:
+        """Return the free-running step kernel's packed constants (:func:`periodic_constants`).
+
+        Its step map has the layout ``y, z, f: p0, m0, p1, m1, goal: const``.
+        """
+        step = step_map(self.alpha_z, self.beta_z, self._tau, dt, (*_LAYOUT, (GOAL, "const")))
+        return periodic_constants(self._basis, self._weights, self._dof_phase, self._fixed, step)
+
+    def _warm_arguments(self) -> tuple:
+        """Arguments of the step kernel of the types a step passes, on a copy of the buffer."""
+        return (
+            self._phase, 1.0 / self._tau, self._constants(self._tau), self._rows,
+            self._shapes.copy(),
+        )
+
+    def _free_step(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Take a step without coupling or moving modulation, as one compiled kernel call."""
+        key = (dt, self._tau)
+        if key != self._fast_key:
+            step_ratio(dt, self._tau)
+            self._fast = self._constants(dt)
+            self._fast_key = key
+        shapes = self._shapes
+        if not self._shapes_valid:
+            # The shape at the current phase, as the last step outside the kernel left it.
+            _, shapes[0], shapes[1] = self._last_shape
+            self._shapes_valid = True
+        rate = 1.0 / self._tau
+        new_phase = self._phase + dt * rate
+        out = periodic_step(new_phase, rate, self._fast, self._rows, shapes)
+        self._rows = out
+        if new_phase >= TWO_PI:
+            wraps = int(np.floor(new_phase / TWO_PI))
+            new_phase -= TWO_PI * wraps
+            self.cycles += wraps
+        self._phase = new_phase
+        self._coupling = self._zero
+        self.t += dt
+        return out[4], out[5], out[6]
+
+    def _forcing(self, phase: float, rate: float, r: np.ndarray, dr) -> tuple[np.ndarray, ...]:
+        """``f = r Phi`` and ``df/dt = dr/dt Phi + r m dPhi/dphi dphi/dt``."""
+        last = self._last_shape
+        if last is not None and last[0] == phase:
+            shape, dshape = last[1], last[2]
+        else:
+            shape, dshape = grouped_periodic_shape(np.asarray(phase), self._groups, *self._kernels)
+            self._last_shape = (phase, shape, dshape)
+        rate_term = r * dshape * rate
+        return r * shape, rate_term if dr is None else dr * shape + rate_term
+
+    def _filtered(self, value, target, moving, dt):
+        """Exact first-order filter over ``dt``: values and rates at both ends."""
+        if not moving:
+            return value, None, value, None
+        rate = self.alpha_modulation / self._tau
+        decay = np.exp(-rate * dt)
+        d0 = rate * (target - value)
+        return value, d0, target + (value - target) * decay, d0 * decay
+
+    def _outputs(self, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        zero = np.zeros(self.n_dof)
+        return outputs(
+            self.y,
+            self.z,
+            zero,
+            zero,
+            self._f + coupling,
+            self._g,
+            self.alpha_z,
+            self.beta_z,
+            self._tau,
+        )
+
+    def step(
+        self,
+        dt: float,
+        *,
+        coupling: np.ndarray | None = None,
+        phase_coupling: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Advance by ``dt`` and return the new desired ``(y, yd, ydd)``.
+
+        Parameters
+        ----------
+        dt : float
+            Step length (> 0); may change from step to step.
+        coupling : array (D,), optional
+            Term added to ``tau dz/dt``, held over the step.
+        phase_coupling : float
+            ``C_c`` of ``tau dphi/dt = 1 + C_c``, held over the step (e.g. for synchronisation).
+        """
+        if not (type(dt) is float and 0.0 < dt < np.inf):
+            dt = positive_float(dt, "dt")
+        if (
+            USE_NUMBA
+            and coupling is None
+            and phase_coupling == 0.0
+            and not self._r_moving
+            and not self._g_moving
+        ):
+            return self._free_step(dt)
+        step_ratio(dt, self._tau)
+        n = self.n_dof
+        c_t = np.zeros(n) if coupling is None else vector(coupling, "coupling", n)
+        c_phase = (
+            0.0
+            if phase_coupling == 0.0
+            else float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
+        )
+        rate = (1.0 + c_phase) / self._tau
+        r0, dr0, r1, dr1 = self._filtered(self._r, self._r_target, self._r_moving, dt)
+        g_quad = self._filtered(self._g, self._g_target, self._g_moving, dt)
+        f0, df0 = self._forcing(self._phase, rate, r0, dr0)
+        new_phase = self._phase + dt * rate
+        f1, df1 = self._forcing(new_phase, rate, r1, dr1)
+        if coupling is not None:
+            f0, f1 = f0 + c_t, f1 + c_t
+        # One matrix gives the exact step and the outputs at its end (step_map).
+        layout = _LAYOUT
+        rows = [self.y, self.z, f0, df0, f1, df1]
+        if g_quad[1] is None:
+            layout += ((GOAL, "const"),)
+            rows.append(g_quad[0])
+        else:
+            layout += _MOVING_GOAL
+            rows += list(g_quad)
+        result = step_map(self.alpha_z, self.beta_z, self._tau, dt, layout) @ np.array(rows)
+        self._r, self._g = r1, g_quad[2]
+        self._fixed = np.array([self._r, self._g])
+        self._fast_key = None  # the step kernel's constants hold amplitude and baseline
+        self._r_moving = self._r_moving and not np.array_equal(r1, self._r_target)
+        self._g_moving = self._g_moving and not np.array_equal(self._g, self._g_target)
+        wraps = int(np.floor(new_phase / TWO_PI))
+        self._phase = new_phase - TWO_PI * wraps
+        if wraps and self._last_shape is not None:
+            # The kernels are 2 pi periodic: the shape at the wrapped phase is the same.
+            self._last_shape = (self._phase, *self._last_shape[1:])
+        self.cycles += wraps
+        self.t += dt
+        self._f = f1 - c_t if coupling is not None else f1
+        self._coupling = c_t
+        self._shapes_valid = False
+        rows = np.empty((7, n))
+        rows[:4] = result
+        rows[4:] = result[[0, 2, 3]]
+        self._rows = rows
+        return rows[4], rows[5], rows[6]
