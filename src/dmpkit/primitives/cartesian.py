@@ -55,12 +55,14 @@ References
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+from dmpkit._estimator import ParamsMixin
 from dmpkit._validation import as_float_array, choice, positive_float, vector
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics import quaternion as quat
@@ -261,7 +263,15 @@ class _Frame:
         return self.goal + (x - self.anchor) @ s.T, xd @ s.T, xdd @ s.T
 
 
-class CartesianDMP:
+_DISCRETE_DEFAULTS = {
+    name: parameter.default
+    for name, parameter in inspect.signature(DiscreteDMP.__init__).parameters.items()
+    if name not in ("self", "n_basis", "formulation")
+}
+"""The inner discrete DMP's keyword hyperparameters and their defaults (its signature's)."""
+
+
+class CartesianDMP(ParamsMixin):
     r"""A discrete DMP of a pose: 3 position DOF and a unit-quaternion orientation.
 
     Parameters
@@ -284,9 +294,13 @@ class CartesianDMP:
         formulation. It is the identity for the demonstration's own start and goal and where
         either displacement is zero; a goal change mid-movement makes the map anew (no goal
         filter).
-    **options
-        Further hyperparameters of :class:`~dmpkit.primitives.discrete.DiscreteDMP`
-        (``learner``, ``alpha_z``, ``convergence``, ``hold``, ...), checked there.
+    learner, alpha_z, beta_z, alpha_phase, alpha_goal, width_scale, ridge : optional
+        Hyperparameters of the inner :class:`~dmpkit.primitives.discrete.DiscreteDMP`, with its
+        defaults and meanings, checked there (at :meth:`fit`).
+    convergence, differentiation, rfwr_params, hold, objective, forcing_weight : optional
+        The inner DMP's other hyperparameters, likewise. Every hyperparameter is a named
+        argument stored unchanged, so ``get_params``, ``set_params`` and scikit-learn's
+        ``clone`` work as for the discrete DMP.
 
     Attributes
     ----------
@@ -319,16 +333,41 @@ class CartesianDMP:
         formulation: str = DEFAULT_FORMULATION,
         *,
         scaling: str = "none",
-        **options,
+        learner: str = _DISCRETE_DEFAULTS["learner"],
+        alpha_z: float = _DISCRETE_DEFAULTS["alpha_z"],
+        beta_z: float | None = _DISCRETE_DEFAULTS["beta_z"],
+        alpha_phase: float | None = _DISCRETE_DEFAULTS["alpha_phase"],
+        alpha_goal: float | None = _DISCRETE_DEFAULTS["alpha_goal"],
+        width_scale: float = _DISCRETE_DEFAULTS["width_scale"],
+        ridge: float = _DISCRETE_DEFAULTS["ridge"],
+        convergence: float = _DISCRETE_DEFAULTS["convergence"],
+        differentiation: str = _DISCRETE_DEFAULTS["differentiation"],
+        rfwr_params: dict | None = _DISCRETE_DEFAULTS["rfwr_params"],
+        hold: float = _DISCRETE_DEFAULTS["hold"],
+        objective: str = _DISCRETE_DEFAULTS["objective"],
+        forcing_weight: float = _DISCRETE_DEFAULTS["forcing_weight"],
     ) -> None:
         self.n_basis = n_basis
         self.formulation = formulation
         self.scaling = scaling
-        self.options = options
+        self.learner = learner
+        self.alpha_z = alpha_z
+        self.beta_z = beta_z
+        self.alpha_phase = alpha_phase
+        self.alpha_goal = alpha_goal
+        self.width_scale = width_scale
+        self.ridge = ridge
+        self.convergence = convergence
+        self.differentiation = differentiation
+        self.rfwr_params = rfwr_params
+        self.hold = hold
+        self.objective = objective
+        self.forcing_weight = forcing_weight
 
     def _inner(self) -> DiscreteDMP:
         choice(self.scaling, "scaling", SCALINGS)
-        dmp = DiscreteDMP(self.n_basis, self.formulation, **self.options)
+        dmp = DiscreteDMP(self.n_basis, self.formulation,
+                          **{name: getattr(self, name) for name in _DISCRETE_DEFAULTS})
         _ = dmp.config  # validates the inner hyperparameters
         return dmp
 
