@@ -24,6 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse
+import itertools
 import platform
 import time
 import warnings
@@ -69,8 +70,13 @@ def speed(repeats: int) -> list[tuple[str, float, float, str]]:
     fit_ours = best_time(lambda: ours.fit(t, y), repeats, 3)
     fit_default = best_time(lambda: ours_default.fit(t, y), repeats, 3)
     fit_peer = best_time(lambda: peer.imitate(t, y), repeats, 3)
+    # The fit keeps the replay design of the last few time grids; a grid stretched by a
+    # millionth on every call measures the first fit on a grid.
+    grids = itertools.count(1)
+    fit_new_grid = best_time(lambda: ours_default.fit(t * (1 + 1e-6 * next(grids)), y), repeats, 3)
     rows.append(("fit, finite differences (as the peer)", fit_ours, fit_peer, "imitate"))
     rows.append(("fit, default smoothed derivatives", fit_default, fit_peer, "imitate"))
+    rows.append(("fit, default, a new time grid each call", fit_new_grid, fit_peer, "imitate"))
     peer.configure(start_y=y[0], goal_y=y[-1])
     roll_ours = best_time(lambda: ours.rollout(dt=0.001), repeats, 3)
     roll_peer = best_time(peer.open_loop, max(3, repeats // 3))
