@@ -26,7 +26,7 @@ import json, time
 import numpy as np
 from dmpkit import DiscreteDMP, RhythmicDMP, StreamingDMP
 from dmpkit.numerics.forcing import free_running_step, periodic_step
-from dmpkit.learning.rfwr import _update_until_event
+from dmpkit.learning.rfwr_kernels import _update_until_event
 
 t = np.linspace(0.0, 1.0, 201)
 y = np.column_stack([np.sin(np.pi * t) ** 2, t**3 * (10 - 15 * t + 6 * t**2)])

@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 
 from dmpkit._jit import USE_NUMBA
 from dmpkit.learning.rfwr import (
-    _FIELD_ARRAYS,
     RFWR,
     FieldStore,
     anneal_forgetting,
@@ -20,6 +19,7 @@ from dmpkit.learning.rfwr import (
     rf_activations,
     rfwr_step,
 )
+from dmpkit.learning.rfwr_fields import _FIELD_ARRAYS
 
 
 def cross(X: np.ndarray) -> np.ndarray:
@@ -201,7 +201,7 @@ _KERNELS = ("_update_all", "_update_field", "metric_gradient", "_anneal", "_upda
 @contextlib.contextmanager
 def _plain_kernels():
     """Run RFWR's update kernels as the plain Python they are written in."""
-    from dmpkit.learning import rfwr as mod
+    from dmpkit.learning import rfwr_kernels as mod
 
     saved = {name: getattr(mod, name) for name in _KERNELS}
     try:
@@ -224,7 +224,7 @@ def test_one_update_compiled_equals_plain_source():
     """One sample's update of every field (meta learning on), compiled and as plain Python, from
     the same state: a few hundred operations, so they agree to rounding (1e-13 of each array's
     largest entry; measured: 3e-17)."""
-    from dmpkit.learning import rfwr as mod
+    from dmpkit.learning import rfwr_kernels as mod
 
     X, y = _cross_data()
     model = RFWR(init_D=10.0, meta=True).partial_fit(X, y)
