@@ -46,6 +46,7 @@ import numpy as np
 
 from dmpkit._validation import positive_int
 from dmpkit.experiments.base import Artifact, Claim, ExperimentReport, ProgressCallback, stage
+from dmpkit.experiments.figure_style import ACCENT, BAD, DEMO, GOOD, PALETTE, REPLAY, new_figure
 from dmpkit.numerics import quaternion as Q
 from dmpkit.primitives.cartesian import CartesianDMP, PeriodicCartesianDMP
 from dmpkit.primitives.obstacles import Obstacle, PotentialField, SteeringAngle
@@ -476,20 +477,15 @@ def arm_replay(duration: float = 1.5, factor: float = 1.2, video: Path | None = 
 # ---------------------------------------------------------------------- figures
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+#: Colours of the x, y and z axes of a drawn tool frame (red, green, blue).
+_AXIS_COLOURS = (PALETTE[4], PALETTE[2], PALETTE[0])
 
 
 def _triads(ax, positions, quaternions, every: int, length: float) -> None:
     """Draw the tool's x (red), y (green) and z (blue) axes at every ``every``-th sample."""
     for k in range(0, len(positions), every):
         rot = Q.to_matrix(quaternions[k])
-        for axis, colour in zip(range(3), ("tab:red", "tab:green", "tab:blue"), strict=True):
+        for axis, colour in zip(range(3), _AXIS_COLOURS, strict=True):
             a = positions[k]
             b = a + length * rot[:, axis]
             ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], color=colour, lw=1.0)
@@ -506,13 +502,12 @@ def _equal_axes(ax, points: np.ndarray) -> None:
 
 def plot_reproduction(rows: list[dict], goal: dict, path: Path) -> Path:
     """Quaternion components of the 320 deg demonstration and its replay; the new-goal replay."""
-    plt = _pyplot()
-    fig = plt.figure(figsize=(11, 4.2))
+    fig = new_figure(11, 4.2)
     ax = fig.add_subplot(1, 2, 1)
     row = rows[-1]
     t, _, q = row["demo"]
     out = row["replay"]
-    for i, (name, colour) in enumerate(zip("wxyz", ("k", "tab:red", "tab:green", "tab:blue"),
+    for i, (name, colour) in enumerate(zip("wxyz", ("#202124", *_AXIS_COLOURS),
                                            strict=True)):
         ax.plot(t[::8], q[::8, i], ".", color=colour, ms=3, label=f"demo {name}")
         ax.plot(out.t, out.quaternions[:, i], "-", color=colour, lw=1)
@@ -523,10 +518,10 @@ def plot_reproduction(rows: list[dict], goal: dict, path: Path) -> Path:
     ax3 = fig.add_subplot(1, 2, 2, projection="3d")
     base = rows[1]["replay"]
     replay = goal["replay"]
-    ax3.plot(*base.positions.T, color="k", lw=1.8, label="replay to the demonstrated goal")
-    ax3.plot(*replay.positions.T, color="tab:purple", lw=1.8, label="replay to the new goal")
-    ax3.scatter(*base.positions[-1], color="k", marker="*", s=60)
-    ax3.scatter(*goal["goal"][0], color="tab:purple", marker="*", s=60)
+    ax3.plot(*base.positions.T, color=DEMO, lw=1.8, label="replay to the demonstrated goal")
+    ax3.plot(*replay.positions.T, color=REPLAY, lw=1.8, label="replay to the new goal")
+    ax3.scatter(*base.positions[-1], color=DEMO, marker="*", s=60)
+    ax3.scatter(*goal["goal"][0], color=REPLAY, marker="*", s=60)
     _triads(ax3, base.positions, base.quaternions, 125, 0.04)
     _triads(ax3, replay.positions, replay.quaternions, 240, 0.04)
     _equal_axes(ax3, np.vstack([base.positions, replay.positions]))
@@ -535,22 +530,20 @@ def plot_reproduction(rows: list[dict], goal: dict, path: Path) -> Path:
     ax3.set_ylabel("y (m)")
     ax3.set_zlabel("z (m)")
     ax3.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=110, facecolor="white")
     return path
 
 
 def plot_periodic(fixed: dict, moving: dict, path: Path) -> Path:
     """First and last cycle of the fixed-rest oscillation; the orientation over a moving rest."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    fig = new_figure(11, 4)
+    axes = fig.subplots(1, 2)
     rest = fixed["dmp"].rest_orientation_
     phase = np.linspace(0.0, 1.0, len(fixed["first_cycle"]), endpoint=False)
     for cycle, style, label in ((fixed["first_cycle"], "-", "cycle 1"),
                                 (fixed["last_cycle"], "--", f"cycle {fixed['cycles']}")):
         r = np.degrees(Q.principal_log(Q.product(cycle, Q.conjugate(rest))))
-        for i, colour in enumerate(("tab:red", "tab:green", "tab:blue")):
+        for i, colour in enumerate(_AXIS_COLOURS):
             axes[0].plot(phase, r[:, i], style, color=colour, lw=1.2,
                          label=f"{label}, r{'xyz'[i]}")
     axes[0].set_xlabel("phase (cycles)")
@@ -561,77 +554,69 @@ def plot_periodic(fixed: dict, moving: dict, path: Path) -> Path:
     ref = moving["rest_q"][0]
     for series, style, label in ((moving["q"], "-", "tool"), (moving["rest_q"], "--", "rest")):
         r = np.degrees(Q.unwrap(Q.principal_log(Q.product(series, Q.conjugate(ref)))))
-        for i, colour in enumerate(("tab:red", "tab:green", "tab:blue")):
+        for i, colour in enumerate(_AXIS_COLOURS):
             axes[1].plot(t, r[:, i], style, color=colour, lw=1.0, label=f"{label} r{'xyz'[i]}")
     axes[1].set_xlabel("t (s)")
     axes[1].set_ylabel("rotation from the initial rest orientation (deg)")
     axes[1].set_title("the same stroke on a rest pose turning 90 deg and moving 20 cm",
                       fontsize=9)
     axes[1].legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=110, facecolor="white")
     return path
 
 
 def plot_obstacles(paths: list, path: Path) -> Path:
     """Plot a few layouts: the replay without a term, with the steering angle, with the field."""
-    plt = _pyplot()
-    fig = plt.figure(figsize=(12, 4.2))
+    fig = new_figure(12, 4.2)
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
     sphere = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)])
-    colours = {"none": "0.5", "steering angle": "tab:blue", "potential field": "tab:orange"}
+    colours = {"none": DEMO, "steering angle": REPLAY, "potential field": ACCENT}
     for k, ((start, goal, centre, radius), ys) in enumerate(paths):
         ax = fig.add_subplot(1, len(paths), k + 1, projection="3d")
         s = centre[:, None, None] + radius * sphere
-        ax.plot_wireframe(s[0], s[1], s[2], color="tab:red", lw=0.4, alpha=0.6)
+        ax.plot_wireframe(s[0], s[1], s[2], color=BAD, lw=0.4, alpha=0.6)
         for name, y in ys.items():
             ax.plot(*y.T, color=colours[name], lw=1.0 if name == "none" else 1.6,
                     ls="--" if name == "none" else "-", label=name)
-        ax.scatter(*start, color="k", s=12)
-        ax.scatter(*goal, color="k", marker="*", s=40)
+        ax.scatter(*start, color="#202124", s=12)
+        ax.scatter(*goal, color="#202124", marker="*", s=40)
         _equal_axes(ax, np.vstack(list(ys.values())))
         ax.set_title(f"layout {k + 1}: sphere r = {100 * radius:.0f} cm", fontsize=9)
         if k == 0:
             ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=110, facecolor="white")
     return path
 
 
 def plot_arm(arm: dict, path: Path) -> Path:
     """Fingertip path, pose errors against the plan over time and the tick times."""
-    plt = _pyplot()
-    fig = plt.figure(figsize=(13, 4))
+    fig = new_figure(13, 4)
     ax3 = fig.add_subplot(1, 3, 1, projection="3d")
     plan = arm["plan"]
-    ax3.plot(*arm["demo_positions"].T, color="0.6", lw=1, label="demonstration")
-    ax3.plot(*plan.positions.T, color="tab:purple", lw=1.5, label="plan to the new goal")
-    ax3.plot(*arm["arm_positions"].T, ":", color="k", lw=1.2, label="simulated fingertip")
+    ax3.plot(*arm["demo_positions"].T, color=DEMO, lw=1, label="demonstration")
+    ax3.plot(*plan.positions.T, color=REPLAY, lw=1.5, label="plan to the new goal")
+    ax3.plot(*arm["arm_positions"].T, ":", color="#202124", lw=1.2, label="simulated fingertip")
     _triads(ax3, plan.positions, plan.quaternions, 180, 0.012)
     _equal_axes(ax3, np.vstack([arm["demo_positions"], plan.positions]))
     ax3.set_title("fingertip pose on the 7-DOF arm", fontsize=9)
     ax3.legend(fontsize=7, loc="upper left")
     ax = fig.add_subplot(1, 3, 2)
-    ax.plot(arm["t"], arm["position_error_mm"], color="tab:blue", label="position (mm)")
-    ax.plot(arm["t"], arm["orientation_error_deg"], color="tab:orange",
+    ax.plot(arm["t"], arm["position_error_mm"], color=REPLAY, label="position (mm)")
+    ax.plot(arm["t"], arm["orientation_error_deg"], color=ACCENT,
             label="orientation (deg)")
     ax.set_xlabel("t (s)")
     ax.set_title("simulated fingertip vs planned pose", fontsize=9)
     ax.legend(fontsize=8)
     ax = fig.add_subplot(1, 3, 3)
-    ax.hist(1000 * arm["tick_time_s"], bins=40, color="tab:green", alpha=0.8, label="wall")
-    ax.hist(1000 * arm["tick_cpu_time_s"], bins=40, color="tab:gray", alpha=0.6,
+    ax.hist(1000 * arm["tick_time_s"], bins=40, color=GOOD, alpha=0.8, label="wall")
+    ax.hist(1000 * arm["tick_cpu_time_s"], bins=40, color=DEMO, alpha=0.6,
             label="thread CPU")
-    ax.axvline(1000 * TICK_BUDGET, color="tab:red", ls="--", label="budget 2.38 ms")
+    ax.axvline(1000 * TICK_BUDGET, color=BAD, ls="--", label="budget 2.38 ms")
     ax.set_xlabel("tick time (ms)")
     ax.set_ylabel("ticks")
     ax.set_title("tick: pose step, IK, Jacobian, inverse dynamics", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=110, facecolor="white")
     return path
 
 
