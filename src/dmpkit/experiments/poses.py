@@ -452,6 +452,8 @@ def arm_replay(duration: float = 1.5, factor: float = 1.2, video: Path | None = 
         "plan_final_position_error_mm": 1000 * float(np.linalg.norm(plan.positions[at[-1]]
                                                                     - goal_p)),
         "plan_final_orientation_error_deg": float(_degrees(plan.quaternions[at[-1]], goal_q)),
+        "max_joint_error_rad": float(np.max(np.abs(log.q - log.q_des))),
+        "final_joint_error_rad": float(np.max(np.abs(log.q[-1] - log.q_des[-1]))),
         "final_position_error_mm": 1000 * float(np.linalg.norm(arm_p[-1] - goal_p)),
         "final_orientation_error_deg": float(_degrees(arm_q[-1], goal_q)),
         "goal_shift_mm": 1000 * float(np.linalg.norm(goal_p - p[-1])),
@@ -815,7 +817,11 @@ class PosesExperiment:
                       None,
                       f"Goal {arm['goal_shift_mm']:.0f} mm and {arm['goal_turn_deg']:.0f} deg "
                       f"from the demonstrated one; computed-torque control at "
-                      f"{arm['rate_hz']:.0f} Hz, read at 1.2 times the 1.5 s duration."),
+                      f"{arm['rate_hz']:.0f} Hz, read at 1.2 times the 1.5 s duration. The "
+                      "residual at the end is the joint tracking error the movement left "
+                      f"({arm['final_joint_error_rad']:.1e} rad, at most "
+                      f"{arm['max_joint_error_rad']:.1e} rad), decaying slowly under the "
+                      "controller's low-gain PD."),
                 Claim("The tick (pose step, IK, Jacobian, inverse dynamics) fits the 420 Hz "
                       "budget",
                       f"issue's target: within {1000 * TICK_BUDGET:.2f} ms",
@@ -848,7 +854,7 @@ class PosesExperiment:
                 "rate_hz", "ticks", "max_position_error_mm", "max_orientation_error_deg",
                 "ik_position_error_mm", "ik_orientation_error_deg",
                 "plan_final_position_error_mm", "plan_final_orientation_error_deg",
-                "final_position_error_mm",
+                "max_joint_error_rad", "final_joint_error_rad", "final_position_error_mm",
                 "final_orientation_error_deg", "goal_shift_mm", "goal_turn_deg",
                 "median_tick_ms", "p95_tick_ms", "median_tick_cpu_ms", "over_budget_pct")}
         return numbers
