@@ -1,7 +1,8 @@
 """The execution loop: primitives drive a simulated robot through the computed-torque controller.
 
-Every primitive is a *runner* (the house's online API): an object whose
-``.step(dt, **kwargs)`` advances it by ``dt`` and returns the desired ``(y, yd, ydd)``;
+Every primitive is a *runner* (the house's online API, the protocol
+:class:`~dmpkit.primitives.runner.Runner`): an object whose ``.step(dt, **kwargs)`` advances it
+by ``dt`` and returns the desired ``(y, yd, ydd)``, which it keeps as ``y``, ``yd``, ``ydd``;
 ``DiscreteDMP(...).fit(...).start()`` gives one. A runner is *bound* to a set of joints. At
 each controller tick (420 Hz by default):
 
@@ -41,6 +42,7 @@ import numpy as np
 from dmpkit._validation import choice, positive_float
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.primitives.events import Snapshot
+from dmpkit.primitives.runner import Runner
 from dmpkit.robot.control import ComputedTorqueController
 
 
@@ -162,7 +164,7 @@ class SensorEvent:
 class Binding:
     """A runner driving some joints of the loop's controller."""
 
-    runner: object
+    runner: Runner
     joints: tuple[str, ...]
     index: np.ndarray
     kwargs: Callable[[ExecutionLoop], dict] | None = None
@@ -457,7 +459,7 @@ class ExecutionLoop:
         self.q_des[index], self.qd_des[index], self.qdd_des[index] = q, qd, 0.0
 
     def start_from(
-        self, runner, joints: Sequence[str] | None = None, *, settle: float = 0.0
+        self, runner: Runner, joints: Sequence[str] | None = None, *, settle: float = 0.0
     ) -> None:
         """Start the robot in the current state of ``runner`` (its ``y`` and ``yd``).
 
@@ -549,7 +551,7 @@ class ExecutionLoop:
     # ------------------------------------------------------------------ primitives
     def bind(
         self,
-        runner,
+        runner: Runner,
         joints: Sequence[str],
         *,
         kwargs: Callable[[ExecutionLoop], dict] | None = None,
