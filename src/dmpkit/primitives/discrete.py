@@ -556,7 +556,9 @@ class DiscreteDMP(ParamsMixin):
             n_recorded = demo.n_samples
             demo = _hold_at_goal(demo, self.hold)
             times = demo.t - demo.t[0]
-            states = phase_at(system, times, tau)
+            # The phase and the normalised basis on every row, computed once (and kept for a
+            # refit on this grid) for the transport, the replay design and the Gram matrix.
+            states, basis = _phase_rows(system, tau, times, centres, widths)
             s, gate = system.phase(states), system.gate(states)
             start, goal = demo.y[0], demo.y[-1]
             if form.amplitude_scaled:
@@ -571,9 +573,6 @@ class DiscreteDMP(ParamsMixin):
                 target += stiffness * (demo.y - goal)
             target -= form.offset(goal, start, s, stiffness)
             transport = None
-            # The normalised basis on every row, computed once for the transport, the replay
-            # design and the Gram matrix.
-            basis = normalized_design(s, centres, widths)
             if form.transport:
                 # On the time-spaced kernels, for RFWR too: its replay carries the transport on
                 # the kernels it grew (the same minimum-jerk step, fitted on those).
@@ -1275,10 +1274,13 @@ class _ResponseCache:
             self._store[key] = value  # most recent last
         return value
 
-    def put(self, key, value: np.ndarray) -> None:
-        if value.size > RESPONSE_CACHE_NUMBERS:
+    def put(self, key, value) -> None:
+        """Keep ``value``, an array or a tuple of arrays, made read-only."""
+        arrays = value if isinstance(value, tuple) else (value,)
+        if sum(a.size for a in arrays) > RESPONSE_CACHE_NUMBERS:
             return
-        value.setflags(write=False)
+        for a in arrays:
+            a.setflags(write=False)
         self._store[key] = value
         while len(self._store) > self._entries:
             self._store.pop(next(iter(self._store)))
@@ -1287,6 +1289,21 @@ class _ResponseCache:
 RESPONSE_CACHE_NUMBERS = 2_000_000
 """Largest replay design (samples x columns) the fit keeps for reuse (16 MB)."""
 _RESPONSES = _ResponseCache(8)
+_PHASE_ROWS = _ResponseCache(8)
+
+
+def _phase_rows(system, tau, times, centres, widths) -> tuple[np.ndarray, np.ndarray]:
+    """Return the phase states (T, n) and the normalised basis (T, K) at ``times``, read-only.
+
+    Kept for the last few grids, like the replay design.
+    """
+    key = (system, float(tau), times.tobytes(), centres.tobytes(), widths.tobytes())
+    rows = _PHASE_ROWS.get(key)
+    if rows is None:
+        states = phase_at(system, times, tau)
+        rows = (states, normalized_design(system.phase(states), centres, widths))
+        _PHASE_ROWS.put(key, rows)
+    return rows
 
 
 def _unit_responses(
