@@ -6,7 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from dmpkit import CartesianDMP, CoupledRunner, PeriodicCartesianDMP, PoseTrajectory
@@ -63,6 +63,8 @@ vectors = st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3).map(np.array)
 
 @settings(max_examples=60, deadline=None)
 @given(vectors, vectors)
+# |v|^2 of this rotation underflows to a subnormal: log(-q) once lost 0.07 % of its 2 pi turn.
+@example(np.array([0.0, 0.0, 4.448609759504355e-161]), np.zeros(3))
 def test_exp_log_product_agree_with_pytransform3d(a, b):
     pr = pytest.importorskip("pytransform3d.rotations")
     qa, qb = Q.exp(a), Q.exp(b)

@@ -125,6 +125,14 @@ def exp(r: np.ndarray) -> np.ndarray:
     return out
 
 
+def _norm(v: np.ndarray) -> np.ndarray:
+    """Euclidean norm over the last axis, exact for tiny entries (``|v|^2`` would underflow to a
+    subnormal below ``1e-154`` and lose digits, which ``angle / |v|`` then multiplies)."""
+    m = np.max(np.abs(v), axis=-1)
+    safe = np.where(m > 0.0, m, 1.0)
+    return m * np.linalg.norm(v / safe[..., None], axis=-1)
+
+
 def log(q: np.ndarray) -> np.ndarray:
     """Rotation vector of ``q`` with angle ``2 atan2(|v|, w)`` in ``[0, 2 pi]``.
 
@@ -135,7 +143,7 @@ def log(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, float)
     w = q[..., 0]
     v = q[..., 1:]
-    s = np.linalg.norm(v, axis=-1)
+    s = _norm(v)
     angle = 2.0 * np.arctan2(s, w)
     # angle / s, with its limit 2 / w near the identity (s -> 0, w -> 1).
     small = (s < 1e-12) & (w > 0.0)
