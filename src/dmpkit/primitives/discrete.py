@@ -583,12 +583,11 @@ class DiscreteDMP(ParamsMixin):
                 target -= np.outer(carried, goal - start)
             if replay:
                 # Positions on the recorded samples; the hold is constrained by the forcing rows.
-                design, free = replay_design(
+                design, free, gram = _replay_rows(
                     form, system, alpha_z, beta_z, tau, times[:n_recorded], centres, widths,
-                    start, demo.yd[0], goal, transport,
-                    states=states[:n_recorded], basis=basis[:n_recorded],
+                    start, demo.yd[0], goal, transport, states[:n_recorded], basis[:n_recorded],
                 )
-                replays.append((design.T @ design, design.T @ (demo.y[:n_recorded] - free)))
+                replays.append((gram, design.T @ (demo.y[:n_recorded] - free)))
             dense = SAMPLES_PER_KERNEL * self.n_basis + 1
             if self.learner != "rfwr" and n_recorded < dense:
                 # RFWR grows its own kernels; the fixed bases need rows between coarse samples.
@@ -1241,19 +1240,38 @@ def replay_design(
     movement primitives: learning attractor models for motor behaviors. *Neural Computation*
     25(2), 328-373.
     """
+    design, free, _ = _replay_rows(
+        form, system, alpha_z, beta_z, tau, times, centres, widths, start, start_velocity, goal,
+        transport, states, basis,
+    )
+    return design, free
+
+
+def _replay_rows(
+    form, system, alpha_z, beta_z, tau, times, centres, widths, start, start_velocity, goal,
+    transport, states, basis,
+):
+    """Return :func:`replay_design`'s ``design`` and ``free`` and the Gram matrix ``M^T M``.
+
+    The unit responses and ``M^T M`` depend on the grid alone and are kept for the last few
+    grids (:class:`_ResponseCache`).
+    """
     n_basis = centres.size
     key = (
         form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
         widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
     )
-    responses = _RESPONSES.get(key)
-    if responses is None:
+    cached = _RESPONSES.get(key)
+    if cached is None:
         responses = _unit_responses(
             form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
         )
-        _RESPONSES.put(key, responses)
+        design = responses[:, :n_basis]
+        cached = (responses, design.T @ design)
+        _RESPONSES.put(key, cached)
+    responses, gram = cached
     unit = np.array([start, tau * start_velocity, goal, goal - start])
-    return responses[:, :n_basis], responses[:, n_basis:] @ unit
+    return responses[:, :n_basis], responses[:, n_basis:] @ unit, gram
 
 
 class _ResponseCache:
