@@ -65,6 +65,7 @@ vectors = st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3).map(np.array)
 @given(vectors, vectors)
 # |v|^2 of this rotation underflows to a subnormal: log(-q) once lost 0.07 % of its 2 pi turn.
 @example(np.array([0.0, 0.0, 4.448609759504355e-161]), np.zeros(3))
+@example(np.array([0.0, 0.0, 2.225073858507e-311]), np.zeros(3))  # 1 / |v| overflows
 def test_exp_log_product_agree_with_pytransform3d(a, b):
     pr = pytest.importorskip("pytransform3d.rotations")
     qa, qb = Q.exp(a), Q.exp(b)

@@ -125,12 +125,16 @@ def exp(r: np.ndarray) -> np.ndarray:
     return out
 
 
-def _norm(v: np.ndarray) -> np.ndarray:
-    """Euclidean norm over the last axis, exact for tiny entries (``|v|^2`` would underflow to a
-    subnormal below ``1e-154`` and lose digits, which ``angle / |v|`` then multiplies)."""
+def _direction(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Norm over the last axis and the unit vector, exact for tiny entries (``|v|^2`` underflows
+    to a subnormal below ``1e-154`` and loses digits, and ``1 / |v|`` overflows below
+    ``1e-308``); the unit vector of a zero vector is zero."""
     m = np.max(np.abs(v), axis=-1)
-    safe = np.where(m > 0.0, m, 1.0)
-    return m * np.linalg.norm(v / safe[..., None], axis=-1)
+    safe = np.where(m > 0.0, m, 1.0)[..., None]
+    scaled = v / safe
+    n = np.linalg.norm(scaled, axis=-1)
+    unit = scaled / np.where(n > 0.0, n, 1.0)[..., None]
+    return m * n, unit
 
 
 def log(q: np.ndarray) -> np.ndarray:
@@ -143,12 +147,13 @@ def log(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, float)
     w = q[..., 0]
     v = q[..., 1:]
-    s = _norm(v)
+    s, unit = _direction(v)
     angle = 2.0 * np.arctan2(s, w)
-    # angle / s, with its limit 2 / w near the identity (s -> 0, w -> 1).
+    # Near the identity (s -> 0, w -> 1) the rotation vector is 2 v / w to first order.
     small = (s < 1e-12) & (w > 0.0)
-    scale = np.where(small, 2.0 / np.where(small, w, 1.0), angle / np.where(s > 0.0, s, 1.0))
-    out = scale[..., None] * v
+    out = np.where(
+        small[..., None], (2.0 / np.where(small, w, 1.0))[..., None] * v, angle[..., None] * unit
+    )
     # -1 is the full turn 2 pi about any axis; one is picked (x) so that Exp(log(-1)) = -1.
     full_turn = (s == 0.0) & (w < 0.0)
     if np.any(full_turn):
