@@ -126,9 +126,11 @@ def exp(r: np.ndarray) -> np.ndarray:
 
 
 def _direction(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Norm over the last axis and the unit vector, exact for tiny entries (``|v|^2`` underflows
-    to a subnormal below ``1e-154`` and loses digits, and ``1 / |v|`` overflows below
-    ``1e-308``); the unit vector of a zero vector is zero."""
+    """Return the norm over the last axis and the unit vector, exact for tiny entries.
+
+    ``|v|^2`` underflows to a subnormal below ``1e-154`` and loses digits, and ``1 / |v|``
+    overflows below ``1e-308``; the unit vector of a zero vector is zero.
+    """
     m = np.max(np.abs(v), axis=-1)
     safe = np.where(m > 0.0, m, 1.0)[..., None]
     scaled = v / safe
