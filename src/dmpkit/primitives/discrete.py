@@ -1304,8 +1304,9 @@ class _ResponseCache:
             self._store.pop(next(iter(self._store)))
 
 
-RESPONSE_CACHE_NUMBERS = 2_000_000
-"""Largest replay design (samples x columns) the fit keeps for reuse (16 MB)."""
+RESPONSE_CACHE_NUMBERS = 500_000
+"""Most numbers (4 MB) of one kept entry: e.g. a replay design of 9000 samples x 54 columns; the
+two caches of 8 entries hold at most 64 MB."""
 _RESPONSES = _ResponseCache(8)
 _PHASE_ROWS = _ResponseCache(8)
 
