@@ -8,12 +8,6 @@ References
 ----------
 .. [1] Schaal, S., Atkeson, C. G. (1998). Constructive incremental learning from only local
    information. Neural Computation, 10(8), 2047-2084.
-.. [2] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
-   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
-   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
-.. [3] Sutton, R. S. (1992). Adapting bias by gradient descent: an incremental version of
-   delta-bar-delta. Proceedings of the Tenth National Conference on Artificial Intelligence
-   (AAAI-92), 171-176.
 """
 
 from __future__ import annotations

@@ -4,16 +4,13 @@ Pure functions on a :class:`~dmpkit.learning.rfwr_fields.FieldStore`: receptive 
 activations, the leave-one-out gradient of the distance metric, the per-sample update of every
 field (compiled with numba when it is installed, the same source running as plain Python
 otherwise), the creation and pruning of fields, and prediction. The optional meta learning of the
-learning rates is Sutton's IDBD [3]_.
+learning rates is Sutton's IDBD [2]_.
 
 References
 ----------
 .. [1] Schaal, S., Atkeson, C. G. (1998). Constructive incremental learning from only local
    information. Neural Computation, 10(8), 2047-2084.
-.. [2] Schaal, S. (2006). Dynamic movement primitives - a framework for motor control in humans
-   and humanoid robotics. In H. Kimura, K. Tsuchiya, A. Ishiguro, H. Witte (Eds.), Adaptive
-   Motion of Animals and Machines (pp. 261-280). Springer, Tokyo.
-.. [3] Sutton, R. S. (1992). Adapting bias by gradient descent: an incremental version of
+.. [2] Sutton, R. S. (1992). Adapting bias by gradient descent: an incremental version of
    delta-bar-delta. Proceedings of the Tenth National Conference on Artificial Intelligence
    (AAAI-92), 171-176.
 """
