@@ -36,6 +36,7 @@ References
 
 from __future__ import annotations
 
+import threading
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -1275,22 +1276,24 @@ def _replay_rows(
 
 
 class _ResponseCache:
-    """The unit responses of the last few grids, for repeated fits on one time grid.
+    """The arrays of the last few time grids, for repeated fits on one grid (thread-safe).
 
     Several demonstrations of one length and duration (or a model refitted on new data of the
-    same grid) share their replay design: only its combination with each start and goal
-    differs. Designs above :data:`RESPONSE_CACHE_NUMBERS` numbers are not kept.
+    same grid) share their replay design and basis: only their combination with each start,
+    goal and target differs. Entries above :data:`RESPONSE_CACHE_NUMBERS` numbers are not kept.
     """
 
     def __init__(self, entries: int) -> None:
         self._entries = entries
         self._store: dict = {}
+        self._lock = threading.Lock()
 
     def get(self, key):
-        value = self._store.pop(key, None)
-        if value is not None:
-            self._store[key] = value  # most recent last
-        return value
+        with self._lock:
+            value = self._store.pop(key, None)
+            if value is not None:
+                self._store[key] = value  # most recent last
+            return value
 
     def put(self, key, value) -> None:
         """Keep ``value``, an array or a tuple of arrays, made read-only."""
@@ -1299,9 +1302,10 @@ class _ResponseCache:
             return
         for a in arrays:
             a.setflags(write=False)
-        self._store[key] = value
-        while len(self._store) > self._entries:
-            self._store.pop(next(iter(self._store)))
+        with self._lock:
+            self._store[key] = value
+            while len(self._store) > self._entries:
+                self._store.pop(next(iter(self._store)))
 
 
 RESPONSE_CACHE_NUMBERS = 500_000
