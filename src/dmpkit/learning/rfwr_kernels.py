@@ -144,7 +144,7 @@ def metric_gradient(
 
 
 @jit
-def _update_field(
+def _update_field(  # noqa: C901 - one compiled update of one RF, the steps of the published rule
     k, w, x, y, r, use_r, centres, M, D, alpha, log_alpha, meta_h, mean_x, var_z, b0, B, P, H, R,
     sum_w, sum_e_cv2, sum_e2, n_data, lam, trust, n_updates, mask, hp,
 ):  # fmt: skip
