@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -773,7 +774,8 @@ class BouncingExperiment:
             bool(on["tick_cpu_over_budget"] == 0),
             "The Cartesian rest pose is mapped to joints by one Jacobian update per tick, no IK "
             "solve. CPU time is the thread's own; wall-clock times include preemption by other "
-            "processes on a shared machine and must be re-measured on an idle one.",
+            f"processes (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at "
+            "the end of the run).",
         ))
 
         # figures and video ------------------------------------------------------------------

@@ -18,6 +18,7 @@ References
 
 from __future__ import annotations
 
+import os
 import types
 from pathlib import Path
 
@@ -457,7 +458,10 @@ def _summary(exp: DrummingExperiment, numbers: dict) -> str:
             f"{cart['tick_cpu_ms']['p99']:.2f} ms of CPU time against the {BUDGET_MS:.2f} ms "
             "budget.</p>"
         )
+    load, cores = os.getloadavg()[0], os.cpu_count()
     text += (
-        "<p>Timings come from a shared 2-core machine and must be re-measured on an idle one.</p>"
+        f"<p>Load average of the machine at the end of this run: {load:.1f} on {cores} "
+        "cores. Wall-clock tick times include other processes' work; the thread's CPU times "
+        "do not.</p>"
     )
     return text
