@@ -9,14 +9,11 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from conftest import minimum_jerk
 from dmpkit import CartesianDMP, CoupledRunner, PeriodicCartesianDMP, PoseTrajectory
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.numerics import quaternion as Q
 from dmpkit.primitives.cartesian import RelativePoseCoupling, similarity
-
-
-def minimum_jerk(s):
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
 
 
 def pose_demo(turn_deg=270.0, n=400, duration=1.0, seed=0):

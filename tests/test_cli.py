@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import Trajectory
 from dmpkit.cli import main
 from dmpkit.data.io import read_csv, read_npz, write_csv
@@ -19,7 +20,7 @@ from dmpkit.primitives.discrete import DEFAULT_FORMULATION
 @pytest.fixture
 def demo_csv(tmp_path: Path) -> Path:
     t = np.linspace(0, 1.0, 201)
-    mj = 10 * t**3 - 15 * t**4 + 6 * t**5
+    mj = minimum_jerk(t)
     traj = Trajectory(t, np.c_[mj, 0.5 * mj + 0.2 * np.sin(np.pi * t) ** 2])
     return write_csv(tmp_path / "demo.csv", traj, ["x", "y"])
 

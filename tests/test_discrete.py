@@ -10,17 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
+from conftest import minimum_jerk, minimum_jerk_reach
 from dmpkit import DegenerateAmplitudeWarning, DiscreteDMP, Trajectory
 from dmpkit.numerics.phase import critical_convergence_u
 from dmpkit.primitives.discrete import minimum_jerk_step, transport_weights
 
 FORMULATIONS = ("schaal2003", "ijspeert2013", "hoffmann2009", "minjerk")
-
-
-def minimum_jerk(t: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
-    u = (t - t[0]) / (t[-1] - t[0])
-    blend = 10 * u**3 - 15 * u**4 + 6 * u**5
-    return start + (goal - start) * blend[:, None]
 
 
 def curved_demo(n_dof: int = 2, n: int = 1001, duration: float = 1.0):
@@ -30,7 +25,7 @@ def curved_demo(n_dof: int = 2, n: int = 1001, duration: float = 1.0):
     goal = start + np.linspace(1.0, 2.0, n_dof)
     u = t / duration
     bump = np.sin(np.pi * u) ** 3 * np.sin(3 * np.pi * u)
-    y = minimum_jerk(t, start, goal) + 0.4 * bump[:, None] * np.linspace(1.0, -1.0, n_dof)
+    y = minimum_jerk_reach(t, start, goal) + 0.4 * bump[:, None] * np.linspace(1.0, -1.0, n_dof)
     return t, y
 
 
@@ -258,7 +253,7 @@ def test_coarsely_sampled_demo_is_fitted_between_its_samples():
     term cannot oscillate between the samples (fitted at the samples alone, the replay misses
     them by about 7 % of the extent)."""
     t = np.linspace(0, 1, 30)
-    y = 10 * t**3 - 15 * t**4 + 6 * t**5 + 0.2 * np.sin(np.pi * t) ** 2
+    y = minimum_jerk(t) + 0.2 * np.sin(np.pi * t) ** 2
     for formulation in FORMULATIONS:
         traj = DiscreteDMP(50, formulation).fit(t, y).rollout(dt=0.001)
         at_samples = np.interp(t, traj.t, traj.y[:, 0])
@@ -284,7 +279,7 @@ def test_stays_at_goal_after_the_demonstrated_duration(formulation):
     the phase has passed the last kernel."""
     t = np.linspace(0, 1, 1001)
     u = t
-    blend = 10 * u**3 - 15 * u**4 + 6 * u**5
+    blend = minimum_jerk(u)
     y = np.column_stack([blend, 0.5 * blend + 0.3 * np.sin(np.pi * u) ** 2])
     drift = {}
     for hold in (0.0, 0.3):

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.linalg import solveh_banded
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP
 from dmpkit.data.differentiation import pentadiagonal_solve
 from dmpkit.numerics.linear import propagate
@@ -23,7 +24,7 @@ def _demo(seed: int, n: int = 400, dof: int = 3):
     rng = np.random.default_rng(seed)
     t = np.linspace(0.0, 1.2, n)
     u = t[:, None] / t[-1]
-    shape = 10 * u**3 - 15 * u**4 + 6 * u**5
+    shape = minimum_jerk(u)
     y = rng.normal(size=dof) * shape + 0.2 * np.sin(np.pi * u) * rng.normal(size=dof)
     return t, y
 

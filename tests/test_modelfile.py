@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP
 from dmpkit.data.io import FileFormatError
 from dmpkit.data.modelfile import (
@@ -30,7 +31,7 @@ from dmpkit.data.modelfile import (
 def _demo():
     t = np.linspace(0.0, 1.2, 241)
     s = t / 1.2
-    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
+    mj = minimum_jerk(s)
     y = np.c_[0.3 + 0.7 * mj, -0.2 + 0.4 * mj + 0.15 * np.sin(2 * np.pi * s)]
     return t, y
 

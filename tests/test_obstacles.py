@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import minimum_jerk
 from dmpkit import CartesianDMP
 from dmpkit.numerics import quaternion as Q
 from dmpkit.primitives.obstacles import (
@@ -145,7 +146,7 @@ def test_moving_obstacle_is_avoided(reach3):
 
 def test_cartesian_dmp_avoids_a_sphere_in_rollout_and_in_step():
     t = np.linspace(0.0, 1.0, 201)
-    m = 10 * t**3 - 15 * t**4 + 6 * t**5
+    m = minimum_jerk(t)
     p = np.outer(m, [0.6, 0.0, 0.0])
     q = Q.product(Q.exp(np.outer(m, [0.0, 0.0, 2.0])), Q.exp([0.1, 0.2, 0.3]))
     dmp = CartesianDMP(30).fit(t, p, q)

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.cli import main
 from dmpkit.data.io import read_csv, write_csv, write_npz
@@ -21,7 +22,7 @@ from dmpkit.primitives.rhythmic import RhythmicDMP
 
 def reach() -> Trajectory:
     t = np.linspace(0.0, 1.0, 200)
-    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    s = minimum_jerk(t)
     return Trajectory(t, np.c_[s, s**2])
 
 

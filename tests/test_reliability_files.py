@@ -15,6 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.data.io import (
     FileFormatError,
@@ -31,7 +32,7 @@ from dmpkit.primitives.rhythmic import RhythmicDMP
 
 def reach(n: int = 200, n_dof: int = 2) -> Trajectory:
     t = np.linspace(0.0, 1.0, n)
-    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    s = minimum_jerk(t)
     return Trajectory(t, np.column_stack([s * (j + 1) for j in range(n_dof)]))
 
 

@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.rfwr import RFWR
@@ -334,7 +335,7 @@ def test_adaptive_oscillator_refuses_inputs_out_of_range():
 def test_stream_memory_is_constant_and_its_fit_equals_the_batch_fit():
     n = 4000
     t = np.linspace(0.0, 1.0, n)
-    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    s = minimum_jerk(t)
     demo = Trajectory(t, np.c_[s, s**2], np.c_[30 * t**2 * (1 - t) ** 2, 0 * t],
                       np.c_[60 * t * (1 - t) * (1 - 2 * t), 0 * t])
     stream = StreamingDMP(DiscreteDMP(30), demo.duration)

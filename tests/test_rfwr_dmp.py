@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.experiments.classification import (
     classification_study,
@@ -23,7 +24,7 @@ def bump_demo(n: int = 500, duration: float = 1.0) -> Trajectory:
     """Minimum-jerk reach with a sinusoidal bump (the SPEC 1.2 prototype), two DOF."""
     t = np.linspace(0.0, duration, n)
     u = t / duration
-    mj = 10 * u**3 - 15 * u**4 + 6 * u**5
+    mj = minimum_jerk(u)
     bump = np.sin(np.pi * u) ** 2 * np.sin(2 * np.pi * u)
     y = np.column_stack([mj + 0.3 * bump, -0.5 * mj + 0.2 * np.sin(np.pi * u) ** 3])
     yd = np.gradient(y, t, axis=0, edge_order=2)
@@ -160,7 +161,7 @@ def _family(kind: int, rng: np.random.Generator, n: int = 300) -> Trajectory:
     """Synthetic 2-D shapes: three families, each demo a slightly perturbed copy."""
     t = np.linspace(0, 1, n)
     u = t
-    mj = 10 * u**3 - 15 * u**4 + 6 * u**5
+    mj = minimum_jerk(u)
     a = 1 + 0.05 * rng.standard_normal(3)
     shapes = [
         np.column_stack([mj, a[0] * np.sin(np.pi * u) ** 2]),

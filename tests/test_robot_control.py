@@ -6,6 +6,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP
 from dmpkit.robot import (
     ComputedTorqueController,
@@ -139,8 +140,7 @@ def test_bad_arguments_name_themselves():
 
 
 def _minimum_jerk(t, duration):
-    s = np.clip(t / duration, 0.0, 1.0)
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
+    return minimum_jerk(t / duration)
 
 
 @pytest.fixture(scope="module")

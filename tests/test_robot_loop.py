@@ -5,6 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.robot import (
     ComputedTorqueController,
@@ -25,8 +26,7 @@ TARGETS = [
 
 
 def _minimum_jerk(t, duration):
-    s = np.clip(t / duration, 0.0, 1.0)
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
+    return minimum_jerk(t / duration)
 
 
 class Constant:
