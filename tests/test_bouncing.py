@@ -121,6 +121,7 @@ def test_short_simulation_stable_in_band_and_not_outside(g):
     assert min(phase, 1 - phase) * 2 * math.pi > 0.05
 
 
+@pytest.mark.slow
 def test_mujoco_vertical_stable_in_band_fails_below():
     from dmpkit.experiments.bouncing import classify
     from dmpkit.experiments.bouncing_vertical import VerticalSetup, drop_test, simulate_sine
@@ -198,6 +199,7 @@ def test_bad_input_is_a_clear_value_error():
         next_impact("sine", 0.0, 2.0)
 
 
+@pytest.mark.slow
 def test_arm_rest_runner_follows_cartesian_pose():
     import mujoco
 
@@ -220,6 +222,7 @@ def test_arm_rest_runner_follows_cartesian_pose():
     np.testing.assert_allclose(normal[:2] - home_normal[:2], goal[3:], atol=2e-3)
 
 
+@pytest.mark.slow
 def test_arm_bounces_with_tracking_short():
     from dmpkit.experiments.bouncing_arm import run_arm
 

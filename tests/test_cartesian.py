@@ -164,6 +164,7 @@ def test_outputs_are_consistent_rates_of_the_pose(dmp):
                        atol=1e-4)
 
 
+@pytest.mark.slow
 def test_quaternion_norm_stays_unit_over_10000_steps(dmp):
     runner = dmp.start(duration=2.0)
     worst = 0.0
@@ -236,6 +237,7 @@ def test_similarity_of_opposite_and_zero_displacements():
     assert np.array_equal(similarity(a, np.zeros(3)), np.eye(3))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scaling", ["none", "similarity"])
 def test_online_goal_change_and_state_overwrite(demo, scaling):
     t, p, q = demo
@@ -345,6 +347,7 @@ def test_periodic_orientation_reproduces_the_stroke(wiping):
     assert np.max(np.linalg.norm(out.positions[sel] - p[idx], axis=1)) < 2e-3
 
 
+@pytest.mark.slow
 def test_periodic_orientation_orbit_does_not_drift_over_1000_cycles(wiping):
     _, dmp = wiping
     dt = 0.01
@@ -355,6 +358,7 @@ def test_periodic_orientation_orbit_does_not_drift_over_1000_cycles(wiping):
     assert np.max(np.abs(np.linalg.norm(out.quaternions, axis=1) - 1)) <= 1e-12
 
 
+@pytest.mark.slow
 def test_periodic_runner_around_a_moving_rest_pose(wiping):
     _, dmp = wiping
     t = np.linspace(0.0, 1.0, 101)
@@ -388,6 +392,7 @@ def test_periodic_runner_around_a_moving_rest_pose(wiping):
 # ---------------------------------------------------------------------- coupled arms
 
 
+@pytest.mark.slow
 def test_relative_pose_coupling_holds_two_hands_on_one_object(demo):
     t, p, q = demo
     offset = np.array([0.0, 0.3, 0.0])

@@ -47,6 +47,7 @@ def test_the_inner_dmp_gets_the_hyperparameters(demo):
         CartesianDMP(learner="nope").fit(*demo)
 
 
+@pytest.mark.slow
 def test_sklearn_clone_gives_an_unfitted_equal_model(demo):
     base = pytest.importorskip("sklearn.base")
     dmp = CartesianDMP(20, alpha_z=30.0, scaling="similarity").fit(*demo)

@@ -29,6 +29,7 @@ def run(*argv: str) -> int:
     return main([str(a) for a in argv])
 
 
+@pytest.mark.slow
 def test_fit_rollout_info_plot(tmp_path, demo_csv, capsys):
     model_path = tmp_path / "m.json"
     assert run("fit", demo_csv, demo_csv, "-o", model_path, "--basis", "30") == 0
@@ -113,6 +114,7 @@ def test_usage_errors_and_help(capsys):
         assert "usage: dmpkit" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_installed_script_reports_errors_without_traceback(tmp_path):
     script = Path(sys.executable).parent / "dmpkit"
     if script.exists():

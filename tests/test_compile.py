@@ -19,7 +19,11 @@ from dmpkit._jit import USE_NUMBA, cache_directory
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "dmpkit"
 
-pytestmark = pytest.mark.skipif(not USE_NUMBA, reason="numba absent or disabled: nothing compiles")
+# Every test here runs fresh subprocesses (the quick subset, -m "not slow", skips them).
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(not USE_NUMBA, reason="numba absent or disabled: nothing compiles"),
+]
 
 FIRST_STEPS = r"""
 import json, time

@@ -16,6 +16,9 @@ from dmpkit.experiments.discrete_rhythmic import (
     simulate_trials,
 )
 
+# Every test here runs a simulation or a subprocess: the quick subset (-m "not slow") skips them.
+pytestmark = pytest.mark.slow
+
 TASK = ElbowTask(n_trials=120, dt=0.002, seed=1)
 
 

@@ -13,6 +13,9 @@ from dmpkit.data.lasa import load_shape, shape_names
 from dmpkit.data.modelfile import load_model
 from dmpkit.interface import demo
 
+# Every test here runs a simulation or a subprocess: the quick subset (-m "not slow") skips them.
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):

@@ -59,6 +59,7 @@ def test_phase_reaches_95_percent_at_duration(formulation):
 # --------------------------------------------------------------------------- convergence
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(
     formulation=st.sampled_from(FORMULATIONS),
@@ -82,6 +83,7 @@ def test_converges_to_goal_for_random_bounded_weights(formulation, seed, scale, 
 # --------------------------------------------------------------------------- invariances
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_temporal_scaling_same_path_slower(formulation):
     t, y = curved_demo()
@@ -203,6 +205,7 @@ def _reference(dmp: DiscreteDMP, duration: float, t_eval: np.ndarray):
     return sol.y[offset : offset + n].T
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_rollout_matches_reference_integration(formulation):
     t, y = curved_demo(2)
@@ -232,6 +235,7 @@ def test_error_decreases_with_kernels_lwr():
     assert errors[1] < 0.03
 
 
+@pytest.mark.slow
 def test_non_uniform_times_and_given_derivatives():
     rng = np.random.default_rng(3)
     t = np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0, 1, 600)]))
@@ -273,6 +277,7 @@ def test_several_demonstrations_are_fitted_jointly():
         assert rms_relative(yi, demo.y) < 1e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_stays_at_goal_after_the_demonstrated_duration(formulation):
     """Learning the hold at rest keeps the forcing term from pushing the plan off its goal once
@@ -324,6 +329,7 @@ def test_amplitude_scaled_forms_warn_on_start_equal_goal(formulation):
 # --------------------------------------------------------------------------- LASA
 
 
+@pytest.mark.slow
 def test_lasa_reproduction_accuracy_with_defaults():
     """Learned from positions: LASA's stored velocities, integrated, drift from its positions by
     up to 0.4 % of the extent, so they are not used."""
@@ -378,6 +384,7 @@ def test_start_away_from_rest_and_mid_course_state():
     np.testing.assert_allclose(runner.y, dmp.goal_, atol=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_goal_jump_with_filter_is_smooth_and_converges(formulation):
     t, y = curved_demo(2)
@@ -509,6 +516,7 @@ def test_bad_input_is_refused_with_named_argument():
         DiscreteDMP().fit([])
 
 
+@pytest.mark.slow
 def test_no_warning_for_regular_demo():
     t, y = curved_demo(2)
     with warnings.catch_warnings():

@@ -22,6 +22,9 @@ from dmpkit.experiments.drawing import (
 )
 from dmpkit.experiments.power_law import lobe_planarity, power_law
 
+# Every test here runs a simulation or a subprocess: the quick subset (-m "not slow") skips them.
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def model():

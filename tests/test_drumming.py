@@ -162,6 +162,7 @@ def performance():
     return exp.perform("joint")
 
 
+@pytest.mark.slow
 def test_performance_plays_the_pattern_in_anti_phase_on_the_playing_surfaces(performance):
     from dmpkit.experiments.drumming_analysis import beat_records, measure
 
@@ -180,6 +181,7 @@ def test_performance_plays_the_pattern_in_anti_phase_on_the_playing_surfaces(per
     np.testing.assert_allclose(np.diff(hits), 0.4, atol=0.01)
 
 
+@pytest.mark.slow
 def test_cymbal_moves_are_triggered_by_the_measured_zero_crossing_at_impact(performance):
     """Every left trigger comes from the measured tip velocity turning upward after the left
     stick hit something (not from the plan, whose bottom is 20 ms later than the contact)."""
@@ -200,6 +202,7 @@ def test_cymbal_moves_are_triggered_by_the_measured_zero_crossing_at_impact(perf
     assert max(c.touches for c in performance.log.contacts) > 1
 
 
+@pytest.mark.slow
 def test_tempo_change_has_no_acceleration_jump(performance):
     from dmpkit.experiments.drumming_analysis import measure, tempo_step_jump
 

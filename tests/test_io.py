@@ -40,6 +40,7 @@ def trajectories(draw):
     return Trajectory(t, y, yd, ydd)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(traj=trajectories())
 def test_csv_round_trip_is_exact(tmp_path_factory, traj):

@@ -124,6 +124,7 @@ def upward_imports() -> list[str]:
     return problems
 
 
+@pytest.mark.slow
 def test_no_module_imports_a_higher_layer():
     problems = upward_imports()
     assert not problems, "imports that go up a layer:\n" + "\n".join(problems)

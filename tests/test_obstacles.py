@@ -115,6 +115,7 @@ def test_terms_vanish_at_rest_and_moving_away():
         towards)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("make", [lambda o: SteeringAngle(o), lambda o: PotentialField(o)])
 def test_random_layouts_avoid_the_sphere_and_reach_the_goal(reach3, make):
     hits_free = successes = 0

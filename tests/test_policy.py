@@ -290,6 +290,7 @@ def test_state_files_are_strict(tmp_path):
 # ------------------------------------------------------------------ backends
 
 
+@pytest.mark.slow
 def test_local_workers_give_the_serial_learning_curve():
     params = PolicyParameters(reach(), ["goal"])
     serial = PIBB(params, covariance=0.1, seed=4).run(seeded_cost, 5)
@@ -298,6 +299,7 @@ def test_local_workers_give_the_serial_learning_curve():
     np.testing.assert_array_equal(local.learning_curve, serial.learning_curve)
 
 
+@pytest.mark.slow
 def test_a_killed_local_worker_is_replaced_and_the_update_is_not_corrupted(tmp_path):
     params = PolicyParameters(reach(), ["goal"])
     reference = PIBB(params, covariance=0.1, seed=4).run(goal_cost, 3)
@@ -309,6 +311,7 @@ def test_a_killed_local_worker_is_replaced_and_the_update_is_not_corrupted(tmp_p
     np.testing.assert_array_equal(search.learning_curve, reference.learning_curve)
 
 
+@pytest.mark.slow
 def test_a_rollout_that_always_kills_its_worker_is_reported():
     params = PolicyParameters(reach(), ["goal"])
     with LocalBackend(1, max_retries=1) as backend, pytest.raises(RolloutError, match="died"):
@@ -343,6 +346,7 @@ def ray_backend():
     assert not ray.is_initialized()
 
 
+@pytest.mark.slow
 def test_ray_gives_the_local_learning_curve(ray_backend):
     params = PolicyParameters(reach(), ["goal"])
     serial = PIBB(params, covariance=0.1, seed=4).run(seeded_cost, 4)
@@ -353,6 +357,7 @@ def test_ray_gives_the_local_learning_curve(ray_backend):
     np.testing.assert_array_equal(cmaes_ray.learning_curve, cmaes_serial.learning_curve)
 
 
+@pytest.mark.slow
 def test_ray_survives_a_killed_worker(ray_backend, tmp_path):
     params = PolicyParameters(reach(), ["goal"])
     reference = PIBB(params, covariance=0.1, seed=4).run(goal_cost, 2)
@@ -362,6 +367,7 @@ def test_ray_survives_a_killed_worker(ray_backend, tmp_path):
     np.testing.assert_array_equal(search.learning_curve, reference.learning_curve)
 
 
+@pytest.mark.slow
 def test_ray_reports_a_nan_cost(ray_backend):
     params = PolicyParameters(reach(goal=(0.9, 0.5)), ["goal"])
     with pytest.raises(ValueError, match="non-finite"):

@@ -19,6 +19,7 @@ def test_viapoint_setup_misses_the_viapoint_before_the_search():
     np.testing.assert_allclose(dmp.rollout().y[-1], [4.0, 3.0], atol=0.05)
 
 
+@pytest.mark.slow
 def test_quick_experiment_without_the_robot(tmp_path):
     report = PolicySearchExperiment(quick=True, n_seeds=1, n_updates=8, robot=False).run(tmp_path)
     assert isinstance(report, ExperimentReport)

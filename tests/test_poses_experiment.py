@@ -13,6 +13,9 @@ from dmpkit.experiments.base import Experiment
 from dmpkit.experiments.registry import experiment_names, make_experiment
 from dmpkit.numerics import quaternion as Q
 
+# Every test here runs a simulation or a subprocess: the quick subset (-m "not slow") skips them.
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):

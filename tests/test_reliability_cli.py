@@ -91,6 +91,7 @@ def _one_line_failure(capsys, argv, command):
     return err
 
 
+@pytest.mark.slow
 def test_every_subcommand_on_every_malformed_input(tmp_path, capsys):
     files = _malformed(tmp_path)
     out = tmp_path / "out"
@@ -144,6 +145,7 @@ def test_extreme_arguments_are_one_line_errors(tmp_path, capsys, monkeypatch, ar
     assert fragment in err, err
 
 
+@pytest.mark.slow
 def test_rhythmic_models_through_fit_rollout_plot_and_info(tmp_path, capsys):
     demo = tmp_path / "beat.csv"
     write_csv(demo, beat())
@@ -175,6 +177,7 @@ def test_rhythmic_models_through_fit_rollout_plot_and_info(tmp_path, capsys):
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_debug_shows_the_traceback_and_the_default_does_not(tmp_path):
     missing = str(tmp_path / "deep.json")
     (tmp_path / "deep.json").write_bytes(b"[" * 100000)
@@ -226,6 +229,7 @@ _NUMBERS = st.sampled_from(
 )
 
 
+@pytest.mark.slow
 @settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )

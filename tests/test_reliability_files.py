@@ -71,6 +71,7 @@ def _limited(*argv: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("what", "name"), [("csv", "old.csv"), ("npz", "old.npz"),
                                             ("model", "old.json")])
 def test_a_write_that_hits_the_file_size_limit_leaves_the_old_file_byte_identical(
@@ -89,6 +90,7 @@ def test_a_write_that_hits_the_file_size_limit_leaves_the_old_file_byte_identica
     assert sorted(p.name for p in tmp_path.iterdir()) == [name]  # no temporary file left
 
 
+@pytest.mark.slow
 def test_cli_fit_over_an_existing_model_with_a_full_disk_keeps_the_old_model(tmp_path):
     demo, model = tmp_path / "demo.csv", tmp_path / "model.json"
     write_csv(demo, reach(1001))
@@ -291,6 +293,7 @@ def test_random_bytes_never_escape_as_anything_but_file_format_error(tmp_path_fa
             assert str(exc).startswith(str(path)) and "\n" not in str(exc)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     cells=st.lists(

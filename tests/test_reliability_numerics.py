@@ -104,6 +104,7 @@ def test_a_low_frequency_rollout_stays_small_and_right(rhythmic):
     np.testing.assert_allclose(traj.y, np.broadcast_to(start, traj.y.shape), atol=1e-6)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(
     log_duration=st.floats(-15, 15),
@@ -296,6 +297,7 @@ def _signal(amplitude: float, offset: float, dt: float = 0.002, seconds: float =
     return dt, amplitude * wave + offset
 
 
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None)
 @given(log_amplitude=st.floats(-3, 5), offset=st.floats(-3, 3))
 def test_adaptive_oscillator_locks_at_any_amplitude(log_amplitude, offset):
@@ -307,6 +309,7 @@ def test_adaptive_oscillator_locks_at_any_amplitude(log_amplitude, offset):
     np.testing.assert_allclose(afo.baseline, [offset * amplitude], atol=0.05 * amplitude)
 
 
+@pytest.mark.slow
 def test_online_learner_at_amplitude_1000_and_on_a_constant():
     dt, y = _signal(1000.0, 0.0)
     learner = OnlineRhythmicLearner(1, frequency=1.0)
@@ -382,6 +385,7 @@ def test_stream_keeps_a_copy_of_its_goal():
     np.testing.assert_array_equal(stream.to_dmp().goal_, [1.0, 0.5])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", ["hoffmann2009", "schaal2003"])
 def test_queued_updates_equal_one_chunk_and_refusals_change_nothing(formulation):
     one = StreamingDMP(DiscreteDMP(20, formulation), 1.0)

@@ -119,6 +119,7 @@ def test_fit_accepts_trajectory_and_lwr():
     assert np.sqrt(np.mean((traj.y - signal(traj.t)) ** 2)) < 0.05
 
 
+@pytest.mark.slow
 def test_rollout_matches_reference_integration(model):
     dt = 0.002
     traj = model.rollout(t_end=PERIOD, dt=dt, start=[0.3, 1.5], start_velocity=[0.0, 1.0])
@@ -189,6 +190,7 @@ def test_push_returns_to_the_same_orbit(model):
     np.testing.assert_allclose(pushed.yd, ref.yd, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_ten_thousand_cycles_no_phase_drift_constant_amplitude(model):
     per_cycle = 40
     dt = PERIOD / per_cycle

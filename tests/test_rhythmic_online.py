@@ -9,6 +9,9 @@ from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.online import KernelRLS, rls_update
 from dmpkit.primitives.rhythmic import OnlineRhythmicLearner
 
+# Every test here runs a simulation or a subprocess: the quick subset (-m "not slow") skips them.
+pytestmark = pytest.mark.slow
+
 F = 1.3
 W = 2 * np.pi * F
 

@@ -28,6 +28,7 @@ def _fk(q, site="fingertip", model=ARM):
     return data.site(site).xpos.copy(), data.site(site).xmat.copy()
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(u=st.lists(st.floats(0.02, 0.98), min_size=7, max_size=7))
 def test_reachable_targets_are_reached_within_limits(u):

@@ -169,6 +169,7 @@ def test_docs_hold_the_joint_table_of_each_model(name):
     assert joint_table(BUILDERS[name]()) in DOCS.read_text()
 
 
+@pytest.mark.slow
 def test_the_core_does_not_import_mujoco():
     code = (
         "import sys, dmpkit; assert 'mujoco' not in sys.modules and 'dmpkit.robot' not in "

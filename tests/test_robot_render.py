@@ -30,6 +30,7 @@ def _egl_missing() -> bool:
     return os.environ.get("MUJOCO_GL", "egl") == "egl" and ctypes.util.find_library("EGL") is None
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(
     _egl_missing(),
     reason="no libEGL on this machine (install libegl1, "

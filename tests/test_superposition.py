@@ -85,6 +85,7 @@ def test_joint_space_superposition_is_rest_plus_oscillation(rhythmic):
     np.testing.assert_allclose(traj.yd, osc.yd, atol=1e-7)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("with_ik", [False, True])
 def test_runner_agrees_with_rollout_and_shift_arrives(rhythmic, with_ik):
     model = Superposition(rhythmic, ik=ik if with_ik else None)

@@ -31,6 +31,9 @@ from dmpkit.primitives.discrete import DiscreteDMP
 from dmpkit.robot.ik import UnreachableTargetError
 from dmpkit.robot.models import TENNIS_BALL_RADIUS, humanoid_tennis_model
 
+# Every test here runs a simulation or a subprocess: the quick subset (-m "not slow") skips them.
+pytestmark = pytest.mark.slow
+
 LATERAL = np.linspace(-0.25, 0.25, 5)
 HEIGHT = (-0.15, 0.0, 0.15)
 
