@@ -946,7 +946,7 @@ class DiscreteRunner:
         )
 
     def _constants(self, dt: float) -> np.ndarray:
-        """The step kernel's packed constants (:func:`step_constants`) for step ``dt``."""
+        """Return the step kernel's packed constants (:func:`step_constants`) for step ``dt``."""
         plan = self._plan
         phi, offset = phase_transition(plan.system, dt / self._tau)
         a, b = plan.system.matrices
