@@ -282,6 +282,9 @@ def test_state_files_are_strict(tmp_path):
         p.write_text(json.dumps(bad))
         with pytest.raises(ValueError, match=str(p)):
             load_search(p)
+    (tmp_path / "latin1.json").write_bytes("{\"format\": \"caf\xe9\"}".encode("latin-1"))
+    with pytest.raises(ValueError, match="not UTF-8"):
+        load_search(tmp_path / "latin1.json")
     (tmp_path / "text.json").write_text("not json")
     with pytest.raises(ValueError, match="not a JSON document"):
         load_search(tmp_path / "text.json")

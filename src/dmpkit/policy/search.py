@@ -31,6 +31,7 @@ import numpy as np
 
 from dmpkit._validation import positive_float, positive_int
 from dmpkit._version import __version__
+from dmpkit.data.io import atomic_write, read_text
 from dmpkit.data.modelfile import model_from_dict, model_to_dict
 from dmpkit.policy.backends import (
     Backend,
@@ -239,19 +240,7 @@ class PolicySearch:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the state to a JSON file (atomically: a failed write keeps the old file)."""
-        path = Path(path)
-        text = json.dumps(self.to_dict(), allow_nan=False)
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        try:
-            with open(tmp, "w", encoding="utf-8") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except OSError as exc:
-            tmp.unlink(missing_ok=True)
-            raise OSError(exc.errno, f"could not write {path}: {exc.strerror}", str(path)) from None
-        return path
+        return atomic_write(path, json.dumps(self.to_dict(), allow_nan=False))
 
 
 class PIBB(PolicySearch):
@@ -443,10 +432,7 @@ def load_search(path: str | os.PathLike) -> PolicySearch:
         For a file that is not a dmpkit policy-search state, or whose fields are malformed.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{path}: not UTF-8 text ({exc.reason})") from None
+    text = read_text(path)
     try:
         data = json.loads(text, parse_constant=_no_constant)
     except (json.JSONDecodeError, RecursionError) as exc:
