@@ -3,19 +3,10 @@
 from __future__ import annotations
 
 import os
-import platform
-import subprocess
+
+from dmpkit.interface.reproduce import cpu_model
 
 
 def cpu_description() -> str:
-    """CPU model (from ``lscpu``) and logical core count."""
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        name = next(
-            line.split(":", 1)[1].strip()
-            for line in out.splitlines()
-            if line.startswith("Model name")
-        )
-    except (OSError, subprocess.CalledProcessError, StopIteration):
-        name = platform.processor() or "unknown CPU"
-    return f"{name}, {os.cpu_count()} logical cores"
+    """CPU model (the one the reproduce report names) and logical core count."""
+    return f"{cpu_model()}, {os.cpu_count()} logical cores"

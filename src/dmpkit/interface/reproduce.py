@@ -98,7 +98,7 @@ def run_reproduce(
         "in humans and humanoid robotics",
         "quick": bool(quick),
         "wall_time_s": round(wall, 3),
-        "machine": {"python": platform.python_version(), "cpu": _cpu_model()},
+        "machine": {"python": platform.python_version(), "cpu": cpu_model()},
         "experiments": {r.name: r.to_json() for r in reports},
     }
     atomic_write(out / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n")
@@ -133,7 +133,7 @@ def compose(reports: Sequence[ExperimentReport], out: Path, wall: float, quick: 
         page.section(r.name, CLAIMS_CSS + section_html(r, out))
     page.footer(
         f"Written by dmpkit reproduce{' --quick' if quick else ''} in {wall:.0f} s on "
-        f"{_cpu_model()}, Python {platform.python_version()}."
+        f"{cpu_model()}, Python {platform.python_version()}."
     )
     return page.html()
 
@@ -188,7 +188,7 @@ def section_html(report: ExperimentReport, out: Path) -> str:
     return "".join(parts)
 
 
-def _cpu_model() -> str:
+def cpu_model() -> str:
     """Return the CPU model from /proc/cpuinfo where there is one, else the platform's processor."""
     try:
         for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
