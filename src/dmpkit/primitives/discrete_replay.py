@@ -1,0 +1,499 @@
+r"""Fitting a discrete DMP: the replay's design matrix and the minimum-jerk transport.
+
+For a fixed start, goal, duration and time grid the replay of the transformation system is an
+affine function of the weights: the positions are a linear filter of the gated, normalised basis
+plus the responses to the start, start velocity, goal and offset. :func:`replay_design` builds
+that design by one exact-filter pass per kernel, so the weights that minimise the replay's
+position error are one linear least-squares problem. :func:`transport_weights` gives the kernel
+weights of a minimum-jerk step, which carries a moved goal along a minimum-jerk path.
+
+References
+----------
+.. [1] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
+.. [2] Flash, T., Hogan, N. (1985). The coordination of arm movements: an experimentally
+   confirmed mathematical model. Journal of Neuroscience, 5(7), 1688-1703.
+"""
+
+from __future__ import annotations
+
+import threading
+import warnings
+from functools import lru_cache
+
+import numpy as np
+from scipy.interpolate import make_interp_spline
+
+from dmpkit.data.differentiation import is_uniform, with_derivatives
+from dmpkit.data.trajectory import Trajectory
+from dmpkit.learning.lwr import RegressionBlock, gram_blocks, solve_ridge
+from dmpkit.numerics.basis import normalized_design
+from dmpkit.numerics.linear import cached_hermite_step, propagate
+from dmpkit.numerics.phase import (
+    PhaseSystem,
+    phase_at,
+)
+from dmpkit.numerics.transformation import (
+    GOAL,
+    U_Y,
+    U_Z,
+    input_contribution,
+    step_matrices,
+)
+from dmpkit.primitives.discrete_plan import DegenerateAmplitudeWarning
+from dmpkit.primitives.formulations import Formulation, get_formulation
+
+HOLD_SPACING = 4
+"""The rows of the learned hold at the goal are this many demo sample steps apart."""
+HOLD_FORCING_WEIGHT = 100.0
+"""In the ``"replay"`` objective the forcing rows of the hold weigh this much more than those of
+the recording (on LASA the largest drift from the goal after the duration falls from 90 % to 19 %
+of the extent, that of the forcing fit being 38 %; the reproduction errors are unchanged)."""
+SAMPLES_PER_KERNEL = 10
+"""A demonstration with fewer samples than this per kernel is fitted on rows interpolated onto
+a finer grid, so the forcing term is constrained between its samples too."""
+
+
+def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
+    """Normalise ``fit``'s arguments to a list of trajectories with derivatives."""
+    if isinstance(t, Trajectory) or (
+        isinstance(t, (list, tuple)) and len(t) > 0 and isinstance(t[0], Trajectory)
+    ):
+        demos = [t] if isinstance(t, Trajectory) else list(t)
+        for k, demo in enumerate(demos):
+            if not isinstance(demo, Trajectory):
+                raise TypeError(f"t[{k}] must be a Trajectory, got {type(demo).__name__}")
+        if y is not None or yd is not None or ydd is not None:
+            raise ValueError("y, yd and ydd must not be given together with Trajectory demos")
+    elif isinstance(t, (list, tuple)) and len(t) == 0:
+        raise ValueError("t must hold at least one demonstration, got an empty sequence")
+    else:
+        if y is None:
+            raise ValueError("y is required when t is an array of times")
+        demos = [Trajectory(t, y, yd, ydd)]
+    return [with_derivatives(demo, method) for demo in demos]
+
+
+def _replay_objective(grams, rhss, replays, forcing_weight):
+    """Return the normal equations of ``|e_replay|^2 / S_p + mu |e_forcing|^2 / S_f``.
+
+    One set per demonstration.
+
+    ``S_p`` and ``S_f`` are the summed traces of the replay and forcing Gram matrices, so
+    ``mu`` (``forcing_weight``) is dimensionless; the result is scaled by ``S_p``.
+    """
+    scale_p = sum(np.trace(g) for g, _ in replays)
+    scale_f = sum(np.trace(g) for g in grams)
+    mu = forcing_weight * scale_p / scale_f if scale_f > 0 else 0.0
+    return (
+        [gp + mu * gf for (gp, _), gf in zip(replays, grams, strict=True)],
+        [rp + mu * rf for (_, rp), rf in zip(replays, rhss, strict=True)],
+    )
+
+
+_POSITION = np.array([1.0, 0.0])
+"""The position row of the transformation system's state ``(y, z)``."""
+
+
+def replay_design(
+    form: Formulation,
+    system: PhaseSystem,
+    alpha_z: float,
+    beta_z: float,
+    tau: float,
+    times: np.ndarray,
+    centres: np.ndarray,
+    widths: np.ndarray,
+    start: np.ndarray,
+    start_velocity: np.ndarray,
+    goal: np.ndarray,
+    transport: np.ndarray | None = None,
+    *,
+    states: np.ndarray | None = None,
+    basis: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Return the replay's positions at ``times`` as an affine function of the weights.
+
+    For a fixed start, goal and ``tau`` the transformation system is linear and the forcing input
+    is linear in the weights, so the replay of DOF ``j`` is
+
+    .. math::
+
+        y_j(t_k) = y^{\mathrm{free}}_j(t_k) + A_j \sum_i M_{ki} w_{ji},
+
+    with ``y_free`` the replay with every weight zero and column ``M_{:, i}`` the response of the
+    transformation system to the gated basis function ``gate(t) B_i(s(t))`` alone. By
+    superposition ``y_free`` is itself a combination of four responses shared by every DOF,
+
+    .. math::
+
+        y^{\mathrm{free}}_j = y_{0j}\, r_{y} + \tau \dot y_{0j}\, r_{z} + g_j\, r_{g}
+        + (g_j - y_{0j})\, r_{O},
+
+    to a unit start position, a unit start velocity, a unit goal and the formulation's unit
+    offset ``O(s)`` (with the transport term, for ``minjerk``). The ``K + 4`` columns are one
+    pass of the exact discretisation that :meth:`DiscreteDMP.rollout` uses (a linear filter,
+    :func:`dmpkit.numerics.linear.propagate`) per run of equal steps, whatever the number of DOF.
+
+    ``transport`` holds the weights ``v`` of a minimum-jerk transport term
+    ``(g - y0) gate Phi(s; v)``, part of ``y_free`` (``minjerk`` formulation). ``states``
+    (the phase states at ``times``, :func:`dmpkit.numerics.phase.phase_at`) and ``basis`` (the
+    normalised basis rows ``B(s(t))``, :func:`dmpkit.numerics.basis.normalized_design` without a
+    gate) may be passed when the caller has them already.
+
+    Returns
+    -------
+    design : array (T, K)
+        ``M``.
+    free : array (T, D)
+        ``y_free``.
+
+    References
+    ----------
+    Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P. and Schaal, S. (2013). Dynamical
+    movement primitives: learning attractor models for motor behaviors. *Neural Computation*
+    25(2), 328-373.
+    """
+    design, free, _ = _replay_rows(
+        form, system, alpha_z, beta_z, tau, times, centres, widths, start, start_velocity, goal,
+        transport, states, basis,
+    )
+    return design, free
+
+
+def _replay_rows(
+    form, system, alpha_z, beta_z, tau, times, centres, widths, start, start_velocity, goal,
+    transport, states, basis,
+):
+    """Return :func:`replay_design`'s ``design`` and ``free`` and the Gram matrix ``M^T M``.
+
+    The unit responses and ``M^T M`` depend on the grid alone and are kept for the last few
+    grids (:class:`_ResponseCache`).
+    """
+    n_basis = centres.size
+    key = (
+        form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
+        widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
+    )
+    cached = _RESPONSES.get(key)
+    if cached is None:
+        responses = _unit_responses(
+            form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
+        )
+        design = responses[:, :n_basis]
+        cached = (responses, design.T @ design)
+        _RESPONSES.put(key, cached)
+    responses, gram = cached
+    unit = np.array([start, tau * start_velocity, goal, goal - start])
+    return responses[:, :n_basis], responses[:, n_basis:] @ unit, gram
+
+
+class _ResponseCache:
+    """The arrays of the last few time grids, for repeated fits on one grid (thread-safe).
+
+    Several demonstrations of one length and duration (or a model refitted on new data of the
+    same grid) share their replay design and basis: only their combination with each start,
+    goal and target differs. Entries above :data:`RESPONSE_CACHE_NUMBERS` numbers are not kept.
+    """
+
+    def __init__(self, entries: int) -> None:
+        self._entries = entries
+        self._store: dict = {}
+        self._lock = threading.Lock()
+
+    def get(self, key):
+        with self._lock:
+            value = self._store.pop(key, None)
+            if value is not None:
+                self._store[key] = value  # most recent last
+            return value
+
+    def put(self, key, value) -> None:
+        """Keep ``value``, an array or a tuple of arrays, made read-only."""
+        arrays = value if isinstance(value, tuple) else (value,)
+        if sum(a.size for a in arrays) > RESPONSE_CACHE_NUMBERS:
+            return
+        for a in arrays:
+            a.setflags(write=False)
+        with self._lock:
+            self._store[key] = value
+            while len(self._store) > self._entries:
+                self._store.pop(next(iter(self._store)))
+
+
+RESPONSE_CACHE_NUMBERS = 500_000
+"""Most numbers (4 MB) of one kept entry: e.g. a replay design of 9000 samples x 54 columns; the
+two caches of 8 entries hold at most 64 MB."""
+_RESPONSES = _ResponseCache(8)
+_PHASE_ROWS = _ResponseCache(8)
+
+
+def _phase_rows(system, tau, times, centres, widths) -> tuple[np.ndarray, np.ndarray]:
+    """Return the phase states (T, n) and the normalised basis (T, K) at ``times``, read-only.
+
+    Kept for the last few grids, like the replay design.
+    """
+    key = (system, float(tau), times.tobytes(), centres.tobytes(), widths.tobytes())
+    rows = _PHASE_ROWS.get(key)
+    if rows is None:
+        states = phase_at(system, times, tau)
+        rows = (states, normalized_design(system.phase(states), centres, widths))
+        _PHASE_ROWS.put(key, rows)
+    return rows
+
+
+def _unit_responses(
+    form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
+) -> np.ndarray:
+    """Return the positions (T, K + 4) of :func:`replay_design`'s unit responses.
+
+    The columns are the responses to each gated kernel, to a unit start, a unit start velocity, a
+    unit goal and the unit offset, each by one pass of the exact linear filter.
+    """
+    n_basis = centres.size
+    if states is None:
+        states = phase_at(system, times, tau)
+    rates = system.rates(states, tau)
+    s, ds = system.phase(states), system.phase(rates)
+    gate, dgate = system.gate(states), system.gate(rates)
+    if basis is None:
+        basis = normalized_design(s, centres, widths)
+    # dB_i/ds = B_i (g_i - sum_k B_k g_k), with g_i = psi_i' / psi_i = -2 h_i (s - c_i).
+    slope = s[:, None] - centres
+    slope *= -2.0 * widths
+    dbasis = slope - np.einsum("tk,tk->t", basis, slope)[:, None]
+    dbasis *= basis
+    spring = form.spring_coefficient(alpha_z * beta_z)
+    offset, doffset = spring * s, spring * ds
+    if transport is not None:
+        carried, dcarried = basis @ transport, dbasis @ transport
+        offset = offset + gate * carried
+        doffset = doffset + dgate * carried + gate * ds * dcarried
+    # hermite[k, 0] and hermite[k, 1]: each column's input and its rate at sample k. Columns:
+    # the K unit kernels, then the unit start, start velocity, goal and offset.
+    hermite = np.zeros((times.size, 2, n_basis + 4))
+    np.multiply(gate[:, None], basis, out=hermite[:, 0, :n_basis])
+    np.multiply(dgate[:, None], basis, out=hermite[:, 1, :n_basis])
+    hermite[:, 1, :n_basis] += (gate * ds)[:, None] * dbasis
+    hermite[:, 0, -1], hermite[:, 1, -1] = offset, doffset
+    goal_row = np.zeros(n_basis + 4)
+    goal_row[-2] = 1.0
+    state = np.zeros((2, n_basis + 4))
+    state[0, -4] = state[1, -3] = 1.0
+    if form.velocity_form:
+        state[1] -= hermite[0, 0]
+    channel = U_Y if form.velocity_form else U_Z
+    positions = np.empty((times.size, n_basis + 4))
+    positions[0] = state[0]
+    # Sample k's and k + 1's (input, rate) rows are contiguous: a (T - 1, 4, C) window view.
+    pairs = np.lib.stride_tricks.as_strided(
+        hermite,
+        shape=(times.size - 1, 4, n_basis + 4),
+        strides=(hermite.strides[0], hermite.strides[1], hermite.strides[2]),
+        writeable=False,
+    )
+    runs = _uniform_runs(times)
+    for lo, hi in runs:
+        phi, gamma = step_matrices(alpha_z, beta_z, tau, (times[hi] - times[lo]) / (hi - lo))
+        # input_contribution's product: (2, 4) x (4, C) per step, plus the constant goal.
+        drive = gamma[:, 4 * channel : 4 * channel + 4] @ pairs[lo:hi]
+        drive += np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
+        if hi == runs[-1][1]:
+            # The last run: its positions alone (no state to hand on).
+            positions[lo + 1 : hi + 1] = propagate(phi, state, drive, output=_POSITION)[1:]
+        else:
+            run = propagate(phi, state, drive)
+            positions[lo + 1 : hi + 1] = run[1:, 0]
+            state = run[-1]
+    return positions
+
+
+
+TRANSPORT_SAMPLES = 1000
+"""Samples per unit duration on which the minimum-jerk transport weights are fitted."""
+TRANSPORT_HOLD = 0.5
+"""The transport is also fitted to stay at 1 for this fraction of the duration after it."""
+TRANSPORT_FORCING_WEIGHT = 1.0
+"""``forcing_weight`` of the transport's replay fit: its forcing target is exact, so it weighs as
+much as the replay (of the settings tried, the smallest error at the duration, 6e-5)."""
+
+
+def minimum_jerk_step(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""Return the minimum-jerk step from 0 to 1 over ``u`` in [0, 1] and its first two derivatives.
+
+    .. math::
+
+        m(u) = 10 u^3 - 15 u^4 + 6 u^5, \qquad m = 1 \text{ for } u > 1
+
+    References
+    ----------
+    Flash, T. and Hogan, N. (1985). The coordination of arm movements: an experimentally
+    confirmed mathematical model. *Journal of Neuroscience* 5(7), 1688-1703.
+    """
+    u = np.clip(u, 0.0, 1.0)
+    m = u**3 * (10.0 + u * (-15.0 + 6.0 * u))
+    dm = 30.0 * u**2 * (1.0 - u) ** 2
+    ddm = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
+    return m, dm, ddm
+
+
+def transport_forcing(
+    u: np.ndarray, tau: float, alpha_z: float, beta_z: float, duration: float
+) -> np.ndarray:
+    r"""Return the forcing input that moves the transformation system along the minimum-jerk step.
+
+    The step ``m(t / T)`` goes from 0 to 1 exactly, at ``u = t / T``:
+
+    .. math::
+
+        f_m = \tau^2 \ddot m + \alpha_z \tau \dot m - \alpha_z \beta_z (1 - m)
+    """
+    m, dm, ddm = minimum_jerk_step(u)
+    rate = tau / duration
+    return rate**2 * ddm + alpha_z * rate * dm - alpha_z * beta_z * (1.0 - m)
+
+
+def transport_weights(
+    system: PhaseSystem,
+    alpha_z: float,
+    beta_z: float,
+    convergence: float,
+    centres: np.ndarray,
+    widths: np.ndarray,
+) -> np.ndarray:
+    r"""Return the weights ``v`` (K,) whose forcing term moves a DMP along the minimum-jerk step.
+
+    With the forcing term ``gate Phi(s; v)``, the replay from 0 to goal 1 over the duration ``T``
+    is ``m(t / T)`` (:func:`minimum_jerk_step`) and stays at 1 afterwards.
+
+    They are the weights the ``ijspeert2013`` form learns from that unit step, with its exact
+    derivatives and the replay objective (:data:`TRANSPORT_FORCING_WEIGHT`), on the given
+    kernels; by the system's time invariance one set serves every duration. The replay of the
+    step then ends within about 1e-4 of 1 at the duration (50 kernels) and stays within about
+    0.15 % of it afterwards. Memoised on the kernels and gains.
+
+    .. math::
+
+        f_{target}(t) = \tau^2 \ddot m + \alpha_z \tau \dot m - \alpha_z \beta_z (1 - m)
+    """
+    return _transport_cached(
+        system, float(alpha_z), float(beta_z), float(convergence),
+        tuple(np.asarray(centres, float)), tuple(np.asarray(widths, float)),
+    )
+
+
+@lru_cache(maxsize=32)
+def _transport_cached(system, alpha_z, beta_z, convergence, centres, widths) -> np.ndarray:
+    centres, widths = np.array(centres), np.array(widths)
+    times = np.arange(round(TRANSPORT_SAMPLES * (1.0 + TRANSPORT_HOLD)) + 1) / TRANSPORT_SAMPLES
+    tau = system.tau_for_duration(1.0, convergence)
+    m = minimum_jerk_step(times)[0]
+    target = transport_forcing(times, tau, alpha_z, beta_z, 1.0)
+    states = phase_at(system, times, tau)
+    block = RegressionBlock(system.phase(states), system.gate(states), np.ones(1), target[:, None])
+    grams, rhss = gram_blocks([block], centres, widths)
+    design, free = replay_design(
+        get_formulation("ijspeert2013"), system, alpha_z, beta_z, tau, times, centres, widths,
+        np.zeros(1), np.zeros(1), np.ones(1),
+    )
+    replays = [(design.T @ design, design.T @ (m[:, None] - free))]
+    grams, rhss = _replay_objective(grams, rhss, replays, TRANSPORT_FORCING_WEIGHT)
+    weights = solve_ridge(grams, rhss, np.ones((1, 1)), 1e-10)[0]
+    weights.setflags(write=False)
+    return weights
+
+
+def _uniform_runs(times: np.ndarray, rtol: float = 1e-9) -> list[tuple[int, int]]:
+    """Index ranges ``(lo, hi)`` of ``times`` over which the step is constant."""
+    steps = np.diff(times)
+    breaks = np.flatnonzero(np.abs(np.diff(steps)) > rtol * steps[1:]) + 1
+    edges = np.concatenate([[0], breaks, [steps.size]])
+    return list(zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True))
+
+
+def _densify_rows(system, tau, times, n_recorded, dense, s, gate, target):
+    """Regression rows of a coarsely sampled demonstration on ``dense`` uniform times.
+
+    The phase and gate are exact at the new times; the forcing target, computed at the
+    recorded samples, is interpolated by a cubic spline. A least-squares forcing term fitted only
+    at a handful of samples is otherwise free to oscillate between them; rows at rest after the
+    recording (``times[n_recorded:]``) are kept as they are.
+    """
+    t_dense = np.linspace(0.0, times[n_recorded - 1], dense)
+    spline = make_interp_spline(times[:n_recorded], target[:n_recorded], k=min(3, n_recorded - 1))
+    states = phase_at(system, t_dense, tau)
+    return (
+        np.concatenate([system.phase(states), s[n_recorded:]]),
+        np.concatenate([system.gate(states), gate[n_recorded:]]),
+        np.concatenate([spline(t_dense), target[n_recorded:]]),
+    )
+
+
+def hold_times(t_last: float, duration: float, n_samples: int, hold: float) -> np.ndarray:
+    """Sample times of the learned hold at the goal after a demonstration ending at ``t_last``.
+
+    They cover ``hold`` times the demonstration's ``duration``, :data:`HOLD_SPACING` demo sample
+    steps apart: the rest segment is smooth, so this sparser sampling constrains it as well.
+    """
+    step = HOLD_SPACING * duration / (n_samples - 1)
+    extra = max(1, round(hold * duration / step))
+    return t_last + step * np.arange(1, extra + 1)
+
+
+def _hold_at_goal(demo: Trajectory, hold: float) -> Trajectory:
+    """Return the demonstration followed by ``hold`` times its duration at rest at its end."""
+    if hold == 0.0:
+        return demo
+    extra_t = hold_times(demo.t[-1], demo.duration, demo.n_samples, hold)
+    t = np.concatenate([demo.t, extra_t])
+    rest = np.zeros((extra_t.size, demo.n_dof))
+    return Trajectory._from_checked(
+        t,
+        np.concatenate([demo.y, np.broadcast_to(demo.y[-1], rest.shape)]),
+        np.concatenate([demo.yd, rest]),
+        np.concatenate([demo.ydd, rest]),
+    )
+
+
+def _warn_degenerate(amplitude: np.ndarray, extent: np.ndarray) -> None:
+    small = np.abs(amplitude) <= 1e-3 * np.maximum(extent, np.finfo(float).tiny)
+    if np.any(small):
+        warnings.warn(
+            f"DOF {np.flatnonzero(small).tolist()}: goal equals start to 0.1 % of the extent; an "
+            "amplitude-scaled formulation cannot represent this movement. Use "
+            "formulation='minjerk' (the default) or 'hoffmann2009'.",
+            DegenerateAmplitudeWarning,
+            stacklevel=3,
+        )
+
+
+def _integrate_spring(
+    demo: Trajectory, times: np.ndarray, goal: np.ndarray, alpha_z: float, beta_z: float, tau: float
+) -> np.ndarray:
+    """Return ``z_demo`` of ``tau dz/dt = alpha_z (beta_z (g - y_demo) - z)``.
+
+    Exact for a cubic-Hermite interpolation of the demo through its positions and velocities.
+    """
+    k = alpha_z * beta_z
+    a = np.array([[-alpha_z / tau]])
+    b = np.array([[-k / tau, k / tau]])
+    z0 = tau * demo.yd[0][None, :]
+    steps = np.diff(times)
+    g = np.broadcast_to(goal, (steps.size, goal.size))
+
+    def contribution(gamma, lo, hi):
+        quad = (demo.y[lo:hi], demo.yd[lo:hi], demo.y[lo + 1 : hi + 1], demo.yd[lo + 1 : hi + 1])
+        rows = g[lo:hi]
+        return input_contribution(gamma, [(0, quad), (1, (rows, None, rows, None))])
+
+    if is_uniform(times):
+        phi, gamma = cached_hermite_step(a, b, float(steps.mean()))
+        return propagate(phi, z0, contribution(gamma, 0, steps.size))[:, 0]
+    z = np.empty((times.size, goal.size))
+    z[0] = z0[0]
+    for i, h in enumerate(steps):
+        phi, gamma = cached_hermite_step(a, b, float(h))
+        z[i + 1] = phi[0, 0] * z[i] + contribution(gamma, i, i + 1)[0, 0]
+    return z
+

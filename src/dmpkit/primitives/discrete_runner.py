@@ -1,0 +1,420 @@
+r"""The online execution of a discrete DMP: :class:`DiscreteRunner`, advanced step by step.
+
+A runner holds the phase, the transformation state of every DOF and the (optionally filtered)
+goal of one movement. Each step evaluates the forcing term at the current phase and applies the
+exact step map of the transformation system, with the coupling terms and phase stopping of
+Ijspeert et al. (2013) [1]_ and the moving goal of Hoffmann et al. (2009) [2]_.
+
+References
+----------
+.. [1] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+   movement primitives: learning attractor models for motor behaviors. Neural Computation,
+   25(2), 328-373.
+.. [2] Hoffmann, H., Pastor, P., Park, D.-H., Schaal, S. (2009). Biologically-inspired dynamical
+   systems for movement generation: automatic real-time goal adaptation and obstacle avoidance.
+   IEEE International Conference on Robotics and Automation, 2587-2592.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dmpkit._jit import USE_NUMBA, warm
+from dmpkit._validation import (
+    as_float_array,
+    positive_float,
+    step_ratio,
+    vector,
+)
+from dmpkit.data.trajectory import Trajectory
+from dmpkit.numerics.forcing import (
+    forcing,
+    free_running_rollout,
+    free_running_step,
+    step_constants,
+)
+from dmpkit.numerics.phase import (
+    phase_transition,
+    step_phase,
+)
+from dmpkit.numerics.transformation import (
+    GOAL,
+    U_Y,
+    U_Z,
+    outputs,
+    step_map,
+)
+from dmpkit.primitives.discrete_plan import _Plan
+
+
+class DiscreteRunner:
+    """A movement of a :class:`DiscreteDMP` in progress, advanced by :meth:`step`.
+
+    The runner holds the phase, the transformation state ``(y, z)`` of every DOF and the
+    (optionally filtered) goal. Everything may be changed between steps: the goal
+    (:meth:`set_goal`), the duration (:attr:`duration`) and the state itself (:meth:`set_state`),
+    and each step may add coupling terms.
+    """
+
+    def __init__(
+        self,
+        plan: _Plan,
+        start: np.ndarray,
+        start_velocity: np.ndarray,
+        goal: np.ndarray,
+        duration: float,
+        goal_filter: bool = False,
+    ) -> None:
+        self._plan = self._base_plan = plan
+        self._channel = U_Y if plan.form.velocity_form else U_Z
+        ch = self._channel
+        self._layout = ("y", "z", (ch, "p0"), (ch, "m0"), (ch, "p1"), (ch, "m1"))
+        self._fast_key = None
+        self._gate_index = 1 if plan.system.n_state == 2 else 0
+        self.start_position = start.copy()
+        self.goal_filter = bool(goal_filter)
+        self._target = goal.copy()
+        self.goal = goal.copy()
+        self._goal_stage = goal.copy()
+        self.t = 0.0
+        self._tau = plan.tau_for(duration)
+        self._duration = float(duration)
+        self.phase_state = plan.system.initial_state()
+        self._set_span(goal)
+        self._still = np.zeros(goal.size)
+        self._rates_key = None
+        # y, z, u and du/dt in one buffer, updated in place by every step.
+        self._state = np.empty((4, goal.size))
+        self._yz = self._state[:2]
+        self._u, self._du = self._state[2], self._state[3]
+        u, du = self._forcing_now(self._tau, 0.0, None)
+        self._yz[0] = start
+        self._yz[1] = self._tau * start_velocity - (u if self._channel == U_Y else 0.0)
+        self.yd, self.ydd = self._outputs_now(u, du)
+        # Compile the step kernel now (or load it from the cache), never inside a control tick.
+        warm(free_running_step, self._warm_arguments)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def y(self) -> np.ndarray:
+        """Desired position."""
+        return self._yz[0].copy()
+
+    @property
+    def z(self) -> np.ndarray:
+        """Scaled velocity state ``z`` of the transformation system."""
+        return self._yz[1].copy()
+
+    @property
+    def n_dof(self) -> int:
+        """Number of degrees of freedom."""
+        return int(self._yz.shape[1])
+
+    @property
+    def phase(self) -> float:
+        """Current phase ``s``."""
+        return float(self._plan.system.phase(self.phase_state))
+
+    @property
+    def duration(self) -> float:
+        """Movement duration; setting it rescales ``tau`` for the rest of the movement."""
+        return self._duration
+
+    @duration.setter
+    def duration(self, value: float) -> None:
+        value = positive_float(value, "duration")
+        tau = self._plan.tau_for(value)
+        # Keep the planned velocity continuous: tau dy/dt = z + u_y.
+        u_y = self._u if self._channel == U_Y else 0.0
+        self._yz[1] = (self._yz[1] + u_y) * (tau / self._tau) - u_y
+        self._tau, self._duration = tau, value
+        self._rates_key = None
+
+    @property
+    def tau(self) -> float:
+        """Temporal scaling ``tau`` of the movement."""
+        return self._tau
+
+    @property
+    def target_goal(self) -> np.ndarray:
+        """The goal the (filtered) goal is heading to."""
+        return self._target.copy()
+
+    def set_goal(self, goal: np.ndarray) -> None:
+        """Move the goal.
+
+        With ``goal_filter`` the effective goal ``g`` follows the new goal ``G`` through two
+        cascaded first-order stages, ``tau dh/dt = alpha_g (G - h)`` and ``tau dg/dt = alpha_g (h -
+        g)``: the first is the goal filter of Ijspeert et al. (2013), the second makes ``dg/dt``
+        continuous as well. The acceleration forms' ``ydd`` depends on ``g`` and the velocity form's
+        (``schaal2003``) on ``dg/dt``, so neither acceleration jumps.
+        """
+        goal = vector(goal, "goal", self.n_dof)
+        self._target = goal
+        if not self.goal_filter:
+            self.goal = goal.copy()
+            self._set_span(goal)
+        self._rates_key = None
+
+    def set_state(self, y: np.ndarray, yd: np.ndarray | None = None) -> None:
+        """Overwrite the planned position (and velocity) with, e.g., the measured robot state.
+
+        Both are checked before either is set: a rejected call leaves the runner as it was.
+        """
+        y = vector(y, "y", self.n_dof)
+        if yd is not None:
+            yd = vector(yd, "yd", self.n_dof)
+        self._yz[0] = y
+        if yd is not None:
+            self._yz[1] = self._tau * yd - (self._u if self._channel == U_Y else 0.0)
+            self.yd = yd
+
+    # ------------------------------------------------------------------ internals
+    def _forcing_now(self, tau_phase: float, phase_coupling: float, dgoal):
+        """Return the forcing input and rate at the current phase (cached while unchanged)."""
+        key = (tau_phase, phase_coupling)
+        if dgoal is None and key == self._rates_key:
+            return self._u, self._du
+        u, du = self._forcing_at(self.phase_state, self.goal, dgoal, tau_phase, phase_coupling)
+        self._u[:] = u
+        self._du[:] = du
+        self._rates_key = None if dgoal is not None else key
+        return self._u, self._du
+
+    def _set_span(self, goal: np.ndarray) -> None:
+        self._plan = self._base_plan.for_goal(goal, self.start_position)
+        self._span = goal - self.start_position
+        self._amplitude = self._plan.amplitude(goal, self.start_position)
+        self._fixed = np.array([self._amplitude, self._span, goal])
+        self._fast_key = None  # the step kernel's constants hold the goal
+
+    def _forcing_at(self, phase_state, goal, dgoal, tau_phase, phase_coupling):
+        plan = self._plan
+        system = plan.system
+        rates = system.rates(phase_state, tau_phase, phase_coupling)
+        if dgoal is None:
+            amplitude, span, dgoal = self._amplitude, self._span, self._still
+        else:
+            amplitude, span = plan.amplitude(goal, self.start_position), goal - self.start_position
+            plan = self._base_plan.for_goal(goal, self.start_position)
+        phase = (
+            system.phase(phase_state)[None], system.phase(rates)[None],
+            system.gate(phase_state)[None], system.gate(rates)[None],
+        )
+        u, du = forcing(
+            *phase, plan.centres, plan.widths, plan.weights, amplitude, span, dgoal, plan.spring,
+            plan.amplitude_rate,
+        )
+        transport = self._base_plan.transport
+        if transport is not None and np.any(dgoal):
+            # d/dt of (g - y0) gate Phi(s; v) through the moving goal.
+            none = np.zeros(1)
+            carried, _ = forcing(
+                *phase, plan.centres, plan.widths, transport[None], np.ones(1), none, none, 0.0,
+                0.0,
+            )
+            du = du + carried[0, 0] * dgoal
+        return u[0], du[0]
+
+    def _goal_moving(self) -> bool:
+        return not (
+            np.array_equal(self.goal, self._target)
+            and np.array_equal(self._goal_stage, self._target)
+        )
+
+    def _constants(self, dt: float) -> np.ndarray:
+        """Return the step kernel's packed constants (:func:`step_constants`) for step ``dt``."""
+        plan = self._plan
+        phi, offset = phase_transition(plan.system, dt / self._tau)
+        a, b = plan.system.matrices
+        layout = (*self._layout, (GOAL, "const"))
+        step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
+        params = np.array([self._tau, self._gate_index, plan.spring, plan.amplitude_rate])
+        return step_constants(
+            np.column_stack([phi, offset, a, b]), plan.basis, plan.weights_t, plan.floor_sums,
+            self._fixed, params, step,
+        )
+
+    def _warm_arguments(self) -> tuple:
+        """Arguments of the step kernel of the types a step passes, on copies of the state."""
+        return self.phase_state.copy(), self._constants(1.0), self._state.copy()
+
+    def _replay(self, dt: float, n_steps: int) -> Trajectory:
+        """Take ``n_steps`` free-running steps of ``dt`` in one compiled call.
+
+        They start from the current state; returns a trajectory that starts with it.
+        """
+        out = np.empty((3, n_steps + 1, self.n_dof))
+        out[0, 0], out[1, 0], out[2, 0] = self._yz[0], self.yd, self.ydd
+        free_running_rollout(self.phase_state, self._constants(dt), self._state, out[:, 1:])
+        if not np.all(np.isfinite(out[:, -1])):
+            # A non-finite forcing value stays in every later sample of the linear recursion.
+            _check_forcing(out, out, self._plan)
+        times = self.t + np.arange(n_steps + 1) * dt
+        self.t = float(times[-1])
+        self.yd, self.ydd = out[1, -1].copy(), out[2, -1].copy()
+        return Trajectory(times, out[0], out[1], out[2])
+
+    def _free_step(self, dt: float):
+        """Take the common step, uncoupled with a fixed goal, as one compiled kernel call."""
+        key = (dt, self._tau)
+        if key != self._fast_key:
+            self._fast = self._constants(dt)
+            self._fast_key = key
+        if self._rates_key != (self._tau, 0.0):
+            self._forcing_now(self._tau, 0.0, None)
+        out = free_running_step(self.phase_state, self._fast, self._state)
+        self.t += dt
+        # Rows by index: three views, cheaper than unpacking the array by iteration.
+        yd = self.yd = out[1]
+        ydd = self.ydd = out[2]
+        return out[0], yd, ydd
+
+    def _outputs_now(self, u, du):
+        plan = self._plan
+        vel = self._channel == U_Y
+        zero = np.zeros_like(u)
+        return outputs(
+            self._yz[0], self._yz[1], u if vel else zero, du if vel else zero,
+            zero if vel else u, self.goal, plan.alpha_z, plan.beta_z, self._tau,
+        )
+
+    def step(
+        self,
+        dt: float,
+        *,
+        coupling: np.ndarray | None = None,
+        phase_coupling: float = 0.0,
+        measured: np.ndarray | None = None,
+        alpha_phase_stop: float = 0.0,
+        alpha_pull: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r"""Advance the movement by ``dt`` and return the new desired ``(y, yd, ydd)``.
+
+        With the coupling terms and phase stopping of Ijspeert et al. (2013), Section 3.2, the
+        step integrates
+
+        .. math::
+
+            \tau \dot z = \alpha_z (\beta_z (g - y) - z) + f + C_t, \qquad
+            \tau \dot y = z + \alpha_{py} (\tilde y - y), \qquad
+            \tau \dot x = \frac{-\alpha_x x + C_c}{1 + \alpha_{px} \lVert \tilde y - y
+            \rVert^2}
+
+        (shown for the exponential phase; the second-order phase is slowed by the same factor).
+
+        Parameters
+        ----------
+        dt : float
+            Step length (> 0); may change from step to step.
+        coupling : array (D,), optional
+            Transformation coupling ``C_t`` added to ``tau dz/dt`` (Ijspeert et al. 2013, Section
+            3.2), held over the step.
+        phase_coupling : float
+            Canonical coupling ``C_c`` added to ``tau dx/dt``, held over the step.
+        measured : array (D,), optional
+            Measured position ``y~`` for phase stopping (Ijspeert et al. 2013): the phase runs
+            slower by ``1 + alpha_phase_stop |y~ - y|^2`` and ``alpha_pull (y~ - y)`` is added to
+            ``tau dy/dt``, pulling the plan towards the robot.
+        alpha_phase_stop, alpha_pull : float
+            Gains ``alpha_px`` and ``alpha_py`` of phase stopping.
+
+        Notes
+        -----
+        The phase is advanced exactly; the forcing input is evaluated at both ends of the step
+        with its analytic rate, and the transformation system is integrated exactly with the
+        forcing and the goal held as cubic Hermite polynomials, by the same step matrices that
+        ``rollout`` uses (:func:`dmpkit.numerics.transformation.step_map`).
+        """
+        if type(dt) is not float:
+            if isinstance(dt, bool) or not isinstance(dt, (int, np.floating, np.integer)):
+                raise TypeError(f"dt must be a real number, got {type(dt).__name__}")
+            dt = float(dt)
+        if not 0.0 < dt < np.inf:
+            raise ValueError(f"dt must be > 0 and finite, got {dt}")
+        if dt < 1e-12 * self._tau:
+            step_ratio(dt, self._tau)
+        if (
+            USE_NUMBA
+            and coupling is None
+            and measured is None
+            and not phase_coupling
+            and not (self.goal_filter and self._goal_moving())
+        ):
+            return self._free_step(dt)
+        plan = self._plan
+        system = plan.system
+        tau_phase = self._tau
+        layout = self._layout
+        rows = [None, None, None, None, None, None]
+        if phase_coupling:
+            phase_coupling = float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
+        if measured is not None:
+            error = vector(measured, "measured", self.n_dof) - self._yz[0]
+            stop = positive_float(alpha_phase_stop, "alpha_phase_stop", allow_zero=True)
+            tau_phase = self._tau * (1.0 + stop * float(error @ error))
+            layout += ((U_Y, "const"),)
+            rows.append(positive_float(alpha_pull, "alpha_pull", allow_zero=True) * error)
+        if coupling is not None:
+            layout += ((U_Z, "const"),)
+            rows.append(vector(coupling, "coupling", self.n_dof))
+        goal0 = self.goal
+        if self.goal_filter and self._goal_moving():
+            # Exact solution of the cascade over the step (equal rates r = alpha_g / tau).
+            rate = plan.goal_gain / self._tau
+            stage0 = self._goal_stage - self._target
+            lag0 = goal0 - self._target
+            decay = np.exp(-rate * dt)
+            stage1 = stage0 * decay
+            lag1 = (lag0 + stage0 * (rate * dt)) * decay
+            settled = np.max(np.abs(lag1) + np.abs(stage1)) <= 1e-13 * (
+                1.0 + np.max(np.abs(self._target))
+            )
+            goal1 = self._target.copy() if settled else self._target + lag1
+            self._goal_stage = self._target.copy() if settled else self._target + stage1
+            dgoal0 = rate * (stage0 - lag0)
+            dgoal1 = np.zeros_like(goal1) if settled else rate * (stage1 - lag1)
+            layout += ((GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1"))
+            rows += [goal0, dgoal0, goal1, dgoal1]
+        else:
+            goal1 = goal0
+            dgoal0 = dgoal1 = None
+            layout += ((GOAL, "const"),)
+            rows.append(goal0)
+        u0, du0 = self._forcing_now(tau_phase, phase_coupling, dgoal0)
+        phase1 = step_phase(system, self.phase_state, dt, tau_phase, phase_coupling)
+        u1, du1 = self._forcing_at(phase1, goal1, dgoal1, tau_phase, phase_coupling)
+        rows[0], rows[1] = self._yz
+        rows[2], rows[3], rows[4], rows[5] = u0, du0, u1, du1
+        step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
+        result = step @ np.array(rows)
+        self._yz[:] = result[:2]
+        self.yd, self.ydd = result[2], result[3]
+        if dgoal1 is not None:
+            self._set_span(goal1)
+        self.goal = goal1
+        self.phase_state = phase1
+        self._u[:] = u1
+        self._du[:] = du1
+        self._rates_key = None if dgoal1 is not None else (tau_phase, phase_coupling)
+        self.t += dt
+        return result[0].copy(), result[2].copy(), result[3].copy()
+
+
+# ---------------------------------------------------------------------- helpers
+
+
+def _check_forcing(u: np.ndarray, du: np.ndarray, plan: _Plan) -> None:
+    """Refuse a forcing term that is not finite.
+
+    E.g. kernels so narrow that all of them vanish between their centres; the message names the
+    model's parameters rather than a symptom downstream.
+    """
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(du))):
+        raise ValueError(
+            "the model's forcing term is not finite: its kernels (widths from "
+            f"{plan.widths.min():.3g} to {plan.widths.max():.3g}) or weights (largest "
+            f"{np.abs(plan.weights).max():.3g}) are out of range"
+        )
+
+
