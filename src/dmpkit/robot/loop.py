@@ -44,7 +44,6 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -62,6 +61,7 @@ from dmpkit.robot.binding import (
 from dmpkit.robot.control import ComputedTorqueController
 from dmpkit.robot.physics import ControlClock, Physics
 from dmpkit.robot.recording import ContactEvent, ContactRecorder, ExecutionLog, TickRecorder
+from dmpkit.robot.triggers import SensorEvent, measured_signal
 
 __all__ = [
     "NONFINITE_ACTIONS",
@@ -78,50 +78,16 @@ __all__ = [
 NONFINITE_ACTIONS = ("raise", "stop")
 
 
-@dataclass
-class SensorEvent:
-    """A condition on a measured signal, checked at the start of every tick, and its action.
+def _forward(part: str, name: str, doc: str, *, settable: bool = True) -> property:
+    """Return a property that reads (and sets) attribute ``name`` of the loop's ``part``."""
 
-    ``signal(loop) -> (y, yd)`` is the measured position and velocity (a site's position and
-    linear velocity, joint angles and velocities, ...); the condition is one of
-    :mod:`dmpkit.primitives.events` (``condition(before, after) -> bool`` on two
-    :class:`~dmpkit.primitives.events.Snapshot`, taken at consecutive ticks), so
-    ``VelocityZeroCrossing(2, "rising")`` on a stick tip fires at the bottom of a stroke as
-    measured, not as planned. ``action(loop)`` runs in the tick that detects the condition, before
-    the runners step. After firing, the event stays quiet for ``refractory`` seconds.
-    """
+    def get(self):
+        return getattr(getattr(self, part), name)
 
-    signal: Callable[[ExecutionLoop], tuple[np.ndarray, np.ndarray]]
-    condition: Callable[[Snapshot, Snapshot], bool]
-    action: Callable[[ExecutionLoop], object]
-    refractory: float = 0.0
-    once: bool = False
-    name: str = ""
-    times: list[float] = field(default_factory=list)
-    last: Snapshot | None = None
+    def put(self, value):
+        setattr(getattr(self, part), name, value)
 
-    @property
-    def active(self) -> bool:
-        """Whether the event may still fire (not a ``once`` event that has fired)."""
-        return not (self.once and self.times)
-
-    def check(self, loop: ExecutionLoop) -> bool:
-        """Take this tick's snapshot; fire the action if the condition holds.
-
-        Returns whether it fired.
-        """
-        y, yd = self.signal(loop)
-        now = Snapshot(loop.t, np.asarray(y, float), np.asarray(yd, float), None)
-        before, self.last = self.last, now
-        if before is None or not self.active:
-            return False
-        if self.times and now.t - self.times[-1] < self.refractory:
-            return False
-        if not self.condition(before, now):
-            return False
-        self.times.append(now.t)
-        self.action(loop)
-        return True
+    return property(get, put if settable else None, doc=doc)
 
 
 class ExecutionLoop:
@@ -202,55 +168,15 @@ class ExecutionLoop:
         self.events: list[SensorEvent] = []
 
     # ------------------------------------------------------------------ composed state
-    @property
-    def bindings(self) -> list[Binding]:
-        """The bound runners, in the order they step."""
-        return self.binder.items
-
-    @bindings.setter
-    def bindings(self, value: list[Binding]) -> None:
-        self.binder.items = value
-
-    @property
-    def hold(self) -> np.ndarray:
-        """Posture held by the joints no runner drives."""
-        return self.binder.hold
-
-    @hold.setter
-    def hold(self, value: np.ndarray) -> None:
-        self.binder.hold = value
-
-    @property
-    def q_des(self) -> np.ndarray:
-        """Desired joint positions of the last tick (before the extrapolation over its delay)."""
-        return self.binder.q_des
-
-    @q_des.setter
-    def q_des(self, value: np.ndarray) -> None:
-        self.binder.q_des = value
-
-    @property
-    def qd_des(self) -> np.ndarray:
-        """Desired joint velocities of the last tick."""
-        return self.binder.qd_des
-
-    @qd_des.setter
-    def qd_des(self, value: np.ndarray) -> None:
-        self.binder.qd_des = value
-
-    @property
-    def qdd_des(self) -> np.ndarray:
-        """Desired joint accelerations of the last tick."""
-        return self.binder.qdd_des
-
-    @qdd_des.setter
-    def qdd_des(self, value: np.ndarray) -> None:
-        self.binder.qdd_des = value
-
-    @property
-    def tick(self) -> int:
-        """Number of controller ticks run so far."""
-        return self.clock.tick
+    bindings = _forward("binder", "items", "The bound runners, in the order they step.")
+    hold = _forward("binder", "hold", "Posture held by the joints no runner drives.")
+    q_des = _forward(
+        "binder", "q_des",
+        "Desired joint positions of the last tick (before the extrapolation over its delay).",
+    )
+    qd_des = _forward("binder", "qd_des", "Desired joint velocities of the last tick.")
+    qdd_des = _forward("binder", "qdd_des", "Desired joint accelerations of the last tick.")
+    tick = _forward("clock", "tick", "Number of controller ticks run so far.", settable=False)
 
     @property
     def contacts(self) -> list[ContactEvent]:
@@ -382,33 +308,14 @@ class ExecutionLoop:
         in the first tick after the tip's measured vertical velocity turns from downward to
         upward: the bottom of a stroke, the moment of impact (Schaal 2006, Section 2.2).
         """
-        given = [x is not None for x in (site, body, joints, signal)]
-        if sum(given) != 1:
-            raise ValueError("give exactly one of site, body, joints or signal")
         if not callable(condition):
             raise TypeError("condition must be callable, condition(before, after) -> bool")
         if not callable(action):
             raise TypeError("action must be callable, action(loop)")
-        if site is not None:
-            self.physics.id(mujoco.mjtObj.mjOBJ_SITE, site, "site")
-
-            def signal(lp, _s=site):
-                return lp.site(_s), lp.site_velocity(_s)
-
-        elif body is not None:
-            bid = self.physics.id(mujoco.mjtObj.mjOBJ_BODY, body, "body")
-
-            def signal(lp, _b=body, _i=bid):
-                return lp.data.xpos[_i].copy(), lp.body_velocity(_b)
-
-        elif joints is not None:
-            index = joint_selection(self.controller.joints, joints)
-
-            def signal(lp, _i=index):
-                return lp.q[_i], lp.qd[_i]
-
-        elif not callable(signal):
-            raise TypeError("signal must be callable, signal(loop) -> (y, yd)")
+        signal = measured_signal(
+            self.physics, self.controller.joints, site=site, body=body, names=joints,
+            signal=signal,
+        )
         event = SensorEvent(
             signal,
             condition,
