@@ -67,7 +67,7 @@ def test_rhythmic_config_resolves_gains_basis_and_ratios():
         (DiscreteDMP(10, convergence=1.5), "convergence"),
         (DiscreteDMP(10, alpha_z=-1.0), "alpha_z"),
         (RhythmicDMP(8, alpha_z=0.0), "alpha_z"),
-        (RhythmicDMP(8, width=1e9), "width"),
+        (RhythmicDMP(8, width_scale=0.01), "width_scale"),
         (RhythmicDMP(8, frequency_ratios=[1, 0]), "frequency_ratios"),
         (RhythmicDMP(8, frequency_ratios=[1.5]), "frequency_ratios"),
     ],

@@ -114,7 +114,7 @@ def test_fit_reproduces_demonstration(model):
 def test_fit_accepts_trajectory_and_lwr():
     t = np.arange(0.0, 3 * PERIOD, 0.002)
     demo = Trajectory(t, signal(t))
-    dmp = RhythmicDMP(40, learner="lwr", baseline="midrange").fit(demo, period=PERIOD)
+    dmp = RhythmicDMP(40, learner="lwr", baseline_estimate="midrange").fit(demo, period=PERIOD)
     traj = dmp.rollout(dt=0.002)
     assert np.sqrt(np.mean((traj.y - signal(traj.t)) ** 2)) < 0.05
 
@@ -248,15 +248,15 @@ def _run_with_change(model, change, dt=0.002, n_before=300, n_after=None, **kwar
 @pytest.mark.parametrize(
     ("change", "target"),
     [
-        (lambda r: setattr(r, "frequency", 2.0 / PERIOD), {"period": PERIOD / 2}),
-        (lambda r: setattr(r, "period", 1.5 * PERIOD), {"period": 1.5 * PERIOD}),
-        (lambda r: setattr(r, "amplitude", [2.0, 0.2]), {"amplitude": [2.0, 0.2]}),
-        (lambda r: setattr(r, "baseline", [0.5, 1.0]), {"baseline": [0.5, 1.0]}),
+        (lambda r: r.set_frequency(2.0 / PERIOD), {"period": PERIOD / 2}),
+        (lambda r: r.set_period(1.5 * PERIOD), {"period": 1.5 * PERIOD}),
+        (lambda r: r.set_amplitude([2.0, 0.2]), {"amplitude": [2.0, 0.2]}),
+        (lambda r: r.set_baseline([0.5, 1.0]), {"baseline": [0.5, 1.0]}),
     ],
 )
 def test_modulation_is_continuous_and_reaches_new_orbit(model, change, target, filtered):
     dt = 0.002
-    runner, y, yd, ydd = _run_with_change(model, change, dt, modulation_filter=filtered)
+    runner, y, yd, ydd = _run_with_change(model, change, dt, filter_changes=filtered)
     # Continuity: no step changes position or velocity by more than the largest rate allows.
     assert np.max(np.abs(np.diff(y, axis=0))) <= 1.05 * dt * np.max(np.abs(yd))
     assert np.max(np.abs(np.diff(yd, axis=0))) <= 1.05 * dt * np.max(np.abs(ydd))
@@ -317,11 +317,11 @@ def test_bad_frequency_period_amplitude(model, value):
         RhythmicDMP().fit(t, signal(t), period=value)
     runner = model.start()
     with pytest.raises(ValueError, match=r"^frequency"):
-        runner.frequency = value
+        runner.set_frequency(value)
     with pytest.raises(ValueError, match=r"^period"):
-        runner.period = value
+        runner.set_period(value)
     with pytest.raises(ValueError, match=r"^amplitude"):
-        runner.amplitude = [value, 1.0]
+        runner.set_amplitude([value, 1.0])
 
 
 def test_other_bad_input(model):

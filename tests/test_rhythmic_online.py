@@ -66,12 +66,12 @@ def test_online_learner_reproduces_the_waveform(adapt):
     y, yd, ydd = demo(t)
     learner = OnlineRhythmicLearner(1, frequency=1.0 if adapt else F, adapt_frequency=adapt)
     for k in range(t.size):
-        learner.update(dt, [y[k]], [yd[k]], [ydd[k]])
+        learner.update(t[k], [y[k]], [yd[k]], [ydd[k]])
     assert abs(learner.frequency - F) / F < 0.02
     dmp = learner.to_dmp()
     # Continue the signal from the oscillator's phase with the learned DMP.
     traj = dmp.rollout(t_end=2 / F, dt=dt, phase=learner.phase)
-    ref, _, _ = demo(t[-1] + dt + traj.t)
+    ref, _, _ = demo(t[-1] + traj.t)
     rms = np.sqrt(np.mean((traj.y[:, 0] - ref) ** 2))
     assert rms < 0.05 * np.ptp(ref)
 
@@ -85,4 +85,4 @@ def test_online_learner_bad_input():
         KernelRLS(1, 5, forgetting=1.5)
     learner = OnlineRhythmicLearner(2)
     with pytest.raises(ValueError, match="y"):
-        learner.update(0.01, [1.0])
+        learner.update(0.0, [1.0])

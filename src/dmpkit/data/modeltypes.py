@@ -35,6 +35,7 @@ from dmpkit.primitives.discrete import DiscreteDMP
 from dmpkit.primitives.formulations import FORMULATIONS
 from dmpkit.primitives.rhythmic import AMPLITUDES, BASELINES, RhythmicDMP
 from dmpkit.primitives.rhythmic import LEARNERS as RHYTHMIC_LEARNERS
+from dmpkit.primitives.rhythmic_dmp import width_scale_of
 
 
 @dataclass(frozen=True)
@@ -190,7 +191,11 @@ DISCRETE_TYPE = ModelType(
 
 
 def _encode_rhythmic(model: RhythmicDMP) -> tuple[dict, dict]:
-    """Write a fitted :class:`RhythmicDMP` (``beta_z`` and the kernel ``width`` resolved)."""
+    """Write a fitted :class:`RhythmicDMP` (``beta_z`` and the kernel ``width`` resolved).
+
+    The file keeps the absolute von Mises width ``h`` under ``width`` (what replays the model,
+    whatever the default scale), and the estimators under ``baseline`` and ``amplitude``.
+    """
     model.check_fitted()
     config = model.config
     h = {
@@ -198,8 +203,8 @@ def _encode_rhythmic(model: RhythmicDMP) -> tuple[dict, dict]:
         "alpha_z": config.alpha_z,
         "beta_z": config.beta_z,
         "width": config.width,
-        "baseline": model.baseline,
-        "amplitude": model.amplitude,
+        "baseline": model.baseline_estimate,
+        "amplitude": model.amplitude_estimate,
         "learner": model.learner,
         "ridge": float(model.ridge),
         "min_periodicity": float(model.min_periodicity),
@@ -221,9 +226,22 @@ def _encode_rhythmic(model: RhythmicDMP) -> tuple[dict, dict]:
     return h, state
 
 
+def _rhythmic_params(h: dict) -> dict:
+    """Return the keywords of :class:`RhythmicDMP` for a file's hyperparameters.
+
+    The file's absolute ``width`` becomes ``width_scale``; ``baseline`` and ``amplitude`` are the
+    estimators ``baseline_estimate`` and ``amplitude_estimate``.
+    """
+    params = {k: v for k, v in h.items() if k not in ("width", "baseline", "amplitude")}
+    params["width_scale"] = width_scale_of(int(h["n_basis"]), float(h["width"]))
+    params["baseline_estimate"] = h["baseline"]
+    params["amplitude_estimate"] = h["amplitude"]
+    return params
+
+
 def _decode_rhythmic(h: dict, state: dict) -> RhythmicDMP:
     """Build a fitted :class:`RhythmicDMP` from checked file sections."""
-    model = RhythmicDMP(**h)
+    model = RhythmicDMP(**_rhythmic_params(h))
     config = model.config
     ratios = state["frequency_ratios"]
     if np.any(ratios != np.round(ratios)):
@@ -328,7 +346,8 @@ def _decode_periodic(h: dict, state: dict) -> PeriodicCartesianDMP:
     """Build a fitted :class:`PeriodicCartesianDMP` from checked file sections."""
     inner = _decode_rhythmic(h, {k: v for k, v in state.items() if k != "rest_orientation"})
     _six_rows(inner)
-    model = PeriodicCartesianDMP(h["n_basis"], **{k: v for k, v in h.items() if k != "n_basis"})
+    params = _rhythmic_params(h)
+    model = PeriodicCartesianDMP(params.pop("n_basis"), **params)
     model.dmp_ = inner
     model.rest_position_ = inner.baseline_[:3].copy()
     model.rest_orientation_ = quat.unit_quaternions(state["rest_orientation"], "rest_orientation")

@@ -44,10 +44,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmpkit._estimator import ParamsMixin
+from dmpkit._deprecation import warn_deprecated
+from dmpkit._estimator import ParamsMixin, check_dof_names, default_dof_names
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
-    as_float_array,
     bounded_float,
     choice,
     demo_duration,
@@ -56,9 +56,7 @@ from dmpkit._validation import (
     n_basis_count,
     positive_float,
     positive_int,
-    positive_vector,
     step_ratio,
-    vector,
 )
 from dmpkit.data.differentiation import differentiate, is_uniform
 from dmpkit.data.trajectory import Trajectory
@@ -81,11 +79,43 @@ from dmpkit.numerics.transformation import (
     outputs,
     step_matrices,
 )
-from dmpkit.primitives.rhythmic_runner import RhythmicRunner
+from dmpkit.primitives.rhythmic_runner import (
+    RhythmicRunner,
+    initial_state,
+    resolve_modulation,
+)
+from dmpkit.primitives.rhythmic_runner import wrapped_phase as _wrapped
 
 LEARNERS = ("ridge", "lwr")
 BASELINES = ("mean", "midrange")
 AMPLITUDES = ("extent", "one")
+WIDTH_SCALE_RANGE = (0.05, 10.0)
+"""Accepted ``width_scale`` of a :class:`RhythmicDMP`: below 0.05 of the centre spacing (a width
+``h`` above ``10 n_basis^2``) every kernel vanishes between its neighbours' centres; above 10
+every kernel covers the whole cycle."""
+
+
+def kernel_width(n_basis: int, width_scale: float) -> float:
+    r"""Return the von Mises width ``h`` of kernels ``width_scale`` centre spacings wide.
+
+    Near its centre a von Mises kernel :math:`\exp(h (\cos(\phi - c) - 1))` is a Gaussian of
+    standard deviation :math:`1 / \sqrt{h}`; with the centre spacing :math:`\Delta = 2\pi / N`,
+    a standard deviation of :math:`s \Delta` is
+
+    .. math:: h = \left(\frac{N}{2\pi s}\right)^2,
+
+    the meaning ``width_scale`` has for the Gaussian kernels of
+    :class:`~dmpkit.primitives.discrete.DiscreteDMP` (Schaal 2006).
+    """
+    return (n_basis / (TWO_PI * width_scale)) ** 2
+
+
+def width_scale_of(n_basis: int, width: float) -> float:
+    """Return the ``width_scale`` of ``n_basis`` von Mises kernels of width ``h``.
+
+    The inverse of :func:`kernel_width`: ``s = N / (2 pi sqrt(h))``.
+    """
+    return n_basis / (TWO_PI * float(np.sqrt(width)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,8 +131,11 @@ class RhythmicConfig:
         Number of von Mises kernels per DOF.
     alpha_z, beta_z : float
         Transformation gains (``beta_z`` resolved to ``alpha_z / 4`` when not given).
+    width_scale : float
+        Kernel standard deviation as a fraction of the centre spacing (resolved from the learner
+        when not given).
     width : float
-        Kernel width ``h`` (resolved from the learner when not given).
+        The von Mises width ``h`` this makes (:func:`kernel_width`).
     centres, widths : arrays (K,)
         The kernels' centres ``2 pi i / K`` and widths.
     frequency_ratios : tuple of int or None
@@ -112,6 +145,7 @@ class RhythmicConfig:
     n_basis: int
     alpha_z: float
     beta_z: float
+    width_scale: float
     width: float
     centres: np.ndarray
     widths: np.ndarray
@@ -162,21 +196,24 @@ class RhythmicDMP(ParamsMixin):
         Number of von Mises kernels per DOF, centred at ``c_i = 2 pi i / N``.
     alpha_z, beta_z : float
         Transformation gains (default 25 and ``alpha_z / 4``, critical damping).
-    width : float, optional
-        Kernel width ``h`` (default from :func:`dmpkit.numerics.periodic.default_width`:
-        ``(n_basis / 2 pi)^2`` for the ridge learner, each kernel's standard deviation equal to
-        the centre spacing; ``2.5 n_basis`` for the locally weighted learner).
+    width_scale : float, optional
+        Kernel standard deviation as a fraction of the centre spacing ``2 pi / n_basis``, as
+        for :class:`~dmpkit.primitives.discrete.DiscreteDMP` (:func:`kernel_width` gives the
+        von Mises width ``h``). Default from :func:`dmpkit.numerics.periodic.default_width`: 1
+        for the ridge learner, ``h = (n_basis / 2 pi)^2``; for the locally weighted learner
+        ``h = 2.5 n_basis``, a scale of ``sqrt(n_basis / 2.5) / (2 pi)`` (0.50 for 25 kernels).
     frequency_ratios : sequence of int, optional
         Integer multiplier ``m_j`` of each DOF's phase on the shared phase (default all 1). A DOF
         with ``m_j = 2`` runs two cycles per period, e.g. the vertical axis of a figure 8; with all
         ratios 1 the same figure 8 is learned into the weights instead (both are exact; ratios
         spend the kernels on one cycle of the faster DOF). Must match the demonstration's DOF.
-    baseline : {"mean", "midrange"}
-        How ``g`` is taken from the demonstration (over whole periods): the mean, or the midpoint
-        of minimum and maximum (pydmps).
-    amplitude : {"extent", "one"}
-        ``r`` of the demonstration: half its extent, or 1. With "extent" the weights describe a
-        unit-amplitude shape, so a new ``r`` is a new amplitude in the demo's units.
+    baseline_estimate : {"mean", "midrange"}
+        How the baseline ``g`` (:attr:`baseline_`) is estimated from the demonstration (over whole
+        periods): the mean, or the midpoint of minimum and maximum (pydmps).
+    amplitude_estimate : {"extent", "one"}
+        How the amplitude ``r`` (:attr:`amplitude_`) is estimated: half the demonstration's
+        extent, or 1. With "extent" the weights describe a unit-amplitude shape, so a new ``r`` is
+        a new amplitude in the demo's units.
     learner : {"ridge", "lwr"}
         Batch learner on the normalised von Mises basis: global regularised least squares, or
         the per-kernel weighted average ``w_i = sum psi_i f / sum psi_i``.
@@ -187,6 +224,10 @@ class RhythmicDMP(ParamsMixin):
         (2 var y)``; 1 is exactly periodic); below it ``fit`` raises ``ValueError``.
     differentiation : {"auto", "savgol", "spline", "gradient"}
         How ``fit`` differentiates demonstrations given without velocities.
+    width, baseline, amplitude :
+        Deprecated spellings of ``width_scale`` (``width`` was the absolute von Mises width
+        ``h``, converted by :func:`width_scale_of`), ``baseline_estimate`` and
+        ``amplitude_estimate``; they warn and will be removed in the next release.
 
     Attributes
     ----------
@@ -199,7 +240,18 @@ class RhythmicDMP(ParamsMixin):
     frequency_ratios_ : array (D,) of int
     periodicity_ : float
         The demonstration's periodicity score.
+    dof_names_ : list of str
+        One name per DOF (``fit``'s ``names``, default ``y0, y1, ...``).
+
+    Notes
+    -----
+    The default ``ridge`` (1e-8) is larger than the discrete DMP's (1e-10): the von Mises design
+    of whole periods is denser (every kernel is active on every cycle) and its default kernels
+    are wider, so its Gram matrix is worse conditioned; the figures of both models were measured
+    with their own default.
     """
+
+    _deprecated_params = ("width", "baseline", "amplitude")
 
     def __init__(
         self,
@@ -207,26 +259,82 @@ class RhythmicDMP(ParamsMixin):
         *,
         alpha_z: float = 25.0,
         beta_z: float | None = None,
-        width: float | None = None,
+        width_scale: float | None = None,
         frequency_ratios: Sequence[int] | None = None,
-        baseline: str = "mean",
-        amplitude: str = "extent",
+        baseline_estimate: str = "mean",
+        amplitude_estimate: str = "extent",
         learner: str = "ridge",
         ridge: float = 1e-8,
         min_periodicity: float = 0.8,
         differentiation: str = "auto",
+        width: float | None = None,
+        baseline: str | None = None,
+        amplitude: str | None = None,
     ) -> None:
         self.n_basis = n_basis
         self.alpha_z = alpha_z
         self.beta_z = beta_z
-        self.width = width
+        self.width_scale = width_scale
         self.frequency_ratios = frequency_ratios
-        self.baseline = baseline
-        self.amplitude = amplitude
+        self.baseline_estimate = baseline_estimate
+        self.amplitude_estimate = amplitude_estimate
         self.learner = learner
         self.ridge = ridge
         self.min_periodicity = min_periodicity
         self.differentiation = differentiation
+        old = {"width": width, "baseline": baseline, "amplitude": amplitude}
+        for name, value in self._renamed({k: v for k, v in old.items() if v is not None}).items():
+            setattr(self, name, value)
+
+    def _renamed(self, params: dict, stacklevel: int = 4) -> dict:
+        """Return ``params`` with the deprecated names replaced (``width`` converted), warning."""
+        out = dict(params)
+        for old, new in (("baseline", "baseline_estimate"), ("amplitude", "amplitude_estimate")):
+            if old in out:
+                warn_deprecated(f"RhythmicDMP({old}=...)", f"{new}=", stacklevel=stacklevel)
+                out[new] = out.pop(old)
+        if "width" in out:
+            warn_deprecated(
+                "RhythmicDMP(width=...)", "width_scale= (relative to the centre spacing)",
+                stacklevel=stacklevel,
+            )
+            n_basis = out.get("n_basis", self.n_basis)
+            out["width_scale"] = _scale_from_width(n_basis, out.pop("width"))
+        return out
+
+    def set_params(self, **params) -> RhythmicDMP:
+        """Set hyperparameters by name; the deprecated names warn and are converted."""
+        return super().set_params(**self._renamed(params))
+
+    @property
+    def width(self) -> float | None:
+        """Deprecated: the von Mises width ``h`` of a given ``width_scale`` (see :attr:`config`)."""
+        warn_deprecated("RhythmicDMP.width", "width_scale or config.width")
+        return None if self.width_scale is None else self.config.width
+
+    @width.setter
+    def width(self, value: float | None) -> None:
+        self.set_params(width=value)
+
+    @property
+    def baseline(self) -> str:
+        """Deprecated name of :attr:`baseline_estimate`."""
+        warn_deprecated("RhythmicDMP.baseline", "baseline_estimate")
+        return self.baseline_estimate
+
+    @baseline.setter
+    def baseline(self, value: str) -> None:
+        self.set_params(baseline=value)
+
+    @property
+    def amplitude(self) -> str:
+        """Deprecated name of :attr:`amplitude_estimate`."""
+        warn_deprecated("RhythmicDMP.amplitude", "amplitude_estimate")
+        return self.amplitude_estimate
+
+    @amplitude.setter
+    def amplitude(self, value: str) -> None:
+        self.set_params(amplitude=value)
 
     # ------------------------------------------------------------------ configuration
     def _gains(self) -> tuple[float, float]:
@@ -234,17 +342,23 @@ class RhythmicDMP(ParamsMixin):
         beta_z = alpha_z / 4.0 if self.beta_z is None else gain(self.beta_z, "beta_z")
         return alpha_z, beta_z
 
+    def _width_scale(self) -> float:
+        n = n_basis_count(self.n_basis)
+        if self.width_scale is None:
+            return width_scale_of(n, default_width(n, local=self.learner == "lwr"))
+        low, high = WIDTH_SCALE_RANGE
+        return bounded_float(
+            self.width_scale, "width_scale", low, high,
+            "below 0.05 of the centre spacing every kernel vanishes between its neighbours' "
+            "centres; above 10 every kernel covers the whole cycle",
+        )
+
     def _basis(self) -> tuple[np.ndarray, np.ndarray]:
         n = n_basis_count(self.n_basis)
-        width = (
-            default_width(n, local=self.learner == "lwr")
-            if self.width is None
-            else bounded_float(
-                self.width, "width", 1e-3, 10.0 * n**2,
-                "above 10 n_basis^2 every kernel vanishes between its neighbours' centres",
-            )
-        )
-        return von_mises_centres(n, width)
+        if self.width_scale is None:
+            # The default width itself, not its round trip through a scale.
+            return von_mises_centres(n, default_width(n, local=self.learner == "lwr"))
+        return von_mises_centres(n, kernel_width(n, self._width_scale()))
 
     def _requested_ratios(self) -> tuple[int, ...] | None:
         if self.frequency_ratios is None:
@@ -278,6 +392,7 @@ class RhythmicDMP(ParamsMixin):
             n_basis=int(centres.size),
             alpha_z=alpha_z,
             beta_z=beta_z,
+            width_scale=self._width_scale(),
             width=float(widths[0]),
             centres=_read_only(centres),
             widths=_read_only(widths),
@@ -304,6 +419,7 @@ class RhythmicDMP(ParamsMixin):
         ydd: np.ndarray | None = None,
         *,
         period: float | None = None,
+        names: Sequence[str] | None = None,
     ) -> RhythmicDMP:
         """Learn the limit cycle from a periodic demonstration.
 
@@ -319,6 +435,10 @@ class RhythmicDMP(ParamsMixin):
             The period in seconds; estimated from ``y`` when missing
             (:func:`dmpkit.numerics.periodic.estimate_period`; needs uniform sampling and at least
             two periods).
+        names : sequence of str, optional
+            One name per DOF (e.g. a CSV header's), kept as :attr:`dof_names_` and written to
+            model files and replay CSVs (default ``y0, y1, ...``), as for
+            :meth:`DiscreteDMP.fit <dmpkit.primitives.discrete.DiscreteDMP.fit>`.
 
         Returns
         -------
@@ -334,8 +454,8 @@ class RhythmicDMP(ParamsMixin):
         alpha_z, beta_z = self._gains()
         centres, widths = self._basis()
         choice(self.learner, "learner", LEARNERS)
-        choice(self.baseline, "baseline", BASELINES)
-        choice(self.amplitude, "amplitude", AMPLITUDES)
+        choice(self.baseline_estimate, "baseline_estimate", BASELINES)
+        choice(self.amplitude_estimate, "amplitude_estimate", AMPLITUDES)
         positive_float(self.ridge, "ridge", allow_zero=True)
         if isinstance(t, Trajectory):
             if y is not None or yd is not None or ydd is not None:
@@ -346,6 +466,9 @@ class RhythmicDMP(ParamsMixin):
                 raise ValueError("y is required when t is an array of times")
             demo = Trajectory(t, y, yd, ydd)
         ratios = self._ratios(demo.n_dof)
+        dof_names = (
+            default_dof_names(demo.n_dof) if names is None else check_dof_names(names, demo.n_dof)
+        )
         demo_duration(demo.duration)
         times = demo.t - demo.t[0]
         if period is None:
@@ -378,11 +501,11 @@ class RhythmicDMP(ParamsMixin):
         n_periods = int(np.floor(demo.duration / period + 1e-9))
         keep = times < n_periods * period - 1e-9 * period
         ys, yds, ydds = demo.y[keep], demo.yd[keep], demo.ydd[keep]
-        if self.baseline == "mean":
+        if self.baseline_estimate == "mean":
             g = ys.mean(axis=0)
         else:
             g = 0.5 * (ys.min(axis=0) + ys.max(axis=0))
-        if self.amplitude == "extent":
+        if self.amplitude_estimate == "extent":
             half = 0.5 * np.ptp(ys, axis=0)
             r = np.where(half > 1e-12 * max(1.0, float(np.max(np.abs(ys)))), half, 1.0)
         else:
@@ -406,27 +529,12 @@ class RhythmicDMP(ParamsMixin):
         self.amplitude_ = r
         self.frequency_ratios_ = ratios
         self.periodicity_ = score
+        self.dof_names_ = dof_names
         return self
 
     # ------------------------------------------------------------------ evaluation
     def _resolve(self, period, frequency, amplitude, baseline, phase_offsets):
-        self.check_fitted()
-        n = self.n_dof_
-        if period is not None and frequency is not None:
-            raise ValueError("give period or frequency, not both")
-        if frequency is not None:
-            period = 1.0 / positive_float(frequency, "frequency")
-        period = self.period_ if period is None else positive_float(period, "period")
-        r = (
-            self.amplitude_.copy()
-            if amplitude is None
-            else positive_vector(amplitude, "amplitude", n)
-        )
-        g = self.baseline_.copy() if baseline is None else vector(baseline, "baseline", n)
-        offsets = (
-            np.zeros(n) if phase_offsets is None else vector(phase_offsets, "phase_offsets", n)
-        )
-        return period / TWO_PI, r, g, offsets
+        return resolve_modulation(self, period, frequency, amplitude, baseline, phase_offsets)
 
     def forcing(
         self,
@@ -539,7 +647,7 @@ class RhythmicDMP(ParamsMixin):
         t_end = TWO_PI * tau if t_end is None else positive_float(t_end, "t_end")
         n_steps = grid_steps(t_end, dt, r.size, 12, "a rollout")
         phase = _wrapped(phase)
-        y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets, dt)
+        y0, yd0 = initial_state(self, start, start_velocity, phase, tau, r, g, offsets, dt)
         alpha_z, beta_z = self._gains()
         grid = phase + np.arange(n_steps + 1) * (dt / tau)
         f, dfdphi = self.forcing(grid, r, offsets)
@@ -551,31 +659,6 @@ class RhythmicDMP(ParamsMixin):
         zero = np.zeros_like(f)
         yd, ydd = outputs(yz[:, 0], yz[:, 1], zero, zero, f, g, alpha_z, beta_z, tau)
         return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
-
-    def _initial(self, start, start_velocity, phase, tau, r, g, offsets, dt=None):
-        """Return the initial state; by default the limit cycle's.
-
-        It is computed on the caller's step when a whole number of steps spans the period (then
-        the discrete orbit is exactly periodic).
-        """
-        n = r.size
-        samples = 512
-        if dt is not None:
-            per = TWO_PI * tau / dt
-            if 4 <= round(per) <= 2**17 and abs(per - round(per)) < 1e-9 * per:
-                samples = round(per)
-        if start is None or start_velocity is None:
-            y_lc, yd_lc = self.limit_cycle_state(
-                phase,
-                period=TWO_PI * tau,
-                amplitude=r,
-                baseline=g,
-                phase_offsets=offsets,
-                samples=samples,
-            )
-        y0 = y_lc if start is None else vector(start, "start", n)
-        yd0 = yd_lc if start_velocity is None else vector(start_velocity, "start_velocity", n)
-        return y0, yd0
 
     # ------------------------------------------------------------------ online execution
     def start(
@@ -589,37 +672,53 @@ class RhythmicDMP(ParamsMixin):
         phase_offsets: np.ndarray | None = None,
         start: np.ndarray | None = None,
         start_velocity: np.ndarray | None = None,
-        modulation_filter: bool = True,
+        filter_changes: bool = True,
+        alpha_filter: float | None = None,
+        modulation_filter: bool | None = None,
         alpha_modulation: float | None = None,
     ) -> RhythmicRunner:
-        """Return a :class:`RhythmicRunner` at ``t = 0``.
+        """Return a :class:`RhythmicRunner` at ``t = 0``: ``RhythmicRunner(self, ...)``.
 
         Arguments as for :meth:`rollout`, plus the following.
 
         Parameters
         ----------
-        modulation_filter : bool
+        filter_changes : bool
             New amplitudes and baselines are approached through ``tau dr/dt = alpha (R - r)`` and
             ``tau dg/dt = alpha (G - g)`` (as the goal filter of Ijspeert et al. 2013), which keeps
-            the acceleration continuous too; without it they jump.
-        alpha_modulation : float, optional
-            ``alpha`` of that filter (default ``alpha_z / 2``).
+            the acceleration continuous too; without it they jump. The discrete DMP's
+            :meth:`~dmpkit.primitives.discrete.DiscreteDMP.start` has the same keyword for its
+            goal.
+        alpha_filter : float, optional
+            ``alpha`` of that filter (default ``alpha_z / 2``, as the discrete goal filter's).
+        modulation_filter, alpha_modulation :
+            Deprecated names of ``filter_changes`` and ``alpha_filter``.
         """
-        tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
-        phase = _wrapped(phase)
-        y0, yd0 = self._initial(start, start_velocity, phase, tau, r, g, offsets)
-        alpha_z, _ = self._gains()
-        alpha = (
-            alpha_z / 2.0
-            if alpha_modulation is None
-            else positive_float(alpha_modulation, "alpha_modulation")
-        )
         return RhythmicRunner(
-            self, tau, r, g, offsets, phase, y0, yd0, alpha if modulation_filter else None
+            self, period=period, frequency=frequency, amplitude=amplitude, baseline=baseline,
+            phase=phase, phase_offsets=phase_offsets, start=start, start_velocity=start_velocity,
+            filter_changes=filter_changes, alpha_filter=alpha_filter,
+            modulation_filter=modulation_filter, alpha_modulation=alpha_modulation,
+            _stacklevel=4,
         )
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+def _scale_from_width(n_basis, width):
+    """Return the ``width_scale`` of a deprecated absolute width ``h``.
+
+    A value that is not a positive number is kept as it is, for the check of ``width_scale`` to
+    name.
+    """
+    try:
+        n, h = int(n_basis), float(width)
+    except (TypeError, ValueError):
+        return width
+    if isinstance(width, bool) or n < 1 or not 0.0 < h < np.inf:
+        return width
+    return width_scale_of(n, h)
 
 
 def _drive(gamma: np.ndarray, forcing: tuple, goal: tuple) -> np.ndarray:
@@ -650,15 +749,6 @@ def _unit_scale(y: np.ndarray) -> np.ndarray:
     centred = y - y.mean(axis=0)
     extent = float(np.max(np.ptp(centred, axis=0)))
     return centred / extent if extent > 0 else centred
-
-
-def _wrapped(phase) -> float:
-    """Return a phase (rad) wrapped to ``[0, 2 pi)``.
-
-    The kernels are periodic, and an unwrapped phase of 1e17 has no fraction of a radian left in
-    double precision.
-    """
-    return float(as_float_array(phase, "phase", ndim=0)) % TWO_PI
 
 
 def _check_resolution(period: float, ratios, step: float, what: str) -> None:

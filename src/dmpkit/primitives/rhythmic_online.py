@@ -16,9 +16,14 @@ References
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
+from dmpkit._deprecation import warn_deprecated
+from dmpkit._estimator import default_dof_names
 from dmpkit._validation import (
+    as_float_array,
     positive_float,
     vector,
 )
@@ -27,7 +32,7 @@ from dmpkit.learning.online import KernelRLS
 from dmpkit.numerics.periodic import (
     von_mises_activations,
 )
-from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP, width_scale_of
 
 
 class OnlineRhythmicLearner:
@@ -46,14 +51,17 @@ class OnlineRhythmicLearner:
     adapt_frequency : bool
         Learn the frequency with :class:`~dmpkit.learning.adaptive_frequency.
         AdaptiveFourierOscillator` (default) or keep it fixed.
-    alpha_z, beta_z, width : float
-        As :class:`RhythmicDMP`.
+    alpha_z, beta_z, width_scale : float
+        As :class:`RhythmicDMP` (``width_scale`` by default that of its locally weighted learner,
+        ``h = 2.5 n_basis``).
     forgetting : float
         RLS forgetting factor ``lambda`` (0.995).
     amplitude : float
         ``r`` during learning (1: the weights are in the signal's units).
     coupling, learning_rate, n_harmonics :
         Gains ``K``, ``eta`` and ``M`` of the oscillator.
+    width :
+        Deprecated: the absolute von Mises width ``h``; use ``width_scale``.
 
     Notes
     -----
@@ -71,17 +79,25 @@ class OnlineRhythmicLearner:
         adapt_frequency: bool = True,
         alpha_z: float = 25.0,
         beta_z: float | None = None,
-        width: float | None = None,
+        width_scale: float | None = None,
         forgetting: float = 0.995,
         amplitude: float = 1.0,
         coupling: float = 20.0,
         learning_rate: float = 2.0,
         n_harmonics: int = 10,
+        width: float | None = None,
     ) -> None:
+        options = {"width": width} if width is not None else {"width_scale": width_scale}
+        if width is not None:
+            warn_deprecated(
+                "OnlineRhythmicLearner(width=...)", "width_scale= (relative to the centre spacing)"
+            )
         # Incremental locally weighted learning: the narrow kernels of local learners.
-        self.template = RhythmicDMP(
-            n_basis, alpha_z=alpha_z, beta_z=beta_z, width=width, learner="lwr"
-        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # warned above, at the caller
+            self.template = RhythmicDMP(
+                n_basis, alpha_z=alpha_z, beta_z=beta_z, learner="lwr", **options
+            )
         config = self.template.config
         self.alpha_z, self.beta_z = config.alpha_z, config.beta_z
         self.centres, self.widths = np.array(config.centres), np.array(config.widths)
@@ -96,6 +112,8 @@ class OnlineRhythmicLearner:
         self.rls = KernelRLS(n_dof, self.centres.size, forgetting)
         self.r = np.full(n_dof, positive_float(amplitude, "amplitude"))
         self._history: list[np.ndarray] = []
+        self._t_last: float | None = None
+        self._by_step = False
 
     @property
     def frequency(self) -> float:
@@ -109,13 +127,80 @@ class OnlineRhythmicLearner:
 
     def update(
         self,
-        dt: float,
+        t: float,
         y: np.ndarray,
         yd: np.ndarray | None = None,
         ydd: np.ndarray | None = None,
-    ) -> None:
-        """Absorb one sample of the demonstrated signal and advance by ``dt``."""
-        dt = positive_float(dt, "dt")
+    ) -> OnlineRhythmicLearner:
+        """Absorb the sample ``(t, y, yd, ydd)`` of the demonstrated signal.
+
+        As :meth:`StreamingDMP.update <dmpkit.primitives.streaming.StreamingDMP.update>`, the
+        sample comes with its time: the oscillator is first advanced from the previous sample's
+        time to ``t`` (driven by the previous sample), then the sample is learned at the
+        oscillator's phase.
+
+        Parameters
+        ----------
+        t : float
+            Sample time (s), increasing from sample to sample.
+        y : array (D,)
+            Position.
+        yd, ydd : arrays (D,), optional
+            Velocity and acceleration; by backward differences of the samples when missing.
+
+        Returns
+        -------
+        self
+
+        Notes
+        -----
+        The step form ``update(dt, y)`` of earlier releases (absorb, then advance by ``dt``) is
+        deprecated. It is recognised when the second call's first argument does not exceed the
+        first's (a constant step, not an increasing time) and then gives the old results, with a
+        :class:`DeprecationWarning`.
+        """
+        t = float(as_float_array(t, "t", ndim=0))
+        if self._by_step:
+            warn_deprecated("OnlineRhythmicLearner.update(dt, y)", "update(t, y) with the time")
+            self._step_form(positive_float(t, "dt"), y, yd, ydd)
+            return self
+        if self._t_last is None:
+            self._absorb(None, y, yd, ydd)
+            self._t_last = t
+            return self
+        if not t > self._t_last:
+            if len(self._history) == 1 and self._t_last > 0.0:
+                # The old step form, update(dt, y): the first call's argument was its step.
+                warn_deprecated(
+                    "OnlineRhythmicLearner.update(dt, y)", "update(t, y) with the time"
+                )
+                self._by_step = True
+                self._advance(self._t_last, self._history[-1])
+                self._step_form(positive_float(t, "dt"), y, yd, ydd)
+                return self
+            raise ValueError(
+                f"t must increase from sample to sample, got {t} after {self._t_last} "
+                "(update takes the sample's time, not the step since the last sample)"
+            )
+        self._advance(t - self._t_last, self._history[-1])
+        self._absorb(t - self._t_last, y, yd, ydd)
+        self._t_last = t
+        return self
+
+    def _step_form(self, dt: float, y, yd, ydd) -> None:
+        """Take the deprecated ``update(dt, y)``: learn the sample, then advance by ``dt``."""
+        self._absorb(dt, y, yd, ydd)
+        self._advance(dt, self._history[-1])
+
+    def _advance(self, dt: float, y: np.ndarray) -> None:
+        """Advance the oscillator by ``dt``, driven by the sample ``y``."""
+        osc = self.oscillator
+        osc.update(dt, y)
+        if self._fixed_omega is not None:
+            osc.omega = self._fixed_omega
+
+    def _absorb(self, dt: float | None, y, yd, ydd) -> None:
+        """Learn one sample at the oscillator's phase; ``dt`` is its step from the previous one."""
         n = self.oscillator.n_dof
         y = vector(y, "y", n)
         self._history = [*self._history[-2:], y]
@@ -131,20 +216,18 @@ class OnlineRhythmicLearner:
         target = tau**2 * ydd - self.alpha_z * (self.beta_z * (g - y) - tau * yd)
         psi = von_mises_activations(osc.phase, self.centres, self.widths)
         self.rls.update(psi, target, self.r)
-        osc.update(dt, y)
-        if self._fixed_omega is not None:
-            osc.omega = self._fixed_omega
 
     def to_dmp(self) -> RhythmicDMP:
         """Return a fitted :class:`RhythmicDMP` with the current frequency, baseline and weights.
 
         Its phase 0 is the oscillator's phase 0.
         """
+        n_basis = self.centres.size
         dmp = RhythmicDMP(
-            self.template.n_basis,
+            n_basis,
             alpha_z=self.alpha_z,
             beta_z=self.beta_z,
-            width=float(self.widths[0]),
+            width_scale=width_scale_of(n_basis, float(self.widths[0])),
             learner="lwr",
         )
         dmp.centres_, dmp.widths_ = self.centres.copy(), self.widths.copy()
@@ -154,4 +237,5 @@ class OnlineRhythmicLearner:
         dmp.amplitude_ = self.r.copy()
         dmp.frequency_ratios_ = np.ones(self.r.size, dtype=int)
         dmp.periodicity_ = float("nan")
+        dmp.dof_names_ = default_dof_names(self.r.size)
         return dmp

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dmpkit._deprecation import warn_deprecated
 from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     as_float_array,
@@ -46,38 +47,171 @@ if TYPE_CHECKING:
 
 _LAYOUT = ("y", "z", (U_Z, "p0"), (U_Z, "m0"), (U_Z, "p1"), (U_Z, "m1"))
 _MOVING_GOAL = ((GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1"))
+_LEGACY = ("tau", "amplitude", "baseline", "phase_offsets", "phase", "y", "yd", "alpha_modulation")
 
+
+def wrapped_phase(phase) -> float:
+    """Return a phase (rad) wrapped to ``[0, 2 pi)``.
+
+    The kernels are periodic, and an unwrapped phase of 1e17 has no fraction of a radian left in
+    double precision.
+    """
+    return float(as_float_array(phase, "phase", ndim=0)) % TWO_PI
+
+
+def resolve_modulation(
+    dmp: RhythmicDMP,
+    period: float | None = None,
+    frequency: float | None = None,
+    amplitude: np.ndarray | float | None = None,
+    baseline: np.ndarray | None = None,
+    phase_offsets: np.ndarray | None = None,
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """Return ``(tau, r, g, offsets)`` of a replay, the fitted model's values as defaults.
+
+    Parameters
+    ----------
+    dmp : RhythmicDMP
+        A fitted model.
+    period, frequency : float, optional
+        The period (s) or the frequency (Hz), not both; default the demonstration's period.
+    amplitude : array (D,) or float, optional
+        Amplitude ``r`` (> 0); default :attr:`RhythmicDMP.amplitude_`.
+    baseline : array (D,), optional
+        Baseline ``g``; default :attr:`RhythmicDMP.baseline_`.
+    phase_offsets : array (D,), optional
+        Offsets ``delta_j`` (default 0).
+    """
+    dmp.check_fitted()
+    n = dmp.n_dof_
+    if period is not None and frequency is not None:
+        raise ValueError("give period or frequency, not both")
+    if frequency is not None:
+        period = 1.0 / positive_float(frequency, "frequency")
+    period = dmp.period_ if period is None else positive_float(period, "period")
+    r = dmp.amplitude_.copy() if amplitude is None else positive_vector(amplitude, "amplitude", n)
+    g = dmp.baseline_.copy() if baseline is None else vector(baseline, "baseline", n)
+    offsets = np.zeros(n) if phase_offsets is None else vector(phase_offsets, "phase_offsets", n)
+    return period / TWO_PI, r, g, offsets
+
+
+def initial_state(
+    dmp: RhythmicDMP, start, start_velocity, phase: float, tau: float, r, g, offsets, dt=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Return the initial position and velocity; by default the limit cycle's at ``phase``.
+
+    The limit cycle is computed on the caller's step ``dt`` when a whole number of steps spans
+    the period (then the discrete orbit is exactly periodic), else on 512 steps.
+    """
+    n = r.size
+    samples = 512
+    if dt is not None:
+        per = TWO_PI * tau / dt
+        if 4 <= round(per) <= 2**17 and abs(per - round(per)) < 1e-9 * per:
+            samples = round(per)
+    if start is None or start_velocity is None:
+        y_lc, yd_lc = dmp.limit_cycle_state(
+            phase,
+            period=TWO_PI * tau,
+            amplitude=r,
+            baseline=g,
+            phase_offsets=offsets,
+            samples=samples,
+        )
+    y0 = y_lc if start is None else vector(start, "start", n)
+    yd0 = yd_lc if start_velocity is None else vector(start_velocity, "start_velocity", n)
+    return y0, yd0
 
 
 class RhythmicRunner:
     """An oscillation of a :class:`RhythmicDMP` in progress, advanced by :meth:`step`.
 
-    Frequency (:attr:`period`, :attr:`frequency`), amplitude (:attr:`amplitude`) and baseline
-    (:attr:`baseline`) may be changed between steps. The state ``(y, z)`` is continuous, and a
-    frequency change rescales ``z = tau dy/dt`` so that the velocity is continuous too. Amplitude
-    and baseline move to their new values through a first-order filter (unless it was switched
-    off), so the acceleration stays continuous as well. The new orbit is then reached with the
-    transformation system's time constant, ``2 tau / alpha_z``.
+    Made by :meth:`RhythmicDMP.start` or, with the same keywords, ``RhythmicRunner(dmp, ...)``.
+    Frequency (:meth:`set_period`, :meth:`set_frequency`), amplitude (:meth:`set_amplitude`) and
+    baseline (:meth:`set_baseline`) may be changed between steps; the state is read-only
+    (:attr:`y`, :attr:`yd`, :attr:`ydd`, :attr:`z`) and overwritten by :meth:`set_state`. The
+    state ``(y, z)`` is continuous, and a frequency change rescales ``z = tau dy/dt`` so that the
+    velocity is continuous too. Amplitude and baseline move to their new values through a
+    first-order filter (unless ``filter_changes`` is False), so the acceleration stays continuous
+    as well. The new orbit is then reached with the transformation system's time constant,
+    ``2 tau / alpha_z``.
+
+    Parameters
+    ----------
+    dmp : RhythmicDMP
+        A fitted model; the runner keeps a copy.
+    period, frequency, amplitude, baseline, phase, phase_offsets, start, start_velocity :
+        As for :meth:`RhythmicDMP.rollout`.
+    filter_changes : bool
+        Approach new amplitudes and baselines through the first-order filter (default).
+    alpha_filter : float, optional
+        Its gain ``alpha`` (default ``alpha_z / 2``).
+    modulation_filter, alpha_modulation :
+        Deprecated names of ``filter_changes`` and ``alpha_filter``. The old positional form
+        ``RhythmicRunner(dmp, tau, amplitude, baseline, phase_offsets, phase, y, yd,
+        alpha_modulation)`` also still works, with a warning.
     """
 
     def __init__(
         self,
         dmp: RhythmicDMP,
-        tau: float,
-        amplitude: np.ndarray,
-        baseline: np.ndarray,
-        phase_offsets: np.ndarray,
-        phase: float,
-        y: np.ndarray,
-        yd: np.ndarray,
+        *legacy,
+        period: float | None = None,
+        frequency: float | None = None,
+        amplitude: np.ndarray | float | None = None,
+        baseline: np.ndarray | None = None,
+        phase: float = 0.0,
+        phase_offsets: np.ndarray | None = None,
+        start: np.ndarray | None = None,
+        start_velocity: np.ndarray | None = None,
+        filter_changes: bool = True,
+        alpha_filter: float | None = None,
+        modulation_filter: bool | None = None,
         alpha_modulation: float | None = None,
+        _stacklevel: int = 3,
     ) -> None:
+        if legacy:
+            if not len(_LEGACY) - 1 <= len(legacy) <= len(_LEGACY):
+                raise TypeError(
+                    f"RhythmicRunner(dmp, {', '.join(_LEGACY)}) (deprecated) takes 7 or 8 "
+                    f"positional arguments after dmp, got {len(legacy)}"
+                )
+            warn_deprecated(
+                "RhythmicRunner(dmp, tau, amplitude, baseline, ...)",
+                "RhythmicRunner(dmp, period=..., amplitude=..., ...) or dmp.start(...)",
+                stacklevel=_stacklevel,
+            )
+            alpha = legacy[7] if len(legacy) == len(_LEGACY) else alpha_modulation
+            self._build(dmp, *legacy[:7], alpha)
+            return
+        if modulation_filter is not None:
+            warn_deprecated(
+                "start(modulation_filter=...)", "filter_changes=", stacklevel=_stacklevel
+            )
+            filter_changes = modulation_filter
+        if alpha_modulation is not None:
+            warn_deprecated("start(alpha_modulation=...)", "alpha_filter=", stacklevel=_stacklevel)
+            alpha_filter = alpha_modulation
+        tau, r, g, offsets = resolve_modulation(
+            dmp, period, frequency, amplitude, baseline, phase_offsets
+        )
+        phase = wrapped_phase(phase)
+        y0, yd0 = initial_state(dmp, start, start_velocity, phase, tau, r, g, offsets)
+        alpha = (
+            dmp.config.alpha_z / 2.0
+            if alpha_filter is None
+            else positive_float(alpha_filter, "alpha_filter")
+        )
+        self._build(dmp, tau, r, g, offsets, phase, y0, yd0, alpha if filter_changes else None)
+
+    def _build(self, dmp, tau, amplitude, baseline, phase_offsets, phase, y, yd, alpha) -> None:
+        """Set up the runner from resolved arguments (``alpha`` None: no filter)."""
         # A snapshot: refitting or editing the model does not reach a movement in progress.
         dmp = copy.deepcopy(dmp)
         self.dmp = dmp
         config = dmp.config
         self.alpha_z, self.beta_z = config.alpha_z, config.beta_z
-        self.alpha_modulation = alpha_modulation
+        self._alpha_filter = alpha
         self._tau = tau
         self._r = amplitude.copy()
         self._r_target = amplitude.copy()
@@ -127,39 +261,43 @@ class RhythmicRunner:
 
     @property
     def y(self) -> np.ndarray:
-        """Desired position."""
+        """Desired position (read-only; :meth:`set_state` overwrites it)."""
         return self._rows[0]
 
     @y.setter
     def y(self, value) -> None:
-        self._replace_row(0, value)
+        warn_deprecated("RhythmicRunner.y = ...", "set_state(y)")
+        self.set_state(value)
 
     @property
     def z(self) -> np.ndarray:
-        """Scaled velocity ``z = tau dy/dt``."""
+        """Scaled velocity ``z = tau dy/dt`` (read-only)."""
         return self._rows[1]
 
     @z.setter
     def z(self, value) -> None:
-        self._replace_row(1, value)
+        warn_deprecated("RhythmicRunner.z = ...", "set_state(y, yd)")
+        self.set_state(self.y, vector(value, "z", self.n_dof) / self._tau)
 
     @property
     def yd(self) -> np.ndarray:
-        """Desired velocity."""
+        """Desired velocity (read-only; :meth:`set_state` overwrites it)."""
         return self._rows[2]
 
     @yd.setter
     def yd(self, value) -> None:
-        self._replace_row(2, value)
+        warn_deprecated("RhythmicRunner.yd = ...", "set_state(y, yd)")
+        self.set_state(self.y, value)
 
     @property
     def ydd(self) -> np.ndarray:
-        """Desired acceleration."""
+        """Desired acceleration (read-only: the transformation system's output)."""
         return self._rows[3]
 
     @ydd.setter
     def ydd(self, value) -> None:
-        self._replace_row(3, value)
+        warn_deprecated("RhythmicRunner.ydd = ...", "set_state(y, yd) (ydd follows from them)")
+        self._replace_row(3, vector(value, "ydd", self.n_dof))
 
     @property
     def phase(self) -> float:
@@ -177,49 +315,96 @@ class RhythmicRunner:
         return self._tau
 
     @property
+    def filter_changes(self) -> bool:
+        """Whether new amplitudes and baselines are approached through the filter."""
+        return self._alpha_filter is not None
+
+    @property
+    def alpha_filter(self) -> float | None:
+        """Gain ``alpha`` of the filter (None without it)."""
+        return self._alpha_filter
+
+    @property
+    def alpha_modulation(self) -> float | None:
+        """Deprecated name of :attr:`alpha_filter`."""
+        warn_deprecated("RhythmicRunner.alpha_modulation", "alpha_filter")
+        return self._alpha_filter
+
+    @property
     def period(self) -> float:
-        """Period in s; setting it keeps position and velocity continuous."""
+        """Period in s (read-only; :meth:`set_period` changes it)."""
         return TWO_PI * self._tau
 
     @period.setter
     def period(self, value: float) -> None:
-        tau = positive_float(value, "period") / TWO_PI
-        self.z = self.z * (tau / self._tau)
+        warn_deprecated("RhythmicRunner.period = ...", "set_period(period)")
+        self.set_period(value)
+
+    def set_period(self, period: float) -> None:
+        """Change the period (s), keeping position and velocity continuous.
+
+        ``z = tau dy/dt`` is rescaled with ``tau``; the phase runs on at the new rate.
+        """
+        tau = positive_float(period, "period") / TWO_PI
+        self._replace_row(1, self.z * (tau / self._tau))
         self._tau = tau
         self._refresh()
 
     @property
     def frequency(self) -> float:
-        """Frequency in Hz; setting it keeps position and velocity continuous."""
+        """Frequency in Hz (read-only; :meth:`set_frequency` changes it)."""
         return 1.0 / self.period
 
     @frequency.setter
     def frequency(self, value: float) -> None:
-        self.period = 1.0 / positive_float(value, "frequency")
+        warn_deprecated("RhythmicRunner.frequency = ...", "set_frequency(frequency)")
+        self.set_frequency(value)
+
+    def set_frequency(self, frequency: float) -> None:
+        """Change the frequency (Hz): :meth:`set_period` of ``1 / frequency``."""
+        self.set_period(1.0 / positive_float(frequency, "frequency"))
 
     @property
     def amplitude(self) -> np.ndarray:
-        """Amplitude ``r`` of each DOF (> 0); setting it sets the filter's target."""
+        """Amplitude ``r`` of each DOF now (read-only; :meth:`set_amplitude` changes it)."""
         return self._r.copy()
 
     @amplitude.setter
     def amplitude(self, value) -> None:
-        self._r_target = positive_vector(value, "amplitude", self.n_dof)
-        self._r_moving = self.alpha_modulation is not None
-        if self.alpha_modulation is None:
+        warn_deprecated("RhythmicRunner.amplitude = ...", "set_amplitude(amplitude)")
+        self.set_amplitude(value)
+
+    def set_amplitude(self, amplitude) -> None:
+        """Move the amplitude ``r`` (> 0, one per DOF or one for all).
+
+        With ``filter_changes`` it is the target ``R`` of ``tau dr/dt = alpha (R - r)``
+        (:attr:`amplitude_target`); without, ``r`` jumps to it.
+        """
+        self._r_target = positive_vector(amplitude, "amplitude", self.n_dof)
+        self._r_moving = self._alpha_filter is not None
+        if self._alpha_filter is None:
             self._r = self._r_target.copy()
             self._refresh()
 
     @property
     def baseline(self) -> np.ndarray:
-        """Baseline ``g`` of each DOF; setting it sets the filter's target."""
+        """Baseline ``g`` of each DOF now (read-only; :meth:`set_baseline` changes it)."""
         return self._g.copy()
 
     @baseline.setter
     def baseline(self, value) -> None:
-        self._g_target = vector(value, "baseline", self.n_dof)
-        self._g_moving = self.alpha_modulation is not None
-        if self.alpha_modulation is None:
+        warn_deprecated("RhythmicRunner.baseline = ...", "set_baseline(baseline)")
+        self.set_baseline(value)
+
+    def set_baseline(self, baseline) -> None:
+        """Move the baseline ``g``, the oscillation's attractor (the discrete DMP's goal).
+
+        With ``filter_changes`` it is the target ``G`` of ``tau dg/dt = alpha (G - g)``
+        (:attr:`baseline_target`); without, ``g`` jumps to it.
+        """
+        self._g_target = vector(baseline, "baseline", self.n_dof)
+        self._g_moving = self._alpha_filter is not None
+        if self._alpha_filter is None:
             self._g = self._g_target.copy()
             self._refresh()
 
@@ -240,15 +425,20 @@ class RhythmicRunner:
         """
         y = vector(y, "y", self.n_dof)
         yd = None if yd is None else vector(yd, "yd", self.n_dof)
-        self.y = y
+        rows = self._rows.copy()
+        rows[0] = y
         if yd is not None:
-            self.z = self._tau * yd
+            rows[1] = self._tau * yd
+        self._rows = rows
         self._refresh()
 
     def _refresh(self) -> None:
         """Recompute the outputs after a change of state or parameters."""
         self._f = self._forcing(self._phase, 1.0 / self._tau, self._r, 0.0)[0]
-        self.yd, self.ydd = self._outputs(self._coupling)
+        yd, ydd = self._outputs(self._coupling)
+        rows = self._rows.copy()
+        rows[2], rows[3] = yd, ydd
+        self._rows = rows
         self._fixed = np.array([self._r, self._g])
         self._fast_key = None  # the step kernel's constants hold amplitude and baseline
 
@@ -307,7 +497,7 @@ class RhythmicRunner:
         """Exact first-order filter over ``dt``: values and rates at both ends."""
         if not moving:
             return value, None, value, None
-        rate = self.alpha_modulation / self._tau
+        rate = self._alpha_filter / self._tau
         decay = np.exp(-rate * dt)
         d0 = rate * (target - value)
         return value, d0, target + (value - target) * decay, d0 * decay
