@@ -176,7 +176,9 @@ class Physics:
         """Finish the physics step begun by :meth:`begin_step`.
 
         Returns the time of the state the step started from: the state whose contacts the step's
-        forward pass found (:meth:`touches` reads them afterwards).
+        forward pass found (:meth:`touches` reads them afterwards). Positions and velocities are
+        then those of the new state, their derived quantities (site and body positions) those of
+        the old one until the next :meth:`begin_step`.
         """
         state_time = float(self.data.time)
         if self.split:

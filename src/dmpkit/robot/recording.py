@@ -260,6 +260,13 @@ class TickRecorder:
     capacity : int
         Rows allocated at the start (the run's expected number of ticks). A run with more ticks
         gets another :data:`CHUNK` rows at a time, without copying the rows it has.
+
+    Attributes
+    ----------
+    n : int
+        Rows written.
+    allocations : int
+        How many times rows were allocated (1 when ``capacity`` sufficed).
     """
 
     def __init__(
@@ -277,6 +284,7 @@ class TickRecorder:
         self.widths = widths
         self._site_keys = [("site:" + n, "site_velocity:" + n) for n in self.site_names]
         self.n = 0
+        self.allocations = 0
         self._chunks: list[dict[str, np.ndarray]] = []
         self._row = 0
         self._size = 0
@@ -287,6 +295,7 @@ class TickRecorder:
             key: np.empty(rows if w is None else (rows, w)) for key, w in self.widths.items()
         }
         self._chunks.append(self._chunk)
+        self.allocations += 1
         self._row = 0
         self._size = rows
 
