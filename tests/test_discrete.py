@@ -392,7 +392,7 @@ def test_goal_jump_with_filter_is_smooth_and_converges(formulation):
     new_goal = dmp.goal_ + np.array([0.8, -0.6])
     jumps = {}
     for filtered in (False, True):
-        runner = dmp.start(goal_filter=filtered)
+        runner = dmp.start(filter_changes=filtered)
         accs = []
         for k in range(5000):
             if k == 400:
@@ -452,7 +452,7 @@ def test_duration_change_mid_movement_keeps_velocity():
     for _ in range(300):
         runner.step(0.001)
     before = runner.yd.copy()
-    runner.duration = 2.0
+    runner.set_duration(2.0)
     np.testing.assert_allclose(runner.yd, before)
     for _ in range(6000):
         runner.step(0.001)

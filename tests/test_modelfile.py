@@ -50,7 +50,7 @@ def test_loaded_model_replays_bit_for_bit(tmp_path, formulation, learner):
     loaded = load_model(save_model(model, tmp_path / "m.json"))
     for kwargs in ({}, {"goal": [1.3, 0.4], "duration": 0.7, "start": [0.1, 0.0]}):
         assert model.rollout(**kwargs) == loaded.rollout(**kwargs)
-    a, b = model.start(goal_filter=True), loaded.start(goal_filter=True)
+    a, b = model.start(filter_changes=True), loaded.start(filter_changes=True)
     for k in range(50):
         if k == 20:
             a.set_goal([0.9, 0.1])

@@ -45,7 +45,7 @@ def rhythmic():
 
 def _runner_duration(dmp):
     runner = dmp.start()
-    runner.duration = 1e300
+    runner.set_duration(1e300)
     return runner.step(0.001)
 
 
@@ -86,7 +86,7 @@ def test_extreme_discrete_arguments_are_refused_up_front(discrete, call, fragmen
         (lambda r: r.rollout(t_end=1e12), "would need about"),
         (lambda r: r.start().step(1e-300), "at least 1e-12"),
         (lambda r: RhythmicDMP(alpha_z=1e-300).fit(TR, YR), "alpha_z must be in"),
-        (lambda r: RhythmicDMP(10, width=1e9).fit(TR, YR), "width must be in"),
+        (lambda r: RhythmicDMP(10, width_scale=0.01).fit(TR, YR), "width_scale must be in"),
         (lambda r: RhythmicDMP(10**6).fit(TR, YR), "n_basis must be at most"),
     ],
 )
@@ -230,12 +230,13 @@ def test_setters_copy_their_input(discrete, rhythmic):
     runner = discrete.start()
     runner.set_goal(goal)
     goal[:] = 1e9
-    np.testing.assert_array_equal(runner.target_goal, [1.5, 0.2])
+    np.testing.assert_array_equal(runner.goal_target, [1.5, 0.2])
     runner.step(0.01)
     assert np.all(np.abs(runner.y) < 10)
-    r = rhythmic.start(modulation_filter=False)
+    r = rhythmic.start(filter_changes=False)
     base, amp = np.array([0.3, 0.1]), np.array([2.0, 1.0])
-    r.baseline, r.amplitude = base, amp
+    r.set_baseline(base)
+    r.set_amplitude(amp)
     base[:], amp[:] = 1e9, 1e9
     np.testing.assert_array_equal(r.baseline, [0.3, 0.1])
     np.testing.assert_array_equal(r.amplitude, [2.0, 1.0])
@@ -313,12 +314,12 @@ def test_adaptive_oscillator_locks_at_any_amplitude(log_amplitude, offset):
 def test_online_learner_at_amplitude_1000_and_on_a_constant():
     dt, y = _signal(1000.0, 0.0)
     learner = OnlineRhythmicLearner(1, frequency=1.0)
-    for sample in y:
-        learner.update(dt, sample)
+    for k, sample in enumerate(y):
+        learner.update(k * dt, sample)
     assert abs(learner.frequency - 1.3) < 0.02 * 1.3
     constant = OnlineRhythmicLearner(1, frequency=1.0)
-    for _ in range(5000):
-        constant.update(0.002, 1.0)
+    for k in range(5000):
+        constant.update(k * 0.002, 1.0)
     assert constant.frequency == pytest.approx(1.0)
     np.testing.assert_allclose(constant.oscillator.baseline, [1.0])
     np.testing.assert_allclose(constant.oscillator.amplitude, [0.0])

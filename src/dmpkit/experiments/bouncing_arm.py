@@ -142,7 +142,7 @@ class CartesianRestRunner:
         self.pose_acceleration = np.zeros(5)
         self.discrete = point_to_point_dmp(5).start(
             start=self.pose, start_velocity=np.zeros(5), goal=self.pose, duration=duration,
-            goal_filter=True,
+            filter_changes=True,
         )
         self.y = self.q_home.copy()
         self.yd = np.zeros(7)
@@ -446,7 +446,7 @@ def _warm_up(dmp: RhythmicDMP, dt: float) -> None:
     dmp.start().step(dt)
     runner = point_to_point_dmp(5).start(
         start=np.zeros(5), start_velocity=np.zeros(5), goal=np.ones(5), duration=0.3,
-        goal_filter=True,
+        filter_changes=True,
     )
     runner.step(dt)
     runner.set_goal(np.zeros(5))

@@ -365,6 +365,6 @@ def tempo_step_jump(
         _, _, acc = runner.step(dt)
         steady = max(steady, float(np.abs(acc - last).max()))
         last = acc
-    runner.period = 120.0 / bpm_after
+    runner.set_period(120.0 / bpm_after)
     _, _, acc = runner.step(dt)
     return {"step_jump": float(np.abs(acc - last).max()), "steady_max": steady}

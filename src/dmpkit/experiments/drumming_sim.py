@@ -315,7 +315,7 @@ def perform(
     def follow_metronome(lp: ExecutionLoop) -> None:
         # The coming step covers [t - P, t]: its period is the metronome's at the midpoint.
         mid = lp.t - 0.5 * lp.controller.period
-        runner.rhythmic.period = 120.0 / float(tempo.tempo(max(mid, 0.0)))
+        runner.rhythmic.set_period(120.0 / float(tempo.tempo(max(mid, 0.0))))
         rest_trace.append(float(runner.rest_joint[elbow]))
         _finish_move(runner)
 
@@ -371,7 +371,7 @@ def _finish_move(runner, tolerance: float = 1e-4, speed: float = 1e-3) -> None:
     disc = runner.discrete
     if disc is None:
         return
-    goal = disc.target_goal
+    goal = disc.goal_target
     if (
         np.max(np.abs(runner.rest - goal)) < tolerance
         and np.max(np.abs(runner.rest_velocity)) < speed

@@ -257,7 +257,7 @@ class CartesianDMP(ParamsMixin):
             raise ValueError("goal_filter needs scaling='none' (with 'similarity' a goal change "
                              "maps the movement anew)")
         runner = self.dmp_.start(start=x0, start_velocity=xd0, goal=frame.anchor,
-                                 duration=duration, goal_filter=goal_filter)
+                                 duration=duration, filter_changes=goal_filter)
         return CartesianRunner(runner, frame)
 
     def rollout(

@@ -147,7 +147,7 @@ class CartesianRunner:
 
     @duration.setter
     def duration(self, value: float) -> None:
-        self.runner.duration = value
+        self.runner.set_duration(value)
 
     @property
     def target_goal_position(self) -> np.ndarray:
@@ -160,7 +160,7 @@ class CartesianRunner:
         return quat.product(quat.exp(self._target()[3:]), self.reference)
 
     def _target(self) -> np.ndarray:
-        return self.runner.target_goal if self.frame.identity else self.frame.goal.copy()
+        return self.runner.goal_target if self.frame.identity else self.frame.goal.copy()
 
     def _chart(self, orientation: np.ndarray, name: str, near: np.ndarray) -> np.ndarray:
         q = quat.unit_quaternions(vector(orientation, name, 4), name)

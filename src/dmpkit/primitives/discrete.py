@@ -37,7 +37,6 @@ References
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 
 import numpy as np
 
@@ -55,7 +54,6 @@ from dmpkit._validation import (
     n_basis_count,
     positive_float,
     step_ratio,
-    vector,
 )
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, gram_blocks, solve_ridge
@@ -93,7 +91,7 @@ from dmpkit.primitives.discrete_replay import (
     transport_forcing,
     transport_weights,
 )
-from dmpkit.primitives.discrete_runner import DiscreteRunner, _check_forcing
+from dmpkit.primitives.discrete_runner import DiscreteRunner, _check_forcing, resolve_movement
 from dmpkit.primitives.formulations import get_formulation
 
 __all__ = [
@@ -511,17 +509,7 @@ class DiscreteDMP(ParamsMixin):
     # ------------------------------------------------------------------ evaluation
     def _resolve(self, start, start_velocity, goal, duration):
         """Rollout arguments with the demonstration's values as defaults."""
-        self._check_fitted()
-        n = self.n_dof_
-        duration = self.duration_ if duration is None else positive_float(duration, "duration")
-        start = self.start_.copy() if start is None else vector(start, "start", n)
-        goal = self.goal_.copy() if goal is None else vector(goal, "goal", n)
-        if start_velocity is None:
-            # The demo's initial velocity, expressed at the replay's speed.
-            start_velocity = self.start_velocity_ * (self.duration_ / duration)
-        else:
-            start_velocity = vector(start_velocity, "start_velocity", n)
-        return start, start_velocity, goal, duration
+        return resolve_movement(self, start, start_velocity, goal, duration)
 
     def forcing_term(
         self,
@@ -587,7 +575,8 @@ class DiscreteDMP(ParamsMixin):
         step_ratio(dt, tau)
         if USE_NUMBA:
             # Compiled: the online step's kernel, run for every step in one call.
-            return DiscreteRunner(plan, start, start_velocity, goal, duration)._replay(dt, n_steps)
+            runner = DiscreteRunner._from_plan(plan, start, start_velocity, goal, duration)
+            return runner._replay(dt, n_steps)
         states = phase_on_grid(plan.system, n_steps, dt, tau)
         u, du = plan.forcing_on_grid(states, plan.system.rates(states, tau), goal, start)
         _check_forcing(u, du, plan)
@@ -622,21 +611,31 @@ class DiscreteDMP(ParamsMixin):
         start_velocity: np.ndarray | None = None,
         goal: np.ndarray | None = None,
         duration: float | None = None,
-        goal_filter: bool = False,
+        filter_changes: bool = False,
+        alpha_filter: float | None = None,
+        goal_filter: bool | None = None,
     ) -> DiscreteRunner:
-        """Return a :class:`DiscreteRunner` at ``t = 0`` of a new movement, to be stepped online."""
-        start, start_velocity, goal, duration = self._resolve(
-            start, start_velocity, goal, duration
+        """Return a :class:`DiscreteRunner` at ``t = 0``: ``DiscreteRunner(self, ...)``.
+
+        Arguments as for :meth:`rollout`, plus the following.
+
+        Parameters
+        ----------
+        filter_changes : bool
+            Move the goal of :meth:`DiscreteRunner.set_goal` through the goal filter (two
+            cascaded first-order stages of gain ``alpha_goal``), so the acceleration stays
+            continuous; by default the goal jumps. The rhythmic DMP's
+            :meth:`~dmpkit.primitives.rhythmic_dmp.RhythmicDMP.start` has the same keyword for
+            its baseline and amplitude.
+        alpha_filter : float, optional
+            The filter's gain (default the hyperparameter ``alpha_goal``, ``alpha_z / 2``).
+        goal_filter :
+            Deprecated name of ``filter_changes``.
+        """
+        return DiscreteRunner(
+            self, start=start, start_velocity=start_velocity, goal=goal, duration=duration,
+            filter_changes=filter_changes, alpha_filter=alpha_filter, goal_filter=goal_filter,
+            _stacklevel=4,
         )
-        plan = self._plan()
-        # The runner's own copy of the learned arrays: refitting or editing the model later
-        # does not reach a movement in progress.
-        plan = replace(
-            plan,
-            centres=plan.centres.copy(),
-            widths=plan.widths.copy(),
-            weights=plan.weights.copy(),
-        )
-        return DiscreteRunner(plan, start, start_velocity, goal, duration, goal_filter)
 
 

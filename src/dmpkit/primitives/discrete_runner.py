@@ -17,11 +17,16 @@ References
 
 from __future__ import annotations
 
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+from dmpkit._deprecation import warn_deprecated
 from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     as_float_array,
+    gain,
     positive_float,
     step_ratio,
     vector,
@@ -44,27 +49,150 @@ from dmpkit.numerics.transformation import (
     outputs,
     step_map,
 )
-from dmpkit.primitives.discrete_plan import _Plan
+from dmpkit.primitives.discrete_plan import DiscreteConfig, _Plan
+from dmpkit.primitives.discrete_replay import transport_weights
+from dmpkit.primitives.formulations import get_formulation
+
+if TYPE_CHECKING:
+    from dmpkit.primitives.discrete import DiscreteDMP
+
+
+def resolve_movement(
+    dmp: DiscreteDMP,
+    start: np.ndarray | None = None,
+    start_velocity: np.ndarray | None = None,
+    goal: np.ndarray | None = None,
+    duration: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Return ``(start, start_velocity, goal, duration)`` of a replay, defaults the demos'.
+
+    Parameters
+    ----------
+    dmp : DiscreteDMP
+        A fitted model.
+    start, goal : arrays (D,), optional
+        Default :attr:`DiscreteDMP.start_` and :attr:`DiscreteDMP.goal_`.
+    start_velocity : array (D,), optional
+        Default the demonstrations' initial velocity expressed at the replay's speed,
+        ``start_velocity_ * duration_ / duration``.
+    duration : float, optional
+        Default :attr:`DiscreteDMP.duration_`.
+    """
+    dmp.check_fitted()
+    n = dmp.n_dof_
+    duration = dmp.duration_ if duration is None else positive_float(duration, "duration")
+    start = dmp.start_.copy() if start is None else vector(start, "start", n)
+    goal = dmp.goal_.copy() if goal is None else vector(goal, "goal", n)
+    if start_velocity is None:
+        # The demo's initial velocity, expressed at the replay's speed.
+        start_velocity = dmp.start_velocity_ * (dmp.duration_ / duration)
+    else:
+        start_velocity = vector(start_velocity, "start_velocity", n)
+    return start, start_velocity, goal, duration
+
+
+def movement_plan(
+    config: DiscreteConfig, centres: np.ndarray, widths: np.ndarray, weights: np.ndarray
+) -> _Plan:
+    """Return the plan a runner steps: a model's frozen configuration and fitted kernels.
+
+    With the ``minjerk`` formulation the plan also holds the weights of its minimum-jerk
+    transport term (:func:`~dmpkit.primitives.discrete_replay.transport_weights`).
+    """
+    form = get_formulation(config.formulation)
+    system = config.phase_system
+    transport = None
+    if form.transport:
+        transport = transport_weights(
+            system, config.alpha_z, config.beta_z, config.convergence, centres, widths
+        )
+    return _Plan(
+        form=form, system=system, alpha_z=config.alpha_z, beta_z=config.beta_z,
+        goal_gain=config.alpha_goal, convergence=config.convergence, centres=centres,
+        widths=widths, weights=weights, transport=transport,
+    )
 
 
 class DiscreteRunner:
     """A movement of a :class:`DiscreteDMP` in progress, advanced by :meth:`step`.
 
+    Made by :meth:`DiscreteDMP.start` or, with the same keywords, ``DiscreteRunner(dmp, ...)``.
     The runner holds the phase, the transformation state ``(y, z)`` of every DOF and the
-    (optionally filtered) goal. Everything may be changed between steps: the goal
-    (:meth:`set_goal`), the duration (:attr:`duration`) and the state itself (:meth:`set_state`),
-    and each step may add coupling terms.
+    (optionally filtered) goal. Its state is read-only (:attr:`y`, :attr:`yd`, :attr:`ydd`,
+    :attr:`z`, :attr:`goal`); between steps the goal (:meth:`set_goal`), the duration
+    (:meth:`set_duration`) and the state itself (:meth:`set_state`) may be changed, and each step
+    may add coupling terms.
+
+    Parameters
+    ----------
+    dmp : DiscreteDMP
+        A fitted model; the runner keeps its own copy of the learned arrays and reads the
+        hyperparameters from its frozen :attr:`~DiscreteDMP.config`.
+    start, start_velocity, goal, duration : optional
+        As for :meth:`DiscreteDMP.rollout` (default the demonstrations').
+    filter_changes : bool
+        Move the goal of :meth:`set_goal` through the goal filter (default False: it jumps).
+    alpha_filter : float, optional
+        The filter's gain (default the model's ``alpha_goal``, ``alpha_z / 2``).
+    goal_filter :
+        Deprecated name of ``filter_changes``.
     """
 
     def __init__(
         self,
-        plan: _Plan,
-        start: np.ndarray,
-        start_velocity: np.ndarray,
-        goal: np.ndarray,
-        duration: float,
-        goal_filter: bool = False,
+        dmp: DiscreteDMP,
+        *legacy,
+        start: np.ndarray | None = None,
+        start_velocity: np.ndarray | None = None,
+        goal: np.ndarray | None = None,
+        duration: float | None = None,
+        filter_changes: bool = False,
+        alpha_filter: float | None = None,
+        goal_filter: bool | None = None,
+        _stacklevel: int = 3,
     ) -> None:
+        if goal_filter is not None:
+            warn_deprecated("start(goal_filter=...)", "filter_changes=", stacklevel=_stacklevel)
+            filter_changes = goal_filter
+        if isinstance(dmp, _Plan):
+            if not 4 <= len(legacy) <= 5:
+                raise TypeError(
+                    "DiscreteRunner(plan, start, start_velocity, goal, duration[, goal_filter]) "
+                    f"(deprecated) takes 4 or 5 arguments after the plan, got {len(legacy)}"
+                )
+            warn_deprecated(
+                "DiscreteRunner(plan, start, start_velocity, goal, duration)",
+                "DiscreteRunner(dmp, start=..., goal=..., duration=...) or dmp.start(...)",
+                stacklevel=_stacklevel,
+            )
+            self._build(dmp, *legacy[:4], legacy[4] if len(legacy) == 5 else filter_changes)
+            return
+        if legacy:
+            raise TypeError(
+                "DiscreteRunner takes the model and keywords: DiscreteRunner(dmp, start=..., "
+                "start_velocity=..., goal=..., duration=...)"
+            )
+        start, start_velocity, goal, duration = resolve_movement(
+            dmp, start, start_velocity, goal, duration
+        )
+        config = dmp.config
+        # The runner's own copy of the learned arrays: refitting or editing the model later
+        # does not reach a movement in progress.
+        plan = movement_plan(
+            config, dmp.centres_.copy(), dmp.widths_.copy(), np.array(dmp.weights_, copy=True)
+        )
+        if alpha_filter is not None:
+            plan = replace(plan, goal_gain=gain(alpha_filter, "alpha_filter"))
+        self._build(plan, start, start_velocity, goal, duration, filter_changes)
+
+    @classmethod
+    def _from_plan(cls, plan, start, start_velocity, goal, duration, filter_changes=False):
+        """Return a runner of resolved arguments (the model's own rollout takes this path)."""
+        runner = cls.__new__(cls)
+        runner._build(plan, start, start_velocity, goal, duration, filter_changes)
+        return runner
+
+    def _build(self, plan, start, start_velocity, goal, duration, filter_changes) -> None:
         self._plan = self._base_plan = plan
         self._channel = U_Y if plan.form.velocity_form else U_Z
         ch = self._channel
@@ -72,9 +200,9 @@ class DiscreteRunner:
         self._fast_key = None
         self._gate_index = 1 if plan.system.n_state == 2 else 0
         self.start_position = start.copy()
-        self.goal_filter = bool(goal_filter)
+        self._filter = bool(filter_changes)
         self._target = goal.copy()
-        self.goal = goal.copy()
+        self._goal = goal.copy()
         self._goal_stage = goal.copy()
         self.t = 0.0
         self._tau = plan.tau_for(duration)
@@ -90,20 +218,40 @@ class DiscreteRunner:
         u, du = self._forcing_now(self._tau, 0.0, None)
         self._yz[0] = start
         self._yz[1] = self._tau * start_velocity - (u if self._channel == U_Y else 0.0)
-        self.yd, self.ydd = self._outputs_now(u, du)
+        self._yd, self._ydd = self._outputs_now(u, du)
         # Compile the step kernel now (or load it from the cache), never inside a control tick.
         warm(free_running_step, self._warm_arguments)
 
     # ------------------------------------------------------------------ state
     @property
     def y(self) -> np.ndarray:
-        """Desired position."""
+        """Desired position (read-only; :meth:`set_state` overwrites it)."""
         return self._yz[0].copy()
 
     @property
     def z(self) -> np.ndarray:
-        """Scaled velocity state ``z`` of the transformation system."""
+        """Scaled velocity state ``z`` of the transformation system (read-only)."""
         return self._yz[1].copy()
+
+    @property
+    def yd(self) -> np.ndarray:
+        """Desired velocity (read-only; :meth:`set_state` overwrites it)."""
+        return self._yd
+
+    @yd.setter
+    def yd(self, value) -> None:
+        warn_deprecated("DiscreteRunner.yd = ...", "set_state(y, yd)")
+        self.set_state(self.y, value)
+
+    @property
+    def ydd(self) -> np.ndarray:
+        """Desired acceleration (read-only: the transformation system's output)."""
+        return self._ydd
+
+    @ydd.setter
+    def ydd(self, value) -> None:
+        warn_deprecated("DiscreteRunner.ydd = ...", "set_state(y, yd) (ydd follows from them)")
+        self._ydd = vector(value, "ydd", self.n_dof)
 
     @property
     def n_dof(self) -> int:
@@ -117,12 +265,20 @@ class DiscreteRunner:
 
     @property
     def duration(self) -> float:
-        """Movement duration; setting it rescales ``tau`` for the rest of the movement."""
+        """Movement duration (read-only; :meth:`set_duration` changes it)."""
         return self._duration
 
     @duration.setter
     def duration(self, value: float) -> None:
-        value = positive_float(value, "duration")
+        warn_deprecated("DiscreteRunner.duration = ...", "set_duration(duration)")
+        self.set_duration(value)
+
+    def set_duration(self, duration: float) -> None:
+        """Change the movement's duration: ``tau`` is rescaled for the rest of the movement.
+
+        The planned velocity stays continuous (``tau dy/dt = z + u_y`` is kept).
+        """
+        value = positive_float(duration, "duration")
         tau = self._plan.tau_for(value)
         # Keep the planned velocity continuous: tau dy/dt = z + u_y.
         u_y = self._u if self._channel == U_Y else 0.0
@@ -136,23 +292,56 @@ class DiscreteRunner:
         return self._tau
 
     @property
+    def filter_changes(self) -> bool:
+        """Whether :meth:`set_goal` moves the goal through the goal filter."""
+        return self._filter
+
+    @property
+    def goal_filter(self) -> bool:
+        """Deprecated name of :attr:`filter_changes`."""
+        warn_deprecated("DiscreteRunner.goal_filter", "filter_changes")
+        return self._filter
+
+    @property
+    def alpha_filter(self) -> float | None:
+        """Gain ``alpha_g`` of the goal filter (None without it)."""
+        return self._base_plan.goal_gain if self._filter else None
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The goal ``g`` now, (D,) (the filtered one on its way to :attr:`goal_target`)."""
+        return self._goal
+
+    @goal.setter
+    def goal(self, value) -> None:
+        warn_deprecated("DiscreteRunner.goal = ...", "set_goal(goal)")
+        self.set_goal(value)
+
+    @property
+    def goal_target(self) -> np.ndarray:
+        """The goal the (filtered) goal is heading for, (D,)."""
+        return self._target.copy()
+
+    @property
     def target_goal(self) -> np.ndarray:
-        """The goal the (filtered) goal is heading to."""
+        """Deprecated name of :attr:`goal_target`."""
+        warn_deprecated("DiscreteRunner.target_goal", "goal_target")
         return self._target.copy()
 
     def set_goal(self, goal: np.ndarray) -> None:
-        """Move the goal.
+        """Move the goal, the movement's attractor (the rhythmic DMP's baseline).
 
-        With ``goal_filter`` the effective goal ``g`` follows the new goal ``G`` through two
+        With ``filter_changes`` the effective goal ``g`` follows the new goal ``G`` through two
         cascaded first-order stages, ``tau dh/dt = alpha_g (G - h)`` and ``tau dg/dt = alpha_g (h -
         g)``: the first is the goal filter of Ijspeert et al. (2013), the second makes ``dg/dt``
         continuous as well. The acceleration forms' ``ydd`` depends on ``g`` and the velocity form's
-        (``schaal2003``) on ``dg/dt``, so neither acceleration jumps.
+        (``schaal2003``) on ``dg/dt``, so neither acceleration jumps. Without the filter the goal
+        jumps.
         """
         goal = vector(goal, "goal", self.n_dof)
         self._target = goal
-        if not self.goal_filter:
-            self.goal = goal.copy()
+        if not self._filter:
+            self._goal = goal.copy()
             self._set_span(goal)
         self._rates_key = None
 
@@ -167,7 +356,7 @@ class DiscreteRunner:
         self._yz[0] = y
         if yd is not None:
             self._yz[1] = self._tau * yd - (self._u if self._channel == U_Y else 0.0)
-            self.yd = yd
+            self._yd = yd
 
     # ------------------------------------------------------------------ internals
     def _forcing_now(self, tau_phase: float, phase_coupling: float, dgoal):
@@ -175,7 +364,7 @@ class DiscreteRunner:
         key = (tau_phase, phase_coupling)
         if dgoal is None and key == self._rates_key:
             return self._u, self._du
-        u, du = self._forcing_at(self.phase_state, self.goal, dgoal, tau_phase, phase_coupling)
+        u, du = self._forcing_at(self.phase_state, self._goal, dgoal, tau_phase, phase_coupling)
         self._u[:] = u
         self._du[:] = du
         self._rates_key = None if dgoal is not None else key
@@ -218,7 +407,7 @@ class DiscreteRunner:
 
     def _goal_moving(self) -> bool:
         return not (
-            np.array_equal(self.goal, self._target)
+            np.array_equal(self._goal, self._target)
             and np.array_equal(self._goal_stage, self._target)
         )
 
@@ -245,14 +434,14 @@ class DiscreteRunner:
         They start from the current state; returns a trajectory that starts with it.
         """
         out = np.empty((3, n_steps + 1, self.n_dof))
-        out[0, 0], out[1, 0], out[2, 0] = self._yz[0], self.yd, self.ydd
+        out[0, 0], out[1, 0], out[2, 0] = self._yz[0], self._yd, self._ydd
         free_running_rollout(self.phase_state, self._constants(dt), self._state, out[:, 1:])
         if not np.all(np.isfinite(out[:, -1])):
             # A non-finite forcing value stays in every later sample of the linear recursion.
             _check_forcing(out, out, self._plan)
         times = self.t + np.arange(n_steps + 1) * dt
         self.t = float(times[-1])
-        self.yd, self.ydd = out[1, -1].copy(), out[2, -1].copy()
+        self._yd, self._ydd = out[1, -1].copy(), out[2, -1].copy()
         return Trajectory(times, out[0], out[1], out[2])
 
     def _free_step(self, dt: float):
@@ -266,8 +455,8 @@ class DiscreteRunner:
         out = free_running_step(self.phase_state, self._fast, self._state)
         self.t += dt
         # Rows by index: three views, cheaper than unpacking the array by iteration.
-        yd = self.yd = out[1]
-        ydd = self.ydd = out[2]
+        yd = self._yd = out[1]
+        ydd = self._ydd = out[2]
         return out[0], yd, ydd
 
     def _outputs_now(self, u, du):
@@ -276,7 +465,7 @@ class DiscreteRunner:
         zero = np.zeros_like(u)
         return outputs(
             self._yz[0], self._yz[1], u if vel else zero, du if vel else zero,
-            zero if vel else u, self.goal, plan.alpha_z, plan.beta_z, self._tau,
+            zero if vel else u, self._goal, plan.alpha_z, plan.beta_z, self._tau,
         )
 
     def step(
@@ -339,7 +528,7 @@ class DiscreteRunner:
             and coupling is None
             and measured is None
             and not phase_coupling
-            and not (self.goal_filter and self._goal_moving())
+            and not (self._filter and self._goal_moving())
         ):
             return self._free_step(dt)
         plan = self._plan
@@ -358,8 +547,8 @@ class DiscreteRunner:
         if coupling is not None:
             layout += ((U_Z, "const"),)
             rows.append(vector(coupling, "coupling", self.n_dof))
-        goal0 = self.goal
-        if self.goal_filter and self._goal_moving():
+        goal0 = self._goal
+        if self._filter and self._goal_moving():
             # Exact solution of the cascade over the step (equal rates r = alpha_g / tau).
             rate = plan.goal_gain / self._tau
             stage0 = self._goal_stage - self._target
@@ -389,10 +578,10 @@ class DiscreteRunner:
         step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
         result = step @ np.array(rows)
         self._yz[:] = result[:2]
-        self.yd, self.ydd = result[2], result[3]
+        self._yd, self._ydd = result[2], result[3]
         if dgoal1 is not None:
             self._set_span(goal1)
-        self.goal = goal1
+        self._goal = goal1
         self.phase_state = phase1
         self._u[:] = u1
         self._du[:] = du1

@@ -286,7 +286,7 @@ def rollout(
     runner = dmp.start(start=start, start_velocity=start_velocity, goal=goal, duration=duration)
     for term in terms:
         if hasattr(term, "check_goal"):
-            term.check_goal(runner.target_goal)
+            term.check_goal(runner.goal_target)
     dt = positive_float(dt, "dt")
     t_end = runner.duration if t_end is None else positive_float(t_end, "t_end")
     n_steps = int(np.floor(t_end / dt + 1e-9))
