@@ -17,7 +17,7 @@ from dmpkit import DiscreteDMP
 from dmpkit.data.differentiation import pentadiagonal_solve
 from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.transformation import step_matrices
-from dmpkit.primitives import discrete
+from dmpkit.primitives import discrete_replay as discrete
 
 
 def _demo(seed: int, n: int = 400, dof: int = 3):
@@ -30,7 +30,7 @@ def _demo(seed: int, n: int = 400, dof: int = 3):
 
 
 def _clear_kept() -> None:
-    for cache in (discrete._RESPONSES, discrete._PHASE_ROWS):
+    for cache in (discrete._RESPONSES, discrete._PHASE_ROWS, discrete._FIT_OPERATORS):
         cache._store.clear()
 
 

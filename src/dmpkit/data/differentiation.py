@@ -172,7 +172,7 @@ def differentiate(
         scale = np.ptp(y, axis=0)
         scale = np.where(scale > 0, scale, 1.0)
         smooth = whittaker_smooth(unit_t, y / scale, len(t) * bandwidth**4)
-        spacing = float(np.mean(np.diff(unit_t))) if is_uniform(t) else unit_t
+        spacing = _unit_spacing(t, unit_t)
         yd = np.gradient(smooth, spacing, axis=0, edge_order=2)
         ydd = np.gradient(yd, spacing, axis=0, edge_order=2)
         return yd * (scale / duration), ydd * (scale / duration**2)
@@ -191,6 +191,98 @@ def differentiate(
     spacing = float(np.mean(np.diff(t))) if is_uniform(t) else t
     yd = np.gradient(y, spacing, axis=0, edge_order=2)
     return yd, np.gradient(yd, spacing, axis=0, edge_order=2)
+
+
+LINEAR_METHODS = ("auto", "whittaker", "gradient")
+"""The methods :func:`transposed_derivatives` has the transposed operators of."""
+
+
+def _unit_spacing(t: np.ndarray, unit_t: np.ndarray) -> float | np.ndarray:
+    """Return the spacing argument of ``np.gradient`` on unit-duration times (scalar if uniform)."""
+    return float(np.mean(np.diff(unit_t))) if is_uniform(t) else unit_t
+
+
+def gradient_matrix(spacing: float | np.ndarray, n: int):
+    """Return ``np.gradient``'s second-order operator on ``n`` samples as a sparse matrix.
+
+    Row ``i`` of ``G`` holds the weights with which ``np.gradient(f, spacing, edge_order=2)[i]``
+    combines the samples of ``f``: three neighbours in the interior, the three first or last
+    samples at the ends. Read off by applying ``np.gradient`` itself to five interleaved combs,
+    each column of ``G`` lying within two rows of its sample, so the operator is the one the
+    differentiation uses.
+    """
+    from scipy.sparse import csr_matrix
+
+    probes = np.zeros((n, 5))
+    probes[np.arange(n), np.arange(n) % 5] = 1.0
+    response = np.gradient(probes, spacing, axis=0, edge_order=2)
+    rows, cols, values = [], [], []
+    for offset in range(-2, 3):
+        # Column j's entries sit in rows j - 2 ... j + 2; comb j % 5 holds only column j there.
+        j = np.arange(max(0, -offset), min(n, n - offset))
+        rows.append(j + offset)
+        cols.append(j)
+        values.append(response[j + offset, j % 5])
+    rows, cols, values = (np.concatenate(v) for v in (rows, cols, values))
+    keep = values != 0.0
+    return csr_matrix((values[keep], (rows[keep], cols[keep])), shape=(n, n))
+
+
+def transposed_derivatives(
+    t: np.ndarray,
+    x: np.ndarray,
+    first: float,
+    second: float,
+    method: str = "auto",
+    bandwidth: float = 0.003,
+) -> np.ndarray:
+    r"""Return ``(first * D_1 + second * D_2)^T x`` for the derivative operators of ``method``.
+
+    :func:`differentiate` is linear in the positions for the methods of
+    :data:`LINEAR_METHODS`: ``yd = D_1 y`` and ``ydd = D_2 y`` with, on the times
+    ``u = (t - t_0) / T`` of a unit duration,
+
+    .. math::
+
+        D_1 = rac{1}{T} G S, \qquad D_2 = rac{1}{T^2} G G S,
+
+    ``G`` the second-order gradient (:func:`gradient_matrix`) and ``S`` the Whittaker smoother
+    (symmetric; the identity for ``"gradient"``). A least-squares fit whose targets are linear in
+    the derivatives needs ``D^T x`` for its design columns ``x`` (T, K), not the derivatives of
+    every DOF.
+
+    Parameters
+    ----------
+    t : array (T,)
+        Sample times.
+    x : array (T, K)
+        Columns to transform.
+    first, second : float
+        Coefficients of the velocity and acceleration operators.
+    method : {"auto", "whittaker", "gradient"}
+    bandwidth : float
+        The smoother's bandwidth, as in :func:`differentiate`.
+
+    References
+    ----------
+    .. [1] Eilers, P. H. C. (2003). A perfect smoother. Analytical Chemistry, 75(14), 3631-3636.
+    """
+    t = check_times(t)
+    method = choice(method, "method", LINEAR_METHODS)
+    x = np.asarray(x, float)
+    if x.ndim != 2 or x.shape[0] != t.size:
+        raise ValueError(f"x must have shape ({t.size}, K), got {x.shape}")
+    duration = t[-1] - t[0]
+    unit_t = (t - t[0]) / duration
+    grad_t = gradient_matrix(_unit_spacing(t, unit_t), t.size).T.tocsr()
+    inner = grad_t @ x
+    inner *= second / duration**2
+    inner += x * (first / duration)
+    out = grad_t @ inner
+    if method == "gradient":
+        return out
+    bandwidth = positive_float(bandwidth, "bandwidth")
+    return whittaker_smooth(unit_t, out, t.size * bandwidth**4)
 
 
 def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory:

@@ -55,6 +55,7 @@ from dmpkit._validation import (
     positive_float,
     step_ratio,
 )
+from dmpkit.data.differentiation import LINEAR_METHODS, with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, gram_blocks, solve_ridge
 from dmpkit.numerics.basis import centres_in_time, normalized_design
@@ -82,12 +83,15 @@ from dmpkit.primitives.discrete_replay import (
     _hold_at_goal,
     _integrate_spring,
     _phase_rows,
+    _positions_only,
     _replay_objective,
     _replay_rows,
     _warn_degenerate,
+    fit_linear_weights,
     hold_times,
     minimum_jerk_step,
     replay_design,
+    replay_fit_operator,
     transport_forcing,
     transport_weights,
 )
@@ -386,11 +390,20 @@ class DiscreteDMP(ParamsMixin):
         (started at ``tau yd(0)`` so a demo that begins in motion is matched from its first
         sample; for a demo at rest this is Schaal's zero). The target minus the formulation's
         offset is regressed on ``A(g, y0) * gate * Phi(s)``.
+
+        One recording given as positions alone, fitted by the ``"replay"`` objective with
+        derivatives from a linear method (``"auto"``, ``"whittaker"``, ``"gradient"``), takes a
+        shortcut with the same result: every term of the objective is then linear in the
+        positions, and the fit is one product with a matrix kept for the time grid
+        (:func:`~dmpkit.primitives.discrete_replay.replay_fit_operator`).
         """
         config = self._config()
         form, system = config["form"], config["system"]
         alpha_z, beta_z = config["alpha_z"], config["beta_z"]
-        demos = _as_demos(t, y, yd, ydd, self.differentiation)
+        # A single recording of positions alone: its derivatives, and so the whole replay fit,
+        # are linear in the positions (replay_fit_operator).
+        recording = _positions_only(t, y, yd, ydd)
+        demos = _as_demos(t, y, yd, ydd, self.differentiation) if recording is None else [recording]
         n_dof = demos[0].n_dof
         for k, demo in enumerate(demos):
             if demo.n_dof != n_dof:
@@ -418,6 +431,17 @@ class DiscreteDMP(ParamsMixin):
         centres, widths = centres_in_time(
             system, self.n_basis, self.width_scale, config["convergence"]
         )
+        dense = SAMPLES_PER_KERNEL * self.n_basis + 1
+        if (
+            recording is not None
+            and replay
+            and not form.velocity_form
+            and self.differentiation in LINEAR_METHODS
+            and recording.n_samples >= dense
+        ):
+            return self._fit_linear(recording, config, centres, widths, dof_names)
+        if recording is not None:
+            demos = [with_derivatives(recording, self.differentiation)]
         blocks, replays, designs = [], [], []
         for demo in demos:
             demo_duration(demo.duration)
@@ -457,7 +481,6 @@ class DiscreteDMP(ParamsMixin):
                     start, demo.yd[0], goal, transport, states[:n_recorded], basis[:n_recorded],
                 )
                 replays.append((gram, design.T @ (demo.y[:n_recorded] - free)))
-            dense = SAMPLES_PER_KERNEL * self.n_basis + 1
             if self.learner != "rfwr" and n_recorded < dense:
                 # RFWR grows its own kernels; the fixed bases need rows between coarse samples.
                 s, gate, target = _densify_rows(
@@ -503,6 +526,35 @@ class DiscreteDMP(ParamsMixin):
         self.goal_ = sum(d.y[-1] for d in demos) / len(demos)
         self.start_velocity_ = sum(d.yd[0] for d in demos) / len(demos)
         self.duration_ = sum(d.duration for d in demos) / len(demos)
+        self.dof_names_ = dof_names
+        return self
+
+    def _fit_linear(self, demo, config, centres, widths, dof_names) -> DiscreteDMP:
+        """Fit one recording of positions by the grid's linear operator (same weights as fit)."""
+        form, system = config["form"], config["system"]
+        alpha_z, beta_z = config["alpha_z"], config["beta_z"]
+        demo_duration(demo.duration)
+        tau = system.tau_for_duration(demo.duration, config["convergence"])
+        start, goal = demo.y[0], demo.y[-1]
+        if form.amplitude_scaled:
+            _warn_degenerate(goal - start, np.ptp(demo.y, axis=0))
+        transport = None
+        if form.transport:
+            transport = transport_weights(
+                system, alpha_z, beta_z, config["convergence"], centres, widths
+            )
+        factor, design, velocity = replay_fit_operator(
+            form, system, alpha_z, beta_z, tau, demo.t - demo.t[0], centres, widths, transport,
+            self.hold, self.forcing_weight, self.ridge, self.differentiation,
+        )
+        amplitude = form.amplitude(goal, start, alpha_z * beta_z)
+        self.centres_ = np.array(centres)
+        self.widths_ = np.array(widths)
+        self.weights_ = fit_linear_weights(factor, design, demo.y, amplitude)
+        self.start_ = start.copy()
+        self.goal_ = goal.copy()
+        self.start_velocity_ = velocity @ demo.y
+        self.duration_ = demo.duration
         self.dof_names_ = dof_names
         return self
 

@@ -24,8 +24,9 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
+from scipy.linalg import cho_factor, cho_solve
 
-from dmpkit.data.differentiation import is_uniform, with_derivatives
+from dmpkit.data.differentiation import is_uniform, transposed_derivatives, with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import RegressionBlock, gram_blocks, solve_ridge
 from dmpkit.numerics.basis import normalized_design
@@ -73,6 +74,17 @@ def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
             raise ValueError("y is required when t is an array of times")
         demos = [Trajectory(t, y, yd, ydd)]
     return [with_derivatives(demo, method) for demo in demos]
+
+
+def _positions_only(t, y, yd, ydd) -> Trajectory | None:
+    """Return ``fit``'s single demonstration if it gives positions alone, else ``None``."""
+    if isinstance(t, Trajectory):
+        if y is not None or yd is not None or ydd is not None:
+            return None
+        return t if t.yd is None and t.ydd is None else None
+    if isinstance(t, (list, tuple)) or y is None or yd is not None or ydd is not None:
+        return None
+    return Trajectory(t, y)
 
 
 def _replay_objective(grams, rhss, replays, forcing_weight):
@@ -172,6 +184,17 @@ def _replay_rows(
     grids (:class:`_ResponseCache`).
     """
     n_basis = centres.size
+    responses, gram = _responses_and_gram(
+        form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
+    )
+    unit = np.array([start, tau * start_velocity, goal, goal - start])
+    return responses[:, :n_basis], responses[:, n_basis:] @ unit, gram
+
+
+def _responses_and_gram(
+    form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
+):
+    """Return the unit responses (T, K + 4) and the kernels' Gram matrix, kept per grid."""
     key = (
         form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
         widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
@@ -181,12 +204,10 @@ def _replay_rows(
         responses = _unit_responses(
             form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
         )
-        design = responses[:, :n_basis]
+        design = responses[:, : centres.size]
         cached = (responses, design.T @ design)
         _RESPONSES.put(key, cached)
-    responses, gram = cached
-    unit = np.array([start, tau * start_velocity, goal, goal - start])
-    return responses[:, :n_basis], responses[:, n_basis:] @ unit, gram
+    return cached
 
 
 class _ResponseCache:
@@ -497,3 +518,129 @@ def _integrate_spring(
         z[i + 1] = phi[0, 0] * z[i] + contribution(gamma, i, i + 1)[0, 0]
     return z
 
+
+
+_FIT_OPERATORS = _ResponseCache(8)
+
+
+def fit_linear_weights(
+    factor: np.ndarray, design: np.ndarray, positions: np.ndarray, amplitude: np.ndarray
+) -> np.ndarray:
+    """Return the weights (D, K) of :func:`replay_fit_operator`'s fit of ``positions`` (T, D)."""
+    solved = cho_solve((factor, False), design @ positions).T
+    return np.divide(
+        solved, amplitude[:, None], out=np.zeros_like(solved), where=amplitude[:, None] != 0
+    )
+
+
+def replay_fit_operator(
+    form: Formulation,
+    system: PhaseSystem,
+    alpha_z: float,
+    beta_z: float,
+    tau: float,
+    times: np.ndarray,
+    centres: np.ndarray,
+    widths: np.ndarray,
+    transport: np.ndarray | None,
+    hold: float,
+    forcing_weight: float,
+    ridge: float,
+    method: str,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Return the linear map from a recording to the replay fit's weights, and to its velocity.
+
+    With the derivatives computed from the positions by a linear method
+    (:func:`~dmpkit.data.differentiation.transposed_derivatives`), every term of the replay
+    objective is linear in the recording ``Y`` (T, D): the forcing target
+    ``tau^2 D_2 Y + alpha_z tau D_1 Y + alpha_z beta_z (Y - 1 g^T) - O - carried (g - y0)^T``,
+    the weight-free replay through the start ``y0 = Y_0``, start velocity ``D_1 Y`` at the first
+    sample and goal ``g = Y_{T-1}``, and so the normal equations' right-hand side is
+    :math:`A^T Y` with :math:`A` fixed by the grid. The fit is then
+
+    .. math::
+
+        W^T \operatorname{diag}(a) = (G + \lambda I)^{-1} A^T Y,
+
+    one product and one solve with a kept Cholesky factor per fit, for the acceleration-level
+    formulations on one demonstration; ``G`` and ``lambda`` are those of the fit with the
+    derivatives (:func:`replay_design`).
+
+    Parameters
+    ----------
+    form, system, alpha_z, beta_z, tau, centres, widths, transport
+        The model's formulation, phase system, gains, time constant, basis and transport
+        weights (``None`` without transport).
+    times : array (T,)
+        The recording's sample times from 0.
+    hold, forcing_weight, ridge : float
+        The fit's hold at the goal, forcing-row weight and relative ridge.
+    method : {"auto", "whittaker", "gradient"}
+        How the velocities and accelerations follow from the positions.
+
+    Returns
+    -------
+    factor : array (K, K)
+        The upper Cholesky factor of ``G + lambda I`` (``scipy.linalg.cho_factor``'s).
+    design : array (K, T)
+        ``A^T``: the weights of DOF ``j`` are ``(G + lambda I)^{-1} A^T Y[:, j] / a_j``.
+    velocity : array (T,)
+        The row that gives the start velocity ``D_1 Y`` at the first sample.
+
+    References
+    ----------
+    .. [1] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
+       movement primitives: learning attractor models for motor behaviors. Neural Computation,
+       25(2), 328-373.
+    """
+    if form.velocity_form:
+        raise ValueError(f"formulation {form.name!r} has no acceleration-level target")
+    key = (
+        form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
+        widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
+        float(hold), float(forcing_weight), float(ridge), method,
+    )
+    cached = _FIT_OPERATORS.get(key)
+    if cached is not None:
+        return cached
+    n, n_basis = times.size, centres.size
+    duration = times[-1] - times[0]
+    extended = times
+    if hold:
+        extended = np.concatenate([times, hold_times(times[-1], duration, n, hold)])
+    states, basis = _phase_rows(system, tau, extended, centres, widths)
+    s, gate = system.phase(states), system.gate(states)
+    rows = np.ones(extended.size)
+    rows[n:] = np.sqrt(HOLD_FORCING_WEIGHT)
+    design = basis * (gate * rows)[:, None]
+    gram_f = design.T @ design
+    weighted = design * rows[:, None]
+    stiffness = alpha_z * beta_z
+    # Forcing rows: tau^2 ydd + alpha_z tau yd + k y on the recording; the hold is at rest at g.
+    recorded = design[:n]
+    a_f = transposed_derivatives(times, recorded, alpha_z * tau, tau**2, method)
+    a_f += stiffness * recorded
+    offset = form.spring_coefficient(stiffness) * s
+    if transport is not None:
+        offset = offset + gate * (basis @ transport)
+    displaced = weighted.T @ offset
+    a_f[-1] -= stiffness * recorded.sum(axis=0) + displaced
+    a_f[0] += displaced
+    # Replay rows: D^T (Y - free), free = R [y0, tau yd0, g, g - y0].
+    responses, gram_p = _responses_and_gram(
+        form, system, alpha_z, beta_z, tau, times, centres, widths, transport,
+        states[:n], basis[:n],
+    )
+    replay = responses[:, :n_basis]
+    unit = replay.T @ responses[:, n_basis:]
+    velocity = transposed_derivatives(times, np.eye(n, 1), 1.0, 0.0, method)[:, 0]
+    a_p = replay.copy()
+    a_p[0] -= unit[:, 0] - unit[:, 3]
+    a_p[-1] -= unit[:, 2] + unit[:, 3]
+    a_p -= np.outer(velocity, tau * unit[:, 1])
+    (gram,), (rhs,) = _replay_objective([gram_f], [a_f.T], [(gram_p, a_p.T)], forcing_weight)
+    scale = np.trace(gram) / n_basis
+    gram = gram + ridge * (scale if scale > 0 else 1.0) * np.eye(n_basis)
+    cached = (cho_factor(gram)[0], np.ascontiguousarray(rhs), velocity)
+    _FIT_OPERATORS.put(key, cached)
+    return cached

@@ -1,0 +1,87 @@
+"""The fit of one recording by the grid's linear operator against the fit with derivatives."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from dmpkit import DiscreteDMP
+from dmpkit.data.differentiation import differentiate, gradient_matrix, transposed_derivatives
+
+
+def recording(uniform: bool, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    if uniform:
+        t = np.linspace(0.0, 1.7, 700)
+    else:
+        # A recorder's jittered clock: steps from 0.6 to 1.4 times the mean.
+        t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.6, 1.4, 699))])
+        t *= 1.7 / t[-1]
+    u = t / 1.7
+    y = np.c_[np.sin(3 * u) + 0.2 * u, u**2 + 0.01 * rng.normal(size=u.size), 0.3 * u**3]
+    return t, y
+
+
+@pytest.mark.parametrize("uniform", [True, False])
+@pytest.mark.parametrize("method", ["auto", "gradient"])
+def test_transposed_derivatives_are_the_adjoint_of_differentiate(uniform, method):
+    t, y = recording(uniform)
+    x = np.random.default_rng(1).normal(size=(t.size, 4))
+    yd, ydd = differentiate(t, y, method)
+    direct = x.T @ (0.7 * yd + 0.2 * ydd)
+    adjoint = transposed_derivatives(t, x, 0.7, 0.2, method).T @ y
+    # The same sums in another order: rounding of the pentadiagonal solve and differences only
+    # (measured: 4e-13 at worst).
+    assert np.abs(adjoint - direct).max() <= 1e-11 * np.abs(direct).max()
+
+
+@pytest.mark.parametrize("spacing", [0.01, None])
+def test_gradient_matrix_is_numpy_gradient(spacing):
+    t = np.cumsum(np.random.default_rng(2).uniform(0.5, 1.5, 40))
+    spacing = t if spacing is None else spacing
+    f = np.random.default_rng(3).normal(size=(40, 3))
+    g = gradient_matrix(spacing, 40)
+    np.testing.assert_allclose(g @ f, np.gradient(f, spacing, axis=0, edge_order=2), rtol=1e-13,
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("formulation", ["minjerk", "hoffmann2009", "ijspeert2013"])
+@pytest.mark.parametrize("hold", [0.3, 0.0])
+@pytest.mark.parametrize("uniform", [True, False])
+@pytest.mark.parametrize("method", ["auto", "gradient"])
+def test_linear_fit_replays_as_the_fit_with_derivatives(formulation, hold, uniform, method):
+    t, y = recording(uniform)
+    yd, ydd = differentiate(t, y, method)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        linear = DiscreteDMP(30, formulation, hold=hold, differentiation=method).fit(t, y)
+        general = DiscreteDMP(30, formulation, hold=hold, differentiation=method).fit(
+            t, y, yd, ydd
+        )
+    extent = np.ptp(y, axis=0).max()
+    np.testing.assert_allclose(linear.start_velocity_, general.start_velocity_, rtol=0,
+                               atol=1e-9 * extent)
+    a, b = linear.rollout(dt=0.002).y, general.rollout(dt=0.002).y
+    # The two compute the same normal equations in another order; with the relative ridge
+    # 1e-10 the weights may differ by up to ~1e-6 of their size in the flattest directions,
+    # which the replay barely sees (measured: 2e-12 of the extent here, 1.5e-9 on LASA shapes
+    # with 50 kernels).
+    assert np.abs(a - b).max() <= 1e-7 * extent
+    np.testing.assert_array_equal(linear.goal_, y[-1])
+    np.testing.assert_array_equal(linear.start_, y[0])
+
+
+def test_linear_fit_is_used_and_refits_on_one_grid_alike():
+    t, y = recording(True)
+    first = DiscreteDMP(30).fit(t, y).weights_
+    again = DiscreteDMP(30).fit(t, 2.0 * y).weights_
+    # Linear in the recording: twice the positions give twice the weights.
+    np.testing.assert_allclose(again, 2.0 * first, rtol=1e-12, atol=1e-12 * np.abs(first).max())
+
+
+def test_transposed_derivatives_bad_input():
+    t = np.linspace(0.0, 1.0, 20)
+    with pytest.raises(ValueError, match="x must have shape"):
+        transposed_derivatives(t, np.zeros((19, 2)), 1.0, 0.0)
+    with pytest.raises(ValueError, match="method"):
+        transposed_derivatives(t, np.zeros((20, 2)), 1.0, 0.0, "savgol")
