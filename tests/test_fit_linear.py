@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dmpkit import DiscreteDMP
-from dmpkit.data.differentiation import differentiate, gradient_matrix, transposed_derivatives
+from dmpkit.data.differentiation import differentiate, gradient_bands, transposed_derivatives
 
 
 def recording(uniform: bool, seed: int = 0):
@@ -36,13 +36,19 @@ def test_transposed_derivatives_are_the_adjoint_of_differentiate(uniform, method
 
 
 @pytest.mark.parametrize("spacing", [0.01, None])
-def test_gradient_matrix_is_numpy_gradient(spacing):
-    t = np.cumsum(np.random.default_rng(2).uniform(0.5, 1.5, 40))
+def test_gradient_bands_are_numpy_gradient(spacing):
+    n = 40
+    t = np.cumsum(np.random.default_rng(2).uniform(0.5, 1.5, n))
     spacing = t if spacing is None else spacing
-    f = np.random.default_rng(3).normal(size=(40, 3))
-    g = gradient_matrix(spacing, 40)
-    np.testing.assert_allclose(g @ f, np.gradient(f, spacing, axis=0, edge_order=2), rtol=1e-13,
-                               atol=1e-12)
+    bands = gradient_bands(spacing, n)
+    dense = np.zeros((n, n))
+    for offset in range(-2, 3):
+        for j in range(n):
+            if 0 <= j + offset < n:
+                dense[j + offset, j] = bands[offset + 2, j]
+    f = np.random.default_rng(3).normal(size=(n, 3))
+    np.testing.assert_allclose(dense @ f, np.gradient(f, spacing, axis=0, edge_order=2),
+                               rtol=1e-13, atol=1e-12)
 
 
 @pytest.mark.parametrize("formulation", ["minjerk", "hoffmann2009", "ijspeert2013"])
@@ -85,3 +91,24 @@ def test_transposed_derivatives_bad_input():
         transposed_derivatives(t, np.zeros((19, 2)), 1.0, 0.0)
     with pytest.raises(ValueError, match="method"):
         transposed_derivatives(t, np.zeros((20, 2)), 1.0, 0.0, "savgol")
+
+
+def test_compiled_hermite_filter_is_the_polynomial_filter():
+    from dmpkit.numerics.linear import hermite_filter_positions, propagate
+    from dmpkit.numerics.transformation import U_Z, step_matrices
+
+    phi, gamma = step_matrices(25.0, 6.25, 0.4, 0.002)
+    weights = np.ascontiguousarray(gamma[:, 4 * U_Z : 4 * U_Z + 4])
+    rng = np.random.default_rng(4)
+    hermite = rng.normal(size=(500, 2, 7))
+    constant = rng.normal(size=(2, 7))
+    x0 = rng.normal(size=(2, 7))
+    pairs = np.concatenate([hermite[:-1], hermite[1:]], axis=1)
+    drive = weights @ pairs + constant
+    expected = propagate(phi, x0, drive)
+    state = x0.copy()
+    positions = hermite_filter_positions(phi, weights, constant, state, hermite)
+    # Two summation orders of one stable recursion (|eigenvalues| < 1): rounding only.
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(positions, expected[1:, 0], rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(state, expected[-1], rtol=0, atol=1e-12 * scale)

@@ -202,37 +202,40 @@ def _unit_spacing(t: np.ndarray, unit_t: np.ndarray) -> float | np.ndarray:
     return float(np.mean(np.diff(unit_t))) if is_uniform(t) else unit_t
 
 
-def gradient_matrix(spacing: float | np.ndarray, n: int):
-    """Return ``np.gradient``'s second-order operator on ``n`` samples as a sparse matrix.
+def gradient_bands(spacing: float | np.ndarray, n: int) -> np.ndarray:
+    """Return ``np.gradient``'s second-order operator ``G`` on ``n`` samples by its columns' bands.
 
-    Row ``i`` of ``G`` holds the weights with which ``np.gradient(f, spacing, edge_order=2)[i]``
-    combines the samples of ``f``: three neighbours in the interior, the three first or last
-    samples at the ends. Read off by applying ``np.gradient`` itself to five interleaved combs,
-    each column of ``G`` lying within two rows of its sample, so the operator is the one the
+    ``bands[o + 2, j] = G[j + o, j]`` for ``o = -2 ... 2`` (zero outside the matrix): row ``i``
+    of ``G`` combines three neighbours in the interior and the three first or last samples at
+    the ends. Read off by applying ``np.gradient`` itself to five interleaved combs, each column
+    of ``G`` lying within two rows of its sample, so the operator is the one the
     differentiation uses.
     """
-    from scipy.sparse import csr_matrix
-
     probes = np.zeros((n, 5))
     probes[np.arange(n), np.arange(n) % 5] = 1.0
     response = np.gradient(probes, spacing, axis=0, edge_order=2)
-    rows, cols, values = [], [], []
+    bands = np.zeros((5, n))
     for offset in range(-2, 3):
-        # Column j's entries sit in rows j - 2 ... j + 2; comb j % 5 holds only column j there.
         j = np.arange(max(0, -offset), min(n, n - offset))
-        rows.append(j + offset)
-        cols.append(j)
-        values.append(response[j + offset, j % 5])
-    rows, cols, values = (np.concatenate(v) for v in (rows, cols, values))
-    keep = values != 0.0
-    return csr_matrix((values[keep], (rows[keep], cols[keep])), shape=(n, n))
+        bands[offset + 2, j] = response[j + offset, j % 5]
+    return bands
+
+
+def _transposed_gradient(bands: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Return ``G^T x`` for the banded ``G`` of :func:`gradient_bands`, ``x`` of shape (n, K)."""
+    n = x.shape[0]
+    out = bands[2][:, None] * x
+    for offset in (-2, -1, 1, 2):
+        lo, hi = max(0, -offset), min(n, n - offset)
+        out[lo:hi] += bands[offset + 2, lo:hi, None] * x[lo + offset : hi + offset]
+    return out
 
 
 def transposed_derivatives(
     t: np.ndarray,
     x: np.ndarray,
-    first: float,
-    second: float,
+    first: float | np.ndarray,
+    second: float | np.ndarray,
     method: str = "auto",
     bandwidth: float = 0.003,
 ) -> np.ndarray:
@@ -246,7 +249,7 @@ def transposed_derivatives(
 
         D_1 = rac{1}{T} G S, \qquad D_2 = rac{1}{T^2} G G S,
 
-    ``G`` the second-order gradient (:func:`gradient_matrix`) and ``S`` the Whittaker smoother
+    ``G`` the second-order gradient (:func:`gradient_bands`) and ``S`` the Whittaker smoother
     (symmetric; the identity for ``"gradient"``). A least-squares fit whose targets are linear in
     the derivatives needs ``D^T x`` for its design columns ``x`` (T, K), not the derivatives of
     every DOF.
@@ -257,8 +260,9 @@ def transposed_derivatives(
         Sample times.
     x : array (T, K)
         Columns to transform.
-    first, second : float
-        Coefficients of the velocity and acceleration operators.
+    first, second : float or array (K,)
+        Coefficients of the velocity and acceleration operators, one for all columns or one
+        per column.
     method : {"auto", "whittaker", "gradient"}
     bandwidth : float
         The smoother's bandwidth, as in :func:`differentiate`.
@@ -272,13 +276,14 @@ def transposed_derivatives(
     x = np.asarray(x, float)
     if x.ndim != 2 or x.shape[0] != t.size:
         raise ValueError(f"x must have shape ({t.size}, K), got {x.shape}")
+    first, second = (np.broadcast_to(np.asarray(c, float), x.shape[1:]) for c in (first, second))
     duration = t[-1] - t[0]
     unit_t = (t - t[0]) / duration
-    grad_t = gradient_matrix(_unit_spacing(t, unit_t), t.size).T.tocsr()
-    inner = grad_t @ x
+    bands = gradient_bands(_unit_spacing(t, unit_t), t.size)
+    inner = _transposed_gradient(bands, x)
     inner *= second / duration**2
     inner += x * (first / duration)
-    out = grad_t @ inner
+    out = _transposed_gradient(bands, inner)
     if method == "gradient":
         return out
     bandwidth = positive_float(bandwidth, "bandwidth")

@@ -15,6 +15,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.signal import lfilter
 
+from dmpkit._jit import jit
+
 TAYLOR_NORM = 0.5
 """:func:`small_expm` halves its argument until its infinity norm is at most this."""
 TAYLOR_TERMS = 20
@@ -194,6 +196,61 @@ def propagate(
     out[: n + 1] = head
     out[n + 1 :], _ = lfilter([1.0], a, drive, axis=0, zi=zi)
     return out
+
+
+@jit
+def hermite_filter_positions(
+    phi: np.ndarray, gamma: np.ndarray, constant: np.ndarray, state: np.ndarray,
+    hermite: np.ndarray,
+) -> np.ndarray:
+    r"""Run a two-state exact step map on Hermite-interpolated inputs; return the positions.
+
+    .. math::
+
+        x_{k+1} = \Phi x_k + \Gamma \begin{pmatrix} u_k & \dot u_k & u_{k+1} & \dot u_{k+1}
+        \end{pmatrix}^T + c,
+
+    for every column of the inputs at once, with ``x = (y, z)``. The compiled counterpart of
+    :func:`propagate` with ``output = (1, 0)`` for the two-state transformation system: one
+    pass over the samples instead of a polynomial filter and the products that feed it.
+
+    Parameters
+    ----------
+    phi : array (2, 2)
+        Transition matrix of one step.
+    gamma : array (2, 4)
+        The input's Hermite weights ``(u_k, u_k', u_{k+1}, u_{k+1}')`` of one step.
+    constant : array (2, C)
+        A constant drive per column (e.g. the goal's).
+    state : array (2, C)
+        ``x_0``; updated in place to the last state.
+    hermite : array (T, 2, C)
+        ``hermite[k, 0]`` the input at sample ``k``, ``hermite[k, 1]`` its rate.
+
+    Returns
+    -------
+    array (T - 1, C)
+        The positions ``y_1 ... y_{T-1}``.
+    """
+    n_steps = hermite.shape[0] - 1
+    n_columns = state.shape[1]
+    positions = np.empty((n_steps, n_columns))
+    for k in range(n_steps):
+        for j in range(n_columns):
+            u0, du0 = hermite[k, 0, j], hermite[k, 1, j]
+            u1, du1 = hermite[k + 1, 0, j], hermite[k + 1, 1, j]
+            y, z = state[0, j], state[1, j]
+            y_next = (
+                phi[0, 0] * y + phi[0, 1] * z + gamma[0, 0] * u0 + gamma[0, 1] * du0
+                + gamma[0, 2] * u1 + gamma[0, 3] * du1 + constant[0, j]
+            )
+            z_next = (
+                phi[1, 0] * y + phi[1, 1] * z + gamma[1, 0] * u0 + gamma[1, 1] * du0
+                + gamma[1, 2] * u1 + gamma[1, 3] * du1 + constant[1, j]
+            )
+            state[0, j], state[1, j] = y_next, z_next
+            positions[k, j] = y_next
+    return positions
 
 
 def characteristic_polynomial(phi: np.ndarray) -> np.ndarray:

@@ -26,11 +26,12 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 from scipy.linalg import cho_factor, cho_solve
 
+from dmpkit._jit import USE_NUMBA
 from dmpkit.data.differentiation import is_uniform, transposed_derivatives, with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import RegressionBlock, gram_blocks, solve_ridge
 from dmpkit.numerics.basis import normalized_design
-from dmpkit.numerics.linear import cached_hermite_step, propagate
+from dmpkit.numerics.linear import cached_hermite_step, hermite_filter_positions, propagate
 from dmpkit.numerics.phase import (
     PhaseSystem,
     phase_at,
@@ -317,6 +318,14 @@ def _unit_responses(
     runs = _uniform_runs(times)
     for lo, hi in runs:
         phi, gamma = step_matrices(alpha_z, beta_z, tau, (times[hi] - times[lo]) / (hi - lo))
+        if USE_NUMBA:
+            # One compiled pass over the samples (the filter below needs products first).
+            constant = np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
+            positions[lo + 1 : hi + 1] = hermite_filter_positions(
+                phi, np.ascontiguousarray(gamma[:, 4 * channel : 4 * channel + 4]), constant,
+                state, hermite[lo : hi + 1],
+            )
+            continue
         # input_contribution's product: (2, 4) x (4, C) per step, plus the constant goal.
         drive = gamma[:, 4 * channel : 4 * channel + 4] @ pairs[lo:hi]
         drive += np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
@@ -618,7 +627,14 @@ def replay_fit_operator(
     stiffness = alpha_z * beta_z
     # Forcing rows: tau^2 ydd + alpha_z tau yd + k y on the recording; the hold is at rest at g.
     recorded = design[:n]
-    a_f = transposed_derivatives(times, recorded, alpha_z * tau, tau**2, method)
+    # One pass for the K design columns and the first sample's velocity row D_1^T e_0.
+    columns = np.zeros((n, n_basis + 1))
+    columns[:, :n_basis] = recorded
+    columns[0, n_basis] = 1.0
+    first, second = np.full(n_basis + 1, alpha_z * tau), np.full(n_basis + 1, tau**2)
+    first[-1], second[-1] = 1.0, 0.0
+    transposed = transposed_derivatives(times, columns, first, second, method)
+    a_f, velocity = transposed[:, :n_basis], transposed[:, n_basis]
     a_f += stiffness * recorded
     offset = form.spring_coefficient(stiffness) * s
     if transport is not None:
@@ -633,7 +649,6 @@ def replay_fit_operator(
     )
     replay = responses[:, :n_basis]
     unit = replay.T @ responses[:, n_basis:]
-    velocity = transposed_derivatives(times, np.eye(n, 1), 1.0, 0.0, method)[:, 0]
     a_p = replay.copy()
     a_p[0] -= unit[:, 0] - unit[:, 3]
     a_p[-1] -= unit[:, 2] + unit[:, 3]
