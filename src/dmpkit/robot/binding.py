@@ -55,6 +55,9 @@ class Binding:
         ``kwargs(loop) -> dict``: the keyword arguments of each step.
     fresh : bool
         True until the first tick after binding (whose output is the runner's current state).
+    unchecked : int
+        Outputs still to be checked for one value per joint (the first two: the runner's state
+        when bound and its first step).
     """
 
     runner: Runner
@@ -62,6 +65,7 @@ class Binding:
     index: np.ndarray
     kwargs: Callable[[Any], dict] | None = None
     fresh: bool = True
+    unchecked: int = 2
 
 
 def joint_selection(joints: JointMap, names: Sequence[str]) -> np.ndarray:
@@ -202,7 +206,8 @@ class Bindings:
         NonFiniteCommandError
             When a runner's output is not finite (the desired state is left as it was).
         ValueError
-            When a runner's output has the wrong number of values.
+            When a runner's output has the wrong number of values (checked at the first two
+            ticks of a binding, when a runner of the wrong size shows).
         """
         n = self.joints.size
         q = np.zeros(n)
@@ -221,19 +226,26 @@ class Bindings:
                     f"{', '.join(b.joints)} commanded a non-finite state (y = "
                     f"{np.asarray(out[0]).tolist()})"
                 )
-            for name, value in zip(("y", "yd", "ydd"), out, strict=True):
-                message = _size_error(b, name, value)
-                if message is not None:
-                    raise ValueError(
-                        f"runner: the {type(b.runner).__name__} returned {message} at tick "
-                        f"{tick} (t = {t:.6g} s)"
-                    )
+            if b.unchecked:
+                b.unchecked -= 1
+                _check_sizes(b, out, tick, t)
             q[b.index] += out[0]
             qd[b.index] += out[1]
             qdd[b.index] += out[2]
             driven[b.index] = True
         q[~driven] = self.hold[~driven]
         self.q_des, self.qd_des, self.qdd_des = q, qd, qdd
+
+
+def _check_sizes(b: Binding, out, tick: int, t: float) -> None:
+    """Raise a ``ValueError`` unless a runner's output has one value per joint."""
+    for name, value in zip(("y", "yd", "ydd"), out, strict=True):
+        message = _size_error(b, name, value)
+        if message is not None:
+            raise ValueError(
+                f"runner: the {type(b.runner).__name__} returned {message} at tick {tick} "
+                f"(t = {t:.6g} s)"
+            )
 
 
 def _first_output(b: Binding, measured: Callable[[np.ndarray], np.ndarray]):
