@@ -89,13 +89,15 @@ from dmpkit.primitives.discrete_replay import (
     _warn_degenerate,
     fit_linear_weights,
     hold_times,
-    minimum_jerk_step,
     replay_design,
     replay_fit_operator,
+)
+from dmpkit.primitives.discrete_runner import DiscreteRunner, _check_forcing, resolve_movement
+from dmpkit.primitives.discrete_transport import (
+    minimum_jerk_step,
     transport_forcing,
     transport_weights,
 )
-from dmpkit.primitives.discrete_runner import DiscreteRunner, _check_forcing, resolve_movement
 from dmpkit.primitives.formulations import get_formulation
 
 __all__ = [

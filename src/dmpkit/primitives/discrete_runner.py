@@ -50,7 +50,7 @@ from dmpkit.numerics.transformation import (
     step_map,
 )
 from dmpkit.primitives.discrete_plan import DiscreteConfig, _Plan
-from dmpkit.primitives.discrete_replay import transport_weights
+from dmpkit.primitives.discrete_transport import transport_weights
 from dmpkit.primitives.formulations import get_formulation
 
 if TYPE_CHECKING:
@@ -97,7 +97,7 @@ def movement_plan(
     """Return the plan a runner steps: a model's frozen configuration and fitted kernels.
 
     With the ``minjerk`` formulation the plan also holds the weights of its minimum-jerk
-    transport term (:func:`~dmpkit.primitives.discrete_replay.transport_weights`).
+    transport term (:func:`~dmpkit.primitives.discrete_transport.transport_weights`).
     """
     form = get_formulation(config.formulation)
     system = config.phase_system
