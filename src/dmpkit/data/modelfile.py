@@ -46,7 +46,16 @@ import numpy as np
 
 from dmpkit._estimator import check_dof_names, default_dof_names
 from dmpkit._version import __version__
-from dmpkit.data.io import FileFormatError, atomic_write, read_text
+from dmpkit.data.io import (
+    FileFormatError,
+    atomic_write,
+    check_keys,
+    is_json_number,
+    json_floats,
+    parse_json,
+    read_text,
+    short_repr,
+)
 from dmpkit.data.modeltypes import MODEL_TYPES, Field, ModelType, register_model_type
 
 __all__ = [
@@ -150,19 +159,6 @@ def save_model(model: Any, path: str | os.PathLike) -> Path:
     return atomic_write(path, text + "\n")
 
 
-def _reject_constant(name: str):
-    raise ValueError(f"{name} is not allowed in a model file")
-
-
-def _unique_keys(pairs):
-    out = {}
-    for key, value in pairs:
-        if key in out:
-            raise ValueError(f"key {key!r} appears twice")
-        out[key] = value
-    return out
-
-
 def load_model(path: str | os.PathLike) -> Any:
     """Read a model written by :func:`save_model`.
 
@@ -177,7 +173,7 @@ def load_model(path: str | os.PathLike) -> Any:
     if not text.strip():
         raise FileFormatError(path, "the file is empty")
     try:
-        data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+        data = parse_json(text)
     except json.JSONDecodeError as exc:
         raise FileFormatError(
             path, f"not valid JSON: {exc.msg} (column {exc.colno})", exc.lineno
@@ -237,23 +233,17 @@ def _dof_count(names: Any, dims: dict[str, int]) -> int:
     return len(names) if isinstance(names, list) else 0
 
 
-def _check_keys(section: dict, expected, where: str, source: str, optional=()) -> None:
-    missing = [k for k in expected if k not in section and k not in optional]
-    extra = sorted(k for k in section if k not in expected)
-    prefix = f"{where}: " if where else ""
-    if missing:
-        raise FileFormatError(source, f"{prefix}missing key(s) {', '.join(map(repr, missing))}")
-    if extra:
-        raise FileFormatError(source, f"{prefix}unexpected key(s) {', '.join(map(repr, extra))}")
+def _check_keys(section: Any, expected, where: str, source: str, optional=()) -> None:
+    """:func:`~dmpkit.data.io.check_keys`, its error as a :class:`FileFormatError` of ``source``."""
+    try:
+        check_keys(section, expected, where, optional)
+    except ValueError as exc:
+        raise FileFormatError(source, str(exc)) from None
 
 
 def _check_section(
     section: Any, spec: dict[str, Field], where: str, source: str, dims: dict[str, int]
 ) -> dict:
-    if not isinstance(section, dict):
-        raise FileFormatError(
-            source, f"{where} must be a JSON object, got {type(section).__name__}"
-        )
     optional = [k for k, f in spec.items() if not f.required]
     _check_keys(section, spec, where, source, optional)
     out = {}
@@ -268,18 +258,14 @@ def _check_section(
     return out
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
 def _check_int(value: Any, field: Field, label: str, dims: dict[str, int]) -> int:
     """Check an integer field (no bool, no float), positive where required, within 2^53."""
     if type(value) is not int:
-        raise ValueError(f"{label} must be an integer, got {_short(value)}")
+        raise ValueError(f"{label} must be an integer, got {short_repr(value)}")
     if field.positive and value <= 0:
-        raise ValueError(f"{label} must be > 0, got {_short(value)}")
+        raise ValueError(f"{label} must be > 0, got {short_repr(value)}")
     if abs(value) > 2**53:
-        raise ValueError(f"{label} is out of range, got {_short(value)}")
+        raise ValueError(f"{label} is out of range, got {short_repr(value)}")
     return value
 
 
@@ -296,12 +282,12 @@ def _check_str(value: Any, field: Field, label: str, dims: dict[str, int]) -> st
 
 def _check_float(value: Any, field: Field, label: str, dims: dict[str, int]) -> float:
     """Check a finite number, positive where required, and return it as a float."""
-    if not _is_number(value):
-        raise ValueError(f"{label} must be a number, got {_short(value)}")
+    if not is_json_number(value):
+        raise ValueError(f"{label} must be a number, got {short_repr(value)}")
     try:
         value = float(value)
     except OverflowError:
-        raise ValueError(f"{label} is too large for a float ({_short(value)})") from None
+        raise ValueError(f"{label} is too large for a float ({short_repr(value)})") from None
     if not math.isfinite(value):
         raise ValueError(f"{label} must be finite, got {value!r}")
     if field.positive and value <= 0:
@@ -317,7 +303,7 @@ def _check_json(value: Any, field: Field, label: str, dims: dict[str, int]) -> A
 
 def _check_array(value: Any, field: Field, label: str, dims: dict[str, int]) -> np.ndarray:
     """Check a finite array whose named axes agree with the other arrays' (``dims``)."""
-    arr = _nested_floats(value, label, len(field.shape))
+    arr = json_floats(value, label, len(field.shape), finite=False)
     for axis, name in enumerate(field.shape):
         size = arr.shape[axis]
         if size == 0:
@@ -354,19 +340,13 @@ MAX_DEPTH = 32
 """Deepest nesting of lists and objects accepted in a plain-JSON hyperparameter."""
 
 
-def _short(value: Any) -> str:
-    """``repr`` of a value read from a file, cut to one readable line."""
-    text = repr(value)
-    return text if len(text) <= 60 else f"{text[:40]}... ({len(text)} characters)"
-
-
 def _check_plain(value: Any, label: str, depth: int = 0) -> None:
     """Plain JSON data: null, booleans, strings, finite numbers, lists and objects of these."""
     if depth > MAX_DEPTH:
         raise ValueError(f"{label} is nested more than {MAX_DEPTH} levels deep")
     if value is None or isinstance(value, (bool, str)):
         return
-    if _is_number(value):
+    if is_json_number(value):
         try:
             finite = math.isfinite(value)
         except OverflowError:
@@ -383,31 +363,3 @@ def _check_plain(value: Any, label: str, depth: int = 0) -> None:
             _check_plain(item, label, depth + 1)
         return
     raise ValueError(f"{label} holds an unsupported value {value!r}")
-
-
-def _nested_floats(value: Any, label: str, ndim: int) -> np.ndarray:
-    """Return a rectangular nested list of numbers of depth ``ndim`` as a float64 array."""
-
-    def walk(item, depth):
-        if depth == ndim:
-            if not _is_number(item):
-                raise ValueError(f"{label} must hold numbers, found {_short(item)}")
-            return
-        if not isinstance(item, list):
-            raise ValueError(
-                f"{label} must be a {ndim}-D list of numbers, found {_short(item)} at depth "
-                f"{depth}"
-            )
-        for sub in item:
-            walk(sub, depth + 1)
-
-    walk(value, 0)
-    try:
-        arr = np.array(value, dtype=float)
-    except OverflowError:
-        raise ValueError(f"{label} holds a number too large for a float") from None
-    except ValueError:
-        raise ValueError(f"{label} must be a rectangular {ndim}-D list (ragged rows)") from None
-    if arr.ndim != ndim:
-        raise ValueError(f"{label} must be a rectangular {ndim}-D list, got shape {arr.shape}")
-    return arr

@@ -31,7 +31,7 @@ import numpy as np
 
 from dmpkit._validation import positive_float, positive_int
 from dmpkit._version import __version__
-from dmpkit.data.io import atomic_write, read_text
+from dmpkit.data.io import atomic_write, check_keys, json_floats, parse_json, read_text
 from dmpkit.data.modelfile import model_from_dict, model_to_dict
 from dmpkit.policy.backends import (
     Backend,
@@ -89,14 +89,14 @@ class UpdateRecord:
     @classmethod
     def from_json(cls, data: Any, where: str) -> UpdateRecord:
         """Read a record written by :meth:`to_json`, checking every field."""
-        _keys(data, {"update", "mean", "covariance", "samples", "costs", "mean_cost"}, where)
+        check_keys(data, ("update", "mean", "covariance", "samples", "costs", "mean_cost"), where)
         return cls(
             int(data["update"]),
-            _floats(data["mean"], f"{where}.mean", 1),
-            _floats(data["covariance"], f"{where}.covariance", None),
-            _floats(data["samples"], f"{where}.samples", 2),
-            _floats(data["costs"], f"{where}.costs", 2),
-            _floats(data["mean_cost"], f"{where}.mean_cost", 1),
+            json_floats(data["mean"], f"{where}.mean", 1),
+            json_floats(data["covariance"], f"{where}.covariance", (1, 2)),
+            json_floats(data["samples"], f"{where}.samples", 2),
+            json_floats(data["costs"], f"{where}.costs", 2),
+            json_floats(data["mean_cost"], f"{where}.mean_cost", 1),
         )
 
 
@@ -434,10 +434,10 @@ def load_search(path: str | os.PathLike) -> PolicySearch:
     path = Path(path)
     text = read_text(path)
     try:
-        data = json.loads(text, parse_constant=_no_constant)
+        data = parse_json(text)
     except (json.JSONDecodeError, RecursionError) as exc:
         raise ValueError(f"{path}: not a JSON document ({exc})") from None
-    except ValueError as exc:  # NaN or Infinity
+    except ValueError as exc:  # NaN, Infinity or a key given twice
         raise ValueError(f"{path}: {exc}") from None
     return search_from_dict(data, str(path))
 
@@ -451,12 +451,12 @@ def search_from_dict(data: Any, source: str = "state") -> PolicySearch:
             f"{source}: schema_version {data.get('schema_version')!r} is not supported "
             f"(this dmpkit reads {SCHEMA_VERSION})"
         )
-    keys = {
+    keys = (
         "format", "schema_version", "method", "dmpkit_version", "settings", "seed", "n_samples",
         "initial_covariance", "parameters", "model", "mean", "covariance", "history",
         "final_mean_cost",
-    }
-    _keys(data, keys, source)
+    )
+    check_keys(data, keys, source)
     model = model_from_dict(data["model"], f"{source}: model")
     names = data["parameters"]
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
@@ -466,7 +466,7 @@ def search_from_dict(data: Any, source: str = "state") -> PolicySearch:
     if not isinstance(settings, dict):
         raise ValueError(f"{source}: settings must be an object")
     common = {
-        "covariance": _floats(data["initial_covariance"], f"{source}.initial_covariance", 2),
+        "covariance": json_floats(data["initial_covariance"], f"{source}.initial_covariance", 2),
         "n_samples": data["n_samples"],
         "seed": data["seed"],
     }
@@ -478,9 +478,9 @@ def search_from_dict(data: Any, source: str = "state") -> PolicySearch:
         if data["method"] == "PIBB":
             search: PolicySearch = PIBB(parameters, **common, **settings)
             search.history = history
-            search.mean = _floats(data["mean"], f"{source}.mean", 1)
+            search.mean = json_floats(data["mean"], f"{source}.mean", 1)
             search.covariance = as_covariance(
-                _floats(data["covariance"], f"{source}.covariance", 2), parameters.size
+                json_floats(data["covariance"], f"{source}.covariance", 2), parameters.size
             )
         elif data["method"] == "CMAES":
             search = CMAES(parameters, **common, **settings)
@@ -494,7 +494,7 @@ def search_from_dict(data: Any, source: str = "state") -> PolicySearch:
     if search.mean.shape != (parameters.size,):
         raise ValueError(f"{source}: mean has the wrong length")
     final = data["final_mean_cost"]
-    search.final_mean_cost = None if final is None else _floats(final, f"{source}.final", 1)
+    search.final_mean_cost = None if final is None else json_floats(final, f"{source}.final", 1)
     return search
 
 
@@ -551,36 +551,7 @@ def _stack(results: list[np.ndarray], where: str) -> np.ndarray:
     return np.array(results)
 
 
-def _no_constant(name: str):
-    raise ValueError(f"{name} is not valid JSON")
-
-
-def _keys(data: Any, expected: set[str], where: str) -> None:
-    if not isinstance(data, dict):
-        raise ValueError(f"{where}: expected an object")
-    missing, extra = expected - set(data), set(data) - expected
-    if missing or extra:
-        raise ValueError(
-            f"{where}: missing {sorted(missing)}, unexpected {sorted(extra)}"
-            if missing and extra
-            else f"{where}: missing {sorted(missing)}" if missing
-            else f"{where}: unexpected {sorted(extra)}"
-        )
-
-
 def _list(value: Any, where: str) -> list:
     if not isinstance(value, list):
         raise ValueError(f"{where}: expected a list")
     return value
-
-
-def _floats(value: Any, where: str, ndim: int | None) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: expected numbers") from None
-    if arr.dtype == object or (ndim is not None and arr.ndim != ndim):
-        raise ValueError(f"{where}: expected a {ndim}-D array of numbers")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{where}: numbers must be finite")
-    return arr
