@@ -2,7 +2,8 @@
 
 Run ``.venv/bin/python benchmarks/bench_rfwr.py [--quick]``. Prints the machine, then
 
-1. RFWR updates per second on the 2-D "cross" data (SPEC 3.7) and on a 1-D DMP phase stream;
+1. RFWR updates per second on the 2-D "cross" data of Schaal & Atkeson (1998) and on a 1-D DMP
+   phase stream;
 2. the time to learn one 1000-sample 2-D LASA demonstration (rows + RFWR, and the LWR/ridge
    batch fits for comparison);
 3. reproduction RMS error relative to the demo's extent, RFWR vs 50-kernel LWR and ridge, over

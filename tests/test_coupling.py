@@ -1,4 +1,5 @@
-"""Discrete-rhythmic coupling: the elbow experiment (SPEC 6). Statistics, not pictures."""
+"""Discrete-rhythmic coupling: the elbow oscillation-and-shift experiment of Sternad et al. (2002),
+as Schaal (2006) explains it. Statistics, not pictures."""
 
 from __future__ import annotations
 

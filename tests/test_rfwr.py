@@ -1,4 +1,5 @@
-"""RFWR (SPEC 3.1-3.5): each rule on its own, the "cross" test, known answers, bad input."""
+"""RFWR (Schaal & Atkeson 1998): each rule on its own, the "cross" test, known answers, bad
+input."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from dmpkit.learning.rfwr_fields import _FIELD_ARRAYS
 
 
 def cross(X: np.ndarray) -> np.ndarray:
-    """The test function of every RFWR/LWPR script (SPEC 3.7)."""
+    """The "cross" test function of Schaal & Atkeson (1998), used by every RFWR/LWPR script."""
     return np.maximum.reduce(
         [
             np.exp(-10 * X[:, 0] ** 2),
@@ -170,7 +171,7 @@ def test_metric_gradient_matches_finite_differences_of_activation():
 
 
 def test_penalty_gradient_is_that_of_the_squared_metric():
-    """d/dM and d2/dM2 of (gamma/n) sum D_ij^2 over the upper triangle (SPEC 3.3)."""
+    """d/dM and d2/dM2 of the metric penalty (gamma/n) sum D_ij^2 over the upper triangle."""
     rng = np.random.default_rng(4)
     M = np.triu(rng.uniform(0.5, 2.0, (2, 2)))
     D = M.T @ M
@@ -316,7 +317,7 @@ def test_one_dimensional_sine():
 
 
 def test_regressor_model_learns_slopes_through_the_origin():
-    """``y = g(x) r`` with the slope-times-regressor local model (SPEC 1.2)."""
+    """``y = g(x) r`` with the slope-times-regressor local model (the DMP's forcing-term fit)."""
     rng = np.random.default_rng(2)
     n = 600
     X = rng.uniform(0, 1, (n, 1))
@@ -341,7 +342,8 @@ def test_regressor_model_learns_slopes_through_the_origin():
 
 @pytest.mark.parametrize("diag_only", [False, True])
 def test_cross_function(diag_only):
-    """SPEC 3.7: 500 noisy samples in [-1, 1]^2, 20 epochs in random order, 41 x 41 grid."""
+    """The "cross" benchmark: 500 noisy samples in [-1, 1]^2, 20 epochs in random order, 41 x 41
+    test grid."""
     rng = np.random.default_rng(0)
     X = rng.uniform(-1, 1, (500, 2))
     y = cross(X) + 0.1 * rng.standard_normal(500)

@@ -21,7 +21,7 @@ from dmpkit.primitives.streaming import StreamingDMP
 
 
 def bump_demo(n: int = 500, duration: float = 1.0) -> Trajectory:
-    """Minimum-jerk reach with a sinusoidal bump (the SPEC 1.2 prototype), two DOF."""
+    """Minimum-jerk reach with a sinusoidal bump, two DOF: a shape the forcing term must learn."""
     t = np.linspace(0.0, duration, n)
     u = t / duration
     mj = minimum_jerk(u)

@@ -166,7 +166,8 @@ def _tracking_rms(dmp, *, feedforward, inverse_state="desired"):
 
 
 def test_feedforward_tracks_a_fast_swing_ten_times_better_than_pd_alone(fast_swing):
-    """SPEC 8.2: same low gains (2 Hz, critically damped), feedforward on and off."""
+    """PD plus inverse-dynamics feedforward: same low gains (2 Hz, critically damped), feedforward
+    on and off."""
     with_ff = _tracking_rms(fast_swing, feedforward=True)
     pd_only = _tracking_rms(fast_swing, feedforward=False)
     assert with_ff < 5e-3  # rad

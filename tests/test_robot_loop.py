@@ -169,7 +169,7 @@ def test_ball_falls_on_a_racket_held_by_the_controller_and_bounces():
 @pytest.mark.slow
 def test_superposition_with_a_cartesian_rest_position_through_ik():
     """Rhythmic elbow/wrist oscillation around a rest position planned in Cartesian space and
-    mapped through the IK callable (paper Fig. 1, SPEC 2.3), run on the arm: after a shift of the
+    mapped through the IK callable (Schaal 2006, Fig. 1), run on the arm: after a shift of the
     rest position the fingertip oscillates around the new point."""
     from dmpkit.primitives.rhythmic import RhythmicDMP
     from dmpkit.primitives.superposition import Superposition
