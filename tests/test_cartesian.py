@@ -242,7 +242,7 @@ def test_similarity_of_opposite_and_zero_displacements():
 def test_online_goal_change_and_state_overwrite(demo, scaling):
     t, p, q = demo
     dmp = CartesianDMP(50, scaling=scaling).fit(t, p, q)
-    runner = dmp.start(goal_filter=scaling == "none")
+    runner = dmp.start(filter_changes=scaling == "none")
     for _ in range(200):
         runner.step(0.005)
     goal_q = Q.product(Q.exp([0.0, 0.0, 0.6]), q[-1])

@@ -157,9 +157,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         if args.rhythmic:
-            model.fit(demos[0], period=args.period)
-            # The header's names, already checked by the CSV reader, go into the model file.
-            model.dof_names_ = names
+            model.fit(demos[0], period=args.period, names=names)
         else:
             model.fit(demos, names=names)
     for w in caught:

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from dmpkit._deprecation import warn_deprecated
 from dmpkit._estimator import ParamsMixin
 from dmpkit._validation import choice, vector
 from dmpkit.data.trajectory import Trajectory
@@ -244,20 +245,26 @@ class CartesianDMP(ParamsMixin):
         start_velocity: np.ndarray | None = None,
         start_angular_velocity: np.ndarray | None = None,
         duration: float | None = None,
-        goal_filter: bool = False,
+        filter_changes: bool = False,
+        goal_filter: bool | None = None,
     ) -> CartesianRunner:
         """Return a :class:`CartesianRunner` at ``t = 0`` of a new movement.
 
         Defaults: the demonstration's poses and duration, its initial velocity scaled to the new
-        duration.
+        duration. ``filter_changes`` moves the goal of :meth:`CartesianRunner.set_goal` through
+        the goal filter, as :meth:`DiscreteDMP.start <dmpkit.primitives.discrete.DiscreteDMP.start>`
+        does (``goal_filter`` is its deprecated name).
         """
+        if goal_filter is not None:
+            warn_deprecated("CartesianDMP.start(goal_filter=...)", "filter_changes=")
+            filter_changes = goal_filter
         x0, xd0, frame = self._resolve(start_position, start_orientation, goal_position,
                                        goal_orientation, start_velocity, start_angular_velocity)
-        if goal_filter and not frame.identity:
-            raise ValueError("goal_filter needs scaling='none' (with 'similarity' a goal change "
-                             "maps the movement anew)")
+        if filter_changes and not frame.identity:
+            raise ValueError("filter_changes needs scaling='none' (with 'similarity' a goal "
+                             "change maps the movement anew)")
         runner = self.dmp_.start(start=x0, start_velocity=xd0, goal=frame.anchor,
-                                 duration=duration, filter_changes=goal_filter)
+                                 duration=duration, filter_changes=filter_changes)
         return CartesianRunner(runner, frame)
 
     def rollout(

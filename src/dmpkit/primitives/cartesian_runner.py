@@ -22,6 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from dmpkit._deprecation import warn_deprecated
 from dmpkit._validation import positive_float, vector
 from dmpkit.numerics import quaternion as quat
 from dmpkit.primitives.cartesian_pose import CartesianState, PoseTrajectory, world_rates
@@ -142,12 +143,17 @@ class CartesianRunner:
 
     @property
     def duration(self) -> float:
-        """Movement duration; setting it rescales ``tau`` for the rest of the movement."""
+        """Movement duration (read-only; :meth:`set_duration` changes it)."""
         return self.runner.duration
 
     @duration.setter
     def duration(self, value: float) -> None:
-        self.runner.set_duration(value)
+        warn_deprecated("CartesianRunner.duration = ...", "set_duration(duration)")
+        self.set_duration(value)
+
+    def set_duration(self, duration: float) -> None:
+        """Change the movement's duration: ``tau`` is rescaled for the rest of the movement."""
+        self.runner.set_duration(duration)
 
     @property
     def target_goal_position(self) -> np.ndarray:

@@ -197,7 +197,10 @@ class StreamingDMP:
         Parameters
         ----------
         t : float
-            Sample time, increasing from sample to sample (the first sample is the start).
+            Sample time, increasing from sample to sample (the first sample is the start): the
+            time itself, not the step since the previous sample, as for ``fit(t, y)`` and for
+            :meth:`OnlineRhythmicLearner.update
+            <dmpkit.primitives.rhythmic_online.OnlineRhythmicLearner.update>`.
         y : array (D,)
             Position.
         yd, ydd : arrays (D,), optional

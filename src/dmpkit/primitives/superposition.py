@@ -247,7 +247,8 @@ class SuperposedRunner:
     discrete : DiscreteRunner or None
         The current rest-position movement, if any.
     t, y, yd, ydd, phase
-        Time, the superposed joint-space plan and the rhythmic phase, as other runners have.
+        Time, the superposed joint-space plan (read-only) and the rhythmic phase, as other
+        runners have.
     """
 
     def __init__(self, model: Superposition, rhythmic: RhythmicRunner, rest: np.ndarray) -> None:
@@ -266,6 +267,21 @@ class SuperposedRunner:
         return self.model.n_dof
 
     @property
+    def y(self) -> np.ndarray:
+        """The superposed desired position ``theta_o + theta_r`` (read-only)."""
+        return self._y
+
+    @property
+    def yd(self) -> np.ndarray:
+        """The superposed desired velocity (read-only)."""
+        return self._yd
+
+    @property
+    def ydd(self) -> np.ndarray:
+        """The superposed desired acceleration (read-only)."""
+        return self._ydd
+
+    @property
     def phase(self) -> float:
         """The rhythmic phase, wrapped to ``[0, 2 pi)``."""
         return self.rhythmic.phase
@@ -278,9 +294,9 @@ class SuperposedRunner:
     def _combine(self) -> None:
         q, qd, qdd = self.model.joint_rest(self.rest, self.rest_velocity, self.rest_acceleration)
         self.rest_joint = q
-        self.y = q + self.rhythmic.y
-        self.yd = qd + self.rhythmic.yd
-        self.ydd = qdd + self.rhythmic.ydd
+        self._y = q + self.rhythmic.y
+        self._yd = qd + self.rhythmic.yd
+        self._ydd = qdd + self.rhythmic.ydd
 
     def shift_rest(self, goal: np.ndarray, duration: float | None = None) -> DiscreteRunner:
         """Start moving the rest position to ``goal`` (rest space).
