@@ -1,7 +1,10 @@
 """The robot layer: primitives driving simulated robots in MuJoCo.
 
 MuJoCo models built in code, computed-torque control at 420 Hz, inverse kinematics, an execution
-loop that drives primitives on a simulated robot, and rendering.
+loop that drives primitives on a simulated robot, and rendering. The loop is composed of the
+simulation (:mod:`~dmpkit.robot.physics`), the runners bound to joints
+(:mod:`~dmpkit.robot.binding`, :mod:`~dmpkit.robot.pose` for Cartesian primitives), sensor events
+(:mod:`~dmpkit.robot.triggers`) and what a run records (:mod:`~dmpkit.robot.recording`).
 
 This package imports ``mujoco`` and Pillow; nothing in the core imports it. ``MUJOCO_GL`` defaults
 to ``egl`` (headless rendering) when this package is imported before ``mujoco``.
@@ -64,6 +67,7 @@ from dmpkit.robot.models import (
     restitution_solref,
     unilateral_restitution,
 )
+from dmpkit.robot.pose import PoseJointRunner
 from dmpkit.robot.render import (
     CAMERA_PRESETS,
     FrameRenderer,
@@ -106,6 +110,7 @@ __all__ = [
     "JointMap",
     "JointSpec",
     "PlayingSurface",
+    "PoseJointRunner",
     "SensorEvent",
     "TrajectoryRunner",
     "UnreachableTargetError",
