@@ -1,6 +1,7 @@
 """Ball bouncing on a racket as a task of ``dmpkit reproduce`` (Schaal 2006 [1]_, figure 4).
 
-Four parts, each measured against the theory of :mod:`dmpkit.experiments.impact_map`:
+Four parts, each measured against the theory of :mod:`dmpkit.experiments.impact_map`; this
+module runs them and writes the report, the parts live in their own modules:
 
 1. **Stability, theory against simulation.** The racket acceleration at impact ``a*`` is swept
    across and beyond the predicted stable band ``-2 g (1 + alpha^2) / (1 + alpha)^2 < a* < 0``,
@@ -8,11 +9,14 @@ Four parts, each measured against the theory of :mod:`dmpkit.experiments.impact_
    racket (:mod:`dmpkit.experiments.bouncing_vertical`). An orbit counts as stable when a small
    kick decays and the bouncing stays on the designed period-1 orbit for 100 bounces; the
    boundary is found by bisection and set beside the prediction, and the convergence rate
-   identified from the response to kicks is set beside the eigenvalue modulus.
+   identified from the response to kicks is set beside the eigenvalue modulus
+   (:mod:`dmpkit.experiments.bouncing_stability`).
 2. **The three strategies** (:mod:`dmpkit.experiments.racket_strategies`) under the same
-   perturbations: ball-speed noise, a push, a wrong restitution in the controller.
+   perturbations: ball-speed noise, a push, a wrong restitution in the controller
+   (:mod:`dmpkit.experiments.bouncing_studies`).
 3. **Amplitude changes** by re-parameterising only the oscillator (its amplitude ``r``, or ``r``
-   and the period for a new height): the new apex against the prediction.
+   and the period for a new height): the new apex against the prediction (also
+   :mod:`dmpkit.experiments.bouncing_studies`).
 4. **The arm** (:mod:`dmpkit.experiments.bouncing_arm`): the 7-DOF arm with a racket in MuJoCo,
    joint-space oscillation from a rhythmic DMP, rest posture following the ball, at 420 Hz.
 
@@ -33,421 +37,64 @@ References
 
 from __future__ import annotations
 
-import itertools
 import math
 import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from dmpkit._validation import positive_float, positive_int
 from dmpkit.experiments.base import Artifact, Claim, ExperimentReport, ProgressCallback, stage
+from dmpkit.experiments.bouncing_stability import (
+    SweepPoint,
+    bifurcation_data,
+    bisect_boundary,
+    classify,
+    exact_boundaries,
+    exact_sweep,
+    impact_phase_error,
+    mujoco_stability,
+)
+from dmpkit.experiments.bouncing_studies import amplitude_changes, compare_strategies
 from dmpkit.experiments.impact_map import (
-    ImpactSequence,
     design_sine,
     gravity,
-    identify_rate,
-    iterate_map,
     maximal_stability_band,
-    orbit_residuals,
     restitution,
-    sine_orbit_at_amplitude,
-    spectral_radius,
     stable_band,
 )
-from dmpkit.experiments.racket_strategies import (
-    ConstantVelocityController,
-    MirrorLawController,
-    OscillatorController,
-    fit_oscillator,
-    oscillator_racket,
-    recovery_time,
-    simulate_strategy,
-)
+
+#: The stability study's functions, kept importable from this module.
+__all__ = [
+    "BOUNDARY_TOLERANCE",
+    "RATE_TOLERANCE",
+    "BouncingExperiment",
+    "SweepPoint",
+    "amplitude_changes",
+    "arm_summary",
+    "bifurcation_data",
+    "bisect_boundary",
+    "classify",
+    "compare_strategies",
+    "exact_boundaries",
+    "exact_sweep",
+    "impact_phase_error",
+    "mujoco_stability",
+]
 
 #: Relative tolerance of the measured boundary (issue: within 5 %) and of the rate (10 %).
 BOUNDARY_TOLERANCE = 0.05
 RATE_TOLERANCE = 0.10
 
 
-# ---------------------------------------------------------------------------------------------
-# stability criterion and boundary search
-def impact_phase_error(seq: ImpactSequence, design) -> float:
-    """Phase (rad) of the last impact relative to the designed impact phase, wrapped."""
-    dt = (seq.t[-1] - design.impact_time + 0.5 * design.period) % design.period
-    return float((dt - 0.5 * design.period) * design.omega)
-
-
-def classify(seq: ImpactSequence, design, n_bounces: int, *, phase_offset: float = 0.0,
-             phase_tolerance: float | None = None) -> str:
-    """Return what the bouncing did.
-
-    ``"stable"`` (the kick decayed and the ball stays on the designed period-1 orbit),
-    ``"period-2"``, ``"irregular"`` (bounded but neither), ``"left orbit"`` (period-1 again but on
-    another orbit of the racket) or ``"lost"``. The last impact's phase must be within
-    ``phase_tolerance`` of the designed one (after ``phase_offset``); by default within
-    ``|theta|``, half the distance to the sine's other period-1 orbit at ``-theta``.
-    """
-    if phase_tolerance is None:
-        phase_tolerance = max(abs(design.impact_phase), 0.02)
-    if seq.lost or seq.n_bounces < n_bounces:
-        return "lost"
-    res = orbit_residuals(seq.t, seq.v, design.period, seq.g)
-    norm = np.linalg.norm(res, axis=1)
-    first, last = norm[:10].max(), norm[-10:].max()
-    if last < 0.5 * first:
-        if abs(impact_phase_error(seq, design) - phase_offset) <= phase_tolerance:
-            return "stable"
-        return "left orbit"
-    tail = seq.t[-21:]
-    two = np.abs(tail[2:] - tail[:-2] - 2 * design.period)
-    if two.max() < 0.1 * np.abs(np.diff(tail) - design.period).max():
-        return "period-2"
-    return "irregular"
-
-
-def bisect_boundary(stable_at, inside: float, outside: float, iterations: int):
-    """Bisect between an ``inside`` (stable) and an ``outside`` (unstable) value of ``a*``.
-
-    ``stable_at(a) -> bool``. Returns the final bracket ``(inside, outside)``.
-    """
-    for _ in range(iterations):
-        mid = 0.5 * (inside + outside)
-        if stable_at(mid):
-            inside = mid
-        else:
-            outside = mid
-    return inside, outside
-
-
-@dataclass
-class SweepPoint:
-    """One ``a*`` of a simulated sweep: designed and measured acceleration at impact, outcome."""
-
-    a_design: float
-    a_measured: float
-    outcome: str
-    rate_predicted: float
-    rate_measured: float
-
-
-def exact_sweep(g, alpha, height, a_values, n_bounces, kick):
-    """Return the exact map at each designed ``a*``: outcome and identified convergence rate."""
-    out = []
-    for a in a_values:
-        d = design_sine(height, a, g=g, alpha=alpha)
-        racket = d.racket()
-        seq = iterate_map(racket, d.impact_time, d.v_star * (1 + kick), n_bounces, g=g,
-                          alpha=alpha)
-        outcome = classify(seq, d, n_bounces, phase_tolerance=0.02)
-        rate = math.nan
-        if outcome == "stable":
-            runs = []
-            for k in (kick, -kick):
-                s = iterate_map(racket, d.impact_time, d.v_star * (1 + k), 40, g=g, alpha=alpha)
-                runs.append(orbit_residuals(s.t, s.v, d.period, g))
-            rate = identify_rate(runs, floor=1e-9)
-        out.append(SweepPoint(a, a, outcome, spectral_radius(a, g=g, alpha=alpha), rate))
-    return out
-
-
-def exact_boundaries(g, alpha, height, n_bounces, kick, iterations):
-    """Return the bisected boundaries of the stable band on the exact impact map."""
-    lower, _ = stable_band(g, alpha)
-
-    def stable_at(a):
-        d = design_sine(height, a, g=g, alpha=alpha)
-        seq = iterate_map(d.racket(), d.impact_time, d.v_star * (1 + kick), n_bounces, g=g,
-                          alpha=alpha)
-        return classify(seq, d, n_bounces, phase_tolerance=0.02) == "stable"
-
-    lo = bisect_boundary(stable_at, 0.8 * lower, 1.3 * lower, iterations)
-    hi = bisect_boundary(stable_at, 0.3 * lower, -0.2 * lower, iterations)
-    return 0.5 * sum(lo), 0.5 * sum(hi)
-
-
-def bifurcation_data(g, alpha, height, a_values, n_bounces, keep):
-    """Return the ball velocity after impact over the last ``keep`` of ``n_bounces`` bounces.
-
-    Per ``a*`` (NaN where the ball was lost), from a small kick off the designed orbit.
-    """
-    rows = np.full((len(a_values), keep), np.nan)
-    for i, a in enumerate(a_values):
-        d = design_sine(height, a, g=g, alpha=alpha)
-        seq = iterate_map(d.racket(), d.impact_time, d.v_star * 1.01, n_bounces, g=g,
-                          alpha=alpha, lost=lambda t, v, apex, h=height: apex > 6 * h)
-        if seq.n_bounces >= n_bounces:
-            rows[i] = seq.v[-keep:] / d.v_star
-    return rows
-
-
-# ---------------------------------------------------------------------------------------------
-# MuJoCo vertical
-def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
-    """Drop-test restitution, boundary by bisection, a coarse sweep and identified rates."""
-    from dmpkit.experiments.bouncing_vertical import drop_test, simulate_sine
-
-    v_star = math.sqrt(2 * g * height)
-    alpha = drop_test(setup, g, 2 * v_star / 1.5)
-    lower, _ = stable_band(g, alpha)
-    ref = design_sine(height, -0.5 * g, g=g, alpha=alpha)
-    ref_seq = simulate_sine(setup, ref, 40, kick)
-    offset = impact_phase_error(ref_seq, ref)
-    measured_a = {}
-
-    def run(a, k=kick, n=n_bounces):
-        d = design_sine(height, a, g=g, alpha=alpha)
-        seq = simulate_sine(setup, d, n, k)
-        outcome = classify(seq, d, n, phase_offset=offset)
-        if outcome == "stable":
-            measured_a[a] = float(np.mean(seq.xdd[-10:]))
-        return outcome, d, seq
-
-    def stable_at(a):
-        return run(a)[0] == "stable"
-
-    def stable_small_kick(a):
-        return run(a, 0.4 * kick)[0] == "stable"
-
-    lo_in, lo_out = bisect_boundary(stable_at, 0.8 * lower, 1.25 * lower, iterations)
-    result = {
-        "alpha": alpha,
-        "phase_offset": offset,
-        "lower_design_bracket": (lo_in, lo_out),
-        "lower_measured": measured_a.get(lo_in, math.nan),
-    }
-    if not quick:
-        hi_in, hi_out = bisect_boundary(stable_small_kick, 0.4 * lower, -0.2 * lower,
-                                        iterations)
-        result["upper_design_bracket"] = (hi_in, hi_out)
-        result["upper_measured"] = measured_a.get(hi_in, math.nan)
-    sweep = []
-    fractions = (1.4, 1.15, 0.95, 0.6, 0.3, -0.1) if not quick else ()
-    for f in fractions:
-        outcome = run(f * lower, n=60)[0]
-        sweep.append(SweepPoint(f * lower, measured_a.get(f * lower, math.nan), outcome,
-                                math.nan, math.nan))
-    kicks = (0.03, -0.03) if quick else (0.04, 0.02, -0.02, -0.04)
-    rates = [_identified(setup, g, height, f * lower, alpha, kicks, 16)
-             for f in ((0.6,) if quick else (0.4, 0.6, 0.8, 0.95))]
-    if not quick:
-        # The same identification with a contact four times stiffer (2 ms), closer to the
-        # instantaneous impact of the map, on a step that resolves it.
-        stiff = type(setup)(setup.restitution, 4.0 * setup.contact_frequency, 1e-5)
-        alpha_stiff = drop_test(stiff, g, 2 * v_star / 1.5)
-        result["alpha_stiff"] = alpha_stiff
-        result["rates_stiff"] = [
-            _identified(stiff, g, height, f * stable_band(g, alpha_stiff)[0], alpha_stiff,
-                        (0.04, 0.02, -0.02, -0.04), 12)
-            for f in (0.6, 0.8)
-        ]
-    result["sweep"] = sweep
-    result["rates"] = rates
-    return result
-
-
-def _identified(setup, g, height, a_star, alpha, kicks, n_bounces) -> SweepPoint:
-    """Return the rate identified in MuJoCo from kicked runs on the sine designed for ``a_star``.
-
-    With the predicted one at the measured acceleration at impact.
-    """
-    from dmpkit.experiments.bouncing_vertical import simulate_sine
-
-    d = design_sine(height, a_star, g=g, alpha=alpha)
-    runs, acc, floors = [], [], []
-    for k in kicks:
-        seq = simulate_sine(setup, d, n_bounces, k)
-        res = orbit_residuals(seq.t, seq.v, d.period, g)
-        runs.append(res)
-        acc.append(np.mean(seq.xdd[-6:]))
-        floors.append(np.median(np.linalg.norm(res[-6:], axis=1)))
-    a_meas = float(np.mean(acc))
-    return SweepPoint(d.a_star, a_meas, "stable", spectral_radius(a_meas, g=g, alpha=alpha),
-                      identify_rate(runs, floor=2.0 * float(np.median(floors))))
-
-
-# ---------------------------------------------------------------------------------------------
-# strategies
-def compare_strategies(g, alpha, height, n_bounces, seed):
-    """Run the three strategies under noise, a push and a wrong restitution estimate."""
-    design = design_sine(height, -0.5 * g, g=g, alpha=alpha)
-    dmp = fit_oscillator(design)
-    duration = (n_bounces + 5) * design.period
-    racket = oscillator_racket(dmp, duration)
-    from dmpkit.experiments.impact_map import period_one_orbits
-
-    orbit = next(o for o in period_one_orbits(racket, design.period, g=g, alpha=alpha) if o.a < 0)
-    apex_target = height
-    rng = np.random.default_rng(seed)
-    noise = rng.standard_normal(n_bounces + 1) * 0.03 * design.v_star
-
-    def controllers(alpha_hat):
-        if alpha_hat == alpha:
-            osc = OscillatorController(racket)
-            start = orbit
-        else:
-            d_hat = design_sine(height, -0.5 * g, g=g, alpha=alpha_hat)
-            osc_racket = oscillator_racket(fit_oscillator(d_hat), duration)
-            osc = OscillatorController(osc_racket)
-            orbits = period_one_orbits(osc_racket, d_hat.period, g=g, alpha=alpha_hat)
-            start = next(o for o in orbits if o.a < 0)
-        return {
-            "oscillator": (osc, (start.t, start.x, start.v), start.x),
-            "constant velocity": (
-                ConstantVelocityController(design.v_star, g=g, alpha_hat=alpha_hat),
-                (0.0, 0.0, design.v_star), 0.0),
-            "mirror law": (
-                MirrorLawController(design.v_star, g=g, alpha_hat=alpha_hat),
-                (0.0, 0.0, design.v_star), 0.0),
-        }
-
-    apex_range = (0.25 * height, 4.0 * height + 0.5)
-    k_push = 20
-    results = {}
-    for name, (ctrl, start, level) in controllers(alpha).items():
-        noisy = simulate_strategy(ctrl, *start, n_bounces, g=g, alpha=alpha,
-                                  perturb=lambda k, t, v: v + noise[k], apex_range=apex_range)
-        ctrl_p = controllers(alpha)[name][0]
-        pushed = simulate_strategy(ctrl_p, *start, 80, g=g, alpha=alpha,
-                                   perturb=lambda k, t, v: v + 0.15 * design.v_star
-                                   if k == k_push else v, apex_range=apex_range)
-        steady = float(np.mean(pushed.apex[k_push - 5 : k_push]))
-        results[name] = {
-            "noise_bounces": noisy.n_bounces,
-            "noise_lost": noisy.lost,
-            "noise_apex_sd_mm": 1e3 * float(np.std(noisy.apex[5:])),
-            "noise_accel": noisy.xdd[1:].copy(),
-            "push_recovery_s": recovery_time(pushed, k_push, steady, 0.02 * height),
-            "push_bounces": pushed.n_bounces,
-            "push_apex": pushed.apex.copy(),
-            "push_t": pushed.t - pushed.t[k_push],
-            "level": level,
-        }
-    for alpha_hat in (0.8 * alpha, 1.2 * alpha):
-        for name, (ctrl, start, level) in controllers(alpha_hat).items():
-            seq = simulate_strategy(ctrl, *start, 100, g=g, alpha=alpha, apex_range=apex_range)
-            key = f"alpha_hat_{alpha_hat:.2f}"
-            results[name][key + "_bounces"] = seq.n_bounces
-            results[name][key + "_apex_error_mm"] = 1e3 * float(
-                np.mean(seq.apex[-10:] - level) - apex_target
-            ) if seq.n_bounces >= 100 else math.nan
-    return design, results
-
-
-# ---------------------------------------------------------------------------------------------
-# amplitude re-parameterisation
-def amplitude_changes(g, alpha, height, factors, new_height, change_at, settle):
-    """Change only the oscillator's parameters mid-run; new apex against the prediction."""
-    from dmpkit.experiments.impact_map import period_one_orbits
-
-    design = design_sine(height, -0.5 * g, g=g, alpha=alpha)
-    dmp = fit_oscillator(design)
-    r0 = float(dmp.amplitude_[0])
-    rows = []
-    traces = []
-    for factor in factors:
-        racket = oscillator_racket(dmp, change_at + settle, amplitude_change=(change_at,
-                                                                               r0 * factor))
-        orbit = next(o for o in period_one_orbits(racket, design.period, g=g, alpha=alpha)
-                 if o.a < 0)
-        n = int((change_at + settle) / design.period) - 2
-        seq = iterate_map(racket, orbit.t, orbit.v, n, g=g, alpha=alpha)
-        predicted = sine_orbit_at_amplitude(design, design.amplitude * factor)
-        measured = float(np.mean(seq.apex[-10:]))
-        rows.append({
-            "factor": factor,
-            "apex_before_m": float(np.mean(seq.apex[(seq.t < change_at)][-5:])),
-            "apex_measured_m": measured,
-            "apex_predicted_m": predicted.apex,
-            "a_star_measured": float(np.mean(seq.xdd[-10:])),
-            "a_star_predicted": predicted.a_star,
-            "lost": seq.lost,
-        })
-        traces.append((f"r x {factor:g}", seq.t, seq.apex, predicted.apex))
-    # New height: amplitude and period of the oscillator from the design recipe.
-    new = design_sine(new_height, -0.5 * g, g=g, alpha=alpha)
-    r_new = r0 * new.amplitude / design.amplitude
-    racket = _two_stage_racket(dmp, change_at, settle, r_new, new.period)
-    orbit = next(o for o in period_one_orbits(racket, design.period, g=g, alpha=alpha) if o.a < 0)
-    n = int(change_at / design.period + settle / new.period) - 2
-    seq = iterate_map(racket, orbit.t, orbit.v, n, g=g, alpha=alpha)
-    rows.append({
-        "factor": f"height {new_height:g} m (r and period)",
-        "apex_before_m": float(np.mean(seq.apex[(seq.t < change_at)][-5:])),
-        "apex_measured_m": float(np.mean(seq.apex[-10:])),
-        "apex_predicted_m": new.apex,
-        "a_star_measured": float(np.mean(seq.xdd[-10:])),
-        "a_star_predicted": new.a_star,
-        "lost": seq.lost,
-    })
-    traces.append((f"height {new_height:g} m", seq.t, seq.apex, new.apex))
-    return design, rows, traces
-
-
-def _two_stage_racket(dmp, change_at, settle, r_new, period_new):
-    """Return the oscillator with a new amplitude and period from ``change_at`` (exact rollouts)."""
-    from dmpkit.experiments.impact_map import SampledRacket
-
-    dt = 0.001
-    k_c = round(change_at / dt)
-    first = dmp.rollout(t_end=k_c * dt, dt=dt)
-    phase = 2.0 * math.pi * (k_c * dt) / dmp.period_
-    second = dmp.rollout(t_end=settle, dt=dt, amplitude=r_new, period=period_new, phase=phase,
-                         start=first.y[-1], start_velocity=first.yd[-1])
-    t = np.concatenate([first.t, k_c * dt + second.t[1:]])
-    cols = [np.concatenate([a[:, 0], b[1:, 0]]) for a, b in
-            ((first.y, second.y), (first.yd, second.yd), (first.ydd, second.ydd))]
-    return SampledRacket(t, *cols)
-
-
-# ---------------------------------------------------------------------------------------------
-# the arm
 def arm_summary(run, design) -> dict:
-    """Bounces, apex statistics, racket acceleration at impact and tick times of an arm run."""
-    rows = run.impact_rows
-    dt = float(run.notes["budget"])
-    apex = []
-    for a, b in itertools.pairwise(rows):
-        apex.append(float(run.ball[a:b, 2].max()))
-    # Racket vertical acceleration at contact onset: about 3 ticks before the ball is seen
-    # rising again, by a central difference of the racket's measured velocity.
-    onset = np.clip(rows - 3, 1, run.racket_velocity.shape[0] - 2)
-    acc = (run.racket_velocity[onset + 1, 2] - run.racket_velocity[onset - 1, 2]) / (2 * dt)
-    offset = run.ball[rows, :2] - run.racket[rows, :2]
-    budget = dt
-    return {
-        "bounces": run.n_bounces,
-        "simulated_s": run.duration,
-        "lost_at_s": run.lost_at,
-        "apex_mean_m": float(np.mean(apex)) if apex else math.nan,
-        "apex_sd_mm": 1e3 * float(np.std(apex)) if apex else math.nan,
-        "accel_at_impact_mean": float(np.mean(acc)) if acc.size else math.nan,
-        "accel_at_impact_range": (float(acc.min()), float(acc.max())) if acc.size else None,
-        "accel_at_impact": acc,
-        "ball_offset_on_racket_max_mm": 1e3 * float(np.max(np.linalg.norm(offset, axis=1)))
-        if offset.size else math.nan,
-        "racket_travel_mm": 1e3 * float(np.max(np.linalg.norm(
-            run.racket[rows, :2] - run.racket[rows[0], :2], axis=1))) if rows.size else 0.0,
-        "tick_budget_ms": 1e3 * budget,
-        "tick_wall_worst_ms": 1e3 * float(run.tick_time.max()),
-        "tick_wall_p999_ms": 1e3 * float(np.percentile(run.tick_time, 99.9)),
-        "tick_wall_mean_ms": 1e3 * float(run.tick_time.mean()),
-        "tick_wall_over_budget": int(np.sum(run.tick_time > budget)),
-        "tick_cpu_worst_ms": 1e3 * float(run.tick_cpu.max()),
-        "tick_cpu_mean_ms": 1e3 * float(run.tick_cpu.mean()),
-        "tick_cpu_over_budget": int(np.sum(run.tick_cpu > budget)),
-        "ticks": int(run.tick_time.size),
-        "wall_s": run.wall_time,
-        "tick_parts_cpu_worst_ms": {
-            k: 1e3 * float(v[:, 1].max()) for k, v in run.notes["parts"].items()
-        },
-    }
+    """Bounces, apex, acceleration at impact and tick times of an arm run (see ``bouncing_arm``)."""
+    from dmpkit.experiments.bouncing_arm import arm_summary as summary
+
+    return summary(run, design)
 
 
-# ---------------------------------------------------------------------------------------------
-# the experiment
 class BouncingExperiment:
     """Ball bouncing: the impact map's stability band against simulation, and more.
 

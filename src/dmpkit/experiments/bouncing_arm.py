@@ -41,6 +41,7 @@ References
 from __future__ import annotations
 
 import gc
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -550,3 +551,45 @@ def run_arm(
             "parts": {k: np.array(v[:n]) for k, v in sinks.items()},
         },
     )
+
+
+def arm_summary(run, design) -> dict:
+    """Bounces, apex statistics, racket acceleration at impact and tick times of an arm run."""
+    rows = run.impact_rows
+    dt = float(run.notes["budget"])
+    apex = []
+    for a, b in itertools.pairwise(rows):
+        apex.append(float(run.ball[a:b, 2].max()))
+    # Racket vertical acceleration at contact onset: about 3 ticks before the ball is seen
+    # rising again, by a central difference of the racket's measured velocity.
+    onset = np.clip(rows - 3, 1, run.racket_velocity.shape[0] - 2)
+    acc = (run.racket_velocity[onset + 1, 2] - run.racket_velocity[onset - 1, 2]) / (2 * dt)
+    offset = run.ball[rows, :2] - run.racket[rows, :2]
+    budget = dt
+    return {
+        "bounces": run.n_bounces,
+        "simulated_s": run.duration,
+        "lost_at_s": run.lost_at,
+        "apex_mean_m": float(np.mean(apex)) if apex else math.nan,
+        "apex_sd_mm": 1e3 * float(np.std(apex)) if apex else math.nan,
+        "accel_at_impact_mean": float(np.mean(acc)) if acc.size else math.nan,
+        "accel_at_impact_range": (float(acc.min()), float(acc.max())) if acc.size else None,
+        "accel_at_impact": acc,
+        "ball_offset_on_racket_max_mm": 1e3 * float(np.max(np.linalg.norm(offset, axis=1)))
+        if offset.size else math.nan,
+        "racket_travel_mm": 1e3 * float(np.max(np.linalg.norm(
+            run.racket[rows, :2] - run.racket[rows[0], :2], axis=1))) if rows.size else 0.0,
+        "tick_budget_ms": 1e3 * budget,
+        "tick_wall_worst_ms": 1e3 * float(run.tick_time.max()),
+        "tick_wall_p999_ms": 1e3 * float(np.percentile(run.tick_time, 99.9)),
+        "tick_wall_mean_ms": 1e3 * float(run.tick_time.mean()),
+        "tick_wall_over_budget": int(np.sum(run.tick_time > budget)),
+        "tick_cpu_worst_ms": 1e3 * float(run.tick_cpu.max()),
+        "tick_cpu_mean_ms": 1e3 * float(run.tick_cpu.mean()),
+        "tick_cpu_over_budget": int(np.sum(run.tick_cpu > budget)),
+        "ticks": int(run.tick_time.size),
+        "wall_s": run.wall_time,
+        "tick_parts_cpu_worst_ms": {
+            k: 1e3 * float(v[:, 1].max()) for k, v in run.notes["parts"].items()
+        },
+    }
