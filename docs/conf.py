@@ -5,6 +5,7 @@ Sphinx with autodoc, autosummary and numpydoc renders the package's numpydoc doc
 MyST. ``sphinx-build -W`` (warnings as errors) runs in CI.
 """
 
+import shutil
 import types
 from importlib import metadata
 from pathlib import Path
@@ -61,6 +62,8 @@ def _write_exports() -> None:
         if module is not None and not name.startswith("_"):
             lines.append(f"   ~{module}.{name}")
     out = Path(__file__).parent / "api" / "generated" / "exports.inc"
+    # Pages of names that moved to another module would otherwise linger from an earlier build.
+    shutil.rmtree(out.parent, ignore_errors=True)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
 

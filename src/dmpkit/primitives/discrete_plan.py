@@ -2,7 +2,8 @@ r"""The resolved configuration of a discrete DMP, read by its replay and its onl
 
 :class:`DiscreteConfig` is the frozen, validated view of the hyperparameters of a
 :class:`~dmpkit.primitives.discrete.DiscreteDMP`; the plan adds the fitted weights and the
-phase system, resolved once so that a rollout and every online step read the same constants.
+phase system, resolved once so that a rollout and every online step read the same constants
+of the model of Ijspeert et al. (2013) [1]_.
 
 References
 ----------

@@ -1,19 +1,18 @@
-r"""Fitting a discrete DMP: the replay's design matrix and the minimum-jerk transport.
+r"""Fitting a discrete DMP by its replay: the design matrix and the fit's linear operator.
 
-For a fixed start, goal, duration and time grid the replay of the transformation system is an
-affine function of the weights: the positions are a linear filter of the gated, normalised basis
-plus the responses to the start, start velocity, goal and offset. :func:`replay_design` builds
-that design by one exact-filter pass per kernel, so the weights that minimise the replay's
-position error are one linear least-squares problem. :func:`transport_weights` gives the kernel
-weights of a minimum-jerk step, which carries a moved goal along a minimum-jerk path.
+For a fixed start, goal, duration and time grid the replay of the transformation system of
+Ijspeert et al. (2013) [1]_ is an affine function of the weights: the positions are a linear
+filter of the gated, normalised basis plus the responses to the start, start velocity, goal and
+offset. :func:`replay_design` builds that design by one exact-filter pass per kernel, so the
+weights that minimise the replay's position error are one linear least-squares problem; with the
+derivatives computed linearly from the positions the whole fit is a linear map of the recording
+(:func:`replay_fit_operator`).
 
 References
 ----------
 .. [1] Ijspeert, A. J., Nakanishi, J., Hoffmann, H., Pastor, P., Schaal, S. (2013). Dynamical
    movement primitives: learning attractor models for motor behaviors. Neural Computation,
    25(2), 328-373.
-.. [2] Flash, T., Hogan, N. (1985). The coordination of arm movements: an experimentally
-   confirmed mathematical model. Journal of Neuroscience, 5(7), 1688-1703.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@ r"""The minimum-jerk transport of a discrete DMP: kernel weights that carry a mo
 The ``minjerk`` formulation adds ``(g - y0)`` times a fixed forcing term whose replay from 0 to
 a unit goal is the minimum-jerk step of Flash and Hogan (1985) [1]_. Its weights are fitted once
 per basis and phase system (:func:`transport_weights`) by the replay objective, so a goal moved
-anywhere is reached along a minimum-jerk path at the demonstration's duration.
+anywhere is reached along a minimum-jerk path at the demonstration's duration, in the
+transformation system of Ijspeert et al. (2013) [2]_.
 
 References
 ----------
