@@ -21,7 +21,7 @@ import numpy as np
 
 from dmpkit._validation import positive_float, vector
 from dmpkit.numerics import quaternion as quat
-from dmpkit.primitives.cartesian_pose import CartesianState
+from dmpkit.primitives.cartesian_pose import CartesianState, unit_quaternion
 from dmpkit.primitives.cartesian_runner import CartesianRunner
 
 
@@ -64,9 +64,8 @@ class RelativePoseCoupling:
         """Check the relative pose and the gains; the damping defaults to critical."""
         object.__setattr__(self, "relative_position",
                            vector(self.relative_position, "relative_position", 3))
-        object.__setattr__(self, "relative_orientation", quat.unit_quaternions(
-            vector(self.relative_orientation, "relative_orientation", 4),
-            "relative_orientation"))
+        object.__setattr__(self, "relative_orientation",
+                           unit_quaternion(self.relative_orientation, "relative_orientation"))
         k = positive_float(self.stiffness, "stiffness")
         c = 2.0 * np.sqrt(k) if self.damping is None else positive_float(
             self.damping, "damping", allow_zero=True)

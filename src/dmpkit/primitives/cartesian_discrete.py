@@ -31,8 +31,11 @@ from dmpkit.numerics import quaternion as quat
 from dmpkit.primitives.cartesian_pose import (
     MAX_DEMO_ROTATION,
     PoseTrajectory,
+    chart_rates,
+    chart_samples,
     pose_demonstration,
     pose_samples,
+    unit_quaternion,
 )
 from dmpkit.primitives.cartesian_runner import CartesianRunner, stepped_rollout
 from dmpkit.primitives.cartesian_scaling import SCALINGS, PoseFrame
@@ -186,11 +189,7 @@ class CartesianDMP(ParamsMixin):
                 f"quaternions: the demonstration turns {np.degrees(turn):.1f} deg away from its "
                 f"goal orientation; at most {np.degrees(MAX_DEMO_ROTATION):.1f} deg can be learned"
             )
-        yd = None
-        if demo.velocities is not None:
-            rd, _ = quat.log_rates(r, demo.angular_velocities)
-            yd = np.hstack([demo.velocities, rd])
-        inner.fit(demo.t, np.hstack([demo.positions, r]), yd)
+        inner.fit(demo.t, *chart_samples(demo, r))
         self.dmp_ = inner
         self.start_position_ = demo.positions[0].copy()
         self.goal_position_ = demo.positions[-1].copy()
@@ -210,28 +209,23 @@ class CartesianDMP(ParamsMixin):
             start_position, "start_position", 3)
         pg = self.goal_position_ if goal_position is None else vector(
             goal_position, "goal_position", 3)
-        q0 = self.start_orientation_ if start_orientation is None else quat.unit_quaternions(
-            vector(start_orientation, "start_orientation", 4), "start_orientation")
-        g = self.goal_orientation_ if goal_orientation is None else quat.unit_quaternions(
-            vector(goal_orientation, "goal_orientation", 4), "goal_orientation")
+        q0 = self.start_orientation_ if start_orientation is None else unit_quaternion(
+            start_orientation, "start_orientation")
+        g = self.goal_orientation_ if goal_orientation is None else unit_quaternion(
+            goal_orientation, "goal_orientation")
         r0 = quat.nearest_branch(
             quat.principal_log(quat.product(q0, quat.conjugate(g))), self.start_rotation_
         )
         # The reference's sign that makes Exp(r0) q_ref equal q0 (not -q0).
         ref = g if np.dot(quat.product(quat.exp(r0), g), q0) >= 0.0 else -g
-        if (start_velocity is None) != (start_angular_velocity is None):
-            raise ValueError("start_velocity and start_angular_velocity must be given together")
+        yd0 = chart_rates(r0, start_velocity, start_angular_velocity,
+                          ("start_velocity", "start_angular_velocity"))
         y0 = np.concatenate([p0, r0])
         frame = PoseFrame.make(
             scaling, y0, np.concatenate([pg, np.zeros(3)]),
             np.concatenate([self.start_position_, self.start_rotation_]),
             np.concatenate([self.goal_position_, np.zeros(3)]), ref,
         )
-        yd0 = None
-        if start_velocity is not None:
-            rd0, _ = quat.log_rates(r0, vector(start_angular_velocity,
-                                               "start_angular_velocity", 3))
-            yd0 = np.concatenate([vector(start_velocity, "start_velocity", 3), rd0])
         x0, xd0 = frame.to_inner(y0, yd0)
         return x0, xd0, frame
 

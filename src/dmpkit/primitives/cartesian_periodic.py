@@ -24,8 +24,10 @@ from dmpkit.primitives.cartesian_pose import (
     MAX_DEMO_ROTATION,
     CartesianState,
     PoseTrajectory,
+    chart_samples,
     pose_demonstration,
     pose_samples,
+    unit_quaternion,
     world_rates,
 )
 from dmpkit.primitives.cartesian_runner import CartesianRunner
@@ -79,6 +81,14 @@ class PeriodicCartesianDMP:
         if not hasattr(self, "dmp_"):
             raise ValueError("this PeriodicCartesianDMP is not fitted yet: call fit first")
 
+    def _rest_pose(self, rest_position, rest_orientation) -> tuple[np.ndarray, np.ndarray]:
+        """Return the fixed rest pose of a replay: the arguments, checked, or the learned one."""
+        p = self.rest_position_ if rest_position is None else vector(
+            rest_position, "rest_position", 3)
+        m = self.rest_orientation_ if rest_orientation is None else unit_quaternion(
+            rest_orientation, "rest_orientation")
+        return p, m
+
     def fit(
         self,
         t: np.ndarray | PoseTrajectory,
@@ -101,11 +111,7 @@ class PeriodicCartesianDMP:
         if float(np.max(np.linalg.norm(r, axis=1))) > MAX_DEMO_ROTATION:
             raise ValueError("quaternions: the oscillation turns too far from its mean "
                              "orientation to be learned")
-        yd = None
-        if demo.velocities is not None:
-            rd, _ = quat.log_rates(r, demo.angular_velocities)
-            yd = np.hstack([demo.velocities, rd])
-        inner.fit(demo.t, np.hstack([demo.positions, r]), yd, period=period)
+        inner.fit(demo.t, *chart_samples(demo, r), period=period)
         self.dmp_ = inner
         self.rest_position_ = inner.baseline_[:3].copy()
         self.rest_orientation_ = rest
@@ -144,10 +150,7 @@ class PeriodicCartesianDMP:
             raise ValueError("give rest or a fixed rest_position/rest_orientation, not both")
         if rest is not None and not isinstance(rest, CartesianRunner):
             raise TypeError(f"rest must be a CartesianRunner, got {type(rest).__name__}")
-        p = self.rest_position_ if rest_position is None else vector(
-            rest_position, "rest_position", 3)
-        m = self.rest_orientation_ if rest_orientation is None else quat.unit_quaternions(
-            vector(rest_orientation, "rest_orientation", 4), "rest_orientation")
+        p, m = self._rest_pose(rest_position, rest_orientation)
         runner = self.dmp_.start(period=period, amplitude=self.dmp_.amplitude_ * scale,
                                  phase=phase)
         return PeriodicCartesianRunner(runner, self.dmp_.baseline_[:3], p, m, rest)
@@ -169,10 +172,7 @@ class PeriodicCartesianDMP:
         """
         self.check_fitted()
         scale = positive_float(amplitude, "amplitude")
-        p = self.rest_position_ if rest_position is None else vector(
-            rest_position, "rest_position", 3)
-        m = self.rest_orientation_ if rest_orientation is None else quat.unit_quaternions(
-            vector(rest_orientation, "rest_orientation", 4), "rest_orientation")
+        p, m = self._rest_pose(rest_position, rest_orientation)
         traj = self.dmp_.rollout(t_end=t_end, dt=dt, period=period,
                                  amplitude=self.dmp_.amplitude_ * scale, phase=phase)
         out = pose_samples(traj, m)

@@ -11,8 +11,9 @@ Ude et al. (2014) [1]_ and Koutras and Doulgeri [2]_,
     q = \operatorname{Exp}(r) \otimes q_\mathrm{ref},
 
 and :func:`world_rates` turns the rates of ``r`` back into the angular velocity and acceleration;
-:func:`pose_demonstration` checks a demonstration and :func:`pose_samples` turns a trajectory of
-``(p, r)`` into poses.
+:func:`pose_demonstration` checks a demonstration, :func:`chart_samples` and :func:`chart_rates`
+give the ``(p, r)`` coordinates' rates, and :func:`pose_samples` turns a trajectory of ``(p, r)``
+into poses.
 
 References
 ----------
@@ -30,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dmpkit._validation import as_float_array
+from dmpkit._validation import as_float_array, vector
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics import quaternion as quat
 
@@ -183,3 +184,63 @@ def pose_samples(traj: Trajectory, ref: np.ndarray) -> PoseTrajectory:
     omega, alpha = world_rates(r, rd, rdd)
     return PoseTrajectory._from_checked(traj.t, traj.y[:, :3], quat.product(quat.exp(r), ref),
                                         traj.yd[:, :3], omega, traj.ydd[:, :3], alpha)
+
+
+def unit_quaternion(value, name: str) -> np.ndarray:
+    """Return the unit quaternion ``(w, x, y, z)`` given as argument ``name``, checked, (4,)."""
+    return quat.unit_quaternions(vector(value, name, 4), name)
+
+
+def chart_rates(r: np.ndarray, velocity, angular_velocity,
+                names: tuple[str, str] = ("velocity", "angular_velocity")) -> np.ndarray | None:
+    r"""Return the rates ``(dp/dt, dr/dt)`` (6,) of a pose's linear and angular velocity.
+
+    .. math::
+
+        \dot r = J_l(r)^{-1} \omega ,
+
+    the inverse of the left Jacobian of the exponential map at ``r`` (see :func:`world_rates`).
+
+    Parameters
+    ----------
+    r : array (3,)
+        The pose's rotation vector.
+    velocity, angular_velocity : arrays (3,) or None
+        World-frame linear and angular velocity, both or neither.
+    names : tuple of 2 str
+        The arguments' names in the messages.
+
+    Returns
+    -------
+    array (6,) or None
+        None when neither velocity is given.
+
+    Raises
+    ------
+    ValueError
+        One velocity is given without the other, or either is not 3 finite numbers.
+    """
+    linear, angular = names
+    if (velocity is None) != (angular_velocity is None):
+        raise ValueError(f"{linear} and {angular} must be given together")
+    if velocity is None:
+        return None
+    rd, _ = quat.log_rates(r, vector(angular_velocity, angular, 3))
+    return np.concatenate([vector(velocity, linear, 3), rd])
+
+
+def chart_samples(demo: PoseTrajectory, r: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Return a demonstration's samples ``(p, r)`` (T, 6) and their rates (None without velocities).
+
+    Parameters
+    ----------
+    demo : PoseTrajectory
+        The demonstration (from :func:`pose_demonstration`).
+    r : array (T, 3)
+        Its rotation vectors relative to the model's reference orientation.
+    """
+    yd = None
+    if demo.velocities is not None:
+        rd, _ = quat.log_rates(r, demo.angular_velocities)
+        yd = np.hstack([demo.velocities, rd])
+    return np.hstack([demo.positions, r]), yd

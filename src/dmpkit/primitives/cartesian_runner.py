@@ -25,7 +25,13 @@ import numpy as np
 from dmpkit._deprecation import warn_deprecated
 from dmpkit._validation import positive_float, vector
 from dmpkit.numerics import quaternion as quat
-from dmpkit.primitives.cartesian_pose import CartesianState, PoseTrajectory, world_rates
+from dmpkit.primitives.cartesian_pose import (
+    CartesianState,
+    PoseTrajectory,
+    chart_rates,
+    unit_quaternion,
+    world_rates,
+)
 from dmpkit.primitives.cartesian_scaling import PoseFrame
 from dmpkit.primitives.discrete import DiscreteRunner
 
@@ -169,7 +175,7 @@ class CartesianRunner:
         return self.runner.goal_target if self.frame.identity else self.frame.goal.copy()
 
     def _chart(self, orientation: np.ndarray, name: str, near: np.ndarray) -> np.ndarray:
-        q = quat.unit_quaternions(vector(orientation, name, 4), name)
+        q = unit_quaternion(orientation, name)
         return quat.nearest_branch(
             quat.principal_log(quat.product(q, quat.conjugate(self.reference))), near
         )
@@ -203,12 +209,7 @@ class CartesianRunner:
         """Overwrite the planned pose (and rates) with, e.g., the measured robot pose."""
         r = self._chart(orientation, "orientation", self.rotation_vector)
         y = np.concatenate([vector(position, "position", 3), r])
-        yd = None
-        if (velocity is None) != (angular_velocity is None):
-            raise ValueError("velocity and angular_velocity must be given together")
-        if velocity is not None:
-            rd, _ = quat.log_rates(r, vector(angular_velocity, "angular_velocity", 3))
-            yd = np.concatenate([vector(velocity, "velocity", 3), rd])
+        yd = chart_rates(r, velocity, angular_velocity)
         self.runner.set_state(*self.frame.to_inner(y, yd))
         self._state = self._state_of(self.runner.y, self.runner.yd, self.runner.ydd)
 
