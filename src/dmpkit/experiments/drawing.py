@@ -335,7 +335,7 @@ class DrawingExperiment:
                     "k_per_cycle": an.k,
                     "r2_per_cycle": an.r2,
                     "branch_gain_difference": branch_gain_difference(
-                        an, _phase(an.kinematics.t, self.frequency)
+                        an, tr.pattern.phase_at(an.kinematics.t)
                     ),
                     "path_error_m": tr.oscillation.path_error,
                     "joint_amplitude_rad": dict(zip(tr.oscillation.joints,
@@ -568,7 +568,3 @@ class DrawingExperiment:
             "position and velocity of the sequence; the new primitive's acceleration "
             "mismatch at the join dies out over a 0.15 s transient.</p>"
         )
-
-
-def _phase(t: np.ndarray, frequency: float) -> np.ndarray:
-    return np.mod(2.0 * np.pi * frequency * t, 2.0 * np.pi)

@@ -85,6 +85,10 @@ class DrawingPattern:
         u, v = self.axes()
         return np.cross(u, v)
 
+    def phase_at(self, t: np.ndarray) -> np.ndarray:
+        """Return the phase ``2 pi f t`` wrapped to ``[0, 2 pi)`` at the times ``t`` (s)."""
+        return np.mod(2.0 * np.pi * self.frequency * np.asarray(t, float), 2.0 * np.pi)
+
     def points(self, phase: np.ndarray) -> np.ndarray:
         """Fingertip targets (N, 3) at the pattern phases ``phase`` (rad)."""
         phase = np.asarray(phase, float)

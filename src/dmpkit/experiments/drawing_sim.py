@@ -287,7 +287,7 @@ class DrawingTrial:
     @property
     def phase(self) -> np.ndarray:
         """The pattern's phase ``2 pi f t`` (mod 2 pi) at each analysed sample."""
-        return np.mod(2.0 * np.pi * self.pattern.frequency * self.t, 2.0 * np.pi)
+        return self.pattern.phase_at(self.t)
 
 
 def run_trial(
