@@ -38,6 +38,8 @@ import warnings  # noqa: E402
 import numpy as np  # noqa: E402
 from _machine import cpu_description  # noqa: E402
 
+from dmpkit.experiments.poses_data import minimum_jerk, pose_demo, wiping_demo  # noqa: E402
+from dmpkit.experiments.poses_data import obstacle_layouts as layouts  # noqa: E402
 from dmpkit.numerics import quaternion as Q  # noqa: E402
 from dmpkit.primitives.cartesian import CartesianDMP, PeriodicCartesianDMP  # noqa: E402
 from dmpkit.primitives.obstacles import Obstacle, PotentialField, SteeringAngle  # noqa: E402
@@ -46,35 +48,6 @@ from dmpkit.primitives.superposition import point_to_point_dmp  # noqa: E402
 
 DT = 0.002
 N_BASIS = 50
-
-
-def minimum_jerk(s):
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
-
-
-def pose_demo(turn_deg: float, n: int = 500, duration: float = 1.0, seed: int = 0):
-    """Synthetic pose demonstration: a curved reach while the tool turns by ``turn_deg`` about a
-    drifting axis, quaternions returned with w >= 0 (sign flips where the turn passes 180 deg)."""
-    rng = np.random.default_rng(seed)
-    t = np.linspace(0.0, duration, n)
-    m = minimum_jerk(t / duration)
-    a, b = rng.uniform(0.1, 0.3, 2)
-    p = np.c_[0.4 * m, a * np.sin(np.pi * m) + 0.1 * m, 0.1 * m - b * 0.2 * np.sin(2 * np.pi * m)]
-    r = np.c_[0.3 * np.sin(np.pi * m) + 0.2 * m, 0.2 * m, np.radians(turn_deg) * m]
-    q = Q.product(Q.exp(r), Q.exp(rng.normal(0.0, 0.3, 3)))
-    return t, p, q * np.where(q[:, :1] < 0.0, -1.0, 1.0)
-
-
-def wiping_demo(n_periods: int = 3, period: float = 1.0, n: int = 200):
-    """Synthetic wiping stroke: a figure 8 with the tool tilting +-25 deg and twisting +-40 deg
-    around a downward rest orientation."""
-    t = np.linspace(0.0, n_periods * period, n_periods * n, endpoint=False)
-    ph = 2 * np.pi * t / period
-    p = np.c_[0.5 + 0.15 * np.sin(ph), 0.08 * np.sin(2 * ph), 0.3 + 0.01 * np.cos(ph)]
-    r = np.c_[np.radians(25) * np.sin(ph), np.radians(10) * np.cos(ph),
-              np.radians(40) * np.sin(ph + 0.5)]
-    q = Q.product(Q.exp(r), Q.exp(np.array([np.pi, 0.0, 0.0])))
-    return t, p, q * np.where(q[:, :1] < 0.0, -1.0, 1.0)
 
 
 def min_time(fn, repeats: int) -> float:
@@ -176,26 +149,6 @@ def periodic_drift(cycles: int = 1000):
 
 
 # ---------------------------------------------------------------------- 5 obstacles
-
-
-def layouts(n: int, seed: int = 1):
-    """Random start, goal and sphere with a free path: the sphere's centre is near the middle of
-    the straight line (so the unmodified replay runs into it), start and goal are at least two
-    radii outside it."""
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        start = rng.uniform(-0.5, 0.5, 3)
-        goal = rng.uniform(-0.5, 0.5, 3)
-        length = np.linalg.norm(goal - start)
-        if length < 0.4:
-            continue
-        radius = rng.uniform(0.03, 0.1)
-        centre = start + rng.uniform(0.35, 0.65) * (goal - start) + rng.normal(0, 0.3 * radius, 3)
-        if min(np.linalg.norm(start - centre), np.linalg.norm(goal - centre)) < 2.5 * radius:
-            continue
-        out.append((start, goal, centre, radius))
-    return out
 
 
 def straight_dmp():
