@@ -43,12 +43,14 @@ from __future__ import annotations
 import gc
 import itertools
 import math
+import resource
 import time
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
+from dmpkit._jit import jit, warm
 from dmpkit._validation import positive_float
 from dmpkit.experiments.impact_map import SineDesign
 from dmpkit.primitives.rhythmic import RhythmicDMP
@@ -136,6 +138,11 @@ class CartesianRestRunner:
         self.damping = positive_float(damping, "damping")
         self._jp = np.zeros((3, model.nv))
         self._jr = np.zeros((3, model.nv))
+        self._jac = np.zeros((6, len(ARM_JOINTS)))
+        self._task = np.zeros(6)
+        first = int(self.dadr[0])
+        contiguous = np.array_equal(self.dadr, np.arange(first, first + len(ARM_JOINTS)))
+        self._cols = slice(first, first + len(ARM_JOINTS)) if contiguous else self.dadr
         p, rot = self._fk(self.q_home)
         self.home_rotation = rot.copy()
         self.pose = np.concatenate([p, [0.0, 0.0]])
@@ -149,6 +156,8 @@ class CartesianRestRunner:
         self.yd = np.zeros(7)
         self.ydd = np.zeros(7)
         self.t = 0.0
+        warm(rest_velocity, lambda: (self._jac, self._task, self.y, self.q_home,
+                                     self.null_gain, self.damping**2))
 
     def _fk(self, q: np.ndarray):
         self.data.qpos[self.qadr] = q
@@ -164,33 +173,93 @@ class CartesianRestRunner:
         self.discrete.set_goal(goal)
 
     def step(self, dt: float):
-        """Advance the Cartesian rest pose and the joint rest posture by ``dt``."""
+        """Advance the Cartesian rest pose and the joint rest posture by ``dt``.
+
+        A fixed amount of work per call: one forward kinematics, one site Jacobian and one
+        compiled damped least-squares solve (:func:`rest_velocity`), no iteration and no array
+        that grows.
+        """
         self.pose, self.pose_velocity, self.pose_acceleration = self.discrete.step(dt)
         m, d = self.model, self.data
         q = self.y
-        p, rot = self._fk(q)
+        d.qpos[self.qadr] = q
+        mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_jacSite(m, d, self._jp, self._jr, self.sid)
-        jac = np.vstack([self._jp[:, self.dadr], self._jr[:, self.dadr]])
+        jac = self._jac
+        jac[:3] = self._jp[:, self._cols]
+        jac[3:] = self._jr[:, self._cols]
+        rot = d.site_xmat[self.sid].reshape(3, 3)
         want = _rotation_xy(self.pose[3:]) @ self.home_rotation
-        err_rot = _rotation_vector(want @ rot.T)
-        omega = np.array([-self.pose_velocity[4], self.pose_velocity[3], 0.0])
-        task = np.concatenate(
-            [
-                self.pose_velocity[:3] + self.gain * (self.pose[:3] - p),
-                omega + self.gain * err_rot,
-            ]
-        )
-        jjt = jac @ jac.T + self.damping**2 * np.eye(6)
-        pinv = jac.T @ np.linalg.solve(jjt, np.eye(6))
-        qd = pinv @ task
-        if self.null_gain > 0:
-            qd += (np.eye(7) - pinv @ jac) @ (self.null_gain * (self.q_home - q))
+        task = self._task
+        task[:3] = self.pose_velocity[:3] + self.gain * (self.pose[:3] - d.site_xpos[self.sid])
+        task[3:] = self.gain * _rotation_vector(want @ rot.T)
+        task[3] -= self.pose_velocity[4]
+        task[4] += self.pose_velocity[3]
+        qd = rest_velocity(jac, task, q, self.q_home, self.null_gain, self.damping**2)
         self.ydd = (qd - self.yd) / dt
         self.yd = qd
         self.y = q + qd * dt
         self.t += dt
         return self.y.copy(), self.yd.copy(), self.ydd.copy()
+
+
+@jit
+def rest_velocity(jac, task, q, q_home, null_gain, damping2):
+    r"""Return the joint velocity of the damped least-squares rest update.
+
+    .. math::
+
+        \dot\theta = n + J^T (J J^T + \lambda^2 I)^{-1} (v - J n),\qquad
+        n = k_n (\theta_{home} - \theta),
+
+    which is ``J^+ v + (I - J^+ J) n`` with the damped pseudo-inverse
+    ``J^+ = J^T (J J^T + lambda^2 I)^{-1}``, solved by a Cholesky factorisation of the
+    6 x 6 symmetric positive definite matrix (a fixed number of operations).
+    """
+    m, n = jac.shape
+    null = null_gain * (q_home - q)
+    a = np.empty((m, m))
+    b = np.empty(m)
+    for i in range(m):
+        acc = task[i]
+        for k in range(n):
+            acc -= jac[i, k] * null[k]
+        b[i] = acc
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(n):
+                acc += jac[i, k] * jac[j, k]
+            a[i, j] = acc
+        a[i, i] += damping2
+    # Cholesky a = L L^T, in place in the lower triangle.
+    for j in range(m):
+        acc = a[j, j]
+        for k in range(j):
+            acc -= a[j, k] * a[j, k]
+        a[j, j] = math.sqrt(acc)
+        for i in range(j + 1, m):
+            acc = a[i, j]
+            for k in range(j):
+                acc -= a[i, k] * a[j, k]
+            a[i, j] = acc / a[j, j]
+    for i in range(m):
+        acc = b[i]
+        for k in range(i):
+            acc -= a[i, k] * b[k]
+        b[i] = acc / a[i, i]
+    for i in range(m - 1, -1, -1):
+        acc = b[i]
+        for k in range(i + 1, m):
+            acc -= a[k, i] * b[k]
+        b[i] = acc / a[i, i]
+    out = null.copy()
+    for k in range(n):
+        acc = 0.0
+        for i in range(m):
+            acc += jac[i, k] * b[i]
+        out[k] += acc
+    return out
 
 
 def _rotation_vector(rot: np.ndarray) -> np.ndarray:
@@ -209,10 +278,10 @@ class _Embedded:
         self.runner = runner
         self.index = index
         self.size = size
+        self.y, self.yd, self.ydd = (np.zeros(size) for _ in range(3))
         self._sync()
 
     def _sync(self):
-        self.y, self.yd, self.ydd = (np.zeros(self.size) for _ in range(3))
         self.y[self.index] = self.runner.y
         self.yd[self.index] = self.runner.yd
         self.ydd[self.index] = self.runner.ydd
@@ -223,12 +292,73 @@ class _Embedded:
         return self.y.copy(), self.yd.copy(), self.ydd.copy()
 
 
-class _Timed:
-    """Times each ``step`` of a runner (wall and thread CPU seconds) into ``sink``."""
+class TickRecord:
+    """Per-tick timings of the parts of a control tick, in arrays allocated before the run.
 
-    def __init__(self, runner, sink: list) -> None:
+    Row ``k`` holds tick ``k``: wall-clock (``time.perf_counter``) and thread CPU
+    (``time.thread_time``) seconds of each part, and the number of times the thread was switched
+    out during the tick (voluntary and involuntary context switches of ``getrusage``). The
+    arrays are written once before the run, so the pages are in memory and the timed code
+    allocates nothing that outlives the tick; they grow (a copy, outside any part's timing) only
+    if the run has more ticks than ``capacity``.
+
+    Parameters
+    ----------
+    capacity : int
+        Ticks expected (the run's duration times the control rate, plus a margin).
+    parts : sequence of str
+        Names of the timed parts, in the order of the columns.
+    """
+
+    def __init__(self, capacity: int, parts) -> None:
+        self.parts = tuple(parts)
+        self.n = 0
+        self._allocate(max(int(capacity), 1))
+        self._switches0 = 0
+
+    def _allocate(self, capacity: int) -> None:
+        shape = (capacity, len(self.parts))
+        wall, cpu, sw = np.full(shape, np.nan), np.full(shape, np.nan), np.full(capacity, -1)
+        if self.n:
+            wall[: self.n], cpu[: self.n], sw[: self.n] = (
+                self.wall[: self.n], self.cpu[: self.n], self.switches[: self.n])
+        self.wall, self.cpu, self.switches = wall, cpu, sw
+
+    def column(self, part: str) -> int:
+        """Column of ``part``."""
+        return self.parts.index(part)
+
+    def begin(self) -> None:
+        """Start a tick (called first in it)."""
+        if self.n == self.wall.shape[0]:
+            self._allocate(2 * self.n)
+        self.n += 1
+        usage = resource.getrusage(resource.RUSAGE_THREAD)
+        self._switches0 = usage.ru_nvcsw + usage.ru_nivcsw
+
+    def end(self) -> None:
+        """End the tick (called last in it): count the context switches during it."""
+        usage = resource.getrusage(resource.RUSAGE_THREAD)
+        self.switches[self.n - 1] = usage.ru_nvcsw + usage.ru_nivcsw - self._switches0
+
+    def put(self, column: int, wall: float, cpu: float) -> None:
+        """Store one part's times for the current tick."""
+        self.wall[self.n - 1, column] = wall
+        self.cpu[self.n - 1, column] = cpu
+
+    def totals(self) -> tuple[np.ndarray, np.ndarray]:
+        """Wall and CPU seconds of every tick, summed over its parts (a part not run counts 0)."""
+        n = self.n
+        return np.nansum(self.wall[:n], axis=1), np.nansum(self.cpu[:n], axis=1)
+
+
+class _Timed:
+    """Times each ``step`` of a runner (wall and thread CPU seconds) into a :class:`TickRecord`."""
+
+    def __init__(self, runner, record: TickRecord, part: str) -> None:
         self.runner = runner
-        self.sink = sink
+        self.record = record
+        self.col = record.column(part)
 
     def __getattr__(self, name):
         return getattr(self.runner, name)
@@ -236,21 +366,23 @@ class _Timed:
     def step(self, dt: float, **kwargs):
         c0, p0 = time.perf_counter(), time.thread_time()
         out = self.runner.step(dt, **kwargs)
-        self.sink.append((time.perf_counter() - c0, time.thread_time() - p0))
+        self.record.put(self.col, time.perf_counter() - c0, time.thread_time() - p0)
         return out
 
 
 class _TimedController(ComputedTorqueController):
-    """The computed-torque controller, timing each ``apply`` (wall and thread CPU seconds)."""
+    """The computed-torque controller, timing each ``apply``; it ends the tick's record."""
 
-    def __init__(self, model, sink: list, **kwargs) -> None:
+    def __init__(self, model, record: TickRecord, **kwargs) -> None:
         super().__init__(model, **kwargs)
-        self.sink = sink
+        self.record = record
+        self.col = record.column("controller")
 
     def apply(self, data, q, qd, qdd):
         c0, p0 = time.perf_counter(), time.thread_time()
         out = super().apply(data, q, qd, qdd)
-        self.sink.append((time.perf_counter() - c0, time.thread_time() - p0))
+        self.record.put(self.col, time.perf_counter() - c0, time.thread_time() - p0)
+        self.record.end()
         return out
 
 
@@ -315,8 +447,14 @@ class BallTracker:
     """Tick callback: reads the ball (perfect perception) and detects impacts.
 
     After each one it sends the rest pose to where the ball will land, tilted to send it back to
-    the centre.
+    the centre. Every tick writes one row ``(t, ball position, ball velocity, racket position,
+    racket velocity)`` into :attr:`rows`, an array allocated for ``capacity`` ticks (doubled if a
+    run is longer); with a ``record`` it starts each tick's :class:`TickRecord` entry and times
+    itself as the part ``"tracker"``.
     """
+
+    #: Columns of a row.
+    ROW = 13
 
     def __init__(
         self,
@@ -330,6 +468,8 @@ class BallTracker:
         return_bounces: float = 3.0,
         max_tilt: float = 0.05,
         reach: float = 0.15,
+        capacity: int = 4096,
+        record: TickRecord | None = None,
     ) -> None:
         self.rest = rest
         self.design = design
@@ -344,24 +484,37 @@ class BallTracker:
         self.dadr = j.dofadr[0]
         self.sid = model.site(SITE).id
         self.radius = float(model.geom("ball").size[0])
-        self.rows: list = []
+        self._rows = np.full((max(int(capacity), 1), self.ROW), np.nan)
         self.impacts: list[float] = []
         self.impact_rows: list[int] = []
         self.lost_at = math.nan
-        self.sink: list[tuple[float, float]] = []
+        self.record = record
+        self._col = None if record is None else record.column("tracker")
         self._vel = np.zeros(6)
         self._falling = False
         self.n_ticks = 0
 
+    @property
+    def rows(self) -> np.ndarray:
+        """The rows of the ticks so far, shape (ticks, 13)."""
+        return self._rows[: self.n_ticks]
+
     def __call__(self, loop: ExecutionLoop) -> None:
         """Read the ball, detect an impact and move the rest pose (one control tick)."""
+        if self.record is not None:
+            self.record.begin()
+        if self.n_ticks == self._rows.shape[0]:
+            self._rows = np.concatenate([self._rows, np.full_like(self._rows, np.nan)])
         c0, p0 = time.perf_counter(), time.thread_time()
         d = loop.data
-        pos = d.qpos[self.qadr : self.qadr + 3].copy()
-        vel = d.qvel[self.dadr : self.dadr + 3].copy()
+        row = self._rows[self.n_ticks]
+        row[0] = d.time
+        row[1:4] = d.qpos[self.qadr : self.qadr + 3]
+        row[4:7] = d.qvel[self.dadr : self.dadr + 3]
         mujoco.mj_objectVelocity(loop.model, d, mujoco.mjtObj.mjOBJ_SITE, self.sid, self._vel, 0)
-        racket = d.site_xpos[self.sid].copy()
-        self.rows.append((d.time, *pos, *vel, *racket, *self._vel[3:]))
+        row[7:10] = d.site_xpos[self.sid]
+        row[10:13] = self._vel[3:]
+        pos, vel, racket = row[1:4], row[4:7], row[7:10]
         self.n_ticks += 1
         if vel[2] < -0.3:
             self._falling = True
@@ -374,12 +527,13 @@ class BallTracker:
         ):
             self._falling = False
             self.impacts.append(float(d.time))
-            self.impact_rows.append(len(self.rows) - 1)
+            self.impact_rows.append(self.n_ticks - 1)
             if self.rest is not None:
                 self._plan(pos, vel)
         if math.isnan(self.lost_at) and pos[2] < racket[2] - 0.1:
             self.lost_at = float(d.time)
-        self.sink.append((time.perf_counter() - c0, time.thread_time() - p0))
+        if self.record is not None:
+            self.record.put(self._col, time.perf_counter() - c0, time.thread_time() - p0)
 
     def _plan(self, pos: np.ndarray, vel: np.ndarray) -> None:
         g = self.design.g
@@ -494,8 +648,10 @@ def run_arm(
     radius = float(model.geom("ball").size[0])
     _place_ball(model, data, [centre[0], centre[1], impact_height + radius + design.height])
     mujoco.mj_forward(model, data)
-    sinks: dict[str, list] = {"controller": [], "rest": [], "oscillator": []}
-    controller = _TimedController(model, sinks["controller"], joints=ARM_JOINTS)
+    period = 1.0 / CONTROL_RATE
+    capacity = math.ceil(duration / period) + 16
+    record = TickRecord(capacity, ("tracker", "rest", "oscillator", "controller"))
+    controller = _TimedController(model, record, joints=ARM_JOINTS)
     tracker = BallTracker(
         model,
         rest if tracking else None,
@@ -503,10 +659,12 @@ def run_arm(
         impact_height=impact_height,
         alpha=alpha,
         centre=centre,
+        capacity=capacity,
+        record=record,
     )
     loop = ExecutionLoop(model, controller, data=data, callbacks=[tracker])
-    loop.bind(_Timed(rest, sinks["rest"]), ARM_JOINTS)
-    loop.bind(_Timed(_Embedded(osc, index, 7), sinks["oscillator"]), ARM_JOINTS)
+    loop.bind(_Timed(rest, record, "rest"), ARM_JOINTS)
+    loop.bind(_Timed(_Embedded(osc, index, 7), record, "oscillator"), ARM_JOINTS)
     frames = []
     wall0 = time.perf_counter()
     gc_was = gc.isenabled()
@@ -523,10 +681,9 @@ def run_arm(
         if gc_was:
             gc.enable()
     wall = time.perf_counter() - wall0
-    rows = np.array(tracker.rows)
-    n = min(len(tracker.sink), *(len(v) for v in sinks.values()))
-    parts = [np.array(tracker.sink[:n])] + [np.array(v[:n]) for v in sinks.values()]
-    tick = sum(p for p in parts)
+    rows = tracker.rows
+    n = record.n
+    tick_wall, tick_cpu = record.totals()
     return ArmRun(
         t=rows[:, 0],
         ball=rows[:, 1:4],
@@ -536,8 +693,8 @@ def run_arm(
         impacts=np.array(tracker.impacts),
         impact_rows=np.array(tracker.impact_rows, int),
         lost_at=tracker.lost_at,
-        tick_time=tick[:, 0],
-        tick_cpu=tick[:, 1],
+        tick_time=tick_wall,
+        tick_cpu=tick_cpu,
         qpos=np.concatenate(frames),
         tracking=tracking,
         duration=float(data.time),
@@ -548,7 +705,9 @@ def run_arm(
             "direction": direction,
             "frame_dt": frame_every * controller.period,
             "budget": controller.period,
-            "parts": {k: np.array(v[:n]) for k, v in sinks.items()},
+            "parts": {k: np.column_stack([record.wall[:n, i], record.cpu[:n, i]])
+                      for i, k in enumerate(record.parts)},
+            "switches": record.switches[:n].copy(),
         },
     )
 
@@ -590,6 +749,22 @@ def arm_summary(run, design) -> dict:
         "ticks": int(run.tick_time.size),
         "wall_s": run.wall_time,
         "tick_parts_cpu_worst_ms": {
-            k: 1e3 * float(v[:, 1].max()) for k, v in run.notes["parts"].items()
+            k: 1e3 * float(np.nanmax(v[:, 1])) for k, v in run.notes["parts"].items()
         },
+        **_switch_summary(run, budget),
+    }
+
+
+def _switch_summary(run, budget: float) -> dict:
+    """Ticks in which the thread was switched out, and the CPU time of those and of the others."""
+    switched = np.asarray(run.notes.get("switches", np.zeros(run.tick_cpu.size)))[
+        : run.tick_cpu.size] > 0
+    cpu = run.tick_cpu
+    return {
+        "ticks_switched_out": int(switched.sum()),
+        "tick_cpu_over_budget_switched_out": int(np.sum(cpu[switched] > budget)),
+        "tick_cpu_worst_not_switched_ms": 1e3 * float(cpu[~switched].max())
+        if (~switched).any() else math.nan,
+        "tick_cpu_worst_switched_ms": 1e3 * float(cpu[switched].max())
+        if switched.any() else math.nan,
     }
