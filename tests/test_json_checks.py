@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from dmpkit.data.io import check_keys, is_json_number, json_floats, parse_json, short_repr
+from dmpkit.data.jsonfile import check_keys, is_json_number, json_floats, parse_json, short_repr
 
 
 def test_parse_json_refuses_non_finite_constants_and_repeated_keys():

@@ -36,7 +36,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("numerics", ("dmpkit.numerics",)),
     ("learning", ("dmpkit.learning",)),
     ("primitives", ("dmpkit.primitives",)),
-    ("io", ("dmpkit.data.io", "dmpkit.data.modelfile", "dmpkit.data.lasa",
+    ("io", ("dmpkit.data.io", "dmpkit.data.jsonfile", "dmpkit.data.modelfile", "dmpkit.data.lasa",
             "dmpkit.data.modeltypes")),
     ("policy", ("dmpkit.policy",)),
     ("robot", ("dmpkit.robot",)),

@@ -46,16 +46,8 @@ import numpy as np
 
 from dmpkit._estimator import check_dof_names, default_dof_names
 from dmpkit._version import __version__
-from dmpkit.data.io import (
-    FileFormatError,
-    atomic_write,
-    check_keys,
-    is_json_number,
-    json_floats,
-    parse_json,
-    read_text,
-    short_repr,
-)
+from dmpkit.data.io import FileFormatError, atomic_write, read_text
+from dmpkit.data.jsonfile import check_keys, is_json_number, json_floats, parse_json, short_repr
 from dmpkit.data.modeltypes import MODEL_TYPES, Field, ModelType, register_model_type
 
 __all__ = [
@@ -234,7 +226,7 @@ def _dof_count(names: Any, dims: dict[str, int]) -> int:
 
 
 def _check_keys(section: Any, expected, where: str, source: str, optional=()) -> None:
-    """:func:`~dmpkit.data.io.check_keys`, its error as a :class:`FileFormatError` of ``source``."""
+    """Check keys with :func:`~dmpkit.data.jsonfile.check_keys`; raise :class:`FileFormatError`."""
     try:
         check_keys(section, expected, where, optional)
     except ValueError as exc:

@@ -31,7 +31,8 @@ import numpy as np
 
 from dmpkit._validation import positive_float, positive_int
 from dmpkit._version import __version__
-from dmpkit.data.io import atomic_write, check_keys, json_floats, parse_json, read_text
+from dmpkit.data.io import atomic_write, read_text
+from dmpkit.data.jsonfile import check_keys, json_floats, parse_json
 from dmpkit.data.modelfile import model_from_dict, model_to_dict
 from dmpkit.policy.backends import (
     Backend,
