@@ -98,3 +98,31 @@ def test_arm_tick_allocates_nothing_that_grows_with_the_run():
     assert grown < 2048, grown
     assert tracker.n_ticks == record.n == 1900
     assert math.isfinite(float(np.nansum(record.cpu[: record.n])))
+
+
+@pytest.mark.slow
+def test_mujoco_own_orbit_is_a_fixed_point_with_the_predicted_modulus():
+    import math
+
+    from dmpkit.experiments.bouncing_vertical import (
+        VerticalSetup,
+        drop_test,
+        return_map,
+        simulated_orbit,
+    )
+    from dmpkit.experiments.impact_map import design_sine, spectral_radius
+
+    setup, g, height = VerticalSetup(), 9.81, 0.2
+    alpha = drop_test(setup, g, 2 * math.sqrt(2 * g * height) / 1.5)
+    design = design_sine(height, -0.5 * g, g=g, alpha=alpha)
+    orbit = simulated_orbit(setup, design, (design.impact_time - 0.15 / design.omega,
+                                            -design.v_star))
+    assert orbit is not None
+    state, _ = return_map(setup, design, orbit.t_onset, orbit.v_in)
+    assert abs(state[0] - orbit.t_onset) < 1e-5 and abs(state[1] - orbit.v_in) < 1e-4
+    assert orbit.a_mid < orbit.a_onset < 0  # the racket decelerates through the contact
+    predicted = spectral_radius(orbit.a_mid, g=g, alpha=alpha)
+    assert abs(orbit.spectral_radius / predicted - 1) < 0.1
+    # Far past the upper bound the simulator has no period-1 orbit near the guess.
+    past = design_sine(height, 0.3 * g, g=g, alpha=alpha)
+    assert simulated_orbit(setup, past, (past.impact_time, -past.v_star)) is None

@@ -88,6 +88,71 @@ BOUNDARY_TOLERANCE = 0.05
 RATE_TOLERANCE = 0.10
 
 
+def _orbit_numbers(walk) -> dict | None:
+    """Return the numbers of a :func:`simulated_upper_bound` walk for ``results.json``."""
+    if walk is None:
+        return None
+    last = walk["last"]
+    return {
+        "design_bracket": walk["bracket"],
+        "a_mid": last.a_mid if last else None,
+        "a_onset": last.a_onset if last else None,
+        "spectral_radius": last.spectral_radius if last else None,
+        "path": walk["path"],
+    }
+
+
+def _upper_bound_claim(cond: str, exact: dict, sim: dict, predicted_lower: float) -> Claim:
+    """Return the claim on the upper bound a* < 0: exact map, and MuJoCo's own orbit followed."""
+    tolerance = BOUNDARY_TOLERANCE * abs(predicted_lower)
+    kicked = sim.get("upper_measured", math.nan)
+    walk = sim.get("upper_orbit")
+    last = walk["last"] if walk else None
+    exact_ok = abs(exact["upper"]) < tolerance
+    if last is None:
+        measured = f"exact map {exact['upper']:+.2f} m/s²; MuJoCo not run (quick)"
+        holds = bool(exact_ok) if walk is None else False
+    else:
+        measured = (
+            f"exact map {exact['upper']:+.2f} m/s²; MuJoCo, its own orbit followed: stable up "
+            f"to a* = {last.a_mid:+.2f} m/s² at mid-contact ({last.a_onset:+.2f} at contact "
+            f"onset), largest |λ| {last.spectral_radius:.2f} there, no period-1 orbit past it; "
+            f"kicked runs started on the designed orbit: lost from {kicked:+.2f} m/s²"
+        )
+        holds = bool(exact_ok and abs(last.a_mid) < tolerance)
+    speeds = sim.get("alpha_vs_speed") or []
+    offset_text = ""
+    if last is not None:
+        des = design_sine(exact["height"], walk["bracket"][0], g=exact["g"],
+                          alpha=sim["alpha"])
+        shift = (last.t_onset - des.impact_time) * des.omega
+        offset_text = f", {(shift + math.pi) % (2 * math.pi) - math.pi:+.2f} rad at the bound"
+    alpha_text = ", ".join(f"{a:.3f} at {v:.1f} m/s" for v, a in speeds)
+    return Claim(
+        f"Upper bound a* < 0 ({cond} gravity)",
+        "0 m/s² (an eigenvalue crosses +1)",
+        measured,
+        holds,
+        "Tolerance: 5 % of the band's width. Exact map: bisection with the 100-bounce criterion "
+        "(past 0 a kick sends the ball to the sine's other, accelerating, period-1 orbit; the "
+        "0.02 rad phase tolerance resolves the bound to about 0.1 m/s²). MuJoCo: the period-1 "
+        "orbit of the simulator's own return map, found by Newton's method and its Jacobian by "
+        "finite differences, followed as the designed a* rises; its largest eigenvalue "
+        "modulus tends to 1 and the orbit ends (a fold) where the racket acceleration at the "
+        "middle of the 8 ms contact reaches 0, the theory's bound. The bisection of kicked runs "
+        "started on the designed orbit stops earlier because the soft contact moves MuJoCo's "
+        f"orbit away from the design ({sim['phase_offset']:+.2f} rad in impact phase at "
+        f"a* = -g/2{offset_text}); near the bound the orbit's basin (bounded by the "
+        "accelerating orbit it merges with) shrinks below that offset and below the "
+        "per-bounce scatter of the time-stepped contact (speed after impact "
+        f"{100 * sim.get('speed_scatter', math.nan):.1f} % SD on the settled orbit). Drop-test "
+        f"restitution against impact speed: {alpha_text or 'not run (quick)'}; a speed-dependent "
+        "restitution changes how the outgoing speed depends on the incoming one, not on the "
+        "impact time, so it cannot move the +1 crossing, which needs that dependence on time "
+        "to vanish.",
+    )
+
+
 def arm_summary(run, design) -> dict:
     """Bounces, apex, acceleration at impact and tick times of an arm run (see ``bouncing_arm``)."""
     from dmpkit.experiments.bouncing_arm import arm_summary as summary
@@ -169,7 +234,8 @@ class BouncingExperiment:
             lo, hi = exact_boundaries(g, self.alpha, self.height, 100, 0.01, 7 if quick else 12)
             bif_a = np.linspace(1.6 * lower, -0.2 * lower, 40 if quick else 160)
             bif = bifurcation_data(g, self.alpha, self.height, bif_a, 150 if quick else 400, 40)
-            exact[cond] = {"g": g, "alpha": self.alpha, "sweep": sweep, "lower": lo, "upper": hi,
+            exact[cond] = {"g": g, "alpha": self.alpha, "height": self.height, "sweep": sweep,
+                           "lower": lo, "upper": hi,
                            "band": stable_band(g, self.alpha),
                            "maximal": maximal_stability_band(g, self.alpha),
                            "bif_a": bif_a, "bif": bif}
@@ -204,21 +270,7 @@ class BouncingExperiment:
                 "the racket acceleration measured at contact onset on the settled orbit (its "
                 "soft contact moves the orbit by a few ms from the design).",
             ))
-            upper_sim = s.get("upper_measured", math.nan)
-            claims.append(Claim(
-                f"Upper bound a* < 0 ({cond} gravity)",
-                "0 m/s² (an eigenvalue crosses +1)",
-                f"exact map {e['upper']:+.2f} m/s²; MuJoCo "
-                + (f"{upper_sim:+.2f} m/s²" if math.isfinite(upper_sim) else "not run (quick)"),
-                bool(abs(e["upper"]) < BOUNDARY_TOLERANCE * abs(pred)
-                     and (not math.isfinite(upper_sim)
-                          or abs(upper_sim) < BOUNDARY_TOLERANCE * abs(pred))),
-                "Tolerance: 5 % of the band's width. Past 0 the orbit is a saddle: a kick sends "
-                "the ball to the sine's other period-1 orbit (a* < 0). Towards 0 the orbit's "
-                "basin shrinks to nothing (it merges with that saddle), so in MuJoCo the 2 % "
-                "kick and the contact's scatter lose the ball before a* reaches 0: the "
-                "measured upper bound is the last a* at which it stayed.",
-            ))
+            claims.append(_upper_bound_claim(cond, e, s, pred))
             rates = [p for p in e["sweep"] if math.isfinite(p.rate_measured)]
             worst = max(abs(p.rate_measured / p.rate_predicted - 1) for p in rates)
             claims.append(Claim(
@@ -274,7 +326,9 @@ class BouncingExperiment:
                     "predicted_lower": stable_band(self.gravities[cond], sim[cond]["alpha"])[0],
                     "lower_measured": sim[cond]["lower_measured"],
                     "lower_design_bracket": sim[cond]["lower_design_bracket"],
-                    "upper_measured": sim[cond].get("upper_measured"),
+                    "upper_measured_kicked_from_design": sim[cond].get("upper_measured"),
+                    "upper_orbit": _orbit_numbers(sim[cond].get("upper_orbit")),
+                    "alpha_vs_impact_speed": sim[cond].get("alpha_vs_speed"),
                     "phase_offset_rad": sim[cond]["phase_offset"],
                     "sweep": [{"a_design": p.a_design, "a_measured": p.a_measured,
                                "outcome": p.outcome} for p in sim[cond]["sweep"]],

@@ -50,7 +50,16 @@ def plot_stability(exact: dict, sim: dict, path: Path) -> Path:
         aa = np.linspace(1.5 * lo, -0.3 * lo, 300)
         ax.plot(aa, [spectral_radius(x, g=g, alpha=alpha_sim) for x in aa], ":",
                 color="tab:orange", lw=1, label=f"predicted, α = {alpha_sim:.3f}")
+        walk = s.get("upper_orbit")
+        if walk and walk["path"]:
+            pts = sorted((p["a_mid"], p["radius"]) for p in walk["path"]
+                         if math.isfinite(p["radius"]))
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "x", ms=5, color="tab:red",
+                    label="MuJoCo's own orbit (Newton), a* at mid-contact")
+            if walk["last"] is not None:
+                ax.axvline(walk["last"].a_mid, color="tab:red", lw=1, ls="--")
         ax.axvline(e["lower"], color="tab:blue", lw=1, ls="--")
+        ax.axvline(e["upper"], color="tab:blue", lw=1, ls="--")
         if math.isfinite(s["lower_measured"]):
             ax.axvline(s["lower_measured"], color="tab:orange", lw=1, ls="--")
         ax.axvline(stable_band(g, s["alpha"])[0], color="tab:orange", lw=0.6, ls=":")

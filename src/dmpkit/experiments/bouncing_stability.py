@@ -158,6 +158,7 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
     ref = design_sine(height, -0.5 * g, g=g, alpha=alpha)
     ref_seq = simulate_sine(setup, ref, 40, kick)
     offset = impact_phase_error(ref_seq, ref)
+    speed_scatter = float(np.std(ref_seq.v[20:]) / ref.v_star)
     measured_a = {}
 
     def run(a, k=kick, n=n_bounces):
@@ -178,6 +179,7 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
     result = {
         "alpha": alpha,
         "phase_offset": offset,
+        "speed_scatter": speed_scatter,
         "lower_design_bracket": (lo_in, lo_out),
         "lower_measured": measured_a.get(lo_in, math.nan),
     }
@@ -186,6 +188,12 @@ def mujoco_stability(setup, g, height, n_bounces, kick, iterations, quick):
                                         iterations)
         result["upper_design_bracket"] = (hi_in, hi_out)
         result["upper_measured"] = measured_a.get(hi_in, math.nan)
+        # The simulator's own orbit, followed past where the kicked runs from the designed start
+        # are lost, and the drop-test restitution against impact speed.
+        result["upper_orbit"] = simulated_upper_bound(setup, g, height, alpha,
+                                                      phase_offset=offset)
+        speeds = (0.5, 1.0, 2.0, 2 * v_star / 1.5, 3.5)
+        result["alpha_vs_speed"] = [(s, drop_test(setup, g, s)) for s in speeds]
     sweep = []
     fractions = (1.4, 1.15, 0.95, 0.6, 0.3, -0.1) if not quick else ()
     for f in fractions:
@@ -229,3 +237,59 @@ def _identified(setup, g, height, a_star, alpha, kicks, n_bounces) -> SweepPoint
     a_meas = float(np.mean(acc))
     return SweepPoint(d.a_star, a_meas, "stable", spectral_radius(a_meas, g=g, alpha=alpha),
                       identify_rate(runs, floor=2.0 * float(np.median(floors))))
+
+
+def simulated_upper_bound(setup, g, height, alpha, *, phase_offset=0.0, step_fraction=0.02,
+                          refine=5):
+    """Follow the simulator's own period-1 orbit as ``a*`` rises to where it stops being stable.
+
+    Starting from the sine designed for ``a* = 0.4`` times the lower bound (the orbit guessed at
+    the designed impact shifted by ``phase_offset`` rad), the design's ``a*`` is raised in steps
+    of ``step_fraction`` times the band's width; at each step the orbit is found by Newton's
+    method on the simulator's return map (:func:`~dmpkit.experiments.bouncing_vertical.\
+simulated_orbit`) from the previous one. The first design with no orbit or with an eigenvalue
+    modulus of 1 or more ends the walk; ``refine`` bisection steps then narrow the bracket.
+
+    Returns a dict: ``path`` (per design: ``a_design``, ``a_onset``, ``a_mid``, radius),
+    ``last`` (the last stable :class:`~dmpkit.experiments.bouncing_vertical.SimulatedOrbit`),
+    ``bracket`` (designed ``a*`` of the last stable and the first unstable step).
+    """
+    from dmpkit.experiments.bouncing_vertical import simulated_orbit
+
+    lower, _ = stable_band(g, alpha)
+    a = 0.4 * lower
+    d = design_sine(height, a, g=g, alpha=alpha)
+    guess = (d.impact_time + phase_offset / d.omega, -d.v_star)
+    path = []
+
+    def visit(a_design, start):
+        des = design_sine(height, a_design, g=g, alpha=alpha)
+        orbit = simulated_orbit(setup, des, start)
+        ok = orbit is not None and orbit.spectral_radius < 1.0
+        path.append({"a_design": a_design,
+                     "a_onset": orbit.a_onset if orbit else math.nan,
+                     "a_mid": orbit.a_mid if orbit else math.nan,
+                     "radius": orbit.spectral_radius if orbit else math.nan})
+        return ok, orbit
+
+    ok, last = visit(a, guess)
+    if not ok:
+        return {"path": path, "last": None, "bracket": (math.nan, a)}
+    step = step_fraction * abs(lower)
+    good = a
+    while True:
+        ok, orbit = visit(good + step, (last.t_onset, last.v_in))
+        if not ok:
+            bad = good + step
+            break
+        good, last = good + step, orbit
+        if good > abs(lower):
+            return {"path": path, "last": last, "bracket": (good, math.nan)}
+    for _ in range(refine):
+        mid = 0.5 * (good + bad)
+        ok, orbit = visit(mid, (last.t_onset, last.v_in))
+        if ok:
+            good, last = mid, orbit
+        else:
+            bad = mid
+    return {"path": path, "last": last, "bracket": (good, bad)}

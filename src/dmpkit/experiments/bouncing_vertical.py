@@ -157,3 +157,101 @@ def residual_ratio(seq: ImpactSequence, period: float, window: int = 10) -> floa
     if res.size < 2 * window:
         return math.inf
     return float(res[-window:].max() / res[:window].max())
+
+
+@dataclass(frozen=True)
+class SimulatedOrbit:
+    """A period-1 orbit of the simulated ball and racket, found on the simulator's own map.
+
+    Attributes
+    ----------
+    t_onset : float
+        Contact onset time of the orbit's impact (s, within the first racket period or near it).
+    v_in : float
+        Ball velocity just before the contact (m/s, negative).
+    t_release : float
+        End of the contact (s).
+    eigenvalues : array (2,)
+        Eigenvalues of the simulator's return map at the orbit (finite differences).
+    a_onset, a_mid : float
+        Racket acceleration at contact onset and at the middle of the contact (m/s^2).
+    """
+
+    t_onset: float
+    v_in: float
+    t_release: float
+    eigenvalues: np.ndarray
+    a_onset: float
+    a_mid: float
+
+    @property
+    def spectral_radius(self) -> float:
+        """Largest eigenvalue modulus (< 1: stable)."""
+        return float(np.max(np.abs(self.eigenvalues)))
+
+
+def return_map(setup: VerticalSetup, design: SineDesign, t_onset: float, v_in: float,
+               model: mujoco.MjModel | None = None):
+    """One bounce of the simulation: ``(t_n, v_n) -> (t_{n+1} - T, v_{n+1})`` and the release.
+
+    The state is the contact onset time and the ball's velocity just before it. The ball starts
+    0.5 ms before the onset on the ballistic path that meets the racket at ``t_onset``; the next
+    onset and the velocity before it are read off the states (:func:`impacts_from_states`).
+    Returns ``(state, t_release)`` or ``None`` when there is no second impact.
+    """
+    g = design.g
+    model = setup.model(g, design.omega) if model is None else model
+    lead = 5e-4
+    x_onset = float(design.racket()(t_onset)[0])
+    x, xd, _ = (float(c) for c in design.racket()(t_onset - lead))
+    ball = x_onset - v_in * lead - 0.5 * g * lead**2
+    states = _roll(model, [x, ball], [xd, v_in + g * lead], t_onset - lead,
+                   math.ceil(1.3 * design.period / setup.timestep))
+    t_imp, v_imp, _, t_rel = impacts_from_states(states, g)
+    if t_imp.size < 2:
+        return None
+    nxt = np.array([t_imp[1] - design.period, v_imp[0] - g * (t_imp[1] - t_imp[0])])
+    return nxt, float(t_rel[0])
+
+
+def simulated_orbit(setup: VerticalSetup, design: SineDesign, guess, *, iterations: int = 12,
+                    steps=(2e-5, 2e-4)) -> SimulatedOrbit | None:
+    """Find the simulator's own period-1 orbit near ``guess = (t_onset, v_in)`` by Newton's method.
+
+    The Jacobian of :func:`return_map` is taken by central differences (``steps`` in s and m/s);
+    its eigenvalues at the orbit are the simulator's counterpart of the impact map's, with the
+    soft contact's duration and its time-step scatter in them. Returns ``None`` where Newton's
+    method does not converge (no orbit near the guess: past a fold of the orbit family).
+    """
+    model = setup.model(design.g, design.omega)
+    z = np.array(guess, float)
+    h = np.asarray(steps, float)
+    jac = np.eye(2)
+    for _ in range(iterations):
+        here = return_map(setup, design, *z, model=model)
+        if here is None:
+            return None
+        for k in range(2):
+            e = np.zeros(2)
+            e[k] = h[k]
+            plus = return_map(setup, design, *(z + e), model=model)
+            minus = return_map(setup, design, *(z - e), model=model)
+            if plus is None or minus is None:
+                return None
+            jac[:, k] = (plus[0] - minus[0]) / (2.0 * h[k])
+        try:
+            dz = np.linalg.solve(jac - np.eye(2), z - here[0])
+        except np.linalg.LinAlgError:
+            return None
+        z = z + dz
+        if abs(dz[0]) < 1e-7 and abs(dz[1]) < 1e-6:
+            break
+    else:
+        return None
+    here = return_map(setup, design, *z, model=model)
+    if here is None or not np.all(np.abs(here[0] - z) < [1e-5, 1e-4]):
+        return None
+    t_rel = here[1]
+    racket = design.racket()
+    return SimulatedOrbit(float(z[0]), float(z[1]), t_rel, np.linalg.eigvals(jac),
+                          float(racket(z[0])[2]), float(racket(0.5 * (z[0] + t_rel))[2]))
