@@ -7,6 +7,7 @@ import pytest
 
 from dmpkit import DiscreteDMP
 from dmpkit.data.differentiation import differentiate, gradient_bands, transposed_derivatives
+from dmpkit.primitives import discrete
 
 
 def recording(uniform: bool, seed: int = 0):
@@ -55,26 +56,45 @@ def test_gradient_bands_are_numpy_gradient(spacing):
 @pytest.mark.parametrize("hold", [0.3, 0.0])
 @pytest.mark.parametrize("uniform", [True, False])
 @pytest.mark.parametrize("method", ["auto", "gradient"])
-def test_linear_fit_replays_as_the_fit_with_derivatives(formulation, hold, uniform, method):
+def test_linear_fit_replays_as_the_general_fit(formulation, hold, uniform, method, monkeypatch):
     t, y = recording(uniform)
-    yd, ydd = differentiate(t, y, method)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         linear = DiscreteDMP(30, formulation, hold=hold, differentiation=method).fit(t, y)
-        general = DiscreteDMP(30, formulation, hold=hold, differentiation=method).fit(
-            t, y, yd, ydd
-        )
+        # The general path: derivatives estimated per demonstration, then the normal equations.
+        monkeypatch.setattr(discrete, "LINEAR_METHODS", ())
+        general = DiscreteDMP(30, formulation, hold=hold, differentiation=method).fit(t, y)
     extent = np.ptp(y, axis=0).max()
+    scale = np.abs(general.start_velocity_).max()
     np.testing.assert_allclose(linear.start_velocity_, general.start_velocity_, rtol=0,
-                               atol=1e-9 * extent)
+                               atol=1e-7 * scale)
     a, b = linear.rollout(dt=0.002).y, general.rollout(dt=0.002).y
     # The two compute the same normal equations in another order; with the relative ridge
     # 1e-10 the weights may differ by up to ~1e-6 of their size in the flattest directions,
-    # which the replay barely sees (measured: 2e-12 of the extent here, 1.5e-9 on LASA shapes
-    # with 50 kernels).
+    # which the replay barely sees (measured: 1.1e-12 of the extent, start velocity 9e-11).
     assert np.abs(a - b).max() <= 1e-7 * extent
     np.testing.assert_array_equal(linear.goal_, y[-1])
     np.testing.assert_array_equal(linear.start_, y[0])
+
+
+@pytest.mark.parametrize("formulation", ["minjerk", "schaal2003"])
+def test_fitted_start_velocity_reproduces_a_moving_start(formulation):
+    """A recording that starts in motion: the fit finds its start velocity from the replay."""
+    t = np.linspace(0.0, 1.0, 600)
+    y = np.c_[0.8 * t + 0.5 * np.sin(2.0 * t), np.sin(3.0 * t)]
+    exact = np.array([0.8 + 1.0, 3.0])
+    dmp = DiscreteDMP(40, formulation).fit(t, y)
+    assert np.abs(dmp.start_velocity_ - exact).max() <= 0.02 * np.abs(exact).max()
+    replay = dmp.rollout(dt=t[1]).y[: t.size]
+    assert np.sqrt(np.mean((replay - y) ** 2)) <= 1e-3 * np.ptp(y, axis=0).max()
+
+
+def test_given_velocities_fix_the_start_velocity():
+    t, y = recording(True)
+    yd, ydd = differentiate(t, y)
+    yd[0] = [0.5, -0.25, 1.0]
+    dmp = DiscreteDMP(30).fit(t, y, yd, ydd)
+    np.testing.assert_array_equal(dmp.start_velocity_, yd[0])
 
 
 def test_linear_fit_is_used_and_refits_on_one_grid_alike():

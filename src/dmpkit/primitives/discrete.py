@@ -39,6 +39,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.linalg import cho_solve
 
 from dmpkit._estimator import ParamsMixin, check_dof_names, default_dof_names
 from dmpkit._jit import USE_NUMBA
@@ -83,11 +84,10 @@ from dmpkit.primitives.discrete_replay import (
     _hold_at_goal,
     _integrate_spring,
     _phase_rows,
-    _positions_only,
     _replay_objective,
     _replay_rows,
     _warn_degenerate,
-    fit_linear_weights,
+    free_start_velocity,
     hold_times,
     replay_design,
     replay_fit_operator,
@@ -402,12 +402,12 @@ class DiscreteDMP(ParamsMixin):
         config = self._config()
         form, system = config["form"], config["system"]
         alpha_z, beta_z = config["alpha_z"], config["beta_z"]
-        # A single recording of positions alone: its derivatives, and so the whole replay fit,
-        # are linear in the positions (replay_fit_operator).
-        recording = _positions_only(t, y, yd, ydd)
-        demos = _as_demos(t, y, yd, ydd, self.differentiation) if recording is None else [recording]
+        demos = _as_demos(t, y, yd, ydd)
+        # Where the velocities are estimated, the replay fit estimates the start velocity too.
+        estimated = [demo.yd is None for demo in demos]
         n_dof = demos[0].n_dof
         for k, demo in enumerate(demos):
+            demo_duration(demo.duration)
             if demo.n_dof != n_dof:
                 raise ValueError(
                     f"demonstrations must share one number of DOF; demo 0 has {n_dof}, "
@@ -435,17 +435,20 @@ class DiscreteDMP(ParamsMixin):
         )
         dense = SAMPLES_PER_KERNEL * self.n_basis + 1
         if (
-            recording is not None
+            len(demos) == 1
+            and demos[0].yd is None
+            and demos[0].ydd is None
             and replay
             and not form.velocity_form
             and self.differentiation in LINEAR_METHODS
-            and recording.n_samples >= dense
+            and demos[0].n_samples >= dense
         ):
-            return self._fit_linear(recording, config, centres, widths, dof_names)
-        if recording is not None:
-            demos = [with_derivatives(recording, self.differentiation)]
-        blocks, replays, designs = [], [], []
-        for demo in demos:
+            # Positions alone: their derivatives, and so the whole replay fit, are linear in the
+            # positions (replay_fit_operator).
+            return self._fit_linear(demos[0], config, centres, widths, dof_names)
+        demos = [with_derivatives(demo, self.differentiation) for demo in demos]
+        blocks, replays, designs, velocities = [], [], [], []
+        for k, demo in enumerate(demos):
             demo_duration(demo.duration)
             tau = system.tau_for_duration(demo.duration, config["convergence"])
             n_recorded = demo.n_samples
@@ -478,11 +481,21 @@ class DiscreteDMP(ParamsMixin):
                 target -= np.outer(carried, goal - start)
             if replay:
                 # Positions on the recorded samples; the hold is constrained by the forcing rows.
-                design, free, gram = _replay_rows(
+                known = np.zeros(n_dof) if estimated[k] else demo.yd[0]
+                design, free, gram, response = _replay_rows(
                     form, system, alpha_z, beta_z, tau, times[:n_recorded], centres, widths,
-                    start, demo.yd[0], goal, transport, states[:n_recorded], basis[:n_recorded],
+                    start, known, goal, transport, states[:n_recorded], basis[:n_recorded],
                 )
-                replays.append((gram, design.T @ (demo.y[:n_recorded] - free)))
+                residual = demo.y[:n_recorded] - free
+                if estimated[k]:
+                    gram, rhs, offset, slope = free_start_velocity(
+                        design, gram, residual, response
+                    )
+                    velocities.append((offset, slope, tau))
+                else:
+                    rhs = design.T @ residual
+                    velocities.append(None)
+                replays.append((gram, rhs))
             if self.learner != "rfwr" and n_recorded < dense:
                 # RFWR grows its own kernels; the fixed bases need rows between coarse samples.
                 s, gate, target = _densify_rows(
@@ -526,7 +539,11 @@ class DiscreteDMP(ParamsMixin):
         self.weights_ = weights
         self.start_ = sum(d.y[0] for d in demos) / len(demos)
         self.goal_ = sum(d.y[-1] for d in demos) / len(demos)
-        self.start_velocity_ = sum(d.yd[0] for d in demos) / len(demos)
+        self.start_velocity_ = sum(
+            _start_velocity(demo, velocity, weights, block.amplitude)
+            for demo, velocity, block in zip(demos, velocities or [None] * len(demos), blocks,
+                                             strict=True)
+        ) / len(demos)
         self.duration_ = sum(d.duration for d in demos) / len(demos)
         self.dof_names_ = dof_names
         return self
@@ -545,17 +562,21 @@ class DiscreteDMP(ParamsMixin):
             transport = transport_weights(
                 system, alpha_z, beta_z, config["convergence"], centres, widths
             )
-        factor, design, velocity = replay_fit_operator(
+        factor, design, velocity, slope = replay_fit_operator(
             form, system, alpha_z, beta_z, tau, demo.t - demo.t[0], centres, widths, transport,
             self.hold, self.forcing_weight, self.ridge, self.differentiation,
         )
         amplitude = form.amplitude(goal, start, alpha_z * beta_z)
         self.centres_ = np.array(centres)
         self.widths_ = np.array(widths)
-        self.weights_ = fit_linear_weights(factor, design, demo.y, amplitude)
+        solved = cho_solve((factor, False), design @ demo.y)
+        self.weights_ = np.divide(
+            solved.T, amplitude[:, None], out=np.zeros_like(solved.T),
+            where=amplitude[:, None] != 0,
+        )
         self.start_ = start.copy()
         self.goal_ = goal.copy()
-        self.start_velocity_ = velocity @ demo.y
+        self.start_velocity_ = (velocity @ demo.y - slope @ solved) / tau
         self.duration_ = demo.duration
         self.dof_names_ = dof_names
         return self
@@ -693,3 +714,9 @@ class DiscreteDMP(ParamsMixin):
         )
 
 
+def _start_velocity(demo, velocity, weights, amplitude) -> np.ndarray:
+    """Return a demonstration's start velocity: estimated by the replay fit, or its own."""
+    if velocity is None:
+        return demo.yd[0]
+    offset, slope, tau = velocity
+    return (offset - (weights * amplitude[:, None]) @ slope) / tau

@@ -22,10 +22,10 @@ import warnings
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
-from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg import cho_factor
 
 from dmpkit._jit import USE_NUMBA
-from dmpkit.data.differentiation import is_uniform, transposed_derivatives, with_derivatives
+from dmpkit.data.differentiation import is_uniform, transposed_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics.basis import normalized_design
 from dmpkit.numerics.linear import cached_hermite_step, hermite_filter_positions, propagate
@@ -54,8 +54,8 @@ SAMPLES_PER_KERNEL = 10
 a finer grid, so the forcing term is constrained between its samples too."""
 
 
-def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
-    """Normalise ``fit``'s arguments to a list of trajectories with derivatives."""
+def _as_demos(t, y, yd, ydd) -> list[Trajectory]:
+    """Normalise ``fit``'s arguments to a list of trajectories (derivatives as given)."""
     if isinstance(t, Trajectory) or (
         isinstance(t, (list, tuple)) and len(t) > 0 and isinstance(t[0], Trajectory)
     ):
@@ -71,18 +71,7 @@ def _as_demos(t, y, yd, ydd, method: str) -> list[Trajectory]:
         if y is None:
             raise ValueError("y is required when t is an array of times")
         demos = [Trajectory(t, y, yd, ydd)]
-    return [with_derivatives(demo, method) for demo in demos]
-
-
-def _positions_only(t, y, yd, ydd) -> Trajectory | None:
-    """Return ``fit``'s single demonstration if it gives positions alone, else ``None``."""
-    if isinstance(t, Trajectory):
-        if y is not None or yd is not None or ydd is not None:
-            return None
-        return t if t.yd is None and t.ydd is None else None
-    if isinstance(t, (list, tuple)) or y is None or yd is not None or ydd is not None:
-        return None
-    return Trajectory(t, y)
+    return demos
 
 
 def _replay_objective(grams, rhss, replays, forcing_weight):
@@ -165,7 +154,7 @@ def replay_design(
     movement primitives: learning attractor models for motor behaviors. *Neural Computation*
     25(2), 328-373.
     """
-    design, free, _ = _replay_rows(
+    design, free, _, _ = _replay_rows(
         form, system, alpha_z, beta_z, tau, times, centres, widths, start, start_velocity, goal,
         transport, states, basis,
     )
@@ -176,17 +165,61 @@ def _replay_rows(
     form, system, alpha_z, beta_z, tau, times, centres, widths, start, start_velocity, goal,
     transport, states, basis,
 ):
-    """Return :func:`replay_design`'s ``design`` and ``free`` and the Gram matrix ``M^T M``.
+    """Return :func:`replay_design`'s ``design`` and ``free``, ``M^T M`` and the velocity response.
 
-    The unit responses and ``M^T M`` depend on the grid alone and are kept for the last few
-    grids (:class:`_ResponseCache`).
+    The last is the replay's response to a unit ``tau * start_velocity``. The unit responses and
+    ``M^T M`` depend on the grid alone and are kept for the last few grids
+    (:class:`_ResponseCache`).
     """
     n_basis = centres.size
     responses, gram = _responses_and_gram(
         form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
     )
     unit = np.array([start, tau * start_velocity, goal, goal - start])
-    return responses[:, :n_basis], responses[:, n_basis:] @ unit, gram
+    return responses[:, :n_basis], responses[:, n_basis:] @ unit, gram, responses[:, n_basis + 1]
+
+
+def free_start_velocity(
+    design: np.ndarray, gram: np.ndarray, residual: np.ndarray, response: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""Eliminate the start velocity from a replay objective (variable projection).
+
+    The replay of DOF ``j`` is ``M w_j a_j + r c_j + b_j``, ``r`` the response to a unit
+    ``c = tau * start_velocity``. Minimising over ``c_j`` for any weights leaves the objective
+    on the design projected off ``r``,
+
+    .. math::
+
+        M^T P M = M^T M - \frac{q q^T}{r^T r}, \quad M^T P e_j = M^T e_j - q \frac{r^T e_j}{r^T r},
+        \quad c_j = \frac{r^T e_j - q^T w_j a_j}{r^T r}, \quad q = M^T r,
+
+    with ``e_j = y_j - b_j`` the recording minus the weight-free replay without the start
+    velocity: the fit estimates the start velocity that reproduces the recording best rather
+    than reading it off differentiated samples (at a recording's ends the least reliable).
+
+    Parameters
+    ----------
+    design : array (T, K)
+        ``M``.
+    gram : array (K, K)
+        ``M^T M``.
+    residual : array (T, D)
+        ``e``.
+    response : array (T,)
+        ``r``.
+
+    Returns
+    -------
+    gram, rhs : arrays (K, K), (K, D)
+        The projected normal equations.
+    offset, slope : arrays (D,), (K,)
+        ``c_j = offset_j - slope^T (w_j a_j)``.
+    """
+    norm = float(response @ response)
+    q = design.T @ response
+    offset = response @ residual / norm
+    rhs = design.T @ residual - np.outer(q, offset)
+    return gram - np.outer(q, q) / norm, rhs, offset, q / norm
 
 
 def _responses_and_gram(
@@ -436,16 +469,6 @@ def _integrate_spring(
 _FIT_OPERATORS = _ResponseCache(8)
 
 
-def fit_linear_weights(
-    factor: np.ndarray, design: np.ndarray, positions: np.ndarray, amplitude: np.ndarray
-) -> np.ndarray:
-    """Return the weights (D, K) of :func:`replay_fit_operator`'s fit of ``positions`` (T, D)."""
-    solved = cho_solve((factor, False), design @ positions).T
-    return np.divide(
-        solved, amplitude[:, None], out=np.zeros_like(solved), where=amplitude[:, None] != 0
-    )
-
-
 def replay_fit_operator(
     form: Formulation,
     system: PhaseSystem,
@@ -460,20 +483,21 @@ def replay_fit_operator(
     forcing_weight: float,
     ridge: float,
     method: str,
-) -> tuple[np.ndarray, np.ndarray]:
-    r"""Return the linear map from a recording to the replay fit's weights, and to its velocity.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""Return the linear maps from a recording to the replay fit's weights and start velocity.
 
     With the derivatives computed from the positions by a linear method
     (:func:`~dmpkit.data.differentiation.transposed_derivatives`), every term of the replay
     objective is linear in the recording ``Y`` (T, D): the forcing target
     ``tau^2 D_2 Y + alpha_z tau D_1 Y + alpha_z beta_z (Y - 1 g^T) - O - carried (g - y0)^T``,
-    the weight-free replay through the start ``y0 = Y_0``, start velocity ``D_1 Y`` at the first
-    sample and goal ``g = Y_{T-1}``, and so the normal equations' right-hand side is
-    :math:`A^T Y` with :math:`A` fixed by the grid. The fit is then
+    the weight-free replay through the start ``y0 = Y_0`` and goal ``g = Y_{T-1}``, with the
+    start velocity eliminated by projection (:func:`free_start_velocity`), and so the normal
+    equations' right-hand side is :math:`A^T Y` with :math:`A` fixed by the grid. The fit is then
 
     .. math::
 
-        W^T \operatorname{diag}(a) = (G + \lambda I)^{-1} A^T Y,
+        W^T \operatorname{diag}(a) = (G + \lambda I)^{-1} A^T Y, \qquad
+        \tau \dot y_0 = v^T Y - s^T W^T \operatorname{diag}(a),
 
     one product and one solve with a kept Cholesky factor per fit, for the acceleration-level
     formulations on one demonstration; ``G`` and ``lambda`` are those of the fit with the
@@ -497,8 +521,8 @@ def replay_fit_operator(
         The upper Cholesky factor of ``G + lambda I`` (``scipy.linalg.cho_factor``'s).
     design : array (K, T)
         ``A^T``: the weights of DOF ``j`` are ``(G + lambda I)^{-1} A^T Y[:, j] / a_j``.
-    velocity : array (T,)
-        The row that gives the start velocity ``D_1 Y`` at the first sample.
+    velocity, slope : arrays (T,), (K,)
+        ``v`` and ``s`` of the start velocity.
 
     References
     ----------
@@ -531,14 +555,7 @@ def replay_fit_operator(
     stiffness = alpha_z * beta_z
     # Forcing rows: tau^2 ydd + alpha_z tau yd + k y on the recording; the hold is at rest at g.
     recorded = design[:n]
-    # One pass for the K design columns and the first sample's velocity row D_1^T e_0.
-    columns = np.zeros((n, n_basis + 1))
-    columns[:, :n_basis] = recorded
-    columns[0, n_basis] = 1.0
-    first, second = np.full(n_basis + 1, alpha_z * tau), np.full(n_basis + 1, tau**2)
-    first[-1], second[-1] = 1.0, 0.0
-    transposed = transposed_derivatives(times, columns, first, second, method)
-    a_f, velocity = transposed[:, :n_basis], transposed[:, n_basis]
+    a_f = transposed_derivatives(times, recorded, alpha_z * tau, tau**2, method)
     a_f += stiffness * recorded
     offset = form.spring_coefficient(stiffness) * s
     if transport is not None:
@@ -551,15 +568,24 @@ def replay_fit_operator(
         form, system, alpha_z, beta_z, tau, times, centres, widths, transport,
         states[:n], basis[:n],
     )
-    replay = responses[:, :n_basis]
+    # The start velocity is fitted too: the replay design projected off its response r
+    # (free_start_velocity), c = r^T (Y - free) / r^T r - slope^T W^T diag(a).
+    response = responses[:, n_basis + 1]
+    norm = float(response @ response)
+    slope = responses[:, :n_basis].T @ response / norm
+    replay = responses[:, :n_basis] - np.outer(response, slope)
+    gram_p = gram_p - np.outer(slope, slope) * norm
     unit = replay.T @ responses[:, n_basis:]
-    a_p = replay.copy()
+    a_p = replay
     a_p[0] -= unit[:, 0] - unit[:, 3]
     a_p[-1] -= unit[:, 2] + unit[:, 3]
-    a_p -= np.outer(velocity, tau * unit[:, 1])
+    free = response @ responses[:, n_basis:] / norm
+    velocity = response / norm
+    velocity[0] -= free[0] - free[3]
+    velocity[-1] -= free[2] + free[3]
     (gram,), (rhs,) = _replay_objective([gram_f], [a_f.T], [(gram_p, a_p.T)], forcing_weight)
     scale = np.trace(gram) / n_basis
     gram = gram + ridge * (scale if scale > 0 else 1.0) * np.eye(n_basis)
-    cached = (cho_factor(gram)[0], np.ascontiguousarray(rhs), velocity)
+    cached = (cho_factor(gram)[0], np.ascontiguousarray(rhs), velocity, slope)
     _FIT_OPERATORS.put(key, cached)
     return cached
