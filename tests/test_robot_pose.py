@@ -7,6 +7,7 @@ import pytest
 from conftest import minimum_jerk
 from dmpkit import CartesianDMP
 from dmpkit.numerics import quaternion as Q
+from dmpkit.primitives.runner import Runner
 from dmpkit.robot import ExecutionLoop, UnreachableTargetError, arm_model
 from dmpkit.robot.pose import PoseJointRunner
 
@@ -42,7 +43,7 @@ def test_a_pose_primitive_drives_the_arm_through_ik(reach):
     model, dmp, p, q = reach
     loop = ExecutionLoop(model, sites=["fingertip"])
     driver = PoseJointRunner(model, "fingertip", dmp.start(), q0=loop.q)
-    assert driver.joint_names == loop.joint_names
+    assert driver.joint_names == loop.joint_names and isinstance(driver, Runner)
     loop.set_state(driver.y, driver.yd)
     loop.bind(driver, driver.joint_names)
     log = loop.run(0.8)
