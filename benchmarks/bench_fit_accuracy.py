@@ -16,8 +16,9 @@ each with 50 kernels and otherwise default settings, for the former defaults (fo
 ``hoffmann2009``, ``objective="forcing"``, the acceleration-level fit), the new default
 formulation ``minjerk`` with the forcing fit, and the new defaults (``minjerk`` with
 ``objective="replay"``). The last rows give the fit times (minimum process CPU time of one
-fit, the configurations interleaved on 6 LASA demonstrations) and their ratio to the former
-default's. Timings depend on the machine; the accuracy figures do not.
+fit, the configurations interleaved on 6 LASA demonstrations), on a new time grid and on a grid
+fitted before, and their ratio to the former default's. Timings depend on the machine; the
+accuracy figures do not.
 """
 
 from __future__ import annotations
@@ -110,15 +111,28 @@ def errors(demos, formulation: str, objective: str) -> np.ndarray:
     return np.array(out)
 
 
-def fit_times(demos, repeats: int) -> dict[str, float]:
-    """Minimum process CPU time of one fit per configuration, interleaved over the demos."""
-    best = {label: np.inf for label, _, _ in CONFIGS}
+def fit_times(demos, repeats: int) -> dict[tuple[str, bool], float]:
+    """Minimum process CPU time of one fit per configuration, interleaved over the demos.
+
+    Each configuration is timed twice: refitting a grid fitted before (the replay fit keeps its
+    design per grid), and on a new grid every call (the times stretched by a millionth, which
+    changes nothing else): the first fit of a recording.
+    """
+    best = {(label, new): np.inf for label, _, _ in CONFIGS for new in (False, True)}
+    stretch = 0
     for _ in range(repeats):
         for t, y in demos:
             for label, formulation, objective in CONFIGS:
-                start = time.process_time()
-                DiscreteDMP(N_BASIS, formulation, objective=objective).fit(t, y)
-                best[label] = min(best[label], time.process_time() - start)
+                for new in (False, True):
+                    stretch += 1
+                    times = t * (1.0 + 1e-6 * stretch) if new else t
+                    if not new:
+                        # Fitted just before: the grid's arrays are kept (the last 8 grids).
+                        DiscreteDMP(N_BASIS, formulation, objective=objective).fit(times, y)
+                    start = time.process_time()
+                    DiscreteDMP(N_BASIS, formulation, objective=objective).fit(times, y)
+                    key = (label, new)
+                    best[key] = min(best[key], time.process_time() - start)
     return best
 
 
@@ -145,9 +159,12 @@ def main() -> None:
     lasa = sets["LASA, 210 demonstrations"]
     times = fit_times(lasa[::35], args.repeats)
     print("fit time, one LASA demo (1000 samples, 2 DOF), minimum process CPU time, interleaved:")
-    before = times[CONFIGS[0][0]]
-    for label, _, _ in CONFIGS:
-        print(f"  {label}: {1e3 * times[label]:.2f} ms ({times[label] / before:.2f}x)")
+    for new, what in ((True, "a new time grid (first fit)"), (False, "a grid fitted before")):
+        before = times[(CONFIGS[0][0], new)]
+        print(f" {what}:")
+        for label, _, _ in CONFIGS:
+            value = times[(label, new)]
+            print(f"  {label}: {1e3 * value:.2f} ms ({value / before:.2f}x)")
 
 
 if __name__ == "__main__":
