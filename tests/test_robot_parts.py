@@ -276,5 +276,10 @@ def test_bindings_superimpose_and_hold_without_a_simulation():
     bindings.bind(Constant([np.inf]), ["wrist_flex"])
     with pytest.raises(NonFiniteCommandError, match=r"tick 7 .* wrist_flex"):
         bindings.step(0.01, None, never, tick=7)
+    # Two bindings of one runner to the same joints are told apart by identity.
+    runner = Constant([0.3])
+    first, second = (bindings.bind(runner, ["wrist_dev"]) for _ in range(2))
+    bindings.unbind(second)
+    assert bindings.items[-1] is first
     with pytest.raises(ValueError, match="hold must have 7 values"):
         Bindings(jm, np.zeros(3))

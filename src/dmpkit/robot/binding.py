@@ -159,9 +159,10 @@ class Bindings:
 
         Its joints hold their last desired posture if nothing else drives them.
         """
-        if not any(b is binding for b in self.items):
+        where = [i for i, b in enumerate(self.items) if b is binding]
+        if not where:
             raise ValueError("binding: not bound (already unbound, or bound to another loop)")
-        self.items.remove(binding)
+        del self.items[where[0]]
         driven = set()
         for b in self.items:
             driven.update(b.index.tolist())
