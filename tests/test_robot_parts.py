@@ -181,6 +181,12 @@ def test_tick_recorder_gives_the_rows_stacked_across_chunks(monkeypatch):
     assert np.array_equal(log.sites["tip"], columns[8][:, 0])
     assert np.array_equal(log.site_velocities["tip"], columns[8][:, 1])
     assert np.array_equal(log.tick_cpu_time, 3.0 * np.arange(11))
+    # A very long run starts with at most MAX_CAPACITY rows (here 8) and grows from there.
+    monkeypatch.setattr(recording_module, "MAX_CAPACITY", 8)
+    long = TickRecorder(2, 5, capacity=10**12)
+    for t, q, qd, qa, qb, qc, torque, qpos, _ in rows[:10]:
+        long.add(t, q, qd, (qa, qb, qc), torque, qpos)
+    assert long.allocations == 2 and np.array_equal(long.log((), [], 0, 0, 0).q, columns[1][:10])
 
 
 def test_a_run_writes_into_arrays_allocated_before_it(monkeypatch):

@@ -24,6 +24,9 @@ __all__ = ["ContactEvent", "ContactRecorder", "ExecutionLog", "TickRecorder"]
 #: Rows added at once when a run outgrows the arrays allocated for it.
 CHUNK = 4096
 
+#: Most rows allocated at the start of a run (about 41 minutes at 420 Hz); longer runs grow.
+MAX_CAPACITY = 1 << 20
+
 
 @dataclass
 class ContactEvent:
@@ -258,8 +261,9 @@ class TickRecorder:
     site_names : sequence of str
         Sites whose position and linear velocity every row holds.
     capacity : int
-        Rows allocated at the start (the run's expected number of ticks). A run with more ticks
-        gets another :data:`CHUNK` rows at a time, without copying the rows it has.
+        Rows allocated at the start (the run's expected number of ticks, at most
+        :data:`MAX_CAPACITY`). A run with more ticks gets another :data:`CHUNK` rows at a time,
+        without copying the rows it has.
 
     Attributes
     ----------
@@ -288,7 +292,7 @@ class TickRecorder:
         self._chunks: list[dict[str, np.ndarray]] = []
         self._row = 0
         self._size = 0
-        self._grow(max(int(capacity), 1))
+        self._grow(min(max(int(capacity), 1), MAX_CAPACITY))
 
     def _grow(self, rows: int) -> None:
         self._chunk = {
