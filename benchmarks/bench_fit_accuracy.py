@@ -136,13 +136,51 @@ def fit_times(demos, repeats: int) -> dict[tuple[str, bool], float]:
     return best
 
 
+def hold_sweep(demos, weights) -> None:
+    """Print LASA's reproduction error and the drift after the duration per hold-row weight.
+
+    The drift is the largest distance from the goal of a replay to twice the duration, after the
+    duration, over the extent. The weight is the module constant the fit reads
+    (``HOLD_FORCING_WEIGHT``), set here for the sweep and restored after it.
+    """
+    from dmpkit.primitives import discrete, discrete_replay
+
+    saved = discrete_replay.HOLD_FORCING_WEIGHT
+    print("| hold rows' weight | LASA median | worst | drift after T: median | worst |")
+    print("|---|---|---|---|---|")
+    try:
+        for weight in weights:
+            discrete.HOLD_FORCING_WEIGHT = discrete_replay.HOLD_FORCING_WEIGHT = weight
+            errs, drifts = [], []
+            for t, y in demos:
+                # A new grid per weight: the kept operators were built with the former weight.
+                t = t * (1.0 + 1e-9 * weight)
+                dmp = DiscreteDMP(N_BASIS).fit(t, y)
+                replay = dmp.rollout(dt=float(np.mean(np.diff(t))), t_end=2 * (t[-1] - t[0]))
+                n = len(y)
+                errs.append(relative_rms(replay.y[:n], y))
+                gap = np.linalg.norm(replay.y[n:] - y[-1], axis=1).max()
+                drifts.append(gap / np.max(np.ptp(y, axis=0)))
+            e, d = 100 * np.array(errs), 100 * np.array(drifts)
+            print(f"| {weight:g} | {np.median(e):.4f} % | {e.max():.4f} % | "
+                  f"{np.median(d):.2f} % | {d.max():.2f} % |")
+    finally:
+        discrete.HOLD_FORCING_WEIGHT = discrete_replay.HOLD_FORCING_WEIGHT = saved
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--noisy", type=int, default=100, help="number of noisy recordings")
     parser.add_argument("--synthetic", type=int, default=50, help="number of rest-to-rest demos")
     parser.add_argument("--repeats", type=int, default=10, help="timing rounds")
+    parser.add_argument(
+        "--hold-weights", type=float, nargs="*", default=[],
+        help="also sweep the weight of the hold rows on LASA: reproduction and drift after T",
+    )
     args = parser.parse_args()
     print(f"machine: {cpu_description()}")
+    if args.hold_weights:
+        hold_sweep(lasa_demos(), args.hold_weights)
     sets = {
         "LASA, 210 demonstrations": lasa_demos(),
         f"noisy human-like recordings (synthetic), {args.noisy}": noisy_recordings(args.noisy),
