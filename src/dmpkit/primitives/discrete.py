@@ -59,6 +59,7 @@ from dmpkit._validation import (
 from dmpkit.data.differentiation import LINEAR_METHODS, with_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, gram_blocks, solve_ridge
+from dmpkit.learning.rfwr_dmp import fit_forcing_rfwr
 from dmpkit.numerics.basis import centres_in_time, normalized_design
 from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.phase import (
@@ -92,7 +93,12 @@ from dmpkit.primitives.discrete_replay import (
     replay_design,
     replay_fit_operator,
 )
-from dmpkit.primitives.discrete_runner import DiscreteRunner, _check_forcing, resolve_movement
+from dmpkit.primitives.discrete_runner import (
+    DiscreteRunner,
+    _check_forcing,
+    movement_plan,
+    resolve_movement,
+)
 from dmpkit.primitives.discrete_transport import (
     minimum_jerk_step,
     transport_forcing,
@@ -292,17 +298,7 @@ class DiscreteDMP(ParamsMixin):
 
     def _plan(self) -> _Plan:
         self._check_fitted()
-        config = self._config()
-        transport = None
-        if config["form"].transport:
-            transport = transport_weights(
-                config["system"], config["alpha_z"], config["beta_z"], config["convergence"],
-                self.centres_, self.widths_,
-            )
-        return _Plan(
-            **config, centres=self.centres_, widths=self.widths_, weights=self.weights_,
-            transport=transport,
-        )
+        return movement_plan(self.config, self.centres_, self.widths_, self.weights_)
 
     @property
     def phase_system(self) -> PhaseSystem:
@@ -518,8 +514,6 @@ class DiscreteDMP(ParamsMixin):
                 )
             )
         if self.learner == "rfwr":
-            from dmpkit.learning.rfwr import fit_forcing_rfwr
-
             centres, widths, weights = fit_forcing_rfwr(
                 np.concatenate([b.s for b in blocks]),
                 np.concatenate([b.regressor for b in blocks]),
