@@ -52,6 +52,8 @@ from dmpkit.primitives.rhythmic_dmp import (
     LEARNERS,
     RhythmicConfig,
     RhythmicDMP,
+    kernel_width,
+    width_scale_of,
 )
 from dmpkit.primitives.rhythmic_online import OnlineRhythmicLearner
 from dmpkit.primitives.rhythmic_runner import RhythmicRunner
@@ -64,4 +66,6 @@ __all__ = [
     "RhythmicConfig",
     "RhythmicDMP",
     "RhythmicRunner",
+    "kernel_width",
+    "width_scale_of",
 ]

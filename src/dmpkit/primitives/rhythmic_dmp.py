@@ -618,7 +618,9 @@ class RhythmicDMP(ParamsMixin):
         Parameters
         ----------
         t_end : float, optional
-            Duration (default one period).
+            How long to replay, in s (default one period), as ``t_end`` of the discrete
+            :meth:`~dmpkit.primitives.discrete.DiscreteDMP.rollout`; the timing itself is
+            ``period`` or ``frequency``.
         dt : float
             Sampling step.
         period, frequency : float, optional
