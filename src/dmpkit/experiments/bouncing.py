@@ -467,16 +467,25 @@ class BouncingExperiment:
         claims.append(Claim(
             "The control loop runs at 420 Hz within budget",
             f"tick ≤ {on['tick_budget_ms']:.2f} ms",
-            f"work per tick (callback, both runners, controller): CPU worst "
-            f"{on['tick_cpu_worst_ms']:.2f} ms, mean {on['tick_cpu_mean_ms']:.3f} ms, "
-            f"{on['tick_cpu_over_budget']} of {on['ticks']} over budget; wall-clock worst "
+            f"work per tick (callback, both runners, controller), thread CPU time "
+            f"(time.thread_time): worst {on['tick_cpu_worst_ms']:.2f} ms, mean "
+            f"{on['tick_cpu_mean_ms']:.3f} ms, {on['tick_cpu_over_budget']} of {on['ticks']} "
+            f"over budget ({on['tick_cpu_over_budget_switched_out']} of them in ticks in which "
+            f"the thread was switched out; worst tick without a switch "
+            f"{on['tick_cpu_worst_not_switched_ms']:.2f} ms); wall-clock worst "
             f"{on['tick_wall_worst_ms']:.2f} ms ({on['tick_wall_over_budget']} over budget, "
             f"99.9th percentile {on['tick_wall_p999_ms']:.2f} ms)",
             bool(on["tick_cpu_over_budget"] == 0),
-            "The Cartesian rest pose is mapped to joints by one Jacobian update per tick, no IK "
-            "solve. CPU time is the thread's own; wall-clock times include preemption by other "
-            f"processes (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at "
-            "the end of the run).",
+            "The Cartesian rest pose is mapped to joints by one compiled damped least-squares "
+            "update per tick (no IK solve, no iteration); the tick's records are written into "
+            "arrays allocated before the run. The budget is on the thread's own CPU time; "
+            "wall-clock times include preemption by other processes (load average "
+            f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end of the run). "
+            f"The thread was switched out during {on['ticks_switched_out']} ticks (context "
+            "switches counted per tick by getrusage): in those the tick's CPU time also holds "
+            "what the kernel charges to the thread around a switch (cold caches afterwards, "
+            "interrupts handled while it runs), so a CPU time over budget there is the "
+            "machine's load, not the tick's work; the claim still counts every tick.",
         ))
 
         # figures and video ------------------------------------------------------------------
@@ -485,7 +494,9 @@ class BouncingExperiment:
         figures = [
             Artifact(figs.plot_stability(exact, sim, out / "bouncing_stability.png"),
                      "Convergence rate per bounce against a*: predicted |λ|max (line), "
-                     "identified from kicks on the exact map (dots) and in MuJoCo (squares); "
+                     "identified from kicks on the exact map (dots) and in MuJoCo (squares), "
+                     "and of MuJoCo's own period-1 orbit (Newton, crosses) at its mid-contact "
+                     "a* up to where that orbit ends (red dashed line); "
                      "shaded: stable band (light) and band of maximal stability (dark); "
                      "vertical lines: measured boundaries."),
             Artifact(figs.plot_bifurcation(exact, out / "bouncing_bifurcation.png"),
