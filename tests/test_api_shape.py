@@ -109,6 +109,10 @@ def test_deprecated_estimator_keywords_and_params():
     with pytest.warns(DeprecationWarning, match="width_scale"):
         old.set_params(width=40.0)
     assert old.width_scale == pytest.approx(width_scale_of(15, 40.0))
+    with pytest.raises(ValueError, match="not both"):
+        RhythmicDMP(15, width=40.0, width_scale=1.0)
+    with pytest.raises(ValueError, match="not both"):
+        old.set_params(width=40.0, width_scale=1.0)
     fitted = old.set_params(width_scale=None).fit(TP, WAVE, period=0.75)
     np.testing.assert_allclose(fitted.baseline_, 0.5 * (WAVE.min(0) + WAVE.max(0)))
 

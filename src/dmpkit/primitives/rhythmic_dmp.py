@@ -282,6 +282,8 @@ class RhythmicDMP(ParamsMixin):
         self.ridge = ridge
         self.min_periodicity = min_periodicity
         self.differentiation = differentiation
+        if width is not None and width_scale is not None:
+            raise ValueError("give width_scale or the deprecated width, not both")
         old = {"width": width, "baseline": baseline, "amplitude": amplitude}
         for name, value in self._renamed({k: v for k, v in old.items() if v is not None}).items():
             setattr(self, name, value)
@@ -294,6 +296,8 @@ class RhythmicDMP(ParamsMixin):
                 warn_deprecated(f"RhythmicDMP({old}=...)", f"{new}=", stacklevel=stacklevel)
                 out[new] = out.pop(old)
         if "width" in out:
+            if out.get("width_scale") is not None:
+                raise ValueError("give width_scale or the deprecated width, not both")
             warn_deprecated(
                 "RhythmicDMP(width=...)", "width_scale= (relative to the centre spacing)",
                 stacklevel=stacklevel,
