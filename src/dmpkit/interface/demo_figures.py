@@ -118,40 +118,43 @@ def _path_panel(ax, res: ShapeResult, title: str):
     ax.set_yticks([])
 
 
-def fig_new_goals(results: list[ShapeResult]):
-    """Return the figure of replays to new goals."""
+def _ring_replays(results: list[ShapeResult], moved: str):
+    """Replays from six points on a ring around the demonstrated start or goal (``moved``).
+
+    The ring's radius is 30 % (goals) or 25 % (starts) of the demonstration's extent; each point
+    and its replay share a colour, and the fixed end is drawn in black (start) or orange (goal).
+    """
     fig = F.new_figure(3.6 * len(results), 3.6)
     for k, res in enumerate(results):
         ax = fig.add_subplot(1, len(results), k + 1)
         _path_panel(ax, res, res.name)
         model, demo = res.models[0], res.demos[0]
-        goals = _ring(model.goal_, 0.3 * demo.extent, 6)
-        for i, goal in enumerate(goals):
+        if moved == "goal":
+            centre, radius, marker, size = model.goal_, 0.3, "*", 9
+        else:
+            centre, radius, marker, size = model.start_, 0.25, "o", 5
+        for i, point in enumerate(_ring(centre, radius * demo.extent, 6)):
             color = F.PALETTE[i % len(F.PALETTE)]
-            r = model.rollout(goal=goal, dt=model.duration_ / 400, t_end=HORIZON * model.duration_)
+            r = model.rollout(
+                **{moved: point}, dt=model.duration_ / 400, t_end=HORIZON * model.duration_
+            )
             ax.plot(r.y[:, 0], r.y[:, 1], color=color, lw=1.3)
-            ax.plot(*goal, "*", color=color, ms=9)
-        ax.plot(*model.start_, "o", color="#202124", ms=5)
+            ax.plot(*point, marker, color=color, ms=size)
+        if moved == "goal":
+            ax.plot(*model.start_, "o", color="#202124", ms=5)
+        else:
+            ax.plot(*model.goal_, "*", color=F.ACCENT, ms=11)
     return fig
+
+
+def fig_new_goals(results: list[ShapeResult]):
+    """Return the figure of replays to new goals."""
+    return _ring_replays(results, "goal")
 
 
 def fig_new_starts(results: list[ShapeResult]):
     """Return the figure of replays from new starts."""
-    fig = F.new_figure(3.6 * len(results), 3.6)
-    for k, res in enumerate(results):
-        ax = fig.add_subplot(1, len(results), k + 1)
-        _path_panel(ax, res, res.name)
-        model, demo = res.models[0], res.demos[0]
-        starts = _ring(model.start_, 0.25 * demo.extent, 6)
-        for i, start in enumerate(starts):
-            color = F.PALETTE[i % len(F.PALETTE)]
-            r = model.rollout(
-                start=start, dt=model.duration_ / 400, t_end=HORIZON * model.duration_
-            )
-            ax.plot(r.y[:, 0], r.y[:, 1], color=color, lw=1.3)
-            ax.plot(*start, "o", color=color, ms=5)
-        ax.plot(*model.goal_, "*", color=F.ACCENT, ms=11)
-    return fig
+    return _ring_replays(results, "start")
 
 
 def fig_durations(res: ShapeResult):
