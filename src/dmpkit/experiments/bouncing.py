@@ -212,8 +212,6 @@ class BouncingExperiment:
     ) -> ExperimentReport:
         """Run every part, write the figures and the video into ``out_dir``."""
         from dmpkit.experiments import bouncing_figures as figs
-        from dmpkit.experiments.bouncing_arm import arm_drop_test, run_arm
-        from dmpkit.experiments.bouncing_vertical import VerticalSetup
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -222,6 +220,83 @@ class BouncingExperiment:
         numbers: dict = {"alpha": self.alpha, "gravity": self.gravities, "height_m": self.height}
         claims: list[Claim] = []
 
+        exact, sim = self._stability(progress, claims, numbers, timings)
+        strat = self._strategies(progress, claims, numbers, timings)
+        amp_traces = self._amplitude(progress, claims, numbers, timings)
+        tracked, open_loop, on, alpha_arm, arm_design = self._arm(
+            progress, claims, numbers, timings)
+
+        # figures and video ------------------------------------------------------------------
+        stage(progress, "figures and video")
+        t0 = time.perf_counter()
+        figures = [
+            Artifact(figs.plot_stability(exact, sim, out / "bouncing_stability.png"),
+                     "Convergence rate per bounce against a*: predicted |λ|max (line), "
+                     "identified from kicks on the exact map (dots) and in MuJoCo (squares), "
+                     "and of MuJoCo's own period-1 orbit (Newton, crosses) at its mid-contact "
+                     "a* up to where that orbit ends (red dashed line); "
+                     "shaded: stable band (light) and band of maximal stability (dark); "
+                     "vertical lines: measured boundaries."),
+            Artifact(figs.plot_bifurcation(exact, out / "bouncing_bifurcation.png"),
+                     "Ball speed after impact over the last 40 of many bounces against a* "
+                     "(exact map): one branch inside the band, period doubling past the lower "
+                     "bound, then chaos and loss; past 0 the designed orbit is not kept."),
+            Artifact(figs.plot_strategy_histogram(strat, out / "bouncing_strategies.png"),
+                     "Racket acceleration at impact per strategy under ball-speed noise "
+                     "(after Fig. 4 of the paper)."),
+            Artifact(figs.plot_push(strat, out / "bouncing_push.png"),
+                     "Apex height after a +15 % push, per strategy."),
+            Artifact(figs.plot_amplitude(amp_traces, out / "bouncing_amplitude.png"),
+                     "Apex height when only the oscillator is re-parameterised at t = 10 s "
+                     "(dashed: predicted new apex)."),
+            Artifact(figs.plot_arm(tracked, open_loop, on, out / "bouncing_arm.png"),
+                     "The arm: apex of every bounce with and without rest-position tracking, "
+                     "the ball's and racket's horizontal paths, and tick times against the "
+                     "budget."),
+        ]
+        videos = [Artifact(figs.arm_video(tracked, out / "bouncing_arm",
+                                          seconds=2.0 if quick else 8.0,
+                                          fps=8.0 if quick else 10.0,
+                                          size=(320, 240)),
+                           "The arm bouncing the ball with rest-position tracking.")]
+        timings["figures_s"] = time.perf_counter() - t0
+        numbers["timings_s"] = timings
+        summary = (
+            "<p>Vertical ball bouncing: the exact impact map (impact times by root finding), "
+            "its period-1 orbits and Jacobian, against a vertical-only MuJoCo ball and racket "
+            "whose soft contact has a drop-test restitution. The racket is a sine designed "
+            "for a bounce of "
+            f"{self.height:g} m and a chosen acceleration at impact a*. Gravity "
+            f"{self.gravities['normal']:g} and {self.gravities['reduced']:.2f} m/s² (the "
+            "paper's two conditions; the reduced value is our choice, 0.6 g). Then the three "
+            "strategies of the paper on the exact map, amplitude changes of the oscillator, "
+            "and the 7-DOF arm: a joint-space rhythmic DMP for the up-down movement, a "
+            "discrete DMP moving the Cartesian rest pose under the ball, computed-torque "
+            f"control at 420 Hz. Arm: α = {alpha_arm:.3f} by drop test, racket amplitude "
+            f"{1e3 * arm_design.amplitude:.0f} mm, designed a* = {arm_design.a_star:.2f} m/s²."
+            "</p>"
+        )
+        return ExperimentReport(
+            name=self.name,
+            title=self.title,
+            paper_section="section 3.1, Fig. 4",
+            summary_html=summary,
+            claims=claims,
+            figures=figures,
+            videos=videos,
+            numbers=numbers,
+            synthetic_data=(
+                "The racket oscillations are learned from synthetic demonstrations: one period "
+                "of the designed sine (and, for the arm, that sine mapped to three joints). "
+                "The ball-speed noise is Gaussian, 3 % of the orbit speed per bounce."
+            ),
+        )
+
+
+    def _stability(self, progress, claims: list[Claim], numbers: dict, timings: dict):
+        """Run part 1 (stable band: exact map and MuJoCo); return both results."""
+        from dmpkit.experiments.bouncing_vertical import VerticalSetup
+        quick = self.quick
         # 1. theory against the exact map and MuJoCo ----------------------------------------
         stage(progress, "stability: exact map")
         t0 = time.perf_counter()
@@ -361,6 +436,11 @@ class BouncingExperiment:
             "(its apex exceeds six times the height or it stays on the racket).",
         ))
 
+        return exact, sim
+
+    def _strategies(self, progress, claims: list[Claim], numbers: dict, timings: dict):
+        """Run part 2 (the three strategies); return their results."""
+        quick = self.quick
         # 2. strategies ----------------------------------------------------------------------
         stage(progress, "strategies")
         t0 = time.perf_counter()
@@ -415,6 +495,12 @@ class BouncingExperiment:
             for n, r in strat.items()
         }
 
+        return strat
+
+    def _amplitude(self, progress, claims: list[Claim], numbers: dict, timings: dict):
+        """Run part 3 (amplitude changes of the oscillator); return the traces."""
+        quick = self.quick
+        g = self.gravities["normal"]
         # 3. amplitude -----------------------------------------------------------------------
         stage(progress, "amplitude changes")
         t0 = time.perf_counter()
@@ -434,6 +520,13 @@ class BouncingExperiment:
         ))
         numbers["amplitude"] = amp_rows
 
+        return amp_traces
+
+    def _arm(self, progress, claims: list[Claim], numbers: dict, timings: dict):
+        """Run part 4 (the arm with and without tracking); return its runs and design."""
+        from dmpkit.experiments.bouncing_arm import arm_drop_test, run_arm
+        quick = self.quick
+        g = self.gravities["normal"]
         # 4. the arm -------------------------------------------------------------------------
         stage(progress, "arm: drop test and bouncing")
         t0 = time.perf_counter()
@@ -488,68 +581,4 @@ class BouncingExperiment:
             "machine's load, not the tick's work; the claim still counts every tick.",
         ))
 
-        # figures and video ------------------------------------------------------------------
-        stage(progress, "figures and video")
-        t0 = time.perf_counter()
-        figures = [
-            Artifact(figs.plot_stability(exact, sim, out / "bouncing_stability.png"),
-                     "Convergence rate per bounce against a*: predicted |λ|max (line), "
-                     "identified from kicks on the exact map (dots) and in MuJoCo (squares), "
-                     "and of MuJoCo's own period-1 orbit (Newton, crosses) at its mid-contact "
-                     "a* up to where that orbit ends (red dashed line); "
-                     "shaded: stable band (light) and band of maximal stability (dark); "
-                     "vertical lines: measured boundaries."),
-            Artifact(figs.plot_bifurcation(exact, out / "bouncing_bifurcation.png"),
-                     "Ball speed after impact over the last 40 of many bounces against a* "
-                     "(exact map): one branch inside the band, period doubling past the lower "
-                     "bound, then chaos and loss; past 0 the designed orbit is not kept."),
-            Artifact(figs.plot_strategy_histogram(strat, out / "bouncing_strategies.png"),
-                     "Racket acceleration at impact per strategy under ball-speed noise "
-                     "(after Fig. 4 of the paper)."),
-            Artifact(figs.plot_push(strat, out / "bouncing_push.png"),
-                     "Apex height after a +15 % push, per strategy."),
-            Artifact(figs.plot_amplitude(amp_traces, out / "bouncing_amplitude.png"),
-                     "Apex height when only the oscillator is re-parameterised at t = 10 s "
-                     "(dashed: predicted new apex)."),
-            Artifact(figs.plot_arm(tracked, open_loop, on, out / "bouncing_arm.png"),
-                     "The arm: apex of every bounce with and without rest-position tracking, "
-                     "the ball's and racket's horizontal paths, and tick times against the "
-                     "budget."),
-        ]
-        videos = [Artifact(figs.arm_video(tracked, out / "bouncing_arm",
-                                          seconds=2.0 if quick else 8.0,
-                                          fps=8.0 if quick else 10.0,
-                                          size=(320, 240)),
-                           "The arm bouncing the ball with rest-position tracking.")]
-        timings["figures_s"] = time.perf_counter() - t0
-        numbers["timings_s"] = timings
-        summary = (
-            "<p>Vertical ball bouncing: the exact impact map (impact times by root finding), "
-            "its period-1 orbits and Jacobian, against a vertical-only MuJoCo ball and racket "
-            "whose soft contact has a drop-test restitution. The racket is a sine designed "
-            "for a bounce of "
-            f"{self.height:g} m and a chosen acceleration at impact a*. Gravity "
-            f"{self.gravities['normal']:g} and {self.gravities['reduced']:.2f} m/s² (the "
-            "paper's two conditions; the reduced value is our choice, 0.6 g). Then the three "
-            "strategies of the paper on the exact map, amplitude changes of the oscillator, "
-            "and the 7-DOF arm: a joint-space rhythmic DMP for the up-down movement, a "
-            "discrete DMP moving the Cartesian rest pose under the ball, computed-torque "
-            f"control at 420 Hz. Arm: α = {alpha_arm:.3f} by drop test, racket amplitude "
-            f"{1e3 * arm_design.amplitude:.0f} mm, designed a* = {arm_design.a_star:.2f} m/s²."
-            "</p>"
-        )
-        return ExperimentReport(
-            name=self.name,
-            title=self.title,
-            paper_section="section 3.1, Fig. 4",
-            summary_html=summary,
-            claims=claims,
-            figures=figures,
-            videos=videos,
-            numbers=numbers,
-            synthetic_data=(
-                "The racket oscillations are learned from synthetic demonstrations: one period "
-                "of the designed sine (and, for the arm, that sine mapped to three joints). "
-                "The ball-speed noise is Gaussian, 3 % of the orbit speed per bounce."
-            ),
-        )
+        return tracked, open_loop, on, alpha_arm, arm_design
