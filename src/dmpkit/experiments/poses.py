@@ -106,7 +106,7 @@ __all__ = [
     "wiping_demo",
 ]
 
-#: Targets of the issue these primitives were built for.
+#: The design targets of these primitives (the paper has no pose primitives to quote).
 NORM_TARGET = 1e-12
 GOAL_MM, GOAL_DEG = 1.0, 0.1
 DRIFT_DEG = 0.1
@@ -237,17 +237,17 @@ class PosesExperiment:
         claims = [
             Claim("A demonstration turning beyond 180 deg, given with quaternion sign flips, is "
                   "learned as it turned",
-                  "no paper claim (a measurement); the issue asks for turns over 180 deg through "
+                  "no paper claim (a measurement); design target: turns over 180 deg through "
                   "the double-cover boundary",
                   f"largest error at the demonstration's samples (position % of extent, "
                   f"orientation): {repro}", None,
                   f"{N_BASIS} kernels per DOF, replay at {1000 * DT:.0f} ms; the demonstrations "
                   f"flip sign {', '.join(str(r['sign_flips_in_demo']) for r in rows)} times."),
             Claim("The orientation stays on the unit sphere",
-                  f"issue's target: | |q| - 1 | <= {NORM_TARGET:.0e} over 10,000 steps",
+                  f"design target: | |q| - 1 | <= {NORM_TARGET:.0e} over 10,000 steps",
                   f"{norm:.1e} over {self.norm_steps:,} online steps", norm <= NORM_TARGET),
             Claim("A new goal pose is reached at 1.2 times the duration",
-                  f"issue's target: within {GOAL_DEG} deg and {GOAL_MM:.0f} mm",
+                  f"design target: within {GOAL_DEG} deg and {GOAL_MM:.0f} mm",
                   f"{_mm_deg(goal['position_error_mm'], goal['orientation_error_deg'])} at "
                   f"{goal['read_at_s']:.1f} s (goal {goal['goal_turn_deg']:.0f} deg and "
                   f"{goal['goal_shift_mm']:.0f} mm from the demonstrated one, duration "
@@ -255,7 +255,7 @@ class PosesExperiment:
                   goal["position_error_mm"] <= GOAL_MM
                   and goal["orientation_error_deg"] <= GOAL_DEG),
             Claim("A periodic orientation repeats without drift",
-                  f"issue's target: orbit drift <= {DRIFT_DEG} deg over 1,000 cycles",
+                  f"design target: orbit drift <= {DRIFT_DEG} deg over 1,000 cycles",
                   f"{fixed['drift_deg']:.1e} deg between cycle 1 and cycle {fixed['cycles']} "
                   f"(reproduction of the stroke {fixed['reproduction_deg']:.3f} deg, "
                   f"{fixed['reproduction_mm']:.2f} mm)",
@@ -263,7 +263,7 @@ class PosesExperiment:
                   "" if fixed["cycles"] >= 1000 else
                   "quick run: fewer cycles than the target's 1,000, so not judged."),
             Claim("The periodic orientation is superposed on a moving rest pose",
-                  "no paper claim (a measurement); the issue asks for it",
+                  "no paper claim (a measurement); a design target",
                   f"distance from the fixed-rest stroke carried by the rest pose "
                   f"{moving['carried_error_deg']:.1e} deg; drift relative to the rest between "
                   f"cycle 1 and cycle {moving['cycles']}: {moving['relative_drift_deg']:.1e} deg "
@@ -278,7 +278,7 @@ class PosesExperiment:
             claims.append(Claim(
                 f"Obstacle avoidance ({name}): the movement never enters the sphere and reaches "
                 "the goal within 1 %",
-                "issue's target: every layout (no paper claim)",
+                "design target: every layout (no paper claim)",
                 f"{s['success_pct']:.1f} % of {obst['n_layouts']} layouts succeed; "
                 f"{s['entered_pct']:.1f} % enter the sphere; median path overhead "
                 f"{s['median_overhead_pct']:.1f} % (without a term "
@@ -311,7 +311,7 @@ class PosesExperiment:
                       "controller's low-gain PD."),
                 Claim("The tick (pose step, IK, Jacobian, inverse dynamics) fits the 420 Hz "
                       "budget",
-                      f"issue's target: within {1000 * TICK_BUDGET:.2f} ms",
+                      f"design target: within {1000 * TICK_BUDGET:.2f} ms",
                       f"median {arm['median_tick_ms']:.2f} ms wall ({arm['median_tick_cpu_ms']:.2f}"
                       f" ms thread CPU), 95th percentile {arm['p95_tick_ms']:.2f} ms, "
                       f"{arm['over_budget_pct']:.1f} % of ticks over budget",
