@@ -250,9 +250,9 @@ def transposed_derivatives(
         D_1 = rac{1}{T} G S, \qquad D_2 = rac{1}{T^2} G G S,
 
     ``G`` the second-order gradient (:func:`gradient_bands`) and ``S`` the Whittaker smoother
-    [1]_ (symmetric; the identity for ``"gradient"``). A least-squares fit whose targets are linear in
-    the derivatives needs ``D^T x`` for its design columns ``x`` (T, K), not the derivatives of
-    every DOF.
+    [1]_ (symmetric; the identity for ``"gradient"``). A least-squares fit whose targets are
+    linear in the derivatives needs ``D^T x`` for its design columns ``x`` (T, K), not the
+    derivatives of every DOF.
 
     Parameters
     ----------
