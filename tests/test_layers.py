@@ -29,6 +29,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "dmpkit._version",
             "dmpkit._jit",
             "dmpkit._estimator",
+            "dmpkit._deprecation",
             "dmpkit.data.trajectory",
             "dmpkit.data.differentiation",
         ),
