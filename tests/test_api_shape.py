@@ -315,6 +315,13 @@ def test_both_runners_satisfy_the_protocol_with_the_same_members(discrete, rhyth
     assert pose.duration == 1.5
     with pytest.warns(DeprecationWarning, match="filter_changes"):
         CartesianDMP(10).fit(T, p, q).start(goal_filter=True)
+    pose.set_goal(position=[0.5, 0.0, 0.3], orientation=[0.0, 0.0, 0.0, 1.0])
+    np.testing.assert_allclose(pose.goal_position_target, [0.5, 0.0, 0.3])
+    assert abs(abs(pose.goal_orientation_target @ [0.0, 0.0, 0.0, 1.0]) - 1.0) < 1e-12
+    with pytest.warns(DeprecationWarning, match="goal_position_target"):
+        np.testing.assert_array_equal(pose.target_goal_position, pose.goal_position_target)
+    with pytest.warns(DeprecationWarning, match="goal_orientation_target"):
+        np.testing.assert_array_equal(pose.goal_orientation, pose.goal_orientation_target)
 
 
 # ---------------------------------------------------------------------- online learners

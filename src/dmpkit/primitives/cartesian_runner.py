@@ -64,7 +64,7 @@ def stepped_rollout(runner, terms, dt, t_end) -> PoseTrajectory:
     for term in terms:
         check = getattr(term, "check_goal", None)
         if check is not None:
-            check(runner.target_goal_position)
+            check(runner.goal_position_target)
     states = [runner.state]
     for _ in range(n_steps):
         states.append(runner.step(dt, terms=terms))
@@ -162,14 +162,26 @@ class CartesianRunner:
         self.runner.set_duration(duration)
 
     @property
-    def target_goal_position(self) -> np.ndarray:
-        """The goal position the filtered goal is heading for, (3,)."""
+    def goal_position_target(self) -> np.ndarray:
+        """The goal position the (filtered) goal is heading for, (3,); as ``goal_target``."""
         return self._target()[:3]
 
     @property
-    def goal_orientation(self) -> np.ndarray:
-        """The orientation the (filtered) goal is heading to."""
+    def goal_orientation_target(self) -> np.ndarray:
+        """The goal orientation the (filtered) goal is heading for, a unit quaternion (4,)."""
         return quat.product(quat.exp(self._target()[3:]), self.reference)
+
+    @property
+    def target_goal_position(self) -> np.ndarray:
+        """Deprecated name of :attr:`goal_position_target`."""
+        warn_deprecated("CartesianRunner.target_goal_position", "goal_position_target")
+        return self.goal_position_target
+
+    @property
+    def goal_orientation(self) -> np.ndarray:
+        """Deprecated name of :attr:`goal_orientation_target`."""
+        warn_deprecated("CartesianRunner.goal_orientation", "goal_orientation_target")
+        return self.goal_orientation_target
 
     def _target(self) -> np.ndarray:
         return self.runner.goal_target if self.frame.identity else self.frame.goal.copy()
