@@ -137,3 +137,20 @@ def test_bad_input(dmp):
         reaches(dmp).start([0.0])
     with pytest.raises(ValueError, match="dt"):
         reaches(dmp).start([0.0, 0.0]).step(-0.1)
+
+
+def test_sequence_runner_state_is_read_only():
+    import warnings
+
+    t = np.linspace(0.0, 1.0, 200)
+    y = (10 * t**3 - 15 * t**4 + 6 * t**5)[:, None]
+    dmp = DiscreteDMP(20).fit(t, y)
+    runner = Sequence([Segment(dmp, np.array([1.0]), 1.0)]).start(np.array([0.0]))
+    state = runner.y
+    state[0] = 5.0  # a copy: the runner is unchanged
+    assert runner.y[0] == 0.0
+    with pytest.warns(DeprecationWarning, match="read-only"):
+        runner.y = np.array([0.5])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        runner.step(0.01)

@@ -48,6 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dmpkit._deprecation import warn_deprecated
 from dmpkit._validation import positive_float, vector
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.primitives.discrete import DiscreteDMP, DiscreteRunner
@@ -227,7 +228,7 @@ class SequenceRunner:
     acceleration_mismatch : list of arrays (D,)
         ``Delta a`` at each join: the acceleration the transient carried over.
     y, yd, ydd : arrays (D,)
-        Current desired state.
+        Current desired state (read-only).
     """
 
     def __init__(
@@ -247,7 +248,38 @@ class SequenceRunner:
         self.acceleration_mismatch: list[np.ndarray] = []
         self._current = self._launch(0, y, yd)
         self._delta: np.ndarray | None = None
-        self.y, self.yd, self.ydd = y.copy(), self._current.yd.copy(), self._current.ydd.copy()
+        self._y, self._yd = y.copy(), self._current.yd.copy()
+        self._ydd = self._current.ydd.copy()
+
+    @property
+    def y(self) -> np.ndarray:
+        """Current desired position (D,), a copy."""
+        return self._y.copy()
+
+    @y.setter
+    def y(self, value) -> None:
+        warn_deprecated("SequenceRunner.y = ...", "the state the runner returns (read-only)")
+        self._y = np.array(value, dtype=float)
+
+    @property
+    def yd(self) -> np.ndarray:
+        """Current desired velocity (D,), a copy."""
+        return self._yd.copy()
+
+    @yd.setter
+    def yd(self, value) -> None:
+        warn_deprecated("SequenceRunner.yd = ...", "the state the runner returns (read-only)")
+        self._yd = np.array(value, dtype=float)
+
+    @property
+    def ydd(self) -> np.ndarray:
+        """Current desired acceleration (D,), a copy."""
+        return self._ydd.copy()
+
+    @ydd.setter
+    def ydd(self, value) -> None:
+        warn_deprecated("SequenceRunner.ydd = ...", "the state the runner returns (read-only)")
+        self._ydd = np.array(value, dtype=float)
 
     def _launch(self, i: int, y: np.ndarray, yd: np.ndarray) -> DiscreteRunner:
         seg = self._segments[i]
@@ -256,7 +288,7 @@ class SequenceRunner:
     @property
     def n_dof(self) -> int:
         """Number of degrees of freedom."""
-        return int(self.y.size)
+        return int(self._y.size)
 
     @property
     def goal(self) -> np.ndarray:
@@ -278,8 +310,8 @@ class SequenceRunner:
         if nxt < len(self._segments) and self.t >= self._starts[nxt] - 1e-9 * max(dt, 1.0):
             if self._delta is not None:
                 raise RuntimeError("a transient outlasted the movement after it")
-            fresh = self._launch(nxt, self.y, self.yd)
-            delta = self.ydd - fresh.ydd
+            fresh = self._launch(nxt, self._y, self._yd)
+            delta = self._ydd - fresh.ydd
             self.index = nxt
             self.join_times.append(self.t)
             self.acceleration_mismatch.append(delta)
@@ -294,5 +326,5 @@ class SequenceRunner:
             y, yd, ydd = y + e, yd + ed, ydd + edd
             if elapsed >= self._blend:
                 self._delta = None
-        self.y, self.yd, self.ydd = y, yd, ydd
+        self._y, self._yd, self._ydd = y, yd, ydd
         return y.copy(), yd.copy(), ydd.copy()
