@@ -12,6 +12,24 @@ import inspect
 from typing import Any
 
 
+class FittedMixin:
+    """``check_fitted`` and ``n_dof_`` of a model whose fit sets its kernel weights ``weights_``."""
+
+    _fit_hint = "call fit(t, y) before rollout"
+    """What the error of an unfitted model tells the user to do."""
+
+    def check_fitted(self) -> None:
+        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file)."""
+        if not hasattr(self, "weights_"):
+            raise ValueError(f"this {type(self).__name__} is not fitted yet: {self._fit_hint}")
+
+    @property
+    def n_dof_(self) -> int:
+        """Number of degrees of freedom of the fitted model."""
+        self.check_fitted()
+        return int(self.weights_.shape[0])
+
+
 class ParamsMixin:
     """``get_params``, ``set_params`` and a ``__repr__`` that lists the non-default parameters."""
 

@@ -41,7 +41,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.linalg import cho_solve
 
-from dmpkit._estimator import ParamsMixin, check_dof_names, default_dof_names
+from dmpkit._estimator import FittedMixin, ParamsMixin, check_dof_names, default_dof_names
 from dmpkit._jit import USE_NUMBA
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
@@ -120,7 +120,7 @@ __all__ = [
 
 DEFAULT_FORMULATION = "minjerk"
 OBJECTIVES = ("auto", "replay", "forcing")
-class DiscreteDMP(ParamsMixin):
+class DiscreteDMP(FittedMixin, ParamsMixin):
     r"""A multi-DOF discrete DMP on one shared phase (Schaal 2006, equations 4-6, and variants).
 
     Per DOF, a linear spring-damper towards the goal :math:`g` carries a learned forcing input,
@@ -297,7 +297,7 @@ class DiscreteDMP(ParamsMixin):
         }
 
     def _plan(self) -> _Plan:
-        self._check_fitted()
+        self.check_fitted()
         return movement_plan(self.config, self.centres_, self.widths_, self.weights_)
 
     @property
@@ -336,18 +336,7 @@ class DiscreteDMP(ParamsMixin):
             phase_system=config["system"],
         )
 
-    @property
-    def n_dof_(self) -> int:
-        """Number of degrees of freedom of the fitted model."""
-        self._check_fitted()
-        return int(self.weights_.shape[0])
 
-    def check_fitted(self) -> None:
-        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file)."""
-        if not hasattr(self, "weights_"):
-            raise ValueError("this DiscreteDMP is not fitted yet: call fit(t, y) before rollout")
-
-    _check_fitted = check_fitted
 
     # ------------------------------------------------------------------ learning
     def fit(

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dmpkit._deprecation import warn_deprecated
-from dmpkit._estimator import ParamsMixin, check_dof_names, default_dof_names
+from dmpkit._estimator import FittedMixin, ParamsMixin, check_dof_names, default_dof_names
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
     bounded_float,
@@ -175,7 +175,7 @@ def _read_only(values: np.ndarray) -> np.ndarray:
     return out
 
 
-class RhythmicDMP(ParamsMixin):
+class RhythmicDMP(FittedMixin, ParamsMixin):
     r"""A multi-DOF rhythmic DMP on one shared periodic phase (Ijspeert et al. 2013).
 
     Per DOF :math:`j`, with baseline :math:`g_j`, amplitude :math:`r_j` and von Mises kernels on
@@ -403,16 +403,6 @@ class RhythmicDMP(ParamsMixin):
             frequency_ratios=self._requested_ratios(),
         )
 
-    @property
-    def n_dof_(self) -> int:
-        """Number of degrees of freedom of the fitted model."""
-        self.check_fitted()
-        return int(self.weights_.shape[0])
-
-    def check_fitted(self) -> None:
-        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file)."""
-        if not hasattr(self, "weights_"):
-            raise ValueError("this RhythmicDMP is not fitted yet: call fit(t, y) before rollout")
 
     # ------------------------------------------------------------------ learning
     def fit(
