@@ -31,6 +31,18 @@ CAMERA_PRESETS: dict[str, dict[str, float]] = {
 }
 
 
+def camera_spec(preset: str | dict) -> dict:
+    """Return the camera settings of a preset name, or of a dict over the ``"iso"`` preset."""
+    if isinstance(preset, str):
+        if preset not in CAMERA_PRESETS:
+            raise ValueError(
+                f"preset must be one of {', '.join(map(repr, CAMERA_PRESETS))}, got {preset!r}"
+            )
+        return dict(CAMERA_PRESETS[preset])
+    if isinstance(preset, dict):
+        return {**CAMERA_PRESETS["iso"], **preset}
+    raise TypeError(f"preset must be a name or a dict, got {type(preset).__name__}")
+
 def robot_bodies(model: mujoco.MjModel) -> tuple[str, ...]:
     """Names of the bodies of the model's moving kinematic trees.
 
@@ -83,16 +95,7 @@ def framing_camera(
     preset's direction, at the distance where the bounding sphere fills the vertical field of
     view times ``margin``. Planes (floors) are never framed.
     """
-    if isinstance(preset, str):
-        if preset not in CAMERA_PRESETS:
-            raise ValueError(
-                f"preset must be one of {', '.join(map(repr, CAMERA_PRESETS))}, got {preset!r}"
-            )
-        spec = dict(CAMERA_PRESETS[preset])
-    elif isinstance(preset, dict):
-        spec = {**CAMERA_PRESETS["iso"], **preset}
-    else:
-        raise TypeError(f"preset must be a name or a dict, got {type(preset).__name__}")
+    spec = camera_spec(preset)
     margin = positive_float(margin, "margin")
     if qpos is None:
         qpos = model.key_qpos[0] if model.nkey > 0 else model.qpos0
@@ -145,16 +148,7 @@ def make_camera(model: mujoco.MjModel, preset: str | dict = "iso", *, lookat=Non
     The preset is a name of :data:`CAMERA_PRESETS` or a dict with ``azimuth``, ``elevation``,
     ``distance`` (in model extents) and optionally ``lookat``.
     """
-    if isinstance(preset, str):
-        if preset not in CAMERA_PRESETS:
-            raise ValueError(
-                f"preset must be one of {', '.join(map(repr, CAMERA_PRESETS))}, got {preset!r}"
-            )
-        spec = dict(CAMERA_PRESETS[preset])
-    elif isinstance(preset, dict):
-        spec = {**CAMERA_PRESETS["iso"], **preset}
-    else:
-        raise TypeError(f"preset must be a name or a dict, got {type(preset).__name__}")
+    spec = camera_spec(preset)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.azimuth = float(spec["azimuth"])
