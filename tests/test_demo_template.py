@@ -39,3 +39,19 @@ def test_the_template_is_package_data():
     patterns = config["tool"]["setuptools"]["package-data"]["dmpkit.interface"]
     assert any(fnmatch.fnmatch(demo.TEMPLATE, p) for p in patterns)
     assert (ROOT / "src" / "dmpkit" / "interface" / demo.TEMPLATE).is_file()
+
+
+@pytest.mark.slow
+def test_a_built_wheel_carries_the_template(tmp_path):
+    """A non-editable install reads the prose from the wheel, so the wheel must hold it."""
+    import subprocess
+    import sys
+    import zipfile
+
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(ROOT)],
+        check=True, capture_output=True, timeout=600,
+    )
+    (wheel,) = tmp_path.glob("dmpkit-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert f"dmpkit/interface/{demo.TEMPLATE}" in names
