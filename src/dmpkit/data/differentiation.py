@@ -247,7 +247,7 @@ def transposed_derivatives(
 
     .. math::
 
-        D_1 = rac{1}{T} G S, \qquad D_2 = rac{1}{T^2} G G S,
+        D_1 = \frac{1}{T} G S, \qquad D_2 = \frac{1}{T^2} G G S,
 
     ``G`` the second-order gradient (:func:`gradient_bands`) and ``S`` the Whittaker smoother
     [1]_ (symmetric; the identity for ``"gradient"``). A least-squares fit whose targets are
