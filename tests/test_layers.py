@@ -32,6 +32,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "dmpkit._deprecation",
             "dmpkit.data.trajectory",
             "dmpkit.data.differentiation",
+            "dmpkit.data.resampling",
         ),
     ),
     ("numerics", ("dmpkit.numerics",)),
