@@ -25,16 +25,9 @@ import numpy as np
 from dmpkit._jit import jit, warm
 from dmpkit._validation import positive_float
 from dmpkit.primitives.superposition import point_to_point_dmp
+from dmpkit.robot.builders import ARM_JOINT_NAMES
 
-ARM_JOINTS = (
-    "shoulder_flex",
-    "shoulder_abd",
-    "humeral_rot",
-    "elbow",
-    "wrist_pro",
-    "wrist_flex",
-    "wrist_dev",
-)
+ARM_JOINTS = ARM_JOINT_NAMES
 #: Joints of the oscillation: the three flexion hinges, parallel at the rest posture.
 OSCILLATION_JOINTS = ("shoulder_flex", "elbow", "wrist_flex")
 SITE = "racket_center"

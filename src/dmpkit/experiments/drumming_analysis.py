@@ -25,6 +25,7 @@ from dmpkit.experiments.drumming_sim import (
 )
 from dmpkit.primitives.rhythmic import RhythmicDMP
 from dmpkit.robot import STICK_RADIUS, humanoid_parts, playing_surfaces
+from dmpkit.robot.builders import ARM_JOINT_NAMES
 
 LEFT_ARM = frozenset(humanoid_parts()["left_arm"])
 
@@ -214,15 +215,7 @@ def measure(performance: Performance, n_beats: int) -> dict:
     names = list(log.joint_names)
     segment_ranges = {}
     drum_only = _steady_window(performance)
-    for joint in (
-        "shoulder_flex",
-        "shoulder_abd",
-        "humeral_rot",
-        "elbow",
-        "wrist_pro",
-        "wrist_flex",
-        "wrist_dev",
-    ):
+    for joint in ARM_JOINT_NAMES:
         j = names.index(f"right_{joint}")
         segment_ranges[joint] = float(np.ptp(log.q[drum_only, j])) if drum_only.any() else 0.0
     body = {n: float(np.ptp(log.q[:, names.index(n)])) for n in SWAY}

@@ -97,6 +97,10 @@ def arm_joints(prefix: str = "", side: str = "right") -> list[JointSpec]:
     ]
 
 
+ARM_JOINT_NAMES = tuple(joint.name for joint in arm_joints())
+"""The arm's seven hinges in model order (shoulder 3, elbow, wrist 3), unprefixed."""
+
+
 def arm_body(
     prefix: str, side: str, pos: tuple[float, float, float], geo: ArmGeometry, tool: str
 ) -> tuple[str, list[JointSpec]]:

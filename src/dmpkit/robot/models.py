@@ -44,6 +44,7 @@ from dmpkit.robot.builders import INTEGRATORS as INTEGRATORS
 from dmpkit.robot.builders import STICK_LENGTH as STICK_LENGTH
 from dmpkit.robot.builders import STICK_RADIUS as STICK_RADIUS
 from dmpkit.robot.builders import TOUCH as TOUCH
+from dmpkit.robot.builders import ARM_JOINT_NAMES as ARM_JOINT_NAMES
 from dmpkit.robot.builders import ArmGeometry as ArmGeometry
 from dmpkit.robot.builders import JointSpec as JointSpec
 from dmpkit.robot.builders import arm_body as arm_body
