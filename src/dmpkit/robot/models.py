@@ -38,13 +38,13 @@ from dmpkit.robot.bouncing_models import ball_bouncing_model as ball_bouncing_mo
 from dmpkit.robot.bouncing_models import vertical_bouncing_mjcf as vertical_bouncing_mjcf
 from dmpkit.robot.bouncing_models import vertical_bouncing_model as vertical_bouncing_model
 from dmpkit.robot.builders import ARM_HOME as ARM_HOME
+from dmpkit.robot.builders import ARM_JOINT_NAMES as ARM_JOINT_NAMES
 from dmpkit.robot.builders import DEFAULT_TIMESTEP as DEFAULT_TIMESTEP
 from dmpkit.robot.builders import GHOST as GHOST
 from dmpkit.robot.builders import INTEGRATORS as INTEGRATORS
 from dmpkit.robot.builders import STICK_LENGTH as STICK_LENGTH
 from dmpkit.robot.builders import STICK_RADIUS as STICK_RADIUS
 from dmpkit.robot.builders import TOUCH as TOUCH
-from dmpkit.robot.builders import ARM_JOINT_NAMES as ARM_JOINT_NAMES
 from dmpkit.robot.builders import ArmGeometry as ArmGeometry
 from dmpkit.robot.builders import JointSpec as JointSpec
 from dmpkit.robot.builders import arm_body as arm_body
