@@ -5,7 +5,7 @@ import warnings
 import numpy as np
 import pytest
 
-from dmpkit import DiscreteDMP
+from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.data.differentiation import differentiate, gradient_bands, transposed_derivatives
 from dmpkit.primitives import discrete
 
@@ -132,3 +132,17 @@ def test_compiled_hermite_filter_is_the_polynomial_filter():
     scale = np.abs(expected).max()
     np.testing.assert_allclose(positions, expected[1:, 0], rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(state, expected[-1], rtol=0, atol=1e-12 * scale)
+
+
+def test_joint_fit_estimates_each_demonstrations_start_velocity():
+    """Two recordings fitted together: each gets its start velocity, the model their mean."""
+    t = np.linspace(0.0, 1.0, 600)
+    demos = []
+    exact = []
+    for speed in (0.6, 1.4):
+        y = np.c_[speed * t + 0.5 * np.sin(2.0 * t), np.sin(3.0 * t) + 0.2 * speed * t]
+        demos.append(Trajectory(t, y))
+        exact.append([speed + 1.0, 3.0 + 0.2 * speed])
+    dmp = DiscreteDMP(40).fit(demos)
+    expected = np.mean(exact, axis=0)
+    assert np.abs(dmp.start_velocity_ - expected).max() <= 0.03 * np.abs(expected).max()
