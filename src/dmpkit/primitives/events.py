@@ -144,6 +144,10 @@ class Event:
         return not (self.once and self.times)
 
 
+_RUNNER_STATE = frozenset({"y", "yd", "ydd", "z"})
+"""Names of a runner's state, which an :class:`EventRunner` forwards but never shadows."""
+
+
 class EventRunner:
     """Wrap a runner and fire events after each step.
 
@@ -164,6 +168,19 @@ class EventRunner:
     def __getattr__(self, name: str) -> Any:
         """Reach the wrapped runner's attributes."""
         return getattr(self.runner, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        """Keep the wrapper's own attributes; the runner's state is the runner's to set.
+
+        Assigning the state (``y``, ``yd``, ``ydd``, ``z``) would only shadow the runner's on
+        this wrapper, so it is refused with the method that changes it.
+        """
+        if name in _RUNNER_STATE:
+            raise AttributeError(
+                f"EventRunner.{name} is the wrapped runner's read-only state; "
+                "use set_state(y, yd) to change it"
+            )
+        object.__setattr__(self, name, value)
 
     def on(
         self,
