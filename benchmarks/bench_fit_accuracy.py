@@ -143,14 +143,14 @@ def hold_sweep(demos, weights) -> None:
     duration, over the extent. The weight is the module constant the fit reads
     (``HOLD_FORCING_WEIGHT``), set here for the sweep and restored after it.
     """
-    from dmpkit.primitives import discrete, discrete_replay
+    from dmpkit.primitives import discrete_replay
 
     saved = discrete_replay.HOLD_FORCING_WEIGHT
     print("| hold rows' weight | LASA median | worst | drift after T: median | worst |")
     print("|---|---|---|---|---|")
     try:
         for weight in weights:
-            discrete.HOLD_FORCING_WEIGHT = discrete_replay.HOLD_FORCING_WEIGHT = weight
+            discrete_replay.HOLD_FORCING_WEIGHT = weight
             errs, drifts = [], []
             for t, y in demos:
                 # A new grid per weight: the kept operators were built with the former weight.
@@ -165,7 +165,7 @@ def hold_sweep(demos, weights) -> None:
             print(f"| {weight:g} | {np.median(e):.4f} % | {e.max():.4f} % | "
                   f"{np.median(d):.2f} % | {d.max():.2f} % |")
     finally:
-        discrete.HOLD_FORCING_WEIGHT = discrete_replay.HOLD_FORCING_WEIGHT = saved
+        discrete_replay.HOLD_FORCING_WEIGHT = saved
 
 
 def main() -> None:

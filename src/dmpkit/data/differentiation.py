@@ -127,6 +127,11 @@ def pentadiagonal_solve(band: np.ndarray, z: np.ndarray) -> np.ndarray:
     return out
 
 
+def smoothing_weight(n_samples: int, bandwidth: float) -> float:
+    """Return ``lambda = n b^4``: the smoothers' penalty weight for a bandwidth ``b``."""
+    return n_samples * bandwidth**4
+
+
 def differentiate(
     t: np.ndarray,
     y: np.ndarray,
@@ -171,7 +176,7 @@ def differentiate(
         unit_t = (t - t[0]) / duration
         scale = np.ptp(y, axis=0)
         scale = np.where(scale > 0, scale, 1.0)
-        smooth = whittaker_smooth(unit_t, y / scale, len(t) * bandwidth**4)
+        smooth = whittaker_smooth(unit_t, y / scale, smoothing_weight(len(t), bandwidth))
         spacing = _unit_spacing(t, unit_t)
         yd = np.gradient(smooth, spacing, axis=0, edge_order=2)
         ydd = np.gradient(yd, spacing, axis=0, edge_order=2)
@@ -182,7 +187,7 @@ def differentiate(
         unit_t = (t - t[0]) / duration
         scale = np.ptp(y, axis=0)
         scale = np.where(scale > 0, scale, 1.0)
-        spline = make_smoothing_spline(unit_t, y / scale, lam=len(t) * bandwidth**4)
+        spline = make_smoothing_spline(unit_t, y / scale, lam=smoothing_weight(len(t), bandwidth))
         return (
             spline.derivative(1)(unit_t) * (scale / duration),
             spline.derivative(2)(unit_t) * (scale / duration**2),
@@ -287,7 +292,7 @@ def transposed_derivatives(
     if method == "gradient":
         return out
     bandwidth = positive_float(bandwidth, "bandwidth")
-    return whittaker_smooth(unit_t, out, t.size * bandwidth**4)
+    return whittaker_smooth(unit_t, out, smoothing_weight(t.size, bandwidth))
 
 
 def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory:

@@ -128,14 +128,20 @@ def solve_ridge(
         rhs = sum(ad * r for ad, r in zip(a, rhss, strict=True))
         scale = np.trace(gram) / n_basis
         gram = gram + ridge * (scale if scale > 0 else 1.0) * np.eye(n_basis)
-        solved = np.linalg.solve(gram, rhs).T
-        return np.divide(solved, beta[:, None], out=np.zeros_like(solved), where=beta[:, None] != 0)
+        return per_amplitude(np.linalg.solve(gram, rhs).T, beta)
     gram = sum(amp[:, None, None] ** 2 * g for amp, g in zip(amplitude, grams, strict=True))
     rhs = sum(r.T * amp[:, None] for amp, r in zip(amplitude, rhss, strict=True))
     scale = np.trace(gram, axis1=1, axis2=2) / n_basis
     scale = np.where(scale > 0, scale, 1.0)
     gram = gram + (ridge * scale)[:, None, None] * np.eye(n_basis)
     return np.linalg.solve(gram, rhs[..., None])[..., 0]
+
+
+def per_amplitude(solved: np.ndarray, amplitude: np.ndarray) -> np.ndarray:
+    """Return the weights (D, K) ``solved / a`` per DOF, zero where the amplitude ``a`` is zero."""
+    return np.divide(
+        solved, amplitude[:, None], out=np.zeros_like(solved), where=amplitude[:, None] != 0
+    )
 
 
 def fit_lwr(

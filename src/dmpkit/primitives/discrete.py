@@ -58,7 +58,14 @@ from dmpkit._validation import (
 )
 from dmpkit.data.differentiation import LINEAR_METHODS, with_derivatives
 from dmpkit.data.trajectory import Trajectory
-from dmpkit.learning.lwr import LEARNERS, RegressionBlock, fit_lwr, gram_blocks, solve_ridge
+from dmpkit.learning.lwr import (
+    LEARNERS,
+    RegressionBlock,
+    fit_lwr,
+    gram_blocks,
+    per_amplitude,
+    solve_ridge,
+)
 from dmpkit.learning.rfwr_dmp import fit_forcing_rfwr
 from dmpkit.numerics.basis import centres_in_time, normalized_design
 from dmpkit.numerics.linear import propagate
@@ -76,8 +83,8 @@ from dmpkit.numerics.transformation import (
     step_matrices,
 )
 from dmpkit.primitives.discrete_plan import DegenerateAmplitudeWarning, DiscreteConfig, _Plan
+from dmpkit.primitives.discrete_replay import HOLD_FORCING_WEIGHT as HOLD_FORCING_WEIGHT
 from dmpkit.primitives.discrete_replay import (
-    HOLD_FORCING_WEIGHT,
     HOLD_SPACING,
     SAMPLES_PER_KERNEL,
     _as_demos,
@@ -89,6 +96,7 @@ from dmpkit.primitives.discrete_replay import (
     _replay_rows,
     _warn_degenerate,
     free_start_velocity,
+    hold_row_weights,
     hold_times,
     replay_design,
     replay_fit_operator,
@@ -198,7 +206,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
     forcing_weight : float
         Relative weight ``mu`` of the forcing error in the ``"replay"`` objective (both errors
         normalised by the trace of their Gram matrices; the hold's forcing rows weigh
-        :data:`HOLD_FORCING_WEIGHT` times more).
+        :data:`~dmpkit.primitives.discrete_replay.HOLD_FORCING_WEIGHT` times more).
 
     Attributes
     ----------
@@ -419,6 +427,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             system, self.n_basis, self.width_scale, config["convergence"]
         )
         dense = SAMPLES_PER_KERNEL * self.n_basis + 1
+        transport = _transport(config, centres, widths)
         if (
             len(demos) == 1
             and demos[0].yd is None
@@ -430,11 +439,10 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         ):
             # Positions alone: their derivatives, and so the whole replay fit, are linear in the
             # positions (replay_fit_operator).
-            return self._fit_linear(demos[0], config, centres, widths, dof_names)
+            return self._fit_linear(demos[0], config, centres, widths, transport, dof_names)
         demos = [with_derivatives(demo, self.differentiation) for demo in demos]
-        blocks, replays, designs, velocities = [], [], [], []
+        blocks, replays, designs, velocities = [], [], [], [None] * len(demos)
         for k, demo in enumerate(demos):
-            demo_duration(demo.duration)
             tau = system.tau_for_duration(demo.duration, config["convergence"])
             n_recorded = demo.n_samples
             demo = _hold_at_goal(demo, self.hold)
@@ -455,13 +463,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 target += (alpha_z * tau) * demo.yd
                 target += stiffness * (demo.y - goal)
             target -= form.offset(goal, start, s, stiffness)
-            transport = None
-            if form.transport:
-                # On the time-spaced kernels, for RFWR too: its replay carries the transport on
-                # the kernels it grew (the same minimum-jerk step, fitted on those).
-                transport = transport_weights(
-                    system, alpha_z, beta_z, config["convergence"], centres, widths
-                )
+            if transport is not None:
                 carried = gate * (basis @ transport)
                 target -= np.outer(carried, goal - start)
             if replay:
@@ -476,10 +478,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                     gram, rhs, offset, slope = free_start_velocity(
                         design, gram, residual, response
                     )
-                    velocities.append((offset, slope, tau))
+                    velocities[k] = (offset, slope, tau)
                 else:
                     rhs = design.T @ residual
-                    velocities.append(None)
                 replays.append((gram, rhs))
             if self.learner != "rfwr" and n_recorded < dense:
                 # RFWR grows its own kernels; the fixed bases need rows between coarse samples.
@@ -490,8 +491,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             n_hold = times.size - n_recorded
             if replay and n_hold:
                 # The replay rows end with the recording: the hold is the forcing rows' to keep.
-                rows = np.ones(gate.size)
-                rows[-n_hold:] = np.sqrt(HOLD_FORCING_WEIGHT)
+                rows = hold_row_weights(gate.size, n_hold)
                 gate, target = gate * rows, target * rows[:, None]
             designs.append(basis * gate[:, None])
             blocks.append(
@@ -524,27 +524,20 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         self.goal_ = sum(d.y[-1] for d in demos) / len(demos)
         self.start_velocity_ = sum(
             _start_velocity(demo, velocity, weights, block.amplitude)
-            for demo, velocity, block in zip(demos, velocities or [None] * len(demos), blocks,
-                                             strict=True)
+            for demo, velocity, block in zip(demos, velocities, blocks, strict=True)
         ) / len(demos)
         self.duration_ = sum(d.duration for d in demos) / len(demos)
         self.dof_names_ = dof_names
         return self
 
-    def _fit_linear(self, demo, config, centres, widths, dof_names) -> DiscreteDMP:
+    def _fit_linear(self, demo, config, centres, widths, transport, dof_names) -> DiscreteDMP:
         """Fit one recording of positions by the grid's linear operator (same weights as fit)."""
         form, system = config["form"], config["system"]
         alpha_z, beta_z = config["alpha_z"], config["beta_z"]
-        demo_duration(demo.duration)
         tau = system.tau_for_duration(demo.duration, config["convergence"])
         start, goal = demo.y[0], demo.y[-1]
         if form.amplitude_scaled:
             _warn_degenerate(goal - start, np.ptp(demo.y, axis=0))
-        transport = None
-        if form.transport:
-            transport = transport_weights(
-                system, alpha_z, beta_z, config["convergence"], centres, widths
-            )
         factor, design, velocity, slope = replay_fit_operator(
             form, system, alpha_z, beta_z, tau, demo.t - demo.t[0], centres, widths, transport,
             self.hold, self.forcing_weight, self.ridge, self.differentiation,
@@ -553,10 +546,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         self.centres_ = np.array(centres)
         self.widths_ = np.array(widths)
         solved = cho_solve((factor, False), design @ demo.y)
-        self.weights_ = np.divide(
-            solved.T, amplitude[:, None], out=np.zeros_like(solved.T),
-            where=amplitude[:, None] != 0,
-        )
+        self.weights_ = per_amplitude(solved.T, amplitude)
         self.start_ = start.copy()
         self.goal_ = goal.copy()
         self.start_velocity_ = (velocity @ demo.y - slope @ solved) / tau
@@ -703,3 +693,17 @@ def _start_velocity(demo, velocity, weights, amplitude) -> np.ndarray:
         return demo.yd[0]
     offset, slope, tau = velocity
     return (offset - (weights * amplitude[:, None]) @ slope) / tau
+
+
+def _transport(config: dict, centres: np.ndarray, widths: np.ndarray) -> np.ndarray | None:
+    """Return the minimum-jerk transport weights of a ``minjerk`` model, else ``None``.
+
+    On the time-spaced kernels, for RFWR too: its replay carries the transport on the kernels it
+    grew (the same minimum-jerk step, fitted on those).
+    """
+    if not config["form"].transport:
+        return None
+    return transport_weights(
+        config["system"], config["alpha_z"], config["beta_z"], config["convergence"], centres,
+        widths,
+    )

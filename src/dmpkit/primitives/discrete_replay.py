@@ -215,11 +215,29 @@ def free_start_velocity(
     offset, slope : arrays (D,), (K,)
         ``c_j = offset_j - slope^T (w_j a_j)``.
     """
-    norm = float(response @ response)
-    q = design.T @ response
+    projected, q, norm = _project_off(design, gram, response)
     offset = response @ residual / norm
     rhs = design.T @ residual - np.outer(q, offset)
-    return gram - np.outer(q, q) / norm, rhs, offset, q / norm
+    return projected, rhs, offset, q / norm
+
+
+def _project_off(design, gram, response) -> tuple[np.ndarray, np.ndarray, float]:
+    """Return ``M^T P M``, ``q = M^T r`` and ``r^T r`` (:func:`free_start_velocity`)."""
+    norm = float(response @ response)
+    q = design.T @ response
+    return gram - np.outer(q, q) / norm, q, norm
+
+
+def hold_row_weights(n_rows: int, n_hold: int) -> np.ndarray:
+    """Return the forcing rows' weights: 1, and ``sqrt(HOLD_FORCING_WEIGHT)`` on the hold's.
+
+    Squared residuals are weighted, so the hold's rows weigh :data:`HOLD_FORCING_WEIGHT` times
+    the recording's.
+    """
+    rows = np.ones(n_rows)
+    if n_hold:
+        rows[n_rows - n_hold :] = np.sqrt(HOLD_FORCING_WEIGHT)
+    return rows
 
 
 def _responses_and_gram(
@@ -547,8 +565,7 @@ def replay_fit_operator(
         extended = np.concatenate([times, hold_times(times[-1], duration, n, hold)])
     states, basis = _phase_rows(system, tau, extended, centres, widths)
     s, gate = system.phase(states), system.gate(states)
-    rows = np.ones(extended.size)
-    rows[n:] = np.sqrt(HOLD_FORCING_WEIGHT)
+    rows = hold_row_weights(extended.size, extended.size - n)
     design = basis * (gate * rows)[:, None]
     gram_f = design.T @ design
     weighted = design * rows[:, None]
@@ -571,10 +588,9 @@ def replay_fit_operator(
     # The start velocity is fitted too: the replay design projected off its response r
     # (free_start_velocity), c = r^T (Y - free) / r^T r - slope^T W^T diag(a).
     response = responses[:, n_basis + 1]
-    norm = float(response @ response)
-    slope = responses[:, :n_basis].T @ response / norm
+    gram_p, q, norm = _project_off(responses[:, :n_basis], gram_p, response)
+    slope = q / norm
     replay = responses[:, :n_basis] - np.outer(response, slope)
-    gram_p = gram_p - np.outer(slope, slope) * norm
     unit = replay.T @ responses[:, n_basis:]
     a_p = replay
     a_p[0] -= unit[:, 0] - unit[:, 3]
