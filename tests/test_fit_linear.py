@@ -128,7 +128,8 @@ def test_compiled_hermite_filter_is_the_polynomial_filter():
     expected = propagate(phi, x0, drive)
     state = x0.copy()
     positions = hermite_filter_positions(phi, weights, constant, state, hermite)
-    # Two summation orders of one stable recursion (|eigenvalues| < 1): rounding only.
+    # Two summation orders of one stable recursion (|eigenvalues| < 1): rounding only, which
+    # does not grow with the steps (measured: 3.5e-14 of the scale after 500 steps).
     scale = np.abs(expected).max()
     np.testing.assert_allclose(positions, expected[1:, 0], rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(state, expected[-1], rtol=0, atol=1e-12 * scale)
