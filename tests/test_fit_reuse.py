@@ -49,16 +49,47 @@ def test_refit_on_a_kept_grid_gives_the_fresh_weights(formulation):
 
 
 def test_kept_arrays_are_read_only_and_bounded():
-    t, y = _demo(2)
     _clear_kept()
     for k in range(12):
-        DiscreteDMP(10).fit(t * (1.0 + 0.01 * k), y)
+        t, y = _demo(2, n=400 + k)
+        DiscreteDMP(10).fit(t, y)
     assert len(discrete._RESPONSES._store) == 8
     responses, gram = next(iter(discrete._RESPONSES._store.values()))
     with pytest.raises(ValueError):
         responses[0, 0] = 1.0
     with pytest.raises(ValueError):
         gram[0, 0] = 1.0
+
+
+@pytest.mark.parametrize("velocities", [False, True])
+def test_one_kept_grid_serves_every_duration(velocities):
+    """Equal steps: recordings of one sample count share the kept arrays, whatever the duration.
+
+    The weights of a fit on a stretched grid, reusing the arrays kept for the first duration,
+    equal those of the same fit with nothing kept.
+    """
+    t, y = _demo(4)
+    stretched = 2.7 * t
+    yd = np.gradient(y, stretched, axis=0) if velocities else None
+    _clear_kept()
+    fresh = DiscreteDMP(20).fit(stretched, y, yd)
+    _clear_kept()
+    DiscreteDMP(20).fit(t, y, None if yd is None else yd * 2.7)
+    kept = len(discrete._RESPONSES._store) + len(discrete._FIT_OPERATORS._store)
+    reused = DiscreteDMP(20).fit(stretched, y, yd)
+    assert len(discrete._RESPONSES._store) + len(discrete._FIT_OPERATORS._store) == kept
+    np.testing.assert_array_equal(reused.weights_, fresh.weights_)
+    np.testing.assert_array_equal(reused.start_velocity_, fresh.start_velocity_)
+
+
+def test_unit_times_are_exact_on_equal_steps_and_kept_otherwise():
+    np.testing.assert_array_equal(
+        discrete.unit_times(np.linspace(0.3, 7.9, 501)), np.linspace(0.0, 1.0, 501)
+    )
+    uneven = np.cumsum(np.r_[0.0, np.random.default_rng(5).uniform(0.5, 1.5, 300)]) + 2.0
+    unit = discrete.unit_times(uneven)
+    np.testing.assert_allclose(unit, (uneven - 2.0) / (uneven[-1] - 2.0), rtol=0, atol=1e-15)
+    assert unit[0] == 0.0 and unit[-1] == 1.0
 
 
 def test_propagate_output_row_is_the_state_component():

@@ -100,6 +100,7 @@ from dmpkit.primitives.discrete_replay import (
     hold_times,
     replay_design,
     replay_fit_operator,
+    unit_times,
 )
 from dmpkit.primitives.discrete_runner import (
     DiscreteRunner,
@@ -444,12 +445,17 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         blocks, replays, designs, velocities = [], [], [], [None] * len(demos)
         for k, demo in enumerate(demos):
             tau = system.tau_for_duration(demo.duration, config["convergence"])
-            n_recorded = demo.n_samples
+            n_recorded, duration = demo.n_samples, demo.duration
+            # The grid on a unit duration, with the tau of a unit duration (unit_times): the
+            # phase rows and the replay design are kept per sample count, not per duration.
+            unit, unit_tau = unit_times(demo.t), system.tau_for_duration(1.0, config["convergence"])
+            if self.hold:
+                unit = np.concatenate([unit, hold_times(1.0, 1.0, n_recorded, self.hold)])
             demo = _hold_at_goal(demo, self.hold)
             times = demo.t - demo.t[0]
             # The phase and the normalised basis on every row, computed once (and kept for a
             # refit on this grid) for the transport, the replay design and the Gram matrix.
-            states, basis = _phase_rows(system, tau, times, centres, widths)
+            states, basis = _phase_rows(system, unit_tau, unit, centres, widths)
             s, gate = system.phase(states), system.gate(states)
             start, goal = demo.y[0], demo.y[-1]
             if form.amplitude_scaled:
@@ -468,9 +474,10 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 target -= np.outer(carried, goal - start)
             if replay:
                 # Positions on the recorded samples; the hold is constrained by the forcing rows.
-                known = np.zeros(n_dof) if estimated[k] else demo.yd[0]
+                # The start velocity on the unit duration: tau * yd0 is the same in both.
+                known = np.zeros(n_dof) if estimated[k] else demo.yd[0] * duration
                 design, free, gram, response = _replay_rows(
-                    form, system, alpha_z, beta_z, tau, times[:n_recorded], centres, widths,
+                    form, system, alpha_z, beta_z, unit_tau, unit[:n_recorded], centres, widths,
                     start, known, goal, transport, states[:n_recorded], basis[:n_recorded],
                 )
                 residual = demo.y[:n_recorded] - free
@@ -538,9 +545,11 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         start, goal = demo.y[0], demo.y[-1]
         if form.amplitude_scaled:
             _warn_degenerate(goal - start, np.ptp(demo.y, axis=0))
+        # On the unit duration (unit_times): one operator serves every duration of this grid.
         factor, design, velocity, slope = replay_fit_operator(
-            form, system, alpha_z, beta_z, tau, demo.t - demo.t[0], centres, widths, transport,
-            self.hold, self.forcing_weight, self.ridge, self.differentiation,
+            form, system, alpha_z, beta_z, system.tau_for_duration(1.0, config["convergence"]),
+            unit_times(demo.t), centres, widths, transport, self.hold, self.forcing_weight,
+            self.ridge, self.differentiation,
         )
         amplitude = form.amplitude(goal, start, alpha_z * beta_z)
         self.centres_ = np.array(centres)

@@ -389,6 +389,21 @@ def _unit_responses(
 
 
 
+def unit_times(t: np.ndarray) -> np.ndarray:
+    """Return a recording's sample times on a unit duration, ``(t - t_0) / (t_{T-1} - t_0)``.
+
+    A grid of equal steps (to the relative tolerance of the replay's filter runs) becomes exactly
+    ``linspace(0, 1, T)``. The replay of the transformation system depends on time only through
+    ``t / tau``, and ``tau`` is proportional to the duration, so the fit's arrays on this grid with
+    the ``tau`` of a unit duration are those of every recording with ``T`` equal steps, whatever
+    its duration: one kept entry serves them all.
+    """
+    unit = (t - t[0]) / (t[-1] - t[0])
+    if len(_uniform_runs(unit)) == 1:
+        return np.linspace(0.0, 1.0, t.size)
+    return unit
+
+
 def _uniform_runs(times: np.ndarray, rtol: float = 1e-9) -> list[tuple[int, int]]:
     """Index ranges ``(lo, hi)`` of ``times`` over which the step is constant."""
     steps = np.diff(times)
