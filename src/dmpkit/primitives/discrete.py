@@ -448,9 +448,8 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             n_recorded, duration = demo.n_samples, demo.duration
             # The grid on a unit duration, with the tau of a unit duration (unit_times): the
             # phase rows and the replay design are kept per sample count, not per duration.
-            unit, unit_tau = unit_times(demo.t), system.tau_for_duration(1.0, config["convergence"])
-            if self.hold:
-                unit = np.concatenate([unit, hold_times(1.0, 1.0, n_recorded, self.hold)])
+            unit = unit_times(demo.t, self.hold)
+            unit_tau = system.tau_for_duration(1.0, config["convergence"])
             demo = _hold_at_goal(demo, self.hold)
             times = demo.t - demo.t[0]
             # The phase and the normalised basis on every row, computed once (and kept for a

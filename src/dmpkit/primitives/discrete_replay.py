@@ -389,8 +389,10 @@ def _unit_responses(
 
 
 
-def unit_times(t: np.ndarray) -> np.ndarray:
+def unit_times(t: np.ndarray, hold: float = 0.0) -> np.ndarray:
     """Return a recording's sample times on a unit duration, ``(t - t_0) / (t_{T-1} - t_0)``.
+
+    With ``hold > 0`` the times of the learned hold at the goal follow (:func:`hold_times`).
 
     A grid of equal steps (to the relative tolerance of the replay's filter runs) becomes exactly
     ``linspace(0, 1, T)``. The replay of the transformation system depends on time only through
@@ -400,7 +402,9 @@ def unit_times(t: np.ndarray) -> np.ndarray:
     """
     unit = (t - t[0]) / (t[-1] - t[0])
     if len(_uniform_runs(unit)) == 1:
-        return np.linspace(0.0, 1.0, t.size)
+        unit = np.linspace(0.0, 1.0, t.size)
+    if hold:
+        unit = np.concatenate([unit, hold_times(1.0, 1.0, t.size, hold)])
     return unit
 
 
