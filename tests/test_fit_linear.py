@@ -113,21 +113,45 @@ def test_transposed_derivatives_bad_input():
         transposed_derivatives(t, np.zeros((20, 2)), 1.0, 0.0, "savgol")
 
 
-def test_compiled_hermite_filter_is_the_polynomial_filter():
-    from dmpkit.numerics.linear import hermite_filter_positions, propagate
+def test_compiled_gated_basis_filter_is_the_polynomial_filter():
+    """The compiled pass (inputs formed per sample) against propagate on the numpy inputs."""
+    from dmpkit.numerics.basis import normalized_design
+    from dmpkit.numerics.linear import gated_basis_filter, kernel_slope_mean, propagate
     from dmpkit.numerics.transformation import U_Z, step_matrices
+    from dmpkit.primitives.discrete_replay import _gated_inputs
 
     phi, gamma = step_matrices(25.0, 6.25, 0.4, 0.002)
     weights = np.ascontiguousarray(gamma[:, 4 * U_Z : 4 * U_Z + 4])
     rng = np.random.default_rng(4)
-    hermite = rng.normal(size=(500, 2, 7))
-    constant = rng.normal(size=(2, 7))
-    x0 = rng.normal(size=(2, 7))
+    centres = np.exp(-3.0 * np.linspace(0.0, 1.0, 7))
+    widths = 1.0 / (2.0 * (0.55 * np.abs(np.gradient(centres))) ** 2)
+
+    def inputs(t):
+        s, ds = np.exp(-3.0 * t), -3.0 * np.exp(-3.0 * t)
+        gate, dgate = s * (1.0 + 0.1 * t), ds * (1.0 + 0.1 * t) + 0.1 * s
+        basis = normalized_design(s, centres, widths)
+        mean = kernel_slope_mean(s, basis, centres, widths)
+        return (s, ds, gate, dgate, basis, mean), _gated_inputs(
+            s, ds, gate, dgate, basis, centres, widths, mean
+        )
+
+    t = np.linspace(0.0, 1.0, 500)
+    (s, ds, gate, dgate, basis, mean), gated = inputs(t)
+    # The rate formed from the kernels' slopes is the derivative of the input.
+    step = 1e-6
+    numeric = (inputs(t + step)[1][:, 0] - inputs(t - step)[1][:, 0]) / (2.0 * step)
+    np.testing.assert_allclose(gated[:, 1], numeric, rtol=0, atol=1e-7 * np.abs(numeric).max())
+    extra = rng.normal(size=(500, 2, 3))
+    constant = rng.normal(size=(2, 10))
+    x0 = rng.normal(size=(2, 10))
+    hermite = np.concatenate([gated, extra], axis=2)
     pairs = np.concatenate([hermite[:-1], hermite[1:]], axis=1)
     drive = weights @ pairs + constant
     expected = propagate(phi, x0, drive)
     state = x0.copy()
-    positions = hermite_filter_positions(phi, weights, constant, state, hermite)
+    positions = gated_basis_filter(
+        phi, weights, constant, state, s, ds, gate, dgate, basis, centres, widths, mean, extra
+    )
     # Two summation orders of one stable recursion (|eigenvalues| < 1): rounding only, which
     # does not grow with the steps (measured: 3.5e-14 of the scale after 500 steps).
     scale = np.abs(expected).max()

@@ -198,21 +198,42 @@ def propagate(
     return out
 
 
-@jit
-def hermite_filter_positions(
-    phi: np.ndarray, gamma: np.ndarray, constant: np.ndarray, state: np.ndarray,
-    hermite: np.ndarray,
+def kernel_slope_mean(
+    s: np.ndarray, basis: np.ndarray, centres: np.ndarray, widths: np.ndarray
 ) -> np.ndarray:
-    r"""Run a two-state exact step map on Hermite-interpolated inputs; return the positions.
+    r"""Return ``m(s) = sum_k B_k(s) g_k(s)``, the mean log-slope of the normalised kernels.
+
+    With Gaussian kernels ``psi_k = exp(-h_k (s - c_k)^2)``, ``g_k = psi_k' / psi_k =
+    -2 h_k (s - c_k)`` and the normalised basis ``B_k = psi_k / sum_l psi_l`` has the derivative
+
+    .. math::
+
+        \frac{dB_i}{ds} = B_i \left(g_i - m\right), \qquad
+        m = \sum_k B_k g_k = -2 \left(s \sum_k B_k h_k - \sum_k B_k h_k c_k\right),
+
+    the last form two matrix-vector products of the basis rows (T, K).
+    """
+    return -2.0 * (s * (basis @ widths) - basis @ (widths * centres))
+
+
+@jit
+def gated_basis_filter(
+    phi: np.ndarray, gamma: np.ndarray, constant: np.ndarray, state: np.ndarray,
+    s: np.ndarray, ds: np.ndarray, gate: np.ndarray, dgate: np.ndarray, basis: np.ndarray,
+    centres: np.ndarray, widths: np.ndarray, slope_mean: np.ndarray, extra: np.ndarray,
+) -> np.ndarray:
+    r"""Run a two-state exact step map driven by each gated kernel; return the positions.
 
     .. math::
 
         x_{k+1} = \Phi x_k + \Gamma \begin{pmatrix} u_k & \dot u_k & u_{k+1} & \dot u_{k+1}
         \end{pmatrix}^T + c,
 
-    for every column of the inputs at once, with ``x = (y, z)``. The compiled counterpart of
-    :func:`propagate` with ``output = (1, 0)`` for the two-state transformation system: one
-    pass over the samples instead of a polynomial filter and the products that feed it.
+    with ``x = (y, z)``, for ``K`` columns whose input is one gated kernel,
+    ``u_i = gate B_i(s)`` and ``du_i/dt = \dot{gate} B_i + gate \dot s B_i (g_i - m)``
+    (:func:`kernel_slope_mean`), formed sample by sample, followed by ``E`` columns with the
+    inputs ``extra``. The compiled counterpart of :func:`propagate` with ``output = (1, 0)`` on
+    those inputs: one pass over the samples, without the (T, 2, K) array of inputs and rates.
 
     Parameters
     ----------
@@ -220,36 +241,61 @@ def hermite_filter_positions(
         Transition matrix of one step.
     gamma : array (2, 4)
         The input's Hermite weights ``(u_k, u_k', u_{k+1}, u_{k+1}')`` of one step.
-    constant : array (2, C)
+    constant : array (2, K + E)
         A constant drive per column (e.g. the goal's).
-    state : array (2, C)
+    state : array (2, K + E)
         ``x_0``; updated in place to the last state.
-    hermite : array (T, 2, C)
-        ``hermite[k, 0]`` the input at sample ``k``, ``hermite[k, 1]`` its rate.
+    s, ds, gate, dgate : arrays (T,)
+        Phase, its rate, gate and its rate at the samples.
+    basis : array (T, K)
+        The normalised kernels ``B(s)`` at the samples.
+    centres, widths : arrays (K,)
+        The kernels' ``c`` and ``h``.
+    slope_mean : array (T,)
+        ``m`` at the samples.
+    extra : array (T, 2, E)
+        ``extra[k, 0]`` the other columns' inputs at sample ``k``, ``extra[k, 1]`` their rates.
 
     Returns
     -------
-    array (T - 1, C)
+    array (T - 1, K + E)
         The positions ``y_1 ... y_{T-1}``.
     """
-    n_steps = hermite.shape[0] - 1
+    n_steps = s.size - 1
+    n_basis = basis.shape[1]
     n_columns = state.shape[1]
     positions = np.empty((n_steps, n_columns))
-    for k in range(n_steps):
+    u = np.empty((2, n_columns))
+    du = np.empty((2, n_columns))
+    for k in range(n_steps + 1):
+        row = k % 2
+        rate = gate[k] * ds[k]
+        for j in range(n_basis):
+            b = basis[k, j]
+            u[row, j] = gate[k] * b
+            du[row, j] = dgate[k] * b + rate * b * (
+                -2.0 * widths[j] * (s[k] - centres[j]) - slope_mean[k]
+            )
+        for j in range(n_basis, n_columns):
+            u[row, j] = extra[k, 0, j - n_basis]
+            du[row, j] = extra[k, 1, j - n_basis]
+        if k == 0:
+            continue
+        last = 1 - row
         for j in range(n_columns):
-            u0, du0 = hermite[k, 0, j], hermite[k, 1, j]
-            u1, du1 = hermite[k + 1, 0, j], hermite[k + 1, 1, j]
             y, z = state[0, j], state[1, j]
             y_next = (
-                phi[0, 0] * y + phi[0, 1] * z + gamma[0, 0] * u0 + gamma[0, 1] * du0
-                + gamma[0, 2] * u1 + gamma[0, 3] * du1 + constant[0, j]
+                phi[0, 0] * y + phi[0, 1] * z + gamma[0, 0] * u[last, j]
+                + gamma[0, 1] * du[last, j] + gamma[0, 2] * u[row, j] + gamma[0, 3] * du[row, j]
+                + constant[0, j]
             )
             z_next = (
-                phi[1, 0] * y + phi[1, 1] * z + gamma[1, 0] * u0 + gamma[1, 1] * du0
-                + gamma[1, 2] * u1 + gamma[1, 3] * du1 + constant[1, j]
+                phi[1, 0] * y + phi[1, 1] * z + gamma[1, 0] * u[last, j]
+                + gamma[1, 1] * du[last, j] + gamma[1, 2] * u[row, j] + gamma[1, 3] * du[row, j]
+                + constant[1, j]
             )
             state[0, j], state[1, j] = y_next, z_next
-            positions[k, j] = y_next
+            positions[k - 1, j] = y_next
     return positions
 
 

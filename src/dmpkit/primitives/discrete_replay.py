@@ -28,7 +28,12 @@ from dmpkit._jit import USE_NUMBA
 from dmpkit.data.differentiation import is_uniform, transposed_derivatives
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics.basis import normalized_design
-from dmpkit.numerics.linear import cached_hermite_step, hermite_filter_positions, propagate
+from dmpkit.numerics.linear import (
+    cached_hermite_step,
+    gated_basis_filter,
+    kernel_slope_mean,
+    propagate,
+)
 from dmpkit.numerics.phase import (
     PhaseSystem,
     phase_at,
@@ -325,58 +330,57 @@ def _unit_responses(
     if states is None:
         states = phase_at(system, times, tau)
     rates = system.rates(states, tau)
-    s, ds = system.phase(states), system.phase(rates)
-    gate, dgate = system.gate(states), system.gate(rates)
+    s, ds, gate, dgate = (
+        np.ascontiguousarray(row)
+        for row in (system.phase(states), system.phase(rates), system.gate(states),
+                    system.gate(rates))
+    )
     if basis is None:
         basis = normalized_design(s, centres, widths)
-    # dB_i/ds = B_i (g_i - sum_k B_k g_k), with g_i = psi_i' / psi_i = -2 h_i (s - c_i).
-    slope = s[:, None] - centres
-    slope *= -2.0 * widths
-    dbasis = slope - np.einsum("tk,tk->t", basis, slope)[:, None]
-    dbasis *= basis
+    basis = np.ascontiguousarray(basis)
+    # dB_i/ds = B_i (g_i - m), g_i = -2 h_i (s - c_i), m = sum_k B_k g_k (kernel_slope_mean).
+    mean = kernel_slope_mean(s, basis, centres, widths)
     spring = form.spring_coefficient(alpha_z * beta_z)
     offset, doffset = spring * s, spring * ds
     if transport is not None:
-        carried, dcarried = basis @ transport, dbasis @ transport
+        # sum_i v_i B_i and sum_i v_i dB_i/ds = sum_i B_i g_i v_i - m sum_i B_i v_i.
+        carried = basis @ transport
+        dcarried = kernel_slope_mean(s, basis, centres, widths * transport) - mean * carried
         offset = offset + gate * carried
         doffset = doffset + dgate * carried + gate * ds * dcarried
-    # hermite[k, 0] and hermite[k, 1]: each column's input and its rate at sample k. Columns:
-    # the K unit kernels, then the unit start, start velocity, goal and offset.
-    hermite = np.zeros((times.size, 2, n_basis + 4))
-    np.multiply(gate[:, None], basis, out=hermite[:, 0, :n_basis])
-    np.multiply(dgate[:, None], basis, out=hermite[:, 1, :n_basis])
-    hermite[:, 1, :n_basis] += (gate * ds)[:, None] * dbasis
-    hermite[:, 0, -1], hermite[:, 1, -1] = offset, doffset
+    # The four other columns' inputs and rates: unit start, start velocity and goal (none), and
+    # the offset.
+    extra = np.zeros((times.size, 2, 4))
+    extra[:, 0, 3], extra[:, 1, 3] = offset, doffset
     goal_row = np.zeros(n_basis + 4)
     goal_row[-2] = 1.0
     state = np.zeros((2, n_basis + 4))
     state[0, -4] = state[1, -3] = 1.0
     if form.velocity_form:
-        state[1] -= hermite[0, 0]
+        state[1, :n_basis] -= gate[0] * basis[0]
+        state[1, n_basis:] -= extra[0, 0]
     channel = U_Y if form.velocity_form else U_Z
     positions = np.empty((times.size, n_basis + 4))
     positions[0] = state[0]
-    # Sample k's and k + 1's (input, rate) rows are contiguous: a (T - 1, 4, C) window view.
-    pairs = np.lib.stride_tricks.as_strided(
-        hermite,
-        shape=(times.size - 1, 4, n_basis + 4),
-        strides=(hermite.strides[0], hermite.strides[1], hermite.strides[2]),
-        writeable=False,
-    )
+    hermite = None if USE_NUMBA else _gated_inputs(s, ds, gate, dgate, basis, centres, widths, mean)
     runs = _uniform_runs(times)
     for lo, hi in runs:
         phi, gamma = step_matrices(alpha_z, beta_z, tau, (times[hi] - times[lo]) / (hi - lo))
+        constant = np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
+        weights = np.ascontiguousarray(gamma[:, 4 * channel : 4 * channel + 4])
+        rows = slice(lo, hi + 1)
         if USE_NUMBA:
-            # One compiled pass over the samples (the filter below needs products first).
-            constant = np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
-            positions[lo + 1 : hi + 1] = hermite_filter_positions(
-                phi, np.ascontiguousarray(gamma[:, 4 * channel : 4 * channel + 4]), constant,
-                state, hermite[lo : hi + 1],
+            # One compiled pass over the samples, the kernels' inputs formed on the way.
+            positions[lo + 1 : hi + 1] = gated_basis_filter(
+                phi, weights, constant, state, s[rows], ds[rows], gate[rows], dgate[rows],
+                basis[rows], centres, widths, mean[rows], extra[rows],
             )
             continue
         # input_contribution's product: (2, 4) x (4, C) per step, plus the constant goal.
-        drive = gamma[:, 4 * channel : 4 * channel + 4] @ pairs[lo:hi]
-        drive += np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
+        inputs = np.concatenate([hermite[rows], extra[rows]], axis=2)
+        pairs = np.concatenate([inputs[:-1], inputs[1:]], axis=1)
+        drive = weights @ pairs
+        drive += constant
         if hi == runs[-1][1]:
             # The last run: its positions alone (no state to hand on).
             positions[lo + 1 : hi + 1] = propagate(phi, state, drive, output=_POSITION)[1:]
@@ -387,6 +391,21 @@ def _unit_responses(
     return positions
 
 
+def _gated_inputs(s, ds, gate, dgate, basis, centres, widths, mean) -> np.ndarray:
+    """Return the gated kernels' inputs and rates (T, 2, K) (:func:`gated_basis_filter`'s).
+
+    ``u_i = gate B_i`` and ``du_i/dt = dgate B_i + gate ds B_i (g_i - m)``.
+    """
+    hermite = np.empty((s.size, 2, centres.size))
+    np.multiply(gate[:, None], basis, out=hermite[:, 0])
+    slope = s[:, None] - centres
+    slope *= -2.0 * widths
+    slope -= mean[:, None]
+    slope *= basis
+    slope *= (gate * ds)[:, None]
+    np.multiply(dgate[:, None], basis, out=hermite[:, 1])
+    hermite[:, 1] += slope
+    return hermite
 
 
 def unit_times(t: np.ndarray, hold: float = 0.0) -> np.ndarray:
