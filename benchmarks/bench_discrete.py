@@ -59,6 +59,12 @@ def demo_30dof():
     return t, y
 
 
+def resampled(t: np.ndarray, y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The movement ``(t, y)`` on ``n`` equally spaced samples (linear interpolation)."""
+    grid = np.linspace(t[0], t[-1], n)
+    return grid, np.stack([np.interp(grid, t, column) for column in y.T], axis=1)
+
+
 def speed(repeats: int) -> list[tuple[str, float, float, str]]:
     from movement_primitives.dmp import DMP
 
@@ -70,13 +76,18 @@ def speed(repeats: int) -> list[tuple[str, float, float, str]]:
     fit_ours = best_time(lambda: ours.fit(t, y), repeats, 3)
     fit_default = best_time(lambda: ours_default.fit(t, y), repeats, 3)
     fit_peer = best_time(lambda: peer.imitate(t, y), repeats, 3)
-    # The fit keeps the replay design of the last few time grids; a grid stretched by a
-    # millionth on every call measures the first fit on a grid.
-    grids = itertools.count(1)
-    fit_new_grid = best_time(lambda: ours_default.fit(t * (1 + 1e-6 * next(grids)), y), repeats, 3)
+    # The fit keeps its arrays for the last few grids, per sample count (any duration): the
+    # rows above refit a grid fitted before. A first fit needs a sample count not seen before:
+    # 1001, 1002, ... samples of the same movement, one per call, both libraries on the same.
+    fresh = [resampled(t, y, N_SAMPLES + 1 + k) for k in range(3 * repeats + 2)]
+    ours_next, peer_next = itertools.cycle(fresh), itertools.cycle(fresh)
+    fit_first = best_time(lambda: ours_default.fit(*next(ours_next)), repeats, 3)
+    fit_first_peer = best_time(lambda: peer.imitate(*next(peer_next)), repeats, 3)
     rows.append(("fit, finite differences (as the peer)", fit_ours, fit_peer, "imitate"))
     rows.append(("fit, default smoothed derivatives", fit_default, fit_peer, "imitate"))
-    rows.append(("fit, default, a new time grid each call", fit_new_grid, fit_peer, "imitate"))
+    rows.append(
+        ("fit, default, a sample count not fitted before", fit_first, fit_first_peer, "imitate")
+    )
     peer.configure(start_y=y[0], goal_y=y[-1])
     roll_ours = best_time(lambda: ours.rollout(dt=0.001), repeats, 3)
     roll_peer = best_time(peer.open_loop, max(3, repeats // 3))

@@ -16,9 +16,9 @@ each with 50 kernels and otherwise default settings, for the former defaults (fo
 ``hoffmann2009``, ``objective="forcing"``, the acceleration-level fit), the new default
 formulation ``minjerk`` with the forcing fit, and the new defaults (``minjerk`` with
 ``objective="replay"``). The last rows give the fit times (minimum process CPU time of one
-fit, the configurations interleaved on 6 LASA demonstrations), on a new time grid and on a grid
-fitted before, and their ratio to the former default's. Timings depend on the machine; the
-accuracy figures do not.
+fit, the configurations interleaved on 6 LASA demonstrations), on a sample count not fitted
+before and on a grid fitted before, and their ratio to the former default's. Timings depend on
+the machine; the accuracy figures do not.
 """
 
 from __future__ import annotations
@@ -115,22 +115,26 @@ def fit_times(demos, repeats: int) -> dict[tuple[str, bool], float]:
     """Minimum process CPU time of one fit per configuration, interleaved over the demos.
 
     Each configuration is timed twice: refitting a grid fitted before (the replay fit keeps its
-    design per grid), and on a new grid every call (the times stretched by a millionth, which
-    changes nothing else): the first fit of a recording.
+    design per sample count, whatever the duration), and on a sample count not fitted before
+    (the demonstration resampled to one more sample than any earlier call): the first fit of a
+    recording.
     """
     best = {(label, new): np.inf for label, _, _ in CONFIGS for new in (False, True)}
-    stretch = 0
+    extra = 0
     for _ in range(repeats):
         for t, y in demos:
             for label, formulation, objective in CONFIGS:
                 for new in (False, True):
-                    stretch += 1
-                    times = t * (1.0 + 1e-6 * stretch) if new else t
-                    if not new:
+                    times, positions = t, y
+                    if new:
+                        extra += 1
+                        times = np.linspace(t[0], t[-1], t.size + extra)
+                        positions = np.stack([np.interp(times, t, c) for c in y.T], axis=1)
+                    else:
                         # Fitted just before: the grid's arrays are kept (the last 8 grids).
                         DiscreteDMP(N_BASIS, formulation, objective=objective).fit(times, y)
                     start = time.process_time()
-                    DiscreteDMP(N_BASIS, formulation, objective=objective).fit(times, y)
+                    DiscreteDMP(N_BASIS, formulation, objective=objective).fit(times, positions)
                     key = (label, new)
                     best[key] = min(best[key], time.process_time() - start)
     return best
@@ -152,9 +156,9 @@ def hold_sweep(demos, weights) -> None:
         for weight in weights:
             discrete_replay.HOLD_FORCING_WEIGHT = weight
             errs, drifts = [], []
+            # The kept fit operators were built with the former weight.
+            discrete_replay._FIT_OPERATORS._store.clear()
             for t, y in demos:
-                # A new grid per weight: the kept operators were built with the former weight.
-                t = t * (1.0 + 1e-9 * weight)
                 dmp = DiscreteDMP(N_BASIS).fit(t, y)
                 replay = dmp.rollout(dt=float(np.mean(np.diff(t))), t_end=2 * (t[-1] - t[0]))
                 n = len(y)
@@ -197,7 +201,10 @@ def main() -> None:
     lasa = sets["LASA, 210 demonstrations"]
     times = fit_times(lasa[::35], args.repeats)
     print("fit time, one LASA demo (1000 samples, 2 DOF), minimum process CPU time, interleaved:")
-    for new, what in ((True, "a new time grid (first fit)"), (False, "a grid fitted before")):
+    for new, what in (
+        (True, "a sample count not fitted before (first fit)"),
+        (False, "a grid fitted before"),
+    ):
         before = times[(CONFIGS[0][0], new)]
         print(f" {what}:")
         for label, _, _ in CONFIGS:
