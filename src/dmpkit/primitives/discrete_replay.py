@@ -606,7 +606,6 @@ def replay_fit_operator(
     rows = hold_row_weights(extended.size, extended.size - n)
     design = basis * (gate * rows)[:, None]
     gram_f = design.T @ design
-    weighted = design * rows[:, None]
     stiffness = alpha_z * beta_z
     # Forcing rows: tau^2 ydd + alpha_z tau yd + k y on the recording; the hold is at rest at g.
     recorded = design[:n]
@@ -615,7 +614,7 @@ def replay_fit_operator(
     offset = form.spring_coefficient(stiffness) * s
     if transport is not None:
         offset = offset + gate * (basis @ transport)
-    displaced = weighted.T @ offset
+    displaced = design.T @ (offset * rows)
     a_f[-1] -= stiffness * recorded.sum(axis=0) + displaced
     a_f[0] += displaced
     # Replay rows: D^T (Y - free), free = R [y0, tau yd0, g, g - y0].
