@@ -106,9 +106,8 @@ def whittaker_band(u: np.ndarray, lam: float) -> np.ndarray:
         c0 = 2.0 / (left * (left + right))
         c2 = 2.0 / (right * (left + right))
         c1 = -(c0 + c2)
-        w0 = lam * (left + right) / 2.0 * c0
-        w1 = lam * (left + right) / 2.0 * c1
-        w2 = lam * (left + right) / 2.0 * c2
+        weight = lam * (left + right) / 2.0
+        w0, w1, w2 = weight * c0, weight * c1, weight * c2
         band[2, k] += w0 * c0
         band[1, k + 1] += w0 * c1
         band[0, k + 2] += w0 * c2
