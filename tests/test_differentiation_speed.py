@@ -208,3 +208,32 @@ def test_differentiate_is_the_dense_smoother_and_gradient():
     np.testing.assert_allclose(yd, g @ smooth, rtol=0, atol=1e-10 * np.abs(g @ smooth).max())
     np.testing.assert_allclose(ydd, g @ g @ smooth, rtol=0,
                                atol=1e-10 * np.abs(g @ g @ smooth).max())
+
+
+@pytest.mark.parametrize("uniform", [True, False])
+def test_whole_row_and_lapack_forms_are_the_loop_kernels(uniform):
+    """The plain path's forms (numpy rows, LAPACK's banded Cholesky) against the loop kernels.
+
+    Per call, one operator each: only the order of a few sums differs.
+    """
+    from scipy.linalg import cho_solve_banded, cholesky_banded
+
+    t = _grid(300, uniform, seed=3)
+    u = (t - t[0]) / (t[-1] - t[0])
+    bands = diff.gradient_step_bands(np.diff(u))
+    rng = np.random.default_rng(6)
+    f = rng.normal(size=(300, 4))
+    scale, shift = rng.normal(size=4), rng.normal(size=4)
+    g = diff.apply_gradient(bands, f)
+    np.testing.assert_allclose(
+        diff.banded_gradient_rows(bands, f), g, rtol=0, atol=1e-13 * np.abs(g).max()
+    )
+    gt = diff.transposed_gradient(bands, f, scale, shift)
+    np.testing.assert_allclose(
+        diff.banded_transposed_gradient_rows(bands, f, scale, shift), gt, rtol=0,
+        atol=1e-13 * np.abs(gt).max(),
+    )
+    band = diff.whittaker_band(u, diff.smoothing_weight(u.size, 0.003))
+    ours = diff.cholesky_solve(*diff.banded_cholesky(band), f.copy())
+    lapack = cho_solve_banded((cholesky_banded(band), False), f)
+    np.testing.assert_allclose(lapack, ours, rtol=0, atol=1e-12 * np.abs(ours).max())

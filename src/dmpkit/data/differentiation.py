@@ -38,9 +38,10 @@ import functools
 
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
+from scipy.linalg import cho_solve_banded, cholesky_banded
 from scipy.signal import savgol_filter
 
-from dmpkit._jit import jit
+from dmpkit._jit import USE_NUMBA, jit
 from dmpkit._validation import choice, positive_float, positive_int
 from dmpkit.data.trajectory import Trajectory, check_times
 
@@ -76,8 +77,8 @@ def whittaker_smooth(u: np.ndarray, z: np.ndarray, lam: float) -> np.ndarray:
     ----------
     Eilers, P. H. C. (2003). A perfect smoother. Analytical Chemistry, 75(14), 3631-3636.
     """
-    factor = banded_cholesky(whittaker_band(np.ascontiguousarray(u, dtype=float), float(lam)))
-    return cholesky_solve(*factor, np.array(z, dtype=float, order="C"))
+    factor = _factor(whittaker_band(np.ascontiguousarray(u, dtype=float), float(lam)))
+    return _solve(factor, np.array(z, dtype=float, order="C"))
 
 
 @jit
@@ -123,8 +124,8 @@ def pentadiagonal_solve(band: np.ndarray, z: np.ndarray) -> np.ndarray:
     ``band`` is LAPACK's upper banded storage, ``band[2 - k, j] = A[j - k, j]``; ``z`` is (T, D).
     The factor is :func:`banded_cholesky`, the substitutions :func:`cholesky_solve`.
     """
-    factor = banded_cholesky(np.ascontiguousarray(band, dtype=float))
-    return cholesky_solve(*factor, np.array(z, dtype=float, order="C"))
+    factor = _factor(np.ascontiguousarray(band, dtype=float))
+    return _solve(factor, np.array(z, dtype=float, order="C"))
 
 
 @jit
@@ -249,9 +250,9 @@ def differentiate(
         duration = t[-1] - t[0]
         scale = _dof_scale(y)
         bands, factor = _grid_operators(t, smoothing_weight(len(t), bandwidth))
-        smooth = cholesky_solve(*factor, y / scale)
-        yd = apply_gradient(bands, smooth)
-        ydd = apply_gradient(bands, yd)
+        smooth = _solve(factor, y / scale)
+        yd = _gradient(bands, smooth)
+        ydd = _gradient(bands, yd)
         return yd * (scale / duration), ydd * (scale / duration**2)
     if method == "spline":
         bandwidth = positive_float(bandwidth, "bandwidth")
@@ -387,6 +388,44 @@ def transposed_gradient(
     return out
 
 
+def banded_gradient_rows(bands: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """:func:`apply_gradient` by five shifted products over whole rows (numpy, no loop kernel)."""
+    n = f.shape[0]
+    out = np.zeros((n, f.shape[1]))
+    for o in range(-2, 3):
+        # Rows i = k + o of G reach sample k with G[k + o, k] = bands[o + 2, k].
+        lo, hi = max(0, o), min(n, n + o)
+        out[lo:hi] += bands[o + 2, lo - o : hi - o, None] * f[lo - o : hi - o]
+    return out
+
+
+def banded_transposed_gradient_rows(
+    bands: np.ndarray, x: np.ndarray, scale: np.ndarray, shift: np.ndarray
+) -> np.ndarray:
+    """:func:`transposed_gradient` by five shifted products over whole rows (numpy)."""
+    n = x.shape[0]
+    out = bands[2][:, None] * x
+    for o in (-2, -1, 1, 2):
+        lo, hi = max(0, -o), min(n, n - o)
+        out[lo:hi] += bands[o + 2, lo:hi, None] * x[lo + o : hi + o]
+    out *= scale
+    out += shift * x
+    return out
+
+
+# Without numba the loop kernels above would run as Python, one sample and column at a time:
+# the plain path takes their whole-row (numpy) and LAPACK forms, tested against them.
+_factor = banded_cholesky if USE_NUMBA else cholesky_banded
+"""The Whittaker matrix's Cholesky factor: :func:`banded_cholesky`'s diagonals, or LAPACK's."""
+_solve = (
+    (lambda factor, f: cholesky_solve(*factor, f))
+    if USE_NUMBA
+    else (lambda factor, f: cho_solve_banded((factor, False), f, check_finite=False))
+)
+_gradient = apply_gradient if USE_NUMBA else banded_gradient_rows
+_transposed_gradient = transposed_gradient if USE_NUMBA else banded_transposed_gradient_rows
+
+
 KEPT_GRID_SAMPLES = 20_000
 """Longest time grid whose operators are kept for the next call on it (about 70 bytes a sample)."""
 
@@ -421,15 +460,15 @@ def _unit_grid_operators(t: np.ndarray, lam: float | None):
     bands.setflags(write=False)
     if lam is None:
         return bands, None
-    factor = banded_cholesky(whittaker_band(unit_t, lam))
-    for a in factor:
+    factor = _factor(whittaker_band(unit_t, lam))
+    for a in factor if isinstance(factor, tuple) else (factor,):
         a.setflags(write=False)
     return bands, factor
 
 
 def _dof_scale(y: np.ndarray) -> np.ndarray:
     """Return each DOF's range of values (1 where it is constant), the smoothers' unit."""
-    scale = column_ranges(y)
+    scale = column_ranges(y) if USE_NUMBA else np.ptp(y, axis=0)
     return np.where(scale > 0, scale, 1.0)
 
 
@@ -499,11 +538,11 @@ def transposed_derivatives(
     lam = smoothing_weight(t.size, positive_float(bandwidth, "bandwidth")) if smooth else None
     duration = t[-1] - t[0]
     bands, factor = _grid_operators(t, lam)
-    inner = transposed_gradient(bands, x, second / duration**2, first / duration)
-    out = transposed_gradient(bands, inner, np.ones(x.shape[1]), np.zeros(x.shape[1]))
+    inner = _transposed_gradient(bands, x, second / duration**2, first / duration)
+    out = _transposed_gradient(bands, inner, np.ones(x.shape[1]), np.zeros(x.shape[1]))
     if not smooth:
         return out
-    return cholesky_solve(*factor, out)
+    return _solve(factor, out)
 
 
 def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory:
