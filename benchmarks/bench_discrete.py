@@ -50,6 +50,25 @@ def best_time(fn, repeats: int, number: int = 1) -> float:
     return best
 
 
+def paired_best(ours, peer, repeats: int, number: int = 1, peer_number: int = 1):
+    """:func:`best_time` of ``ours`` and ``peer``, their tries alternating.
+
+    Both see the same phases of a shared machine (a virtual machine's speed drifts by tens of
+    per cent within a run), so their ratio is a same-moment ratio. Each try starts with one
+    untimed call, so that both are timed with their data in the CPU's caches, as when each is
+    timed alone (the other's work in between would otherwise evict it).
+    """
+    best = [np.inf, np.inf]
+    for _ in range(repeats):
+        for i, (fn, n) in enumerate(((ours, number), (peer, peer_number))):
+            fn()
+            t0 = time.process_time()
+            for _ in range(n):
+                fn()
+            best[i] = min(best[i], (time.process_time() - t0) / n)
+    return best[0], best[1]
+
+
 def demo_30dof():
     t = np.linspace(0.0, 1.0, N_SAMPLES)
     u = t[:, None]
@@ -73,36 +92,46 @@ def speed(repeats: int) -> list[tuple[str, float, float, str]]:
     ours = DiscreteDMP(N_BASIS, differentiation="gradient")
     ours_default = DiscreteDMP(N_BASIS)
     peer = DMP(n_dims=N_DOF, execution_time=1.0, dt=0.001, n_weights_per_dim=N_BASIS)
-    fit_ours = best_time(lambda: ours.fit(t, y), repeats, 3)
-    fit_default = best_time(lambda: ours_default.fit(t, y), repeats, 3)
-    fit_peer = best_time(lambda: peer.imitate(t, y), repeats, 3)
+    fit_ours, fit_peer = paired_best(
+        lambda: ours.fit(t, y), lambda: peer.imitate(t, y), repeats, 3, 3
+    )
+    fit_default, fit_peer_again = paired_best(
+        lambda: ours_default.fit(t, y), lambda: peer.imitate(t, y), repeats, 3, 3
+    )
     # The fit keeps its arrays for the last few grids, per sample count (any duration): the
     # rows above refit a grid fitted before. A first fit needs a sample count not seen before:
     # 1001, 1002, ... samples of the same movement, one per call, both libraries on the same.
     fresh = [resampled(t, y, N_SAMPLES + 1 + k) for k in range(3 * repeats + 2)]
     ours_next, peer_next = itertools.cycle(fresh), itertools.cycle(fresh)
-    fit_first = best_time(lambda: ours_default.fit(*next(ours_next)), repeats, 3)
-    fit_first_peer = best_time(lambda: peer.imitate(*next(peer_next)), repeats, 3)
+    fit_first, fit_first_peer = paired_best(
+        lambda: ours_default.fit(*next(ours_next)), lambda: peer.imitate(*next(peer_next)),
+        repeats, 3, 3,
+    )
     rows.append(("fit, finite differences (as the peer)", fit_ours, fit_peer, "imitate"))
-    rows.append(("fit, default smoothed derivatives", fit_default, fit_peer, "imitate"))
+    rows.append(("fit, default smoothed derivatives", fit_default, fit_peer_again, "imitate"))
     rows.append(
         ("fit, default, a sample count not fitted before", fit_first, fit_first_peer, "imitate")
     )
     peer.configure(start_y=y[0], goal_y=y[-1])
-    roll_ours = best_time(lambda: ours.rollout(dt=0.001), repeats, 3)
-    roll_peer = best_time(peer.open_loop, max(3, repeats // 3))
+    roll_ours, roll_peer = paired_best(
+        lambda: ours.rollout(dt=0.001), peer.open_loop, repeats, 3, 1
+    )
     rows.append(("rollout, 1000 steps", roll_ours, roll_peer, "open_loop (rk4-cython)"))
-    step_ours = per_step(ours.start, lambda r: (r.step(0.001), r)[1], repeats)
 
     def peer_start():
         peer.reset()
         peer.configure(start_y=y[0], goal_y=y[-1])
         return y[0].copy(), np.zeros(N_DOF)
 
-    step_rk4 = per_step(peer_start, lambda s: peer.step(*s), repeats)
-    step_euler = per_step(
-        peer_start, lambda s: peer.step(*s, step_function="euler-cython"), repeats
-    )
+    # Steps: two movements of each in turn per try, the faster counting (the first warms up).
+    best = np.full(3, np.inf)
+    for _ in range(repeats):
+        best = np.minimum(best, [
+            per_step(ours.start, lambda r: (r.step(0.001), r)[1], 2),
+            per_step(peer_start, lambda s: peer.step(*s), 2),
+            per_step(peer_start, lambda s: peer.step(*s, step_function="euler-cython"), 2),
+        ])
+    step_ours, step_rk4, step_euler = best
     rows.append(("online step", step_ours, step_rk4, "step (rk4-cython, default)"))
     rows.append(("online step", step_ours, step_euler, "step (euler-cython)"))
     return rows
