@@ -126,11 +126,12 @@ def test_step_kernel_equals_forcing_and_step_map(system):
         _close(st, np.array([out[0], out[1], u1, du1]))
     # The rollout kernel is that step, repeated: its first sample is the step's.
     for kernel in {free_running_rollout, _plain(free_running_rollout)}:
-        ph, st, rows = phase.copy(), state.copy(), np.empty((3, 5, 4))
+        ph, st, rows = phase.copy(), state.copy(), np.full((3, 6, 4), -7.0)
         kernel(ph, constants, st, rows)
-        _close(rows[:, 0], out[[0, 2, 3]])
+        assert np.all(rows[:, 0] == -7.0)  # the start row is the caller's
+        _close(rows[:, 1], out[[0, 2, 3]])
         again = phase.copy(), state.copy()
-        for k in range(5):
+        for k in range(1, 6):
             _close(rows[:, k], free_running_step(again[0], constants, again[1]))
 
 

@@ -478,12 +478,14 @@ def periodic_step(
 def free_running_rollout(
     phase: np.ndarray, constants: np.ndarray, state: np.ndarray, out: np.ndarray
 ) -> None:
-    """:func:`free_running_step` ``out.shape[1]`` times, a whole open-loop replay in one call.
+    """:func:`free_running_step` ``out.shape[1] - 1`` times, a whole open-loop replay in one call.
 
     Arguments as for :func:`free_running_step` (``phase`` and ``state`` are advanced in place);
-    ``out`` (3, N, D) receives ``y``, ``yd`` and ``ydd`` after each of the N steps.
+    ``out`` (3, N + 1, D) receives ``y``, ``yd`` and ``ydd`` after each of the N steps in its
+    rows ``1 ... N`` (row 0, the start, is the caller's): one contiguous array, which the
+    compiled loop writes faster than a view that leaves out its first row.
     """
     pack, basis, weights_t, sums, fixed, params, step_map = _step_views(constants)
-    for k in range(out.shape[1]):
+    for k in range(1, out.shape[1]):
         _advance(phase, pack, basis, weights_t, sums, fixed, params, step_map, state,
                  out[0, k], out[1, k], out[2, k])  # fmt: skip

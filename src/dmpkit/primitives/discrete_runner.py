@@ -435,14 +435,15 @@ class DiscreteRunner:
         """
         out = np.empty((3, n_steps + 1, self.n_dof))
         out[0, 0], out[1, 0], out[2, 0] = self._yz[0], self._yd, self._ydd
-        free_running_rollout(self.phase_state, self._constants(dt), self._state, out[:, 1:])
+        free_running_rollout(self.phase_state, self._constants(dt), self._state, out)
         if not np.all(np.isfinite(out[:, -1])):
             # A non-finite forcing value stays in every later sample of the linear recursion.
             _check_forcing(out, out, self._plan)
         times = self.t + np.arange(n_steps + 1) * dt
         self.t = float(times[-1])
         self._yd, self._ydd = out[1, -1].copy(), out[2, -1].copy()
-        return Trajectory(times, out[0], out[1], out[2])
+        # Finite (checked above) and shaped by construction.
+        return Trajectory._from_checked(times, out[0], out[1], out[2])
 
     def _free_step(self, dt: float):
         """Take the common step, uncoupled with a fixed goal, as one compiled kernel call."""
