@@ -693,3 +693,12 @@ def test_streaming_fit_of_the_default_formulation_equals_the_batch_fit():
     scale = np.abs(batch.weights_).max()
     np.testing.assert_allclose(dmp.weights_, batch.weights_, atol=1e-9 * scale)
     np.testing.assert_allclose(dmp.rollout().y, batch.rollout().y, atol=1e-8)
+
+
+def test_a_rollout_of_one_step_is_refused_and_two_steps_give_three_samples():
+    t = np.linspace(0.0, 1.0, 200)
+    dmp = DiscreteDMP(10).fit(t, np.c_[t**2, np.sin(t)])
+    with pytest.raises(ValueError, match="at least 3 samples"):
+        dmp.rollout(dt=0.01, t_end=0.01)
+    replay = dmp.rollout(dt=0.01, t_end=0.02)
+    assert replay.n_samples == 3 and np.all(np.isfinite(replay.ydd))

@@ -256,3 +256,16 @@ def test_random_rollout_arguments_exit_cleanly(tmp_path, capsys, option, value, 
     else:
         assert status in (1, 2) and captured.err.count("\n") == 1, captured.err
         assert "Traceback" not in captured.err
+
+
+def test_a_rollout_too_short_for_a_trajectory_file_is_refused_in_one_line(tmp_path, capsys):
+    """One step (2 samples) would make a file read_csv refuses: the CLI says so instead."""
+    model = tmp_path / "reach.json"
+    save_model(DiscreteDMP(10).fit(reach()), model)
+    out = tmp_path / "r.csv"
+    status = main(["rollout", str(model), "--t-end", "0.001", "--dt", "0.001", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert status != 0 and err.count("\n") == 1 and "at least 3 samples" in err, err
+    assert not out.exists()
+    assert main(["rollout", str(model), "--t-end", "0.002", "--dt", "0.001", "-o", str(out)]) == 0
+    assert read_csv(out).n_samples == 3

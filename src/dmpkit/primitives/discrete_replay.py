@@ -460,7 +460,8 @@ def hold_times(t_last: float, duration: float, n_samples: int, hold: float) -> n
     steps apart: the rest segment is smooth, so this sparser sampling constrains it as well.
     """
     step = HOLD_SPACING * duration / (n_samples - 1)
-    extra = max(1, round(hold * duration / step))
+    # The count from the sample count alone: the same for every duration (unit_times).
+    extra = max(1, round(hold * (n_samples - 1) / HOLD_SPACING))
     return t_last + step * np.arange(1, extra + 1)
 
 

@@ -433,6 +433,12 @@ class DiscreteRunner:
 
         They start from the current state; returns a trajectory that starts with it.
         """
+        if n_steps < 2:
+            # A Trajectory holds at least 3 samples (the trajectory is built unchecked below).
+            raise ValueError(
+                f"a rollout of {n_steps} step gives {n_steps + 1} samples; a trajectory holds at "
+                "least 3 samples: use a smaller dt or a longer t_end"
+            )
         out = np.empty((3, n_steps + 1, self.n_dof))
         out[0, 0], out[1, 0], out[2, 0] = self._yz[0], self._yd, self._ydd
         free_running_rollout(self.phase_state, self._constants(dt), self._state, out)
