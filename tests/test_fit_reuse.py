@@ -113,3 +113,17 @@ def test_pentadiagonal_solve_matches_lapack(n):
     band[0, 2:] = 0.3 * rng.random(max(n - 2, 0))
     z = rng.normal(size=(n, 4))
     np.testing.assert_allclose(pentadiagonal_solve(band, z), solveh_banded(band, z), atol=1e-12)
+
+
+def test_the_hold_has_one_row_count_per_sample_count_whatever_the_duration():
+    """The unit grid's hold and the recording's hold have equal rows (rounding of a duration
+    once gave one more), so a fit with given velocities works at every duration."""
+    for n in range(100, 160):
+        for duration in (0.37, 1.9, 2.3, 7.7):
+            for hold in (0.3, 0.7):
+                assert discrete.hold_times(3.0, duration, n, hold).size == discrete.hold_times(
+                    1.0, 1.0, n, hold
+                ).size
+    t = np.linspace(0.0, 2.3, 281)
+    y = np.c_[np.sin(t), t**2]
+    DiscreteDMP(10).fit(t, y, np.c_[np.cos(t), 2 * t])
