@@ -71,7 +71,7 @@ def whittaker_smooth(u: np.ndarray, z: np.ndarray, lam: float) -> np.ndarray:
 
     are pentadiagonal and positive definite (:func:`whittaker_band`), solved for every column of
     ``z`` at once by the banded Cholesky factor (:func:`banded_cholesky`,
-    :func:`cholesky_solve`).
+    :func:`cholesky_solve`; LAPACK's banded Cholesky where numba is not installed).
 
     References
     ----------
@@ -122,7 +122,8 @@ def pentadiagonal_solve(band: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Solve ``A f = z`` for a symmetric positive definite pentadiagonal ``A``, every column.
 
     ``band`` is LAPACK's upper banded storage, ``band[2 - k, j] = A[j - k, j]``; ``z`` is (T, D).
-    The factor is :func:`banded_cholesky`, the substitutions :func:`cholesky_solve`.
+    The factor is :func:`banded_cholesky`, the substitutions :func:`cholesky_solve` (LAPACK's
+    banded Cholesky where numba is not installed).
     """
     factor = _factor(np.ascontiguousarray(band, dtype=float))
     return _solve(factor, np.array(z, dtype=float, order="C"))
