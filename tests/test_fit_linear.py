@@ -150,7 +150,8 @@ def test_compiled_gated_basis_filter_is_the_polynomial_filter():
     expected = propagate(phi, x0, drive)
     state = x0.copy()
     positions = gated_basis_filter(
-        phi, weights, constant, state, s, ds, gate, dgate, basis, centres, widths, mean, extra
+        phi[None], weights[None], constant[None], state, s, ds, gate, dgate, basis, centres,
+        widths, mean, extra,
     )
     # Two summation orders of one stable recursion (|eigenvalues| < 1): rounding only, which
     # does not grow with the steps (measured: 3.5e-14 of the scale after 500 steps).
@@ -171,3 +172,60 @@ def test_joint_fit_estimates_each_demonstrations_start_velocity():
     dmp = DiscreteDMP(40).fit(demos)
     expected = np.mean(exact, axis=0)
     assert np.abs(dmp.start_velocity_ - expected).max() <= 0.03 * np.abs(expected).max()
+
+
+@pytest.mark.parametrize("formulation", ["minjerk", "schaal2003"])
+def test_a_matrix_per_step_of_an_uneven_grid_is_the_run_by_run_design(formulation, monkeypatch):
+    """A recorder's jittered timestamps: the batched per-step matrices give the design that one
+    run per step gives, and the compiled pass the plain recursion's."""
+    from dmpkit.primitives import discrete_replay
+
+    rng = np.random.default_rng(8)
+    t = np.cumsum(np.r_[0.0, rng.uniform(0.9, 1.1, 299)]) * 4e-3
+    y = np.c_[np.sin(3.0 * t), t**2]
+    dmp = DiscreteDMP(20, formulation).fit(t, y)
+    args = (
+        dmp.phase_system, dmp.alpha_z, dmp.alpha_z / 4.0, dmp.tau_for(t[-1]), t - t[0],
+        dmp.centres_, dmp.widths_, y[0], np.zeros(2), y[-1],
+    )
+    from dmpkit.primitives.formulations import get_formulation
+
+    form = get_formulation(formulation)
+    transport = None
+    if form.transport:
+        from dmpkit.primitives.discrete import _transport
+
+        transport = _transport(dmp._config(), dmp.centres_, dmp.widths_)
+    assert len(discrete_replay._uniform_runs(t)) > discrete_replay.MAX_RUNS
+    batched, free = discrete_replay.replay_design(form, *args, transport)
+    discrete_replay._RESPONSES._store.clear()
+    monkeypatch.setattr(discrete_replay, "MAX_RUNS", 10**9)
+    by_run, free_by_run = discrete_replay.replay_design(form, *args, transport)
+    discrete_replay._RESPONSES._store.clear()
+    scale = np.abs(by_run).max()
+    # One set of matrices per step either way (batched or one by one): rounding only.
+    np.testing.assert_allclose(batched, by_run, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(free, free_by_run, rtol=0, atol=1e-12 * np.abs(free).max())
+
+
+def test_the_spring_integral_of_an_uneven_grid_is_the_step_by_step_one():
+    """schaal2003's z along a jittered recording: the batched step maps equal one map per step."""
+    from dmpkit.numerics.linear import cached_hermite_step
+    from dmpkit.numerics.transformation import input_contribution
+    from dmpkit.primitives.discrete_replay import _integrate_spring
+
+    rng = np.random.default_rng(9)
+    t = np.cumsum(np.r_[0.0, rng.uniform(0.9, 1.1, 199)]) * 5e-3
+    demo = Trajectory(t, np.c_[np.sin(3.0 * t), t**2], np.c_[3.0 * np.cos(3.0 * t), 2.0 * t])
+    goal, alpha_z, beta_z, tau = demo.y[-1], 25.0, 6.25, 0.4
+    z = _integrate_spring(demo, t, goal, alpha_z, beta_z, tau)
+    k = alpha_z * beta_z
+    a, b = np.array([[-alpha_z / tau]]), np.array([[-k / tau, k / tau]])
+    expected = [tau * demo.yd[0]]
+    for i, h in enumerate(np.diff(t)):
+        phi, gamma = cached_hermite_step(a, b, float(h))
+        quad = (demo.y[i], demo.yd[i], demo.y[i + 1], demo.yd[i + 1])
+        drive = input_contribution(gamma, [(0, quad), (1, (goal, None, goal, None))])
+        expected.append(phi[0, 0] * expected[-1] + drive[0])
+    expected = np.array(expected)
+    np.testing.assert_allclose(z, expected, rtol=0, atol=1e-12 * np.abs(expected).max())

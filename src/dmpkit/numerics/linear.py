@@ -35,17 +35,18 @@ def small_expm(m: np.ndarray) -> np.ndarray:
     Only matrix products of the small matrix are used, no LAPACK solve: computed in an online
     step (a new step length), a threaded LAPACK call can wait milliseconds for a worker thread on
     a busy machine, which a product of matrices this size never does. The series stops once a
-    term no longer changes the sum.
+    term no longer changes the sum. ``m`` may be a stack (N, n, n) of matrices, exponentiated
+    together (each product one batched product) with the squarings the largest norm needs.
 
     References
     ----------
     Moler, C. and Van Loan, C. (2003). Nineteen dubious ways to compute the exponential of a
     matrix, twenty-five years later. *SIAM Review* 45(1), 3-49 (methods 1 and 3).
     """
-    norm = float(np.max(np.sum(np.abs(m), axis=1))) if m.size else 0.0
+    norm = float(np.max(np.sum(np.abs(m), axis=-1))) if m.size else 0.0
     squarings = int(np.ceil(np.log2(norm / TAYLOR_NORM))) if norm > TAYLOR_NORM else 0
     x = m / 2.0**squarings
-    term = np.eye(m.shape[0])
+    term = np.broadcast_to(np.eye(m.shape[-1]), m.shape)
     result = term.copy()
     for k in range(1, TAYLOR_TERMS + 1):
         term = term @ x / k
@@ -57,26 +58,36 @@ def small_expm(m: np.ndarray) -> np.ndarray:
     return result
 
 
-def hermite_to_taylor(h: float) -> np.ndarray:
+def hermite_to_taylor(h: float | np.ndarray) -> np.ndarray:
     """Return the matrix from cubic-Hermite data to the derivatives at the interval's start.
 
     It maps ``(p0, p0', p1, p1')`` on ``[0, h]`` to ``(p, p', p'', p''')`` at ``s = 0``.
 
     With ``p(s) = c0 + c1 s + c2 s^2 + c3 s^3``, the Hermite conditions give
     ``c2 = (3 (p1 - p0)/h - 2 p0' - p1')/h`` and ``c3 = (2 (p0 - p1)/h + p0' + p1')/h^2``; the
-    returned rows are ``(c0, c1, 2 c2, 6 c3)``.
+    returned rows are ``(c0, c1, 2 c2, 6 c3)``. For an array of N step lengths, a stack
+    (N, 4, 4).
     """
-    return np.array(
-        [
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0, 0.0],
-            [-6.0 / h**2, -4.0 / h, 6.0 / h**2, -2.0 / h],
-            [12.0 / h**3, 6.0 / h**2, -12.0 / h**3, 6.0 / h**2],
-        ]
-    )
+    if np.ndim(h) == 0:
+        return np.array(
+            [
+                [1.0, 0.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0, 0.0],
+                [-6.0 / h**2, -4.0 / h, 6.0 / h**2, -2.0 / h],
+                [12.0 / h**3, 6.0 / h**2, -12.0 / h**3, 6.0 / h**2],
+            ]
+        )
+    h = np.asarray(h, dtype=float)
+    out = np.zeros((h.size, 4, 4))
+    out[:, 0, 0] = out[:, 1, 1] = 1.0
+    out[:, 2] = np.stack([-6.0 / h**2, -4.0 / h, 6.0 / h**2, -2.0 / h], axis=1)
+    out[:, 3] = np.stack([12.0 / h**3, 6.0 / h**2, -12.0 / h**3, 6.0 / h**2], axis=1)
+    return out
 
 
-def hermite_step_matrices(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+def hermite_step_matrices(
+    a: np.ndarray, b: np.ndarray, h: float | np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Exact one-step propagators of ``dx/dt = A x + B u`` with cubic-Hermite inputs.
 
     Parameters
@@ -85,14 +96,15 @@ def hermite_step_matrices(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.nd
         System matrix ``A``.
     b : array (n, m)
         Input matrix ``B``; each of the m inputs is a cubic on the step.
-    h : float
-        Step length.
+    h : float or array (N,)
+        Step length, or N step lengths: their propagators in one batched computation (e.g. one
+        per step of an unevenly sampled recording).
 
     Returns
     -------
-    phi : array (n, n)
+    phi : array (n, n), or (N, n, n)
         State transition ``exp(A h)``.
-    gamma : array (n, 4 m)
+    gamma : array (n, 4 m), or (N, n, 4 m)
         Input gain: ``x(h) = phi x(0) + gamma @ q`` where, for input j, ``q[4j:4j+4]`` is
         ``(u_j(0), u_j'(0), u_j(h), u_j'(h))``.
 
@@ -111,11 +123,11 @@ def hermite_step_matrices(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.nd
         lo = n + 4 * j
         big[:n, lo] = b[:, j]
         big[lo : lo + 4, lo : lo + 4] = shift
-    e = small_expm(big * h)
-    taylor = e[:n, n:]
+    e = small_expm(big * (h if np.ndim(h) == 0 else np.asarray(h, float)[:, None, None]))
+    taylor = e[..., :n, n:]
     h2t = hermite_to_taylor(h)
-    gamma = np.concatenate([taylor[:, 4 * j : 4 * j + 4] @ h2t for j in range(m)], axis=1)
-    return e[:n, :n], gamma
+    gamma = np.concatenate([taylor[..., 4 * j : 4 * j + 4] @ h2t for j in range(m)], axis=-1)
+    return e[..., :n, :n], gamma
 
 
 @lru_cache(maxsize=256)
@@ -229,7 +241,8 @@ def gated_basis_filter(
         x_{k+1} = \Phi x_k + \Gamma \begin{pmatrix} u_k & \dot u_k & u_{k+1} & \dot u_{k+1}
         \end{pmatrix}^T + c,
 
-    with ``x = (y, z)``, for ``K`` columns whose input is one gated kernel,
+    with ``x = (y, z)`` and ``Phi, Gamma, c`` those of step ``k`` (one set for every step of an
+    evenly sampled run, or one per step), for ``K`` columns whose input is one gated kernel,
     ``u_i = gate B_i(s)`` and ``du_i/dt = \dot{gate} B_i + gate \dot s B_i (g_i - m)``
     (:func:`kernel_slope_mean`), formed sample by sample, followed by ``E`` columns with the
     inputs ``extra``. The compiled counterpart of :func:`propagate` with ``output = (1, 0)`` on
@@ -237,12 +250,12 @@ def gated_basis_filter(
 
     Parameters
     ----------
-    phi : array (2, 2)
-        Transition matrix of one step.
-    gamma : array (2, 4)
-        The input's Hermite weights ``(u_k, u_k', u_{k+1}, u_{k+1}')`` of one step.
-    constant : array (2, K + E)
-        A constant drive per column (e.g. the goal's).
+    phi : array (S, 2, 2)
+        Transition matrix of a step: ``S = 1`` for all, or ``S = T - 1``, one per step.
+    gamma : array (S, 2, 4)
+        The input's Hermite weights ``(u_k, u_k', u_{k+1}, u_{k+1}')`` of a step.
+    constant : array (S, 2, K + E)
+        A constant drive per column (e.g. the goal's) of a step.
     state : array (2, K + E)
         ``x_0``; updated in place to the last state.
     s, ds, gate, dgate : arrays (T,)
@@ -282,17 +295,17 @@ def gated_basis_filter(
         if k == 0:
             continue
         last = 1 - row
+        q = k - 1 if phi.shape[0] > 1 else 0
+        p, g, c = phi[q], gamma[q], constant[q]
         for j in range(n_columns):
             y, z = state[0, j], state[1, j]
             y_next = (
-                phi[0, 0] * y + phi[0, 1] * z + gamma[0, 0] * u[last, j]
-                + gamma[0, 1] * du[last, j] + gamma[0, 2] * u[row, j] + gamma[0, 3] * du[row, j]
-                + constant[0, j]
+                p[0, 0] * y + p[0, 1] * z + g[0, 0] * u[last, j] + g[0, 1] * du[last, j]
+                + g[0, 2] * u[row, j] + g[0, 3] * du[row, j] + c[0, j]
             )
             z_next = (
-                phi[1, 0] * y + phi[1, 1] * z + gamma[1, 0] * u[last, j]
-                + gamma[1, 1] * du[last, j] + gamma[1, 2] * u[row, j] + gamma[1, 3] * du[row, j]
-                + constant[1, j]
+                p[1, 0] * y + p[1, 1] * z + g[1, 0] * u[last, j] + g[1, 1] * du[last, j]
+                + g[1, 2] * u[row, j] + g[1, 3] * du[row, j] + c[1, j]
             )
             state[0, j], state[1, j] = y_next, z_next
             positions[k - 1, j] = y_next

@@ -33,7 +33,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from dmpkit.numerics.linear import cached_hermite_step
+from dmpkit.numerics.linear import cached_hermite_step, hermite_step_matrices
 
 
 def transformation_matrices(alpha_z: float, beta_z: float, tau: float):
@@ -51,6 +51,15 @@ def step_matrices(alpha_z: float, beta_z: float, tau: float, dt: float):
     return cached_hermite_step(a, b, dt)
 
 
+def step_matrices_for(alpha_z: float, beta_z: float, tau: float, steps: np.ndarray):
+    """:func:`step_matrices` of each step length in ``steps`` (N,), stacked: (N, 2, 2), (N, 2, 12).
+
+    One batched computation, for the steps of an unevenly sampled recording (not memoised).
+    """
+    a, b = transformation_matrices(alpha_z, beta_z, tau)
+    return hermite_step_matrices(a, b, np.asarray(steps, dtype=float))
+
+
 U_Y, U_Z, GOAL = 0, 1, 2
 """Input channels of the transformation system: ``tau dy/dt``, ``tau dz/dt`` and the goal."""
 
@@ -60,7 +69,9 @@ def input_contribution(gamma: np.ndarray, terms) -> np.ndarray:
 
     Parameters
     ----------
-    gamma : array (2, 12)
+    gamma : array (2, 12), or (N, 2, 12)
+        One step's input gains for every step, or one per step (N steps: the entries of
+        ``terms`` are then arrays (N, D)).
     terms : iterable of ``(channel, (value_start, rate_start, value_end, rate_end))``
         ``channel`` is :data:`U_Y`, :data:`U_Z` or :data:`GOAL`; each entry an array (..., D) or
         ``None`` for zero. Several terms on one channel add up.
@@ -76,6 +87,8 @@ def input_contribution(gamma: np.ndarray, terms) -> np.ndarray:
                 columns.append(4 * channel + i)
                 values.append(value)
     stacked = np.stack(np.broadcast_arrays(*values))
+    if gamma.ndim == 3:
+        return np.einsum("npc,cnd->npd", gamma[:, :, columns], stacked)
     if stacked.ndim == 2:
         return gamma[:, columns] @ stacked
     return np.einsum("pc,c...d->...pd", gamma[:, columns], stacked)

@@ -31,6 +31,7 @@ from dmpkit.numerics.basis import normalized_design
 from dmpkit.numerics.linear import (
     cached_hermite_step,
     gated_basis_filter,
+    hermite_step_matrices,
     kernel_slope_mean,
     propagate,
 )
@@ -44,6 +45,7 @@ from dmpkit.numerics.transformation import (
     U_Z,
     input_contribution,
     step_matrices,
+    step_matrices_for,
 )
 from dmpkit.primitives.discrete_plan import DegenerateAmplitudeWarning
 from dmpkit.primitives.formulations import Formulation
@@ -364,16 +366,28 @@ def _unit_responses(
     positions[0] = state[0]
     hermite = None if USE_NUMBA else _gated_inputs(s, ds, gate, dgate, basis, centres, widths, mean)
     runs = _uniform_runs(times)
+    per_step = len(runs) > MAX_RUNS
+    if per_step:
+        # Unevenly sampled (a recorder's timestamps): every step its own matrices, computed in
+        # one batched call, and one pass over all samples.
+        every_phi, every_gamma = step_matrices_for(alpha_z, beta_z, tau, np.diff(times))
+        runs = [(0, times.size - 1)]
     for lo, hi in runs:
-        phi, gamma = step_matrices(alpha_z, beta_z, tau, (times[hi] - times[lo]) / (hi - lo))
-        constant = np.outer(gamma[:, 4 * GOAL] + gamma[:, 4 * GOAL + 2], goal_row)
-        weights = np.ascontiguousarray(gamma[:, 4 * channel : 4 * channel + 4])
+        if per_step:
+            phi, gamma = every_phi, every_gamma
+        else:
+            one_phi, one_gamma = step_matrices(
+                alpha_z, beta_z, tau, (times[hi] - times[lo]) / (hi - lo)
+            )
+            phi, gamma = one_phi[None], one_gamma[None]
+        constant = (gamma[:, :, 4 * GOAL] + gamma[:, :, 4 * GOAL + 2])[:, :, None] * goal_row
+        weights = np.ascontiguousarray(gamma[:, :, 4 * channel : 4 * channel + 4])
         rows = slice(lo, hi + 1)
         if USE_NUMBA:
             # One compiled pass over the samples, the kernels' inputs formed on the way.
             positions[lo + 1 : hi + 1] = gated_basis_filter(
-                phi, weights, constant, state, s[rows], ds[rows], gate[rows], dgate[rows],
-                basis[rows], centres, widths, mean[rows], extra[rows],
+                np.ascontiguousarray(phi), weights, constant, state, s[rows], ds[rows],
+                gate[rows], dgate[rows], basis[rows], centres, widths, mean[rows], extra[rows],
             )
             continue
         # input_contribution's product: (2, 4) x (4, C) per step, plus the constant goal.
@@ -381,14 +395,23 @@ def _unit_responses(
         pairs = np.concatenate([inputs[:-1], inputs[1:]], axis=1)
         drive = weights @ pairs
         drive += constant
-        if hi == runs[-1][1]:
+        if phi.shape[0] > 1:
+            # A matrix per step: the recursion x_{k+1} = Phi_k x_k + drive_k, step by step.
+            for k in range(hi - lo):
+                state = phi[k] @ state + drive[k]
+                positions[lo + 1 + k] = state[0]
+        elif hi == runs[-1][1]:
             # The last run: its positions alone (no state to hand on).
-            positions[lo + 1 : hi + 1] = propagate(phi, state, drive, output=_POSITION)[1:]
+            positions[lo + 1 : hi + 1] = propagate(phi[0], state, drive, output=_POSITION)[1:]
         else:
-            run = propagate(phi, state, drive)
+            run = propagate(phi[0], state, drive)
             positions[lo + 1 : hi + 1] = run[1:, 0]
             state = run[-1]
     return positions
+
+
+MAX_RUNS = 8
+"""A grid of more runs of equal steps than this gets one set of step matrices per step."""
 
 
 def _gated_inputs(s, ds, gate, dgate, basis, centres, widths, mean) -> np.ndarray:
@@ -514,11 +537,13 @@ def _integrate_spring(
     if is_uniform(times):
         phi, gamma = cached_hermite_step(a, b, float(steps.mean()))
         return propagate(phi, z0, contribution(gamma, 0, steps.size))[:, 0]
+    # Unevenly sampled: one step map per step, computed in one batched call.
+    phi, gamma = hermite_step_matrices(a, b, steps)
+    drive = contribution(gamma, 0, steps.size)[:, 0]
     z = np.empty((times.size, goal.size))
     z[0] = z0[0]
-    for i, h in enumerate(steps):
-        phi, gamma = cached_hermite_step(a, b, float(h))
-        z[i + 1] = phi[0, 0] * z[i] + contribution(gamma, i, i + 1)[0, 0]
+    for i in range(steps.size):
+        z[i + 1] = phi[i, 0, 0] * z[i] + drive[i]
     return z
 
 
