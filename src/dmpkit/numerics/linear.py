@@ -280,6 +280,7 @@ def gated_basis_filter(
     positions = np.empty((n_steps, n_columns))
     u = np.empty((2, n_columns))
     du = np.empty((2, n_columns))
+    stride = 1 if phi.shape[0] > 1 else 0  # a step's matrices: its own, or the one set
     for k in range(n_steps + 1):
         row = k % 2
         rate = gate[k] * ds[k]
@@ -295,17 +296,19 @@ def gated_basis_filter(
         if k == 0:
             continue
         last = 1 - row
-        q = k - 1 if phi.shape[0] > 1 else 0
-        p, g, c = phi[q], gamma[q], constant[q]
+        q = (k - 1) * stride
+        p00, p01, p10, p11 = phi[q, 0, 0], phi[q, 0, 1], phi[q, 1, 0], phi[q, 1, 1]
+        g00, g01, g02, g03 = gamma[q, 0, 0], gamma[q, 0, 1], gamma[q, 0, 2], gamma[q, 0, 3]
+        g10, g11, g12, g13 = gamma[q, 1, 0], gamma[q, 1, 1], gamma[q, 1, 2], gamma[q, 1, 3]
         for j in range(n_columns):
             y, z = state[0, j], state[1, j]
             y_next = (
-                p[0, 0] * y + p[0, 1] * z + g[0, 0] * u[last, j] + g[0, 1] * du[last, j]
-                + g[0, 2] * u[row, j] + g[0, 3] * du[row, j] + c[0, j]
+                p00 * y + p01 * z + g00 * u[last, j] + g01 * du[last, j]
+                + g02 * u[row, j] + g03 * du[row, j] + constant[q, 0, j]
             )
             z_next = (
-                p[1, 0] * y + p[1, 1] * z + g[1, 0] * u[last, j] + g[1, 1] * du[last, j]
-                + g[1, 2] * u[row, j] + g[1, 3] * du[row, j] + c[1, j]
+                p10 * y + p11 * z + g10 * u[last, j] + g11 * du[last, j]
+                + g12 * u[row, j] + g13 * du[row, j] + constant[q, 1, j]
             )
             state[0, j], state[1, j] = y_next, z_next
             positions[k - 1, j] = y_next
