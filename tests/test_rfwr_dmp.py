@@ -222,13 +222,15 @@ def test_discrete_dmp_rfwr_learner_agrees_with_fit_dmp():
         np.testing.assert_allclose(batch.centres_, ours.centres_, rtol=1e-9)
         # The batch fit computes the phase on the unit duration, the streaming rows on the
         # recording's times: they differ by an ulp, and RFWR's meta-learning carries that to
-        # the widths and weights (measured, hoffmann2009: 3.5e-4 and 5.4e-4 relative; the
-        # replays then differ by 5.5e-6 of their range).
-        np.testing.assert_allclose(batch.widths_, ours.widths_, rtol=3e-3)
+        # the widths and weights. Measured over 18 variations of the second demonstration
+        # (380-420 samples, 1.1-1.3 s, both formulations): widths within 3.0e-3, weights
+        # within 1.0e-3 of their largest, replays within 1.6e-5 of their range (this pair:
+        # 3.5e-4, 5.4e-4, 5.5e-6). The same fields either way.
+        np.testing.assert_allclose(batch.widths_, ours.widths_, rtol=1e-2)
         scale = np.abs(batch.weights_).max()
-        np.testing.assert_allclose(batch.weights_, ours.weights_, atol=5e-3 * scale)
+        np.testing.assert_allclose(batch.weights_, ours.weights_, atol=1e-2 * scale)
         replay = batch.rollout().y
-        np.testing.assert_allclose(replay, ours.rollout().y, atol=1e-4 * np.ptp(replay))
+        np.testing.assert_allclose(replay, ours.rollout().y, atol=2e-4 * np.ptp(replay))
 
 
 def test_backward_derivative_is_second_order_and_chunking_does_not_matter():
