@@ -210,3 +210,22 @@ def test_compiled_periodic_step_equals_plain_source():
         outs.append((kernel(1.02, 1.0, constants, state, buf), buf))
     for a, b in zip(*outs, strict=True):
         _close(a, b)
+
+
+def test_small_expm_is_the_matrix_exponential_for_one_matrix_and_a_stack():
+    """Compiled and plain source alike, against scipy's expm; a stack is each of its matrices."""
+    from scipy.linalg import expm
+
+    from dmpkit.numerics.linear import _expm_stack, small_expm
+
+    rng = np.random.default_rng(11)
+    stack = rng.normal(size=(6, 5, 5)) * np.array([0.01, 0.1, 0.5, 1.0, 3.0, 10.0])[:, None, None]
+    one = small_expm(stack[3])
+    assert one.shape == (5, 5)
+    _close(one, expm(stack[3]))
+    together = small_expm(stack)
+    for m, e in zip(stack, together, strict=True):
+        # The stack shares the largest norm's squarings: rounding of a few more products.
+        _close(e, expm(m), rtol=1e-11)
+    for kernel in {_expm_stack, _plain(_expm_stack)}:
+        _close(kernel(np.ascontiguousarray(stack[3:4]))[0], one)

@@ -35,27 +35,47 @@ def small_expm(m: np.ndarray) -> np.ndarray:
     Only matrix products of the small matrix are used, no LAPACK solve: computed in an online
     step (a new step length), a threaded LAPACK call can wait milliseconds for a worker thread on
     a busy machine, which a product of matrices this size never does. The series stops once a
-    term no longer changes the sum. ``m`` may be a stack (N, n, n) of matrices, exponentiated
-    together (each product one batched product) with the squarings the largest norm needs.
+    term no longer changes the sum. ``m`` may be a stack (N, n, n) of matrices, each
+    exponentiated with the squarings the largest norm needs; one compiled call where numba is
+    installed (a new step length in an online step then costs microseconds).
 
     References
     ----------
     Moler, C. and Van Loan, C. (2003). Nineteen dubious ways to compute the exponential of a
     matrix, twenty-five years later. *SIAM Review* 45(1), 3-49 (methods 1 and 3).
     """
-    norm = float(np.max(np.sum(np.abs(m), axis=-1))) if m.size else 0.0
+    m = np.asarray(m, dtype=float)
+    if m.ndim == 2:
+        return _expm_stack(np.ascontiguousarray(m)[None])[0]
+    return _expm_stack(np.ascontiguousarray(m))
+
+
+@jit
+def _expm_stack(m: np.ndarray) -> np.ndarray:
+    """:func:`small_expm` of each matrix of the stack ``m`` (N, n, n), C-contiguous."""
+    n_matrices, n = m.shape[0], m.shape[1]
+    norm = 0.0
+    for i in range(n_matrices):
+        for r in range(n):
+            row = 0.0
+            for c in range(n):
+                row += abs(m[i, r, c])
+            norm = max(norm, row)
     squarings = int(np.ceil(np.log2(norm / TAYLOR_NORM))) if norm > TAYLOR_NORM else 0
-    x = m / 2.0**squarings
-    term = np.broadcast_to(np.eye(m.shape[-1]), m.shape)
-    result = term.copy()
-    for k in range(1, TAYLOR_TERMS + 1):
-        term = term @ x / k
-        result += term
-        if not np.any(np.abs(term) > 1e-17 * np.abs(result)):
-            break
-    for _ in range(squarings):
-        result = result @ result
-    return result
+    out = np.empty_like(m)
+    for i in range(n_matrices):
+        x = m[i] / 2.0**squarings
+        term = np.eye(n)
+        result = np.eye(n)
+        for k in range(1, TAYLOR_TERMS + 1):
+            term = np.dot(term, x) / k
+            result += term
+            if not np.any(np.abs(term) > 1e-17 * np.abs(result)):
+                break
+        for _ in range(squarings):
+            result = np.dot(result, result)
+        out[i] = result
+    return out
 
 
 def hermite_to_taylor(h: float | np.ndarray) -> np.ndarray:
