@@ -38,20 +38,10 @@ from dmpkit.data.lasa import load_shape, shape_names
 N_DOF, N_BASIS, N_SAMPLES = 30, 50, 1000
 
 
-def best_time(fn, repeats: int, number: int = 1) -> float:
-    """Minimum process time of ``number`` calls, over ``repeats`` tries, per call (s)."""
-    fn()
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.process_time()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.process_time() - t0) / number)
-    return best
-
-
 def paired_best(ours, peer, repeats: int, number: int = 1, peer_number: int = 1):
-    """:func:`best_time` of ``ours`` and ``peer``, their tries alternating.
+    """Minimum process time per call of ``ours`` and ``peer`` (s), their tries alternating.
+
+    ``number`` (``peer_number``) calls per try, over ``repeats`` tries.
 
     Both see the same phases of a shared machine (a virtual machine's speed drifts by tens of
     per cent within a run), so their ratio is a same-moment ratio. Each try starts with one

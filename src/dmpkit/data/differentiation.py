@@ -77,8 +77,7 @@ def whittaker_smooth(u: np.ndarray, z: np.ndarray, lam: float) -> np.ndarray:
     ----------
     Eilers, P. H. C. (2003). A perfect smoother. Analytical Chemistry, 75(14), 3631-3636.
     """
-    factor = _factor(whittaker_band(np.ascontiguousarray(u, dtype=float), float(lam)))
-    return _solve(factor, np.array(z, dtype=float, order="C"))
+    return pentadiagonal_solve(whittaker_band(np.ascontiguousarray(u, dtype=float), float(lam)), z)
 
 
 @jit

@@ -88,21 +88,17 @@ def hermite_to_taylor(h: float | np.ndarray) -> np.ndarray:
     returned rows are ``(c0, c1, 2 c2, 6 c3)``. For an array of N step lengths, a stack
     (N, 4, 4).
     """
-    if np.ndim(h) == 0:
-        return np.array(
-            [
-                [1.0, 0.0, 0.0, 0.0],
-                [0.0, 1.0, 0.0, 0.0],
-                [-6.0 / h**2, -4.0 / h, 6.0 / h**2, -2.0 / h],
-                [12.0 / h**3, 6.0 / h**2, -12.0 / h**3, 6.0 / h**2],
-            ]
-        )
     h = np.asarray(h, dtype=float)
-    out = np.zeros((h.size, 4, 4))
-    out[:, 0, 0] = out[:, 1, 1] = 1.0
-    out[:, 2] = np.stack([-6.0 / h**2, -4.0 / h, 6.0 / h**2, -2.0 / h], axis=1)
-    out[:, 3] = np.stack([12.0 / h**3, 6.0 / h**2, -12.0 / h**3, 6.0 / h**2], axis=1)
-    return out
+    one, zero = np.ones_like(h), np.zeros_like(h)
+    rows = np.array(
+        [
+            [one, zero, zero, zero],
+            [zero, one, zero, zero],
+            [-6.0 / h**2, -4.0 / h, 6.0 / h**2, -2.0 / h],
+            [12.0 / h**3, 6.0 / h**2, -12.0 / h**3, 6.0 / h**2],
+        ]
+    )
+    return np.moveaxis(rows, (0, 1), (-2, -1))
 
 
 def hermite_step_matrices(

@@ -443,13 +443,13 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             return self._fit_linear(demos[0], config, centres, widths, transport, dof_names)
         demos = [with_derivatives(demo, self.differentiation) for demo in demos]
         blocks, replays, designs, velocities = [], [], [], [None] * len(demos)
+        # The grids on a unit duration, with the tau of a unit duration (unit_times): the
+        # phase rows and the replay design are kept per sample count, not per duration.
+        unit_tau = system.tau_for_duration(1.0, config["convergence"])
         for k, demo in enumerate(demos):
             tau = system.tau_for_duration(demo.duration, config["convergence"])
             n_recorded, duration = demo.n_samples, demo.duration
-            # The grid on a unit duration, with the tau of a unit duration (unit_times): the
-            # phase rows and the replay design are kept per sample count, not per duration.
             unit = unit_times(demo.t, self.hold)
-            unit_tau = system.tau_for_duration(1.0, config["convergence"])
             demo = _hold_at_goal(demo, self.hold)
             times = demo.t - demo.t[0]
             # The phase and the normalised basis on every row, computed once (and kept for a

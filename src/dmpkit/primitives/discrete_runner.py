@@ -31,7 +31,7 @@ from dmpkit._validation import (
     step_ratio,
     vector,
 )
-from dmpkit.data.trajectory import Trajectory
+from dmpkit.data.trajectory import Trajectory, check_times
 from dmpkit.numerics.forcing import (
     forcing,
     free_running_rollout,
@@ -433,19 +433,14 @@ class DiscreteRunner:
 
         They start from the current state; returns a trajectory that starts with it.
         """
-        if n_steps < 2:
-            # A Trajectory holds at least 3 samples (the trajectory is built unchecked below).
-            raise ValueError(
-                f"a rollout of {n_steps} step gives {n_steps + 1} samples; a trajectory holds at "
-                "least 3 samples: use a smaller dt or a longer t_end"
-            )
+        # The trajectory's own check of its times (the trajectory is built unchecked below).
+        times = check_times(self.t + np.arange(n_steps + 1) * dt, "the rollout's times")
         out = np.empty((3, n_steps + 1, self.n_dof))
         out[0, 0], out[1, 0], out[2, 0] = self._yz[0], self._yd, self._ydd
         free_running_rollout(self.phase_state, self._constants(dt), self._state, out)
         if not np.all(np.isfinite(out[:, -1])):
             # A non-finite forcing value stays in every later sample of the linear recursion.
             _check_forcing(out, out, self._plan)
-        times = self.t + np.arange(n_steps + 1) * dt
         self.t = float(times[-1])
         self._yd, self._ydd = out[1, -1].copy(), out[2, -1].copy()
         # Finite (checked above) and shaped by construction.
