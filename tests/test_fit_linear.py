@@ -144,14 +144,21 @@ def test_compiled_gated_basis_filter_is_the_polynomial_filter():
     extra = rng.normal(size=(500, 2, 3))
     constant = rng.normal(size=(2, 10))
     x0 = rng.normal(size=(2, 10))
-    hermite = np.concatenate([gated, extra], axis=2)
+    # The last column also receives gate sum_i v_i B_i, with its rate from the kernels' slopes.
+    carried = rng.normal(size=7)
+    average = basis @ carried
+    average_slope = kernel_slope_mean(s, basis, centres, widths * carried) - mean * average
+    expected_extra = extra.copy()
+    expected_extra[:, 0, -1] += gate * average
+    expected_extra[:, 1, -1] += dgate * average + gate * ds * average_slope
+    hermite = np.concatenate([gated, expected_extra], axis=2)
     pairs = np.concatenate([hermite[:-1], hermite[1:]], axis=1)
     drive = weights @ pairs + constant
     expected = propagate(phi, x0, drive)
     state = x0.copy()
     positions = gated_basis_filter(
         phi[None], weights[None], constant[None], state, s, ds, gate, dgate, basis, centres,
-        widths, mean, extra,
+        widths, carried, extra,
     )
     # Two summation orders of one stable recursion (|eigenvalues| < 1): rounding only, which
     # does not grow with the steps (measured: 3.5e-14 of the scale after 500 steps).

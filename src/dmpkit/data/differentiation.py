@@ -533,9 +533,21 @@ def transposed_derivatives(
     x = np.ascontiguousarray(x, dtype=float)
     if x.ndim != 2 or x.shape[0] != t.size:
         raise ValueError(f"x must have shape ({t.size}, K), got {x.shape}")
+    return checked_transposed_derivatives(
+        t, x, first, second, method, positive_float(bandwidth, "bandwidth")
+    )
+
+
+def checked_transposed_derivatives(
+    t: np.ndarray, x: np.ndarray, first, second, method: str, bandwidth: float = 0.003
+) -> np.ndarray:
+    """:func:`transposed_derivatives` for arguments already checked (``x`` C-contiguous (T, K)).
+
+    For a caller whose times come from a checked trajectory, inside a fit.
+    """
     first, second = (np.broadcast_to(np.asarray(c, float), x.shape[1:]) for c in (first, second))
     smooth = method != "gradient"
-    lam = smoothing_weight(t.size, positive_float(bandwidth, "bandwidth")) if smooth else None
+    lam = smoothing_weight(t.size, bandwidth) if smooth else None
     duration = t[-1] - t[0]
     bands, factor = _grid_operators(t, lam)
     inner = _transposed_gradient(bands, x, second / duration**2, first / duration)

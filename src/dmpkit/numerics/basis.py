@@ -24,6 +24,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from dmpkit._jit import USE_NUMBA, jit
 from dmpkit.numerics.forcing import MIN_EXPONENT
 from dmpkit.numerics.phase import PhaseSystem, phase_at
 
@@ -89,12 +90,43 @@ def normalized_design(
 
     Each row is multiplied by ``gate[t]`` when a gate is given.
     """
+    if USE_NUMBA and np.ndim(s) == 1:
+        s = np.ascontiguousarray(s, dtype=float)
+        rows = np.empty((s.size, centres.size))
+        scale = np.ones(s.size) if gate is None else np.ascontiguousarray(gate, dtype=float)
+        return normalized_rows(s, centres, widths, scale, rows)
     psi = gaussian_activations(s, centres, widths)
     scale = 1.0 / psi.sum(axis=-1)
     if gate is not None:
         scale *= gate
     psi *= scale[..., None]
     return psi
+
+
+@jit
+def normalized_rows(
+    s: np.ndarray, centres: np.ndarray, widths: np.ndarray, gate: np.ndarray, out: np.ndarray
+) -> np.ndarray:
+    r"""Write the rows ``gate_t psi_i(s_t) / sum_j psi_j(s_t)`` of :func:`normalized_design`.
+
+    The compiled pass over the samples (T,) and kernels (K,): each exponent
+    ``-h_i (s_t - c_i)^2`` floored at ``MIN_EXPONENT`` as in :func:`gaussian_activations`, the
+    exponential evaluated only above the floor (about ten of fifty kernels at a sample), without
+    the (T, K) temporaries of the array form. Returns ``out`` (T, K), written in place.
+    """
+    floor = np.exp(MIN_EXPONENT)
+    for t in range(s.size):
+        total = 0.0
+        for k in range(centres.size):
+            d = s[t] - centres[k]
+            exponent = -widths[k] * (d * d)
+            value = np.exp(exponent) if exponent > MIN_EXPONENT else floor
+            out[t, k] = value
+            total += value
+        scale = gate[t] * (1.0 / total)
+        for k in range(centres.size):
+            out[t, k] *= scale
+    return out
 
 
 @lru_cache(maxsize=64)

@@ -89,16 +89,15 @@ def hermite_to_taylor(h: float | np.ndarray) -> np.ndarray:
     (N, 4, 4).
     """
     h = np.asarray(h, dtype=float)
-    one, zero = np.ones_like(h), np.zeros_like(h)
-    rows = np.array(
-        [
-            [one, zero, zero, zero],
-            [zero, one, zero, zero],
-            [-6.0 / h**2, -4.0 / h, 6.0 / h**2, -2.0 / h],
-            [12.0 / h**3, 6.0 / h**2, -12.0 / h**3, 6.0 / h**2],
-        ]
-    )
-    return np.moveaxis(rows, (0, 1), (-2, -1))
+    rows = np.zeros((*h.shape, 4, 4))
+    rows[..., 0, 0] = rows[..., 1, 1] = 1.0
+    inverse = 1.0 / h
+    inverse2 = inverse * inverse
+    rows[..., 2, 0], rows[..., 2, 1] = -6.0 * inverse2, -4.0 * inverse
+    rows[..., 2, 2], rows[..., 2, 3] = 6.0 * inverse2, -2.0 * inverse
+    rows[..., 3, 0], rows[..., 3, 1] = 12.0 * inverse2 * inverse, 6.0 * inverse2
+    rows[..., 3, 2], rows[..., 3, 3] = -12.0 * inverse2 * inverse, 6.0 * inverse2
+    return rows
 
 
 def hermite_step_matrices(
@@ -134,15 +133,17 @@ def hermite_step_matrices(
     size = n + 4 * m
     big = np.zeros((size, size))
     big[:n, :n] = a
-    shift = np.diag(np.ones(3), 1)
-    for j in range(m):
-        lo = n + 4 * j
-        big[:n, lo] = b[:, j]
-        big[lo : lo + 4, lo : lo + 4] = shift
+    # Input j's block: B[:, j] into the first of its four integrators, each feeding the next.
+    inputs = n + 4 * np.arange(m)
+    big[:n, inputs] = b
+    chain = np.arange(n, size - 1)
+    chain = chain[(chain - n) % 4 != 3]
+    big[chain, chain + 1] = 1.0
     e = small_expm(big * (h if np.ndim(h) == 0 else np.asarray(h, float)[:, None, None]))
-    taylor = e[..., :n, n:]
-    h2t = hermite_to_taylor(h)
-    gamma = np.concatenate([taylor[..., 4 * j : 4 * j + 4] @ h2t for j in range(m)], axis=-1)
+    # (..., n, m, 4) Taylor gains of each input times its (4, 4) Hermite-to-Taylor map.
+    taylor = e[..., :n, n:].reshape((*e.shape[:-2], n, m, 4))
+    h2t = hermite_to_taylor(h)[..., None, :, :]
+    gamma = (taylor @ h2t).reshape((*e.shape[:-2], n, 4 * m))
     return e[..., :n, :n], gamma
 
 
@@ -248,7 +249,7 @@ def kernel_slope_mean(
 def gated_basis_filter(
     phi: np.ndarray, gamma: np.ndarray, constant: np.ndarray, state: np.ndarray,
     s: np.ndarray, ds: np.ndarray, gate: np.ndarray, dgate: np.ndarray, basis: np.ndarray,
-    centres: np.ndarray, widths: np.ndarray, slope_mean: np.ndarray, extra: np.ndarray,
+    centres: np.ndarray, widths: np.ndarray, carried: np.ndarray, extra: np.ndarray,
 ) -> np.ndarray:
     r"""Run a two-state exact step map driven by each gated kernel; return the positions.
 
@@ -259,10 +260,13 @@ def gated_basis_filter(
 
     with ``x = (y, z)`` and ``Phi, Gamma, c`` those of step ``k`` (one set for every step of an
     evenly sampled run, or one per step), for ``K`` columns whose input is one gated kernel,
-    ``u_i = gate B_i(s)`` and ``du_i/dt = \dot{gate} B_i + gate \dot s B_i (g_i - m)``
-    (:func:`kernel_slope_mean`), formed sample by sample, followed by ``E`` columns with the
-    inputs ``extra``. The compiled counterpart of :func:`propagate` with ``output = (1, 0)`` on
-    those inputs: one pass over the samples, without the (T, 2, K) array of inputs and rates.
+    ``u_i = gate B_i(s)`` and ``du_i/dt = \dot{gate} B_i + gate \dot s B_i (g_i - m)`` with
+    ``g_i = -2 h_i (s - c_i)`` and ``m = sum_k B_k g_k`` (:func:`kernel_slope_mean`), formed
+    sample by sample, followed by ``E`` columns with the inputs ``extra``; the last of those
+    also receives the gated weighted average ``gate sum_i v_i B_i`` of the weights ``carried``
+    (``v``), with the rate ``\dot{gate} sum_i v_i B_i + gate \dot s (sum_i v_i B_i g_i -
+    m sum_i v_i B_i)``. The compiled counterpart of :func:`propagate` with ``output = (1, 0)``
+    on those inputs: one pass over the samples, without the (T, 2, K) array of inputs and rates.
 
     Parameters
     ----------
@@ -280,8 +284,8 @@ def gated_basis_filter(
         The normalised kernels ``B(s)`` at the samples.
     centres, widths : arrays (K,)
         The kernels' ``c`` and ``h``.
-    slope_mean : array (T,)
-        ``m`` at the samples.
+    carried : array (K,)
+        ``v`` (zeros: nothing is added).
     extra : array (T, 2, E)
         ``extra[k, 0]`` the other columns' inputs at sample ``k``, ``extra[k, 1]`` their rates.
 
@@ -293,22 +297,34 @@ def gated_basis_filter(
     n_steps = s.size - 1
     n_basis = basis.shape[1]
     n_columns = state.shape[1]
+    last_column = n_columns - 1
     positions = np.empty((n_steps, n_columns))
     u = np.empty((2, n_columns))
     du = np.empty((2, n_columns))
+    slopes = np.empty(n_basis)
     stride = 1 if phi.shape[0] > 1 else 0  # a step's matrices: its own, or the one set
     for k in range(n_steps + 1):
         row = k % 2
+        mean = 0.0
+        average = 0.0
+        average_slope = 0.0
+        for j in range(n_basis):
+            b = basis[k, j]
+            g = -2.0 * widths[j] * (s[k] - centres[j])
+            slopes[j] = g
+            mean += b * g
+            average += b * carried[j]
+            average_slope += b * g * carried[j]
         rate = gate[k] * ds[k]
         for j in range(n_basis):
             b = basis[k, j]
             u[row, j] = gate[k] * b
-            du[row, j] = dgate[k] * b + rate * b * (
-                -2.0 * widths[j] * (s[k] - centres[j]) - slope_mean[k]
-            )
+            du[row, j] = dgate[k] * b + rate * b * (slopes[j] - mean)
         for j in range(n_basis, n_columns):
             u[row, j] = extra[k, 0, j - n_basis]
             du[row, j] = extra[k, 1, j - n_basis]
+        u[row, last_column] += gate[k] * average
+        du[row, last_column] += dgate[k] * average + rate * (average_slope - mean * average)
         if k == 0:
             continue
         last = 1 - row

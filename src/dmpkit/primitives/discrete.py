@@ -553,7 +553,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         amplitude = form.amplitude(goal, start, alpha_z * beta_z)
         self.centres_ = np.array(centres)
         self.widths_ = np.array(widths)
-        solved = cho_solve((factor, False), design @ demo.y)
+        solved = cho_solve((factor, True), design @ demo.y, check_finite=False)
         self.weights_ = per_amplitude(solved.T, amplitude)
         self.start_ = start.copy()
         self.goal_ = goal.copy()

@@ -17,15 +17,17 @@ References
 
 from __future__ import annotations
 
+import functools
+import itertools
 import threading
 import warnings
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
-from scipy.linalg import cho_factor
+from scipy.linalg.blas import daxpy, dger
 
 from dmpkit._jit import USE_NUMBA
-from dmpkit.data.differentiation import is_uniform, transposed_derivatives
+from dmpkit.data.differentiation import checked_transposed_derivatives, is_uniform
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics.basis import normalized_design
 from dmpkit.numerics.linear import (
@@ -183,7 +185,10 @@ def _replay_rows(
         form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
     )
     unit = np.array([start, tau * start_velocity, goal, goal - start])
-    return responses[:, :n_basis], responses[:, n_basis:] @ unit, gram, responses[:, n_basis + 1]
+    return (
+        responses[:, :n_basis], responses[:, n_basis:] @ unit, gram[:n_basis, :n_basis],
+        responses[:, n_basis + 1],
+    )
 
 
 def free_start_velocity(
@@ -250,7 +255,7 @@ def hold_row_weights(n_rows: int, n_hold: int) -> np.ndarray:
 def _responses_and_gram(
     form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
 ):
-    """Return the unit responses (T, K + 4) and the kernels' Gram matrix, kept per grid."""
+    """Return the unit responses (T, K + 4) and their Gram matrix (K + 4, K + 4), kept per grid."""
     key = (
         form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
         widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
@@ -260,8 +265,7 @@ def _responses_and_gram(
         responses = _unit_responses(
             form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
         )
-        design = responses[:, : centres.size]
-        cached = (responses, design.T @ design)
+        cached = (responses, responses.T @ responses)
         _RESPONSES.put(key, cached)
     return cached
 
@@ -340,20 +344,24 @@ def _unit_responses(
     if basis is None:
         basis = normalized_design(s, centres, widths)
     basis = np.ascontiguousarray(basis)
-    # dB_i/ds = B_i (g_i - m), g_i = -2 h_i (s - c_i), m = sum_k B_k g_k (kernel_slope_mean).
-    mean = kernel_slope_mean(s, basis, centres, widths)
     spring = form.spring_coefficient(alpha_z * beta_z)
-    offset, doffset = spring * s, spring * ds
-    if transport is not None:
-        # sum_i v_i B_i and sum_i v_i dB_i/ds = sum_i B_i g_i v_i - m sum_i B_i v_i.
-        carried = basis @ transport
-        dcarried = kernel_slope_mean(s, basis, centres, widths * transport) - mean * carried
-        offset = offset + gate * carried
-        doffset = doffset + dgate * carried + gate * ds * dcarried
     # The four other columns' inputs and rates: unit start, start velocity and goal (none), and
-    # the offset.
+    # the offset, spring s plus the gated transport (g - y0) gate sum_i v_i B_i of minjerk.
     extra = np.zeros((times.size, 2, 4))
-    extra[:, 0, 3], extra[:, 1, 3] = offset, doffset
+    extra[:, 0, 3], extra[:, 1, 3] = spring * s, spring * ds
+    carried = np.zeros(n_basis) if transport is None else np.ascontiguousarray(transport, float)
+    hermite = None
+    if not USE_NUMBA:
+        # gated_basis_filter forms these sample by sample; here as arrays (T, 2, K) and (T, 2, 4).
+        # dB_i/ds = B_i (g_i - m), g_i = -2 h_i (s - c_i), m = sum_k B_k g_k.
+        mean = kernel_slope_mean(s, basis, centres, widths)
+        hermite = _gated_inputs(s, ds, gate, dgate, basis, centres, widths, mean)
+        if transport is not None:
+            # sum_i v_i B_i and sum_i v_i dB_i/ds = sum_i B_i g_i v_i - m sum_i B_i v_i.
+            average = basis @ carried
+            slope = kernel_slope_mean(s, basis, centres, widths * carried) - mean * average
+            extra[:, 0, 3] += gate * average
+            extra[:, 1, 3] += dgate * average + gate * ds * slope
     goal_row = np.zeros(n_basis + 4)
     goal_row[-2] = 1.0
     state = np.zeros((2, n_basis + 4))
@@ -361,10 +369,11 @@ def _unit_responses(
     if form.velocity_form:
         state[1, :n_basis] -= gate[0] * basis[0]
         state[1, n_basis:] -= extra[0, 0]
+        if USE_NUMBA:
+            state[1, -1] -= gate[0] * (basis[0] @ carried)
     channel = U_Y if form.velocity_form else U_Z
     positions = np.empty((times.size, n_basis + 4))
     positions[0] = state[0]
-    hermite = None if USE_NUMBA else _gated_inputs(s, ds, gate, dgate, basis, centres, widths, mean)
     runs = _uniform_runs(times)
     per_step = len(runs) > MAX_RUNS
     if per_step:
@@ -387,7 +396,7 @@ def _unit_responses(
             # One compiled pass over the samples, the kernels' inputs formed on the way.
             positions[lo + 1 : hi + 1] = gated_basis_filter(
                 np.ascontiguousarray(phi), weights, constant, state, s[rows], ds[rows],
-                gate[rows], dgate[rows], basis[rows], centres, widths, mean[rows], extra[rows],
+                gate[rows], dgate[rows], basis[rows], centres, widths, carried, extra[rows],
             )
             continue
         # input_contribution's product: (2, 4) x (4, C) per step, plus the constant goal.
@@ -440,22 +449,40 @@ def unit_times(t: np.ndarray, hold: float = 0.0) -> np.ndarray:
     ``linspace(0, 1, T)``. The replay of the transformation system depends on time only through
     ``t / tau``, and ``tau`` is proportional to the duration, so the fit's arrays on this grid with
     the ``tau`` of a unit duration are those of every recording with ``T`` equal steps, whatever
-    its duration: one kept entry serves them all.
+    its duration: one kept entry serves them all. That grid is returned read-only.
     """
+    # An affine map keeps equal steps equal (to rounding, far below the runs' tolerance).
+    if len(_uniform_runs(t)) == 1:
+        return _even_unit_times(t.size, float(hold))
     unit = (t - t[0]) / (t[-1] - t[0])
-    if len(_uniform_runs(unit)) == 1:
-        unit = np.linspace(0.0, 1.0, t.size)
     if hold:
         unit = np.concatenate([unit, hold_times(1.0, 1.0, t.size, hold)])
     return unit
 
 
-def _uniform_runs(times: np.ndarray, rtol: float = 1e-9) -> list[tuple[int, int]]:
-    """Index ranges ``(lo, hi)`` of ``times`` over which the step is constant."""
-    steps = np.diff(times)
+@functools.lru_cache(maxsize=16)
+def _even_unit_times(n_samples: int, hold: float) -> np.ndarray:
+    unit = np.linspace(0.0, 1.0, n_samples)
+    if hold:
+        unit = np.concatenate([unit, hold_times(1.0, 1.0, n_samples, hold)])
+    unit.setflags(write=False)
+    return unit
+
+
+def _uniform_runs(times: np.ndarray, rtol: float = 1e-9) -> tuple[tuple[int, int], ...]:
+    """Index ranges ``(lo, hi)`` of ``times`` over which the step is constant.
+
+    Kept for the last few grids (the fit asks on every call, for the recording and its unit grid).
+    """
+    return _runs_of(np.ascontiguousarray(times, dtype=float).tobytes(), rtol)
+
+
+@functools.lru_cache(maxsize=16)
+def _runs_of(times: bytes, rtol: float) -> tuple[tuple[int, int], ...]:
+    steps = np.diff(np.frombuffer(times))
     breaks = np.flatnonzero(np.abs(np.diff(steps)) > rtol * steps[1:]) + 1
-    edges = np.concatenate([[0], breaks, [steps.size]])
-    return list(zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True))
+    edges = np.concatenate([[0], breaks, [steps.size]]).tolist()
+    return tuple(itertools.pairwise(edges))
 
 
 def _densify_rows(system, tau, times, n_recorded, dense, s, gate, target):
@@ -548,6 +575,20 @@ def _integrate_spring(
 
 
 
+def _add_scaled(a: np.ndarray, x: np.ndarray, alpha: float) -> None:
+    """Add ``alpha x`` to ``a`` in place, one pass (BLAS ``axpy``); both C-contiguous."""
+    result = daxpy(x.reshape(-1), a.reshape(-1), a=alpha)
+    if not np.shares_memory(result, a):  # pragma: no cover - a copy was made
+        a[...] = result.reshape(a.shape)
+
+
+def _add_outer(a: np.ndarray, x: np.ndarray, y: np.ndarray, alpha: float) -> None:
+    """Add ``alpha x y^T`` to ``a`` (m, n, C-contiguous) in place, one pass (BLAS ``ger``)."""
+    result = dger(alpha, y, x, a=a.T, overwrite_a=1)
+    if not np.shares_memory(result, a):  # pragma: no cover - a copy was made
+        a[...] = result.T
+
+
 _FIT_OPERATORS = _ResponseCache(8)
 
 
@@ -600,7 +641,7 @@ def replay_fit_operator(
     Returns
     -------
     factor : array (K, K)
-        The upper Cholesky factor of ``G + lambda I`` (``scipy.linalg.cho_factor``'s).
+        The lower Cholesky factor ``L`` of ``G + lambda I = L L^T``.
     design : array (K, T)
         ``A^T``: the weights of DOF ``j`` are ``(G + lambda I)^{-1} A^T Y[:, j] / a_j``.
     velocity, slope : arrays (T,), (K,)
@@ -635,8 +676,8 @@ def replay_fit_operator(
     stiffness = alpha_z * beta_z
     # Forcing rows: tau^2 ydd + alpha_z tau yd + k y on the recording; the hold is at rest at g.
     recorded = design[:n]
-    a_f = transposed_derivatives(times, recorded, alpha_z * tau, tau**2, method)
-    a_f += stiffness * recorded
+    a_f = checked_transposed_derivatives(times, recorded, alpha_z * tau, tau**2, method)
+    _add_scaled(a_f, recorded, stiffness)
     offset = form.spring_coefficient(stiffness) * s
     if transport is not None:
         offset = offset + gate * (basis @ transport)
@@ -644,27 +685,38 @@ def replay_fit_operator(
     a_f[-1] -= stiffness * recorded.sum(axis=0) + displaced
     a_f[0] += displaced
     # Replay rows: D^T (Y - free), free = R [y0, tau yd0, g, g - y0].
-    responses, gram_p = _responses_and_gram(
+    responses, gram_all = _responses_and_gram(
         form, system, alpha_z, beta_z, tau, times, centres, widths, transport,
         states[:n], basis[:n],
     )
     # The start velocity is fitted too: the replay design projected off its response r
-    # (free_start_velocity), c = r^T (Y - free) / r^T r - slope^T W^T diag(a).
-    response = responses[:, n_basis + 1]
-    gram_p, q, norm = _project_off(responses[:, :n_basis], gram_p, response)
+    # (free_start_velocity), c = r^T (Y - free) / r^T r - slope^T W^T diag(a). Every product
+    # of the responses' columns is an entry of their Gram matrix.
+    kernels, response = responses[:, :n_basis], responses[:, n_basis + 1]
+    norm = gram_all[n_basis + 1, n_basis + 1]
+    q = gram_all[:n_basis, n_basis + 1]
+    gram_p = gram_all[:n_basis, :n_basis] - np.outer(q, q) / norm
     slope = q / norm
-    replay = responses[:, :n_basis] - np.outer(response, slope)
-    unit = replay.T @ responses[:, n_basis:]
-    a_p = replay
-    a_p[0] -= unit[:, 0] - unit[:, 3]
-    a_p[-1] -= unit[:, 2] + unit[:, 3]
-    free = response @ responses[:, n_basis:] / norm
+    free = gram_all[n_basis + 1, n_basis:] / norm
+    # (M - r slope^T)^T R_unit, without forming the projected design.
+    unit = gram_all[:n_basis, n_basis:] - np.outer(slope, free * norm)
+    # _replay_objective's combination for one demonstration, |e_p|^2 + mu |e_f|^2, assembled in
+    # a_f's array: A = (M - r slope^T) + mu A_f, with the start's and goal's columns.
+    scale_f = np.trace(gram_f)
+    mu = forcing_weight * np.trace(gram_p) / scale_f if scale_f > 0 else 0.0
+    combined = a_f
+    combined *= mu
+    combined += kernels
+    _add_outer(combined, response, slope, -1.0)
+    combined[0] -= unit[:, 0] - unit[:, 3]
+    combined[-1] -= unit[:, 2] + unit[:, 3]
     velocity = response / norm
     velocity[0] -= free[0] - free[3]
     velocity[-1] -= free[2] + free[3]
-    (gram,), (rhs,) = _replay_objective([gram_f], [a_f.T], [(gram_p, a_p.T)], forcing_weight)
+    gram = gram_p + mu * gram_f
     scale = np.trace(gram) / n_basis
-    gram = gram + ridge * (scale if scale > 0 else 1.0) * np.eye(n_basis)
-    cached = (cho_factor(gram)[0], np.ascontiguousarray(rhs), velocity, slope)
+    gram[np.diag_indices(n_basis)] += ridge * (scale if scale > 0 else 1.0)
+    # A^T as a transposed view (K, T): the fit's product with the recording reads it as it is.
+    cached = (np.linalg.cholesky(gram), combined.T, velocity, slope)
     _FIT_OPERATORS.put(key, cached)
     return cached
