@@ -364,6 +364,30 @@ def test_stepping_agrees_with_rollout(formulation):
     np.testing.assert_allclose(np.array(ydds), ref.ydd, atol=1e-8 * np.abs(ref.ydd).max())
 
 
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_a_step_length_that_changes_every_tick_steps_as_the_general_path(formulation):
+    """A measured tick length: the compiled step patches only the step's parts of its
+    constants, and agrees with the general (uncompiled) step given the same dts, and with
+    constants built afresh for every step."""
+    t, y = curved_demo(2)
+    dmp = DiscreteDMP(30, formulation).fit(t, y)
+    dts = 0.001 * (1.0 + np.random.default_rng(3).uniform(-0.05, 0.05, 400))
+    patched, fresh, general = dmp.start(), dmp.start(), dmp.start()
+    for dt in dts:
+        fresh._fast_key = None  # the constants of this step built from nothing
+        a = patched.step(float(dt))
+        b = fresh.step(float(dt))
+        # A zero coupling term takes the general step: step_map with the coupling's column.
+        c = general.step(float(dt), coupling=np.zeros(2))
+        for x, z in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, z)
+        scale = np.abs(c[2]).max() + 1.0
+        # Two arrangements of one exact step, rounding only (measured over 400 steps: positions
+        # 7e-16, accelerations 1.3e-13 of their scale).
+        np.testing.assert_allclose(a[0], c[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a[2], c[2], rtol=0, atol=1e-11 * scale)
+
+
 def test_start_away_from_rest_and_mid_course_state():
     t, y = curved_demo(2)
     dmp = DiscreteDMP(40).fit(t, y)

@@ -242,6 +242,18 @@ def step_constants(
     return np.concatenate([[n, k, d], params, *(np.ravel(p) for p in parts)]).astype(float)
 
 
+def with_step(constants: np.ndarray, phase_pack: np.ndarray, step_map: np.ndarray) -> np.ndarray:
+    """Return a copy of packed :func:`step_constants` with another step's transition and map.
+
+    A new step length changes only the phase system's transition in ``phase_pack`` (its rate
+    matrices stay) and the ``step_map``; the kernels, weights and goal are copied as they are.
+    """
+    out = constants.copy()
+    out[7 : 7 + phase_pack.size] = phase_pack.ravel()
+    out[out.size - step_map.size :] = step_map.ravel()
+    return out
+
+
 @jit(inline=True)
 def _step_views(c):
     """Return the arrays of :func:`step_constants`, as views of the packed array."""

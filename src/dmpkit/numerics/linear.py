@@ -130,16 +130,28 @@ def hermite_step_matrices(
     ``[[A, B E], [0, N]]`` then gives both propagators at once.
     """
     n, m = b.shape
+    return _propagators(hermite_generator(a, b), n, m, h)
+
+
+def hermite_generator(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Return ``[[A, B E], [0, N]]`` (n + 4 m, n + 4 m) of :func:`hermite_step_matrices`.
+
+    ``E`` feeds input ``j`` into the first of its chain of four integrators, ``N`` the chain.
+    """
+    n, m = b.shape
     size = n + 4 * m
     big = np.zeros((size, size))
     big[:n, :n] = a
-    # Input j's block: B[:, j] into the first of its four integrators, each feeding the next.
-    inputs = n + 4 * np.arange(m)
-    big[:n, inputs] = b
+    big[:n, n + 4 * np.arange(m)] = b
     chain = np.arange(n, size - 1)
     chain = chain[(chain - n) % 4 != 3]
     big[chain, chain + 1] = 1.0
-    e = small_expm(big * (h if np.ndim(h) == 0 else np.asarray(h, float)[:, None, None]))
+    return big
+
+
+def _propagators(generator: np.ndarray, n: int, m: int, h: float | np.ndarray):
+    """``(phi, gamma)`` of :func:`hermite_step_matrices` from the step's generator."""
+    e = small_expm(generator * (h if np.ndim(h) == 0 else np.asarray(h, float)[:, None, None]))
     # (..., n, m, 4) Taylor gains of each input times its (4, 4) Hermite-to-Taylor map.
     taylor = e[..., :n, n:].reshape((*e.shape[:-2], n, m, 4))
     h2t = hermite_to_taylor(h)[..., None, :, :]
@@ -147,11 +159,20 @@ def hermite_step_matrices(
     return e[..., :n, :n], gamma
 
 
+@lru_cache(maxsize=64)
+def _kept_generator(a_key: bytes, b_key: bytes, shape: tuple) -> np.ndarray:
+    generator = hermite_generator(
+        np.frombuffer(a_key).reshape(shape[0], shape[0]), np.frombuffer(b_key).reshape(shape)
+    )
+    generator.setflags(write=False)
+    return generator
+
+
 @lru_cache(maxsize=256)
-def _cached_step(a_key: tuple, b_key: tuple, shape: tuple, h: float):
-    a = np.array(a_key).reshape(shape[0], shape[0])
-    b = np.array(b_key).reshape(shape)
-    phi, gamma = hermite_step_matrices(a, b, h)
+def _cached_step(a_key: bytes, b_key: bytes, shape: tuple, h: float):
+    # The generator is kept per system: a new step length (an online step with a measured dt)
+    # costs the exponential and the Hermite map only.
+    phi, gamma = _propagators(_kept_generator(a_key, b_key, shape), shape[0], shape[1], h)
     phi.setflags(write=False)
     gamma.setflags(write=False)
     return phi, gamma
@@ -159,7 +180,8 @@ def _cached_step(a_key: tuple, b_key: tuple, shape: tuple, h: float):
 
 def cached_hermite_step(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """:func:`hermite_step_matrices`, memoised on the (small) matrices and the step length."""
-    return _cached_step(tuple(a.ravel()), tuple(b.ravel()), b.shape, float(h))
+    a, b = (np.ascontiguousarray(m, dtype=float) for m in (a, b))
+    return _cached_step(a.tobytes(), b.tobytes(), b.shape, float(h))
 
 
 def propagate(

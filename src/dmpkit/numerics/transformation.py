@@ -118,6 +118,32 @@ def outputs(
 _SLOTS = {"p0": (0,), "m0": (1,), "p1": (2,), "m1": (3,), "const": (0, 2)}
 
 
+_PROBES = np.eye(14)
+_PROBES.setflags(write=False)
+
+
+@lru_cache(maxsize=64)
+def _layout_columns(layout: tuple) -> np.ndarray:
+    """Return the (14, len(layout)) 0/1 matrix that picks (sums, for ``"const"``) its rows.
+
+    Column ``c`` selects the stacked vector's entries that entry ``c`` of ``layout`` multiplies:
+    ``y``, ``z``, or an input's slots (0: ``p0``, 1: ``m0``, 2: ``p1``, 3: ``m1``; ``"const"``
+    both values).
+    """
+    columns = np.zeros((14, len(layout)))
+    for c, entry in enumerate(layout):
+        if entry == "y":
+            columns[0, c] = 1.0
+        elif entry == "z":
+            columns[1, c] = 1.0
+        else:
+            channel, slot = entry
+            for i in _SLOTS[slot]:
+                columns[2 + 4 * channel + i, c] = 1.0
+    columns.setflags(write=False)
+    return columns
+
+
 @lru_cache(maxsize=256)
 def step_map(
     alpha_z: float, beta_z: float, tau: float, dt: float, layout: tuple
@@ -137,22 +163,13 @@ def step_map(
     full[:2, :2] = phi
     full[:2, 2:] = gamma
     # outputs() is linear in (y, z, u_y, du_y, u_z, goal): evaluate it on unit vectors.
-    probes = np.eye(14)
+    probes = _PROBES
     y1, z1 = full[0], full[1]
     yd, ydd = outputs(
         y1, z1, probes[2 + 4 * U_Y + 2], probes[2 + 4 * U_Y + 3], probes[2 + 4 * U_Z + 2],
         probes[2 + 4 * GOAL + 2], alpha_z, beta_z, tau,
     )
     full[2], full[3] = yd, ydd
-    columns = []
-    for entry in layout:
-        if entry == "y":
-            columns.append(full[:, 0])
-        elif entry == "z":
-            columns.append(full[:, 1])
-        else:
-            channel, slot = entry
-            columns.append(sum(full[:, 2 + 4 * channel + i] for i in _SLOTS[slot]))
-    out = np.stack(columns, axis=1)
+    out = full @ _layout_columns(layout)
     out.setflags(write=False)
     return out

@@ -37,6 +37,7 @@ from dmpkit.numerics.forcing import (
     free_running_rollout,
     free_running_step,
     step_constants,
+    with_step,
 )
 from dmpkit.numerics.phase import (
     phase_transition,
@@ -411,17 +412,23 @@ class DiscreteRunner:
             and np.array_equal(self._goal_stage, self._target)
         )
 
-    def _constants(self, dt: float) -> np.ndarray:
-        """Return the step kernel's packed constants (:func:`step_constants`) for step ``dt``."""
+    def _constants(self, dt: float, previous: np.ndarray | None = None) -> np.ndarray:
+        """Return the step kernel's packed constants (:func:`step_constants`) for step ``dt``.
+
+        ``previous``: the constants of another step length at the same ``tau`` and goal, of
+        which only the step's parts are replaced (:func:`with_step`).
+        """
         plan = self._plan
         phi, offset = phase_transition(plan.system, dt / self._tau)
         a, b = plan.system.matrices
         layout = (*self._layout, (GOAL, "const"))
         step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
+        pack = np.column_stack([phi, offset, a, b])
+        if previous is not None:
+            return with_step(previous, pack, step)
         params = np.array([self._tau, self._gate_index, plan.spring, plan.amplitude_rate])
         return step_constants(
-            np.column_stack([phi, offset, a, b]), plan.basis, plan.weights_t, plan.floor_sums,
-            self._fixed, params, step,
+            pack, plan.basis, plan.weights_t, plan.floor_sums, self._fixed, params, step
         )
 
     def _warm_arguments(self) -> tuple:
@@ -450,7 +457,10 @@ class DiscreteRunner:
         """Take the common step, uncoupled with a fixed goal, as one compiled kernel call."""
         key = (dt, self._tau)
         if key != self._fast_key:
-            self._fast = self._constants(dt)
+            # A new dt at the same tau and goal (a measured tick length) replaces the step's
+            # parts of the constants only.
+            kept = self._fast_key is not None and self._fast_key[1] == self._tau
+            self._fast = self._constants(dt, self._fast if kept else None)
             self._fast_key = key
         if self._rates_key != (self._tau, 0.0):
             self._forcing_now(self._tau, 0.0, None)
