@@ -31,6 +31,7 @@ from bench_rhythmic import step_times  # noqa: E402
 TARGETS = {
     "fit, finite differences (as the peer)": None,
     "fit, default smoothed derivatives": 5.0,
+    "fit, default, a sample count not fitted before": 5.0,
     "rollout, 1000 steps": 30.0,
     "online step/step (rk4-cython, default)": 10.0,
     "online step/step (euler-cython)": 5.0,
