@@ -229,3 +229,25 @@ def test_small_expm_is_the_matrix_exponential_for_one_matrix_and_a_stack():
         _close(e, expm(m), rtol=1e-11)
     for kernel in {_expm_stack, _plain(_expm_stack)}:
         _close(kernel(np.ascontiguousarray(stack[3:4]))[0], one)
+
+
+def test_normalised_basis_rows_compiled_plain_and_array_form_agree():
+    """The compiled rows (exponentials only above the floor), their plain source and the array
+    form of ``gaussian_activations``: one sum order against another, rounding only."""
+    from dmpkit.numerics.basis import gaussian_activations, normalized_design, normalized_rows
+    from dmpkit.numerics.forcing import MIN_EXPONENT
+
+    rng = np.random.default_rng(5)
+    centres = np.exp(-3.0 * np.linspace(0.0, 1.0, 30))
+    widths = 1.0 / (2.0 * (0.55 * np.abs(np.gradient(centres))) ** 2)
+    # Phase values inside, between and far outside the kernels (rows at the floor).
+    s = np.concatenate([rng.uniform(0.0, 1.0, 200), [0.0, 1.0, -5.0, 7.0]])
+    gate = rng.uniform(0.0, 2.0, s.size)
+    psi = gaussian_activations(s, centres, widths)
+    expected = psi / psi.sum(axis=1, keepdims=True) * gate[:, None]
+    assert np.any(psi == np.exp(MIN_EXPONENT))  # the floor is exercised
+    for kernel in {normalized_rows, _plain(normalized_rows)}:
+        rows = kernel(s, centres, widths, gate, np.empty((s.size, centres.size)))
+        _close(rows, expected)
+    _close(normalized_design(s, centres, widths, gate), expected)
+    _close(normalized_design(s, centres, widths), expected / gate[:, None])
