@@ -91,13 +91,18 @@ def _replay_objective(grams, rhss, replays, forcing_weight):
     ``S_p`` and ``S_f`` are the summed traces of the replay and forcing Gram matrices, so
     ``mu`` (``forcing_weight``) is dimensionless; the result is scaled by ``S_p``.
     """
-    scale_p = sum(np.trace(g) for g, _ in replays)
-    scale_f = sum(np.trace(g) for g in grams)
-    mu = forcing_weight * scale_p / scale_f if scale_f > 0 else 0.0
+    mu = _forcing_scale([g for g, _ in replays], grams, forcing_weight)
     return (
         [gp + mu * gf for (gp, _), gf in zip(replays, grams, strict=True)],
         [rp + mu * rf for (_, rp), rf in zip(replays, rhss, strict=True)],
     )
+
+
+def _forcing_scale(replay_grams, forcing_grams, forcing_weight: float) -> float:
+    """Return ``mu = forcing_weight S_p / S_f`` of :func:`_replay_objective` (0 if ``S_f = 0``)."""
+    scale_p = sum(np.trace(g) for g in replay_grams)
+    scale_f = sum(np.trace(g) for g in forcing_grams)
+    return forcing_weight * scale_p / scale_f if scale_f > 0 else 0.0
 
 
 _POSITION = np.array([1.0, 0.0])
@@ -702,8 +707,7 @@ def replay_fit_operator(
     unit = gram_all[:n_basis, n_basis:] - np.outer(slope, free * norm)
     # _replay_objective's combination for one demonstration, |e_p|^2 + mu |e_f|^2, assembled in
     # a_f's array: A = (M - r slope^T) + mu A_f, with the start's and goal's columns.
-    scale_f = np.trace(gram_f)
-    mu = forcing_weight * np.trace(gram_p) / scale_f if scale_f > 0 else 0.0
+    mu = _forcing_scale([gram_p], [gram_f], forcing_weight)
     combined = a_f
     combined *= mu
     combined += kernels
