@@ -27,7 +27,11 @@ from scipy.interpolate import make_interp_spline
 from scipy.linalg.blas import daxpy, dger
 
 from dmpkit._jit import USE_NUMBA
-from dmpkit.data.differentiation import checked_transposed_derivatives, is_uniform
+from dmpkit.data.differentiation import (
+    KEPT_GRID_SAMPLES,
+    checked_transposed_derivatives,
+    is_uniform,
+)
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics.basis import normalized_design
 from dmpkit.numerics.linear import (
@@ -477,14 +481,22 @@ def _even_unit_times(n_samples: int, hold: float) -> np.ndarray:
 def _uniform_runs(times: np.ndarray, rtol: float = 1e-9) -> tuple[tuple[int, int], ...]:
     """Index ranges ``(lo, hi)`` of ``times`` over which the step is constant.
 
-    Kept for the last few grids (the fit asks on every call, for the recording and its unit grid).
+    Kept for the last few grids of up to ``KEPT_GRID_SAMPLES`` samples (the fit asks on every
+    call, for the recording and its unit grid).
     """
-    return _runs_of(np.ascontiguousarray(times, dtype=float).tobytes(), rtol)
+    times = np.ascontiguousarray(times, dtype=float)
+    if times.size > KEPT_GRID_SAMPLES:
+        return _runs_of_times(times, rtol)
+    return _kept_runs(times.tobytes(), rtol)
 
 
 @functools.lru_cache(maxsize=16)
-def _runs_of(times: bytes, rtol: float) -> tuple[tuple[int, int], ...]:
-    steps = np.diff(np.frombuffer(times))
+def _kept_runs(times: bytes, rtol: float) -> tuple[tuple[int, int], ...]:
+    return _runs_of_times(np.frombuffer(times), rtol)
+
+
+def _runs_of_times(times: np.ndarray, rtol: float) -> tuple[tuple[int, int], ...]:
+    steps = np.diff(times)
     breaks = np.flatnonzero(np.abs(np.diff(steps)) > rtol * steps[1:]) + 1
     edges = np.concatenate([[0], breaks, [steps.size]]).tolist()
     return tuple(itertools.pairwise(edges))
