@@ -383,9 +383,10 @@ def test_a_step_length_that_changes_every_tick_steps_as_the_general_path(formula
             np.testing.assert_array_equal(x, z)
         scale = np.abs(c[2]).max() + 1.0
         # Two arrangements of one exact step, rounding only (measured over 400 steps: positions
-        # 7e-16, accelerations 1.3e-13 of their scale).
-        np.testing.assert_allclose(a[0], c[0], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(a[2], c[2], rtol=0, atol=1e-11 * scale)
+        # 7e-16, accelerations 1.3e-13 of their scale); the tolerances leave room for another
+        # CPU's rounding, as test_stepping_agrees_with_rollout's.
+        np.testing.assert_allclose(a[0], c[0], rtol=0, atol=1e-10)
+        np.testing.assert_allclose(a[2], c[2], rtol=0, atol=1e-9 * scale)
 
 
 def test_start_away_from_rest_and_mid_course_state():
