@@ -267,6 +267,31 @@ def test_modulation_is_continuous_and_reaches_new_orbit(model, change, target, f
     np.testing.assert_allclose(runner.yd, yd_lc, atol=1e-3 * scale)
 
 
+def test_a_period_set_at_every_tick_steps_as_the_general_path(model):
+    """A metronome that sets the period at every tick, constant for a while, then ramping: the
+    compiled step keeps its constants but for the step map and reuses its own shape buffer,
+    and agrees with the general (uncompiled) step given the same periods."""
+    dt = 0.002
+    periods = np.concatenate([np.full(100, PERIOD), np.linspace(PERIOD, 1.3 * PERIOD, 150)])
+    fast, general = model.start(), model.start()
+    for period in periods:
+        fast.set_period(float(period))
+        general.set_period(float(period))
+        a = fast.step(dt)
+        # A zero coupling term takes the general step (forcing in NumPy, step_map per call).
+        c = general.step(dt, coupling=np.zeros(model.n_dof_))
+        scale = np.abs(c[2]).max() + 1.0
+        # Rounding only (measured: 2e-15 in position, 3e-13 of the scale in acceleration over
+        # these 250 steps); the tolerances leave room for another CPU's rounding.
+        np.testing.assert_allclose(a[0], c[0], rtol=0, atol=1e-10)
+        np.testing.assert_allclose(a[2], c[2], rtol=0, atol=1e-9 * scale)
+    # The same period again changes nothing at all.
+    before = (fast.y.copy(), fast.yd.copy(), fast.ydd.copy(), fast.z.copy())
+    fast.set_period(float(periods[-1]))
+    for x, y in zip(before, (fast.y, fast.yd, fast.ydd, fast.z), strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
 def test_amplitude_and_baseline_scale_the_orbit(model):
     a = model.rollout(dt=0.002)
     b = model.rollout(dt=0.002, amplitude=3 * model.amplitude_, baseline=[1.0, -1.0])

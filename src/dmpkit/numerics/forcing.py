@@ -242,14 +242,19 @@ def step_constants(
     return np.concatenate([[n, k, d], params, *(np.ravel(p) for p in parts)]).astype(float)
 
 
-def with_step(constants: np.ndarray, phase_pack: np.ndarray, step_map: np.ndarray) -> np.ndarray:
-    """Return a copy of packed :func:`step_constants` with another step's transition and map.
+def with_step(
+    constants: np.ndarray, step_map: np.ndarray, phase_pack: np.ndarray | None = None
+) -> np.ndarray:
+    """Return a copy of packed constants with another step's map (and phase transition).
 
-    A new step length changes only the phase system's transition in ``phase_pack`` (its rate
-    matrices stay) and the ``step_map``; the kernels, weights and goal are copied as they are.
+    For :func:`step_constants` a new step length changes only the phase system's transition in
+    ``phase_pack`` (its rate matrices stay) and the ``step_map``; for :func:`periodic_constants`
+    (``phase_pack`` ``None``) a new step length or period changes the ``step_map`` alone. Both
+    packs end with the step map; the kernels, weights, amplitude and goal are copied as they are.
     """
     out = constants.copy()
-    out[7 : 7 + phase_pack.size] = phase_pack.ravel()
+    if phase_pack is not None:
+        out[7 : 7 + phase_pack.size] = phase_pack.ravel()
     out[out.size - step_map.size :] = step_map.ravel()
     return out
 

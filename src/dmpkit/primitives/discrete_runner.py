@@ -425,7 +425,7 @@ class DiscreteRunner:
         step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
         pack = np.column_stack([phi, offset, a, b])
         if previous is not None:
-            return with_step(previous, pack, step)
+            return with_step(previous, step, pack)
         params = np.array([self._tau, self._gate_index, plan.spring, plan.amplitude_rate])
         return step_constants(
             pack, plan.basis, plan.weights_t, plan.floor_sums, self._fixed, params, step

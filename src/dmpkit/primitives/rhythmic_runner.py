@@ -29,7 +29,7 @@ from dmpkit._validation import (
     step_ratio,
     vector,
 )
-from dmpkit.numerics.forcing import periodic_constants, periodic_step
+from dmpkit.numerics.forcing import periodic_constants, periodic_step, with_step
 from dmpkit.numerics.periodic import (
     TWO_PI,
     dof_groups,
@@ -346,9 +346,12 @@ class RhythmicRunner:
         ``z = tau dy/dt`` is rescaled with ``tau``; the phase runs on at the new rate.
         """
         tau = positive_float(period, "period") / TWO_PI
+        if tau == self._tau:
+            return  # e.g. a metronome that sets the period at every tick
         self._replace_row(1, self.z * (tau / self._tau))
         self._tau = tau
-        self._refresh()
+        # Amplitude and baseline stay: the step kernel's constants need a new step map only.
+        self._refresh(constants=False)
 
     @property
     def frequency(self) -> float:
@@ -432,22 +435,31 @@ class RhythmicRunner:
         self._rows = rows
         self._refresh()
 
-    def _refresh(self) -> None:
-        """Recompute the outputs after a change of state or parameters."""
+    def _refresh(self, constants: bool = True) -> None:
+        """Recompute the outputs after a change of state or parameters.
+
+        ``constants=False``: amplitude and baseline are unchanged (the step kernel's constants
+        are kept but for their step map).
+        """
         self._f = self._forcing(self._phase, 1.0 / self._tau, self._r, 0.0)[0]
         yd, ydd = self._outputs(self._coupling)
         rows = self._rows.copy()
         rows[2], rows[3] = yd, ydd
         self._rows = rows
-        self._fixed = np.array([self._r, self._g])
-        self._fast_key = None  # the step kernel's constants hold amplitude and baseline
+        if constants:
+            self._fixed = np.array([self._r, self._g])
+            self._fast_key = None  # the step kernel's constants hold amplitude and baseline
 
-    def _constants(self, dt: float) -> np.ndarray:
+    def _constants(self, dt: float, previous: np.ndarray | None = None) -> np.ndarray:
         """Return the free-running step kernel's packed constants (:func:`periodic_constants`).
 
-        Its step map has the layout ``y, z, f: p0, m0, p1, m1, goal: const``.
+        Its step map has the layout ``y, z, f: p0, m0, p1, m1, goal: const``. ``previous``: the
+        constants of another step length or period with this amplitude and baseline, of which
+        only the step map is replaced (:func:`with_step`).
         """
         step = step_map(self.alpha_z, self.beta_z, self._tau, dt, (*_LAYOUT, (GOAL, "const")))
+        if previous is not None:
+            return with_step(previous, step)
         return periodic_constants(self._basis, self._weights, self._dof_phase, self._fixed, step)
 
     def _warm_arguments(self) -> tuple:
@@ -462,7 +474,8 @@ class RhythmicRunner:
         key = (dt, self._tau)
         if key != self._fast_key:
             step_ratio(dt, self._tau)
-            self._fast = self._constants(dt)
+            # A new dt or period with the same amplitude and baseline: a new step map only.
+            self._fast = self._constants(dt, None if self._fast_key is None else self._fast)
             self._fast_key = key
         shapes = self._shapes
         if not self._shapes_valid:
@@ -485,7 +498,10 @@ class RhythmicRunner:
     def _forcing(self, phase: float, rate: float, r: np.ndarray, dr) -> tuple[np.ndarray, ...]:
         """``f = r Phi`` and ``df/dt = dr/dt Phi + r m dPhi/dphi dphi/dt``."""
         last = self._last_shape
-        if last is not None and last[0] == phase:
+        if self._shapes_valid and phase == self._phase:
+            # The step kernel left the shape at the current phase in its buffer.
+            shape, dshape = self._shapes[0], self._shapes[1]
+        elif last is not None and last[0] == phase:
             shape, dshape = last[1], last[2]
         else:
             shape, dshape = grouped_periodic_shape(np.asarray(phase), self._groups, *self._kernels)
