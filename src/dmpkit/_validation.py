@@ -11,6 +11,7 @@ instead of a ``MemoryError`` (or the operating system killing the process) minut
 
 from __future__ import annotations
 
+import math
 from numbers import Real
 from typing import Any
 
@@ -74,10 +75,13 @@ def as_float_array(value: Any, name: str, ndim: int | tuple[int, ...] | None = N
 
 def positive_float(value: Any, name: str, *, allow_zero: bool = False) -> float:
     """Return ``value`` as a float, checking that it is a finite positive real number."""
-    if isinstance(value, bool) or not isinstance(value, (Real, np.number)):
+    # A plain float (the common case, e.g. a step's dt at every tick) skips the abstract check.
+    if type(value) is not float and (
+        isinstance(value, bool) or not isinstance(value, (Real, np.number))
+    ):
         raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
     out = float(value)
-    if not np.isfinite(out):
+    if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out}")
     if out < 0 or (out == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"

@@ -211,6 +211,11 @@ class TempoProfile:
 
     def tempo(self, t) -> np.ndarray:
         """Tempo (beats a minute) at times ``t``."""
+        if type(t) is float:
+            # One time, as the metronome asks at every control tick: float arithmetic.
+            u = min(max((t - self.change_at) / self.ramp, 0.0), 1.0)
+            ramp = u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
+            return np.float64(self.bpm + (self.bpm_after - self.bpm) * ramp)
         u = (np.asarray(t, float) - self.change_at) / self.ramp
         return self.bpm + (self.bpm_after - self.bpm) * minimum_jerk(u)
 

@@ -130,10 +130,12 @@ def measured_signal(
     if sum(given) != 1:
         raise ValueError("give exactly one of site, body, joints or signal")
     if site is not None:
-        physics.id(mujoco.mjtObj.mjOBJ_SITE, site, "site")
+        kind = mujoco.mjtObj.mjOBJ_SITE
+        sid = physics.id(kind, site, "site")
 
-        def from_site(lp, _s=site):
-            return lp.site(_s), lp.site_velocity(_s)
+        # The id resolved once: the signal is read at every tick.
+        def from_site(lp, _i=sid, _k=kind):
+            return lp.data.site_xpos[_i].copy(), lp.physics.object_velocity(_k, _i)
 
         return from_site
     if body is not None:
