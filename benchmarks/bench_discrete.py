@@ -141,6 +141,31 @@ def per_step(start, step, repeats: int, n_steps: int = 1000) -> float:
     return best
 
 
+def changing_dt_step(repeats: int, n_steps: int = 950) -> tuple[float, float]:
+    """``DiscreteRunner.step`` with a ``dt`` jittered by +-5 % at every tick, and at a fixed one.
+
+    A 2-DOF, 50-kernel model; the minimum over ``repeats`` runs of ``n_steps`` steps of the
+    per-step time (s), jittered and fixed. There is no peer figure: the peer's step takes any
+    ``dt`` at the cost of its fixed one (its integrator has no per-step constants to make).
+    """
+    t = np.linspace(0.0, 1.0, 500)
+    dmp = DiscreteDMP(N_BASIS).fit(t, np.c_[np.sin(2.0 * t), t**2])
+    dts = 0.001 * (1.0 + np.random.default_rng(0).uniform(-0.05, 0.05, n_steps))
+    best = [np.inf, np.inf]
+    for _ in range(repeats):
+        for k, steps in enumerate((dts, np.full(n_steps, 0.001))):
+            runner = dmp.start()
+            for dt in steps[:20]:
+                runner.step(float(dt))
+            times = []
+            for dt in steps[20:]:
+                t0 = time.perf_counter()
+                runner.step(float(dt))
+                times.append(time.perf_counter() - t0)
+            best[k] = min(best[k], float(np.min(times)))
+    return best[0], best[1]
+
+
 def relative_rms(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))) / np.max(np.ptp(b, axis=0)))
 
@@ -182,6 +207,9 @@ def main() -> None:
     for work, ours, peer, call in speed(args.repeats):
         print(f"{work:44s} {ours * 1e3:8.3f}ms {peer * 1e3:8.3f}ms {peer / ours:6.1f}x  "
               f"movement_primitives {call}")
+    jittered, fixed = changing_dt_step(max(1, args.repeats // 5))
+    print(f"DiscreteRunner.step, dt jittered by +-5 % every tick: {jittered * 1e6:.1f} us "
+          f"(fixed dt: {fixed * 1e6:.2f} us; 2 DOF, 50 kernels, fastest step)")
     errors = lasa_errors(args.lasa_shapes)
     print("LASA reproduction error (RMS / extent), 50 kernels:")
     for name, e in errors.items():
