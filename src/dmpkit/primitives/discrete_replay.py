@@ -236,17 +236,16 @@ def free_start_velocity(
     offset, slope : arrays (D,), (K,)
         ``c_j = offset_j - slope^T (w_j a_j)``.
     """
-    projected, q, norm = _project_off(design, gram, response)
-    offset = response @ residual / norm
-    rhs = design.T @ residual - np.outer(q, offset)
-    return projected, rhs, offset, q / norm
-
-
-def _project_off(design, gram, response) -> tuple[np.ndarray, np.ndarray, float]:
-    """Return ``M^T P M``, ``q = M^T r`` and ``r^T r`` (:func:`free_start_velocity`)."""
     norm = float(response @ response)
     q = design.T @ response
-    return gram - np.outer(q, q) / norm, q, norm
+    offset = response @ residual / norm
+    rhs = design.T @ residual - np.outer(q, offset)
+    return _project_off(gram, q, norm), rhs, offset, q / norm
+
+
+def _project_off(gram: np.ndarray, q: np.ndarray, norm: float) -> np.ndarray:
+    """Return ``M^T P M = M^T M - q q^T / r^T r``, ``q = M^T r`` (:func:`free_start_velocity`)."""
+    return gram - np.outer(q, q) / norm
 
 
 def hold_row_weights(n_rows: int, n_hold: int) -> np.ndarray:
@@ -712,7 +711,7 @@ def replay_fit_operator(
     kernels, response = responses[:, :n_basis], responses[:, n_basis + 1]
     norm = gram_all[n_basis + 1, n_basis + 1]
     q = gram_all[:n_basis, n_basis + 1]
-    gram_p = gram_all[:n_basis, :n_basis] - np.outer(q, q) / norm
+    gram_p = _project_off(gram_all[:n_basis, :n_basis], q, norm)
     slope = q / norm
     free = gram_all[n_basis + 1, n_basis:] / norm
     # (M - r slope^T)^T R_unit, without forming the projected design.
