@@ -56,14 +56,19 @@ def test_gradient_bands_are_numpy_gradient(spacing):
 @pytest.mark.parametrize("hold", [0.3, 0.0])
 @pytest.mark.parametrize("uniform", [True, False])
 @pytest.mark.parametrize("method", ["auto", "gradient"])
-def test_linear_fit_replays_as_the_general_fit(formulation, hold, uniform, method, monkeypatch):
+@pytest.mark.parametrize("hold_kernel", [False, True])
+def test_linear_fit_replays_as_the_general_fit(
+    formulation, hold, uniform, method, hold_kernel, monkeypatch
+):
     t, y = recording(uniform)
+    options = {"hold": hold, "differentiation": method, "hold_kernel": hold_kernel}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        linear = DiscreteDMP(30, formulation, hold=hold, differentiation=method).fit(t, y)
+        linear = DiscreteDMP(30, formulation, **options).fit(t, y)
         # The general path: derivatives estimated per demonstration, then the normal equations.
         monkeypatch.setattr(discrete, "LINEAR_METHODS", ())
-        general = DiscreteDMP(30, formulation, hold=hold, differentiation=method).fit(t, y)
+        general = DiscreteDMP(30, formulation, **options).fit(t, y)
+    assert linear.weights_.shape == general.weights_.shape == (3, 30 + (hold > 0 and hold_kernel))
     extent = np.ptp(y, axis=0).max()
     scale = np.abs(general.start_velocity_).max()
     np.testing.assert_allclose(linear.start_velocity_, general.start_velocity_, rtol=0,

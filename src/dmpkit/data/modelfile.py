@@ -261,6 +261,13 @@ def _check_int(value: Any, field: Field, label: str, dims: dict[str, int]) -> in
     return value
 
 
+def _check_bool(value: Any, field: Field, label: str, dims: dict[str, int]) -> bool:
+    """Check a JSON ``true`` or ``false``."""
+    if type(value) is not bool:
+        raise ValueError(f"{label} must be true or false, got {short_repr(value)}")
+    return value
+
+
 def _check_str(value: Any, field: Field, label: str, dims: dict[str, int]) -> str:
     """Check a string field, one of the field's options where it has them."""
     if not isinstance(value, str):
@@ -314,6 +321,7 @@ def _check_array(value: Any, field: Field, label: str, dims: dict[str, int]) -> 
 
 _CHECKERS = {
     "int": _check_int,
+    "bool": _check_bool,
     "str": _check_str,
     "float": _check_float,
     "json": _check_json,

@@ -42,8 +42,8 @@ from dmpkit.primitives.rhythmic_dmp import width_scale_of
 class Field:
     """The expected type of one entry of a model file section.
 
-    ``kind`` is ``"float"``, ``"int"``, ``"str"``, ``"array"`` or ``"json"`` (any plain JSON
-    value with finite numbers, kept as read). An array's ``shape`` names its
+    ``kind`` is ``"float"``, ``"int"``, ``"bool"``, ``"str"``, ``"array"`` or ``"json"`` (any
+    plain JSON value with finite numbers, kept as read). An array's ``shape`` names its
     dimensions symbolically (e.g. ``("D", "K")``); every use of a name must have one length across
     the file. ``options`` restricts a string; ``positive`` requires values > 0. A key that is not
     ``required`` may be absent (the decoder then uses its default).
@@ -135,6 +135,7 @@ _DISCRETE_KNOWN = {
     "ridge": Field("float"),
     "convergence": _POSITIVE,
     "differentiation": Field("str", options=METHODS),
+    "hold_kernel": Field("bool", required=False),
 }
 _DISCRETE_NAMES = tuple(
     p for p in inspect.signature(DiscreteDMP.__init__).parameters if p != "self"
@@ -159,6 +160,8 @@ def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
 def _decode_discrete(h: dict, state: dict) -> DiscreteDMP:
     """Build a fitted :class:`DiscreteDMP` from checked file sections."""
     options = {k: v for k, v in h.items() if k not in ("n_basis", "formulation")}
+    # A file from before the hold kernel was fitted without one: refitting it gives its model.
+    options.setdefault("hold_kernel", False)
     model = DiscreteDMP(h["n_basis"], h["formulation"], **options)
     # The model's own checks of its hyperparameters (ridge >= 0, convergence < 1, ...).
     _ = model.config
@@ -323,6 +326,7 @@ def _decode_cartesian(h: dict, state: dict) -> CartesianDMP:
     inner = _decode_discrete(h, {k: v for k, v in state.items() if k not in _POSE})
     _six_rows(inner)
     options = {k: v for k, v in h.items() if k not in ("n_basis", "formulation")}
+    options.setdefault("hold_kernel", inner.hold_kernel)
     model = CartesianDMP(h["n_basis"], h["formulation"], scaling=scaling, **options)
     model.dmp_ = inner
     for name in _POSE:

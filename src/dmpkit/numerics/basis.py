@@ -131,20 +131,28 @@ def normalized_rows(
 
 @lru_cache(maxsize=64)
 def centres_in_time(
-    system: PhaseSystem, n_basis: int, width_scale: float = 0.55, fraction: float = 0.95
+    system: PhaseSystem,
+    n_basis: int,
+    width_scale: float = 0.55,
+    fraction: float = 0.95,
+    beyond: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Kernel centres equally spaced in time, mapped through the phase, and widths from spacing.
 
     The centres are the phase at ``n_basis`` equally spaced times over the nominal movement (until
-    the phase has covered ``fraction`` of its way). As in Schaal's reference implementation, each
-    kernel's standard deviation is ``width_scale`` times the distance to the next centre, the last
-    reusing the previous one: ``h_i = 1 / (2 (width_scale * |c_{i+1} - c_i|)^2)``.
+    the phase has covered ``fraction`` of its way), followed by ``beyond`` more at the same
+    spacing after it. As in Schaal's reference implementation, each kernel's standard deviation is
+    ``width_scale`` times the distance to the next centre, the last reusing the previous one:
+    ``h_i = 1 / (2 (width_scale * |c_{i+1} - c_i|)^2)``.
     """
     tau = 1.0
     duration = _nominal_duration(system, fraction)
     times = np.linspace(0.0, duration, n_basis)
+    if beyond:
+        step = duration / (n_basis - 1) if n_basis > 1 else duration
+        times = np.concatenate([times, duration + step * np.arange(1, beyond + 1)])
     centres = system.phase(phase_at(system, times, tau))
-    if n_basis == 1:
+    if centres.size == 1:
         start, end = system.phase(phase_at(system, np.array([0.0, duration]), tau))
         spacing = np.array([abs(end - start)])
     else:

@@ -72,7 +72,7 @@ class CartesianDMP(ParamsMixin):
         formulation. It is the identity for the demonstration's own start and goal and where
         either displacement is zero; a goal change mid-movement makes the map anew (no goal
         filter).
-    learner, alpha_z, beta_z, alpha_phase, alpha_goal, width_scale, ridge : optional
+    learner, alpha_z, beta_z, alpha_phase, alpha_goal, width_scale, ridge, hold_kernel : optional
         Hyperparameters of the inner :class:`~dmpkit.primitives.discrete.DiscreteDMP`, with its
         defaults and meanings, checked there (at :meth:`fit`).
     convergence, differentiation, rfwr_params, hold, objective, forcing_weight : optional
@@ -122,6 +122,7 @@ class CartesianDMP(ParamsMixin):
         differentiation: str = _DISCRETE_DEFAULTS["differentiation"],
         rfwr_params: dict | None = _DISCRETE_DEFAULTS["rfwr_params"],
         hold: float = _DISCRETE_DEFAULTS["hold"],
+        hold_kernel: bool = _DISCRETE_DEFAULTS["hold_kernel"],
         objective: str = _DISCRETE_DEFAULTS["objective"],
         forcing_weight: float = _DISCRETE_DEFAULTS["forcing_weight"],
     ) -> None:
@@ -139,6 +140,7 @@ class CartesianDMP(ParamsMixin):
         self.differentiation = differentiation
         self.rfwr_params = rfwr_params
         self.hold = hold
+        self.hold_kernel = hold_kernel
         self.objective = objective
         self.forcing_weight = forcing_weight
 

@@ -96,10 +96,11 @@ from dmpkit.primitives.discrete_replay import (
     _replay_rows,
     _warn_degenerate,
     free_start_velocity,
-    hold_row_weights,
+    held_targets,
     hold_times,
     replay_design,
     replay_fit_operator,
+    replay_forcing_rows,
     unit_times,
 )
 from dmpkit.primitives.discrete_runner import (
@@ -195,6 +196,18 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         demonstration's duration after its end (rows at rest at the last sample). Without them
         the forcing term is unconstrained once the phase passes the last kernel, and the replay
         drifts from the goal after the demonstrated duration before it converges.
+    hold_kernel : bool
+        With a hold (``hold > 0``) and a fixed basis (``"ridge"``, ``"lwr"``), one more kernel
+        follows the ``n_basis`` of the movement, one centre spacing after the duration, so
+        ``weights_`` has ``n_basis + 1`` columns. Past the duration the normalised basis is the
+        last kernel alone: without this one the kernel centred at the duration must both shape
+        the movement's end and hold the goal. With it the ``"replay"`` objective of the
+        acceleration-level formulations holds the goal by position rows (replay rows at the goal
+        weighing :data:`~dmpkit.primitives.discrete_replay.HOLD_POSITION_WEIGHT` of a
+        recording's row) instead of forcing rows. On recordings that end in motion or carry hand
+        noise (LASA, the noisy benchmark) it reproduces them better and leaves the goal less
+        after the duration; a demonstration that ends exactly at rest is held more firmly
+        without it (default ``False``).
     objective : {"auto", "replay", "forcing"}
         What ``fit`` minimises. ``"forcing"``: the squared error of the forcing term against its
         target computed from the demonstration's derivatives (acceleration level, the classical
@@ -238,6 +251,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         differentiation: str = "auto",
         rfwr_params: dict | None = None,
         hold: float = 0.3,
+        hold_kernel: bool = False,
         objective: str = "auto",
         forcing_weight: float = 1e-6,
     ) -> None:
@@ -254,6 +268,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         self.differentiation = differentiation
         self.rfwr_params = rfwr_params
         self.hold = hold
+        self.hold_kernel = hold_kernel
         self.objective = objective
         self.forcing_weight = forcing_weight
 
@@ -287,6 +302,8 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             conv, "convergence", 1e-3, 0.9999,
             "closer to 1 the phase spends the demonstration in its last per mille",
         )
+        if not isinstance(self.hold_kernel, (bool, np.bool_)):
+            raise TypeError(f"hold_kernel must be a bool, got {type(self.hold_kernel).__name__}")
         if self.rfwr_params is not None and not isinstance(self.rfwr_params, dict):
             raise TypeError(f"rfwr_params must be a dict, got {type(self.rfwr_params).__name__}")
         choice(self.objective, "objective", OBJECTIVES)
@@ -304,6 +321,14 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             "goal_gain": goal_gain,
             "convergence": conv,
         }
+
+    def _kernel_layout(self, config: dict) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Return the fit's kernel centres and widths, and whether it has a hold kernel."""
+        held = bool(self.hold_kernel) and self.hold > 0 and self.learner != "rfwr"
+        centres, widths = centres_in_time(
+            config["system"], self.n_basis, self.width_scale, config["convergence"], int(held)
+        )
+        return centres, widths, held
 
     def _plan(self) -> _Plan:
         self.check_fitted()
@@ -424,9 +449,11 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             f"{self.n_basis} kernels)",
             "use fewer kernels (n_basis), a shorter hold or a coarser demonstration",
         )
-        centres, widths = centres_in_time(
-            system, self.n_basis, self.width_scale, config["convergence"]
-        )
+        centres, widths, held = self._kernel_layout(config)
+        # With a hold kernel the replay objective holds the goal by position rows, in the
+        # acceleration-level formulations (in schaal2003's velocity form they also bend the
+        # start of a coarsely sampled demonstration: its forcing rows hold it).
+        position_hold = replay and held and not form.velocity_form
         dense = SAMPLES_PER_KERNEL * self.n_basis + 1
         transport = _transport(config, centres, widths)
         if (
@@ -440,7 +467,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         ):
             # Positions alone: their derivatives, and so the whole replay fit, are linear in the
             # positions (replay_fit_operator).
-            return self._fit_linear(demos[0], config, centres, widths, transport, dof_names)
+            return self._fit_linear(
+                demos[0], config, centres, widths, transport, dof_names, position_hold
+            )
         demos = [with_derivatives(demo, self.differentiation) for demo in demos]
         blocks, replays, designs, velocities = [], [], [], [None] * len(demos)
         # The grids on a unit duration, with the tau of a unit duration (unit_times): the
@@ -471,15 +500,19 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             if transport is not None:
                 carried = gate * (basis @ transport)
                 target -= np.outer(carried, goal - start)
+            n_hold = times.size - n_recorded
             if replay:
-                # Positions on the recorded samples; the hold is constrained by the forcing rows.
-                # The start velocity on the unit duration: tau * yd0 is the same in both.
+                # Positions on the recorded samples, and on the hold's with a position hold (else
+                # the hold is the forcing rows' to keep). The start velocity on the unit
+                # duration: tau * yd0 is the same in both.
                 known = np.zeros(n_dof) if estimated[k] else demo.yd[0] * duration
+                replayed = times.size if position_hold else n_recorded
                 design, free, gram, response = _replay_rows(
-                    form, system, alpha_z, beta_z, unit_tau, unit[:n_recorded], centres, widths,
-                    start, known, goal, transport, states[:n_recorded], basis[:n_recorded],
+                    form, system, alpha_z, beta_z, unit_tau, unit[:replayed], centres, widths,
+                    start, known, goal, transport, states[:replayed], basis[:replayed],
+                    n_recorded,
                 )
-                residual = demo.y[:n_recorded] - free
+                residual = held_targets(demo.y[:n_recorded], replayed - n_recorded) - free
                 if estimated[k]:
                     gram, rhs, offset, slope = free_start_velocity(
                         design, gram, residual, response
@@ -494,11 +527,10 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                     system, tau, times, n_recorded, dense, s, gate, target
                 )
                 basis = normalized_design(s, centres, widths)
-            n_hold = times.size - n_recorded
             if replay and n_hold:
-                # The replay rows end with the recording: the hold is the forcing rows' to keep.
-                rows = hold_row_weights(gate.size, n_hold)
-                gate, target = gate * rows, target * rows[:, None]
+                s, gate, target, basis = replay_forcing_rows(
+                    s, gate, target, basis, n_hold, position_hold
+                )
             designs.append(basis * gate[:, None])
             blocks.append(
                 RegressionBlock(
@@ -536,7 +568,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         self.dof_names_ = dof_names
         return self
 
-    def _fit_linear(self, demo, config, centres, widths, transport, dof_names) -> DiscreteDMP:
+    def _fit_linear(
+        self, demo, config, centres, widths, transport, dof_names, position_hold
+    ) -> DiscreteDMP:
         """Fit one recording of positions by the grid's linear operator (same weights as fit)."""
         form, system = config["form"], config["system"]
         alpha_z, beta_z = config["alpha_z"], config["beta_z"]
@@ -548,7 +582,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         factor, design, velocity, slope = replay_fit_operator(
             form, system, alpha_z, beta_z, system.tau_for_duration(1.0, config["convergence"]),
             unit_times(demo.t), centres, widths, transport, self.hold, self.forcing_weight,
-            self.ridge, self.differentiation,
+            self.ridge, self.differentiation, position_hold,
         )
         amplitude = form.amplitude(goal, start, alpha_z * beta_z)
         self.centres_ = np.array(centres)

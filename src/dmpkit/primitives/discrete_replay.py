@@ -62,6 +62,11 @@ HOLD_FORCING_WEIGHT = 100.0
 """In the ``"replay"`` objective the forcing rows of the hold weigh this much more than those of
 the recording (on LASA the largest drift from the goal after the duration falls from 90 % to 19 %
 of the extent, that of the forcing fit being 38 %; the reproduction errors are unchanged)."""
+HOLD_POSITION_WEIGHT = 1e-5
+"""With a hold kernel, the ``"replay"`` objective's hold is position rows at the goal, each
+weighing this much of a recording's row (on LASA, 50 kernels: the worst reproduction error falls
+from 0.054 % to 0.049 % of the extent, the median from 0.0196 % to 0.0188 %, the largest drift
+from the goal after the duration from 22 % to 16 %)."""
 SAMPLES_PER_KERNEL = 10
 """A demonstration with fewer samples than this per kernel is fitted on rows interpolated onto
 a finer grid, so the forcing term is constrained between its samples too."""
@@ -181,17 +186,19 @@ def replay_design(
 
 def _replay_rows(
     form, system, alpha_z, beta_z, tau, times, centres, widths, start, start_velocity, goal,
-    transport, states, basis,
+    transport, states, basis, n_recorded=None,
 ):
     """Return :func:`replay_design`'s ``design`` and ``free``, ``M^T M`` and the velocity response.
 
     The last is the replay's response to a unit ``tau * start_velocity``. The unit responses and
     ``M^T M`` depend on the grid alone and are kept for the last few grids
-    (:class:`_ResponseCache`).
+    (:class:`_ResponseCache`). Rows after the first ``n_recorded`` (the position hold) are
+    scaled by ``sqrt(HOLD_POSITION_WEIGHT)``, as their targets must be (:func:`held_targets`).
     """
     n_basis = centres.size
     responses, gram = _responses_and_gram(
-        form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
+        form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis,
+        n_recorded,
     )
     unit = np.array([start, tau * start_velocity, goal, goal - start])
     return (
@@ -260,19 +267,52 @@ def hold_row_weights(n_rows: int, n_hold: int) -> np.ndarray:
     return rows
 
 
+def held_targets(y: np.ndarray, n_hold: int) -> np.ndarray:
+    """Return the replay rows' targets: the recording, then ``n_hold`` rows at its last sample.
+
+    The hold's rows are scaled by ``sqrt(HOLD_POSITION_WEIGHT)``, as :func:`_replay_rows` scales
+    their responses, so that their squared residuals weigh :data:`HOLD_POSITION_WEIGHT`.
+    """
+    if not n_hold:
+        return y
+    rest = np.broadcast_to(np.sqrt(HOLD_POSITION_WEIGHT) * y[-1], (n_hold, y.shape[1]))
+    return np.concatenate([y, rest])
+
+
+def replay_forcing_rows(s, gate, target, basis, n_hold, position_hold):
+    """Return the forcing rows of a ``"replay"`` fit whose last ``n_hold`` rows are its hold.
+
+    With a position hold (a model with a hold kernel) the replay rows keep the goal and the
+    forcing rows end with the recording; otherwise the hold's forcing rows weigh
+    :data:`HOLD_FORCING_WEIGHT` times a recording's (:func:`hold_row_weights`).
+    """
+    if position_hold:
+        keep = slice(0, gate.size - n_hold)
+        return s[keep], gate[keep], target[keep], basis[keep]
+    rows = hold_row_weights(gate.size, n_hold)
+    return s, gate * rows, target * rows[:, None], basis
+
+
 def _responses_and_gram(
-    form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
+    form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis,
+    n_recorded=None,
 ):
-    """Return the unit responses (T, K + 4) and their Gram matrix (K + 4, K + 4), kept per grid."""
+    """Return the unit responses (T, K + 4) and their Gram matrix (K + 4, K + 4), kept per grid.
+
+    Rows after the first ``n_recorded`` are scaled by ``sqrt(HOLD_POSITION_WEIGHT)``.
+    """
+    n_recorded = times.size if n_recorded is None else int(n_recorded)
     key = (
         form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
         widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
+        n_recorded, HOLD_POSITION_WEIGHT if n_recorded < times.size else None,
     )
     cached = _RESPONSES.get(key)
     if cached is None:
         responses = _unit_responses(
             form, system, alpha_z, beta_z, tau, times, centres, widths, transport, states, basis
         )
+        responses[n_recorded:] *= np.sqrt(HOLD_POSITION_WEIGHT)
         cached = (responses, responses.T @ responses)
         _RESPONSES.put(key, cached)
     return cached
@@ -622,6 +662,7 @@ def replay_fit_operator(
     forcing_weight: float,
     ridge: float,
     method: str,
+    position_hold: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     r"""Return the linear maps from a recording to the replay fit's weights and start velocity.
 
@@ -653,6 +694,9 @@ def replay_fit_operator(
         The fit's hold at the goal, forcing-row weight and relative ridge.
     method : {"auto", "whittaker", "gradient"}
         How the velocities and accelerations follow from the positions.
+    position_hold : bool
+        The hold is replay rows at the goal weighing :data:`HOLD_POSITION_WEIGHT` (a model with
+        a hold kernel) rather than forcing rows at rest weighing :data:`HOLD_FORCING_WEIGHT`.
 
     Returns
     -------
@@ -674,7 +718,8 @@ def replay_fit_operator(
     key = (
         form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
         widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
-        float(hold), float(forcing_weight), float(ridge), method,
+        float(hold), float(forcing_weight), float(ridge), method, bool(position_hold),
+        HOLD_POSITION_WEIGHT if position_hold else HOLD_FORCING_WEIGHT,
     )
     cached = _FIT_OPERATORS.get(key)
     if cached is not None:
@@ -684,9 +729,13 @@ def replay_fit_operator(
     extended = times
     if hold:
         extended = np.concatenate([times, hold_times(times[-1], duration, n, hold)])
-    states, basis = _phase_rows(system, tau, extended, centres, widths)
+    every_state, every_basis = _phase_rows(system, tau, extended, centres, widths)
+    # The hold is either the replay rows' to keep (a position hold) or the forcing rows'.
+    position_hold = position_hold and extended.size > n
+    replayed, forced = (extended.size, n) if position_hold else (n, extended.size)
+    states, basis = every_state[:forced], every_basis[:forced]
     s, gate = system.phase(states), system.gate(states)
-    rows = hold_row_weights(extended.size, extended.size - n)
+    rows = hold_row_weights(forced, forced - n)
     design = basis * (gate * rows)[:, None]
     gram_f = design.T @ design
     stiffness = alpha_z * beta_z
@@ -702,8 +751,8 @@ def replay_fit_operator(
     a_f[0] += displaced
     # Replay rows: D^T (Y - free), free = R [y0, tau yd0, g, g - y0].
     responses, gram_all = _responses_and_gram(
-        form, system, alpha_z, beta_z, tau, times, centres, widths, transport,
-        states[:n], basis[:n],
+        form, system, alpha_z, beta_z, tau, extended[:replayed], centres, widths, transport,
+        every_state[:replayed], every_basis[:replayed], n,
     )
     # The start velocity is fitted too: the replay design projected off its response r
     # (free_start_velocity), c = r^T (Y - free) / r^T r - slope^T W^T diag(a). Every product
@@ -721,11 +770,17 @@ def replay_fit_operator(
     mu = _forcing_scale([gram_p], [gram_f], forcing_weight)
     combined = a_f
     combined *= mu
-    combined += kernels
-    _add_outer(combined, response, slope, -1.0)
+    combined += kernels[:n]
+    _add_outer(combined, response[:n], slope, -1.0)
     combined[0] -= unit[:, 0] - unit[:, 3]
     combined[-1] -= unit[:, 2] + unit[:, 3]
-    velocity = response / norm
+    velocity = response[:n] / norm
+    if replayed > n:
+        # The hold's targets are the last sample, scaled as their rows are (held_targets).
+        root = np.sqrt(HOLD_POSITION_WEIGHT)
+        held = response[n:].sum()
+        combined[-1] += root * (kernels[n:].sum(axis=0) - slope * held)
+        velocity[-1] += root * held / norm
     velocity[0] -= free[0] - free[3]
     velocity[-1] -= free[2] + free[3]
     gram = gram_p + mu * gram_f

@@ -49,7 +49,7 @@ import numpy as np
 
 from dmpkit._validation import as_float_array, choice, positive_float, vector
 from dmpkit.learning.rfwr import RFWR, compile_kernels
-from dmpkit.numerics.basis import centres_in_time, gaussian_activations, normalized_design
+from dmpkit.numerics.basis import gaussian_activations, normalized_design
 from dmpkit.numerics.linear import cached_hermite_step
 from dmpkit.numerics.phase import phase_at
 from dmpkit.primitives.discrete import DiscreteDMP, hold_times, transport_weights
@@ -168,9 +168,8 @@ class StreamingDMP:
         self.beta_z = self.alpha_z / 4.0 if dmp.beta_z is None else float(dmp.beta_z)
         self.stiffness = self.alpha_z * self.beta_z
         self.tau = dmp.tau_for(self.duration)
-        self.centres, self.widths = centres_in_time(
-            self.system, dmp.n_basis, dmp.width_scale, dmp.convergence
-        )
+        # The batch fit's kernels, with its hold kernel where it has one.
+        self.centres, self.widths, _ = dmp._kernel_layout(dmp._config())
         self._absorbed = 0
         self._pending: list[tuple] = []
 
