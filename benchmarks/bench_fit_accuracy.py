@@ -14,10 +14,13 @@ extent), median and worst over
 
 each with 50 kernels and otherwise default settings, for the former defaults (formulation
 ``hoffmann2009``, ``objective="forcing"``, the acceleration-level fit), the new default
-formulation ``minjerk`` with the forcing fit, and the new defaults (``minjerk`` with
-``objective="replay"``). The last rows give the fit times (minimum process CPU time of one
-fit, the configurations interleaved on 6 LASA demonstrations), on a sample count not fitted
-before and on a grid fitted before, and their ratio to the former default's. Timings depend on
+formulation ``minjerk`` with the forcing fit, the new defaults (``minjerk`` with
+``objective="replay"``), and the defaults with ``hold_kernel=True`` (a 51st kernel after the
+duration, the goal held by position rows). A second table gives each one's drift from the goal
+after the duration. The last rows give the fit times (minimum process CPU time of one fit, the
+configurations interleaved on 6 LASA demonstrations), on a sample count not fitted before and on
+a grid fitted before, and their ratio to the former default's (``--no-timing`` leaves them out).
+Timings depend on
 the machine; the accuracy figures do not.
 """
 
@@ -96,19 +99,28 @@ def rest_to_rest(n: int, seed: int = 1) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 CONFIGS = (
-    ("before: hoffmann2009, forcing fit", "hoffmann2009", "forcing"),
-    ("minjerk, forcing fit", "minjerk", "forcing"),
-    ("now: minjerk, replay fit (defaults)", "minjerk", "replay"),
+    ("before: hoffmann2009, forcing fit", {"formulation": "hoffmann2009", "objective": "forcing"}),
+    ("minjerk, forcing fit", {"formulation": "minjerk", "objective": "forcing"}),
+    ("now: minjerk, replay fit (defaults)", {"formulation": "minjerk", "objective": "replay"}),
+    ("defaults with hold_kernel=True", {"hold_kernel": True}),
 )
 
 
-def errors(demos, formulation: str, objective: str) -> np.ndarray:
-    out = []
+def errors(demos, options: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Reproduction error and drift from the goal after the duration, over the extent.
+
+    The drift is the largest distance from the goal of a replay to twice the duration, after the
+    duration.
+    """
+    out, drifts = [], []
     for t, y in demos:
-        dmp = DiscreteDMP(N_BASIS, formulation, objective=objective).fit(t, y)
-        replay = dmp.rollout(dt=float(np.mean(np.diff(t))))
-        out.append(relative_rms(replay.y[: len(y)], y))
-    return np.array(out)
+        dmp = DiscreteDMP(N_BASIS, **options).fit(t, y)
+        replay = dmp.rollout(dt=float(np.mean(np.diff(t))), t_end=2 * (t[-1] - t[0]))
+        n = len(y)
+        out.append(relative_rms(replay.y[:n], y))
+        gap = np.linalg.norm(replay.y[n:] - y[-1], axis=1).max()
+        drifts.append(gap / np.max(np.ptp(y, axis=0)))
+    return np.array(out), np.array(drifts)
 
 
 def fit_times(demos, repeats: int) -> dict[tuple[str, bool], float]:
@@ -119,11 +131,11 @@ def fit_times(demos, repeats: int) -> dict[tuple[str, bool], float]:
     (the demonstration resampled to one more sample than any earlier call): the first fit of a
     recording.
     """
-    best = {(label, new): np.inf for label, _, _ in CONFIGS for new in (False, True)}
+    best = {(label, new): np.inf for label, _ in CONFIGS for new in (False, True)}
     extra = 0
     for _ in range(repeats):
         for t, y in demos:
-            for label, formulation, objective in CONFIGS:
+            for label, options in CONFIGS:
                 for new in (False, True):
                     times, positions = t, y
                     if new:
@@ -132,9 +144,9 @@ def fit_times(demos, repeats: int) -> dict[tuple[str, bool], float]:
                         positions = np.stack([np.interp(times, t, c) for c in y.T], axis=1)
                     else:
                         # Fitted just before: the grid's arrays are kept (the last 8 grids).
-                        DiscreteDMP(N_BASIS, formulation, objective=objective).fit(times, y)
+                        DiscreteDMP(N_BASIS, **options).fit(times, y)
                     start = time.process_time()
-                    DiscreteDMP(N_BASIS, formulation, objective=objective).fit(times, positions)
+                    DiscreteDMP(N_BASIS, **options).fit(times, positions)
                     key = (label, new)
                     best[key] = min(best[key], time.process_time() - start)
     return best
@@ -177,6 +189,7 @@ def main() -> None:
     parser.add_argument("--noisy", type=int, default=100, help="number of noisy recordings")
     parser.add_argument("--synthetic", type=int, default=50, help="number of rest-to-rest demos")
     parser.add_argument("--repeats", type=int, default=10, help="timing rounds")
+    parser.add_argument("--no-timing", action="store_true", help="accuracy figures only")
     parser.add_argument(
         "--hold-weights", type=float, nargs="*", default=[],
         help="also sweep the weight of the hold rows on LASA: reproduction and drift after T",
@@ -190,14 +203,24 @@ def main() -> None:
         f"noisy human-like recordings (synthetic), {args.noisy}": noisy_recordings(args.noisy),
         f"rest-to-rest (synthetic), {args.synthetic}": rest_to_rest(args.synthetic),
     }
-    print("| data | " + " | ".join(f"{label}: median | worst" for label, _, _ in CONFIGS) + " |")
+    print("reproduction error (RMS over the extent), then the drift from the goal after the "
+          "duration (largest distance over the extent):")
+    print("| data | " + " | ".join(f"{label}: median | worst" for label, _ in CONFIGS) + " |")
     print("|---|" + "---|---|" * len(CONFIGS))
+    drift_rows = []
     for name, demos in sets.items():
-        row = [name]
-        for _, formulation, objective in CONFIGS:
-            err = errors(demos, formulation, objective)
+        row, drift_row = [name], [name]
+        for _, options in CONFIGS:
+            err, drift = errors(demos, options)
             row += [f"{100 * np.median(err):.4f} %", f"{100 * np.max(err):.4f} %"]
+            drift_row += [f"{100 * np.median(drift):.2f} %", f"{100 * np.max(drift):.2f} %"]
         print("| " + " | ".join(row) + " |")
+        drift_rows.append(drift_row)
+    print()
+    for drift_row in drift_rows:
+        print("| " + " | ".join(drift_row) + " |")
+    if args.no_timing:
+        return
     lasa = sets["LASA, 210 demonstrations"]
     times = fit_times(lasa[::35], args.repeats)
     print("fit time, one LASA demo (1000 samples, 2 DOF), minimum process CPU time, interleaved:")
@@ -207,7 +230,7 @@ def main() -> None:
     ):
         before = times[(CONFIGS[0][0], new)]
         print(f" {what}:")
-        for label, _, _ in CONFIGS:
+        for label, _ in CONFIGS:
             value = times[(label, new)]
             print(f"  {label}: {1e3 * value:.2f} ms ({value / before:.2f}x)")
 
