@@ -89,18 +89,18 @@ from dmpkit.primitives.discrete_replay import (
     SAMPLES_PER_KERNEL,
     _as_demos,
     _densify_rows,
+    _held_targets,
     _hold_at_goal,
     _integrate_spring,
     _phase_rows,
+    _replay_forcing_rows,
     _replay_objective,
     _replay_rows,
     _warn_degenerate,
     free_start_velocity,
-    held_targets,
     hold_times,
     replay_design,
     replay_fit_operator,
-    replay_forcing_rows,
     unit_times,
 )
 from dmpkit.primitives.discrete_runner import (
@@ -512,7 +512,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                     start, known, goal, transport, states[:replayed], basis[:replayed],
                     n_recorded,
                 )
-                residual = held_targets(demo.y[:n_recorded], replayed - n_recorded) - free
+                residual = _held_targets(demo.y[:n_recorded], replayed - n_recorded) - free
                 if estimated[k]:
                     gram, rhs, offset, slope = free_start_velocity(
                         design, gram, residual, response
@@ -528,7 +528,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 )
                 basis = normalized_design(s, centres, widths)
             if replay and n_hold:
-                s, gate, target, basis = replay_forcing_rows(
+                s, gate, target, basis = _replay_forcing_rows(
                     s, gate, target, basis, n_hold, position_hold
                 )
             designs.append(basis * gate[:, None])

@@ -66,7 +66,7 @@ HOLD_POSITION_WEIGHT = 1e-5
 """With a hold kernel, the ``"replay"`` objective's hold is position rows at the goal, each
 weighing this much of a recording's row (on LASA, 50 kernels: the worst reproduction error falls
 from 0.054 % to 0.049 % of the extent, the median from 0.0196 % to 0.0188 %, the largest drift
-from the goal after the duration from 22 % to 16 %)."""
+from the goal after the duration from 22 % to 15.5 %)."""
 SAMPLES_PER_KERNEL = 10
 """A demonstration with fewer samples than this per kernel is fitted on rows interpolated onto
 a finer grid, so the forcing term is constrained between its samples too."""
@@ -193,7 +193,7 @@ def _replay_rows(
     The last is the replay's response to a unit ``tau * start_velocity``. The unit responses and
     ``M^T M`` depend on the grid alone and are kept for the last few grids
     (:class:`_ResponseCache`). Rows after the first ``n_recorded`` (the position hold) are
-    scaled by ``sqrt(HOLD_POSITION_WEIGHT)``, as their targets must be (:func:`held_targets`).
+    scaled by ``sqrt(HOLD_POSITION_WEIGHT)``, as their targets must be (:func:`_held_targets`).
     """
     n_basis = centres.size
     responses, gram = _responses_and_gram(
@@ -267,7 +267,7 @@ def hold_row_weights(n_rows: int, n_hold: int) -> np.ndarray:
     return rows
 
 
-def held_targets(y: np.ndarray, n_hold: int) -> np.ndarray:
+def _held_targets(y: np.ndarray, n_hold: int) -> np.ndarray:
     """Return the replay rows' targets: the recording, then ``n_hold`` rows at its last sample.
 
     The hold's rows are scaled by ``sqrt(HOLD_POSITION_WEIGHT)``, as :func:`_replay_rows` scales
@@ -279,7 +279,7 @@ def held_targets(y: np.ndarray, n_hold: int) -> np.ndarray:
     return np.concatenate([y, rest])
 
 
-def replay_forcing_rows(s, gate, target, basis, n_hold, position_hold):
+def _replay_forcing_rows(s, gate, target, basis, n_hold, position_hold):
     """Return the forcing rows of a ``"replay"`` fit whose last ``n_hold`` rows are its hold.
 
     With a position hold (a model with a hold kernel) the replay rows keep the goal and the
@@ -776,7 +776,7 @@ def replay_fit_operator(
     combined[-1] -= unit[:, 2] + unit[:, 3]
     velocity = response[:n] / norm
     if replayed > n:
-        # The hold's targets are the last sample, scaled as their rows are (held_targets).
+        # The hold's targets are the last sample, scaled as their rows are (_held_targets).
         root = np.sqrt(HOLD_POSITION_WEIGHT)
         held = response[n:].sum()
         combined[-1] += root * (kernels[n:].sum(axis=0) - slope * held)
