@@ -202,6 +202,10 @@ def forcing_sample(
         du[j] = amplitude[j] * (dgate * shape + gate * ds * dshape) + spring * ds * span[j]
 
 
+_HEADER = 7
+"""Entries of :func:`step_constants` before its phase pack: ``n, K, D`` and the 4 ``params``."""
+
+
 def step_constants(
     phase_pack: np.ndarray,
     basis: np.ndarray,
@@ -254,7 +258,7 @@ def with_step(
     """
     out = constants.copy()
     if phase_pack is not None:
-        out[7 : 7 + phase_pack.size] = phase_pack.ravel()
+        out[_HEADER : _HEADER + phase_pack.size] = phase_pack.ravel()
     out[out.size - step_map.size :] = step_map.ravel()
     return out
 
@@ -263,8 +267,8 @@ def with_step(
 def _step_views(c):
     """Return the arrays of :func:`step_constants`, as views of the packed array."""
     n, k, d = int(c[0]), int(c[1]), int(c[2])
-    params = c[3:7]
-    o = 7
+    params = c[3:_HEADER]
+    o = _HEADER
     pack = c[o : o + n * (2 * n + 2)].reshape((n, 2 * n + 2))
     o += n * (2 * n + 2)
     basis = c[o : o + 2 * k].reshape((2, k))
