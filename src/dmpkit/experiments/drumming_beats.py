@@ -165,7 +165,8 @@ def check_tempo(value, name: str) -> float:
 
 def minimum_jerk(u: np.ndarray) -> np.ndarray:
     """``s(u) = 10 u^3 - 15 u^4 + 6 u^5`` on ``[0, 1]``, 0 before and 1 after."""
-    u = np.clip(u, 0.0, 1.0)
+    # One plain float (the metronome at every control tick): float arithmetic, no array.
+    u = min(max(u, 0.0), 1.0) if type(u) is float else np.clip(u, 0.0, 1.0)
     return u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
 
 
@@ -211,13 +212,10 @@ class TempoProfile:
 
     def tempo(self, t) -> np.ndarray:
         """Tempo (beats a minute) at times ``t``."""
-        if type(t) is float:
-            # One time, as the metronome asks at every control tick: float arithmetic.
-            u = min(max((t - self.change_at) / self.ramp, 0.0), 1.0)
-            ramp = u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
-            return np.float64(self.bpm + (self.bpm_after - self.bpm) * ramp)
-        u = (np.asarray(t, float) - self.change_at) / self.ramp
-        return self.bpm + (self.bpm_after - self.bpm) * minimum_jerk(u)
+        one = type(t) is float  # one time, as the metronome asks at every control tick
+        u = ((t if one else np.asarray(t, float)) - self.change_at) / self.ramp
+        tempo = self.bpm + (self.bpm_after - self.bpm) * minimum_jerk(u)
+        return np.float64(tempo) if one else tempo
 
     def beats(self, t) -> np.ndarray:
         """Beats elapsed since ``t = 0``, ``n(t)``."""
