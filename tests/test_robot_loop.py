@@ -303,6 +303,23 @@ def test_measured_site_velocity_and_a_trigger_on_its_zero_crossing():
         loop.on(VelocityZeroCrossing(0), print)
 
 
+def test_site_and_body_signals_read_the_loops_own_measurements():
+    """The triggers' signals resolve their site or body once; they read what the loop reads."""
+    from dmpkit.robot.triggers import measured_signal
+
+    loop = _press_stick(0.02)
+    loop.run(0.2)
+    site = measured_signal(loop.physics, loop.controller.joints, site="right_stick_tip")(loop)
+    np.testing.assert_array_equal(site[0], loop.site("right_stick_tip"))
+    np.testing.assert_array_equal(site[1], loop.site_velocity("right_stick_tip"))
+    body = measured_signal(loop.physics, loop.controller.joints, body="right_hand")(loop)
+    np.testing.assert_array_equal(body[0], loop.physics.body_position("right_hand"))
+    np.testing.assert_array_equal(body[1], loop.body_velocity("right_hand"))
+    assert np.any(body[1] != 0.0)
+    with pytest.raises(ValueError, match="no body"):
+        measured_signal(loop.physics, loop.controller.joints, body="nose")
+
+
 def test_loop_starts_from_a_runners_state_or_settles_to_it():
     from dmpkit.primitives.rhythmic import RhythmicDMP
 

@@ -129,20 +129,21 @@ def measured_signal(
     given = [x is not None for x in (site, body, names, signal)]
     if sum(given) != 1:
         raise ValueError("give exactly one of site, body, joints or signal")
+    # The id resolved once: the signal is read at every tick.
     if site is not None:
         kind = mujoco.mjtObj.mjOBJ_SITE
         sid = physics.id(kind, site, "site")
 
-        # The id resolved once: the signal is read at every tick.
         def from_site(lp, _i=sid, _k=kind):
             return lp.data.site_xpos[_i].copy(), lp.physics.object_velocity(_k, _i)
 
         return from_site
     if body is not None:
-        bid = physics.id(mujoco.mjtObj.mjOBJ_BODY, body, "body")
+        kind = mujoco.mjtObj.mjOBJ_BODY
+        bid = physics.id(kind, body, "body")
 
-        def from_body(lp, _b=body, _i=bid):
-            return lp.data.xpos[_i].copy(), lp.body_velocity(_b)
+        def from_body(lp, _i=bid, _k=kind):
+            return lp.data.xpos[_i].copy(), lp.physics.object_velocity(_k, _i)
 
         return from_body
     if names is not None:
