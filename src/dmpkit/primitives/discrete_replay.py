@@ -502,19 +502,21 @@ def unit_times(t: np.ndarray, hold: float = 0.0) -> np.ndarray:
     # An affine map keeps equal steps equal (to rounding, far below the runs' tolerance).
     if len(_uniform_runs(t)) == 1:
         return _even_unit_times(t.size, float(hold))
-    unit = (t - t[0]) / (t[-1] - t[0])
-    if hold:
-        unit = np.concatenate([unit, hold_times(1.0, 1.0, t.size, hold)])
-    return unit
+    return _with_hold((t - t[0]) / (t[-1] - t[0]), hold)
 
 
 @functools.lru_cache(maxsize=16)
 def _even_unit_times(n_samples: int, hold: float) -> np.ndarray:
-    unit = np.linspace(0.0, 1.0, n_samples)
-    if hold:
-        unit = np.concatenate([unit, hold_times(1.0, 1.0, n_samples, hold)])
+    unit = _with_hold(np.linspace(0.0, 1.0, n_samples), hold)
     unit.setflags(write=False)
     return unit
+
+
+def _with_hold(unit: np.ndarray, hold: float) -> np.ndarray:
+    """Return unit-duration times followed by the hold's (:func:`hold_times`) when ``hold > 0``."""
+    if not hold:
+        return unit
+    return np.concatenate([unit, hold_times(1.0, 1.0, unit.size, hold)])
 
 
 def _uniform_runs(times: np.ndarray, rtol: float = 1e-9) -> tuple[tuple[int, int], ...]:
