@@ -316,6 +316,8 @@ def _check_array(value: Any, field: Field, label: str, dims: dict[str, int]) -> 
         raise ValueError(f"{label} contains NaN or infinite values")
     if field.positive and np.any(arr <= 0):
         raise ValueError(f"{label} must be > 0 everywhere")
+    if field.nonnegative and np.any(arr < 0):
+        raise ValueError(f"{label} must be >= 0 everywhere")
     return arr
 
 

@@ -45,8 +45,8 @@ class Field:
     ``kind`` is ``"float"``, ``"int"``, ``"bool"``, ``"str"``, ``"array"`` or ``"json"`` (any
     plain JSON value with finite numbers, kept as read). An array's ``shape`` names its
     dimensions symbolically (e.g. ``("D", "K")``); every use of a name must have one length across
-    the file. ``options`` restricts a string; ``positive`` requires values > 0. A key that is not
-    ``required`` may be absent (the decoder then uses its default).
+    the file. ``options`` restricts a string; ``positive`` requires values > 0, ``nonnegative``
+    values >= 0. A key that is not ``required`` may be absent (the decoder then uses its default).
     """
 
     kind: str
@@ -54,6 +54,7 @@ class Field:
     options: tuple[str, ...] = ()
     positive: bool = False
     required: bool = True
+    nonnegative: bool = False
 
 
 @dataclass(frozen=True)
@@ -154,6 +155,8 @@ def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
         h[name] = float(getattr(config, name))
     state = {name: _floats(getattr(model, name + "_")) for name in _DISCRETE_STATE}
     state["duration"] = float(model.duration_)
+    if hasattr(model, "forcing_weight_"):
+        state["forcing_weight"] = _floats(model.forcing_weight_)
     return h, state
 
 
@@ -168,6 +171,8 @@ def _decode_discrete(h: dict, state: dict) -> DiscreteDMP:
     for name in _DISCRETE_STATE:
         setattr(model, name + "_", state[name])
     model.duration_ = state["duration"]
+    if "forcing_weight" in state:
+        model.forcing_weight_ = state["forcing_weight"]
     return model
 
 
@@ -183,6 +188,8 @@ DISCRETE_TYPE = ModelType(
         "goal": Field("array", ("D",)),
         "start_velocity": Field("array", ("D",)),
         "duration": _POSITIVE,
+        # Files from before it: the fit's forcing weight of each DOF is not known.
+        "forcing_weight": Field("array", ("D",), required=False, nonnegative=True),
     },
     _encode_discrete,
     _decode_discrete,

@@ -91,16 +91,18 @@ from dmpkit.primitives.discrete_replay import (
     _densify_rows,
     _held_targets,
     _hold_at_goal,
-    _integrate_spring,
     _phase_rows,
     _replay_forcing_rows,
     _replay_objective,
     _replay_rows,
     _warn_degenerate,
+    forcing_target,
     free_start_velocity,
     hold_times,
     replay_design,
     replay_fit_operator,
+    replay_gcv_weights,
+    target_response,
     unit_times,
 )
 from dmpkit.primitives.discrete_runner import (
@@ -312,7 +314,19 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 f"objective='replay' needs learner='ridge' (the {self.learner!r} learner fits "
                 "each kernel locally); use objective='forcing' or 'auto'"
             )
-        positive_float(self.forcing_weight, "forcing_weight", allow_zero=True)
+        if isinstance(self.forcing_weight, str):
+            if self.forcing_weight != "gcv":
+                raise ValueError(
+                    f"forcing_weight must be a number >= 0 or 'gcv', got {self.forcing_weight!r}"
+                )
+            if self.objective == "forcing" or self.learner != "ridge":
+                raise ValueError(
+                    "forcing_weight='gcv' chooses the weight of the 'replay' objective; "
+                    f"objective={self.objective!r} with learner={self.learner!r} fits the "
+                    "forcing term alone"
+                )
+        else:
+            positive_float(self.forcing_weight, "forcing_weight", allow_zero=True)
         return {
             "form": form,
             "system": form.make_phase(alpha_z, alpha_phase),
@@ -450,6 +464,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             "use fewer kernels (n_basis), a shorter hold or a coarser demonstration",
         )
         centres, widths, held = self._kernel_layout(config)
+        gcv = replay and isinstance(self.forcing_weight, str)
         # With a hold kernel the replay objective holds the goal by position rows, in the
         # acceleration-level formulations (in schaal2003's velocity form they also bend the
         # start of a coarsely sampled demonstration: its forcing rows hold it).
@@ -464,14 +479,17 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             and not form.velocity_form
             and self.differentiation in LINEAR_METHODS
             and demos[0].n_samples >= dense
+            and not gcv
         ):
             # Positions alone: their derivatives, and so the whole replay fit, are linear in the
             # positions (replay_fit_operator).
             return self._fit_linear(
                 demos[0], config, centres, widths, transport, dof_names, position_hold
             )
+        derived = [(demo.yd is None, demo.ydd is None) for demo in demos]
         demos = [with_derivatives(demo, self.differentiation) for demo in demos]
         blocks, replays, designs, velocities = [], [], [], [None] * len(demos)
+        residual_norms, hold_rows, answers = [], [], []
         # The grids on a unit duration, with the tau of a unit duration (unit_times): the
         # phase rows and the replay design are kept per sample count, not per duration.
         unit_tau = system.tau_for_duration(1.0, config["convergence"])
@@ -488,14 +506,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             start, goal = demo.y[0], demo.y[-1]
             if form.amplitude_scaled:
                 _warn_degenerate(goal - start, np.ptp(demo.y, axis=0))
-            if form.velocity_form:
-                z_demo = _integrate_spring(demo, times, goal, alpha_z, beta_z, tau)
-                target = tau * demo.yd - z_demo
-            else:
-                # tau^2 ydd - alpha_z (beta_z (g - y) - tau yd), accumulated in place.
-                target = demo.ydd * tau**2
-                target += (alpha_z * tau) * demo.yd
-                target += stiffness * (demo.y - goal)
+            target = forcing_target(form, demo, times, goal, alpha_z, beta_z, tau)
             target -= form.offset(goal, start, s, stiffness)
             if transport is not None:
                 carried = gate * (basis @ transport)
@@ -513,14 +524,27 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                     n_recorded,
                 )
                 residual = _held_targets(demo.y[:n_recorded], replayed - n_recorded) - free
+                norm = np.einsum("td,td->d", residual, residual)
                 if estimated[k]:
                     gram, rhs, offset, slope = free_start_velocity(
                         design, gram, residual, response
                     )
                     velocities[k] = (offset, slope, tau)
+                    norm -= offset**2 * float(response @ response)
                 else:
                     rhs = design.T @ residual
                 replays.append((gram, rhs))
+                residual_norms.append(norm)
+                hold_rows.append(0 if position_hold else n_hold)
+                if gcv:
+                    # How the forcing target answers the replay's own kernel responses (the
+                    # forcing rows' share of the fit's effective parameters), processed with it.
+                    answer = target_response(
+                        form, demo, n_recorded, design[:n_recorded],
+                        np.outer(response[:n_recorded], slope) if estimated[k] else None,
+                        derived[k], self.differentiation, times, alpha_z, beta_z, tau,
+                    )
+                    target = np.concatenate([target, answer], axis=1)
             if self.learner != "rfwr" and n_recorded < dense:
                 # RFWR grows its own kernels; the fixed bases need rows between coarse samples.
                 s, gate, target = _densify_rows(
@@ -531,6 +555,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 s, gate, target, basis = _replay_forcing_rows(
                     s, gate, target, basis, n_hold, position_hold
                 )
+            if gcv:
+                target, answer = target[:, :n_dof], target[:, n_dof:]
+                answers.append(answer)
             designs.append(basis * gate[:, None])
             blocks.append(
                 RegressionBlock(
@@ -540,21 +567,15 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                     target,
                 )
             )
-        if self.learner == "rfwr":
-            centres, widths, weights = fit_forcing_rfwr(
-                np.concatenate([b.s for b in blocks]),
-                np.concatenate([b.regressor for b in blocks]),
-                np.concatenate([b.target for b in blocks]),
-                **(self.rfwr_params or {}),
+        gcv_terms = None
+        if gcv:
+            gcv_terms = (
+                answers, hold_rows, residual_norms, sum(d.n_samples for d in demos),
+                sum(estimated) + len(demos),
             )
-        elif self.learner == "ridge":
-            grams, rhss = gram_blocks(blocks, centres, widths, designs)
-            if replay:
-                grams, rhss = _replay_objective(grams, rhss, replays, self.forcing_weight)
-            amplitudes = np.array([block.amplitude for block in blocks])
-            weights = solve_ridge(grams, rhss, amplitudes, self.ridge)
-        else:
-            weights = fit_lwr(blocks, centres, widths)
+        centres, widths, weights, forcing_weight = self._solve(
+            blocks, designs, replays, centres, widths, gcv_terms
+        )
         self.centres_ = np.array(centres)
         self.widths_ = np.array(widths)
         self.weights_ = weights
@@ -566,7 +587,38 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         ) / len(demos)
         self.duration_ = sum(d.duration for d in demos) / len(demos)
         self.dof_names_ = dof_names
+        self.forcing_weight_ = forcing_weight
         return self
+
+    def _solve(self, blocks, designs, replays, centres, widths, gcv_terms):
+        """Return the fit's centres, widths and weights, and each DOF's forcing weight.
+
+        ``gcv_terms``: :func:`replay_gcv_weights`'s further arguments when GCV chooses the
+        forcing weight (``answers, hold_rows, residual_norms, n_rows, n_eliminated``).
+        """
+        amplitudes = np.array([block.amplitude for block in blocks])
+        fixed = np.full(amplitudes.shape[1], float(0.0 if gcv_terms else self.forcing_weight))
+        if self.learner == "rfwr":
+            centres, widths, weights = fit_forcing_rfwr(
+                np.concatenate([b.s for b in blocks]),
+                np.concatenate([b.regressor for b in blocks]),
+                np.concatenate([b.target for b in blocks]),
+                **(self.rfwr_params or {}),
+            )
+            return centres, widths, weights, fixed
+        if gcv_terms is not None:
+            answers, hold_rows, residual_norms, n_rows, n_eliminated = gcv_terms
+            weights, chosen = replay_gcv_weights(
+                designs, [block.target for block in blocks], answers, hold_rows, replays,
+                residual_norms, amplitudes, self.ridge, n_rows, n_eliminated,
+            )
+            return centres, widths, weights, chosen
+        if self.learner == "lwr":
+            return centres, widths, fit_lwr(blocks, centres, widths), fixed
+        grams, rhss = gram_blocks(blocks, centres, widths, designs)
+        if replays:
+            grams, rhss = _replay_objective(grams, rhss, replays, self.forcing_weight)
+        return centres, widths, solve_ridge(grams, rhss, amplitudes, self.ridge), fixed
 
     def _fit_linear(
         self, demo, config, centres, widths, transport, dof_names, position_hold
@@ -594,6 +646,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         self.start_velocity_ = (velocity @ demo.y - slope @ solved) / tau
         self.duration_ = demo.duration
         self.dof_names_ = dof_names
+        self.forcing_weight_ = np.full(demo.n_dof, float(self.forcing_weight))
         return self
 
     # ------------------------------------------------------------------ evaluation

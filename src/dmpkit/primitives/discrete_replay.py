@@ -30,9 +30,12 @@ from dmpkit._jit import USE_NUMBA
 from dmpkit.data.differentiation import (
     KEPT_GRID_SAMPLES,
     checked_transposed_derivatives,
+    differentiate,
     is_uniform,
 )
 from dmpkit.data.trajectory import Trajectory
+from dmpkit.learning.gcv import GcvSystem, solve_gcv
+from dmpkit.learning.lwr import per_amplitude
 from dmpkit.numerics.basis import normalized_design
 from dmpkit.numerics.linear import (
     cached_hermite_step,
@@ -56,6 +59,8 @@ from dmpkit.numerics.transformation import (
 from dmpkit.primitives.discrete_plan import DegenerateAmplitudeWarning
 from dmpkit.primitives.formulations import Formulation
 
+DEFAULT_FORCING_WEIGHT = 1e-6
+"""``DiscreteDMP``'s default ``forcing_weight``; with ``"gcv"`` the hold's forcing rows keep it."""
 HOLD_SPACING = 4
 """The rows of the learned hold at the goal are this many demo sample steps apart."""
 HOLD_FORCING_WEIGHT = 100.0
@@ -792,3 +797,162 @@ def replay_fit_operator(
     cached = (np.linalg.cholesky(gram), combined.T, velocity, slope)
     _FIT_OPERATORS.put(key, cached)
     return cached
+
+
+def forcing_target(
+    form: Formulation,
+    demo: Trajectory,
+    times: np.ndarray,
+    goal: np.ndarray,
+    alpha_z: float,
+    beta_z: float,
+    tau: float,
+) -> np.ndarray:
+    r"""Return the forcing term that makes the transformation system follow ``demo`` (T, D).
+
+    .. math::
+
+        f_{target} = \tau^2 \ddot y - \alpha_z (\beta_z (g - y) - \tau \dot y)
+
+    for the acceleration-level formulations, :math:`\tau \dot y - z_{demo}` for the velocity form
+    of Schaal et al. (2003), :math:`z_{demo}` the spring's state along the demonstration
+    (:func:`_integrate_spring`); before the formulation's offset and transport are taken off.
+    Linear in the demonstration and the goal together.
+    """
+    if form.velocity_form:
+        return tau * demo.yd - _integrate_spring(demo, times, goal, alpha_z, beta_z, tau)
+    target = demo.ydd * tau**2
+    target += (alpha_z * tau) * demo.yd
+    target += (alpha_z * beta_z) * (demo.y - goal)
+    return target
+
+
+def target_response(
+    form: Formulation,
+    demo: Trajectory,
+    n_recorded: int,
+    responses: np.ndarray,
+    projection: np.ndarray | None,
+    derived: tuple[bool, bool],
+    method: str,
+    times: np.ndarray,
+    alpha_z: float,
+    beta_z: float,
+    tau: float,
+) -> np.ndarray:
+    """Return :func:`forcing_target` of the replay's kernel responses, as if each were a recording.
+
+    ``responses`` (n_recorded, K) are the replay's positions per unit weight on the recorded
+    samples, less ``projection`` (n_recorded, K) where the fit estimates the start velocity (its
+    answer to each weight, :func:`free_start_velocity`). The velocities and accelerations the fit
+    derived from the positions (``derived``: whether ``yd``, ``ydd`` were) are derived from them
+    by ``method`` too; those given with the demonstration do not depend on its positions and
+    answer zero, as does the hold at the goal. The result, on the held demonstration's rows, is
+    the target's derivative with respect to the recording in the directions the fit can move the
+    replay (start and goal held).
+    """
+    n_rows, n_basis = times.size, responses.shape[1]
+    if projection is not None:
+        responses = responses - projection
+    yd = ydd = None
+    if any(derived):
+        yd, ydd = differentiate(demo.t[:n_recorded], responses, method)
+    rows = np.zeros((3, n_rows, n_basis))
+    rows[0, :n_recorded] = responses
+    if derived[0]:
+        rows[1, :n_recorded] = yd
+    if derived[1]:
+        rows[2, :n_recorded] = ydd
+    answer = Trajectory._from_checked(demo.t, rows[0], rows[1], rows[2])
+    return forcing_target(form, answer, times, np.zeros(n_basis), alpha_z, beta_z, tau)
+
+
+def replay_gcv_weights(
+    designs: list[np.ndarray],
+    targets: list[np.ndarray],
+    answers: list[np.ndarray],
+    hold_rows: list[int],
+    replays: list[tuple[np.ndarray, np.ndarray]],
+    residual_norms: list[np.ndarray],
+    amplitude: np.ndarray,
+    ridge: float,
+    n_rows: int,
+    n_eliminated: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Return the weights (D, K) of a ``"replay"`` fit whose forcing weight GCV chooses, and it.
+
+    The objective of :func:`_replay_objective` with the recording's forcing rows weighted by
+    :math:`\mu_j = \lambda_j S_p / S_f` per DOF, :math:`\lambda_j` chosen by generalised
+    cross-validation of the replay's position error (:func:`~dmpkit.learning.gcv.solve_gcv`):
+    a recording whose samples carry noise the kernels can follow (a coarse one, few samples per
+    kernel) is fitted closer to its forcing target, computed from smoothed derivatives, and
+    a clean or densely sampled one closer to its positions. The hold's forcing rows keep the
+    weight they have at :data:`DEFAULT_FORCING_WEIGHT`.
+
+    Parameters
+    ----------
+    designs, targets : lists of arrays (R, K), (R, D)
+        Each demonstration's gated basis and forcing target, its last ``hold_rows`` rows the
+        hold's (weighted as in :func:`hold_row_weights`).
+    answers : list of arrays (R, K)
+        Each demonstration's :func:`target_response` on the same rows (weighted alike): with it
+        the effective number of parameters counts what the forcing rows take from the
+        positions through the derivatives computed from them.
+    replays : list of (array (K, K), array (K, D))
+        Each demonstration's replay normal equations (start velocity projected off).
+    residual_norms : list of arrays (D,)
+        Each demonstration's squared norm of its weight-free replay residual (projected off).
+    amplitude : array (n_demos, D)
+        The formulation's amplitude ``a_dj``.
+    ridge : float
+        Relative ridge, as in :func:`~dmpkit.learning.lwr.solve_ridge`.
+    n_rows : int
+        The recorded samples of all demonstrations (the replay's rows that are data).
+    n_eliminated : int
+        Start velocities estimated by the fit (one per such demonstration).
+    """
+    split, coupling = [], []
+    for design, target, answer, n_hold in zip(designs, targets, answers, hold_rows, strict=True):
+        keep = design.shape[0] - n_hold
+        recorded, rest = design[:keep], design[keep:]
+        split.append((
+            recorded.T @ recorded, recorded.T @ target[:keep], rest.T @ rest, rest.T @ target[keep:]
+        ))
+        coupling.append((recorded.T @ answer[:keep], rest.T @ answer[keep:]))
+    scale = _forcing_scale(
+        [g for g, _ in replays], [gf + gh for gf, _, gh, _ in split], 1.0
+    )
+    hold_weight = DEFAULT_FORCING_WEIGHT * scale
+    beta = amplitude[np.argmax(np.abs(amplitude), axis=0), np.arange(amplitude.shape[1])]
+    alpha = np.divide(amplitude, beta, out=np.zeros_like(amplitude), where=beta != 0)
+    shared = np.allclose(alpha, alpha[:, :1], rtol=1e-12, atol=0.0)
+    groups = [np.arange(amplitude.shape[1])] if shared else [[j] for j in range(alpha.shape[1])]
+    n_basis = designs[0].shape[1]
+    solved = np.empty((n_basis, amplitude.shape[1]))
+    chosen = np.empty(amplitude.shape[1])
+    for dofs in groups:
+        a = alpha[:, dofs[0]]  # a_dj = alpha_dj beta_j: the fit solves for beta_j w_j
+        data_gram = sum(ad**2 * gp for ad, (gp, _) in zip(a, replays, strict=True))
+        data_rhs = sum(ad * rp[:, dofs] for ad, (_, rp) in zip(a, replays, strict=True))
+        fixed_gram = data_gram + hold_weight * sum(
+            ad**2 * gh for ad, (_, _, gh, _) in zip(a, split, strict=True)
+        )
+        fixed_rhs = data_rhs + hold_weight * sum(
+            ad * rh[:, dofs] for ad, (_, _, _, rh) in zip(a, split, strict=True)
+        )
+        chosen_gram = scale * sum(ad**2 * gf for ad, (gf, *_) in zip(a, split, strict=True))
+        chosen_rhs = scale * sum(ad * rf[:, dofs] for ad, (_, rf, *_) in zip(a, split, strict=True))
+        eye = np.eye(n_basis) / n_basis
+        system = GcvSystem(
+            data_gram, data_rhs, sum(r[dofs] for r in residual_norms),
+            fixed_gram + ridge * np.trace(fixed_gram) * eye, fixed_rhs,
+            chosen_gram + ridge * np.trace(chosen_gram) * eye, chosen_rhs,
+            n_rows=n_rows, n_eliminated=n_eliminated,
+            fixed_response=data_gram + hold_weight * sum(
+                ad**2 * ch for ad, (_, ch) in zip(a, coupling, strict=True)
+            ),
+            chosen_response=scale
+            * sum(ad**2 * cr for ad, (cr, _) in zip(a, coupling, strict=True)),
+        )
+        solved[:, dofs], chosen[dofs] = solve_gcv(system)
+    return per_amplitude(solved.T, beta), chosen
