@@ -15,11 +15,15 @@ extent), median and worst over
 each with 50 kernels and otherwise default settings, for the former defaults (formulation
 ``hoffmann2009``, ``objective="forcing"``, the acceleration-level fit), the new default
 formulation ``minjerk`` with the forcing fit, the new defaults (``minjerk`` with
-``objective="replay"``), and the defaults with ``hold_kernel=True`` (a 51st kernel after the
-duration, the goal held by position rows). A second table gives each one's drift from the goal
-after the duration. The last rows give the fit times (minimum process CPU time of one fit, the
-configurations interleaved on 6 LASA demonstrations), on a sample count not fitted before and on
-a grid fitted before, and their ratio to the former default's (``--no-timing`` leaves them out).
+``objective="replay"``), the defaults with ``hold_kernel=True`` (a 51st kernel after the
+duration, the goal held by position rows) and with ``forcing_weight="gcv"`` (the forcing
+weight chosen per DOF by generalised cross-validation). A second table gives each one's drift
+from the goal after the duration. A table before them fits sensor-noise strokes (synthetic,
+made here: 91 samples at 200 Hz, white noise of 0.1 % of the extent, the derivatives smoothed
+and given) and compares the replays with the clean movement. The last rows give the fit times
+(minimum process CPU time of one fit, the configurations interleaved on 6 LASA demonstrations),
+on a sample count not fitted before and on a grid fitted before, and their ratio to the former
+default's (``--no-timing`` leaves them out).
 Timings depend on
 the machine; the accuracy figures do not.
 """
@@ -103,7 +107,59 @@ CONFIGS = (
     ("minjerk, forcing fit", {"formulation": "minjerk", "objective": "forcing"}),
     ("now: minjerk, replay fit (defaults)", {"formulation": "minjerk", "objective": "replay"}),
     ("defaults with hold_kernel=True", {"hold_kernel": True}),
+    ("defaults with forcing_weight='gcv'", {"forcing_weight": "gcv"}),
 )
+
+
+def sensor_strokes(n: int, seed: int = 2) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Synthetic sensor recordings: (t, clean, recorded), a fast 3-DOF stroke with white noise.
+
+    91 samples over 0.45 s (200 Hz), a minimum-jerk transfer plus a bump per DOF, moving on at
+    its end; white Gaussian noise of 0.1 % of the extent on every sample (joint encoders).
+    """
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 0.45, 91)
+    u = t / t[-1]
+    strokes = []
+    for _ in range(n):
+        clean = minimum_jerk(u)[:, None] * rng.normal(size=3)
+        clean += np.sin(np.pi * u)[:, None] ** 2 * rng.normal(size=3) * 0.3
+        clean += u[:, None] * rng.normal(size=3) * 0.2
+        extent = np.max(np.ptp(clean, axis=0))
+        strokes.append((t, clean, clean + 0.001 * extent * rng.normal(size=clean.shape)))
+    return strokes
+
+
+def sensor_table(strokes) -> None:
+    """Print each configuration's replay against the clean stroke, the derivatives smoothed.
+
+    The derivatives are the Whittaker smoother's (bandwidth 3 % of the duration) of the noisy
+    positions, given to ``fit`` as a user with encoder data would; the error is the replay's
+    RMS distance from the clean movement over the extent, the peak the largest acceleration
+    after the first 5 % of the duration (the start is the noisy first sample) over the clean
+    movement's largest.
+    """
+    from dmpkit.data.differentiation import differentiate
+
+    print(f"sensor-noise strokes (synthetic), {len(strokes)}, derivatives smoothed and given; "
+          "error against the clean movement | peak acceleration / the clean one's:")
+    print("| configuration | error: median | worst | peak ratio: median | worst |")
+    print("|---|---|---|---|---|")
+    for label, options in CONFIGS:
+        errs, peaks = [], []
+        for t, clean, y in strokes:
+            yd, ydd = differentiate(t, y, "whittaker", bandwidth=0.03)
+            dmp = DiscreteDMP(N_BASIS, **options).fit(t, y, yd, ydd)
+            replay = dmp.rollout(dt=(t[1] - t[0]) / 4, t_end=t[-1])
+            at = np.stack([np.interp(t, replay.t, c) for c in replay.y.T], axis=1)
+            errs.append(relative_rms(at, clean))
+            clean_acc = np.gradient(np.gradient(clean, t, axis=0), t, axis=0)
+            late = replay.t > 0.05 * t[-1]
+            peaks.append(np.abs(replay.ydd[late]).max() / np.abs(clean_acc).max())
+        e, p = 100 * np.array(errs), np.array(peaks)
+        print(f"| {label} | {np.median(e):.4f} % | {e.max():.4f} % | {np.median(p):.2f} | "
+              f"{p.max():.2f} |")
+    print()
 
 
 def errors(demos, options: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -188,6 +244,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--noisy", type=int, default=100, help="number of noisy recordings")
     parser.add_argument("--synthetic", type=int, default=50, help="number of rest-to-rest demos")
+    parser.add_argument("--sensor", type=int, default=50, help="number of sensor-noise strokes")
     parser.add_argument("--repeats", type=int, default=10, help="timing rounds")
     parser.add_argument("--no-timing", action="store_true", help="accuracy figures only")
     parser.add_argument(
@@ -198,6 +255,8 @@ def main() -> None:
     print(f"machine: {cpu_description()}")
     if args.hold_weights:
         hold_sweep(lasa_demos(), args.hold_weights)
+    if args.sensor:
+        sensor_table(sensor_strokes(args.sensor))
     sets = {
         "LASA, 210 demonstrations": lasa_demos(),
         f"noisy human-like recordings (synthetic), {args.noisy}": noisy_recordings(args.noisy),

@@ -88,13 +88,13 @@ def test_the_effective_parameters_are_the_trace_of_the_fit_as_a_map_of_the_posit
     if given:
         args = (args[0], np.gradient(args[0], t, axis=0))
     seen = {}
-    solve = replay.solve_gcv
 
     def spy(system, grid=GCV_GRID):
-        seen["dof"] = gcv_scores(system, grid)[1]
-        return solve(system, grid)
+        scores, dof = gcv_scores(system, grid)
+        seen.update(zip(grid.tolist(), dof, strict=True))
+        return scores, dof
 
-    monkeypatch.setattr(replay, "solve_gcv", spy)
+    monkeypatch.setattr(replay, "gcv_scores", spy)
     options = {"formulation": formulation, "hold": 0.0}
     DiscreteDMP(8, forcing_weight="gcv", **options).fit(t, y, *args)
     for k in (8, 40):
@@ -109,7 +109,7 @@ def test_the_effective_parameters_are_the_trace_of_the_fit_as_a_map_of_the_posit
             moved = y.copy()
             moved[i, 0] += eps
             trace += (replayed(moved)[i] - base[i]) / eps
-        assert seen["dof"][k] == pytest.approx(trace, abs=0.01)
+        assert seen[float(GCV_GRID[k])] == pytest.approx(trace, abs=0.01)
 
 
 @pytest.mark.parametrize(

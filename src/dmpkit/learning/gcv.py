@@ -113,11 +113,25 @@ def solve_gcv(
     """
     basis = _eigenbasis(system)
     scores, _ = _scores(system, basis, grid)
-    best = np.where(np.isfinite(scores).any(axis=0), np.argmin(scores, axis=0), grid.size - 1)
-    lam = grid[best]
+    lam = grid[best_weights(scores)]
+    return _solve(basis, lam), lam
+
+
+def best_weights(scores: np.ndarray) -> np.ndarray:
+    """Return each column's index of lowest score (L, C); the last where every score is ``inf``."""
+    last = scores.shape[0] - 1
+    return np.where(np.isfinite(scores).any(axis=0), np.argmin(scores, axis=0), last)
+
+
+def solve_at(system: GcvSystem, weights: np.ndarray) -> np.ndarray:
+    """Return the minimisers of :math:`J` (K, C), column ``j`` at the weight ``weights[j]``."""
+    return _solve(_eigenbasis(system), np.asarray(weights, float))
+
+
+def _solve(basis: tuple, lam: np.ndarray) -> np.ndarray:
     beta, modes, _, _, fixed, chosen, _, _ = basis
     z = (fixed + lam * chosen) / (beta[:, None] + lam * (1.0 - beta[:, None]))
-    return modes @ z, lam
+    return modes @ z
 
 
 def _eigenbasis(system: GcvSystem):

@@ -124,7 +124,7 @@ class CartesianDMP(ParamsMixin):
         hold: float = _DISCRETE_DEFAULTS["hold"],
         hold_kernel: bool = _DISCRETE_DEFAULTS["hold_kernel"],
         objective: str = _DISCRETE_DEFAULTS["objective"],
-        forcing_weight: float = _DISCRETE_DEFAULTS["forcing_weight"],
+        forcing_weight: float | str = _DISCRETE_DEFAULTS["forcing_weight"],
     ) -> None:
         self.n_basis = n_basis
         self.formulation = formulation

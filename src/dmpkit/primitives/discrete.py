@@ -32,6 +32,9 @@ References
 .. [3] Hoffmann, H., Pastor, P., Park, D.-H., Schaal, S. (2009). Biologically-inspired dynamical
    systems for movement generation: automatic real-time goal adaptation and obstacle avoidance.
    IEEE International Conference on Robotics and Automation, 2587-2592.
+.. [4] Craven, P., Wahba, G. (1979). Smoothing noisy data with spline functions: estimating the
+   correct degree of smoothing by the method of generalized cross-validation. Numerische
+   Mathematik, 31(4), 377-403.
 """
 
 from __future__ import annotations
@@ -219,10 +222,17 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         ``forcing_weight``; a bias of the forcing fit no longer integrates into position drift.
         ``"auto"`` (default): ``"replay"`` with the ``"ridge"`` learner, ``"forcing"`` with
         ``"lwr"`` and ``"rfwr"``, which keep their local form.
-    forcing_weight : float
+    forcing_weight : float or "gcv"
         Relative weight ``mu`` of the forcing error in the ``"replay"`` objective (both errors
         normalised by the trace of their Gram matrices; the hold's forcing rows weigh
-        :data:`~dmpkit.primitives.discrete_replay.HOLD_FORCING_WEIGHT` times more).
+        :data:`~dmpkit.primitives.discrete_replay.HOLD_FORCING_WEIGHT` times more). ``"gcv"``:
+        each DOF's weight is chosen from 1e-10 to 1e4 by generalised cross-validation of the
+        replay's position error (Craven and Wahba, 1979), the hold keeping the weight it has at
+        the default 1e-6 (:func:`~dmpkit.primitives.discrete_replay.replay_gcv_weights`). For
+        positions with sensor noise and derivatives smoothed apart from them, which the fixed
+        weight lets the kernels ignore: the replay follows the noise with accelerations several
+        times the movement's. It costs a few milliseconds a fit (the general path, not the
+        linear operator of a recording of positions).
 
     Attributes
     ----------
@@ -235,6 +245,8 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         The demonstrations' mean duration.
     dof_names_ : list of str
         One name per DOF (``fit``'s ``names``, default ``y0, y1, ...``).
+    forcing_weight_ : array (D,)
+        The forcing weight each DOF was fitted with (GCV's choice with ``"gcv"``).
     """
 
     def __init__(
@@ -255,7 +267,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         hold: float = 0.3,
         hold_kernel: bool = False,
         objective: str = "auto",
-        forcing_weight: float = 1e-6,
+        forcing_weight: float | str = 1e-6,
     ) -> None:
         self.n_basis = n_basis
         self.formulation = formulation

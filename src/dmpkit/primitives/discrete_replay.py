@@ -34,7 +34,7 @@ from dmpkit.data.differentiation import (
     is_uniform,
 )
 from dmpkit.data.trajectory import Trajectory
-from dmpkit.learning.gcv import GcvSystem, solve_gcv
+from dmpkit.learning.gcv import GCV_GRID, GcvSystem, best_weights, gcv_scores, solve_at
 from dmpkit.learning.lwr import per_amplitude
 from dmpkit.numerics.basis import normalized_design
 from dmpkit.numerics.linear import (
@@ -911,48 +911,79 @@ def replay_gcv_weights(
     n_eliminated : int
         Start velocities estimated by the fit (one per such demonstration).
     """
-    split, coupling = [], []
+    recorded, held, answered = [], [], []
     for design, target, answer, n_hold in zip(designs, targets, answers, hold_rows, strict=True):
         keep = design.shape[0] - n_hold
-        recorded, rest = design[:keep], design[keep:]
-        split.append((
-            recorded.T @ recorded, recorded.T @ target[:keep], rest.T @ rest, rest.T @ target[keep:]
-        ))
-        coupling.append((recorded.T @ answer[:keep], rest.T @ answer[keep:]))
+        rows, rest = design[:keep], design[keep:]
+        recorded.append((rows.T @ rows, rows.T @ target[:keep]))
+        held.append((rest.T @ rest, rest.T @ target[keep:]))
+        answered.append((rows.T @ answer[:keep], rest.T @ answer[keep:]))
     scale = _forcing_scale(
-        [g for g, _ in replays], [gf + gh for gf, _, gh, _ in split], 1.0
+        [g for g, _ in replays], [g + h for (g, _), (h, _) in zip(recorded, held, strict=True)],
+        1.0,
     )
-    hold_weight = DEFAULT_FORCING_WEIGHT * scale
+    hold = DEFAULT_FORCING_WEIGHT * scale
     beta = amplitude[np.argmax(np.abs(amplitude), axis=0), np.arange(amplitude.shape[1])]
     alpha = np.divide(amplitude, beta, out=np.zeros_like(amplitude), where=beta != 0)
     shared = np.allclose(alpha, alpha[:, :1], rtol=1e-12, atol=0.0)
     groups = [np.arange(amplitude.shape[1])] if shared else [[j] for j in range(alpha.shape[1])]
-    n_basis = designs[0].shape[1]
-    solved = np.empty((n_basis, amplitude.shape[1]))
+    solved = np.empty((designs[0].shape[1], amplitude.shape[1]))
     chosen = np.empty(amplitude.shape[1])
+    below = GCV_GRID <= DEFAULT_FORCING_WEIGHT
     for dofs in groups:
         a = alpha[:, dofs[0]]  # a_dj = alpha_dj beta_j: the fit solves for beta_j w_j
-        data_gram = sum(ad**2 * gp for ad, (gp, _) in zip(a, replays, strict=True))
-        data_rhs = sum(ad * rp[:, dofs] for ad, (_, rp) in zip(a, replays, strict=True))
-        fixed_gram = data_gram + hold_weight * sum(
-            ad**2 * gh for ad, (_, _, gh, _) in zip(a, split, strict=True)
-        )
-        fixed_rhs = data_rhs + hold_weight * sum(
-            ad * rh[:, dofs] for ad, (_, _, _, rh) in zip(a, split, strict=True)
-        )
-        chosen_gram = scale * sum(ad**2 * gf for ad, (gf, *_) in zip(a, split, strict=True))
-        chosen_rhs = scale * sum(ad * rf[:, dofs] for ad, (_, rf, *_) in zip(a, split, strict=True))
-        eye = np.eye(n_basis) / n_basis
-        system = GcvSystem(
-            data_gram, data_rhs, sum(r[dofs] for r in residual_norms),
-            fixed_gram + ridge * np.trace(fixed_gram) * eye, fixed_rhs,
-            chosen_gram + ridge * np.trace(chosen_gram) * eye, chosen_rhs,
-            n_rows=n_rows, n_eliminated=n_eliminated,
-            fixed_response=data_gram + hold_weight * sum(
-                ad**2 * ch for ad, (_, ch) in zip(a, coupling, strict=True)
+        data_gram, data_rhs = _summed(replays, a, dofs)
+        recorded_gram, recorded_rhs = _summed(recorded, a, dofs)
+        hold_gram, hold_rhs = _summed(held, a, dofs)
+        recorded_answer = sum(ad**2 * r for ad, (r, _) in zip(a, answered, strict=True))
+        hold_answer = sum(ad**2 * h for ad, (_, h) in zip(a, answered, strict=True))
+        data = (data_gram, data_rhs, sum(r[dofs] for r in residual_norms), n_rows, n_eliminated)
+        # Up to the default weight the hold keeps the default's weight; above it, its ratio to
+        # the recording's forcing rows (HOLD_FORCING_WEIGHT): never weaker than the default's.
+        regimes = (
+            _gcv_system(
+                data, (hold * hold_gram, hold * hold_rhs, hold * hold_answer),
+                (scale * recorded_gram, scale * recorded_rhs, scale * recorded_answer), ridge,
             ),
-            chosen_response=scale
-            * sum(ad**2 * cr for ad, (cr, _) in zip(a, coupling, strict=True)),
+            _gcv_system(
+                data, (0.0, 0.0, 0.0),
+                (scale * (recorded_gram + hold_gram), scale * (recorded_rhs + hold_rhs),
+                 scale * (recorded_answer + hold_answer)), ridge,
+            ),
         )
-        solved[:, dofs], chosen[dofs] = solve_gcv(system)
+        scores = np.concatenate([
+            gcv_scores(regimes[0], GCV_GRID[below])[0], gcv_scores(regimes[1], GCV_GRID[~below])[0]
+        ])
+        best = best_weights(scores)
+        chosen[dofs] = GCV_GRID[best]
+        for regime, where in zip(regimes, (below[best], ~below[best]), strict=True):
+            if where.any():
+                part = solve_at(regime, GCV_GRID[best])
+                solved[:, np.asarray(dofs)[where]] = part[:, where]
     return per_amplitude(solved.T, beta), chosen
+
+
+def _gcv_system(data, fixed, chosen, ridge: float) -> GcvSystem:
+    """Return the :class:`~dmpkit.learning.gcv.GcvSystem` of a replay fit's terms.
+
+    ``data``: the replay's Gram matrix, right-hand side, residual norms, rows and eliminated
+    parameters; ``fixed``, ``chosen``: the Gram matrix, right-hand side and target response of
+    the forcing rows of fixed and of chosen weight (scaled); the relative ridge on each part.
+    """
+    data_gram, data_rhs, norms, n_rows, n_eliminated = data
+    eye = np.eye(data_gram.shape[0]) / data_gram.shape[0]
+    fixed_gram = data_gram + fixed[0]
+    return GcvSystem(
+        data_gram, data_rhs, norms,
+        fixed_gram + ridge * np.trace(fixed_gram) * eye, data_rhs + fixed[1],
+        chosen[0] + ridge * np.trace(chosen[0]) * eye, chosen[1],
+        n_rows=n_rows, n_eliminated=n_eliminated,
+        fixed_response=data_gram + fixed[2], chosen_response=chosen[2],
+    )
+
+
+def _summed(pairs, a: np.ndarray, dofs) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``sum_d a_d^2 G_d`` and ``sum_d a_d r_d`` (the columns ``dofs``) of ``(G_d, r_d)``."""
+    gram = sum(ad**2 * g for ad, (g, _) in zip(a, pairs, strict=True))
+    rhs = sum(ad * r[:, dofs] for ad, (_, r) in zip(a, pairs, strict=True))
+    return gram, rhs
