@@ -65,12 +65,29 @@ def test_fit_options_reach_the_model(tmp_path, demo_csv):
     assert (model.formulation, model.learner) == ("schaal2003", "lwr")
 
 
+def test_forcing_weight_reaches_the_model(tmp_path, demo_csv):
+    path = tmp_path / "m.json"
+    assert run("fit", demo_csv, "-o", path, "--forcing-weight", "gcv") == 0
+    model = load_model(path)
+    assert model.forcing_weight == "gcv" and model.forcing_weight_.shape == (2,)
+    assert run("fit", demo_csv, "-o", path, "--forcing-weight", "1e-3") == 0
+    assert load_model(path).forcing_weight == 1e-3
+
+
 @pytest.mark.parametrize(
     ("argv", "fragment"),
     [
         (["fit", "missing.csv", "-o", "m.json"], "missing.csv: No such file"),
         (["fit", "{bad}", "-o", "m.json"], "line 3: ragged row"),
         (["fit", "{demo}", "-o", "m.json", "--basis", "0"], "n_basis must be >= 1"),
+        (["fit", "{demo}", "-o", "m.json", "--forcing-weight", "x"], "must be a number >= 0 or"),
+        (["fit", "{demo}", "-o", "m.json", "--forcing-weight", "-1"], "forcing_weight must be"),
+        (
+            ["fit", "{demo}", "-o", "m.json", "--forcing-weight", "gcv", "--learner", "lwr"],
+            "forcing_weight='gcv' chooses",
+        ),
+        (["fit", "{demo}", "-o", "m.json", "--rhythmic", "--forcing-weight", "gcv"],
+         "discrete models only"),
         (["rollout", "{model}", "--goal", "1", "-o", "r.csv"], "goal must have 2 entries"),
         (["rollout", "{model}", "--goal", "a", "b", "-o", "r.csv"], "--goal must be numbers"),
         (["rollout", "{model}", "--duration", "-1", "-o", "r.csv"], "duration must be > 0"),

@@ -116,6 +116,18 @@ def _replay(args: argparse.Namespace, model):
 # ---------------------------------------------------------------------- subcommands
 
 
+def _forcing_weight(text: str) -> float | str:
+    """Return ``--forcing-weight``'s value: ``"gcv"`` or a number."""
+    if text == "gcv":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise CommandError(
+            f"--forcing-weight must be a number >= 0 or 'gcv', got {text!r}"
+        ) from None
+
+
 def cmd_fit(args: argparse.Namespace) -> None:
     """Run ``dmpkit fit``: learn a discrete or rhythmic DMP from a CSV or NPZ recording."""
     from dmpkit.data.modelfile import save_model
@@ -131,6 +143,11 @@ def cmd_fit(args: argparse.Namespace) -> None:
             )
     elif args.period is not None:
         raise CommandError("--period applies to rhythmic models only (add --rhythmic)")
+    if args.rhythmic and args.forcing_weight is not None:
+        raise CommandError("--forcing-weight applies to discrete models only")
+    options = {}
+    if args.forcing_weight is not None:
+        options["forcing_weight"] = _forcing_weight(args.forcing_weight)
 
     demos, names = [], None
     for path in args.demos:
@@ -153,7 +170,9 @@ def cmd_fit(args: argparse.Namespace) -> None:
         model = RhythmicDMP(25 if args.basis is None else args.basis, learner=learner)
     else:
         formulation = args.formulation or DEFAULT_FORMULATION
-        model = DiscreteDMP(50 if args.basis is None else args.basis, formulation, learner=learner)
+        model = DiscreteDMP(
+            50 if args.basis is None else args.basis, formulation, learner=learner, **options
+        )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         if args.rhythmic:
@@ -329,6 +348,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--formulation", choices=FORMULATIONS, help="discrete formulation (minjerk)"
     )
     p.add_argument("--learner", choices=LEARNERS, help="(ridge)")
+    p.add_argument(
+        "--forcing-weight",
+        metavar="W",
+        help="discrete: the replay fit's forcing weight, a number >= 0 or 'gcv' to choose it per "
+        "DOF by cross-validation, for noisy positions given with smoothed yd_*, ydd_* (1e-6)",
+    )
     p.add_argument(
         "--rhythmic",
         action="store_true",

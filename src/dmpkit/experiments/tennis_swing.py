@@ -115,20 +115,23 @@ def learn_swing(
 
     The recorded angles are differentiated once for all three fits with the Whittaker smoother
     of bandwidth ``bandwidth`` (a fraction of the demonstration's duration), wide enough that
-    the sensor noise does not reach the accelerations the DMP learns.
+    the sensor noise does not reach the accelerations the DMP learns. The fits weigh those
+    accelerations against the noisy angles by generalised cross-validation
+    (``forcing_weight="gcv"``): with the fixed default weight the kernels follow the noise of
+    the angles, and the follow-through (91 samples) replayed with accelerations up to six times
+    the smoothed demonstration's.
     """
     if not isinstance(demo, TeacherDemo):
         raise TypeError(f"demo must be a TeacherDemo, got {type(demo).__name__}")
     k = int(np.argmin(np.abs(demo.t - demo.contact_time)))
     t, q = demo.t, demo.q
     qd, qdd = differentiate(t, q, "whittaker", bandwidth=positive_float(bandwidth, "bandwidth"))
-    dmp = DiscreteDMP(n_basis, convergence=convergence).fit(t, q, qd, qdd)
-    approach = DiscreteDMP(n_basis, hold=0.0, convergence=convergence).fit(
+    options = {"convergence": convergence, "forcing_weight": "gcv"}
+    dmp = DiscreteDMP(n_basis, **options).fit(t, q, qd, qdd)
+    approach = DiscreteDMP(n_basis, hold=0.0, **options).fit(
         t[: k + 1], q[: k + 1], qd[: k + 1], qdd[: k + 1]
     )
-    follow = DiscreteDMP(n_basis, convergence=convergence).fit(
-        t[k:] - t[k], q[k:], qd[k:], qdd[k:]
-    )
+    follow = DiscreteDMP(n_basis, **options).fit(t[k:] - t[k], q[k:], qd[k:], qdd[k:])
     return SwingModel(
         dmp=dmp,
         approach=approach,

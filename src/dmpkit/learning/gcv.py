@@ -31,6 +31,7 @@ References
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,28 +79,28 @@ class GcvSystem:
     fixed_response: np.ndarray | None = None
     chosen_response: np.ndarray | None = None
 
+    @functools.cached_property
+    def basis(self) -> _Basis:
+        """The system in the eigenbasis that serves every weight (computed once)."""
+        return _eigenbasis(self)
+
 
 def gcv_scores(system: GcvSystem, grid: np.ndarray = GCV_GRID) -> tuple[np.ndarray, np.ndarray]:
     r"""Return the score :math:`V(\lambda)` (L, C) and the effective parameters (L,) per weight.
 
     A weight that leaves no residual degree of freedom (``n - tr - n_0 <= 1``) scores ``inf``.
     """
-    return _scores(system, _eigenbasis(system), grid)
-
-
-def _scores(system: GcvSystem, basis: tuple, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    beta, _, data_gram, data_rhs, fixed, chosen, fixed_diag, chosen_diag = basis
-    scores = np.empty((grid.size, system.data_rhs.shape[1]))
-    dof = np.empty(grid.size)
-    for k, lam in enumerate(grid):
-        denominator = beta + lam * (1.0 - beta)
-        z = (fixed + lam * chosen) / denominator[:, None]
-        rss = system.data_norm - 2.0 * np.sum(z * data_rhs, axis=0)
-        rss += np.sum(z * (data_gram @ z), axis=0)
-        dof[k] = float(np.sum((fixed_diag + lam * chosen_diag) / denominator))
-        dof[k] += system.n_eliminated
-        left = system.n_rows - dof[k]
-        scores[k] = system.n_rows * np.maximum(rss, 0.0) / left**2 if left > 1.0 else np.inf
+    basis = system.basis
+    lam = np.asarray(grid, float)[:, None]
+    denominator = basis.beta + lam * (1.0 - basis.beta)  # (L, K)
+    z = _coefficients(basis, lam[:, 0])  # (L, K, C)
+    rss = system.data_norm - 2.0 * np.sum(z * basis.data_rhs, axis=1)
+    rss += np.sum(z * (basis.data_gram @ z), axis=1)
+    dof = np.sum((basis.fixed_diag + lam * basis.chosen_diag) / denominator, axis=1)
+    dof += system.n_eliminated
+    left = (system.n_rows - dof)[:, None]
+    scores = np.full(rss.shape, np.inf)
+    np.divide(system.n_rows * np.maximum(rss, 0.0), left**2, out=scores, where=left > 1.0)
     return scores, dof
 
 
@@ -111,10 +112,9 @@ def solve_gcv(
     Each column takes the grid weight of lowest score; where every weight scores ``inf`` (fewer
     data rows than parameters) the largest.
     """
-    basis = _eigenbasis(system)
-    scores, _ = _scores(system, basis, grid)
-    lam = grid[best_weights(scores)]
-    return _solve(basis, lam), lam
+    scores, _ = gcv_scores(system, grid)
+    lam = np.asarray(grid, float)[best_weights(scores)]
+    return solve_at(system, lam), lam
 
 
 def best_weights(scores: np.ndarray) -> np.ndarray:
@@ -125,44 +125,56 @@ def best_weights(scores: np.ndarray) -> np.ndarray:
 
 def solve_at(system: GcvSystem, weights: np.ndarray) -> np.ndarray:
     """Return the minimisers of :math:`J` (K, C), column ``j`` at the weight ``weights[j]``."""
-    return _solve(_eigenbasis(system), np.asarray(weights, float))
+    basis = system.basis
+    lam = np.asarray(weights, float)
+    z = (basis.fixed_rhs + lam * basis.chosen_rhs) / (
+        basis.beta[:, None] + lam * (1.0 - basis.beta[:, None])
+    )
+    return basis.modes @ z
 
 
-def _solve(basis: tuple, lam: np.ndarray) -> np.ndarray:
-    beta, modes, _, _, fixed, chosen, _, _ = basis
-    z = (fixed + lam * chosen) / (beta[:, None] + lam * (1.0 - beta[:, None]))
-    return modes @ z
+@dataclass(frozen=True)
+class _Basis:
+    beta: np.ndarray
+    modes: np.ndarray
+    data_gram: np.ndarray
+    data_rhs: np.ndarray
+    fixed_rhs: np.ndarray
+    chosen_rhs: np.ndarray
+    fixed_diag: np.ndarray
+    chosen_diag: np.ndarray
 
 
-def _eigenbasis(system: GcvSystem):
-    r"""Return :math:`\beta`, :math:`V` and the system's terms in the basis :math:`V`.
+def _coefficients(basis: _Basis, lam: np.ndarray) -> np.ndarray:
+    """Return the solutions in the basis ``V`` at each weight (L, K, C)."""
+    numerator = basis.fixed_rhs + lam[:, None, None] * basis.chosen_rhs
+    return numerator / (basis.beta + lam[:, None] * (1.0 - basis.beta))[:, :, None]
+
+
+def _eigenbasis(system: GcvSystem) -> _Basis:
+    r"""Return the system in the basis :math:`V` of the generalised eigenproblem.
 
     :math:`V^T (B + C) V = I` and :math:`V^T B V = \operatorname{diag}\beta` (so
     :math:`V^T C V = I - \operatorname{diag}\beta`, :math:`0 \le \beta \le 1`), whence
     :math:`(B + \lambda C)^{-1} = V \operatorname{diag}(1 / (\beta + \lambda (1 - \beta)))
-    V^T`. ``B + C`` is positive definite where either term constrains every direction: the data
-    term of a coarse recording, or a regulariser that vanishes somewhere, alone need not.
+    V^T`. ``B + C`` is positive definite even where neither term alone is: the data term of a
+    coarse recording constrains few directions, a regulariser whose rows vanish somewhere others.
     """
     beta, modes = eigh(
         system.fixed_gram, system.fixed_gram + system.chosen_gram, check_finite=False
     )
     data_gram = modes.T @ system.data_gram @ modes
-    return (
+    fixed = system.data_gram if system.fixed_response is None else system.fixed_response
+    basis = _Basis(
         np.clip(beta, 0.0, 1.0),
         modes,
         data_gram,
         modes.T @ system.data_rhs,
         modes.T @ system.fixed_rhs,
         modes.T @ system.chosen_rhs,
-        np.diag(data_gram)
-        if system.fixed_response is None
-        else _diagonal(modes, system.fixed_response),
+        np.sum(modes * (fixed @ modes), axis=0),
         np.zeros(beta.size)
         if system.chosen_response is None
-        else _diagonal(modes, system.chosen_response),
+        else np.sum(modes * (system.chosen_response @ modes), axis=0),
     )
-
-
-def _diagonal(modes: np.ndarray, matrix: np.ndarray) -> np.ndarray:
-    """Return the diagonal of ``V^T R V``."""
-    return np.einsum("ki,kl,li->i", modes, matrix, modes)
+    return basis
