@@ -20,6 +20,8 @@ own position error, an affine function of the weights (:func:`replay_design`); t
 ``minjerk`` default carries a moved goal along a minimum-jerk step
 (:func:`transport_weights`). The online runner adds the goal filter,
 the coupling terms and phase stopping of [2]_ and the moving-goal form of Hoffmann et al. [3]_.
+The replay fit's forcing weight may be chosen by the generalised cross-validation of Craven and
+Wahba [4]_.
 
 References
 ----------
