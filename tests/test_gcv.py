@@ -166,6 +166,21 @@ def test_gcv_recovers_the_movement_under_sensor_noise_better_than_the_fixed_weig
         assert peaks[1] < peaks[0]
 
 
+def test_above_the_default_weight_the_fit_is_the_fixed_weight_fit_with_its_hold():
+    """Above 1e-6 the hold weighs 100 times the recording's forcing rows, as a fixed weight's."""
+    rng = np.random.default_rng(5)
+    t = np.linspace(0.0, 0.45, 91)
+    u = t / t[-1]
+    y = np.c_[u**2 * (3 - 2 * u), np.sin(np.pi * u)] + 0.002 * rng.normal(size=(91, 2))
+    yd, ydd = differentiate(t, y, "whittaker", bandwidth=0.03)
+    dmp = DiscreteDMP(30, forcing_weight="gcv").fit(t, y, yd, ydd)
+    assert np.all(dmp.forcing_weight_ > 1e-6)
+    for j, weight in enumerate(dmp.forcing_weight_):
+        fixed = DiscreteDMP(30, forcing_weight=float(weight)).fit(t, y, yd, ydd)
+        ours, theirs = dmp.rollout(t_end=0.9).y[:, j], fixed.rollout(t_end=0.9).y[:, j]
+        np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-9 * np.ptp(theirs))
+
+
 def test_on_clean_positions_gcv_keeps_the_default_reproduction():
     t = np.linspace(0.0, 2.0, 1000)
     u = t / 2.0

@@ -16,9 +16,13 @@ and :math:`\lambda` is the minimiser of the generalised cross-validation score o
     A (B + \lambda C)^{-1} A^T - n_0\right)^2}, \qquad B = A^T A + H^T H, \; C = F^T F,
 
 an estimate of the prediction error on data left out that needs no refit: ``n`` data rows,
-``n_0`` further parameters eliminated before (a free start velocity). One generalised
-eigendecomposition of ``(B, B + C)`` serves every grid value and every column of ``e`` (Golub,
-Heath and Wahba, 1979 [2]_).
+``n_0`` parameters outside ``w`` (a DMP's start, a free start velocity). Where the targets ``c``
+and ``h`` are themselves computed from the data (a forcing target from the positions' own
+derivatives), the trace counts what they take from it too:
+:math:`\operatorname{tr} (B + \lambda C)^{-1} (R_B + \lambda R_C)`, ``R`` the right-hand
+sides' derivatives along the design (:class:`GcvSystem`). One generalised eigendecomposition of
+``(B, B + C)`` serves every grid value and every column of ``e`` (Golub, Heath and Wahba, 1979
+[2]_).
 
 References
 ----------
@@ -124,7 +128,7 @@ def best_weights(scores: np.ndarray) -> np.ndarray:
 
 
 def solve_at(system: GcvSystem, weights: np.ndarray) -> np.ndarray:
-    """Return the minimisers of :math:`J` (K, C), column ``j`` at the weight ``weights[j]``."""
+    """Return the minimisers of :math:`J` (K, C), column ``j`` at the weight ``weights[j]`` > 0."""
     basis = system.basis
     lam = np.asarray(weights, float)
     z = (basis.fixed_rhs + lam * basis.chosen_rhs) / (

@@ -248,7 +248,8 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
     dof_names_ : list of str
         One name per DOF (``fit``'s ``names``, default ``y0, y1, ...``).
     forcing_weight_ : array (D,)
-        The forcing weight each DOF was fitted with (GCV's choice with ``"gcv"``).
+        The ``"replay"`` objective's forcing weight of each DOF (GCV's choice with ``"gcv"``;
+        ``forcing_weight`` itself otherwise, unused by the ``"forcing"`` objective).
     """
 
     def __init__(
@@ -538,21 +539,23 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                     n_recorded,
                 )
                 residual = _held_targets(demo.y[:n_recorded], replayed - n_recorded) - free
-                norm = np.einsum("td,td->d", residual, residual)
                 if estimated[k]:
                     gram, rhs, offset, slope = free_start_velocity(
                         design, gram, residual, response
                     )
                     velocities[k] = (offset, slope, tau)
-                    norm -= offset**2 * float(response @ response)
                 else:
                     rhs = design.T @ residual
                 replays.append((gram, rhs))
-                residual_norms.append(norm)
-                hold_rows.append(0 if position_hold else n_hold)
                 if gcv:
-                    # How the forcing target answers the replay's own kernel responses (the
+                    # The residual's norm off the start velocity, the hold's forcing rows, and
+                    # how the forcing target answers the replay's own kernel responses (the
                     # forcing rows' share of the fit's effective parameters), processed with it.
+                    norm = np.einsum("td,td->d", residual, residual)
+                    if estimated[k]:
+                        norm -= offset**2 * float(response @ response)
+                    residual_norms.append(norm)
+                    hold_rows.append(0 if position_hold else n_hold)
                     answer = target_response(
                         form, demo, n_recorded, design[:n_recorded],
                         np.outer(response[:n_recorded], slope) if estimated[k] else None,
@@ -611,7 +614,14 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         forcing weight (``answers, hold_rows, residual_norms, n_rows, n_eliminated``).
         """
         amplitudes = np.array([block.amplitude for block in blocks])
-        fixed = np.full(amplitudes.shape[1], float(0.0 if gcv_terms else self.forcing_weight))
+        if gcv_terms is not None:
+            answers, hold_rows, residual_norms, n_rows, n_eliminated = gcv_terms
+            weights, chosen = replay_gcv_weights(
+                designs, [block.target for block in blocks], answers, hold_rows, replays,
+                residual_norms, amplitudes, self.ridge, n_rows, n_eliminated,
+            )
+            return centres, widths, weights, chosen
+        fixed = np.full(amplitudes.shape[1], float(self.forcing_weight))
         if self.learner == "rfwr":
             centres, widths, weights = fit_forcing_rfwr(
                 np.concatenate([b.s for b in blocks]),
@@ -620,13 +630,6 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 **(self.rfwr_params or {}),
             )
             return centres, widths, weights, fixed
-        if gcv_terms is not None:
-            answers, hold_rows, residual_norms, n_rows, n_eliminated = gcv_terms
-            weights, chosen = replay_gcv_weights(
-                designs, [block.target for block in blocks], answers, hold_rows, replays,
-                residual_norms, amplitudes, self.ridge, n_rows, n_eliminated,
-            )
-            return centres, widths, weights, chosen
         if self.learner == "lwr":
             return centres, widths, fit_lwr(blocks, centres, widths), fixed
         grams, rhss = gram_blocks(blocks, centres, widths, designs)

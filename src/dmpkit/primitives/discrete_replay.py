@@ -882,12 +882,14 @@ def replay_gcv_weights(
     r"""Return the weights (D, K) of a ``"replay"`` fit whose forcing weight GCV chooses, and it.
 
     The objective of :func:`_replay_objective` with the recording's forcing rows weighted by
-    :math:`\mu_j = \lambda_j S_p / S_f` per DOF, :math:`\lambda_j` chosen by generalised
-    cross-validation of the replay's position error (:func:`~dmpkit.learning.gcv.solve_gcv`):
-    a recording whose samples carry noise the kernels can follow (a coarse one, few samples per
-    kernel) is fitted closer to its forcing target, computed from smoothed derivatives, and
-    a clean or densely sampled one closer to its positions. The hold's forcing rows keep the
-    weight they have at :data:`DEFAULT_FORCING_WEIGHT`.
+    :math:`\mu_j = \lambda_j S_p / S_f` per DOF, :math:`\lambda_j` chosen on
+    :data:`~dmpkit.learning.gcv.GCV_GRID` by generalised cross-validation of the replay's
+    position error (:func:`~dmpkit.learning.gcv.gcv_scores`): positions whose noise the kernels
+    can follow, given with smoothed derivatives, are fitted closer to the forcing target, clean
+    ones closer to the positions. Up to :data:`DEFAULT_FORCING_WEIGHT` the hold's forcing rows
+    keep the weight they have there; above it they weigh :data:`HOLD_FORCING_WEIGHT` times the
+    recording's, as with a fixed weight (whose fit this then is), so the goal is never held less
+    firmly than by the default. Each regime is one :class:`~dmpkit.learning.gcv.GcvSystem`.
 
     Parameters
     ----------
@@ -909,7 +911,8 @@ def replay_gcv_weights(
     n_rows : int
         The recorded samples of all demonstrations (the replay's rows that are data).
     n_eliminated : int
-        Start velocities estimated by the fit (one per such demonstration).
+        Parameters outside the weights: each demonstration's start (its first sample, replayed
+        exactly) and each start velocity the fit estimates.
     """
     recorded, held, answered = [], [], []
     for design, target, answer, n_hold in zip(designs, targets, answers, hold_rows, strict=True):
