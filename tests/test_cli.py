@@ -65,11 +65,13 @@ def test_fit_options_reach_the_model(tmp_path, demo_csv):
     assert (model.formulation, model.learner) == ("schaal2003", "lwr")
 
 
-def test_forcing_weight_reaches_the_model(tmp_path, demo_csv):
+def test_forcing_weight_reaches_the_model(tmp_path, demo_csv, capsys):
     path = tmp_path / "m.json"
     assert run("fit", demo_csv, "-o", path, "--forcing-weight", "gcv") == 0
     model = load_model(path)
     assert model.forcing_weight == "gcv" and model.forcing_weight_.shape == (2,)
+    assert run("info", path) == 0
+    assert "forcing weights" in capsys.readouterr().out
     assert run("fit", demo_csv, "-o", path, "--forcing-weight", "1e-3") == 0
     assert load_model(path).forcing_weight == 1e-3
 

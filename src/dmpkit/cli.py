@@ -270,6 +270,8 @@ def cmd_info(args: argparse.Namespace) -> None:
             f"duration        {learned['duration']:.6g} s "
             f"(tau {model.tau_for(model.duration_):.6g})",
         ]
+        if "forcing_weight" in learned:
+            lines.append(f"forcing weights {vec(learned['forcing_weight'])} (per DOF, fitted)")
     else:
         for key, value in learned.items():
             if key in ("weights", "centres", "widths"):
