@@ -31,6 +31,7 @@ def test_every_example_is_covered():
         "new_goal.py",
         "control_loop.py",
         "save_and_load.py",
+        "noisy_encoders.py",
     }
 
 
@@ -58,6 +59,14 @@ def test_save_and_load(tmp_path):
     out = run_example("save_and_load.py", tmp_path)
     assert "identical replay: True" in out
     assert (tmp_path / "reach.json").exists()
+
+
+def test_noisy_encoders_gcv_comes_closer_with_smaller_accelerations(tmp_path):
+    out = run_example("noisy_encoders.py", tmp_path)
+    found = re.findall(r"=(\S+)\s*: ([\d.]+) mrad from the clean movement, peak acceleration "
+                       r"([\d.]+) times", out)
+    (_, fixed_error, fixed_peak), (_, gcv_error, gcv_peak) = found
+    assert float(gcv_error) < float(fixed_error) and float(gcv_peak) < float(fixed_peak)
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
