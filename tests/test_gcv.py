@@ -192,6 +192,18 @@ def test_on_clean_positions_gcv_keeps_the_default_reproduction():
     assert errors[1] <= 1.05 * errors[0]
 
 
+@pytest.mark.filterwarnings("ignore::dmpkit.primitives.discrete_plan.DegenerateAmplitudeWarning")
+@pytest.mark.parametrize("formulation", ["minjerk", "ijspeert2013", "schaal2003", "hoffmann2009"])
+def test_a_dof_that_does_not_move_is_fitted_without_error(formulation):
+    """Its goal at its start: amplitude-scaled formulations have no forcing term to fit there."""
+    t = np.linspace(0.0, 1.0, 200)
+    y = np.c_[t**2, np.zeros_like(t), np.sin(3 * t)]
+    dmp = DiscreteDMP(20, formulation, forcing_weight="gcv").fit(t, y)
+    replay = dmp.rollout()
+    assert np.all(np.isfinite(dmp.weights_)) and np.all(np.isfinite(replay.y))
+    np.testing.assert_allclose(replay.y[:, 1], 0.0, atol=1e-12)
+
+
 def test_forcing_weight_is_reported_per_dof():
     t = np.linspace(0.0, 1.0, 200)
     y = np.c_[t**2, np.sin(t)]

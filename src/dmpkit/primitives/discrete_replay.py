@@ -891,6 +891,10 @@ def replay_gcv_weights(
     recording's, as with a fixed weight (whose fit this then is), so the goal is never held less
     firmly than by the default. Each regime is one :class:`~dmpkit.learning.gcv.GcvSystem`.
 
+    A DOF whose amplitude is zero in every demonstration (an amplitude-scaled formulation with
+    its goal at its start) has no forcing term to fit: its weights are zero, as in
+    :func:`~dmpkit.learning.lwr.solve_ridge`, and its weight is reported as the default.
+
     Parameters
     ----------
     designs, targets : lists of arrays (R, K), (R, D)
@@ -935,6 +939,10 @@ def replay_gcv_weights(
     below = GCV_GRID <= DEFAULT_FORCING_WEIGHT
     for dofs in groups:
         a = alpha[:, dofs[0]]  # a_dj = alpha_dj beta_j: the fit solves for beta_j w_j
+        if not np.any(a):
+            # A zero amplitude in every demonstration: no forcing term to fit (zero weights).
+            solved[:, dofs], chosen[dofs] = 0.0, DEFAULT_FORCING_WEIGHT
+            continue
         data_gram, data_rhs = _summed(replays, a, dofs)
         recorded_gram, recorded_rhs = _summed(recorded, a, dofs)
         hold_gram, hold_rhs = _summed(held, a, dofs)
