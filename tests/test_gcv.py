@@ -60,6 +60,14 @@ def test_a_weight_that_leaves_no_degree_of_freedom_scores_inf_and_the_largest_is
     assert chosen[0] == GCV_GRID[-1]
 
 
+def test_an_unconstrained_direction_is_a_clear_error():
+    a = np.random.default_rng(4).normal(size=(3, 6))  # 3 rows for 6 weights, no regulariser
+    gram, rhs = a.T @ a, a.T @ np.ones((3, 1))
+    system = GcvSystem(gram, rhs, np.ones(1), gram, rhs, np.zeros((6, 6)), np.zeros((6, 1)), 3)
+    with pytest.raises(ValueError, match=r"not positive definite\); add a ridge"):
+        gcv_scores(system)
+
+
 def stroke(n=120, seed=1, noise=0.002):
     rng = np.random.default_rng(seed)
     t = np.linspace(0.0, 1.2, n)

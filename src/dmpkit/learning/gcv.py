@@ -39,7 +39,7 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import eigh
+from scipy.linalg import LinAlgError, eigh
 
 GCV_GRID = np.logspace(-10.0, 4.0, 57)
 r"""The weights :math:`\lambda` compared, four per decade from 1e-10 to 1e4."""
@@ -164,9 +164,15 @@ def _eigenbasis(system: GcvSystem) -> _Basis:
     V^T`. ``B + C`` is positive definite even where neither term alone is: the data term of a
     coarse recording constrains few directions, a regulariser whose rows vanish somewhere others.
     """
-    beta, modes = eigh(
-        system.fixed_gram, system.fixed_gram + system.chosen_gram, check_finite=False
-    )
+    try:
+        beta, modes = eigh(
+            system.fixed_gram, system.fixed_gram + system.chosen_gram, check_finite=False
+        )
+    except LinAlgError:
+        raise ValueError(
+            "the data and the regulariser together leave some direction of w unconstrained "
+            "(fixed_gram + chosen_gram is not positive definite); add a ridge to either"
+        ) from None
     data_gram = modes.T @ system.data_gram @ modes
     fixed = system.data_gram if system.fixed_response is None else system.fixed_response
     basis = _Basis(
