@@ -454,7 +454,11 @@ class TennisExperiment:
         speeds = ", ".join(f"{v:g}" for v in g["speeds_m_s"])
         paragraphs = [
             "A synthetic teacher demonstrates a forehand on the humanoid (right arm and torso, "
-            "10 joints); one 10-DOF discrete DMP learns it.",
+            "10 joints); one 10-DOF discrete DMP learns it from the recorded angles (with "
+            "sensor noise) and their smoothed derivatives, the fit weighing the two per joint "
+            "by generalised cross-validation (forcing_weight='gcv'). With the library's fixed "
+            "default weight the replay follows the sensor noise of the angles, with "
+            "accelerations up to six times the smoothed teacher's.",
             "For each new ball the robot predicts where and when the ball crosses the hitting "
             "plane (a parabola from the ball's initial state) and places the racket centre so "
             "the ball meets the face's centre. IK of torso, shoulder and elbow turns that point "
