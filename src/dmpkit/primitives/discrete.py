@@ -557,9 +557,10 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                     residual_norms.append(norm)
                     hold_rows.append(0 if position_hold else n_hold)
                     answer = target_response(
-                        form, demo, n_recorded, design[:n_recorded],
+                        form, system, alpha_z, beta_z, unit_tau, unit, n_recorded,
+                        design[:n_recorded],
                         np.outer(response[:n_recorded], slope) if estimated[k] else None,
-                        derived[k], self.differentiation, times, alpha_z, beta_z, tau,
+                        derived[k], self.differentiation, centres, widths, transport,
                     )
                     target = np.concatenate([target, answer], axis=1)
             if self.learner != "rfwr" and n_recorded < dense:

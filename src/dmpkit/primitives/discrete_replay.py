@@ -829,42 +829,62 @@ def forcing_target(
 
 def target_response(
     form: Formulation,
-    demo: Trajectory,
+    system: PhaseSystem,
+    alpha_z: float,
+    beta_z: float,
+    tau: float,
+    times: np.ndarray,
     n_recorded: int,
     responses: np.ndarray,
     projection: np.ndarray | None,
     derived: tuple[bool, bool],
     method: str,
-    times: np.ndarray,
-    alpha_z: float,
-    beta_z: float,
-    tau: float,
+    centres: np.ndarray,
+    widths: np.ndarray,
+    transport: np.ndarray | None,
 ) -> np.ndarray:
     """Return :func:`forcing_target` of the replay's kernel responses, as if each were a recording.
 
     ``responses`` (n_recorded, K) are the replay's positions per unit weight on the recorded
-    samples, less ``projection`` (n_recorded, K) where the fit estimates the start velocity (its
-    answer to each weight, :func:`free_start_velocity`). The velocities and accelerations the fit
-    derived from the positions (``derived``: whether ``yd``, ``ydd`` were) are derived from them
-    by ``method`` too; those given with the demonstration do not depend on its positions and
-    answer zero, as does the hold at the goal. The result, on the held demonstration's rows, is
-    the target's derivative with respect to the recording in the directions the fit can move the
-    replay (start and goal held).
+    samples of the grid ``times`` (with the hold's after them; the unit grid with its ``tau``,
+    :func:`unit_times`, as the replay design's), less ``projection`` (n_recorded, K) where the
+    fit estimates the start velocity (its answer to each weight, :func:`free_start_velocity`).
+    The velocities and accelerations the fit derived from the positions (``derived``: whether
+    ``yd``, ``ydd`` were) are derived from them by ``method`` too; those given with the
+    demonstration do not depend on its positions and answer zero, as does the hold at the goal.
+    The result, on the held demonstration's rows, is the target's derivative with respect to the
+    recording in the directions the fit can move the replay (start and goal held). It depends on
+    the grid alone (``tau`` times the duration, the target does not depend on the duration) and
+    is kept for the last few grids with the arguments that fix it (``centres``, ``widths``,
+    ``transport``: the basis and the transport of the responses).
     """
-    n_rows, n_basis = times.size, responses.shape[1]
+    key = (
+        form, system, float(alpha_z), float(beta_z), float(tau), times.tobytes(), n_recorded,
+        responses.shape, projection is None, tuple(derived), method, centres.tobytes(),
+        widths.tobytes(), None if transport is None else transport.tobytes(),
+    )
+    kept = _ANSWERS.get(key)
+    if kept is not None:
+        return kept
+    n_basis = responses.shape[1]
     if projection is not None:
         responses = responses - projection
-    yd = ydd = None
-    if any(derived):
-        yd, ydd = differentiate(demo.t[:n_recorded], responses, method)
-    rows = np.zeros((3, n_rows, n_basis))
+    rows = np.zeros((3, times.size, n_basis))
     rows[0, :n_recorded] = responses
-    if derived[0]:
-        rows[1, :n_recorded] = yd
-    if derived[1]:
-        rows[2, :n_recorded] = ydd
-    answer = Trajectory._from_checked(demo.t, rows[0], rows[1], rows[2])
-    return forcing_target(form, answer, times, np.zeros(n_basis), alpha_z, beta_z, tau)
+    if any(derived):
+        yd, ydd = differentiate(times[:n_recorded], responses, method)
+        if derived[0]:
+            rows[1, :n_recorded] = yd
+        if derived[1]:
+            rows[2, :n_recorded] = ydd
+    answer = Trajectory._from_checked(times, rows[0], rows[1], rows[2])
+    kept = forcing_target(form, answer, times, np.zeros(n_basis), alpha_z, beta_z, tau)
+    kept.flags.writeable = False
+    _ANSWERS.put(key, kept)
+    return kept
+
+
+_ANSWERS = _ResponseCache(8)
 
 
 def replay_gcv_weights(
