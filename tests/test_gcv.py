@@ -256,3 +256,22 @@ def test_a_gcv_model_file_is_read_back_exactly(tmp_path):
     del data["learned"]["forcing_weight"]
     (tmp_path / "old.json").write_text(json.dumps(data))
     assert not hasattr(load_model(tmp_path / "old.json"), "forcing_weight_")
+
+
+def test_the_kept_target_responses_give_the_fit_of_a_new_grid():
+    """A refit reads the responses' forcing target kept for its grid; a fresh one computes it."""
+    import dmpkit.primitives.discrete_replay as replay
+
+    t = np.linspace(0.0, 1.0, 300)
+    rng = np.random.default_rng(6)
+    y = np.c_[np.sin(2 * t), t**2] + 0.002 * rng.normal(size=(300, 2))
+    first = DiscreteDMP(20, forcing_weight="gcv").fit(t, y)
+    again = DiscreteDMP(20, forcing_weight="gcv").fit(t, y)
+    # The same positions over twice the duration: one kept unit grid serves both.
+    slower = DiscreteDMP(20, forcing_weight="gcv").fit(2.0 * t, y)
+    replay._ANSWERS._store.clear()
+    fresh = DiscreteDMP(20, forcing_weight="gcv").fit(2.0 * t, y)
+    np.testing.assert_array_equal(again.weights_, first.weights_)
+    np.testing.assert_array_equal(slower.forcing_weight_, first.forcing_weight_)
+    np.testing.assert_allclose(fresh.weights_, slower.weights_, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(fresh.forcing_weight_, slower.forcing_weight_)
