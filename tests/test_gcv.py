@@ -275,3 +275,18 @@ def test_the_kept_target_responses_give_the_fit_of_a_new_grid():
     np.testing.assert_array_equal(slower.forcing_weight_, first.forcing_weight_)
     np.testing.assert_allclose(fresh.weights_, slower.weights_, rtol=1e-9, atol=1e-9)
     np.testing.assert_array_equal(fresh.forcing_weight_, slower.forcing_weight_)
+
+
+def test_a_pose_dmp_chooses_its_six_weights_and_keeps_them(tmp_path):
+    from dmpkit.primitives.cartesian import CartesianDMP
+
+    t = np.linspace(0.0, 1.0, 200)
+    rng = np.random.default_rng(7)
+    p = np.c_[t, t**2, np.sin(t)] + 0.001 * rng.normal(size=(200, 3))
+    angle = 0.5 * t
+    q = np.c_[np.cos(angle / 2), np.sin(angle / 2), 0 * t, 0 * t]
+    dmp = CartesianDMP(20, forcing_weight="gcv").fit(t, p, q)
+    assert dmp.dmp_.forcing_weight_.shape == (6,)
+    back = load_model(save_model(dmp, tmp_path / "pose.json"))
+    np.testing.assert_array_equal(back.dmp_.forcing_weight_, dmp.dmp_.forcing_weight_)
+    np.testing.assert_array_equal(back.rollout().positions, dmp.rollout().positions)
