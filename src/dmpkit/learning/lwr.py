@@ -120,9 +120,8 @@ def solve_ridge(
     every DOF shares one normalised system, solved once for all DOF.
     """
     n_basis = grams[0].shape[0]
-    beta = amplitude[np.argmax(np.abs(amplitude), axis=0), np.arange(amplitude.shape[1])]
-    alpha = np.divide(amplitude, beta, out=np.zeros_like(amplitude), where=beta != 0)
-    if np.allclose(alpha, alpha[:, :1], rtol=1e-12, atol=0.0):
+    alpha, beta, shared = amplitude_factors(amplitude)
+    if shared:
         a = alpha[:, 0]
         gram = sum(ad**2 * g for ad, g in zip(a, grams, strict=True))
         rhs = sum(ad * r for ad, r in zip(a, rhss, strict=True))
@@ -135,6 +134,17 @@ def solve_ridge(
     scale = np.where(scale > 0, scale, 1.0)
     gram = gram + (ridge * scale)[:, None, None] * np.eye(n_basis)
     return np.linalg.solve(gram, rhs[..., None])[..., 0]
+
+
+def amplitude_factors(amplitude: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Return ``alpha`` (n_demos, D) and ``beta`` (D,), ``a_dj = alpha_dj beta_j``, and if shared.
+
+    ``beta_j`` is DOF ``j``'s amplitude of largest magnitude (``alpha`` is zero where it is
+    zero); the factors are shared when ``alpha_dj = alpha_d`` for every DOF, to 1e-12.
+    """
+    beta = amplitude[np.argmax(np.abs(amplitude), axis=0), np.arange(amplitude.shape[1])]
+    alpha = np.divide(amplitude, beta, out=np.zeros_like(amplitude), where=beta != 0)
+    return alpha, beta, bool(np.allclose(alpha, alpha[:, :1], rtol=1e-12, atol=0.0))
 
 
 def per_amplitude(solved: np.ndarray, amplitude: np.ndarray) -> np.ndarray:

@@ -35,7 +35,7 @@ from dmpkit.data.differentiation import (
 )
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.gcv import GCV_GRID, GcvSystem, best_weights, gcv_scores, solve_at
-from dmpkit.learning.lwr import per_amplitude
+from dmpkit.learning.lwr import amplitude_factors, per_amplitude
 from dmpkit.numerics.basis import normalized_design
 from dmpkit.numerics.linear import (
     cached_hermite_step,
@@ -950,9 +950,7 @@ def replay_gcv_weights(
         1.0,
     )
     hold = DEFAULT_FORCING_WEIGHT * scale
-    beta = amplitude[np.argmax(np.abs(amplitude), axis=0), np.arange(amplitude.shape[1])]
-    alpha = np.divide(amplitude, beta, out=np.zeros_like(amplitude), where=beta != 0)
-    shared = np.allclose(alpha, alpha[:, :1], rtol=1e-12, atol=0.0)
+    alpha, beta, shared = amplitude_factors(amplitude)
     groups = [np.arange(amplitude.shape[1])] if shared else [[j] for j in range(alpha.shape[1])]
     solved = np.empty((designs[0].shape[1], amplitude.shape[1]))
     chosen = np.empty(amplitude.shape[1])
