@@ -96,11 +96,10 @@ def gcv_scores(system: GcvSystem, grid: np.ndarray = GCV_GRID) -> tuple[np.ndarr
     """
     basis = system.basis
     lam = np.asarray(grid, float)[:, None]
-    denominator = basis.beta + lam * (1.0 - basis.beta)  # (L, K)
-    z = _coefficients(basis, lam[:, 0])  # (L, K, C)
+    z, denominator = _coefficients(basis, lam)  # (L, K, C), (L, K, 1)
     rss = system.data_norm - 2.0 * np.sum(z * basis.data_rhs, axis=1)
     rss += np.sum(z * (basis.data_gram @ z), axis=1)
-    dof = np.sum((basis.fixed_diag + lam * basis.chosen_diag) / denominator, axis=1)
+    dof = np.sum((basis.fixed_diag + lam * basis.chosen_diag) / denominator[:, :, 0], axis=1)
     dof += system.n_eliminated
     left = (system.n_rows - dof)[:, None]
     scores = np.full(rss.shape, np.inf)
@@ -130,11 +129,8 @@ def best_weights(scores: np.ndarray) -> np.ndarray:
 def solve_at(system: GcvSystem, weights: np.ndarray) -> np.ndarray:
     """Return the minimisers of :math:`J` (K, C), column ``j`` at the weight ``weights[j]`` > 0."""
     basis = system.basis
-    lam = np.asarray(weights, float)
-    z = (basis.fixed_rhs + lam * basis.chosen_rhs) / (
-        basis.beta[:, None] + lam * (1.0 - basis.beta[:, None])
-    )
-    return basis.modes @ z
+    z, _ = _coefficients(basis, np.asarray(weights, float)[None, :])
+    return basis.modes @ z[0]
 
 
 @dataclass(frozen=True)
@@ -149,10 +145,16 @@ class _Basis:
     chosen_diag: np.ndarray
 
 
-def _coefficients(basis: _Basis, lam: np.ndarray) -> np.ndarray:
-    """Return the solutions in the basis ``V`` at each weight (L, K, C)."""
-    numerator = basis.fixed_rhs + lam[:, None, None] * basis.chosen_rhs
-    return numerator / (basis.beta + lam[:, None] * (1.0 - basis.beta))[:, :, None]
+def _coefficients(basis: _Basis, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the solutions in the basis ``V`` (L, K, C) and ``beta + lam (1 - beta)``.
+
+    ``lam`` (L, 1) or (L, C): one weight per row, or per row and column; the second result is
+    (L, K, 1) or (L, K, C) accordingly.
+    """
+    lam = lam[:, None, :]
+    beta = basis.beta[:, None]
+    denominator = beta + lam * (1.0 - beta)
+    return (basis.fixed_rhs + lam * basis.chosen_rhs) / denominator, denominator
 
 
 def _eigenbasis(system: GcvSystem) -> _Basis:
