@@ -307,9 +307,8 @@ def _responses_and_gram(
     Rows after the first ``n_recorded`` are scaled by ``sqrt(HOLD_POSITION_WEIGHT)``.
     """
     n_recorded = times.size if n_recorded is None else int(n_recorded)
-    key = (
-        form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
-        widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
+    key = _grid_key(
+        form, system, alpha_z, beta_z, tau, times, centres, widths, transport,
         n_recorded, HOLD_POSITION_WEIGHT if n_recorded < times.size else None,
     )
     cached = _RESPONSES.get(key)
@@ -321,6 +320,17 @@ def _responses_and_gram(
         cached = (responses, responses.T @ responses)
         _RESPONSES.put(key, cached)
     return cached
+
+
+def _grid_key(
+    form, system, alpha_z, beta_z, tau, times, centres, widths, transport, *more
+) -> tuple:
+    """Return a kept array's key: what fixes the replay's responses on a grid, then ``more``."""
+    return (
+        form, system, float(alpha_z), float(beta_z), float(tau), times.tobytes(),
+        centres.tobytes(), widths.tobytes(), None if transport is None else transport.tobytes(),
+        *more,
+    )
 
 
 class _ResponseCache:
@@ -722,9 +732,8 @@ def replay_fit_operator(
     """
     if form.velocity_form:
         raise ValueError(f"formulation {form.name!r} has no acceleration-level target")
-    key = (
-        form, system, float(alpha_z), float(beta_z), float(tau), centres.tobytes(),
-        widths.tobytes(), None if transport is None else transport.tobytes(), times.tobytes(),
+    key = _grid_key(
+        form, system, alpha_z, beta_z, tau, times, centres, widths, transport,
         float(hold), float(forcing_weight), float(ridge), method, bool(position_hold),
         HOLD_POSITION_WEIGHT if position_hold else HOLD_FORCING_WEIGHT,
     )
@@ -858,10 +867,9 @@ def target_response(
     is kept for the last few grids with the arguments that fix it (``centres``, ``widths``,
     ``transport``: the basis and the transport of the responses).
     """
-    key = (
-        form, system, float(alpha_z), float(beta_z), float(tau), times.tobytes(), n_recorded,
-        responses.shape, projection is None, tuple(derived), method, centres.tobytes(),
-        widths.tobytes(), None if transport is None else transport.tobytes(),
+    key = _grid_key(
+        form, system, alpha_z, beta_z, tau, times, centres, widths, transport,
+        n_recorded, responses.shape, projection is None, tuple(derived), method,
     )
     kept = _ANSWERS.get(key)
     if kept is not None:
