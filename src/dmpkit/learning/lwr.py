@@ -122,9 +122,7 @@ def solve_ridge(
     n_basis = grams[0].shape[0]
     alpha, beta, shared = amplitude_factors(amplitude)
     if shared:
-        a = alpha[:, 0]
-        gram = sum(ad**2 * g for ad, g in zip(a, grams, strict=True))
-        rhs = sum(ad * r for ad, r in zip(a, rhss, strict=True))
+        gram, rhs = amplitude_sums(grams, rhss, alpha[:, 0])
         scale = np.trace(gram) / n_basis
         gram = gram + ridge * (scale if scale > 0 else 1.0) * np.eye(n_basis)
         return per_amplitude(np.linalg.solve(gram, rhs).T, beta)
@@ -145,6 +143,19 @@ def amplitude_factors(amplitude: np.ndarray) -> tuple[np.ndarray, np.ndarray, bo
     beta = amplitude[np.argmax(np.abs(amplitude), axis=0), np.arange(amplitude.shape[1])]
     alpha = np.divide(amplitude, beta, out=np.zeros_like(amplitude), where=beta != 0)
     return alpha, beta, bool(np.allclose(alpha, alpha[:, :1], rtol=1e-12, atol=0.0))
+
+
+def amplitude_sums(
+    grams: list[np.ndarray], rhss: list[np.ndarray], a: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``sum_d a_d^2 G_d`` and ``sum_d a_d r_d`` over the demonstrations ``d``.
+
+    The normal equations of demonstrations whose amplitudes share one factor ``a`` (n_demos,)
+    (:func:`amplitude_factors`).
+    """
+    gram = sum(ad**2 * g for ad, g in zip(a, grams, strict=True))
+    rhs = sum(ad * r for ad, r in zip(a, rhss, strict=True))
+    return gram, rhs
 
 
 def per_amplitude(solved: np.ndarray, amplitude: np.ndarray) -> np.ndarray:

@@ -35,7 +35,7 @@ from dmpkit.data.differentiation import (
 )
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.learning.gcv import GCV_GRID, GcvSystem, best_weights, gcv_scores, solve_at
-from dmpkit.learning.lwr import amplitude_factors, per_amplitude
+from dmpkit.learning.lwr import amplitude_factors, amplitude_sums, per_amplitude
 from dmpkit.numerics.basis import normalized_design
 from dmpkit.numerics.linear import (
     cached_hermite_step,
@@ -1020,7 +1020,5 @@ def _gcv_system(data, fixed, chosen, ridge: float) -> GcvSystem:
 
 
 def _summed(pairs, a: np.ndarray, dofs) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``sum_d a_d^2 G_d`` and ``sum_d a_d r_d`` (the columns ``dofs``) of ``(G_d, r_d)``."""
-    gram = sum(ad**2 * g for ad, (g, _) in zip(a, pairs, strict=True))
-    rhs = sum(ad * r[:, dofs] for ad, (_, r) in zip(a, pairs, strict=True))
-    return gram, rhs
+    """Return :func:`~dmpkit.learning.lwr.amplitude_sums` of ``(G_d, r_d)``, columns ``dofs``."""
+    return amplitude_sums([g for g, _ in pairs], [r[:, dofs] for _, r in pairs], a)
