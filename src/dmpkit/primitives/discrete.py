@@ -451,8 +451,10 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         form, system = config["form"], config["system"]
         alpha_z, beta_z = config["alpha_z"], config["beta_z"]
         demos = _as_demos(t, y, yd, ydd)
-        # Where the velocities are estimated, the replay fit estimates the start velocity too.
-        estimated = [demo.yd is None for demo in demos]
+        # Which derivatives the fit computes; where the velocities are estimated, the replay fit
+        # estimates the start velocity too.
+        derived = [(demo.yd is None, demo.ydd is None) for demo in demos]
+        estimated = [yd for yd, _ in derived]
         n_dof = demos[0].n_dof
         for k, demo in enumerate(demos):
             demo_duration(demo.duration)
@@ -501,7 +503,6 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             return self._fit_linear(
                 demos[0], config, centres, widths, transport, dof_names, position_hold
             )
-        derived = [(demo.yd is None, demo.ydd is None) for demo in demos]
         demos = [with_derivatives(demo, self.differentiation) for demo in demos]
         blocks, replays, designs, velocities = [], [], [], [None] * len(demos)
         residual_norms, hold_rows, answers = [], [], []
