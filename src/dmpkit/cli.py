@@ -22,6 +22,8 @@ from dmpkit.data.io import atomic_write, read_trajectory, with_derivatives, writ
 EPILOG = """examples:
   dmpkit fit demo.csv -o model.json
   dmpkit fit --rhythmic drumming.csv -o beat.json [--period 0.8]
+  dmpkit fit recording.mcap --topic /joint_states -o model.json
+  dmpkit fit demo.hdf5 --demo demo_0 --key obs/robot0_joint_pos -o model.json
   dmpkit rollout model.json --goal 0.5 1.0 --duration 2 -o replay.csv
   dmpkit plot model.json demo.csv -o fig.png
   dmpkit info model.json
@@ -129,8 +131,9 @@ def _forcing_weight(text: str) -> float | str:
 
 
 def cmd_fit(args: argparse.Namespace) -> None:
-    """Run ``dmpkit fit``: learn a discrete or rhythmic DMP from a CSV or NPZ recording."""
+    """Run ``dmpkit fit``: learn a discrete or rhythmic DMP from CSV, NPZ, bag or HDF5 files."""
     from dmpkit.data.modelfile import save_model
+    from dmpkit.data.recordings import DESCRIPTIONS, OPTIONS, misplaced_options, read_recording
     from dmpkit.primitives.discrete import DEFAULT_FORMULATION, DiscreteDMP
     from dmpkit.primitives.rhythmic import RhythmicDMP
 
@@ -150,8 +153,13 @@ def cmd_fit(args: argparse.Namespace) -> None:
         options["forcing_weight"] = _forcing_weight(args.forcing_weight)
 
     demos, names = [], None
+    recording = {k: getattr(args, k) for opts in OPTIONS.values() for k in opts}
     for path in args.demos:
-        traj, dof_names = read_trajectory(path, return_names=True)
+        wrong = misplaced_options(path, recording)
+        if wrong:
+            owner = next(k for k, opts in OPTIONS.items() if wrong[0] in opts)
+            raise CommandError(f"{_option(wrong[0])} applies to {DESCRIPTIONS[owner]}, not {path}")
+        traj, dof_names = read_recording(path, return_names=True, **recording)
         if names is not None and dof_names != names:
             raise CommandError(
                 f"{path}: its DOF names {dof_names} differ from the first demo's {names}"
@@ -341,7 +349,13 @@ def build_parser() -> argparse.ArgumentParser:
         "columns t, positions and optionally yd_*, ydd_*), or with --rhythmic a RhythmicDMP "
         "from one periodic demonstration, and write it as a JSON model file.",
     )
-    p.add_argument("demos", nargs="+", metavar="DEMO", help="demonstration file(s), .csv or .npz")
+    p.add_argument(
+        "demos",
+        nargs="+",
+        metavar="DEMO",
+        help="demonstration file(s): .csv, .npz, a ROS bag (.mcap, .db3, .bag or a bag folder) "
+        "or an HDF5 file in robomimic's layout (.hdf5, .h5)",
+    )
     p.add_argument("-o", "--output", required=True, metavar="MODEL.json", help="model file")
     p.add_argument(
         "--basis", type=int, metavar="N", help="kernels per DOF (50 discrete, 25 rhythmic)"
@@ -367,6 +381,21 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="the rhythmic demonstration's period (default: estimated from the data)",
     )
+    bag = p.add_argument_group("ROS bags (sensor_msgs/JointState)")
+    bag.add_argument("--topic", help="the JointState topic (default: the bag's only one)")
+    bag.add_argument("--joints", nargs="+", metavar="NAME", help="joints to keep (default: all)")
+    bag.add_argument(
+        "--time",
+        choices=("header", "log"),
+        help="order samples by header stamp or by the recorder's log time (header)",
+    )
+    hdf5 = p.add_argument_group("HDF5 demonstrations (robomimic's layout)")
+    hdf5.add_argument("--demo", help="the demonstration, e.g. demo_0 (default: the only one)")
+    hdf5.add_argument("--key", help="the dataset in it, e.g. obs/robot0_joint_pos")
+    hdf5.add_argument(
+        "--dt", type=float, metavar="S", help="sample step (default: 1 / the file's control_freq)"
+    )
+    hdf5.add_argument("--rate", type=float, metavar="HZ", help="sample rate, instead of --dt")
     p.set_defaults(func=cmd_fit)
 
     p = sub.add_parser(
