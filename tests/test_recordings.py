@@ -363,7 +363,7 @@ def test_real_robosuite_panda_demonstration():
     model = DiscreteDMP(60).fit(q, names=names)
     replay = model.rollout(dt=0.05, t_end=q.duration)
     error = np.max(np.abs(replay.y[: q.n_samples] - q.y)) / q.extent
-    assert error < 0.02, error
+    assert error < 0.01, error  # measured: 0.0033 of the largest joint range
 
 
 # ---------------------------------------------------------------------- DataFrames

@@ -1,14 +1,10 @@
 """Any recording dmpkit reads, chosen by its suffix: trajectories, ROS bags, HDF5 demonstrations.
 
-================================  =========================================================
-what                              read by
-================================  =========================================================
-``.csv``, ``.npz``                :func:`dmpkit.data.io.read_trajectory`
-``.mcap``, ``.db3``, ``.bag``,    :func:`dmpkit.data.bags.read_bag` (``topic``, ``joints``,
-a folder with ``metadata.yaml``   ``time``)
-``.hdf5``, ``.h5``                :func:`dmpkit.data.hdf5.read_hdf5` (``demo``, ``key``,
-                                  ``dt``, ``rate``)
-================================  =========================================================
+- ``.csv``, ``.npz``: :func:`dmpkit.data.io.read_trajectory` (no options);
+- ``.mcap``, ``.db3``, ``.bag`` or a folder (a ROS 2 bag with ``metadata.yaml``):
+  :func:`dmpkit.data.bags.read_bag`, options ``topic``, ``joints``, ``time``;
+- ``.hdf5``, ``.h5``: :func:`dmpkit.data.hdf5.read_hdf5`, options ``demo``, ``key``, ``dt``,
+  ``rate``.
 
 The options of one kind of recording are refused for another, naming the option.
 """
