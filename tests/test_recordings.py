@@ -215,6 +215,9 @@ def test_not_a_bag(tmp_path):
         read_bag(bad, "/joint_states")
     with pytest.raises(FileNotFoundError):
         read_bag(tmp_path / "absent.mcap", "/joint_states")
+    (tmp_path / "folder").mkdir()
+    with pytest.raises(FileFormatError, match="not a ROS 2 bag folder"):
+        read_bag(tmp_path / "folder", "/joint_states")
 
 
 def test_ros1_bag_is_read_too(tmp_path, store):
@@ -520,6 +523,7 @@ def test_missing_packages_name_the_extra(monkeypatch, tmp_path):
         loader.cache_clear()
 
 
+@pytest.mark.slow
 def test_the_core_and_the_cli_import_without_the_recording_packages(tmp_path):
     code = (
         "import sys\n"

@@ -383,7 +383,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bag = p.add_argument_group("ROS bags (sensor_msgs/JointState)")
     bag.add_argument("--topic", help="the JointState topic (default: the bag's only one)")
-    bag.add_argument("--joints", nargs="+", metavar="NAME", help="joints to keep, in this order (default: the first message's)")
+    bag.add_argument(
+        "--joints",
+        nargs="+",
+        metavar="NAME",
+        help="joints to keep, in this order (default: the first message's)",
+    )
     bag.add_argument(
         "--time",
         choices=("header", "log"),

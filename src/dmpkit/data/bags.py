@@ -166,6 +166,8 @@ def _open(path: Path):
     anyreader, typestore = _rosbags()
     if not path.exists():
         raise FileNotFoundError(errno.ENOENT, "no such file or folder", str(path))
+    if path.is_dir() and not (path / "metadata.yaml").is_file():
+        raise FileFormatError(path, "not a ROS 2 bag folder (it has no metadata.yaml)")
     try:
         reader = anyreader([path], default_typestore=typestore)
         reader.open()
