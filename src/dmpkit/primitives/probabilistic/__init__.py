@@ -1,0 +1,1 @@
+"""Probabilistic movement primitives: ProMP, ProDMP and distributions over DMP weights."""
