@@ -235,6 +235,7 @@ class ProDMP(FittedMixin, ParamsMixin):
         )
 
     def _grid(self, dt, duration, t0=0.0, t_end=None) -> np.ndarray:
+        self.check_fitted()
         duration = self.duration_ if duration is None else positive_float(duration, "duration")
         dt = positive_float(dt, "dt")
         end = duration if t_end is None else positive_float(t_end, "t_end")
@@ -285,7 +286,7 @@ class ProDMP(FittedMixin, ParamsMixin):
         self, t, y, *, noise: float = 1e-12, start=None, start_velocity=None, duration=None,
         dt: float = 0.001, window: float | None = None,
     ):
-        """Return the ProDMP conditioned on positions ``y`` (V, D) at times ``t`` (V,), and a report.
+        """Return the ProDMP conditioned on positions ``y`` (V, D) at times ``t`` (V,), a report.
 
         The via times join the grid of ``dt`` (the operator is exact on any grid); the report
         (:class:`~dmpkit.primitives.probabilistic.weights.ConditioningReport`) gives the

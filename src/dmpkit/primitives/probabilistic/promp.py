@@ -276,7 +276,7 @@ class ProMP(FittedMixin, ParamsMixin):
 
     # ------------------------------------------------------------------ conditioning
     def _observation(self, t, y, yd, duration):
-        """The operator, targets and the via times of positions (and velocities) at ``t``."""
+        """Return the operator, targets and via times of positions (and velocities) at ``t``."""
         t = as_float_array(t, "t", ndim=1)
         n_dof = self.n_dof_
         y = as_float_array(y, "y", ndim=2)

@@ -161,7 +161,7 @@ def log_likelihood(
     observed: np.ndarray,
     noise: float,
 ) -> float:
-    r"""Log density of ``observed`` under :math:`\mathcal N(H\mu_w + b,\ H\Sigma_w H^T + \sigma^2 I)`."""
+    r"""Return the log density of ``observed`` under ``N(H mu_w + b, H Sigma_w H^T + noise I)``."""
     centre, cov = marginal(operator, offset, mean, covariance)
     cov = cov + noise * np.eye(centre.size)
     factor = cho_factor(0.5 * (cov + cov.T), lower=True, check_finite=False)
