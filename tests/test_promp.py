@@ -195,3 +195,86 @@ def test_bad_input_is_refused(promp):
         gauss.weight_moments(np.zeros((3, 4)), -1.0)
     with pytest.raises(ValueError, match="activations"):
         coactivate([promp, promp], [0.0, 0.5], [0.0, 0.0])
+
+
+# ---------------------------------------------------------------------- files, CLI, policy
+
+
+def test_model_files_read_back_exactly_and_malformed_ones_are_refused(tmp_path, demos, promp):
+    from dmpkit.data.io import FileFormatError
+    from dmpkit.data.modelfile import load_model, model_from_dict, model_to_dict, save_model
+    from dmpkit.primitives.probabilistic.prodmp import ProDMP
+
+    loaded = load_model(save_model(promp, tmp_path / "promp.json"))
+    assert type(loaded) is ProMP
+    np.testing.assert_array_equal(loaded.weight_covariance_, promp.weight_covariance_)
+    np.testing.assert_array_equal(loaded.rollout(dt=0.01).y, promp.rollout(dt=0.01).y)
+    small = [Trajectory(d.t[::10], d.y[::10]) for d in demos]
+    prodmp = ProDMP(10).fit(small, names=["x", "z"])
+    back = load_model(save_model(prodmp, tmp_path / "prodmp.json"))
+    assert back.dof_names_ == ["x", "z"]
+    np.testing.assert_array_equal(back.covariance_, prodmp.covariance_)
+    np.testing.assert_array_equal(back.distribution(dt=0.01)[1], prodmp.distribution(dt=0.01)[1])
+    for model, key in ((promp, "weight_covariance"), (prodmp, "covariance")):
+        data = model_to_dict(model)
+        data["learned"][key][0][1] += 1.0
+        with pytest.raises(FileFormatError, match="symmetric"):
+            model_from_dict(data)
+        data = model_to_dict(model)
+        data["learned"][key] = [row[:-1] for row in data["learned"][key][:-1]]
+        with pytest.raises(FileFormatError, match="shape"):
+            model_from_dict(data)
+        data = model_to_dict(model)
+        data["learned"][key][0][0] = -1e6
+        with pytest.raises(FileFormatError, match="semi-definite"):
+            model_from_dict(data)
+    data = model_to_dict(prodmp)
+    data["hyperparameters"]["formulation"] = "schaal2003"
+    with pytest.raises(FileFormatError, match="formulation"):
+        model_from_dict(data)
+    data = model_to_dict(promp)
+    data["hyperparameters"]["covariance_ridge"] = -1.0
+    with pytest.raises(FileFormatError, match="covariance_ridge"):
+        model_from_dict(data)
+
+
+def test_the_command_line_fits_replays_describes_and_plots(tmp_path, demos, capsys):
+    from dmpkit.cli import main
+    from dmpkit.data.io import read_trajectory, write_trajectory
+
+    paths = []
+    for k, d in enumerate(demos[:4]):
+        paths.append(str(write_trajectory(tmp_path / f"demo{k}.csv", Trajectory(d.t, d.y))))
+    model = str(tmp_path / "m.json")
+    assert main(["fit", "--model", "promp", "--basis", "12", *paths, "-o", model]) == 0
+    assert "ProMP (2 DOF, 12 kernels" in capsys.readouterr().out
+    out = str(tmp_path / "r.csv")
+    assert main(["rollout", model, "--goal", "1", "2", "-o", out]) == 0
+    # The last sample, k dt, is within one step (1 ms) of the end, where the goal is met.
+    np.testing.assert_allclose(read_trajectory(out).y[-1], [1.0, 2.0], atol=0.05)
+    assert main(["info", model]) == 0
+    assert "weight sd" in capsys.readouterr().out
+    pytest.importorskip("matplotlib")
+    assert main(["plot", model, paths[0], "-o", str(tmp_path / "f.png")]) == 0
+    assert (tmp_path / "f.png").stat().st_size > 1000
+    assert main(["rollout", model, "--start", "0", "0", "-o", out]) == 1
+    assert "--start does not apply to a ProMP" in capsys.readouterr().err
+    assert main(["fit", "--model", "promp", "--learner", "lwr", *paths, "-o", model]) == 1
+    assert main(["fit", "--model", "promp", "--rhythmic", *paths, "-o", model]) == 1
+
+
+def test_policy_search_moves_the_mean_weights_to_a_via_point(promp):
+    from dmpkit.policy import PIBB, PolicyParameters, ViapointTask
+
+    end = promp.rollout(dt=0.01).y[-1]
+    via = promp.distribution([0.5 * promp.duration_])[0][0] + np.array([5.0, -5.0])
+    task = ViapointTask(via, viapoint_time=0.5 * promp.duration_, goal=end, dt=0.01,
+                        acceleration_weight=0.0)
+    params = PolicyParameters(promp, ["weights"])
+    assert params.size == promp.weights_.size
+    search = PIBB(params, covariance=1.0, n_samples=10, seed=0).run(task, 15)
+    curve = search.learning_curve[:, 0]
+    assert curve[-1] < 0.5 * curve[0]
+    found = search.model()
+    assert type(found) is ProMP
+    np.testing.assert_array_equal(found.weight_covariance_, promp.weight_covariance_)

@@ -3,7 +3,7 @@
 Every subcommand has ``--help``. Errors are printed to stderr as one line
 (``dmpkit <command>: error: ...``) with exit status 1 (2 for bad usage); no traceback, unless
 ``--debug`` asks for it. ``fit``, ``rollout``, ``plot`` and ``info`` handle every model type of
-the model-file registry (discrete and rhythmic DMPs); a type a subcommand does not support is
+the model-file registry (discrete and rhythmic DMPs, ProMPs and ProDMPs); a type a subcommand does not support is
 refused in one line.
 """
 
@@ -22,6 +22,7 @@ from dmpkit.data.io import atomic_write, read_trajectory, with_derivatives, writ
 EPILOG = """examples:
   dmpkit fit demo.csv -o model.json
   dmpkit fit --rhythmic drumming.csv -o beat.json [--period 0.8]
+  dmpkit fit --model promp demo1.csv demo2.csv demo3.csv -o promp.json
   dmpkit rollout model.json --goal 0.5 1.0 --duration 2 -o replay.csv
   dmpkit plot model.json demo.csv -o fig.png
   dmpkit info model.json
@@ -75,7 +76,13 @@ ROLLOUT_OPTIONS = {
     "RhythmicDMP": (
         "start", "start_velocity", "period", "frequency", "amplitude", "baseline", "phase",
     ),
+    "ProMP": ("goal", "duration"),
+    "ProDMP": ("start", "start_velocity", "goal", "duration"),
 }
+MODEL_CHOICES = ("dmp", "rhythmic", "promp", "prodmp")
+"""``fit --model``: a DiscreteDMP, a RhythmicDMP, a ProMP or a ProDMP."""
+PROBABILISTIC = ("ProMP", "ProDMP")
+"""The model types that are distributions over trajectories (``plot`` draws their band)."""
 MAX_DPI = 600
 """Largest ``plot --dpi``: print quality; the overview figure is then about 6600 x 6700 pixels
 (a 170 MiB image buffer), and 100000 dpi would ask for terabytes."""
@@ -128,12 +135,68 @@ def _forcing_weight(text: str) -> float | str:
         ) from None
 
 
+def _read_demos(paths: Sequence[str]):
+    """Read demonstration files; they must name their DOF alike."""
+    demos, names = [], None
+    for path in paths:
+        traj, dof_names = read_trajectory(path, return_names=True)
+        if names is not None and dof_names != names:
+            raise CommandError(
+                f"{path}: its DOF names {dof_names} differ from the first demo's {names}"
+            )
+        names = dof_names
+        demos.append(traj)
+    return demos, names
+
+
+def _fit_probabilistic(args: argparse.Namespace, demos, names) -> None:
+    """Fit and save a ProMP or ProDMP (``fit --model promp|prodmp``)."""
+    from dmpkit.data.modelfile import save_model
+    from dmpkit.primitives.probabilistic.prodmp import LINEAR_FORMULATIONS, ProDMP
+    from dmpkit.primitives.probabilistic.promp import ProMP
+
+    for flag, value in (("--learner", args.learner), ("--forcing-weight", args.forcing_weight),
+                        ("--period", args.period)):
+        if value is not None:
+            raise CommandError(f"{flag} does not apply to --model {args.model}")
+    n_basis = 25 if args.basis is None else args.basis
+    if args.model == "promp":
+        if args.formulation is not None:
+            raise CommandError("--formulation does not apply to --model promp")
+        model, detail = ProMP(n_basis), "phase basis"
+    else:
+        formulation = args.formulation or LINEAR_FORMULATIONS[0]
+        if formulation not in LINEAR_FORMULATIONS:
+            raise CommandError(
+                f"--formulation must be one of {', '.join(LINEAR_FORMULATIONS)} for a ProDMP, "
+                f"got {formulation!r}"
+            )
+        model, detail = ProDMP(n_basis, formulation), formulation
+    model.fit(demos, names=names)
+    path = save_model(model, args.output)
+    n_dof, n_kernels = model.weights_.shape
+    print(
+        f"fitted {_model_type(model)} ({n_dof} DOF, {n_kernels} kernels, {detail}, a weight "
+        f"distribution) from {len(demos)} demo(s); wrote {path}"
+    )
+
+
 def cmd_fit(args: argparse.Namespace) -> None:
-    """Run ``dmpkit fit``: learn a discrete or rhythmic DMP from a CSV or NPZ recording."""
+    """Run ``dmpkit fit``: learn a DMP, ProMP or ProDMP from CSV or NPZ recordings."""
     from dmpkit.data.modelfile import save_model
     from dmpkit.primitives.discrete import DEFAULT_FORMULATION, DiscreteDMP
     from dmpkit.primitives.rhythmic import RhythmicDMP
 
+    if args.rhythmic:
+        if args.model not in (None, "rhythmic"):
+            raise CommandError(f"--rhythmic contradicts --model {args.model}")
+        args.model = "rhythmic"
+    args.model = args.model or "dmp"
+    args.rhythmic = args.model == "rhythmic"
+    if args.model in ("promp", "prodmp"):
+        demos, names = _read_demos(args.demos)
+        _fit_probabilistic(args, demos, names)
+        return
     if args.rhythmic:
         if args.formulation is not None:
             raise CommandError("--formulation applies to discrete models only")
@@ -149,15 +212,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
     if args.forcing_weight is not None:
         options["forcing_weight"] = _forcing_weight(args.forcing_weight)
 
-    demos, names = [], None
-    for path in args.demos:
-        traj, dof_names = read_trajectory(path, return_names=True)
-        if names is not None and dof_names != names:
-            raise CommandError(
-                f"{path}: its DOF names {dof_names} differ from the first demo's {names}"
-            )
-        names = dof_names
-        demos.append(traj)
+    demos, names = _read_demos(args.demos)
     learner = args.learner or "ridge"
     if args.rhythmic:
         from dmpkit.primitives.rhythmic import LEARNERS as RHYTHMIC_LEARNERS
@@ -213,7 +268,7 @@ def cmd_plot(args: argparse.Namespace) -> None:
         ) from None
     if not 10 <= args.dpi <= MAX_DPI:
         raise CommandError(f"--dpi must be between 10 and {MAX_DPI}, got {args.dpi}")
-    trajectories, models = [], []
+    trajectories, models, bands = [], [], []
     for path in args.inputs:
         label = Path(path).stem
         if Path(path).suffix.lower() == ".json":
@@ -221,6 +276,10 @@ def cmd_plot(args: argparse.Namespace) -> None:
             kind = _model_type(model)
             if kind == "DiscreteDMP":
                 models.append((f"{label} (model)", model))
+            elif kind in PROBABILISTIC:
+                replay, band = _band(model)
+                trajectories.append((f"{label} (mean)", replay))
+                bands.append((f"{label} (2 sd)", *band))
             elif kind == "RhythmicDMP":
                 # No phase decaying to zero to draw: the replay of two periods stands for it.
                 fastest = model.period_ / float(np.max(model.frequency_ratios_))
@@ -233,9 +292,20 @@ def cmd_plot(args: argparse.Namespace) -> None:
     n_dof = {t.n_dof for _, t in trajectories} | {m.n_dof_ for _, m in models}
     if len(n_dof) > 1:
         raise CommandError(f"the inputs have different numbers of DOF: {sorted(n_dof)}")
-    fig = plot_overview(trajectories, models)
+    fig = plot_overview(trajectories, models, bands=bands)
     out = atomic_write(args.output, png_bytes(fig, dpi=args.dpi))
     print(f"wrote {out}")
+
+
+def _band(model):
+    """Return a probabilistic model's mean replay and its band (times, mean, sd)."""
+    replay = model.rollout(dt=model.duration_ / 500.0)
+    if _model_type(model) == "ProMP":
+        mean, cov = model.distribution(replay.t)
+    else:
+        _, mean, cov = model.distribution(dt=model.duration_ / 500.0)
+    sd = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
+    return replay, (replay.t, mean, sd)
 
 
 def cmd_info(args: argparse.Namespace) -> None:
@@ -275,6 +345,11 @@ def cmd_info(args: argparse.Namespace) -> None:
     else:
         for key, value in learned.items():
             if key in ("weights", "centres", "widths"):
+                continue
+            if key in ("weight_covariance", "covariance"):
+                sd = np.sqrt(np.clip(np.diag(np.array(value)), 0.0, None))
+                lines.append(f"{'weight sd':<15} min {sd.min():.6g}, max {sd.max():.6g} "
+                             f"({len(value)} x {len(value)} covariance)")
                 continue
             if isinstance(value, list):
                 shown = vec(value) if len(value) <= 12 else f"{len(value)} values"
@@ -336,15 +411,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "fit",
-        help="learn a discrete or rhythmic DMP from demonstrations (CSV/NPZ)",
+        help="learn a DMP, ProMP or ProDMP from demonstrations (CSV/NPZ)",
         description="Learn a DiscreteDMP from one or more demonstrations (CSV or NPZ files with "
-        "columns t, positions and optionally yd_*, ydd_*), or with --rhythmic a RhythmicDMP "
-        "from one periodic demonstration, and write it as a JSON model file.",
+        "columns t, positions and optionally yd_*, ydd_*), with --rhythmic a RhythmicDMP "
+        "from one periodic demonstration, or with --model promp|prodmp a distribution over "
+        "trajectories from several, and write it as a JSON model file.",
     )
     p.add_argument("demos", nargs="+", metavar="DEMO", help="demonstration file(s), .csv or .npz")
     p.add_argument("-o", "--output", required=True, metavar="MODEL.json", help="model file")
     p.add_argument(
-        "--basis", type=int, metavar="N", help="kernels per DOF (50 discrete, 25 rhythmic)"
+        "--basis", type=int, metavar="N",
+        help="kernels per DOF (50 discrete; 25 rhythmic, promp, prodmp)",
     )
     p.add_argument(
         "--formulation", choices=FORMULATIONS, help="discrete formulation (minjerk)"
@@ -355,6 +432,11 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="W",
         help="discrete: the replay fit's forcing weight, a number >= 0 or 'gcv' to choose it per "
         "DOF by cross-validation, for noisy positions given with smoothed yd_*, ydd_* (1e-6)",
+    )
+    p.add_argument(
+        "--model",
+        choices=MODEL_CHOICES,
+        help="model type (dmp; rhythmic as --rhythmic; promp and prodmp from several demos)",
     )
     p.add_argument(
         "--rhythmic",

@@ -8,8 +8,10 @@ and a pair of functions ``encode(model) -> (hyperparameters, learned)`` and
 This module sits in the io layer, above the primitives it describes: it imports them, they never
 import it. The built-in types (:class:`~dmpkit.primitives.discrete.DiscreteDMP`,
 :class:`~dmpkit.primitives.rhythmic_dmp.RhythmicDMP`,
-:class:`~dmpkit.primitives.cartesian.CartesianDMP` and
-:class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP`) are registered when it is imported;
+:class:`~dmpkit.primitives.cartesian.CartesianDMP`,
+:class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP`,
+:class:`~dmpkit.primitives.probabilistic.promp.ProMP` and
+:class:`~dmpkit.primitives.probabilistic.prodmp.ProDMP`) are registered when it is imported;
 other classes plug in with :func:`register_model_type`.
 
 Gains a model derives from others (``beta_z``, ``alpha_phase``, ``alpha_goal``, the rhythmic
@@ -33,6 +35,8 @@ from dmpkit.numerics import quaternion as quat
 from dmpkit.primitives.cartesian import SCALINGS, CartesianDMP, PeriodicCartesianDMP
 from dmpkit.primitives.discrete import DiscreteDMP
 from dmpkit.primitives.formulations import FORMULATIONS
+from dmpkit.primitives.probabilistic.prodmp import LINEAR_FORMULATIONS, ProDMP
+from dmpkit.primitives.probabilistic.promp import ProMP
 from dmpkit.primitives.rhythmic import AMPLITUDES, BASELINES, RhythmicDMP
 from dmpkit.primitives.rhythmic import LEARNERS as RHYTHMIC_LEARNERS
 from dmpkit.primitives.rhythmic_dmp import width_scale_of
@@ -386,7 +390,154 @@ PERIODIC_CARTESIAN_TYPE = ModelType(
 )
 """How a fitted :class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP` is written and read."""
 
-BUILTIN_TYPES = (DISCRETE_TYPE, RHYTHMIC_TYPE, CARTESIAN_TYPE, PERIODIC_CARTESIAN_TYPE)
+# ---------------------------------------------------------------------- ProMP and ProDMP
+
+_NONNEGATIVE = Field("float", nonnegative=True)
+
+
+def _covariance(value: np.ndarray, size: int, name: str) -> np.ndarray:
+    """Check a weight covariance read from a file: (size, size), symmetric, not indefinite."""
+    if value.shape != (size, size):
+        raise ValueError(f"{name} must have shape ({size}, {size}) (D K + extra), got "
+                         f"{value.shape}")
+    if not np.array_equal(value, value.T):
+        raise ValueError(f"{name} must be symmetric")
+    lowest = float(np.linalg.eigvalsh(value).min())
+    if lowest < -1e-9 * max(float(np.abs(np.diag(value)).max()), 1e-300):
+        raise ValueError(f"{name} must be positive semi-definite (an eigenvalue is {lowest:g})")
+    return value
+
+
+def _check_nonnegative(h: dict) -> None:
+    for name in ("ridge", "covariance_ridge"):
+        if h[name] < 0:
+            raise ValueError(f"{name} must be >= 0, got {h[name]!r}")
+
+
+def _encode_promp(model: ProMP) -> tuple[dict, dict]:
+    """Write a fitted :class:`ProMP`: its mean weights and their full covariance."""
+    model.check_fitted()
+    h = {
+        "n_basis": int(model.n_basis),
+        "width_scale": float(model.width_scale),
+        "ridge": float(model.ridge),
+        "covariance_ridge": float(model.covariance_ridge),
+    }
+    state = {
+        "centres": _floats(model.centres_),
+        "widths": _floats(model.widths_),
+        "weights": _floats(model.weights_),
+        "weight_covariance": _floats(model.weight_covariance_),
+        "duration": float(model.duration_),
+        "n_demos": int(model.n_demos_),
+    }
+    return h, state
+
+
+def _decode_promp(h: dict, state: dict) -> ProMP:
+    """Build a fitted :class:`ProMP` from checked file sections."""
+    _check_nonnegative(h)
+    model = ProMP(h["n_basis"], width_scale=h["width_scale"], ridge=h["ridge"],
+                  covariance_ridge=h["covariance_ridge"])
+    model.centres_, model.widths_ = state["centres"], state["widths"]
+    model.weights_ = state["weights"]
+    model.weight_covariance_ = _covariance(
+        state["weight_covariance"], model.weights_.size, "weight_covariance"
+    )
+    model.duration_ = state["duration"]
+    model.n_demos_ = state["n_demos"]
+    return model
+
+
+PROMP_TYPE = ModelType(
+    "ProMP",
+    ProMP,
+    {
+        "n_basis": Field("int", positive=True),
+        "width_scale": _POSITIVE,
+        "ridge": _NONNEGATIVE,
+        "covariance_ridge": _NONNEGATIVE,
+    },
+    {
+        "centres": Field("array", ("K",)),
+        "widths": Field("array", ("K",), positive=True),
+        "weights": Field("array", ("D", "K")),
+        "weight_covariance": Field("array", ("P", "P")),
+        "duration": _POSITIVE,
+        "n_demos": Field("int", positive=True),
+    },
+    _encode_promp,
+    _decode_promp,
+)
+"""How a fitted :class:`~dmpkit.primitives.probabilistic.promp.ProMP` is written and read."""
+
+_PRODMP_HYPER = ("n_basis", "formulation", "alpha_z", "width_scale", "ridge", "hold",
+                 "covariance_ridge")
+
+
+def _encode_prodmp(model: ProDMP) -> tuple[dict, dict]:
+    """Write a fitted :class:`ProDMP`: the mean DMP's state and the covariance of (w, g)."""
+    model.check_fitted()
+    h = {name: _plain(getattr(model, name)) for name in _PRODMP_HYPER}
+    for name in _PRODMP_HYPER[2:]:
+        h[name] = float(h[name])
+    state = {
+        name: _floats(getattr(model, name + "_"))
+        for name in ("centres", "widths", "weights", "goal", "start", "start_velocity",
+                     "covariance")
+    }
+    state["duration"] = float(model.duration_)
+    state["n_demos"] = int(model.n_demos_)
+    return h, state
+
+
+def _decode_prodmp(h: dict, state: dict) -> ProDMP:
+    """Build a fitted :class:`ProDMP` from checked file sections."""
+    _check_nonnegative(h)
+    model = ProDMP(h["n_basis"], h["formulation"],
+                   **{k: h[k] for k in _PRODMP_HYPER[2:]})
+    # The DMP's own checks of its hyperparameters.
+    _ = model._dmp_template().config
+    for name in ("centres", "widths", "weights", "goal", "start", "start_velocity"):
+        setattr(model, name + "_", state[name])
+    size = model.weights_.size + model.goal_.size
+    model.covariance_ = _covariance(state["covariance"], size, "covariance")
+    model.duration_ = state["duration"]
+    model.n_demos_ = state["n_demos"]
+    return model
+
+
+PRODMP_TYPE = ModelType(
+    "ProDMP",
+    ProDMP,
+    {
+        "n_basis": Field("int", positive=True),
+        "formulation": Field("str", options=LINEAR_FORMULATIONS),
+        "alpha_z": _POSITIVE,
+        "width_scale": _POSITIVE,
+        "ridge": _NONNEGATIVE,
+        "hold": _NONNEGATIVE,
+        "covariance_ridge": _NONNEGATIVE,
+    },
+    {
+        "centres": Field("array", ("K",)),
+        "widths": Field("array", ("K",), positive=True),
+        "weights": Field("array", ("D", "K")),
+        "goal": Field("array", ("D",)),
+        "start": Field("array", ("D",)),
+        "start_velocity": Field("array", ("D",)),
+        "covariance": Field("array", ("P", "P")),
+        "duration": _POSITIVE,
+        "n_demos": Field("int", positive=True),
+    },
+    _encode_prodmp,
+    _decode_prodmp,
+)
+"""How a fitted :class:`~dmpkit.primitives.probabilistic.prodmp.ProDMP` is written and read."""
+
+BUILTIN_TYPES = (
+    DISCRETE_TYPE, RHYTHMIC_TYPE, CARTESIAN_TYPE, PERIODIC_CARTESIAN_TYPE, PROMP_TYPE, PRODMP_TYPE,
+)
 """The model types dmpkit registers itself, in the order they are registered."""
 
 for _entry in BUILTIN_TYPES:

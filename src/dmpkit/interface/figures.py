@@ -31,6 +31,7 @@ def plot_overview(
     trajectories: Sequence[tuple[str, Trajectory]],
     models: Sequence[tuple[str, object]] = (),
     names: Sequence[str] | None = None,
+    bands: Sequence[tuple] = (),
 ) -> Figure:
     """Plot trajectories and model replays: positions and velocities against time, and more.
 
@@ -46,6 +47,9 @@ def plot_overview(
         forcing term get their own panels.
     names : sequence of str, optional
         DOF names for the legends.
+    bands : sequence of (label, t, mean, sd)
+        Distributions over trajectories (a ProMP's or ProDMP's): each DOF's ``mean +- 2 sd``
+        (arrays (T,), (T, D), (T, D)) shaded on the positions.
     """
     curves = list(trajectories)
     replays = [(label, model.rollout()) for label, model in models]
@@ -76,6 +80,11 @@ def plot_overview(
             ax_y.plot(traj.t, traj.y[:, j], alpha=alpha, label=tag, **style)
             if traj.yd is not None:
                 ax_v.plot(traj.t, traj.yd[:, j], alpha=alpha, **style)
+    for k, (label, t, mean, sd) in enumerate(bands):
+        color = PALETTE[(k + 1) % len(PALETTE)]
+        for j in range(mean.shape[1]):
+            ax_y.fill_between(t, mean[:, j] - 2 * sd[:, j], mean[:, j] + 2 * sd[:, j],
+                              color=color, alpha=0.2, lw=0, label=label if j == 0 else None)
     ax_y.set_ylabel("position")
     ax_y.set_title("Positions")
     ax_v.set_ylabel("velocity")

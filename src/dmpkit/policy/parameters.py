@@ -32,8 +32,13 @@ POSITIVE = frozenset({"duration", "period", "amplitude"})
 SEARCHABLE: dict[str, tuple[str, ...]] = {
     "DiscreteDMP": ("weights", "goal", "start", "duration"),
     "RhythmicDMP": ("weights", "baseline", "amplitude", "period"),
+    "ProMP": ("weights", "duration"),
+    "ProDMP": ("weights", "goal", "start", "duration"),
 }
-"""The parameters each primitive class offers to a search (learned attribute ``name + '_'``)."""
+"""The parameters each primitive class offers to a search (learned attribute ``name + '_'``).
+
+A ProMP's and a ProDMP's ``weights`` are the mean weights of their distribution: a search moves
+the mean (its covariance unchanged) and its rollouts replay that mean."""
 
 
 @dataclass(frozen=True)
@@ -52,7 +57,7 @@ class PolicyParameters:
 
     Parameters
     ----------
-    model : DiscreteDMP or RhythmicDMP
+    model : DiscreteDMP, RhythmicDMP, ProMP or ProDMP
         A fitted primitive; it is copied, never changed.
     names : sequence of str
         The parameters to search, e.g. ``("weights",)`` or ``("weights", "goal", "duration")``

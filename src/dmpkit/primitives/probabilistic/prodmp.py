@@ -173,7 +173,7 @@ class ProDMP(FittedMixin, ParamsMixin):
         dmp.goal_ = self.goal_.copy() if goal is None else vector(goal, "goal", self.n_dof_)
         dmp.start_velocity_ = self.start_velocity_.copy()
         dmp.duration_ = self.duration_
-        dmp.dof_names_ = list(self.dof_names_)
+        dmp.dof_names_ = list(getattr(self, "dof_names_", default_dof_names(self.n_dof_)))
         dmp.forcing_weight_ = np.full(self.n_dof_, 1e-6)
         return dmp
 
@@ -206,6 +206,7 @@ class ProDMP(FittedMixin, ParamsMixin):
 
     # ------------------------------------------------------------------ the operator
     def _boundary(self, start, start_velocity, duration):
+        self.check_fitted()
         duration = self.duration_ if duration is None else positive_float(duration, "duration")
         start = self.start_.copy() if start is None else vector(start, "start", self.n_dof_)
         if start_velocity is None:
@@ -358,6 +359,16 @@ class ProDMP(FittedMixin, ParamsMixin):
         )
         return (t, *self._moments(operator, offset, t.size, self.mean_, self.covariance_))
 
-    def rollout(self, *, dt: float = 0.001, duration=None, t_end=None) -> Trajectory:
-        """Return the mean trajectory (the mean DMP's replay, with velocities)."""
-        return self.as_dmp().rollout(dt=dt, duration=duration, t_end=t_end)
+    def rollout(
+        self, *, start=None, start_velocity=None, goal=None, dt: float = 0.001, duration=None,
+        t_end=None,
+    ) -> Trajectory:
+        """Return the mean trajectory: the mean DMP's replay, with velocities.
+
+        With a ``goal`` (D,), that of the distribution conditioned on it (:meth:`condition_goal`).
+        """
+        model = self if goal is None else self.condition_goal(goal)
+        start, start_velocity, duration = self._boundary(start, start_velocity, duration)
+        return model.as_dmp().rollout(
+            start=start, start_velocity=start_velocity, dt=dt, duration=duration, t_end=t_end
+        )

@@ -238,6 +238,14 @@ class ProMP(FittedMixin, ParamsMixin):
         self.check_fitted()
         return self.weights_.ravel()
 
+    @property
+    def goal_(self) -> np.ndarray:
+        """The mean position at the end of the movement (phase 1), (D,)."""
+        if not hasattr(self, "weights_"):
+            raise AttributeError("goal_: this ProMP is not fitted yet")
+        rows, _ = phase_basis(np.array([1.0]), self.centres_, self.widths_)
+        return (rows @ self.weights_.T)[0]
+
     def distribution(self, t, *, duration: float | None = None, velocities: bool = False):
         """Return the mean (T, D) and covariance (T, D, D) of the positions at times ``t``.
 
@@ -250,9 +258,18 @@ class ProMP(FittedMixin, ParamsMixin):
         return out
 
     def rollout(
-        self, *, duration: float | None = None, dt: float = 0.001, t_end: float | None = None
+        self, *, goal=None, duration: float | None = None, dt: float = 0.001,
+        t_end: float | None = None,
     ) -> Trajectory:
-        """Return the mean trajectory (positions and velocities) at ``k dt`` up to the duration."""
+        """Return the mean trajectory (positions and velocities) at ``k dt`` up to the duration.
+
+        With a ``goal`` (D,), the mean of the ProMP conditioned on reaching it at the end
+        (:meth:`condition_goal`, noise 1e-12).
+        """
+        if goal is not None:
+            return self.condition_goal(goal, duration=duration)[0].rollout(
+                duration=duration, dt=dt, t_end=t_end
+            )
         t = self._grid(dt, duration, t_end)
         rows, slopes = self._rows(t, duration)
         w = self.weights_.T
