@@ -20,6 +20,7 @@ from dmpkit.primitives.cartesian import (
 )
 from dmpkit.primitives.discrete import DegenerateAmplitudeWarning, DiscreteDMP, DiscreteRunner
 from dmpkit.primitives.events import EventRunner
+from dmpkit.primitives.probabilistic import ProDMP, ProMP
 from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
 from dmpkit.primitives.sequence import Segment, Sequence, SequenceRunner
 from dmpkit.primitives.streaming import StreamingDMP
@@ -36,6 +37,8 @@ __all__ = [
     "EventRunner",
     "PeriodicCartesianDMP",
     "PoseTrajectory",
+    "ProDMP",
+    "ProMP",
     "RhythmicDMP",
     "RhythmicRunner",
     "Segment",

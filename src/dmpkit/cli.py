@@ -3,8 +3,8 @@
 Every subcommand has ``--help``. Errors are printed to stderr as one line
 (``dmpkit <command>: error: ...``) with exit status 1 (2 for bad usage); no traceback, unless
 ``--debug`` asks for it. ``fit``, ``rollout``, ``plot`` and ``info`` handle every model type of
-the model-file registry (discrete and rhythmic DMPs, ProMPs and ProDMPs); a type a subcommand does not support is
-refused in one line.
+the model-file registry (discrete and rhythmic DMPs, ProMPs and ProDMPs); a type a subcommand
+does not support is refused in one line.
 """
 
 from __future__ import annotations
