@@ -278,3 +278,37 @@ def test_policy_search_moves_the_mean_weights_to_a_via_point(promp):
     found = search.model()
     assert type(found) is ProMP
     np.testing.assert_array_equal(found.weight_covariance_, promp.weight_covariance_)
+
+
+def test_the_feedback_controller_reproduces_the_distribution():
+    """Closed loop on a double integrator: the state's mean and spread are the ProMP's.
+
+    Synthetic demonstrations (20 perturbed sine/cosine paths, labelled as such) whose spread never
+    collapses, so the state covariance stays invertible along the movement.
+    """
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 1, 201)
+    demos = []
+    for _ in range(20):
+        a, b, c = rng.normal(size=3)
+        y = np.c_[np.sin(np.pi * t) * (1 + 0.2 * a) + 0.1 * b + 0.5 * t,
+                  np.cos(np.pi * t) * (1 + 0.2 * c) + 0.1 * a * t]
+        demos.append(Trajectory(t, y))
+    promp = ProMP(15).fit(demos)
+    controller = promp.feedback_controller(dt=0.002)
+    mean, cov = promp.distribution(controller.times)
+    joint = promp.distribution([0.0], velocities=True)
+    n = 2000
+    # The initial state drawn from the ProMP's joint distribution of positions and velocities.
+    w = promp.sample_weights(n, rng=1)
+    rows, slopes = phase_basis(np.array([0.0]), promp.centres_, promp.widths_)
+    initial = np.concatenate([w @ rows[0], w @ slopes[0] / promp.duration_], axis=1)
+    np.testing.assert_allclose(initial[:, :2].mean(axis=0), joint[0][0], atol=0.02)
+    paths = controller.simulate(initial, rng=2)
+    sd = np.sqrt(np.diagonal(cov, axis1=1, axis2=2))
+    for k in (100, 250, 400, 500):
+        # Standard error of 2000 runs: sd / 45; within 4 of them, and the spread within 8 %.
+        assert np.all(np.abs(paths[k, :, :2].mean(axis=0) - mean[k]) < 4 * sd[k] / np.sqrt(n))
+        np.testing.assert_allclose(paths[k, :, :2].std(axis=0), sd[k], rtol=0.08)
+    with pytest.raises(ValueError, match="state must have 4"):
+        controller.control(0, np.zeros(3))

@@ -37,6 +37,7 @@ from dmpkit._validation import as_float_array, n_basis_count, positive_float
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics.basis import normalized_shape
 from dmpkit.primitives.probabilistic import weights as gauss
+from dmpkit.primitives.probabilistic.feedback import FeedbackController, feedback_gains
 
 DEFAULT_WIDTH_SCALE = 1.0
 """A kernel's standard deviation over the centre spacing: broader than a DMP's (0.55), so the
@@ -363,6 +364,28 @@ class ProMP(FittedMixin, ParamsMixin):
         goal = as_float_array(goal, "goal", ndim=1)[None]
         yd = np.zeros_like(goal) if at_rest else None
         return self.condition([end], goal, yd=yd, noise=noise, duration=duration)
+
+    # ------------------------------------------------------------------ control
+    def feedback_controller(
+        self, *, dt: float | None = None, duration: float | None = None
+    ) -> FeedbackController:
+        """Return the stochastic feedback controller that reproduces this ProMP.
+
+        For a double integrator of the positions driven by accelerations held over ``dt``
+        (default 1/500 of the duration); see :mod:`dmpkit.primitives.probabilistic.feedback`
+        (Paraschos et al. 2013). ``controller.simulate(initial)`` runs it.
+        """
+        span = self._duration(duration)
+        dt = span / 500.0 if dt is None else positive_float(dt, "dt")
+        t = self._grid(dt, duration)
+        rows, slopes = self._rows(t, duration)
+        n_dof = self.n_dof_
+        operators = np.concatenate(
+            [block_operator(rows, n_dof).reshape(t.size, n_dof, -1),
+             block_operator(slopes, n_dof).reshape(t.size, n_dof, -1)], axis=1
+        )
+        gains, offsets, noise = feedback_gains(operators, self.mean_, self.weight_covariance_, dt)
+        return FeedbackController(t, gains, offsets, noise, dt)
 
     # ------------------------------------------------------------------ phase
     def log_likelihood(self, t, y, *, noise: float = 1e-4, duration: float | None = None):
