@@ -31,6 +31,7 @@ References
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,7 +56,7 @@ def feedback_gains(operators: np.ndarray, mean: np.ndarray, covariance: np.ndarr
     f, g = double_integrator(n_states // 2, dt)
     pinv = np.linalg.pinv(g)
     gains, offsets, noises = [], [], []
-    for now, nxt in zip(operators[:-1], operators[1:], strict=True):
+    for now, nxt in itertools.pairwise(operators):
         sigma = now @ covariance @ now.T
         cross = now @ covariance @ nxt.T
         regression = np.linalg.solve(sigma, cross).T
