@@ -60,6 +60,7 @@ from dmpkit.robot.binding import (
 )
 from dmpkit.robot.control import ComputedTorqueController
 from dmpkit.robot.physics import ControlClock, Physics
+from dmpkit.robot.realtime import TickTimes
 from dmpkit.robot.recording import ContactEvent, ContactRecorder, ExecutionLog, TickRecorder
 from dmpkit.robot.triggers import SensorEvent, measured_signal
 
@@ -129,6 +130,10 @@ class ExecutionLoop:
         The sensor events of :meth:`on`.
     stopped : str or None
         Why the last :meth:`run` stopped early (``on_nonfinite="stop"``), else None.
+    timing : TickTimes
+        Thread CPU and wall-clock time of each tick's work in the last :meth:`run` (events,
+        callbacks, runners, controller; not the physics step), the measure of
+        :mod:`dmpkit.robot.realtime`.
 
     Notes
     -----
@@ -166,6 +171,7 @@ class ExecutionLoop:
             contact_merge_gap, self.physics.timestep, self.physics.geom_name
         )
         self.events: list[SensorEvent] = []
+        self.timing = TickTimes()
 
     # ------------------------------------------------------------------ composed state
     bindings = _forward("binder", "items", "The bound runners, in the order they step.")
@@ -363,8 +369,7 @@ class ExecutionLoop:
         Returns the error that stops the run (``on_nonfinite="stop"``), else None.
         """
         data, ctrl = self.data, self.controller
-        e0 = time.perf_counter()
-        e0_cpu = time.thread_time()
+        self.timing.begin()
         for event in self.events:
             event.check(self)
         for fn in self.callbacks:
@@ -382,7 +387,8 @@ class ExecutionLoop:
         qd_des = b.qd_des + delay * b.qdd_des
         torque = ctrl.apply(data, q_des, qd_des, b.qdd_des)
         c1 = time.perf_counter()
-        times = (c1 - c0, c1 - e0, time.thread_time() - e0_cpu)
+        wall, cpu = self.timing.end()
+        times = (c1 - c0, wall, cpu)
         jm = ctrl.joints
         site_kind = mujoco.mjtObj.mjOBJ_SITE
         rec.add(
@@ -413,6 +419,7 @@ class ExecutionLoop:
             list(self.site_ids),
             capacity=int(duration / clock.period) + 2,
         )
+        self.timing.reset(int(duration / clock.period) + 2)
         n_contacts = len(self.contacts)
         wall0 = time.perf_counter()
         cpu0 = time.process_time()
