@@ -7,7 +7,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from dmpkit.experiments.bouncing_arm import TickRecord, rest_velocity
+from dmpkit.experiments.bouncing_arm import rest_velocity
 
 
 def _reference(jac, task, q, q_home, null_gain, damping2):
@@ -36,43 +36,27 @@ def test_rest_velocity_near_a_singular_jacobian_stays_bounded():
     assert np.all(np.isfinite(got)) and np.abs(got).max() < 2.0
 
 
-def test_tick_record_keeps_rows_aligned_and_grows_past_capacity():
-    rec = TickRecord(2, ("a", "b"))
-    for k in range(5):
-        rec.begin()
-        rec.put(rec.column("a"), 1.0 * k, 2.0 * k)
-        if k % 2 == 0:
-            rec.put(rec.column("b"), 10.0, 20.0)
-        rec.end()
-    wall, cpu = rec.totals()
-    np.testing.assert_allclose(wall, [10.0, 1.0, 12.0, 3.0, 14.0])
-    np.testing.assert_allclose(cpu, [20.0, 2.0, 24.0, 6.0, 28.0])
-    assert rec.n == 5 and np.all(rec.switches[:5] >= 0)
-
-
 @pytest.mark.slow
 def test_arm_tick_allocates_nothing_that_grows_with_the_run():
-    import math
-
     import mujoco
 
     from dmpkit.experiments import bouncing_arm as ba
     from dmpkit.experiments.impact_map import design_sine
+    from dmpkit.robot.control import ComputedTorqueController
     from dmpkit.robot.loop import ExecutionLoop
 
     design = design_sine(0.35, -4.9, g=9.81, alpha=0.46)
     model, data = ba._arm_scene(0.5, 0.0005, design.g)
     q_home = data.qpos[:7].copy()
     rest = ba.CartesianRestRunner(model, q_home)
-    record = TickRecord(3000, ("tracker", "rest", "oscillator", "controller"))
     centre = rest.pose[:2].copy()
     tracker = ba.BallTracker(model, rest, design=design, impact_height=rest.pose[2] - 0.05,
-                             alpha=0.46, centre=centre, capacity=3000, record=record)
+                             alpha=0.46, centre=centre, capacity=3000)
     ba._place_ball(model, data, [centre[0], centre[1], rest.pose[2] + 0.3])
     mujoco.mj_forward(model, data)
-    controller = ba._TimedController(model, record, joints=ba.ARM_JOINTS)
+    controller = ComputedTorqueController(model, joints=ba.ARM_JOINTS)
     loop = ExecutionLoop(model, controller, data=data, callbacks=[tracker])
-    loop.bind(ba._Timed(rest, record, "rest"), ba.ARM_JOINTS)
+    loop.bind(rest, ba.ARM_JOINTS)
     # The tick's own code, without the loop's recorder: call the parts as the loop does.
     period = controller.period
 
@@ -96,8 +80,7 @@ def test_arm_tick_allocates_nothing_that_grows_with_the_run():
                 if s.traceback[0].filename.endswith("bouncing_arm.py"))
     # 1500 more ticks: a per-tick list of rows or timings would add tens of kilobytes.
     assert grown < 2048, grown
-    assert tracker.n_ticks == record.n == 1900
-    assert math.isfinite(float(np.nansum(record.cpu[: record.n])))
+    assert tracker.n_ticks == 1900
 
 
 @pytest.mark.slow

@@ -123,3 +123,12 @@ def test_experiment_quick_report(tmp_path):
     for fig in report.figures:
         assert fig.path.exists() and fig.path.stat().st_size > 10_000
     assert report.claims[0].holds and report.claims[2].holds
+    from dmpkit.robot.realtime import RULE, real_time_holds
+
+    # Every tick of the nine drawn patterns and three sequences, judged by the one rule.
+    ticks = report.numbers["tick_times"]
+    n = report.numbers
+    assert ticks["ticks"] >= 9 * n["cycles_drawn"] / n["frequency_hz"] * 420
+    (rt,) = [c for c in report.claims if "real time at 420 Hz" in c.statement]
+    assert rt.holds is real_time_holds(ticks) and rt.note.startswith(RULE)
+    assert f"{ticks['ticks']} ticks" in rt.measured and "wall" in rt.measured

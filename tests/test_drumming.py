@@ -219,15 +219,23 @@ def test_quick_report_from_the_registry_has_every_artefact(tmp_path):
 
     from dmpkit.experiments.base import jsonable
     from dmpkit.experiments.registry import make_experiment
+    from dmpkit.robot.realtime import RULE, real_time_holds
 
     report = make_experiment("drumming", quick=True).run(tmp_path)
-    # Every claim holds but the real-time one, which depends on the machine's load.
+    # Every claim holds but the real-time ones, which depend on the machine's load.
     failed = [
         (c.statement, c.measured)
         for c in report.claims
-        if c.holds is False and not c.statement.startswith("All computations run in real time")
+        if c.holds is False and "real time at 420 Hz" not in c.statement
     ]
     assert not failed
+    # The real-time claims are judged by the one rule on every tick of their run.
+    for key, start in (("joint", "All computations"), ("cartesian", "The Cartesian variant")):
+        ticks = report.numbers[key]["ticks"]
+        assert abs(ticks["ticks"] - 420 * report.numbers[key]["sim_time_s"]) <= 2
+        (c,) = [c for c in report.claims if c.statement.startswith(start)]
+        assert c.holds is real_time_holds(ticks) and c.note.startswith(RULE)
+        assert f"{ticks['misses']} deadline misses" in c.measured
     for artifact in report.figures + report.videos:
         assert artifact.path.exists() and artifact.path.stat().st_size > 1000
     assert report.videos[0].path.suffix in (".mp4", ".gif")

@@ -50,7 +50,7 @@ def test_quick_run_builds_a_report_with_claims_figures_and_a_video(quick_report)
     assert "synthetic" in report.synthetic_data.lower()
     data = report.to_json()
     json.dumps(data, allow_nan=False)
-    assert len(data["claims"]) == len(report.claims) == 9
+    assert len(data["claims"]) == len(report.claims) == 10
 
 
 def test_pose_claims_meet_the_issue_targets(quick_report):
@@ -92,8 +92,17 @@ def test_the_arm_follows_the_pose_to_the_new_goal(quick_report):
     assert arm["max_position_error_mm"] < 5.0 and arm["max_orientation_error_deg"] < 1.0
     assert arm["final_position_error_mm"] < 5.0 and arm["final_orientation_error_deg"] < 1.0
     assert arm["goal_shift_mm"] > 40 and arm["goal_turn_deg"] == pytest.approx(20.0)
-    tick = claim(report, "The tick")
-    assert tick.holds is (arm["median_tick_ms"] < 1000 / 420)
+    from dmpkit.robot.realtime import RULE, real_time_holds
+
+    # One rule judges both real-time claims, on every tick of the run (1.8 s at 420 Hz).
+    for start, key in (("The arm's computations", "tick_times"),
+                       ("Beside a busy-loop process", "tick_times_loaded")):
+        ticks = arm[key]
+        assert ticks["ticks"] == arm["ticks"]
+        assert ticks["budget_ms"] == pytest.approx(1000 / 420)
+        assert ticks["load"]["cpu_count"] >= 1
+        c = claim(report, start)
+        assert c.holds is real_time_holds(ticks) and c.note.startswith(RULE)
 
 
 def test_pose_demo_crosses_the_double_cover_boundary():

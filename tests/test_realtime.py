@@ -125,6 +125,29 @@ def test_tick_times_grow_past_their_rows_and_reset_per_run():
     assert times.n == 0 and times.cpu.shape == (0,)
 
 
+def test_a_tick_writes_into_rows_allocated_before_the_run():
+    import tracemalloc
+
+    times = TickTimes(capacity=1)
+    times.reset(5000)
+    rows = times._rows
+    for _ in range(100):
+        times.begin()
+        times.end()
+    tracemalloc.start()
+    first = tracemalloc.take_snapshot()
+    for _ in range(4000):
+        times.begin()
+        times.end()
+    second = tracemalloc.take_snapshot()
+    tracemalloc.stop()
+    grown = sum(s.size_diff for s in second.compare_to(first, "filename")
+                if s.traceback[0].filename.endswith("realtime.py"))
+    # 4000 ticks kept in a list would add tens of kilobytes
+    assert grown < 1024, grown
+    assert times._rows is rows and times.n == 4100
+
+
 def _spin(seconds):
     """Burn ``seconds`` of this thread's CPU time."""
     end = time.thread_time_ns() + int(seconds * 1e9)

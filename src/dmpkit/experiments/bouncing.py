@@ -38,7 +38,6 @@ References
 from __future__ import annotations
 
 import math
-import os
 import time
 from pathlib import Path
 
@@ -525,6 +524,7 @@ class BouncingExperiment:
     def _arm(self, progress, claims: list[Claim], numbers: dict, timings: dict):
         """Run part 4 (the arm with and without tracking); return its runs and design."""
         from dmpkit.experiments.bouncing_arm import arm_drop_test, run_arm
+        from dmpkit.experiments.realtime import real_time_claim
         quick = self.quick
         g = self.gravities["normal"]
         # 4. the arm -------------------------------------------------------------------------
@@ -557,28 +557,13 @@ class BouncingExperiment:
             "to where the ball will land; the tilt, which sends the ball back to the centre, is "
             "our addition (a frictionless racket can only push along its normal).",
         ))
-        claims.append(Claim(
-            "The control loop runs at 420 Hz within budget",
-            f"tick ≤ {on['tick_budget_ms']:.2f} ms",
-            f"work per tick (callback, both runners, controller), thread CPU time "
-            f"(time.thread_time): worst {on['tick_cpu_worst_ms']:.2f} ms, mean "
-            f"{on['tick_cpu_mean_ms']:.3f} ms, {on['tick_cpu_over_budget']} of {on['ticks']} "
-            f"over budget ({on['tick_cpu_over_budget_switched_out']} of them in ticks in which "
-            f"the thread was switched out; worst tick without a switch "
-            f"{on['tick_cpu_worst_not_switched_ms']:.2f} ms); wall-clock worst "
-            f"{on['tick_wall_worst_ms']:.2f} ms ({on['tick_wall_over_budget']} over budget, "
-            f"99.9th percentile {on['tick_wall_p999_ms']:.2f} ms)",
-            bool(on["tick_cpu_over_budget"] == 0),
-            "The Cartesian rest pose is mapped to joints by one compiled damped least-squares "
-            "update per tick (no IK solve, no iteration); the tick's records are written into "
-            "arrays allocated before the run. The budget is on the thread's own CPU time; "
-            "wall-clock times include preemption by other processes (load average "
-            f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end of the run). "
-            f"The thread was switched out during {on['ticks_switched_out']} ticks (context "
-            "switches counted per tick by getrusage): in those the tick's CPU time also holds "
-            "what the kernel charges to the thread around a switch (cold caches afterwards, "
-            "interrupts handled while it runs), so a CPU time over budget there is the "
-            "machine's load, not the tick's work; the claim still counts every tick.",
+        claims.append(real_time_claim(
+            "The arm's computations run in real time at 420 Hz",
+            on["tick_times"],
+            work="ball tracker callback, Cartesian rest update, rhythmic DMP step, inverse "
+            "dynamics, PD; the tracking run",
+            note="The Cartesian rest pose is mapped to joints by one compiled damped "
+            "least-squares update per tick (no IK solve, no iteration).",
         ))
 
         return tracked, open_loop, on, alpha_arm, arm_design

@@ -58,20 +58,15 @@ from dmpkit.experiments.bouncing_rest import (
     CartesianRestRunner,
     rest_velocity,
 )
-from dmpkit.experiments.bouncing_ticks import (
-    TickRecord,
-    TimedController,
-    TimedRunner,
-    switch_summary,
-)
 from dmpkit.experiments.impact_map import SineDesign
+from dmpkit.experiments.realtime import tick_summary
 from dmpkit.primitives.rhythmic import RhythmicDMP
 from dmpkit.primitives.superposition import point_to_point_dmp
 from dmpkit.robot.control import CONTROL_RATE, ComputedTorqueController
 from dmpkit.robot.loop import ExecutionLoop
 from dmpkit.robot.models import ball_bouncing_model
 
-#: The names this module had before the rest runner and the tick timing moved out.
+#: The names this module had before the rest runner moved out.
 __all__ = [
     "ARM_JOINTS",
     "OSCILLATION_JOINTS",
@@ -80,7 +75,6 @@ __all__ = [
     "ArmRun",
     "BallTracker",
     "CartesianRestRunner",
-    "TickRecord",
     "arm_drop_test",
     "arm_summary",
     "joint_oscillator",
@@ -88,8 +82,6 @@ __all__ = [
     "rest_velocity",
     "run_arm",
 ]
-_Timed = TimedRunner
-_TimedController = TimedController
 
 
 class _Embedded:
@@ -176,8 +168,7 @@ class BallTracker:
     After each one it sends the rest pose to where the ball will land, tilted to send it back to
     the centre. Every tick writes one row ``(t, ball position, ball velocity, racket position,
     racket velocity)`` into :attr:`rows`, an array allocated for ``capacity`` ticks (doubled if a
-    run is longer); with a ``record`` it starts each tick's :class:`TickRecord` entry and times
-    itself as the part ``"tracker"``.
+    run is longer).
     """
 
     #: Columns of a row.
@@ -196,7 +187,6 @@ class BallTracker:
         max_tilt: float = 0.05,
         reach: float = 0.15,
         capacity: int = 4096,
-        record: TickRecord | None = None,
     ) -> None:
         self.rest = rest
         self.design = design
@@ -215,8 +205,6 @@ class BallTracker:
         self.impacts: list[float] = []
         self.impact_rows: list[int] = []
         self.lost_at = math.nan
-        self.record = record
-        self._col = None if record is None else record.column("tracker")
         self._vel = np.zeros(6)
         self._falling = False
         self.n_ticks = 0
@@ -228,11 +216,8 @@ class BallTracker:
 
     def __call__(self, loop: ExecutionLoop) -> None:
         """Read the ball, detect an impact and move the rest pose (one control tick)."""
-        if self.record is not None:
-            self.record.begin()
         if self.n_ticks == self._rows.shape[0]:
             self._rows = np.concatenate([self._rows, np.full_like(self._rows, np.nan)])
-        c0, p0 = time.perf_counter(), time.thread_time()
         d = loop.data
         row = self._rows[self.n_ticks]
         row[0] = d.time
@@ -259,8 +244,6 @@ class BallTracker:
                 self._plan(pos, vel)
         if math.isnan(self.lost_at) and pos[2] < racket[2] - 0.1:
             self.lost_at = float(d.time)
-        if self.record is not None:
-            self.record.put(self._col, time.perf_counter() - c0, time.thread_time() - p0)
 
     def _plan(self, pos: np.ndarray, vel: np.ndarray) -> None:
         g = self.design.g
@@ -377,8 +360,7 @@ def run_arm(
     mujoco.mj_forward(model, data)
     period = 1.0 / CONTROL_RATE
     capacity = math.ceil(duration / period) + 16
-    record = TickRecord(capacity, ("tracker", "rest", "oscillator", "controller"))
-    controller = TimedController(model, record, joints=ARM_JOINTS)
+    controller = ComputedTorqueController(model, joints=ARM_JOINTS)
     tracker = BallTracker(
         model,
         rest if tracking else None,
@@ -387,12 +369,11 @@ def run_arm(
         alpha=alpha,
         centre=centre,
         capacity=capacity,
-        record=record,
     )
     loop = ExecutionLoop(model, controller, data=data, callbacks=[tracker])
-    loop.bind(TimedRunner(rest, record, "rest"), ARM_JOINTS)
-    loop.bind(TimedRunner(_Embedded(osc, index, 7), record, "oscillator"), ARM_JOINTS)
-    frames = []
+    loop.bind(rest, ARM_JOINTS)
+    loop.bind(_Embedded(osc, index, 7), ARM_JOINTS)
+    frames, tick_cpu, tick_wall = [], [], []
     wall0 = time.perf_counter()
     gc_was = gc.isenabled()
     gc.disable()
@@ -401,6 +382,8 @@ def run_arm(
         while remaining > 1e-9:
             step = min(5.0, remaining)
             frames.append(loop.run(step).qpos[::frame_every])
+            tick_cpu.append(loop.timing.cpu)
+            tick_wall.append(loop.timing.wall)
             remaining -= step
             if not math.isnan(tracker.lost_at) and data.time > tracker.lost_at + 0.5:
                 break
@@ -409,8 +392,6 @@ def run_arm(
             gc.enable()
     wall = time.perf_counter() - wall0
     rows = tracker.rows
-    n = record.n
-    tick_wall, tick_cpu = record.totals()
     return ArmRun(
         t=rows[:, 0],
         ball=rows[:, 1:4],
@@ -420,8 +401,8 @@ def run_arm(
         impacts=np.array(tracker.impacts),
         impact_rows=np.array(tracker.impact_rows, int),
         lost_at=tracker.lost_at,
-        tick_time=tick_wall,
-        tick_cpu=tick_cpu,
+        tick_time=np.concatenate(tick_wall),
+        tick_cpu=np.concatenate(tick_cpu),
         qpos=np.concatenate(frames),
         tracking=tracking,
         duration=float(data.time),
@@ -432,9 +413,6 @@ def run_arm(
             "direction": direction,
             "frame_dt": frame_every * controller.period,
             "budget": controller.period,
-            "parts": {k: np.column_stack([record.wall[:n, i], record.cpu[:n, i]])
-                      for i, k in enumerate(record.parts)},
-            "switches": record.switches[:n].copy(),
         },
     )
 
@@ -451,7 +429,6 @@ def arm_summary(run, design) -> dict:
     onset = np.clip(rows - 3, 1, run.racket_velocity.shape[0] - 2)
     acc = (run.racket_velocity[onset + 1, 2] - run.racket_velocity[onset - 1, 2]) / (2 * dt)
     offset = run.ball[rows, :2] - run.racket[rows, :2]
-    budget = dt
     return {
         "bounces": run.n_bounces,
         "simulated_s": run.duration,
@@ -465,18 +442,6 @@ def arm_summary(run, design) -> dict:
         if offset.size else math.nan,
         "racket_travel_mm": 1e3 * float(np.max(np.linalg.norm(
             run.racket[rows, :2] - run.racket[rows[0], :2], axis=1))) if rows.size else 0.0,
-        "tick_budget_ms": 1e3 * budget,
-        "tick_wall_worst_ms": 1e3 * float(run.tick_time.max()),
-        "tick_wall_p999_ms": 1e3 * float(np.percentile(run.tick_time, 99.9)),
-        "tick_wall_mean_ms": 1e3 * float(run.tick_time.mean()),
-        "tick_wall_over_budget": int(np.sum(run.tick_time > budget)),
-        "tick_cpu_worst_ms": 1e3 * float(run.tick_cpu.max()),
-        "tick_cpu_mean_ms": 1e3 * float(run.tick_cpu.mean()),
-        "tick_cpu_over_budget": int(np.sum(run.tick_cpu > budget)),
-        "ticks": int(run.tick_time.size),
+        "tick_times": tick_summary(run.tick_cpu, run.tick_time, dt),
         "wall_s": run.wall_time,
-        "tick_parts_cpu_worst_ms": {
-            k: 1e3 * float(np.nanmax(v[:, 1])) for k, v in run.notes["parts"].items()
-        },
-        **switch_summary(run, budget),
     }

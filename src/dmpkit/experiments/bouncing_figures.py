@@ -177,7 +177,7 @@ def plot_arm(tracked, open_loop, summary: dict, path: Path) -> Path:
                       "ball falls", fontsize=8)
     axes[1].axis("equal")
     axes[1].legend(fontsize=7)
-    budget = summary["tick_budget_ms"]
+    budget = summary["tick_times"]["budget_ms"]
     axes[2].hist(1e3 * tracked.tick_cpu, bins=80, color="tab:blue", alpha=0.7, label="CPU")
     axes[2].hist(1e3 * tracked.tick_time, bins=80, color="tab:gray", alpha=0.5,
                  label="wall clock")

@@ -95,6 +95,7 @@ from dmpkit.experiments.drawing_sim import (
     run_trial,
 )
 from dmpkit.experiments.power_law import PowerLawAnalysis, lobe_planarity, power_law
+from dmpkit.experiments.realtime import real_time_claim, tick_summary
 from dmpkit.robot.control import CONTROL_RATE
 
 __all__ = [
@@ -259,6 +260,11 @@ class DrawingExperiment:
             ]
         numbers = self._numbers(ellipses, analyses, control, eights, planarity, seq_measures,
                                 lasa)
+        logs = [tr.log for trials in ellipses.values() for tr in trials]
+        logs += [tr.log for tr in eights] + [s.log for s in sequences]
+        numbers["tick_times"] = tick_summary(
+            np.concatenate([log.tick_cpu_time for log in logs]),
+            np.concatenate([log.tick_time for log in logs]), 1.0 / CONTROL_RATE)
         claims = self._claims(numbers, lasa_note)
         return ExperimentReport(
             name=self.name,
@@ -498,6 +504,12 @@ class DrawingExperiment:
         elif lasa_note:
             claims.append(Claim("Human 2-D handwriting (LASA) and the power law",
                                 "the law was found in handwriting", "not run", None, lasa_note))
+        if "tick_times" in numbers:
+            claims.append(real_time_claim(
+                "The arm's computations run in real time at 420 Hz",
+                numbers["tick_times"],
+                work="rhythmic or sequenced discrete DMP step, inverse dynamics, PD; every tick "
+                "of every ellipse, figure 8 and reach sequence"))
         return claims
 
     def _summary(self, numbers: dict) -> str:

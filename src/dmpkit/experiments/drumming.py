@@ -18,7 +18,6 @@ References
 
 from __future__ import annotations
 
-import os
 import types
 from pathlib import Path
 
@@ -40,9 +39,8 @@ from dmpkit.experiments.drumming_figures import (
     plot_timing,
 )
 from dmpkit.experiments.drumming_sim import STROKE, Performance, perform, planned_contact_phase
-
-#: The real-time budget of Schaal (2006): one tick of the 420 Hz servo loop (ms).
-BUDGET_MS = 1000.0 / 420.0
+from dmpkit.experiments.realtime import real_time_claim
+from dmpkit.robot.realtime import describe_ticks
 
 
 class DrummingExperiment:
@@ -349,19 +347,12 @@ def _claims(exp: DrummingExperiment, numbers: dict) -> list[Claim]:
             "A contact counts when its normal is within 25° of vertical, its point at the face's "
             "height and inside the rim, and within 1.5 stick radii of the tip.",
         ),
-        Claim(
+        real_time_claim(
             "All computations run in real time at 420 Hz",
-            "real time at 420 Hz on the robot's VME computers",
-            f"tick (events, callbacks, 30-DOF superposed DMP step, inverse dynamics, PD): median "
-            f"{j['tick_ms']['median']:.3f} ms ({j['tick_ms']['median_pct_of_budget']:.1f} % of "
-            f"{BUDGET_MS:.2f} ms), 99th percentile {j['tick_ms']['p99']:.3f} ms wall, "
-            f"{j['tick_cpu_ms']['p99']:.3f} ms CPU; simulation "
-            f"{j['real_time_factor']:.1f}x real time (wall), {j['cpu_real_time_factor']:.1f}x "
-            "(CPU)",
-            j["tick_ms"]["median_pct_of_budget"] <= 10.0,
-            "Done-when bound: 10 % of the budget (median wall time of a tick). Timed on a shared "
-            "2-core machine: the wall-clock percentiles carry the other processes' load, the "
-            "thread's CPU time does not.",
+            j["ticks"],
+            work="sensor events, callbacks, 30-DOF superposed DMP step, inverse dynamics, PD",
+            note=f"Simulation {j['real_time_factor']:.1f}x real time (wall), "
+            f"{j['cpu_real_time_factor']:.1f}x (process CPU, physics included).",
         ),
         Claim(
             "The arms drum mainly with elbow and wrist; the whole body moves on the same "
@@ -386,16 +377,21 @@ def _claims(exp: DrummingExperiment, numbers: dict) -> list[Claim]:
                 f"instrument, lost {len(c['beats_lost'])}, doubled {len(c['beats_doubled'])}; "
                 f"hit - beat {_fmt(c['asynchrony_ms'], 'ms')}; relative phase "
                 f"{_fmt(c['relative_phase_deg'], '°')}; {c['hits_on_surface_with_tip']} of "
-                f"{c['hits']} contacts on the face; tick median {c['tick_ms']['median']:.2f} ms, "
-                f"99th percentile {c['tick_cpu_ms']['p99']:.2f} ms CPU "
-                f"({c['tick_cpu_ms']['over_budget_ticks_pct']:.1f} % of ticks over budget), "
-                f"{c['ik_calls']} IK solves",
+                f"{c['hits']} contacts on the face; {c['ik_calls']} IK solves",
                 c["right_instrument_pct"] == 100.0
                 and not c["beats_lost"]
                 and not c["beats_doubled"]
                 and c["hits_on_surface_with_tip"] == c["hits"],
                 "The rest position's joint velocity and acceleration are finite differences of "
-                "IK (five solves a tick while it moves), which is what costs the time.",
+                "IK (five solves a tick while it moves).",
+            )
+        )
+        claims.append(
+            real_time_claim(
+                "The Cartesian variant's computations run in real time at 420 Hz",
+                c["ticks"],
+                work="as the joint-space run, plus five IK solves a tick while the left arm "
+                "moves",
             )
         )
     return claims
@@ -453,15 +449,11 @@ def _summary(exp: DrummingExperiment, numbers: dict) -> str:
             "<p>With the rest position planned in Cartesian space the music is the same "
             f"({cart['right_instrument_pct']:.0f} % right instrument, "
             f"{_fmt(cart['asynchrony_ms'], 'ms')}), but each tick of a move needs five IK "
-            "solves for the finite-difference derivatives of the rest position: median tick "
-            f"{cart['tick_ms']['median']:.2f} ms, 99th percentile "
-            f"{cart['tick_cpu_ms']['p99']:.2f} ms of CPU time against the {BUDGET_MS:.2f} ms "
-            "budget.</p>"
+            "solves for the finite-difference derivatives of the rest position: "
+            f"{describe_ticks(cart['ticks'])}.</p>"
         )
-    load, cores = os.getloadavg()[0], os.cpu_count()
     text += (
-        f"<p>Load average of the machine at the end of this run: {load:.1f} on {cores} "
-        "cores. Wall-clock tick times include other processes' work; the thread's CPU times "
-        "do not.</p>"
+        f"<p>Tick times (joint-space run): {describe_ticks(j['ticks'])}. Wall-clock tick times "
+        "include other processes' work; the thread's CPU times do not.</p>"
     )
     return text

@@ -23,9 +23,11 @@ from dmpkit.experiments.drumming_sim import (
     Performance,
     phase_offsets,
 )
+from dmpkit.experiments.realtime import tick_summary
 from dmpkit.primitives.rhythmic import RhythmicDMP
 from dmpkit.robot import STICK_RADIUS, humanoid_parts, playing_surfaces
 from dmpkit.robot.builders import ARM_JOINT_NAMES
+from dmpkit.robot.control import CONTROL_RATE
 
 LEFT_ARM = frozenset(humanoid_parts()["left_arm"])
 
@@ -204,9 +206,6 @@ def measure(performance: Performance, n_beats: int) -> dict:
         nxt = beat_times[(beat_times > t0) & (np.arange(len(records)) % 2 == 0)]
         if nxt.size:
             arrival.append(1e3 * (nxt[0] - (t0 + dur)))
-    tick = log.tick_time[1:] * 1e3  # the first tick includes one-off compilation
-    tick_cpu = log.tick_cpu_time[1:] * 1e3
-    budget = 1e3 / 420.0
     qdd = log.qdd_des
     jump = np.abs(np.diff(qdd, axis=0)).max(axis=1)
     tt = log.t[1:]
@@ -258,24 +257,7 @@ def measure(performance: Performance, n_beats: int) -> dict:
         "tracker_missed_beats": list(performance.tracker.missed),
         "moves": len(performance.moves),
         "move_arrival_margin_ms": _stats(arrival),
-        "tick_ms": {
-            "median": float(np.median(tick)),
-            "p99": float(np.percentile(tick, 99)),
-            "max": float(tick.max()),
-            "budget": budget,
-            "median_pct_of_budget": 100.0 * float(np.median(tick)) / budget,
-            "p99_pct_of_budget": 100.0 * float(np.percentile(tick, 99)) / budget,
-            "over_budget_ticks_pct": 100.0 * float(np.mean(tick > budget)),
-        },
-        "tick_cpu_ms": {
-            "median": float(np.median(tick_cpu)),
-            "p99": float(np.percentile(tick_cpu, 99)),
-            "max": float(tick_cpu.max()),
-            "median_pct_of_budget": 100.0 * float(np.median(tick_cpu)) / budget,
-            "p99_pct_of_budget": 100.0 * float(np.percentile(tick_cpu, 99)) / budget,
-            "over_budget_ticks_pct": 100.0 * float(np.mean(tick_cpu > budget)),
-        },
-        "controller_ms_median": float(np.median(log.controller_time[1:]) * 1e3),
+        "ticks": tick_summary(log.tick_cpu_time, log.tick_time, 1.0 / CONTROL_RATE),
         "real_time_factor": log.real_time_factor,
         "cpu_real_time_factor": log.cpu_real_time_factor,
         "sim_time_s": log.sim_time,

@@ -183,6 +183,11 @@ class PosesExperiment:
             stage(progress, "the 7-DOF arm at 420 Hz")
             arm = arm_replay(video=out / "poses_arm.mp4" if self.video else None,
                              fps=15.0 if self.quick else 25.0)
+            from dmpkit.robot.realtime import busy_core
+
+            stage(progress, "the arm again, beside a busy-loop process on one core")
+            with busy_core():
+                arm["tick_times_loaded"] = arm_replay()["tick_times"]
         stage(progress, "figures")
         figures = [
             Artifact(plot_reproduction(rows, goal, out / "poses_reproduction.png"),
@@ -287,6 +292,8 @@ class PosesExperiment:
                 "Neither term guarantees avoidance; a failure of the potential field that never "
                 "entered a sphere is a replay not yet within 1 % of the goal after 2 s."))
         if arm is not None:
+            from dmpkit.experiments.realtime import real_time_claim
+
             claims.extend([
                 Claim("A CartesianDMP drives the 7-DOF arm to a new goal pose through IK with "
                       "orientation",
@@ -309,14 +316,16 @@ class PosesExperiment:
                       f"({arm['final_joint_error_rad']:.1e} rad, at most "
                       f"{arm['max_joint_error_rad']:.1e} rad), decaying slowly under the "
                       "controller's low-gain PD."),
-                Claim("The tick (pose step, IK, Jacobian, inverse dynamics) fits the 420 Hz "
-                      "budget",
-                      f"design target: within {1000 * TICK_BUDGET:.2f} ms",
-                      f"median {arm['median_tick_ms']:.2f} ms wall ({arm['median_tick_cpu_ms']:.2f}"
-                      f" ms thread CPU), 95th percentile {arm['p95_tick_ms']:.2f} ms, "
-                      f"{arm['over_budget_pct']:.1f} % of ticks over budget",
-                      arm["median_tick_ms"] < 1000 * TICK_BUDGET,
-                      "Wall-clock times depend on the machine and its load."),
+                real_time_claim(
+                    "The arm's computations run in real time at 420 Hz",
+                    arm["tick_times"],
+                    work="pose step, IK with orientation, Jacobian, inverse dynamics, PD"),
+                real_time_claim(
+                    "Beside a busy-loop process on one core, the arm's computations run in "
+                    "real time at 420 Hz",
+                    arm["tick_times_loaded"],
+                    work="the same replay, run again while another process keeps one core busy",
+                    note="Measured to show what other load does; the rule is the same."),
             ])
         return claims
 
@@ -343,7 +352,7 @@ class PosesExperiment:
                 "plan_final_position_error_mm", "plan_final_orientation_error_deg",
                 "max_joint_error_rad", "final_joint_error_rad", "final_position_error_mm",
                 "final_orientation_error_deg", "goal_shift_mm", "goal_turn_deg",
-                "median_tick_ms", "p95_tick_ms", "median_tick_cpu_ms", "over_budget_pct")}
+                "tick_times", "tick_times_loaded")}
         return numbers
 
     def _summary(self, obst, arm) -> str:

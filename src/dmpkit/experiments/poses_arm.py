@@ -94,10 +94,12 @@ def arm_replay(duration: float = 1.5, factor: float = 1.2, video: Path | None = 
     from the arm's home posture; the replay's goal pose is moved by 5 cm and turned by 20 deg
     from the demonstrated one. The loop runs ``factor`` times the duration. Measured: the
     fingertip's pose against the planned pose at every tick (the simulated arm) and at the
-    commanded joints (the IK), the final pose against the new goal, and the tick times.
+    commanded joints (the IK), the final pose against the new goal, and the tick times
+    (:func:`~dmpkit.experiments.realtime.tick_summary`).
     """
     import mujoco
 
+    from dmpkit.experiments.realtime import tick_summary
     from dmpkit.robot import ComputedTorqueController, ExecutionLoop, arm_model
 
     model = arm_model()
@@ -165,10 +167,7 @@ def arm_replay(duration: float = 1.5, factor: float = 1.2, video: Path | None = 
         "goal_turn_deg": float(angle_deg(goal_q, q[-1])),
         "tick_time_s": np.asarray(log.tick_time),
         "tick_cpu_time_s": np.asarray(log.tick_cpu_time),
-        "median_tick_ms": 1000 * float(np.median(log.tick_time)),
-        "p95_tick_ms": 1000 * float(np.percentile(log.tick_time, 95)),
-        "median_tick_cpu_ms": 1000 * float(np.median(log.tick_cpu_time)),
-        "over_budget_pct": 100 * float(np.mean(np.asarray(log.tick_time) > TICK_BUDGET)),
+        "tick_times": tick_summary(log.tick_cpu_time, log.tick_time, period),
         "demo_positions": p,
         "goal": (goal_p, goal_q),
         "video": None,

@@ -24,6 +24,7 @@ import numpy as np
 
 from dmpkit._validation import as_float_array
 from dmpkit.experiments.base import Artifact, Claim, ExperimentReport, ProgressCallback, stage
+from dmpkit.experiments.realtime import PAPER, real_time_claim, tick_summary
 from dmpkit.experiments.tennis_sim import (
     AIM_JOINTS,
     TennisScene,
@@ -33,6 +34,7 @@ from dmpkit.experiments.tennis_sim import (
     measure_trial,
 )
 from dmpkit.experiments.tennis_teacher import CONTACT_SPEED, KEY_TIMES, SWING_JOINTS
+from dmpkit.robot.realtime import RULE
 
 #: Teacher joints whose range in the demonstration is below this (rad) are left out of the shape
 #: correlation: their correlation measures the sensor noise, not the swing's shape.
@@ -288,8 +290,10 @@ class TennisExperiment:
             }
 
         reaimed_logs = [v[1] for k, v in logs.items() if k[0] != "baseline"]
-        ticks = np.concatenate([log.controller_time for log in reaimed_logs])
-        cpu_factor = float(np.median([log.cpu_real_time_factor for log in reaimed_logs]))
+        tick_cpu = np.concatenate([log.tick_cpu_time for log in reaimed_logs] + [np.zeros(0)])
+        tick_wall = np.concatenate([log.tick_time for log in reaimed_logs] + [np.zeros(0)])
+        cpu_factor = (float(np.median([log.cpu_real_time_factor for log in reaimed_logs]))
+                      if reaimed_logs else None)
         period = scene.controller.period
         per_ball = [
             {
@@ -346,10 +350,7 @@ class TennisExperiment:
             ],
             "controller": {
                 "period_s": period,
-                "tick_median_s": float(np.median(ticks)),
-                "tick_p99_s": float(np.quantile(ticks, 0.99)),
-                "tick_max_s": float(ticks.max()),
-                "ticks": int(ticks.size),
+                "ticks": tick_summary(tick_cpu, tick_wall, period) if tick_cpu.size else None,
                 "cpu_real_time_factor_median": cpu_factor,
             },
             "follow_through_designs": designs,
@@ -406,19 +407,17 @@ class TennisExperiment:
                 None if r["correlation_mean_min"] is None else r["correlation_mean_min"] >= 0.95,
                 "Joints that move less than 0.1 rad in the demonstration are left out.",
             ),
-            Claim(
-                "The servo loop runs within its 420 Hz budget",
-                "computed-torque control at 420 Hz",
-                f"controller work per tick: median {1e6 * ctrl['tick_median_s']:.0f} us, "
-                f"99th percentile {1e6 * ctrl['tick_p99_s']:.0f} us, max "
-                f"{1e6 * ctrl['tick_max_s']:.0f} us of {1e6 * ctrl['period_s']:.0f} us; the "
-                "whole simulation (physics at 2 kHz included) runs "
+            real_time_claim(
+                "The servo loop runs in real time at 420 Hz",
+                ctrl["ticks"],
+                work="the swing's DMP step, the trigger callback, inverse dynamics, PD; every "
+                "tick of every re-aimed trial",
+                note=f"The whole simulation (physics at 2 kHz included) runs "
                 f"{ctrl['cpu_real_time_factor_median']:.1f}x faster than real time per CPU "
-                "second",
-                ctrl["tick_p99_s"] < ctrl["period_s"],
-                "Wall-clock times per tick on the machine that ran the report; other load on "
-                "it shows up in the tail (99th percentile, max).",
-            ),
+                "second (median over the trials).",
+            ) if ctrl["ticks"] is not None else Claim(
+                "The servo loop runs in real time at 420 Hz", PAPER,
+                "no trial was executed", None, RULE),
             Claim(
                 "The hit ball leaves forwards",
                 "a forehand returns the ball (no figure given)",

@@ -280,8 +280,9 @@ def describe_ticks(summary: dict[str, Any]) -> str:
         where = (f"; load average {load.get('load_1min')} (1 min) on {load.get('cpu_count')} "
                  f"CPUs")
     return (
-        f"{summary['ticks']} ticks, budget {summary['budget_ms']:.2f} ms; CPU {dist(summary['cpu_ms'])}; "
-        f"wall {dist(summary['wall_ms'])}; {summary['misses']} deadline misses "
+        f"{summary['ticks']} ticks, budget {summary['budget_ms']:.2f} ms; "
+        f"CPU {dist(summary['cpu_ms'])}; wall {dist(summary['wall_ms'])}; "
+        f"{summary['misses']} deadline misses "
         f"({100 * summary['miss_rate']:.2f} %), {summary['over_twice_budget']} over twice the "
         f"budget, {summary['wall_over_budget']} over budget in wall-clock time{where}"
     )
