@@ -295,16 +295,19 @@ def perform(
     start["phase"] = contact - np.pi * tempo.lead
     ik_calls = None
     if planning == "joint":
-        superposition = Superposition(dmp, point_to_point_dmp(len(names)))
+        discrete = point_to_point_dmp(len(names))
+        superposition = Superposition(dmp, discrete)
         rests = {"drum": drum_q, "cymbal": cymbal_q}
         first = rests[tracker.left_at]
     else:
         index = loop.joint_index(LEFT_REACH)
         ik = _CachedIK(InverseKinematics(model, "left_stick_tip", joints=LEFT_REACH), drum_q, index)
-        superposition = Superposition(dmp, point_to_point_dmp(3), ik=ik)
+        discrete = point_to_point_dmp(3)
+        superposition = Superposition(dmp, discrete, ik=ik)
         rests = {name: _tip_at(model, q) for name, q in (("drum", drum_q), ("cymbal", cymbal_q))}
         first = rests[tracker.left_at]
         ik_calls = ik
+    _warm_up(discrete, first, loop.controller.period)
     runner = superposition.start(rest=first, **start)
     loop.start_from(runner)
     loop.bind(runner, names)
@@ -358,6 +361,17 @@ def perform(
         ik_calls=0 if ik_calls is None else ik_calls.calls,
         saturated_ticks=int(loop.controller.n_saturated),
     )
+
+
+def _warm_up(discrete, rest, dt: float) -> None:
+    """Compile the discrete move's step kernels before the run, on a runner of its own.
+
+    The first move's first step would otherwise compile them inside a servo tick (a one-off
+    30-40 ms); a controller compiles before it starts.
+    """
+    rest = np.asarray(rest, float)
+    discrete.start(start=rest, start_velocity=np.zeros_like(rest), goal=rest + 0.01,
+                   duration=0.3).step(dt)
 
 
 def _finish_move(runner, tolerance: float = 1e-4, speed: float = 1e-3) -> None:
