@@ -179,7 +179,8 @@ def summarise_ticks(
 ) -> dict[str, Any]:
     r"""Summarise the ticks of a run: distributions, deadline misses and the machine's load.
 
-    A tick misses its deadline when its CPU time exceeds the budget :math:`B`:
+    A tick of the 420 Hz servo loop of Schaal (2006) [1]_ misses its deadline when its CPU time
+    exceeds the budget :math:`B`:
 
     .. math::
 
@@ -241,6 +242,8 @@ def summarise_ticks(
 def real_time_holds(summary: dict[str, Any]) -> bool:
     r"""Judge a run by the real-time rule: few misses and no tick over twice the budget.
 
+    The claim of Schaal (2006) [1]_ that every computation runs in real time holds when
+
     .. math::
 
         m \le 0.001\, N \quad\text{and}\quad \max_k c_k \le 2 B,
@@ -253,6 +256,11 @@ def real_time_holds(summary: dict[str, Any]) -> bool:
     ----------
     summary : dict
         What :func:`summarise_ticks` returned.
+
+    Returns
+    -------
+    bool
+        Whether the run is real time by the rule.
 
     References
     ----------
