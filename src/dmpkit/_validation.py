@@ -230,3 +230,70 @@ def finite_output(value: Any, name: str, source: str) -> np.ndarray:
             f"{arr.ravel()[bad[:5]].tolist()})"
         )
     return arr
+
+
+STATE_LIMIT = 1e100
+"""Largest magnitude of a runner's state and of the values set on it (positions, velocities,
+goals, amplitudes, coupling terms, learned weights). Far beyond any physical unit, and far enough
+below the float64 limit (1.8e308) that the transformation system's outputs stay finite for every
+accepted gain and time constant: ``alpha_z beta_z (g - y) / tau^2`` is at most about 1e123 at the
+shortest accepted duration. ``1e308`` itself overflows to ``inf`` in the first step."""
+
+MAX_PYTHON_STEPS = 2_000_000
+"""Most steps a rollout may take one Python-level iteration at a time (a sequence, obstacle
+avoidance). A step costs 10 to 50 microseconds, so the bound is one to two minutes of work; a
+request beyond it is almost always a mistyped ``dt`` or ``t_end``. The compiled rollouts are bound
+by :data:`MEMORY_LIMIT` alone."""
+
+
+def state_vector(value: Any, name: str, size: int) -> np.ndarray:
+    """Return a vector of ``size`` entries of magnitude at most :data:`STATE_LIMIT` (a new array).
+
+    As :func:`vector`, for the values a runner holds or adds to its state.
+    """
+    arr = vector(value, name, size)
+    if not np.abs(arr).max() <= STATE_LIMIT:
+        raise ValueError(
+            f"{name} must have entries of magnitude at most {STATE_LIMIT:g}, got "
+            f"{float(np.abs(arr).max()):g}"
+        )
+    return arr
+
+
+def finite_learned(arrays: dict[str, Any]) -> None:
+    """Refuse a model whose learned arrays were changed to NaN, inf or a huge value after its fit.
+
+    ``arrays`` maps each attribute's name (e.g. ``"weights_"``) to its value.
+    """
+    for name, value in arrays.items():
+        arr = np.asarray(value, dtype=float)
+        if arr.size and not np.abs(arr).max() <= STATE_LIMIT:
+            bad = np.flatnonzero(~(np.abs(arr.ravel()) <= STATE_LIMIT))
+            raise ValueError(
+                f"the model's {name} holds NaN, inf or entries above {STATE_LIMIT:g} (flat "
+                f"indices {bad[:5].tolist()}): it was changed after the fit; refit the model"
+            )
+
+
+def python_steps(n_steps: float, what: str, hint: str) -> None:
+    """Refuse a run of more than :data:`MAX_PYTHON_STEPS` Python-level steps."""
+    if not n_steps <= MAX_PYTHON_STEPS:
+        raise ValueError(
+            f"{what} would take {n_steps:.3g} steps, more than the {MAX_PYTHON_STEPS:g} a "
+            f"step-by-step rollout allows (about a minute of work); {hint}"
+        )
+
+
+def runner_step(dt: float, tau: float, longest: float, what: str) -> None:
+    """Refuse a runner's step ``dt`` below the step matrices' resolution or above ``longest``.
+
+    ``longest`` is the longest step that resolves the movement (a twentieth of a discrete
+    movement's duration, of a rhythmic one's fastest cycle), as the rollouts require; ``what``
+    names it in the message.
+    """
+    step_ratio(dt, tau)
+    if not dt <= longest:
+        raise ValueError(
+            f"dt ({dt:g} s) must be at most {longest:g} s, {what}: a longer step does not "
+            f"resolve the movement (the rollout refuses it too); take several shorter steps"
+        )

@@ -25,10 +25,16 @@ import numpy as np
 from dmpkit._deprecation import warn_deprecated
 from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
+    MIN_STEP_RATIO,
+    MIN_STEPS_PER_DURATION,
+    TIME_RANGE,
     as_float_array,
+    bounded_float,
+    finite_learned,
     gain,
     positive_float,
-    step_ratio,
+    runner_step,
+    state_vector,
     vector,
 )
 from dmpkit.data.trajectory import Trajectory, check_times
@@ -124,6 +130,15 @@ class DiscreteRunner:
     (:meth:`set_duration`) and the state itself (:meth:`set_state`) may be changed, and each step
     may add coupling terms.
 
+    Accepted ranges: a step ``dt`` from ``1e-12 tau`` (the step matrices' resolution) to a
+    twentieth of the duration (the longest step :meth:`DiscreteDMP.rollout` accepts; a longer one
+    does not resolve the forcing term and is refused, not sub-stepped); a duration in ``[1e-9,
+    1e9]`` s; positions, velocities, goals and coupling terms of magnitude at most ``1e100``
+    (:data:`~dmpkit._validation.STATE_LIMIT`), and a model whose learned arrays are finite and
+    within that bound. Anything outside is refused with a ``ValueError``; within, every returned
+    value is finite. The arrays returned (by :meth:`step` and the state's properties) are the
+    caller's: changing them never changes the runner.
+
     Parameters
     ----------
     dmp : DiscreteDMP
@@ -176,6 +191,7 @@ class DiscreteRunner:
         start, start_velocity, goal, duration = resolve_movement(
             dmp, start, start_velocity, goal, duration
         )
+        _check_movement(dmp, start, start_velocity, goal, duration)
         config = dmp.config
         # The runner's own copy of the learned arrays: refitting or editing the model later
         # does not reach a movement in progress.
@@ -208,6 +224,7 @@ class DiscreteRunner:
         self.t = 0.0
         self._tau = plan.tau_for(duration)
         self._duration = float(duration)
+        self._longest = self._duration / MIN_STEPS_PER_DURATION
         self.phase_state = plan.system.initial_state()
         self._set_span(goal)
         self._still = np.zeros(goal.size)
@@ -237,7 +254,7 @@ class DiscreteRunner:
     @property
     def yd(self) -> np.ndarray:
         """Desired velocity (read-only; :meth:`set_state` overwrites it)."""
-        return self._yd
+        return self._yd.copy()
 
     @yd.setter
     def yd(self, value) -> None:
@@ -247,7 +264,7 @@ class DiscreteRunner:
     @property
     def ydd(self) -> np.ndarray:
         """Desired acceleration (read-only: the transformation system's output)."""
-        return self._ydd
+        return self._ydd.copy()
 
     @ydd.setter
     def ydd(self, value) -> None:
@@ -277,14 +294,16 @@ class DiscreteRunner:
     def set_duration(self, duration: float) -> None:
         """Change the movement's duration: ``tau`` is rescaled for the rest of the movement.
 
-        The planned velocity stays continuous (``tau dy/dt = z + u_y`` is kept).
+        The planned velocity stays continuous (``tau dy/dt = z + u_y`` is kept). The duration
+        must lie in ``[1e-9, 1e9]`` s; it also bounds the step (at most a twentieth of it).
         """
-        value = positive_float(duration, "duration")
+        value = bounded_float(duration, "duration", *TIME_RANGE, why="seconds")
         tau = self._plan.tau_for(value)
         # Keep the planned velocity continuous: tau dy/dt = z + u_y.
         u_y = self._u if self._channel == U_Y else 0.0
         self._yz[1] = (self._yz[1] + u_y) * (tau / self._tau) - u_y
         self._tau, self._duration = tau, value
+        self._longest = value / MIN_STEPS_PER_DURATION
         self._rates_key = None
 
     @property
@@ -311,7 +330,7 @@ class DiscreteRunner:
     @property
     def goal(self) -> np.ndarray:
         """The goal ``g`` now, (D,) (the filtered one on its way to :attr:`goal_target`)."""
-        return self._goal
+        return self._goal.copy()
 
     @goal.setter
     def goal(self, value) -> None:
@@ -339,7 +358,7 @@ class DiscreteRunner:
         (``schaal2003``) on ``dg/dt``, so neither acceleration jumps. Without the filter the goal
         jumps.
         """
-        goal = vector(goal, "goal", self.n_dof)
+        goal = state_vector(goal, "goal", self.n_dof)
         self._target = goal
         if not self._filter:
             self._goal = goal.copy()
@@ -351,15 +370,22 @@ class DiscreteRunner:
 
         Both are checked before either is set: a rejected call leaves the runner as it was.
         """
-        y = vector(y, "y", self.n_dof)
+        y = state_vector(y, "y", self.n_dof)
         if yd is not None:
-            yd = vector(yd, "yd", self.n_dof)
+            yd = state_vector(yd, "yd", self.n_dof)
         self._yz[0] = y
         if yd is not None:
             self._yz[1] = self._tau * yd - (self._u if self._channel == U_Y else 0.0)
             self._yd = yd
 
     # ------------------------------------------------------------------ internals
+    def _check_step(self, dt: float) -> None:
+        """Refuse a step outside ``[1e-12 tau, duration / 20]`` (see the class)."""
+        runner_step(
+            dt, self._tau, self._longest,
+            f"a twentieth of the movement's duration ({self._duration:g} s)",
+        )
+
     def _forcing_now(self, tau_phase: float, phase_coupling: float, dgoal):
         """Return the forcing input and rate at the current phase (cached while unchanged)."""
         key = (tau_phase, phase_coupling)
@@ -466,10 +492,12 @@ class DiscreteRunner:
             self._forcing_now(self._tau, 0.0, None)
         out = free_running_step(self.phase_state, self._fast, self._state)
         self.t += dt
-        # Rows by index: three views, cheaper than unpacking the array by iteration.
-        yd = self._yd = out[1]
-        ydd = self._ydd = out[2]
-        return out[0], yd, ydd
+        self._yd = out[1]
+        self._ydd = out[2]
+        # The caller's copy (never the runner's state); rows by index: three views, cheaper than
+        # unpacking the array by iteration.
+        mine = out.copy()
+        return mine[0], mine[1], mine[2]
 
     def _outputs_now(self, u, du):
         plan = self._plan
@@ -533,8 +561,8 @@ class DiscreteRunner:
             dt = float(dt)
         if not 0.0 < dt < np.inf:
             raise ValueError(f"dt must be > 0 and finite, got {dt}")
-        if dt < 1e-12 * self._tau:
-            step_ratio(dt, self._tau)
+        if not MIN_STEP_RATIO * self._tau <= dt <= self._longest:
+            self._check_step(dt)
         if (
             USE_NUMBA
             and coupling is None
@@ -551,14 +579,14 @@ class DiscreteRunner:
         if phase_coupling:
             phase_coupling = float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
         if measured is not None:
-            error = vector(measured, "measured", self.n_dof) - self._yz[0]
+            error = state_vector(measured, "measured", self.n_dof) - self._yz[0]
             stop = positive_float(alpha_phase_stop, "alpha_phase_stop", allow_zero=True)
             tau_phase = self._tau * (1.0 + stop * float(error @ error))
             layout += ((U_Y, "const"),)
             rows.append(positive_float(alpha_pull, "alpha_pull", allow_zero=True) * error)
         if coupling is not None:
             layout += ((U_Z, "const"),)
-            rows.append(vector(coupling, "coupling", self.n_dof))
+            rows.append(state_vector(coupling, "coupling", self.n_dof))
         goal0 = self._goal
         if self._filter and self._goal_moving():
             # Exact solution of the cascade over the step (equal rates r = alpha_g / tau).
@@ -603,6 +631,14 @@ class DiscreteRunner:
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+def _check_movement(dmp, start, start_velocity, goal, duration) -> None:
+    """Refuse a movement outside the runner's accepted ranges (see :class:`DiscreteRunner`)."""
+    finite_learned({"weights_": dmp.weights_, "centres_": dmp.centres_, "widths_": dmp.widths_})
+    bounded_float(duration, "duration", *TIME_RANGE, why="seconds")
+    for name, value in (("start", start), ("start_velocity", start_velocity), ("goal", goal)):
+        state_vector(value, name, value.size)
 
 
 def _check_forcing(u: np.ndarray, du: np.ndarray, plan: _Plan) -> None:

@@ -72,8 +72,16 @@ class VelocityZeroCrossing:
             raise ValueError(f"dof must be >= 0, got {self.dof}")
         choice(self.direction, "direction", DIRECTIONS)
 
+    def check_dof(self, n_dof: int) -> None:
+        """Refuse a DOF index that a runner of ``n_dof`` DOF does not have."""
+        if self.dof >= n_dof:
+            raise ValueError(
+                f"dof ({self.dof}) must be less than the runner's number of DOF ({n_dof})"
+            )
+
     def __call__(self, before: Snapshot, after: Snapshot) -> bool:
         """Return whether the velocity of the DOF crossed zero in the given direction."""
+        self.check_dof(after.yd.size)
         v0, v1 = before.yd[self.dof], after.yd[self.dof]
         rising = v0 < 0 <= v1
         falling = v0 > 0 >= v1
@@ -157,7 +165,9 @@ class EventRunner:
         Any runner of dmpkit (``step(dt, ...) -> (y, yd, ydd)`` with ``t``, ``y``, ``yd``).
 
     Attributes of the wrapped runner (``t``, ``y``, ``phase``, setters ...) are reachable through
-    this object.
+    this object. It accepts the steps, states and parameters the wrapped runner accepts (and
+    refuses the others with the runner's ``ValueError``). A wrapper is copied and pickled with
+    its runner and events (an event's action must be picklable for ``pickle``).
     """
 
     def __init__(self, runner: Any) -> None:
@@ -166,8 +176,15 @@ class EventRunner:
         self.log: list[tuple[float, str]] = []
 
     def __getattr__(self, name: str) -> Any:
-        """Reach the wrapped runner's attributes."""
-        return getattr(self.runner, name)
+        """Reach the wrapped runner's attributes.
+
+        Never for special names or before the wrapper holds its runner (as while ``pickle`` and
+        ``copy`` rebuild one): those are the wrapper's own, and missing.
+        """
+        runner = self.__dict__.get("runner")
+        if runner is None or (name.startswith("__") and name.endswith("__")):
+            raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
+        return getattr(runner, name)
 
     def __setattr__(self, name: str, value: Any) -> None:
         """Keep the wrapper's own attributes; the runner's state is the runner's to set.
@@ -198,6 +215,11 @@ class EventRunner:
             raise TypeError("condition must be callable, condition(before, after) -> bool")
         if not callable(action):
             raise TypeError("action must be callable, action(runner)")
+        if isinstance(condition, VelocityZeroCrossing):
+            n_dof = getattr(self.runner, "n_dof", None)
+            if n_dof is None:
+                n_dof = np.asarray(self.runner.yd).size
+            condition.check_dof(int(n_dof))
         event = Event(condition, action, bool(once), name or type(condition).__name__)
         self.events.append(event)
         return event

@@ -23,10 +23,16 @@ import numpy as np
 from dmpkit._deprecation import warn_deprecated
 from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
+    MIN_STEP_RATIO,
+    MIN_STEPS_PER_DURATION,
+    TIME_RANGE,
     as_float_array,
+    bounded_float,
+    finite_learned,
     positive_float,
     positive_vector,
-    step_ratio,
+    runner_step,
+    state_vector,
     vector,
 )
 from dmpkit.numerics.forcing import periodic_constants, periodic_step, with_step
@@ -136,6 +142,15 @@ class RhythmicRunner:
     as well. The new orbit is then reached with the transformation system's time constant,
     ``2 tau / alpha_z``.
 
+    Accepted ranges: a step ``dt`` from ``1e-12 tau`` (the step matrices' resolution) to a
+    twentieth of the fastest DOF's cycle, ``period / (20 max(frequency_ratios_))`` (the longest
+    step :meth:`RhythmicDMP.rollout` accepts; a longer one is refused, not sub-stepped); a period
+    in ``[1e-9, 1e9]`` s; positions, velocities, amplitudes, baselines and coupling terms of
+    magnitude at most ``1e100`` (:data:`~dmpkit._validation.STATE_LIMIT`), and a model whose
+    learned arrays are finite and within that bound. Anything outside is refused with a
+    ``ValueError``; within, every returned value is finite. The arrays returned are the caller's:
+    changing them never changes the runner.
+
     Parameters
     ----------
     dmp : RhythmicDMP
@@ -196,6 +211,7 @@ class RhythmicRunner:
             dmp, period, frequency, amplitude, baseline, phase_offsets
         )
         phase = wrapped_phase(phase)
+        _check_oscillation(dmp, tau, r, g, start, start_velocity)
         y0, yd0 = initial_state(dmp, start, start_velocity, phase, tau, r, g, offsets)
         alpha = (
             dmp.config.alpha_z / 2.0
@@ -213,6 +229,7 @@ class RhythmicRunner:
         self.alpha_z, self.beta_z = config.alpha_z, config.beta_z
         self._alpha_filter = alpha
         self._tau = tau
+        self._fastest_ratio = float(np.max(dmp.frequency_ratios_))
         self._r = amplitude.copy()
         self._r_target = amplitude.copy()
         self._r_moving = False
@@ -262,7 +279,7 @@ class RhythmicRunner:
     @property
     def y(self) -> np.ndarray:
         """Desired position (read-only; :meth:`set_state` overwrites it)."""
-        return self._rows[0]
+        return self._rows[0].copy()
 
     @y.setter
     def y(self, value) -> None:
@@ -272,7 +289,7 @@ class RhythmicRunner:
     @property
     def z(self) -> np.ndarray:
         """Scaled velocity ``z = tau dy/dt`` (read-only)."""
-        return self._rows[1]
+        return self._rows[1].copy()
 
     @z.setter
     def z(self, value) -> None:
@@ -282,7 +299,7 @@ class RhythmicRunner:
     @property
     def yd(self) -> np.ndarray:
         """Desired velocity (read-only; :meth:`set_state` overwrites it)."""
-        return self._rows[2]
+        return self._rows[2].copy()
 
     @yd.setter
     def yd(self, value) -> None:
@@ -292,7 +309,7 @@ class RhythmicRunner:
     @property
     def ydd(self) -> np.ndarray:
         """Desired acceleration (read-only: the transformation system's output)."""
-        return self._rows[3]
+        return self._rows[3].copy()
 
     @ydd.setter
     def ydd(self, value) -> None:
@@ -343,9 +360,11 @@ class RhythmicRunner:
     def set_period(self, period: float) -> None:
         """Change the period (s), keeping position and velocity continuous.
 
-        ``z = tau dy/dt`` is rescaled with ``tau``; the phase runs on at the new rate.
+        ``z = tau dy/dt`` is rescaled with ``tau``; the phase runs on at the new rate. The period
+        must lie in ``[1e-9, 1e9]`` s; it also bounds the step (at most a twentieth of the
+        fastest DOF's cycle).
         """
-        tau = positive_float(period, "period") / TWO_PI
+        tau = bounded_float(period, "period", *TIME_RANGE, why="seconds") / TWO_PI
         if tau == self._tau:
             return  # e.g. a metronome that sets the period at every tick
         self._replace_row(1, self.z * (tau / self._tau))
@@ -383,7 +402,9 @@ class RhythmicRunner:
         With ``filter_changes`` it is the target ``R`` of ``tau dr/dt = alpha (R - r)``
         (:attr:`amplitude_target`); without, ``r`` jumps to it.
         """
-        self._r_target = positive_vector(amplitude, "amplitude", self.n_dof)
+        self._r_target = _bounded(
+            positive_vector(amplitude, "amplitude", self.n_dof), "amplitude"
+        )
         self._r_moving = self._alpha_filter is not None
         if self._alpha_filter is None:
             self._r = self._r_target.copy()
@@ -405,7 +426,7 @@ class RhythmicRunner:
         With ``filter_changes`` it is the target ``G`` of ``tau dg/dt = alpha (G - g)``
         (:attr:`baseline_target`); without, ``g`` jumps to it.
         """
-        self._g_target = vector(baseline, "baseline", self.n_dof)
+        self._g_target = state_vector(baseline, "baseline", self.n_dof)
         self._g_moving = self._alpha_filter is not None
         if self._alpha_filter is None:
             self._g = self._g_target.copy()
@@ -426,8 +447,8 @@ class RhythmicRunner:
 
         Both are checked before either is set: a rejected call leaves the runner as it was.
         """
-        y = vector(y, "y", self.n_dof)
-        yd = None if yd is None else vector(yd, "yd", self.n_dof)
+        y = state_vector(y, "y", self.n_dof)
+        yd = None if yd is None else state_vector(yd, "yd", self.n_dof)
         rows = self._rows.copy()
         rows[0] = y
         if yd is not None:
@@ -473,7 +494,7 @@ class RhythmicRunner:
         """Take a step without coupling or moving modulation, as one compiled kernel call."""
         key = (dt, self._tau)
         if key != self._fast_key:
-            step_ratio(dt, self._tau)
+            self._check_step(dt)
             # A new dt or period with the same amplitude and baseline: a new step map only.
             self._fast = self._constants(dt, None if self._fast_key is None else self._fast)
             self._fast_key = key
@@ -494,6 +515,16 @@ class RhythmicRunner:
         self._coupling = self._zero
         self.t += dt
         return out[4], out[5], out[6]
+
+    def _check_step(self, dt: float) -> None:
+        """Refuse a step outside ``[1e-12 tau, period / (20 max ratio)]`` (see the class)."""
+        longest = TWO_PI * self._tau / self._fastest_ratio / MIN_STEPS_PER_DURATION
+        if not MIN_STEP_RATIO * self._tau <= dt <= longest:
+            runner_step(
+                dt, self._tau, longest,
+                f"a twentieth of the fastest DOF's cycle (period {TWO_PI * self._tau:.4g} s / "
+                f"frequency ratio {self._fastest_ratio:g})",
+            )
 
     def _forcing(self, phase: float, rate: float, r: np.ndarray, dr) -> tuple[np.ndarray, ...]:
         """``f = r Phi`` and ``df/dt = dr/dt Phi + r m dPhi/dphi dphi/dt``."""
@@ -560,9 +591,9 @@ class RhythmicRunner:
             and not self._g_moving
         ):
             return self._free_step(dt)
-        step_ratio(dt, self._tau)
+        self._check_step(dt)
         n = self.n_dof
-        c_t = np.zeros(n) if coupling is None else vector(coupling, "coupling", n)
+        c_t = np.zeros(n) if coupling is None else state_vector(coupling, "coupling", n)
         c_phase = (
             0.0
             if phase_coupling == 0.0
@@ -578,7 +609,7 @@ class RhythmicRunner:
             f0, f1 = f0 + c_t, f1 + c_t
         # One matrix gives the exact step and the outputs at its end (step_map).
         layout = _LAYOUT
-        rows = [self.y, self.z, f0, df0, f1, df1]
+        rows = [self._rows[0], self._rows[1], f0, df0, f1, df1]
         if g_quad[1] is None:
             layout += ((GOAL, "const"),)
             rows.append(g_quad[0])
@@ -606,3 +637,20 @@ class RhythmicRunner:
         rows[4:] = result[[0, 2, 3]]
         self._rows = rows
         return rows[4], rows[5], rows[6]
+
+
+def _bounded(values: np.ndarray, name: str) -> np.ndarray:
+    """``values`` after checking their magnitude (:func:`~dmpkit._validation.state_vector`)."""
+    return state_vector(values, name, values.size)
+
+
+def _check_oscillation(dmp, tau, amplitude, baseline, start, start_velocity) -> None:
+    """Refuse an oscillation outside the runner's accepted ranges (see :class:`RhythmicRunner`)."""
+    finite_learned({"weights_": dmp.weights_, "centres_": dmp.centres_, "widths_": dmp.widths_})
+    bounded_float(TWO_PI * tau, "period", *TIME_RANGE, why="seconds")
+    _bounded(amplitude, "amplitude")
+    _bounded(baseline, "baseline")
+    n = amplitude.size
+    for name, value in (("start", start), ("start_velocity", start_velocity)):
+        if value is not None:
+            state_vector(value, name, n)

@@ -49,7 +49,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from dmpkit._deprecation import warn_deprecated
-from dmpkit._validation import positive_float, vector
+from dmpkit._validation import (
+    MIN_STEPS_PER_DURATION,
+    grid_steps,
+    positive_float,
+    python_steps,
+    state_vector,
+)
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.primitives.discrete import DiscreteDMP, DiscreteRunner
 
@@ -147,7 +153,7 @@ class Sequence:
                 raise ValueError(
                     f"segments[{i}].dmp has {seg.dmp.n_dof_} DOF, the first segment {n_dof}"
                 )
-            goal = vector(seg.goal, f"segments[{i}].goal", n_dof)
+            goal = state_vector(seg.goal, f"segments[{i}].goal", n_dof)
             duration = (
                 seg.dmp.duration_
                 if seg.duration is None
@@ -190,8 +196,12 @@ class Sequence:
         """Return a :class:`SequenceRunner` at ``t = 0`` from ``start`` (and ``start_velocity``)."""
         segments, starts, _, blend = self._plan()
         n = segments[0].dmp.n_dof_
-        y0 = vector(start, "start", n)
-        yd0 = np.zeros(n) if start_velocity is None else vector(start_velocity, "start_velocity", n)
+        y0 = state_vector(start, "start", n)
+        yd0 = (
+            np.zeros(n)
+            if start_velocity is None
+            else state_vector(start_velocity, "start_velocity", n)
+        )
         return SequenceRunner(segments, starts, blend, y0, yd0)
 
     def rollout(
@@ -202,11 +212,31 @@ class Sequence:
         dt: float = 0.001,
         t_end: float | None = None,
     ) -> Trajectory:
-        """Step a runner from ``start`` to ``t_end`` (default: the nominal end) by ``dt``."""
+        """Step a runner from ``start`` to ``t_end`` (default: the nominal end) by ``dt``.
+
+        ``dt`` must be at most a twentieth of every movement's duration (as
+        :meth:`DiscreteDMP.rollout` requires), and the rollout at most
+        :data:`~dmpkit._validation.MAX_PYTHON_STEPS` steps (it is stepped in Python, about 20
+        microseconds a step) that fit in memory; both are checked before any step is taken.
+        """
         dt = positive_float(dt, "dt")
+        segments, _, _, _ = self._plan()
+        shortest = min(seg.duration for seg in segments)
+        if shortest < MIN_STEPS_PER_DURATION * dt:
+            raise ValueError(
+                f"dt ({dt:g} s) must be at most a twentieth of every movement's duration "
+                f"(the shortest is {shortest:g} s): at most {shortest / MIN_STEPS_PER_DURATION:g}"
+            )
         t_end = self.duration if t_end is None else positive_float(t_end, "t_end")
+        # Each sample is held as three small arrays in a list: about 40 floats' worth of memory.
+        n_steps = grid_steps(t_end, dt, segments[0].dmp.n_dof_, 40, "a sequence rollout")
+        python_steps(t_end / dt, f"a sequence rollout of {t_end:g} s every {dt:g} s",
+                     "use a larger dt or a shorter t_end")
+        if n_steps < 2:
+            raise ValueError(
+                f"t_end ({t_end:g} s) must span at least two steps of dt ({dt:g} s)"
+            )
         runner = self.start(start, start_velocity)
-        n_steps = int(np.floor(t_end / dt + 1e-9))
         rows = [(runner.y, runner.yd, runner.ydd)]
         rows += [runner.step(dt) for _ in range(n_steps)]
         y, yd, ydd = (np.array(col) for col in zip(*rows, strict=True))
@@ -215,6 +245,11 @@ class Sequence:
 
 class SequenceRunner:
     """A :class:`Sequence` in progress, advanced by :meth:`step`.
+
+    Accepted ranges: those of the :class:`~dmpkit.primitives.discrete.DiscreteRunner` that runs
+    (a step of at most a twentieth of its movement's duration; a start, goals and velocities of
+    magnitude at most ``1e100``); anything outside is refused with a ``ValueError``, and within,
+    every returned value is finite. The arrays returned are copies.
 
     Attributes
     ----------
@@ -304,22 +339,29 @@ class SequenceRunner:
         """Advance by ``dt`` and return the desired ``(y, yd, ydd)``.
 
         A movement whose start time has come is started first, from the current ``(y, yd)``.
+        ``dt`` must suit the movement that runs (at most a twentieth of its duration, see
+        :class:`~dmpkit.primitives.discrete.DiscreteRunner`); a refused step leaves the runner
+        as it was.
         """
         dt = positive_float(dt, "dt")
         nxt = self.index + 1
+        current = self._current
+        joined = None
         if nxt < len(self._segments) and self.t >= self._starts[nxt] - 1e-9 * max(dt, 1.0):
             if self._delta is not None:
                 raise RuntimeError("a transient outlasted the movement after it")
-            fresh = self._launch(nxt, self._y, self._yd)
-            delta = self._ydd - fresh.ydd
+            current = self._launch(nxt, self._y, self._yd)
+            joined = self._ydd - current.ydd
+        y, yd, ydd = (np.array(v, dtype=float) for v in current.step(dt))
+        if joined is not None:
+            # The step was taken: the join is committed.
             self.index = nxt
             self.join_times.append(self.t)
-            self.acceleration_mismatch.append(delta)
+            self.acceleration_mismatch.append(joined)
             if self._blend > 0.0:
-                self._delta = delta
-            self._current = fresh
+                self._delta = joined
+            self._current = current
         self.t += dt
-        y, yd, ydd = (np.array(v, dtype=float) for v in self._current.step(dt))
         if self._delta is not None:
             elapsed = self.t - self.join_times[-1]
             e, ed, edd = acceleration_transient(self._delta, elapsed, self._blend)

@@ -268,18 +268,18 @@ class SuperposedRunner:
 
     @property
     def y(self) -> np.ndarray:
-        """The superposed desired position ``theta_o + theta_r`` (read-only)."""
-        return self._y
+        """The superposed desired position ``theta_o + theta_r`` (read-only, a copy)."""
+        return self._y.copy()
 
     @property
     def yd(self) -> np.ndarray:
-        """The superposed desired velocity (read-only)."""
-        return self._yd
+        """The superposed desired velocity (read-only, a copy)."""
+        return self._yd.copy()
 
     @property
     def ydd(self) -> np.ndarray:
-        """The superposed desired acceleration (read-only)."""
-        return self._ydd
+        """The superposed desired acceleration (read-only, a copy)."""
+        return self._ydd.copy()
 
     @property
     def phase(self) -> float:
@@ -316,9 +316,15 @@ class SuperposedRunner:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance both primitives by ``dt``; returns the superposed ``(y, yd, ydd)``.
 
-        ``coupling`` and ``phase_coupling`` go to the rhythmic runner.
+        ``coupling`` and ``phase_coupling`` go to the rhythmic runner. ``dt`` must suit both
+        runners (:class:`~dmpkit.primitives.rhythmic.RhythmicRunner` and, while the rest moves,
+        :class:`~dmpkit.primitives.discrete.DiscreteRunner`); it is checked against both before
+        either steps.
         """
         dt = positive_float(dt, "dt")
+        self.rhythmic._check_step(dt)
+        if self.discrete is not None:
+            self.discrete._check_step(dt)
         self.rhythmic.step(dt, coupling=coupling, phase_coupling=phase_coupling)
         if self.discrete is not None:
             self.rest, self.rest_velocity, self.rest_acceleration = self.discrete.step(dt)
