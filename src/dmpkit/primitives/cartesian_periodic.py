@@ -186,6 +186,11 @@ class PeriodicCartesianRunner:
 
     The rhythmic runner (:attr:`runner`) may be modulated as usual (``runner.period``,
     ``runner.amplitude``); :meth:`step` returns the superposed pose.
+
+    Accepted ranges: those of the rhythmic runner (a step of at most a twentieth of the fastest
+    DOF's cycle, a period in ``[1e-9, 1e9]`` s, states and coupling terms of magnitude at most
+    ``1e100``) and of the rest pose's runner; anything outside is refused with a ``ValueError``,
+    and within, every returned value is finite. Each state returned is made of new arrays.
     """
 
     def __init__(self, runner: RhythmicRunner, baseline: np.ndarray, rest_position: np.ndarray,

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from dmpkit._deprecation import warn_deprecated
-from dmpkit._validation import positive_float, vector
+from dmpkit._validation import grid_steps, positive_float, python_steps, state_vector, vector
 from dmpkit.numerics import quaternion as quat
 from dmpkit.primitives.cartesian_pose import (
     CartesianState,
@@ -57,10 +57,12 @@ def stepped_rollout(runner, terms, dt, t_end) -> PoseTrajectory:
         The states at ``k dt``, ``k = 0 ... floor(t_end / dt)``.
     """
     dt = positive_float(dt, "dt")
+    runner.runner._check_step(dt)
     t_end = runner.duration if t_end is None else positive_float(t_end, "t_end")
-    n_steps = int(np.floor(t_end / dt + 1e-9))
-    if n_steps < 1:
-        raise ValueError(f"dt ({dt}) must be smaller than the rollout time ({t_end})")
+    # Each sample is held as a state of six small arrays in a list: about 100 floats' worth.
+    n_steps = grid_steps(t_end, dt, 1, 100, "a stepped pose rollout")
+    python_steps(t_end / dt, f"a stepped pose rollout of {t_end:g} s every {dt:g} s",
+                 "use a larger dt or a shorter t_end")
     for term in terms:
         check = getattr(term, "check_goal", None)
         if check is not None:
@@ -81,6 +83,12 @@ class CartesianRunner:
     ``q_ref`` (the goal orientation at the start, with the sign that continues the start
     quaternion). Goal changes, duration changes, state overwrites and coupling terms act as on
     the discrete runner, through that map.
+
+    Accepted ranges: those of the discrete runner (a step of at most a twentieth of the
+    duration, a duration in ``[1e-9, 1e9]`` s, positions, velocities and coupling terms of
+    magnitude at most ``1e100``); anything outside is refused with a ``ValueError``, and within,
+    every returned value is finite. The states returned hold the caller's arrays: changing them
+    never changes the runner.
     """
 
     def __init__(self, runner: DiscreteRunner, frame: PoseFrame) -> None:
@@ -104,8 +112,8 @@ class CartesianRunner:
 
     @property
     def state(self) -> CartesianState:
-        """The current desired pose and its rates."""
-        return self._state
+        """The current desired pose and its rates (the caller's copy)."""
+        return _copied(self._state)
 
     @property
     def position(self) -> np.ndarray:
@@ -201,7 +209,7 @@ class CartesianRunner:
         """
         target = self._target()
         if position is not None:
-            target[:3] = vector(position, "position", 3)
+            target[:3] = state_vector(position, "position", 3)
         if orientation is not None:
             target[3:] = self._chart(orientation, "orientation", self.rotation_vector)
         if self.frame.identity:
@@ -220,7 +228,7 @@ class CartesianRunner:
                   angular_velocity: np.ndarray | None = None) -> None:
         """Overwrite the planned pose (and rates) with, e.g., the measured robot pose."""
         r = self._chart(orientation, "orientation", self.rotation_vector)
-        y = np.concatenate([vector(position, "position", 3), r])
+        y = np.concatenate([state_vector(position, "position", 3), r])
         yd = chart_rates(r, velocity, angular_velocity)
         self.runner.set_state(*self.frame.to_inner(y, yd))
         self._state = self._state_of(self.runner.y, self.runner.yd, self.runner.ydd)
@@ -267,4 +275,9 @@ class CartesianRunner:
                 total = np.linalg.solve(self.frame.scale, total)
         y, yd, ydd = self.runner.step(dt, coupling=total, phase_coupling=phase_coupling)
         self._state = self._state_of(y, yd, ydd)
-        return self._state
+        return _copied(self._state)
+
+
+def _copied(state: CartesianState) -> CartesianState:
+    """Return a state of new arrays: what a runner hands out is never its own."""
+    return CartesianState(*(np.array(a, copy=True) for a in state))

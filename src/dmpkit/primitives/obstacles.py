@@ -48,7 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmpkit._validation import as_float_array, positive_float, vector
+from dmpkit._validation import as_float_array, grid_steps, positive_float, python_steps, vector
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics.quaternion import cross
 
@@ -119,12 +119,25 @@ class _ObstacleTerm:
 
     obstacles: tuple[Obstacle, ...]
 
+    def _check_dimension(self, value, name: str) -> None:
+        """Refuse a point of another dimension than the obstacles', naming the obstacles."""
+        n = self.obstacles[0].n_dim
+        size = np.size(value)
+        if size != n:
+            raise ValueError(
+                f"obstacles are {n}-D (their center has {n} entries) but the movement's {name} "
+                f"has {size} entries: use obstacles of {size} dimensions (a CartesianDMP's "
+                "position is 3-D)"
+            )
+
     def _check_state(self, y, yd):
         n = self.obstacles[0].n_dim
+        self._check_dimension(y, "position y")
         return vector(y, "y", n), vector(yd, "yd", n)
 
     def check_goal(self, goal: np.ndarray, t: float = 0.0) -> None:
         """``ValueError`` when ``goal`` lies inside (or on) an obstacle at time ``t``."""
+        self._check_dimension(goal, "goal")
         goal = vector(goal, "goal", self.obstacles[0].n_dim)
         for k, o in enumerate(self.obstacles):
             if o.distance(goal, t) <= 0.0:
@@ -136,6 +149,7 @@ class _ObstacleTerm:
 
     def check_start(self, start: np.ndarray, t: float = 0.0) -> None:
         """``ValueError`` when ``start`` lies inside an obstacle."""
+        self._check_dimension(start, "start")
         start = vector(start, "start", self.obstacles[0].n_dim)
         for k, o in enumerate(self.obstacles):
             if o.distance(start, t) < 0.0:
@@ -275,7 +289,10 @@ def rollout(
 
     The runner of :meth:`DiscreteDMP.start` is stepped by ``dt`` with the terms evaluated on the
     state at the start of each step (held over the step). Obstacle terms check first that the goal
-    is outside every obstacle (``ValueError`` otherwise).
+    is outside every obstacle (``ValueError`` otherwise). ``dt`` must be at most a twentieth of
+    the movement's duration (as :meth:`DiscreteDMP.rollout` requires), and the rollout at most
+    :data:`~dmpkit._validation.MAX_PYTHON_STEPS` steps that fit in memory (it is stepped in
+    Python); both are checked before any step is taken.
 
     Returns
     -------
@@ -288,10 +305,11 @@ def rollout(
         if hasattr(term, "check_goal"):
             term.check_goal(runner.goal_target)
     dt = positive_float(dt, "dt")
+    runner._check_step(dt)
     t_end = runner.duration if t_end is None else positive_float(t_end, "t_end")
-    n_steps = int(np.floor(t_end / dt + 1e-9))
-    if n_steps < 1:
-        raise ValueError(f"dt ({dt}) must be smaller than the rollout time ({t_end})")
+    n_steps = grid_steps(t_end, dt, runner.n_dof, 3, "an obstacle rollout")
+    python_steps(t_end / dt, f"an obstacle rollout of {t_end:g} s every {dt:g} s",
+                 "use a larger dt or a shorter t_end")
     y = np.empty((n_steps + 1, runner.n_dof))
     yd, ydd = np.empty_like(y), np.empty_like(y)
     y[0], yd[0], ydd[0] = runner.y, runner.yd, runner.ydd

@@ -240,6 +240,11 @@ class SuperposedRunner:
     The rhythmic runner and the rest position's discrete runner advanced on one clock by
     :meth:`step`.
 
+    Accepted ranges: those of both runners (a step that suits the rhythmic one and the rest's
+    discrete one, see :meth:`step`; states and coupling terms of magnitude at most ``1e100``);
+    anything outside is refused with a ``ValueError`` before either runner steps, and within,
+    every returned value is finite. The arrays returned are copies.
+
     Attributes
     ----------
     rhythmic : RhythmicRunner

@@ -335,8 +335,19 @@ class ComputedTorqueController:
     def feedforward_torque(self, q, qd, qdd, data: mujoco.MjData | None = None) -> np.ndarray:
         """Return ``InvDyn(q, qd, qdd)`` evaluated on the scratch data.
 
-        The uncontrolled DOFs (e.g. a free ball) are copied from ``data`` when given.
+        The uncontrolled DOFs (e.g. a free ball) are copied from ``data`` when given. ``q``,
+        ``qd`` and ``qdd`` hold one finite value per controlled joint (a scalar applies to
+        all); a NaN or an inf is refused with a ``ValueError`` naming the argument (the servo
+        loop's :meth:`torque` guards its own inputs instead).
         """
+        n = self.joints.size
+        q, qd, qdd = (
+            _joint_values(value, name, n) for value, name in ((q, "q"), (qd, "qd"), (qdd, "qdd"))
+        )
+        return self._feedforward(q, qd, qdd, data)
+
+    def _feedforward(self, q, qd, qdd, data: mujoco.MjData | None) -> np.ndarray:
+        """:meth:`feedforward_torque` unchecked (the servo tick checks its sum afterwards)."""
         if data is not None and self.joints.size < self.model.nv:
             self.scratch.qpos[:] = data.qpos
             self.scratch.qvel[:] = data.qvel
@@ -349,9 +360,9 @@ class ComputedTorqueController:
         u = self.kp * (q_des - q) + self.kd * (qd_des - qd)
         if self.feedforward:
             if self.inverse_state == "desired":
-                ff = self.feedforward_torque(q_des, qd_des, qdd_des, data)
+                ff = self._feedforward(q_des, qd_des, qdd_des, data)
             else:
-                ff = self.feedforward_torque(q, qd, qdd_des, data)
+                ff = self._feedforward(q, qd, qdd_des, data)
             u = u + ff
             self.last_feedforward = ff
         self.n_ticks += 1
@@ -369,6 +380,18 @@ class ComputedTorqueController:
         u = self.torque(data, q_des, qd_des, qdd_des)
         data.ctrl[self.joints.actuator_index] = u / self.joints.gear
         return u
+
+
+def _joint_values(value, name: str, n: int) -> np.ndarray:
+    """``value`` as ``n`` finite joint values (a scalar applies to every joint)."""
+    arr = as_float_array(value, name, ndim=(0, 1))
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(
+            f"{name} must have {n} entries (one per controlled joint), got shape {arr.shape}"
+        )
+    return arr
 
 
 def _index(addresses: np.ndarray) -> slice | np.ndarray:

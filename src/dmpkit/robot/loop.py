@@ -48,7 +48,7 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
-from dmpkit._validation import choice, positive_float
+from dmpkit._validation import choice, positive_float, positive_int
 from dmpkit.primitives.events import Snapshot
 from dmpkit.primitives.runner import Runner
 from dmpkit.robot.binding import (
@@ -76,6 +76,11 @@ __all__ = [
 
 #: What the first non-finite command of a bound runner does (``ExecutionLoop(on_nonfinite=)``).
 NONFINITE_ACTIONS = ("raise", "stop")
+
+MAX_LOG_ROWS = 1 << 20
+"""Most ticks a run keeps in its log by default (the last ones): 41 minutes at 420 Hz, about
+0.9 GiB for the 7-joint arm (0.37 MiB per simulated second). A longer run goes on; its log
+holds the last :data:`MAX_LOG_ROWS` ticks."""
 
 
 def _forward(part: str, name: str, doc: str, *, settable: bool = True) -> property:
@@ -114,6 +119,11 @@ class ExecutionLoop:
         :class:`NonFiniteCommandError` (default), or ``"stop"``: warn once
         (``RuntimeWarning``), end :meth:`run` before that command is applied and record the
         reason in :attr:`stopped`.
+    max_log_rows : int or None
+        Most ticks one :meth:`run` keeps in its log: the last ones (a ring buffer), so a run
+        meant to last hours holds bounded memory; :attr:`ExecutionLog.dropped_ticks` counts the
+        others. Default :data:`MAX_LOG_ROWS` (2^20 ticks, 41 minutes at 420 Hz, about 0.9 GiB
+        for the 7-joint arm); None keeps every tick.
 
     Attributes
     ----------
@@ -148,7 +158,11 @@ class ExecutionLoop:
         callbacks: Sequence[Callable[[ExecutionLoop], None]] = (),
         contact_merge_gap: float = 0.01,
         on_nonfinite: str = "raise",
+        max_log_rows: int | None = MAX_LOG_ROWS,
     ) -> None:
+        self.max_log_rows = None if max_log_rows is None else positive_int(
+            max_log_rows, "max_log_rows"
+        )
         self.on_nonfinite = choice(on_nonfinite, "on_nonfinite", NONFINITE_ACTIONS)
         self.stopped: str | None = None
         self.model = model
@@ -411,7 +425,8 @@ class ExecutionLoop:
             self.controller.joints.size,
             self.model.nq,
             list(self.site_ids),
-            capacity=int(duration / clock.period) + 2,
+            capacity=int(min(duration / clock.period, 1e9)) + 2,
+            max_rows=self.max_log_rows,
         )
         n_contacts = len(self.contacts)
         wall0 = time.perf_counter()

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dmpkit._validation import positive_float
+from dmpkit._validation import positive_float, positive_int
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.robot.physics import Touch
 
@@ -219,6 +219,9 @@ class ExecutionLog:
     site_velocities: dict[str, np.ndarray] = field(default_factory=dict)
     tick_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     tick_cpu_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    dropped_ticks: int = 0
+    """Ticks of the run that are not in the log: the oldest ones, beyond the loop's
+    ``max_log_rows`` (0 unless the run was longer than that)."""
 
     @property
     def real_time_factor(self) -> float:
@@ -264,18 +267,34 @@ class TickRecorder:
         Rows allocated at the start (the run's expected number of ticks, at most
         :data:`MAX_CAPACITY`). A run with more ticks gets another :data:`CHUNK` rows at a time,
         without copying the rows it has.
+    max_rows : int, optional
+        Keep only the last ``max_rows`` rows (a ring buffer, for a run meant to last hours): the
+        memory held stays below ``max_rows`` plus one chunk of rows however long the run, and
+        :meth:`log` hands over the last ``max_rows``. Default: every row.
 
     Attributes
     ----------
     n : int
-        Rows written.
+        Rows written (all of them, also those no longer kept).
+    dropped : int
+        Rows no longer kept (the oldest), 0 without ``max_rows``.
     allocations : int
         How many times rows were allocated (1 when ``capacity`` sufficed).
     """
 
     def __init__(
-        self, n_joints: int, nq: int, site_names: Sequence[str] = (), capacity: int = CHUNK
+        self,
+        n_joints: int,
+        nq: int,
+        site_names: Sequence[str] = (),
+        capacity: int = CHUNK,
+        max_rows: int | None = None,
     ) -> None:
+        if max_rows is not None:
+            max_rows = positive_int(max_rows, "max_rows")
+        self.max_rows = max_rows
+        self._chunk_rows = CHUNK if max_rows is None else min(CHUNK, max_rows)
+        self.dropped = 0
         self.site_names = list(site_names)
         widths: dict[str, int | None] = {
             "t": None, "controller_time": None, "tick_time": None, "tick_cpu_time": None,
@@ -292,9 +311,17 @@ class TickRecorder:
         self._chunks: list[dict[str, np.ndarray]] = []
         self._row = 0
         self._size = 0
-        self._grow(min(max(int(capacity), 1), MAX_CAPACITY))
+        first = min(max(int(capacity), 1), MAX_CAPACITY)
+        self._grow(first if max_rows is None else min(first, max_rows))
 
     def _grow(self, rows: int) -> None:
+        if self.max_rows is not None:
+            # The ring: the oldest chunk goes once the others hold the last max_rows rows.
+            kept = sum(len(c["t"]) for c in self._chunks)
+            while self._chunks and kept - len(self._chunks[0]["t"]) >= self.max_rows:
+                oldest = self._chunks.pop(0)
+                kept -= len(oldest["t"])
+                self.dropped += len(oldest["t"])
         self._chunk = {
             key: np.empty(rows if w is None else (rows, w)) for key, w in self.widths.items()
         }
@@ -332,7 +359,7 @@ class TickRecorder:
             Controller wall time, tick wall time and tick CPU time (s).
         """
         if self._row == self._size:
-            self._grow(CHUNK)
+            self._grow(self._chunk_rows)
         i = self._row
         c = self._chunk
         c["t"][i] = t
@@ -349,9 +376,19 @@ class TickRecorder:
         self.n += 1
 
     def column(self, key: str) -> np.ndarray:
-        """All rows of one column, shape (T,) or (T, width)."""
+        """All rows kept of one column, shape (T,) or (T, width) (the last ``max_rows``)."""
         parts = [c[key] for c in self._chunks[:-1]] + [self._chunks[-1][key][: self._row]]
-        return parts[0].copy() if len(parts) == 1 else np.concatenate(parts)
+        out = parts[0].copy() if len(parts) == 1 else np.concatenate(parts)
+        if self.max_rows is not None and len(out) > self.max_rows:
+            out = out[len(out) - self.max_rows :].copy()
+        return out
+
+    @property
+    def n_dropped(self) -> int:
+        """Rows written but not in :meth:`log` (the oldest, beyond ``max_rows``)."""
+        kept = sum(len(c["t"]) for c in self._chunks[:-1]) + self._row
+        extra = 0 if self.max_rows is None else max(kept - self.max_rows, 0)
+        return self.dropped + extra
 
     def log(
         self,
@@ -382,4 +419,5 @@ class TickRecorder:
             site_velocities={name: col("site_velocity:" + name) for name in self.site_names},
             tick_time=col("tick_time"),
             tick_cpu_time=col("tick_cpu_time"),
+            dropped_ticks=self.n_dropped,
         )
