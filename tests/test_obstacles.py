@@ -189,7 +189,7 @@ def test_bad_obstacle_input():
         Obstacle([np.nan, 0.0])
     with pytest.raises(ValueError, match="same number of dimensions"):
         SteeringAngle([Obstacle([0.0, 0.0]), Obstacle([0.0, 0.0, 0.0])])
-    with pytest.raises(ValueError, match="y must have 3"):
+    with pytest.raises(ValueError, match=r"obstacles are 3-D .* position y has 2 entries"):
         SteeringAngle(Obstacle([0.0, 0.0, 0.0]))(0.0, np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError, match="beta must be >= 1"):
         PotentialField(Obstacle([0.0, 0.0]), beta=0.5)

@@ -211,9 +211,9 @@ def test_ten_thousand_cycles_no_phase_drift_constant_amplitude(model):
 
 
 def test_runner_phase_tracks_analytic_phase(model):
-    dt = PERIOD / 16
+    dt = PERIOD / 32  # a twentieth of the period is the longest step accepted
     runner = model.start()
-    n = 300 * 16
+    n = 300 * 32
     for _ in range(n):
         runner.step(dt)
     assert runner.cycles == 300

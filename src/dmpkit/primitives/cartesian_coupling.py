@@ -105,6 +105,9 @@ class RelativePoseCoupling:
 class CoupledRunner:
     """Two :class:`CartesianRunner` stepped together, held at a relative pose.
 
+    Accepted ranges: those of both runners (see :class:`CartesianRunner`); a step either
+    refuses is refused before either steps, and within, every returned value is finite.
+
     Parameters
     ----------
     left, right : CartesianRunner
@@ -127,7 +130,14 @@ class CoupledRunner:
         return float(np.linalg.norm(e_p)), float(np.linalg.norm(e_o))
 
     def step(self, dt: float, *, terms_left: Sequence = (), terms_right: Sequence = ()):
-        """Advance both by ``dt``; returns ``(left_state, right_state)``."""
+        """Advance both by ``dt``; returns ``(left_state, right_state)``.
+
+        ``dt`` must suit both runners (:class:`CartesianRunner`); it is checked against both
+        before either steps.
+        """
+        dt = positive_float(dt, "dt")
+        self.left.runner._check_step(dt)
+        self.right.runner._check_step(dt)
         c_left, c_right = self.coupling(self.left.state, self.right.state, self.left.tau,
                                         self.right.tau)
         return (

@@ -224,7 +224,7 @@ class DiscreteRunner:
         self.t = 0.0
         self._tau = plan.tau_for(duration)
         self._duration = float(duration)
-        self._longest = self._duration / MIN_STEPS_PER_DURATION
+        self._longest = _longest_step(self._duration)
         self.phase_state = plan.system.initial_state()
         self._set_span(goal)
         self._still = np.zeros(goal.size)
@@ -239,6 +239,20 @@ class DiscreteRunner:
         self._yd, self._ydd = self._outputs_now(u, du)
         # Compile the step kernel now (or load it from the cache), never inside a control tick.
         warm(free_running_step, self._warm_arguments)
+
+    # ------------------------------------------------------------------ copies
+    def __getstate__(self) -> dict:
+        """Return the attributes for ``pickle`` and ``copy``, less the views of the buffer."""
+        state = self.__dict__.copy()
+        for view in ("_yz", "_u", "_du"):
+            state.pop(view, None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        """Restore the attributes and make the views of the buffer again (a copy's own)."""
+        self.__dict__.update(state)
+        self._yz = self._state[:2]
+        self._u, self._du = self._state[2], self._state[3]
 
     # ------------------------------------------------------------------ state
     @property
@@ -303,7 +317,7 @@ class DiscreteRunner:
         u_y = self._u if self._channel == U_Y else 0.0
         self._yz[1] = (self._yz[1] + u_y) * (tau / self._tau) - u_y
         self._tau, self._duration = tau, value
-        self._longest = value / MIN_STEPS_PER_DURATION
+        self._longest = _longest_step(value)
         self._rates_key = None
 
     @property
@@ -631,6 +645,11 @@ class DiscreteRunner:
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+def _longest_step(duration: float) -> float:
+    """Return the longest step of a movement of ``duration`` s: a twentieth (to rounding)."""
+    return duration / MIN_STEPS_PER_DURATION * (1.0 + 1e-12)
 
 
 def _check_movement(dmp, start, start_velocity, goal, duration) -> None:

@@ -518,7 +518,7 @@ class RhythmicRunner:
 
     def _check_step(self, dt: float) -> None:
         """Refuse a step outside ``[1e-12 tau, period / (20 max ratio)]`` (see the class)."""
-        longest = TWO_PI * self._tau / self._fastest_ratio / MIN_STEPS_PER_DURATION
+        longest = TWO_PI * self._tau / self._fastest_ratio / MIN_STEPS_PER_DURATION * (1 + 1e-12)
         if not MIN_STEP_RATIO * self._tau <= dt <= longest:
             runner_step(
                 dt, self._tau, longest,

@@ -319,9 +319,9 @@ class TickRecorder:
             # The ring: the oldest chunk goes once the others hold the last max_rows rows.
             kept = sum(len(c["t"]) for c in self._chunks)
             while self._chunks and kept - len(self._chunks[0]["t"]) >= self.max_rows:
-                oldest = self._chunks.pop(0)
-                kept -= len(oldest["t"])
-                self.dropped += len(oldest["t"])
+                rows = len(self._chunks.pop(0)["t"])
+                kept -= rows
+                self.dropped += rows
         self._chunk = {
             key: np.empty(rows if w is None else (rows, w)) for key, w in self.widths.items()
         }
