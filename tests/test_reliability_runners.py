@@ -435,3 +435,30 @@ def test_runner_refuses_or_returns_finite_values(kind, data):
         except ValueError:
             continue
         assert np.all(np.isfinite(_values(out))), (setter, dt)
+
+
+@pytest.mark.parametrize("kind", ["discrete", "rhythmic"])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_runner_step_arguments_refused_or_finite(kind, data):
+    """Coupling terms, phase coupling and phase stopping of any size (NaN and inf included):
+    refused with a ValueError or finite results."""
+    runner = _runners()[kind]
+    kwargs = {
+        "coupling": [data.draw(signed) for _ in range(2)],
+        "phase_coupling": data.draw(signed),
+    }
+    if kind == "discrete":
+        kwargs.update(
+            measured=[data.draw(signed) for _ in range(2)],
+            alpha_phase_stop=data.draw(magnitudes),
+            alpha_pull=data.draw(magnitudes),
+        )
+    for name in data.draw(st.sets(st.sampled_from(sorted(kwargs)))):
+        del kwargs[name]
+    try:
+        out = runner.step(0.002, **kwargs)
+    except ValueError:
+        return
+    assert np.all(np.isfinite(_values(out))), kwargs
+    assert np.all(np.isfinite(_values(runner.step(0.002))))

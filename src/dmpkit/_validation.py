@@ -260,6 +260,14 @@ def state_vector(value: Any, name: str, size: int) -> np.ndarray:
     return arr
 
 
+def bounded_scalar(value: Any, name: str) -> float:
+    """Return a real number of magnitude at most :data:`STATE_LIMIT` (e.g. a coupling term)."""
+    out = float(as_float_array(value, name, ndim=0))
+    if not abs(out) <= STATE_LIMIT:
+        raise ValueError(f"{name} must have a magnitude of at most {STATE_LIMIT:g}, got {out:g}")
+    return out
+
+
 def finite_learned(arrays: dict[str, Any]) -> None:
     """Refuse a model whose learned arrays were changed to NaN, inf or a huge value after its fit.
 

@@ -27,9 +27,10 @@ from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     MIN_STEP_RATIO,
     MIN_STEPS_PER_DURATION,
+    STATE_LIMIT,
     TIME_RANGE,
-    as_float_array,
     bounded_float,
+    bounded_scalar,
     finite_learned,
     gain,
     positive_float,
@@ -133,8 +134,9 @@ class DiscreteRunner:
     Accepted ranges: a step ``dt`` from ``1e-12 tau`` (the step matrices' resolution) to a
     twentieth of the duration (the longest step :meth:`DiscreteDMP.rollout` accepts; a longer one
     does not resolve the forcing term and is refused, not sub-stepped); a duration in ``[1e-9,
-    1e9]`` s; positions, velocities, goals and coupling terms of magnitude at most ``1e100``
-    (:data:`~dmpkit._validation.STATE_LIMIT`), and a model whose learned arrays are finite and
+    1e9]`` s; positions, velocities, goals, coupling terms and phase-stopping gains of magnitude
+    at most ``1e100`` (:data:`~dmpkit._validation.STATE_LIMIT`; the phase's slowing factor too),
+    and a model whose learned arrays are finite and
     within that bound. Anything outside is refused with a ``ValueError``; within, every returned
     value is finite. The arrays returned (by :meth:`step` and the state's properties) are the
     caller's: changing them never changes the runner.
@@ -591,13 +593,19 @@ class DiscreteRunner:
         layout = self._layout
         rows = [None, None, None, None, None, None]
         if phase_coupling:
-            phase_coupling = float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
+            phase_coupling = bounded_scalar(phase_coupling, "phase_coupling")
         if measured is not None:
             error = state_vector(measured, "measured", self.n_dof) - self._yz[0]
-            stop = positive_float(alpha_phase_stop, "alpha_phase_stop", allow_zero=True)
-            tau_phase = self._tau * (1.0 + stop * float(error @ error))
+            stop = bounded_float(alpha_phase_stop, "alpha_phase_stop", 0.0, STATE_LIMIT)
+            slowing = 1.0 + stop * float(error @ error)
+            if not slowing <= STATE_LIMIT:
+                raise ValueError(
+                    f"alpha_phase_stop ({stop:g}) times the squared tracking error of measured "
+                    f"({float(error @ error):g}) must be at most {STATE_LIMIT:g}"
+                )
+            tau_phase = self._tau * slowing
             layout += ((U_Y, "const"),)
-            rows.append(positive_float(alpha_pull, "alpha_pull", allow_zero=True) * error)
+            rows.append(bounded_float(alpha_pull, "alpha_pull", 0.0, STATE_LIMIT) * error)
         if coupling is not None:
             layout += ((U_Z, "const"),)
             rows.append(state_vector(coupling, "coupling", self.n_dof))

@@ -28,6 +28,7 @@ from dmpkit._validation import (
     TIME_RANGE,
     as_float_array,
     bounded_float,
+    bounded_scalar,
     finite_learned,
     positive_float,
     positive_vector,
@@ -597,7 +598,7 @@ class RhythmicRunner:
         c_phase = (
             0.0
             if phase_coupling == 0.0
-            else float(as_float_array(phase_coupling, "phase_coupling", ndim=0))
+            else bounded_scalar(phase_coupling, "phase_coupling")
         )
         rate = (1.0 + c_phase) / self._tau
         r0, dr0, r1, dr1 = self._filtered(self._r, self._r_target, self._r_moving, dt)
