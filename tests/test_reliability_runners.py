@@ -140,15 +140,23 @@ def test_rhythmic_step_after_set_period_1e_9_is_refused():
     assert np.all(np.isfinite(np.r_[y, yd, ydd]))
 
 
-@pytest.mark.parametrize("model", ["discrete", "rhythmic"])
+@pytest.mark.parametrize("model", ["discrete", "rhythmic", "cartesian", "periodic_cartesian"])
 def test_runner_of_weights_corrupted_after_fit_is_refused(model):
     """``weights_[0, 3] = nan`` after the fit gave NaN steps; start() now refuses the model,
     naming weights_."""
-    dmp = copy.deepcopy(REACH if model == "discrete" else OSCILLATION)
-    dmp.weights_[0, 3] = np.nan
+    dmp = copy.deepcopy(
+        {
+            "discrete": REACH,
+            "rhythmic": OSCILLATION,
+            "cartesian": POSE,
+            "periodic_cartesian": POSE_OSCILLATION,
+        }[model]
+    )
+    weights = dmp.dmp_.weights_ if "cartesian" in model else dmp.weights_
+    weights[0, 3] = np.nan
     with pytest.raises(ValueError, match="weights_"):
         dmp.start()
-    dmp.weights_[0, 3] = 1e300
+    weights[0, 3] = 1e300
     with pytest.raises(ValueError, match="weights_"):
         dmp.start()
 
