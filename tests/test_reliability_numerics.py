@@ -56,7 +56,7 @@ def _runner_duration(dmp):
         (lambda d: d.rollout(dt=1e-300), "would need about"),
         (lambda d: d.rollout(dt=1e-9, t_end=1e7), "use a larger dt or a shorter t_end"),
         (lambda d: d.start().step(1e-300), "at least 1e-12 of the time constant"),
-        (_runner_duration, "at least 1e-12 of the time constant"),
+        (_runner_duration, r"duration must be in \[1e-09, 1e\+09\]"),  # at the setter
         (lambda d: d.rollout(duration=1e-12, t_end=0.02), "must span at least 20 steps"),
         (lambda d: DiscreteDMP(alpha_z=1e-300).fit(T, Y), r"alpha_z must be in \[0.001"),
         (lambda d: DiscreteDMP(alpha_z=1e300).fit(T, Y), r"alpha_z must be in \[0.001"),
