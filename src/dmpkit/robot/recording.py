@@ -199,6 +199,8 @@ class ExecutionLog:
     tick_cpu_time : array (T,)
         CPU time of this thread (s) for the same work: what the tick costs on a core of its
         own, without the time other processes take the core away (``time.thread_time``).
+    dropped_ticks : int
+        Ticks of the run not in the log (the oldest, beyond the loop's ``max_log_rows``).
     """
 
     joint_names: tuple[str, ...]
@@ -220,8 +222,6 @@ class ExecutionLog:
     tick_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     tick_cpu_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     dropped_ticks: int = 0
-    """Ticks of the run that are not in the log: the oldest ones, beyond the loop's
-    ``max_log_rows`` (0 unless the run was longer than that)."""
 
     @property
     def real_time_factor(self) -> float:
