@@ -240,6 +240,11 @@ class SuperposedRunner:
     The rhythmic runner and the rest position's discrete runner advanced on one clock by
     :meth:`step`.
 
+    Accepted ranges: those of both runners (a step that suits the rhythmic one and the rest's
+    discrete one, see :meth:`step`; states and coupling terms of magnitude at most ``1e100``);
+    anything outside is refused with a ``ValueError`` before either runner steps, and within,
+    every returned value is finite. The arrays returned are copies.
+
     Attributes
     ----------
     rhythmic : RhythmicRunner
@@ -268,18 +273,18 @@ class SuperposedRunner:
 
     @property
     def y(self) -> np.ndarray:
-        """The superposed desired position ``theta_o + theta_r`` (read-only)."""
-        return self._y
+        """The superposed desired position ``theta_o + theta_r`` (read-only, a copy)."""
+        return self._y.copy()
 
     @property
     def yd(self) -> np.ndarray:
-        """The superposed desired velocity (read-only)."""
-        return self._yd
+        """The superposed desired velocity (read-only, a copy)."""
+        return self._yd.copy()
 
     @property
     def ydd(self) -> np.ndarray:
-        """The superposed desired acceleration (read-only)."""
-        return self._ydd
+        """The superposed desired acceleration (read-only, a copy)."""
+        return self._ydd.copy()
 
     @property
     def phase(self) -> float:
@@ -316,9 +321,15 @@ class SuperposedRunner:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance both primitives by ``dt``; returns the superposed ``(y, yd, ydd)``.
 
-        ``coupling`` and ``phase_coupling`` go to the rhythmic runner.
+        ``coupling`` and ``phase_coupling`` go to the rhythmic runner. ``dt`` must suit both
+        runners (:class:`~dmpkit.primitives.rhythmic.RhythmicRunner` and, while the rest moves,
+        :class:`~dmpkit.primitives.discrete.DiscreteRunner`); it is checked against both before
+        either steps.
         """
         dt = positive_float(dt, "dt")
+        self.rhythmic._check_step(dt)
+        if self.discrete is not None:
+            self.discrete._check_step(dt)
         self.rhythmic.step(dt, coupling=coupling, phase_coupling=phase_coupling)
         if self.discrete is not None:
             self.rest, self.rest_velocity, self.rest_acceleration = self.discrete.step(dt)
