@@ -185,7 +185,7 @@ class ExecutionLoop:
             contact_merge_gap, self.physics.timestep, self.physics.geom_name
         )
         self.events: list[SensorEvent] = []
-        self.timing = TickTimes()
+        self.timing = TickTimes(max_rows=self.max_log_rows)
 
     # ------------------------------------------------------------------ composed state
     bindings = _forward("binder", "items", "The bound runners, in the order they step.")
@@ -434,7 +434,7 @@ class ExecutionLoop:
             capacity=int(min(duration / clock.period, 1e9)) + 2,
             max_rows=self.max_log_rows,
         )
-        self.timing.reset(int(duration / clock.period) + 2)
+        self.timing.reset(int(min(duration / clock.period, 1e9)) + 2)
         n_contacts = len(self.contacts)
         wall0 = time.perf_counter()
         cpu0 = time.process_time()

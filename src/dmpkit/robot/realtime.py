@@ -78,39 +78,48 @@ class TickTimes:
     the torques are computed, so a tick only writes two integers into memory it already has
     (rows grow, by a copy, in :meth:`begin` before the clocks are read, should a run have more
     ticks than reserved). The rows are written when allocated, so their pages are in memory
-    before the first tick; they take 16 bytes a tick of one run.
+    before the first tick; they take 16 bytes a tick of one run. With ``max_rows`` the rows are
+    a ring: a run longer than that keeps the last ``max_rows`` ticks, so a loop meant to run for
+    hours holds bounded memory.
 
     Parameters
     ----------
     capacity : int
         Rows allocated at the start.
+    max_rows : int or None
+        The most rows ever held (None: no bound).
 
     Attributes
     ----------
     n : int
-        Ticks recorded.
+        Ticks recorded (all of them, also those a ring has overwritten).
     """
 
-    def __init__(self, capacity: int = 4096) -> None:
-        self._rows = np.full((max(int(capacity), 1), 2), 0, dtype=np.int64)
+    def __init__(self, capacity: int = 4096, max_rows: int | None = None) -> None:
+        self.max_rows = None if max_rows is None else max(int(max_rows), 1)
+        self._rows = np.full((self._bounded(max(int(capacity), 1)), 2), 0, dtype=np.int64)
         self.n = 0
         self._cpu0 = 0
         self._wall0 = 0
 
+    def _bounded(self, rows: int) -> int:
+        return rows if self.max_rows is None else min(rows, self.max_rows)
+
     def reset(self, ticks: int = 0) -> None:
-        """Forget the ticks recorded and make room for ``ticks`` rows."""
+        """Forget the ticks recorded and make room for ``ticks`` rows (at most ``max_rows``)."""
         self.n = 0
+        ticks = self._bounded(int(ticks))
         if ticks > self._rows.shape[0]:
-            self._rows = np.full((int(ticks), 2), 0, dtype=np.int64)
+            self._rows = np.full((ticks, 2), 0, dtype=np.int64)
 
     def _grow(self) -> None:
-        rows = np.full((2 * self._rows.shape[0], 2), 0, dtype=np.int64)
+        rows = np.full((self._bounded(2 * self._rows.shape[0]), 2), 0, dtype=np.int64)
         rows[: self.n] = self._rows[: self.n]
         self._rows = rows
 
     def begin(self) -> None:
         """Start timing a tick's work."""
-        if self.n == self._rows.shape[0]:
+        if self.n == self._rows.shape[0] and self._bounded(self.n + 1) > self.n:
             self._grow()
         self._wall0 = time.perf_counter_ns()
         self._cpu0 = time.thread_time_ns()
@@ -119,20 +128,28 @@ class TickTimes:
         """Stop timing the tick begun last; return its wall-clock and CPU seconds."""
         cpu = time.thread_time_ns() - self._cpu0
         wall = time.perf_counter_ns() - self._wall0
-        self._rows[self.n, 0] = cpu
-        self._rows[self.n, 1] = wall
+        row = self.n % self._rows.shape[0]
+        self._rows[row, 0] = cpu
+        self._rows[row, 1] = wall
         self.n += 1
         return 1e-9 * wall, 1e-9 * cpu
 
+    def _column(self, k: int) -> np.ndarray:
+        size = self._rows.shape[0]
+        if self.n <= size:
+            return 1e-9 * self._rows[: self.n, k]
+        start = self.n % size
+        return 1e-9 * np.concatenate((self._rows[start:, k], self._rows[:start, k]))
+
     @property
     def cpu(self) -> np.ndarray:
-        """Thread CPU seconds of every tick so far, shape (n,)."""
-        return 1e-9 * self._rows[: self.n, 0]
+        """Thread CPU seconds of the ticks held (oldest first), shape (min(n, rows),)."""
+        return self._column(0)
 
     @property
     def wall(self) -> np.ndarray:
-        """Wall-clock seconds of every tick so far, shape (n,)."""
-        return 1e-9 * self._rows[: self.n, 1]
+        """Wall-clock seconds of the ticks held (oldest first), shape (min(n, rows),)."""
+        return self._column(1)
 
 
 def machine_load() -> dict[str, Any]:
