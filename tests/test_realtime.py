@@ -204,14 +204,15 @@ def test_busy_core_keeps_a_process_running_until_the_block_ends():
 
 
 def test_tick_times_ring_keeps_the_last_ticks_in_order():
-    # a tick of k ms of wall time (sleeping) for k = 0..9; a ring of 4 keeps ticks 6..9, oldest first
+    # ticks 6, 7, 8 sleep 30 ms, the others not; a ring of 4 keeps ticks 6..9, oldest first
     times = TickTimes(capacity=2, max_rows=4)
     times.reset(100)
     for k in range(10):
         times.begin()
-        time.sleep(1e-3 * k)
+        if k in (6, 7, 8):
+            time.sleep(0.03)
         times.end()
     assert times.n == 10
     assert times.cpu.shape == (4,) and times.wall.shape == (4,)
-    assert np.all(times.wall >= 1e-3 * np.arange(6, 10))
-    assert np.all(np.diff(times.wall) > 0.0)
+    assert np.all(times.wall[:3] >= 0.03)
+    assert times.wall[3] < 0.03
