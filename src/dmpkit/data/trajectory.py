@@ -125,3 +125,80 @@ class Trajectory:
         return all(same(getattr(self, k), getattr(other, k)) for k in ("t", "y", "yd", "ydd"))
 
     __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class TrajectoryBatch:
+    """Many trajectories on one time grid: the result of a batched rollout.
+
+    ``batch[n]`` is the :class:`Trajectory` of member ``n`` (views of the batch's arrays);
+    iterating yields them in order.
+
+    Parameters
+    ----------
+    t : array of shape (T,)
+        The shared sample times.
+    y, yd, ydd : arrays of shape (N, T, D)
+        Positions, velocities and accelerations of the ``N`` members.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    yd: np.ndarray
+    ydd: np.ndarray
+
+    def __post_init__(self) -> None:
+        """Check the shapes: one time grid, three arrays (N, T, D) of finite values."""
+        t = check_times(self.t)
+        arrays = {}
+        for name in ("y", "yd", "ydd"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.ndim != 3 or value.shape[1] != t.size:
+                raise ValueError(f"{name} must have shape (N, {t.size}, D), got {value.shape}")
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"{name} must be finite")
+            arrays[name] = value
+        if not arrays["y"].shape == arrays["yd"].shape == arrays["ydd"].shape:
+            raise ValueError("y, yd and ydd must have one shape (N, T, D)")
+        object.__setattr__(self, "t", t)
+        for name, value in arrays.items():
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def _from_checked(cls, t, y, yd, ydd) -> TrajectoryBatch:
+        """Return a batch from arrays already validated and shaped."""
+        obj = object.__new__(cls)
+        for name, value in (("t", t), ("y", y), ("yd", yd), ("ydd", ydd)):
+            object.__setattr__(obj, name, value)
+        return obj
+
+    @property
+    def n_members(self) -> int:
+        """Number of trajectories N."""
+        return int(self.y.shape[0])
+
+    @property
+    def n_samples(self) -> int:
+        """Number of time samples T."""
+        return int(self.t.shape[0])
+
+    @property
+    def n_dof(self) -> int:
+        """Number of degrees of freedom D."""
+        return int(self.y.shape[2])
+
+    def __len__(self) -> int:
+        """Return the number of members N."""
+        return self.n_members
+
+    def __getitem__(self, index: int) -> Trajectory:
+        """Return member ``index`` as a :class:`Trajectory`."""
+        if not isinstance(index, (int, np.integer)):
+            raise TypeError(f"index must be an integer, got {type(index).__name__}")
+        if not -self.n_members <= index < self.n_members:
+            raise IndexError(f"index {index} is out of range for a batch of {self.n_members}")
+        return Trajectory._from_checked(self.t, self.y[index], self.yd[index], self.ydd[index])
+
+    def __iter__(self):
+        """Yield the members' trajectories in order."""
+        return (self[n] for n in range(self.n_members))

@@ -62,7 +62,7 @@ from dmpkit._validation import (
     step_ratio,
 )
 from dmpkit.data.differentiation import LINEAR_METHODS, with_derivatives
-from dmpkit.data.trajectory import Trajectory
+from dmpkit.data.trajectory import Trajectory, TrajectoryBatch
 from dmpkit.learning.lwr import (
     LEARNERS,
     RegressionBlock,
@@ -87,6 +87,7 @@ from dmpkit.numerics.transformation import (
     outputs,
     step_matrices,
 )
+from dmpkit.primitives.discrete_batch import batch_rollout
 from dmpkit.primitives.discrete_plan import DegenerateAmplitudeWarning, DiscreteConfig, _Plan
 from dmpkit.primitives.discrete_replay import HOLD_FORCING_WEIGHT as HOLD_FORCING_WEIGHT
 from dmpkit.primitives.discrete_replay import (
@@ -699,28 +700,57 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         duration: float | None = None,
         dt: float = 0.001,
         t_end: float | None = None,
-    ) -> Trajectory:
-        """Replay the movement open loop.
+        weights: np.ndarray | None = None,
+    ) -> Trajectory | TrajectoryBatch:
+        r"""Replay the movement open loop, or a batch of movements at once.
 
         Parameters
         ----------
-        start, goal : arrays (D,), optional
+        start, goal : arrays (D,) or (N, D), optional
             New start and goal (default: the demonstrations').
-        start_velocity : array (D,), optional
+        start_velocity : array (D,) or (N, D), optional
             Initial velocity (default: the demonstrations' initial velocity scaled to the new
             duration, so a demo that begins in motion is reproduced).
         duration : float, optional
-            Movement time; ``tau`` scales with it (default: the demonstrations').
+            Movement time; ``tau`` scales with it (default: the demonstrations'). One number,
+            also in a batch (a batch of durations is refused: each has its own responses).
         dt : float
             Sampling step.
         t_end : float, optional
             Integrate until this time instead of ``duration`` (e.g. to watch convergence).
+        weights : array (D, K) or (N, D, K), optional
+            Forcing-term weights to replay instead of :attr:`weights_` (the model is not
+            changed), e.g. the samples of a policy search.
 
         Returns
         -------
-        Trajectory
-            Samples at ``k dt`` for ``k = 0 .. floor(t_end / dt)`` with ``y``, ``yd``, ``ydd``.
+        Trajectory or TrajectoryBatch
+            Samples at ``k dt`` for ``k = 0 .. floor(t_end / dt)`` with ``y``, ``yd``, ``ydd``;
+            a :class:`~dmpkit.data.trajectory.TrajectoryBatch` (arrays (N, T, D)) when any of
+            ``weights``, ``start``, ``start_velocity`` and ``goal`` has a leading batch axis of
+            length ``N``, member ``n`` equal to the single rollout of its arguments.
+
+        Notes
+        -----
+        With ``weights`` or a batch the replay is its affine form
+        (:func:`~dmpkit.primitives.discrete_batch.rollout_responses`): the responses
+        ``R`` (T, K + 4) of the grid's kernels, unit start, start velocity, goal and offset,
+        computed once, times every member's coefficients,
+
+        .. math::
+
+            y_{nj} = R \, [A_{nj} w_{nj};\ y_{0,nj};\ \tau \dot y_{0,nj};\ g_{nj};\
+            g_{nj} - y_{0,nj}],
+
+        one matrix product for all members (and the same for ``yd``, ``ydd``).
         """
+        batched = weights is not None or any(
+            np.ndim(v) == 2 for v in (start, start_velocity, goal) if v is not None
+        )
+        if batched:
+            return batch_rollout(
+                self, weights, start, start_velocity, goal, duration, dt=dt, t_end=t_end
+            )
         start, start_velocity, goal, duration = self._resolve(
             start, start_velocity, goal, duration
         )
