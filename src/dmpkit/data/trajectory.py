@@ -132,7 +132,8 @@ class TrajectoryBatch:
     """Many trajectories on one time grid: the result of a batched rollout.
 
     ``batch[n]`` is the :class:`Trajectory` of member ``n`` (views of the batch's arrays);
-    iterating yields them in order.
+    iterating yields them in order. The arrays of a batched rollout are views (N, T, D) of one
+    block (3, T, N, D), the layout of its single matrix product: not C-contiguous.
 
     Parameters
     ----------

@@ -63,6 +63,25 @@ class Evaluator:
         value = self.cost(model, seed) if self.pass_seed else self.cost(model)
         return as_costs(value)
 
+    def batch(self, jobs: Sequence[Job]) -> list[np.ndarray] | None:
+        """Return the costs of all ``jobs`` from one batched rollout, or ``None``.
+
+        Where the cost function offers ``batch_costs(model, arguments)`` (as
+        :class:`~dmpkit.policy.tasks.ViapointTask` does) and takes no seed, and the searched
+        parameters fit one batched rollout (:meth:`PolicyParameters.batch_arguments`), the
+        costs of every job come from one rollout of the base model with all their parameters
+        (one product with the shared response matrix instead of a rollout per job). Equal to
+        the costs of one rollout per job to rounding.
+        """
+        batch_costs = getattr(self.cost, "batch_costs", None)
+        if self.pass_seed or batch_costs is None or len(jobs) < 2:
+            return None
+        arguments = self.parameters.batch_arguments(np.array([theta for theta, _ in jobs]))
+        if arguments is None:
+            return None
+        values = batch_costs(self.parameters.base_model, arguments)
+        return [as_costs(v) for v in values]
+
 
 def _takes_seed(cost: Callable[..., Any]) -> bool:
     try:
@@ -120,7 +139,13 @@ class SerialBackend:
     """Every rollout in the calling process, one after the other (no overhead, no parallelism)."""
 
     def run(self, evaluator: Evaluator, jobs: Sequence[Job]) -> list[np.ndarray]:
-        """Evaluate the jobs in order."""
+        """Evaluate the jobs in order (in one batched rollout where :meth:`Evaluator.batch` can)."""
+        try:
+            batched = evaluator.batch(jobs)
+        except ValueError:
+            batched = None  # one rollout at a time names the rollout at fault
+        if batched is not None:
+            return batched
         out = []
         for k, (theta, seed) in enumerate(jobs):
             try:

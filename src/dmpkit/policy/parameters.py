@@ -140,6 +140,34 @@ class PolicyParameters:
             setattr(out, b.name + "_", value)
         return out
 
+    def batch_arguments(self, thetas: np.ndarray) -> dict[str, np.ndarray] | None:
+        """Return the keywords of one batched rollout of the base model for many ``theta``.
+
+        ``{"weights": (N, D, K), "goal": (N, D), "start": (N, D)}`` for the searched ones, to
+        pass to :meth:`DiscreteDMP.rollout <dmpkit.primitives.discrete.DiscreteDMP.rollout>` of
+        :attr:`base_model`; ``None`` where the search changes what a batch cannot hold (the
+        duration, or any parameter of a rhythmic primitive): then each ``theta`` has its
+        own rollout (:meth:`model`).
+
+        Raises
+        ------
+        ValueError
+            If ``thetas`` is not (N, size) or not finite.
+        """
+        if type(self._model).__name__ != "DiscreteDMP" or any(
+            b.name not in ("weights", "goal", "start") for b in self.blocks
+        ):
+            return None
+        thetas = np.asarray(thetas, dtype=float)
+        if thetas.ndim != 2 or thetas.shape[1] != self.size:
+            raise ValueError(f"thetas must have shape (N, {self.size}), got {thetas.shape}")
+        if not np.all(np.isfinite(thetas)):
+            raise ValueError("thetas must be finite")
+        return {
+            b.name: thetas[:, b.start : b.stop].reshape(thetas.shape[0], *b.shape)
+            for b in self.blocks
+        }
+
     def describe(self) -> dict[str, Any]:
         """JSON data naming the searched parameters and their layout in theta."""
         return {

@@ -100,6 +100,27 @@ class ViapointTask:
         traj = self.rollout(model)
         return self.cost_of(traj.t, traj.y, traj.ydd, goal=model.goal_, duration=model.duration_)
 
+    def batch_costs(self, model, arguments: dict) -> np.ndarray:
+        """Return the costs (N, 4) of N variants of ``model`` from one batched rollout.
+
+        ``arguments`` are batched keywords of :meth:`DiscreteDMP.rollout
+        <dmpkit.primitives.discrete.DiscreteDMP.rollout>` (``weights``, ``goal``, ``start``,
+        each with a leading axis N, :meth:`PolicyParameters.batch_arguments
+        <dmpkit.policy.parameters.PolicyParameters.batch_arguments>`); row ``n`` equals
+        ``self(variant_n)`` to rounding.
+        """
+        batch = model.rollout(
+            dt=self.dt, t_end=self.duration_factor * model.duration_, **arguments
+        )
+        goals = arguments.get("goal")
+        return np.array([
+            self.cost_of(
+                batch.t, batch.y[n], batch.ydd[n],
+                goal=model.goal_ if goals is None else goals[n], duration=model.duration_,
+            )
+            for n in range(len(batch))
+        ])
+
     def cost_of(
         self,
         t: np.ndarray,

@@ -118,12 +118,10 @@ def rollout_responses(plan: _Plan, tau: float, dt: float, n_steps: int) -> np.nd
 
 def _batched(value, name: str, n_dof: int, extra_dims: int) -> np.ndarray:
     """Return ``value`` as a float array of ``extra_dims`` trailing shape, a batch or not."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be an array of real numbers") from None
-    if np.iscomplexobj(value) or arr.dtype.kind != "f":
-        raise TypeError(f"{name} must be an array of real numbers")
+    raw = np.asarray(value)
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
+    arr = raw.astype(float, copy=False)
     if arr.ndim not in (extra_dims, extra_dims + 1) or arr.shape[arr.ndim - extra_dims] != n_dof:
         shape = "(D, K)" if extra_dims == 2 else "(D,)"
         raise ValueError(
@@ -199,7 +197,12 @@ def batch_rollout(
     np.multiply(plan.form.amplitude(g, y0, plan.stiffness)[..., None], w, out=coef[..., :n_basis])
     coef[..., n_basis], coef[..., n_basis + 1] = y0, tau * v0
     coef[..., n_basis + 2], coef[..., n_basis + 3] = g, g - y0
-    out = np.matmul(responses[:, None], coef.transpose(0, 2, 1)[None])
+    # One product (3T, K + 4) x (K + 4, N D); the members' arrays are views (N, T, D) of it
+    # (a stack of N small products, or a copy into (N, T, D) order, takes twice as long).
+    width = n_basis + 4
+    out = (responses.reshape(-1, width) @ coef.reshape(-1, width).T).reshape(
+        3, n_steps + 1, n, n_dof
+    ).transpose(0, 2, 1, 3)
     _check_finite(out, coef, responses)
     t = np.arange(n_steps + 1) * dt
     result = TrajectoryBatch._from_checked(t, out[0], out[1], out[2])
