@@ -1,4 +1,4 @@
-"""Batched rollouts: N weight sets, starts and goals replayed as one product, equal to N rollouts."""
+"""Batched rollouts: N weight sets, starts and goals as one product, equal to N rollouts."""
 
 from __future__ import annotations
 

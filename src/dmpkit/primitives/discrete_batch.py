@@ -194,19 +194,26 @@ def batch_rollout(
     responses = rollout_responses(plan, tau, dt, n_steps)
     # The coefficients of every response per member and DOF: A w, y0, tau yd0, g, g - y0.
     coef = np.empty((n, n_dof, n_basis + 4))
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = _product(plan, responses, coef, w, y0, v0, g, tau)
+    _check_finite(out, coef, responses)
+    t = np.arange(n_steps + 1) * dt
+    result = TrajectoryBatch._from_checked(t, out[0], out[1], out[2])
+    return result if batched else result[0]
+
+
+def _product(plan, responses, coef, w, y0, v0, g, tau) -> np.ndarray:
+    """Fill the coefficients (N, D, K + 4) and return the responses' product with them."""
+    n, n_dof, width = coef.shape
+    n_basis = width - 4
     np.multiply(plan.form.amplitude(g, y0, plan.stiffness)[..., None], w, out=coef[..., :n_basis])
     coef[..., n_basis], coef[..., n_basis + 1] = y0, tau * v0
     coef[..., n_basis + 2], coef[..., n_basis + 3] = g, g - y0
     # One product (3T, K + 4) x (K + 4, N D); the members' arrays are views (N, T, D) of it
     # (a stack of N small products, or a copy into (N, T, D) order, takes twice as long).
-    width = n_basis + 4
-    out = (responses.reshape(-1, width) @ coef.reshape(-1, width).T).reshape(
-        3, n_steps + 1, n, n_dof
+    return (responses.reshape(-1, width) @ coef.reshape(-1, width).T).reshape(
+        3, responses.shape[1], n, n_dof
     ).transpose(0, 2, 1, 3)
-    _check_finite(out, coef, responses)
-    t = np.arange(n_steps + 1) * dt
-    result = TrajectoryBatch._from_checked(t, out[0], out[1], out[2])
-    return result if batched else result[0]
 
 
 def _check_finite(out: np.ndarray, coef: np.ndarray, responses: np.ndarray) -> None:
