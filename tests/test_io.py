@@ -61,10 +61,7 @@ def test_names_round_trip_and_column_order(tmp_path):
     t = np.linspace(0, 1, 5)
     traj = Trajectory(t, np.c_[t, 2 * t], np.c_[t * 0 + 1, t * 0 + 2])
     path = write_trajectory(tmp_path / "a.csv", traj, ["elbow", "wrist"])
-    assert path.read_text().splitlines()[:2] == [
-        "# dmpkit trajectory: 5 samples",
-        "t,elbow,wrist,yd_elbow,yd_wrist",
-    ]
+    assert path.read_text().splitlines()[0] == "t,elbow,wrist,yd_elbow,yd_wrist"  # plain CSV
     back, names = read_trajectory(path, return_names=True)
     assert back == traj and names == ["elbow", "wrist"]
     back, names = read_trajectory(

@@ -137,10 +137,11 @@ def test_atomic_write_keeps_permissions_and_reports_a_missing_folder(tmp_path):
 
 
 def test_a_csv_cut_at_a_line_boundary_is_refused_not_read_short(tmp_path):
+    # Files written before plain CSV begin with a count line; the reader still checks it.
     path = tmp_path / "cut.csv"
     write_csv(path, reach(1001))
     lines = path.read_text().splitlines(keepends=True)
-    path.write_text("".join(lines[:302]))  # count line, header, 300 samples
+    path.write_text("# dmpkit trajectory: 1001 samples\n" + "".join(lines[:301]))  # 300 samples
     with pytest.raises(FileFormatError, match="holds 300 samples where its first line announces"):
         read_csv(path)
 

@@ -33,6 +33,7 @@ previous file byte for byte as it was.
 from __future__ import annotations
 
 import csv
+import io
 import os
 import re
 import tempfile
@@ -45,12 +46,14 @@ from typing import BinaryIO
 
 import numpy as np
 
+from dmpkit._jit import USE_NUMBA
 from dmpkit._validation import as_float_array
 from dmpkit.data.differentiation import with_derivatives as with_derivatives
 from dmpkit.data.resampling import extend_to_rest as extend_to_rest
 from dmpkit.data.resampling import quintic_hermite as quintic_hermite
 from dmpkit.data.resampling import resample as resample
 from dmpkit.data.trajectory import Trajectory
+from dmpkit.numerics.floattext import format_rows
 
 VELOCITY_PREFIX = "yd_"
 ACCELERATION_PREFIX = "ydd_"
@@ -232,16 +235,25 @@ def write_csv(
     if trajectory.ydd is not None:
         header += [ACCELERATION_PREFIX + n for n in names]
         blocks.append(trajectory.ydd)
-    table = np.hstack(blocks).tolist()
+    table = np.hstack(blocks)
 
     def write(fh: BinaryIO) -> None:
-        fh.write((COUNT_COMMENT.format(len(table)) + "\n" + ",".join(header) + "\n").encode())
-        chunk = 4096
-        for k in range(0, len(table), chunk):
-            rows = table[k : k + chunk]
-            fh.write("".join(",".join(map(repr, row)) + "\n" for row in rows).encode())
+        fh.write((",".join(header) + "\n").encode())
+        for k in range(0, len(table), WRITE_ROWS):
+            fh.write(_csv_lines(table[k : k + WRITE_ROWS]))
 
     return atomic_write(path, write)
+
+
+WRITE_ROWS = 65536
+"""Rows formatted at a time by :func:`write_csv` (about 6 MB of text for 4 columns)."""
+
+
+def _csv_lines(rows: np.ndarray) -> bytes:
+    """Return CSV lines of ``repr`` texts: compiled where numba is, else by ``repr`` itself."""
+    if USE_NUMBA and np.all(np.isfinite(rows)):
+        return format_rows(rows)
+    return "".join(",".join(map(repr, row)) + "\n" for row in rows.tolist()).encode()
 
 
 def _parse_header(cells: list[str], path, line: int) -> tuple[list[str], dict[str, list[int]]]:
@@ -330,9 +342,7 @@ def read_csv(
     path = Path(path)
     header_line, header, announced = _find_header(path)
     names, groups = _parse_header(header, path, header_line)
-    data = _fast_rows(path, header_line, len(header))
-    if data is None:
-        data = _checked_rows(path, header_line, header)
+    data = _read_rows(path, header_line, header)
     t = data[:, 0]
     if t.size < 3:
         raise FileFormatError(path, f"at least 3 samples are needed, got {t.size}")
@@ -382,75 +392,146 @@ def _find_header(path: Path) -> tuple[int, list[str], int | None]:
     raise FileFormatError(path, "the file is empty (no header and no data)")
 
 
-def _fast_rows(path: Path, header_line: int, width: int) -> np.ndarray | None:
-    """Return the numeric table after the header in one vectorised pass.
+READ_BYTES = 1 << 22
+"""The reader parses a file in blocks of about this many bytes (whole lines)."""
+CHECK_LINES = 4096
+"""A block that fails a check is parsed again in pieces of this many lines, and only the
+piece at fault row by row (to name its line): a bad cell costs the same time as a good one."""
 
-    ``None`` when anything is wrong with it (the row-by-row pass then names the line).
+
+def _read_rows(path: Path, header_line: int, header: list[str]) -> np.ndarray:
+    """Return the numeric table after the header, parsed block by block (bounded memory).
+
+    Each block of about :data:`READ_BYTES` is parsed in one vectorised pass
+    (``numpy.loadtxt``) and checked (width, finite, increasing time); a block that fails is
+    parsed again in pieces of :data:`CHECK_LINES` lines, and the piece at fault row by row,
+    which raises naming the line.
     """
+    parts: list[np.ndarray] = []
+    last = -np.inf
+    with open(path, "rb") as fh:
+        for _ in range(header_line):
+            fh.readline()
+        number = header_line  # lines before the block
+        offset = fh.tell()
+        while True:
+            block = fh.read(READ_BYTES)
+            if not block:
+                break
+            if not block.endswith(b"\n"):
+                block += fh.readline()
+            try:
+                text = block.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise FileFormatError(
+                    path,
+                    f"not UTF-8 text: byte 0x{block[exc.start]:02x} at offset "
+                    f"{offset + exc.start} cannot be decoded (save the file as UTF-8)",
+                ) from None
+            data = _parsed(text, len(header), last)
+            if data is None:
+                data = _checked_block(text.split("\n"), path, number, header, last)
+            if data.shape[0]:
+                parts.append(data)
+                last = data[-1, 0]
+            number += block.count(b"\n")
+            offset += len(block)
+    if not parts:
+        raise FileFormatError(path, "the header is followed by no data rows", header_line)
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def _parsed(text, width: int, last: float) -> np.ndarray | None:
+    """Return the rows of ``text`` (a string or list of lines) in one pass, ``None`` if bad."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
             data = np.loadtxt(
-                path,
-                delimiter=",",
-                skiprows=header_line,
-                comments="#",
-                ndmin=2,
-                encoding="utf-8-sig",
+                io.StringIO(text) if isinstance(text, str) else text,
+                delimiter=",", comments="#", ndmin=2,
             )
-    except (ValueError, UnicodeDecodeError):
+    except ValueError:
         return None
-    if data.shape[0] == 0 or data.shape[1] != width:
+    if data.shape[0] == 0:
+        return np.empty((0, width))
+    if data.shape[1] != width or not np.all(np.isfinite(data)):
         return None
-    if not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0):
+    t = data[:, 0]
+    if not t[0] > last or np.any(np.diff(t) <= 0):
         return None
     return data
 
 
-def _checked_rows(path: Path, header_line: int, header: list[str]) -> np.ndarray:
-    """Parse the rows after the header one by one, raising at the first bad line."""
+def _checked_block(lines: list[str], path, number: int, header: list[str], last: float):
+    """Parse a failed block's ``lines`` (the first is line ``number + 1``) piece by piece."""
+    parts = []
+    for k in range(0, len(lines), CHECK_LINES):
+        piece = lines[k : k + CHECK_LINES]
+        data = _parsed(piece, len(header), last)
+        if data is None:
+            data = _checked_rows(piece, path, number + k, header, last)
+        if data.shape[0]:
+            parts.append(data)
+            last = data[-1, 0]
+    return np.concatenate(parts) if parts else np.empty((0, len(header)))
+
+
+def _cell_value(cell: str) -> float | None:
+    """Return a cell's number, or ``None`` for text that is not a plain decimal number.
+
+    Python's ``float`` also takes digit-group underscores (``1_0`` is 10) and non-ASCII digits;
+    a CSV cell may not.
+    """
+    if "_" in cell or not cell.isascii():
+        return None
+    try:
+        return float(cell)
+    except ValueError:
+        return None
+
+
+def _checked_rows(lines: list[str], path, number: int, header: list[str], last: float):
+    """Parse ``lines`` (the first is line ``number + 1``) one by one, raising at a bad line."""
     width = len(header)
     rows: list[list[float]] = []
-    numbers: list[int] = []
-    lines = read_text(path).splitlines()
-    for number, line in enumerate(lines[header_line:], start=header_line + 1):
+    for at, line in enumerate(lines, start=number + 1):
+        line = line.rstrip("\r")
         if _skipped(line):
             continue
-        cells = _csv_cells(line, path, number)
+        cells = _csv_cells(line, path, at)
         if len(cells) != width:
             raise FileFormatError(
                 path,
                 f"ragged row: {len(cells)} cells where the header has {width} columns",
-                number,
+                at,
             )
         values = []
         for k, cell in enumerate(cells):
-            try:
-                value = float(cell)
-            except ValueError:
+            value = _cell_value(cell)
+            if value is None:
                 raise FileFormatError(
                     path,
-                    f"non-numeric cell {cell.strip()!r} in column {header[k].strip()!r}",
-                    number,
-                ) from None
+                    f"non-numeric cell {cell.strip()!r} in column {k + 1} "
+                    f"({header[k].strip()!r})",
+                    at,
+                )
             if not np.isfinite(value):
                 raise FileFormatError(
                     path,
-                    f"non-finite value {cell.strip()!r} in column {header[k].strip()!r}",
-                    number,
+                    f"non-finite value {cell.strip()!r} in column {k + 1} "
+                    f"({header[k].strip()!r})",
+                    at,
                 )
             values.append(value)
-        if rows and not values[0] > rows[-1][0]:
+        previous = rows[-1][0] if rows else last
+        if not values[0] > previous:
             raise FileFormatError(
                 path,
-                f"time must strictly increase: t = {values[0]!r} follows t = {rows[-1][0]!r}",
-                number,
+                f"time must strictly increase: t = {values[0]!r} follows t = {previous!r}",
+                at,
             )
         rows.append(values)
-        numbers.append(number)
-    if not rows:
-        raise FileFormatError(path, "the header is followed by no data rows", header_line)
-    return np.array(rows, dtype=float)
+    return np.array(rows, dtype=float) if rows else np.empty((0, width))
 
 
 # ---------------------------------------------------------------------- NPZ
