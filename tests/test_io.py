@@ -106,6 +106,10 @@ def test_comments_and_blank_lines_are_skipped(tmp_path):
         ("t,yd_x\n0,1\n1,2\n2,3\n", 1, "no position columns"),
         ("t\n0\n1\n2\n", 1, "no position columns"),
         ("t,,x\n0,1,1\n1,2,2\n2,3,3\n", 1, "empty name"),
+        # Python's float() reads '1_0' as 10 and Arabic-Indic digits as numbers; a cell may not.
+        ("t,x\n0,1\n1,1_0\n2,3\n", 3, "non-numeric cell '1_0' in column 2 ('x')"),
+        ("t,x\n0,1\n1_000,2\n2000,3\n", 3, "non-numeric cell '1_000' in column 1 ('t')"),
+        ("t,x\n0,1\n1,\u0661\n2,3\n", 3, "non-numeric cell"),
     ],
 )
 def test_malformed_csv_is_refused_with_file_line_and_problem(tmp_path, text, line, problem):
@@ -241,3 +245,107 @@ def test_with_derivatives_uses_the_library_differentiator():
     assert np.array_equal(out.yd, yd) and np.array_equal(out.ydd, ydd)
     full = Trajectory(t, y, yd, ydd)
     assert with_derivatives(full) is full
+
+
+# ---------------------------------------------------------------------- plain CSV, large files
+
+
+def reach_trajectory(n: int = 1001) -> Trajectory:
+    """A synthesised minimum-jerk reach of two DOF with its derivatives."""
+    t = np.linspace(0.0, 1.0, n)
+    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    ds = 30 * t**2 - 60 * t**3 + 30 * t**4
+    dds = 60 * t - 180 * t**2 + 120 * t**3
+    return Trajectory(t, np.c_[s, 0.5 - 0.3 * s], np.c_[ds, -0.3 * ds], np.c_[dds, -0.3 * dds])
+
+
+def test_written_csv_opens_in_pandas_and_genfromtxt_with_their_defaults(tmp_path):
+    pandas = pytest.importorskip("pandas")
+    traj = reach_trajectory()
+    path = write_csv(tmp_path / "reach.csv", traj, ["x", "z"])
+    frame = pandas.read_csv(path)
+    assert list(frame.columns) == ["t", "x", "z", "yd_x", "yd_z", "ydd_x", "ydd_z"]
+    assert len(frame) == traj.n_samples
+    # pandas 3 parses decimals exactly by default (pandas 2's default parser could be an ulp off).
+    close = {"rtol": 0} if int(pandas.__version__.split(".")[0]) >= 3 else {"rtol": 1e-15}
+    np.testing.assert_allclose(frame[["x", "z"]].to_numpy(), traj.y, **close)
+    np.testing.assert_allclose(frame["ydd_z"].to_numpy(), traj.ydd[:, 1], **close)
+    table = np.genfromtxt(path, delimiter=",", names=True)
+    assert table.dtype.names == ("t", "x", "z", "yd_x", "yd_z", "ydd_x", "ydd_z")
+    np.testing.assert_array_equal(table["t"], traj.t)
+    np.testing.assert_array_equal(table["yd_x"], traj.yd[:, 0])
+    # A frame written by pandas reads back in dmpkit.
+    frame.to_csv(tmp_path / "pandas.csv", index=False)
+    np.testing.assert_allclose(read_csv(tmp_path / "pandas.csv").y, traj.y, rtol=1e-15)
+
+
+def test_a_file_with_the_old_count_line_still_reads(tmp_path):
+    traj = reach_trajectory(50)
+    path = write_csv(tmp_path / "new.csv", traj)
+    old = tmp_path / "old.csv"
+    old.write_text("# dmpkit trajectory: 50 samples\n" + path.read_text())
+    assert read_csv(old) == traj
+    old.write_text("# dmpkit trajectory: 51 samples\n" + path.read_text())
+    with pytest.raises(FileFormatError, match="first line announces 51"):
+        read_csv(old)
+
+
+def test_written_text_is_reprs_and_reads_back_bit_for_bit(tmp_path):
+    rng = np.random.default_rng(11)
+    bits = rng.integers(0, 2**63 - 1, size=6000, dtype=np.int64).view(np.float64)
+    values = np.concatenate([
+        bits[np.isfinite(bits)][:4000],
+        rng.standard_normal(1000) * np.exp(rng.uniform(-60, 60, 1000)),
+        [0.0, -0.0, 0.1, 1e16, 1e15, 1e23, 1e24, 5e-324, 2.2250738585072014e-308,
+         1.7976931348623157e308, 1e-4, 1e-5, 9007199254740993.0, 2.0**-1022, 1/3],
+    ])
+    n = values.size // 3
+    y = values[: 3 * n].reshape(n, 3)
+    traj = Trajectory(np.arange(n) * 0.001, y)
+    path = write_csv(tmp_path / "values.csv", traj)
+    lines = path.read_text().splitlines()[1:]
+    expected = [",".join(map(repr, row)) for row in np.c_[traj.t, y].tolist()]
+    assert lines == expected
+    back = read_csv(path)
+    np.testing.assert_array_equal(back.y.view(np.int64), y.view(np.int64))
+
+
+def test_a_bad_cell_deep_in_a_large_file_names_its_line(tmp_path):
+    n = 300_000  # several read blocks
+    t = np.arange(n) * 1e-3
+    traj = Trajectory(t, np.c_[np.sin(t), np.cos(t), t])
+    path = write_csv(tmp_path / "big.csv", traj)
+    assert read_csv(path) == traj
+    text = path.read_text().splitlines(keepends=True)
+    for line, bad, problem in (
+        (n + 1, "1_0", "non-numeric cell '1_0' in column 3"),
+        (n // 2, "abc", "non-numeric cell 'abc' in column 3"),
+        (n - 7, "nan", "non-finite value 'nan' in column 3"),
+    ):
+        cells = text[line - 1].rstrip("\n").split(",")
+        cells[2] = bad
+        changed = [*text[: line - 1], ",".join(cells) + "\n", *text[line:]]
+        path.write_text("".join(changed))
+        with pytest.raises(FileFormatError, match=rf"big\.csv, line {line}: {problem}"):
+            read_csv(path)
+    # Time that steps back across a block boundary is named at its line too.
+    cells = text[n].split(",")
+    cells[0] = "0.5"
+    path.write_text("".join([*text[:n], ",".join(cells)]))
+    with pytest.raises(FileFormatError, match=rf"line {n + 1}: time must strictly increase"):
+        read_csv(path)
+
+
+def test_the_row_formatter_gives_reprs_compiled_or_not():
+    # Run with and without NUMBA_DISABLE_JIT=1: the same source, compiled or as Python.
+    from dmpkit.numerics.floattext import format_rows
+
+    rng = np.random.default_rng(5)
+    bits = rng.integers(0, 2**63 - 1, size=900, dtype=np.int64).view(np.float64)
+    values = np.concatenate([bits[np.isfinite(bits)][:600], rng.standard_normal(297),
+                             [1e23, 5e-324, -0.0]])
+    table = values[: values.size // 3 * 3].reshape(-1, 3)
+    expected = "".join(",".join(map(repr, row)) + "\n" for row in table.tolist()).encode()
+    assert format_rows(table) == expected
+    with pytest.raises(ValueError, match="table"):
+        format_rows(values)
