@@ -2,10 +2,11 @@
 
 Measures, in one run:
 
-* ``read_csv`` of a synthetic 2,000,000-row CSV (time and 3 DOF, written by ``write_csv``):
-  wall time (best of 3) and peak memory traced by ``tracemalloc`` (numpy's arrays included);
-  beside it the row-by-row parser that the reader falls back on to name a bad line (the reader's
-  algorithm before the vectorised pass), on the first 200,000 rows;
+* ``write_csv`` of a synthetic 2,000,000-row CSV (time and 3 DOF): wall and CPU time, beside
+  the ``repr``-per-cell writer it replaced (the text is the same) on the first 200,000 rows;
+* ``read_csv`` of that file: wall time (best of 3) and peak memory traced by ``tracemalloc``
+  (numpy's arrays included); and of the same file with a bad cell (``1_0``) in its last row:
+  the time until it is refused, naming the line, and the peak memory meanwhile;
 * ``StreamingDMP`` fed 100,000 samples one ``update`` at a time (2 DOF, 50 kernels, LWR): time
   per update, the size of the stream's state (``pickle``) after 1,000, 10,000 and 100,000
   samples, and the largest difference of its weights from ``DiscreteDMP(learner="lwr").fit``
@@ -33,7 +34,7 @@ import numpy as np  # noqa: E402
 from _machine import cpu_description  # noqa: E402
 
 from dmpkit import DiscreteDMP, Trajectory  # noqa: E402
-from dmpkit.data.io import _checked_rows, _find_header, read_csv, write_csv  # noqa: E402
+from dmpkit.data.io import FileFormatError, read_csv, write_csv  # noqa: E402
 from dmpkit.primitives.streaming import StreamingDMP  # noqa: E402
 
 
@@ -65,20 +66,46 @@ def bench_csv(n_rows: int, n_slow: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "big.csv"
         traj = synthetic(n_rows, 3)
+        write_csv(Path(tmp) / "warm.csv", synthetic(10, 3))  # compiles the formatter (once)
+        cpu = time.process_time()
         write_s = best_of(lambda: write_csv(path, traj), 1)
+        write_cpu = time.process_time() - cpu
         size = path.stat().st_size
+        table = np.column_stack([traj.t, traj.y])[:n_slow].tolist()
+        cpu = time.process_time()
+        repr_s = best_of(
+            lambda: "".join(",".join(map(repr, row)) + "\n" for row in table).encode(), 1
+        )
+        repr_cpu = time.process_time() - cpu
         read_s = best_of(lambda: read_csv(path), 3)
         peak = peak_memory(lambda: read_csv(path))
         assert read_csv(path) == traj
-        small = Path(tmp) / "small.csv"
-        write_csv(small, synthetic(n_slow, 3))
-        line, header, _ = _find_header(small)
-        slow_s = best_of(lambda: _checked_rows(small, line, header), 1)
-    print(f"CSV: {n_rows} rows x 4 columns, {size / 1e6:.0f} MB; write_csv {write_s:.2f} s")
-    print(f"  read_csv (vectorised) {read_s:.2f} s = {n_rows / read_s / 1e6:.2f} M rows/s, peak "
+        text = path.read_bytes()
+        cut = text.rstrip(b"\n").rfind(b"\n") + 1
+        cells = text[cut:].split(b",")
+        cells[2] = b"1_0"
+        path.write_bytes(text[:cut] + b",".join(cells))
+        del text
+
+        def refused():
+            try:
+                read_csv(path)
+            except FileFormatError as exc:
+                assert f"line {n_rows + 1}:" in str(exc)
+                return
+            raise AssertionError("the bad cell was read")
+
+        bad_s = best_of(refused, 3)
+        bad_peak = peak_memory(refused)
+    print(f"CSV: {n_rows} rows x 4 columns, {size / 1e6:.0f} MB")
+    print(f"  write_csv {write_s:.2f} s wall, {write_cpu:.2f} s CPU; the repr-per-cell writer on "
+          f"{n_slow} rows {repr_s:.2f} s wall, {repr_cpu:.2f} s CPU "
+          f"(x {n_rows / n_slow:.0f}: {repr_s * n_rows / n_slow:.1f} s, "
+          f"{repr_cpu * n_rows / n_slow:.1f} s CPU)")
+    print(f"  read_csv {read_s:.2f} s = {n_rows / read_s / 1e6:.2f} M rows/s, peak "
           f"traced memory {peak / 2**20:.0f} MiB ({peak / size:.2f} x the file)")
-    print(f"  row-by-row parser on {n_slow} rows {slow_s:.2f} s = {n_slow / slow_s / 1e6:.3f} M "
-          f"rows/s; vectorised / row-by-row speed {n_rows / read_s / (n_slow / slow_s):.0f}x")
+    print(f"  bad cell in the last row refused in {bad_s:.2f} s ({bad_s / read_s:.2f} x the read), "
+          f"peak traced memory {bad_peak / 2**20:.0f} MiB")
 
 
 def bench_stream(n: int) -> None:

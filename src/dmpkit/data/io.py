@@ -10,11 +10,12 @@ The first column is the time ``t``; every other column is a position, named free
 name starts with ``yd_`` (velocity of the DOF named after the prefix) or ``ydd_`` (acceleration).
 Velocities and accelerations are optional, but when given they are given for every DOF. Columns
 may come in any order after ``t``. Lines that start with ``#`` are comments. Floats are written
-with ``repr``, the shortest text that reads back to the same double, so a written trajectory reads
-back exactly. Files are UTF-8, with or without the byte-order mark that spreadsheets write.
-:func:`write_csv` starts the file with the comment ``# dmpkit trajectory: N samples``; when that
-line is present the reader checks the count, so a file cut short at a line boundary is refused
-instead of read as a shorter trajectory.
+as ``repr`` writes them, the shortest text that reads back to the same double, so a written
+trajectory reads back exactly. Files are UTF-8, with or without the byte-order mark that
+spreadsheets write. The header is the first line (plain CSV, which ``pandas.read_csv`` and
+spreadsheets open with their defaults); files of earlier versions begin with the comment
+``# dmpkit trajectory: N samples``, and where it is present the reader checks the count. A file
+dmpkit writes is never cut short (:func:`atomic_write`).
 
 NPZ files hold the arrays ``t`` (T,), ``y`` (T, D) and optionally ``yd``, ``ydd`` (T, D) and
 ``names`` (D,) (a string array); they are read without unpickling anything.
