@@ -133,3 +133,59 @@ def test_the_batched_search_learns_as_the_looped_one():
     slow = PIBB(params, covariance=1.0, seed=2).run(looped, 8)
     np.testing.assert_allclose(fast.learning_curve, slow.learning_curve, rtol=1e-8)
     assert fast.learning_curve[-1, 0] < fast.learning_curve[0, 0]
+
+
+# ---------------------------------------------------------------------- rhythmic
+
+TP = np.arange(0.0, 3.0, 0.004)
+WAVE = np.c_[  # synthesised: two harmonics of a 0.75 s period
+    np.sin(2 * np.pi * TP / 0.75), 0.4 + 0.5 * np.cos(2 * np.pi * TP / 0.75),
+    np.sin(4 * np.pi * TP / 0.75) ** 2,
+]
+
+
+@pytest.mark.parametrize(
+    "keywords",
+    [{}, {"phase": 1.0, "t_end": 2.0}, {"dt": 0.002, "phase_offsets": [0.0, 1.0, 0.0]},
+     {"start": "batched", "start_velocity": [0.1, 0.0, -0.2]}],
+)
+def test_a_rhythmic_batch_equals_its_single_rollouts(keywords):
+    from dmpkit import RhythmicDMP
+
+    model = RhythmicDMP(15).fit(TP, WAVE, period=0.75)
+    rng = np.random.default_rng(1)
+    n = 4
+    weights = model.weights_ + 0.2 * np.abs(model.weights_).max() * rng.standard_normal(
+        (n, *model.weights_.shape)
+    )
+    amplitudes = model.amplitude_ * np.exp(0.1 * rng.standard_normal((n, 3)))
+    baselines = model.baseline_ + 0.1 * rng.standard_normal((n, 3))
+    starts = 0.3 * rng.standard_normal((n, 3))
+    batch_keywords = dict(keywords)
+    if keywords.get("start") == "batched":
+        batch_keywords["start"] = starts
+    batch = model.rollout(weights=weights, amplitude=amplitudes, baseline=baselines,
+                          **batch_keywords)
+    assert batch.y.shape == (n, batch.t.size, 3)
+    worst = 0.0
+    for k in range(n):
+        other = copy.deepcopy(model)
+        other.weights_ = weights[k]
+        single_keywords = dict(keywords)
+        if keywords.get("start") == "batched":
+            single_keywords["start"] = starts[k]
+        ref = other.rollout(amplitude=amplitudes[k], baseline=baselines[k], **single_keywords)
+        for key in ("y", "yd", "ydd"):
+            scale = max(1.0, float(np.abs(getattr(ref, key)).max()))
+            worst = max(worst, float(np.abs(getattr(batch, key)[k] - getattr(ref, key)).max())
+                        / scale)
+    assert worst < 1e-9
+    with pytest.raises(ValueError, match="period must be one number"):
+        model.rollout(weights=weights, period=[0.5, 0.6, 0.7, 0.8])
+    with pytest.raises(ValueError, match="amplitude must be positive"):
+        model.rollout(amplitude=-amplitudes)
+    params = PolicyParameters(model, ["weights", "amplitude"])
+    arguments = params.batch_arguments(np.tile(params.initial, (2, 1)))
+    np.testing.assert_allclose(arguments["amplitude"][1], model.amplitude_, rtol=1e-14)
+    assert PolicyParameters(model, ["period"]).batch_arguments(
+        np.zeros((2, 1))) is None

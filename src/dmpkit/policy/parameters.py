@@ -143,30 +143,31 @@ class PolicyParameters:
     def batch_arguments(self, thetas: np.ndarray) -> dict[str, np.ndarray] | None:
         """Return the keywords of one batched rollout of the base model for many ``theta``.
 
-        ``{"weights": (N, D, K), "goal": (N, D), "start": (N, D)}`` for the searched ones, to
-        pass to :meth:`DiscreteDMP.rollout <dmpkit.primitives.discrete.DiscreteDMP.rollout>` of
-        :attr:`base_model`; ``None`` where the search changes what a batch cannot hold (the
-        duration, or any parameter of a rhythmic primitive): then each ``theta`` has its
-        own rollout (:meth:`model`).
+        ``{"weights": (N, D, K), "goal": (N, D), "start": (N, D)}`` (a rhythmic primitive:
+        ``weights``, ``baseline``, ``amplitude``) for the searched ones, to pass to the
+        ``rollout`` of :attr:`base_model`; ``None`` where the search changes what a batch
+        cannot hold (the duration or the period): then each ``theta`` has its own rollout
+        (:meth:`model`).
 
         Raises
         ------
         ValueError
             If ``thetas`` is not (N, size) or not finite.
         """
-        if type(self._model).__name__ != "DiscreteDMP" or any(
-            b.name not in ("weights", "goal", "start") for b in self.blocks
-        ):
+        batched = {"DiscreteDMP": ("weights", "goal", "start"),
+                   "RhythmicDMP": ("weights", "baseline", "amplitude")}
+        if any(b.name not in batched[type(self._model).__name__] for b in self.blocks):
             return None
         thetas = np.asarray(thetas, dtype=float)
         if thetas.ndim != 2 or thetas.shape[1] != self.size:
             raise ValueError(f"thetas must have shape (N, {self.size}), got {thetas.shape}")
         if not np.all(np.isfinite(thetas)):
             raise ValueError("thetas must be finite")
-        return {
-            b.name: thetas[:, b.start : b.stop].reshape(thetas.shape[0], *b.shape)
-            for b in self.blocks
-        }
+        arguments = {}
+        for b in self.blocks:
+            part = thetas[:, b.start : b.stop].reshape(thetas.shape[0], *b.shape)
+            arguments[b.name] = np.exp(part) if b.log else part
+        return arguments
 
     def describe(self) -> dict[str, Any]:
         """JSON data naming the searched parameters and their layout in theta."""

@@ -59,7 +59,7 @@ from dmpkit._validation import (
     step_ratio,
 )
 from dmpkit.data.differentiation import differentiate, is_uniform
-from dmpkit.data.trajectory import Trajectory
+from dmpkit.data.trajectory import Trajectory, TrajectoryBatch
 from dmpkit.numerics.linear import propagate
 from dmpkit.numerics.periodic import (
     TWO_PI,
@@ -606,8 +606,9 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         phase_offsets: np.ndarray | None = None,
         start: np.ndarray | None = None,
         start_velocity: np.ndarray | None = None,
-    ) -> Trajectory:
-        """Replay the oscillation open loop with constant parameters.
+        weights: np.ndarray | None = None,
+    ) -> Trajectory | TrajectoryBatch:
+        """Replay the oscillation open loop with constant parameters, or a batch of them.
 
         Parameters
         ----------
@@ -630,12 +631,37 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
             anti-phase); the demonstrated phase relations are already in the weights.
         start, start_velocity : arrays (D,), optional
             Initial state (default: on the limit cycle at ``phase``).
+        weights : array (D, K) or (N, D, K), optional
+            Forcing-term weights to replay instead of :attr:`weights_` (the model is not
+            changed).
 
         Returns
         -------
-        Trajectory
-            Samples at ``k dt`` with ``y``, ``yd``, ``ydd``.
+        Trajectory or TrajectoryBatch
+            Samples at ``k dt`` with ``y``, ``yd``, ``ydd``; a
+            :class:`~dmpkit.data.trajectory.TrajectoryBatch` (arrays (N, T, D)) when any of
+            ``weights``, ``amplitude``, ``baseline``, ``start`` and ``start_velocity`` has a
+            leading batch axis of length ``N`` (one period for all: a batch of periods is
+            refused).
+
+        Notes
+        -----
+        With ``weights`` or a batch the replay is its affine form
+        (:mod:`~dmpkit.primitives.rhythmic_batch`): the responses of the grid to each kernel,
+        a unit baseline, start and start velocity, computed once, times every member's
+        coefficients in one matrix product; the default start (the limit cycle's state) is
+        linear in the weights and baseline too.
         """
+        if weights is not None or any(
+            np.ndim(v) == 2 for v in (amplitude, baseline, start, start_velocity)
+            if v is not None
+        ):
+            from dmpkit.primitives.rhythmic_batch import batch_rollout
+
+            return batch_rollout(
+                self, weights, amplitude, baseline, start, start_velocity, t_end=t_end, dt=dt,
+                period=period, frequency=frequency, phase=phase, phase_offsets=phase_offsets,
+            )
         tau, r, g, offsets = self._resolve(period, frequency, amplitude, baseline, phase_offsets)
         dt = positive_float(dt, "dt")
         _check_resolution(TWO_PI * tau, self.frequency_ratios_, dt, "the rollout")
