@@ -151,8 +151,8 @@ class PolicyParameters:
         ``{"weights": (N, D, K), "goal": (N, D), "start": (N, D)}`` (a rhythmic primitive:
         ``weights``, ``baseline``, ``amplitude``) for the searched ones, to pass to the
         ``rollout`` of :attr:`base_model`; ``None`` where the search changes what a batch
-        cannot hold (the duration or the period): then each ``theta`` has its own rollout
-        (:meth:`model`).
+        cannot hold (the duration or the period), or for a primitive without batched rollouts
+        (ProMP, ProDMP): then each ``theta`` has its own rollout (:meth:`model`).
 
         Raises
         ------
@@ -161,7 +161,8 @@ class PolicyParameters:
         """
         batched = {"DiscreteDMP": ("weights", "goal", "start"),
                    "RhythmicDMP": ("weights", "baseline", "amplitude")}
-        if any(b.name not in batched[type(self._model).__name__] for b in self.blocks):
+        offered = batched.get(type(self._model).__name__, ())
+        if any(b.name not in offered for b in self.blocks):
             return None
         thetas = np.asarray(thetas, dtype=float)
         if thetas.ndim != 2 or thetas.shape[1] != self.size:
