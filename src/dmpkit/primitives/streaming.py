@@ -21,9 +21,16 @@ sample. Two incremental learners are offered:
   ``DiscreteDMP(learner="lwr").fit`` on the whole recording, for recordings with at least
   ``SAMPLES_PER_KERNEL`` (10) samples per kernel; the batch fit interpolates rows between the
   samples of coarser ones, which a stream cannot do ahead of time.
-* ``"rfwr"``: one :class:`~dmpkit.learning.rfwr.RFWR` update per sample [2]_ (input the phase,
+* ``"rfwr"``: one :class:`~dmpkit.learning.rfwr.RFWR` update per row [2]_ (input the phase,
   regressor gate times amplitude), growing its own receptive fields. The target needs the goal,
-  which must then be given up front.
+  which must then be given up front. RFWR adapts its distance metrics and forgetting factors by a
+  fixed step per update, so the number of updates per second of movement, not only the data,
+  decides what it learns: fed every sample, a 10 s reach recorded at 1e5 samples collapsed to one
+  field spanning the whole movement (40 % of the extent off) where 1e3 samples gave 2.6 %. The
+  samples are therefore averaged over time bins of ``duration / RFWR_ROWS`` (phase, gate and
+  target alike) and each bin is one update: at most :data:`RFWR_ROWS` updates per expected
+  duration whatever the sampling rate. A recording sampled more coarsely gives one row per
+  sample, as before.
 
 The velocity-form ``schaal2003`` target ``tau yd - z_demo`` is streamed too: ``z_demo`` is
 integrated sample by sample with the same exact cubic-Hermite step as the batch fit.
@@ -58,6 +65,9 @@ from dmpkit.primitives.formulations import get_formulation
 STREAM_LEARNERS = ("lwr", "rfwr")
 CHUNK = 256
 """Most samples :meth:`StreamingDMP.update` queues before absorbing them in one pass."""
+RFWR_ROWS = 1000
+"""Most RFWR updates per expected duration of a :class:`StreamingDMP` (samples closer in time are
+averaged into one row)."""
 
 
 def backward_derivative(
@@ -302,7 +312,7 @@ class StreamingDMP:
         states = phase_at(self.system, t - self._t0, self.tau)
         s, gate = self.system.phase(states), self.system.gate(states)
         a, b = self._target_parts(t - self._t0, s, y, yd, ydd)
-        self._add_rows(s, gate, a, b)
+        self._add_rows(s, gate, a, b, t - self._t0)
         self._t_last = float(t[-1])
         self._y_last, self._yd_last = y[-1].copy(), yd[-1].copy()
         self._history = (
@@ -330,6 +340,8 @@ class StreamingDMP:
         if self.learner == "rfwr":
             params = {"init_D": 3e4, "init_alpha": 5.0, "w_gen": 0.2, **self.rfwr_params}
             self._rfwr = RFWR(**params)
+            # The open time bin: its index and the sums (count, s, gate, target) of its samples.
+            self._bin = (-1, 0, 0.0, 0.0, np.zeros(self.n_dof))
 
     def _target_parts(self, elapsed, s, y, yd, ydd) -> tuple[np.ndarray, np.ndarray]:
         """``target - offset = a + g b`` for each sample (the batch fit's target).
@@ -390,7 +402,9 @@ class StreamingDMP:
             self._step = cached
         return cached[1], cached[2]
 
-    def _add_rows(self, s: np.ndarray, gate: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+    def _add_rows(
+        self, s: np.ndarray, gate: np.ndarray, a: np.ndarray, b: np.ndarray, elapsed: np.ndarray
+    ) -> None:
         if self.keep_rows:
             self._rows.append((s, gate, a, b))
         if self.learner == "lwr":
@@ -402,9 +416,30 @@ class StreamingDMP:
             self._sa = total * self._sa + (a * gate[:, None]).T @ psi
             self._sb = total * self._sb + (gate * b) @ psi
             return
-        goal = self.goal
-        amp = self.form.amplitude(goal, self._start_y, self.stiffness)
-        self._rfwr.partial_fit(s[:, None], a + b[:, None] * goal, regressor=gate[:, None] * amp)
+        # Time bins of duration / RFWR_ROWS: every bin but the last is complete and becomes one
+        # row (the means of its samples); the last stays open for the next samples.
+        index = np.floor(elapsed * (RFWR_ROWS / self.duration)).astype(np.int64)
+        open_index, count, s_sum, gate_sum, target_sum = self._bin
+        target = a + b[:, None] * self.goal
+        if open_index >= 0:
+            index = np.concatenate([[open_index], index])
+            weights = np.concatenate([[count], np.ones(s.size)])
+            s = np.concatenate([[s_sum], s])
+            gate = np.concatenate([[gate_sum], gate])
+            target = np.concatenate([target_sum[None, :], target])
+        else:
+            weights = np.ones(s.size)
+        starts = np.flatnonzero(np.concatenate([[True], index[1:] != index[:-1]]))
+        sums = [np.add.reduceat(v, starts, axis=0) for v in (weights, s, gate, target)]
+        self._bin = (int(index[-1]), *(v[-1] for v in sums))
+        if starts.size > 1:
+            self._fit_rfwr(self._rfwr, *(v[:-1] for v in sums))
+
+    def _fit_rfwr(self, model: RFWR, count, s_sum, gate_sum, target_sum) -> None:
+        """One RFWR update per time bin, with the means of its samples."""
+        amp = self.form.amplitude(self.goal, self._start_y, self.stiffness)
+        s, gate, target = s_sum / count, gate_sum / count, target_sum / count[:, None]
+        model.partial_fit(s[:, None], target, regressor=gate[:, None] * amp)
 
     # ------------------------------------------------------------------ results
     def _goal_now(self) -> np.ndarray:
@@ -458,6 +493,9 @@ class StreamingDMP:
             return done.forcing_basis()
         if self.learner == "rfwr":
             model = self._rfwr
+            if self._bin[1] > 0:  # the open bin's row, on a copy: the stream goes on unchanged
+                model = copy.deepcopy(model)
+                self._fit_rfwr(model, *(np.array([v]) for v in self._bin[1:]))
             keep = model.trustworthy_
             if not np.any(keep):
                 raise ValueError("RFWR has no trustworthy receptive field yet: stream more samples")
