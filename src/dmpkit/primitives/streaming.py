@@ -514,8 +514,13 @@ class StreamingDMP:
         """Return a fitted :class:`DiscreteDMP` with the forcing term learned so far.
 
         With the recorded start, the goal (given, or the latest sample), the first velocity and
-        the expected duration.
+        the expected duration. Refused below 3 samples, as ``DiscreteDMP.fit`` refuses them.
         """
+        if self.n_samples_ < 3:
+            raise ValueError(
+                f"to_dmp needs at least 3 samples, got {self.n_samples_}: a shorter recording "
+                "fixes no movement (DiscreteDMP.fit refuses it too)"
+            )
         centres, widths, weights = self.forcing_basis()
         dmp = copy.deepcopy(self.template)
         dmp.centres_, dmp.widths_, dmp.weights_ = centres, widths, weights
