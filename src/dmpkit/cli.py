@@ -10,6 +10,7 @@ refused in one line.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -76,9 +77,36 @@ ROLLOUT_OPTIONS = {
         "start", "start_velocity", "period", "frequency", "amplitude", "baseline", "phase",
     ),
 }
+MODEL_SUFFIXES = (".json",)
+"""What ``fit -o`` writes: the JSON model file."""
+TRAJECTORY_SUFFIXES = (".csv", ".npz")
+"""What ``rollout -o`` writes (:func:`~dmpkit.data.io.write_trajectory`)."""
+FIGURE_SUFFIXES = (".png",)
+"""What ``plot -o`` writes: the figure is rendered to PNG bytes, whatever the name says."""
 MAX_DPI = 600
 """Largest ``plot --dpi``: print quality; the overview figure is then about 6600 x 6700 pixels
 (a 170 MiB image buffer), and 100000 dpi would ask for terabytes."""
+
+
+def _check_output(output: str, inputs: Sequence[str], suffixes: Sequence[str]) -> None:
+    """Refuse an output with a suffix other than ``suffixes``, or that is one of the inputs.
+
+    The same file is recognised by its resolved path and, for files that exist, by
+    :func:`os.path.samefile` (a hard link or another spelling of the same path).
+    """
+    target = Path(output).resolve()
+    for path in inputs:
+        same = Path(path).resolve() == target
+        if not same and os.path.exists(path) and target.exists():
+            same = os.path.samefile(path, target)
+        if same:
+            raise CommandError(f"-o {output} is the input {path}: writing it would overwrite it")
+    suffix = Path(output).suffix.lower()
+    if suffix not in suffixes:
+        raise CommandError(
+            f"-o {output}: the output must end in {' or '.join(suffixes)}, got "
+            f"{suffix or 'no suffix'!r}"
+        )
 
 
 def _option(dest: str) -> str:
@@ -148,6 +176,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
     options = {}
     if args.forcing_weight is not None:
         options["forcing_weight"] = _forcing_weight(args.forcing_weight)
+    _check_output(args.output, args.demos, MODEL_SUFFIXES)
 
     demos, names = [], None
     for path in args.demos:
@@ -196,6 +225,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
 
 def cmd_rollout(args: argparse.Namespace) -> None:
     """Run ``dmpkit rollout``: replay a model file and write the trajectory."""
+    _check_output(args.output, [args.model], TRAJECTORY_SUFFIXES)
     model = _load_model(args.model)
     traj = _replay(args, model)
     # The model's DOF names (from its demonstration's header) name the columns.
@@ -213,6 +243,7 @@ def cmd_plot(args: argparse.Namespace) -> None:
         ) from None
     if not 10 <= args.dpi <= MAX_DPI:
         raise CommandError(f"--dpi must be between 10 and {MAX_DPI}, got {args.dpi}")
+    _check_output(args.output, args.inputs, FIGURE_SUFFIXES)
     trajectories, models = [], []
     for path in args.inputs:
         label = Path(path).stem
@@ -498,6 +529,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"dmpkit {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        return _broken_pipe()
     except Exception as exc:  # every error reaches the user as one line
         if args.debug:
             import traceback
@@ -505,10 +538,28 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         print(f"dmpkit {args.command}: error: {error_line(exc)}", file=sys.stderr)
         return 1
-    for w in caught:
-        if not issubclass(w.category, (RuntimeWarning, DeprecationWarning)) or args.debug:
-            message = " ".join(str(w.message).split())
-            print(f"dmpkit {args.command}: warning: {message}", file=sys.stderr)
+    try:
+        for w in caught:
+            if not issubclass(w.category, (RuntimeWarning, DeprecationWarning)) or args.debug:
+                message = " ".join(str(w.message).split())
+                print(f"dmpkit {args.command}: warning: {message}", file=sys.stderr)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return _broken_pipe()
+    return 0
+
+
+def _broken_pipe() -> int:
+    """Exit quietly when the reader of stdout has gone (``dmpkit rollout ... | head``).
+
+    The work is done; as the Python documentation on SIGPIPE recommends, stdout is pointed at
+    ``os.devnull`` so that the interpreter's final flush raises no second ``BrokenPipeError``.
+    """
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # no file descriptor behind stdout (captured in a test)
+        pass
     return 0
 
 
