@@ -53,10 +53,53 @@ inputs as cubics over the step, whose Taylor coefficients scale as ``1 / h^3``; 
 memory. ``1e-12`` leaves every step matrix well inside double precision."""
 
 
-def as_float_array(value: Any, name: str, ndim: int | tuple[int, ...] | None = None) -> np.ndarray:
-    """Convert ``value`` to a finite float64 array, checking its number of dimensions."""
+def real_dtype(value: Any, name: str) -> None:
+    """Refuse values that converting to float would change: complex, booleans and strings.
+
+    ``np.asarray(..., dtype=float)`` drops an imaginary part (with only a ``ComplexWarning``),
+    reads ``True`` as 1 and parses ``"1.5"``; every public entry point refuses them instead, as the
+    NPZ reader refuses an array whose dtype is not integer or float.
+
+    Raises
+    ------
+    TypeError
+        ``value`` (or an array it converts to) holds complex numbers, booleans or strings.
+    """
     if isinstance(value, (str, bytes)):
         raise TypeError(f"{name} must be numeric, got a string")
+    if isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be numeric, got a bool")
+    if isinstance(value, (complex, np.complexfloating)):
+        raise TypeError(f"{name} must be real, got a complex number")
+    if isinstance(value, (list, tuple, np.ndarray)):
+        kind = value.dtype.kind if isinstance(value, np.ndarray) else _list_kind(value)
+        if kind == "c":
+            raise TypeError(
+                f"{name} must be real, got complex values (their imaginary parts would be lost)"
+            )
+        if kind == "b":
+            raise TypeError(f"{name} must be numeric, got booleans (use astype(float) if meant)")
+        if kind in "USV":
+            raise TypeError(f"{name} must be numeric, got strings")
+
+
+def _list_kind(value: list | tuple) -> str:
+    """Return the dtype kind numpy gives a nested list (``"O"`` for a ragged one)."""
+    try:
+        return np.asarray(value).dtype.kind
+    except (TypeError, ValueError):
+        return "O"
+
+
+def as_float_array(value: Any, name: str, ndim: int | tuple[int, ...] | None = None) -> np.ndarray:
+    """Convert ``value`` to a finite float64 array, checking its number of dimensions.
+
+    Complex, boolean and string values are refused (:func:`real_dtype`), not cast.
+    """
+    if type(value) is not float and not (
+        isinstance(value, np.ndarray) and value.dtype.kind in "iuf"
+    ):
+        real_dtype(value, name)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -126,6 +169,13 @@ def positive_vector(value: Any, name: str, size: int) -> np.ndarray:
     if np.any(arr <= 0):
         raise ValueError(f"{name} must be > 0, got {arr.tolist()}")
     return arr
+
+
+def flag(value: Any, name: str) -> bool:
+    """Return ``value`` as a bool, refusing anything but ``True``, ``False`` (or numpy's)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a bool (True or False), got {value!r}")
+    return bool(value)
 
 
 def choice(value: Any, name: str, options: tuple[str, ...]) -> str:

@@ -182,6 +182,7 @@ class RFWR(ParamsMixin):
             init_M = np.diag(np.sqrt(np.diag(init_D)))
             init_D = init_M.T @ init_M
         alpha = positive_float(self.init_alpha, "init_alpha")
+        _unit_interval(self.cutoff, "cutoff")  # used at prediction; checked with the others
         if not isinstance(self.diag_only, (bool, np.bool_)):
             raise TypeError(f"diag_only must be a bool, got {type(self.diag_only).__name__}")
         if not isinstance(self.update_D, (bool, np.bool_)):
@@ -470,6 +471,14 @@ def _metric(value, n: int) -> np.ndarray:
     elif arr.shape != (n, n):
         raise ValueError(f"init_D must be ({n}, {n}), got shape {arr.shape}")
     return arr.copy()
+
+
+def _unit_interval(value, name: str) -> float:
+    """Return an activation threshold, a real number in ``[0, 1)``."""
+    out = positive_float(value, name, allow_zero=True)
+    if not out < 1.0:
+        raise ValueError(f"{name} must be in [0, 1) (an activation), got {out:g}")
+    return out
 
 
 def _norm(value, name: str, size: int) -> np.ndarray:

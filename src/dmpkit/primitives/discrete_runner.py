@@ -26,6 +26,7 @@ from dmpkit._deprecation import warn_deprecated
 from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     as_float_array,
+    flag,
     gain,
     positive_float,
     step_ratio,
@@ -201,7 +202,7 @@ class DiscreteRunner:
         self._fast_key = None
         self._gate_index = 1 if plan.system.n_state == 2 else 0
         self.start_position = start.copy()
-        self._filter = bool(filter_changes)
+        self._filter = flag(filter_changes, "filter_changes")
         self._target = goal.copy()
         self._goal = goal.copy()
         self._goal_stage = goal.copy()

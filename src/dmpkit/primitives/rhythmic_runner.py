@@ -24,6 +24,7 @@ from dmpkit._deprecation import warn_deprecated
 from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     as_float_array,
+    flag,
     positive_float,
     positive_vector,
     step_ratio,
@@ -202,6 +203,7 @@ class RhythmicRunner:
             if alpha_filter is None
             else positive_float(alpha_filter, "alpha_filter")
         )
+        filter_changes = flag(filter_changes, "filter_changes")
         self._build(dmp, tau, r, g, offsets, phase, y0, yd0, alpha if filter_changes else None)
 
     def _build(self, dmp, tau, amplitude, baseline, phase_offsets, phase, y, yd, alpha) -> None:
