@@ -564,6 +564,7 @@ def with_derivatives(trajectory: Trajectory, method: str = "auto") -> Trajectory
     """
     if not isinstance(trajectory, Trajectory):
         raise TypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
+    trajectory.checked("trajectory")
     if trajectory.yd is not None and trajectory.ydd is not None:
         return trajectory
     yd, ydd = differentiate(trajectory.t, trajectory.y, method)

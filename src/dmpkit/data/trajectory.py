@@ -78,6 +78,28 @@ class Trajectory:
             object.__setattr__(obj, name, value)
         return obj
 
+    def checked(self, name: str = "the trajectory") -> Trajectory:
+        """Return ``self`` after checking its arrays again (they may have changed in place).
+
+        The fields cannot be reassigned, but their arrays can be written to
+        (``traj.y[:] = np.nan``); every fit checks its demonstrations with this first, so such a
+        change is refused naming the array instead of failing deep in the numerics.
+
+        Raises
+        ------
+        ValueError
+            An array holds NaN or inf, or the times are no longer strictly increasing.
+        """
+        for field in ("t", "y", "yd", "ydd"):
+            arr = getattr(self, field)
+            if arr is not None and not np.all(np.isfinite(arr)):
+                raise ValueError(
+                    f"{name}.{field} contains NaN or inf (changed after the Trajectory was made)"
+                )
+        if np.any(np.diff(self.t) <= 0):
+            raise ValueError(f"{name}.t must be strictly increasing (changed after construction)")
+        return self
+
     @property
     def n_samples(self) -> int:
         """Number of time samples T."""

@@ -741,7 +741,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             return runner._replay(dt, n_steps)
         states = phase_on_grid(plan.system, n_steps, dt, tau)
         u, du = plan.forcing_on_grid(states, plan.system.rates(states, tau), goal, start)
-        _check_forcing(u, du, plan)
+        _check_forcing(u, du, plan, goal, start)
         vel = plan.form.velocity_form
         phi, gamma = step_matrices(plan.alpha_z, plan.beta_z, tau, dt)
         forcing = (u[:-1], du[:-1], u[1:], du[1:])

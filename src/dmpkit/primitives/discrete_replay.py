@@ -86,6 +86,7 @@ def _as_demos(t, y, yd, ydd) -> list[Trajectory]:
         for k, demo in enumerate(demos):
             if not isinstance(demo, Trajectory):
                 raise TypeError(f"t[{k}] must be a Trajectory, got {type(demo).__name__}")
+            demo.checked("t" if isinstance(t, Trajectory) else f"t[{k}]")
         if y is not None or yd is not None or ydd is not None:
             raise ValueError("y, yd and ydd must not be given together with Trajectory demos")
     elif isinstance(t, (list, tuple)) and len(t) == 0:

@@ -448,7 +448,7 @@ class DiscreteRunner:
         free_running_rollout(self.phase_state, self._constants(dt), self._state, out)
         if not np.all(np.isfinite(out[:, -1])):
             # A non-finite forcing value stays in every later sample of the linear recursion.
-            _check_forcing(out, out, self._plan)
+            _check_forcing(out, out, self._plan, self._goal, self.start_position)
         self.t = float(times[-1])
         self._yd, self._ydd = out[1, -1].copy(), out[2, -1].copy()
         # Finite (checked above) and shaped by construction.
@@ -606,13 +606,26 @@ class DiscreteRunner:
 # ---------------------------------------------------------------------- helpers
 
 
-def _check_forcing(u: np.ndarray, du: np.ndarray, plan: _Plan) -> None:
+def _check_forcing(
+    u: np.ndarray, du: np.ndarray, plan: _Plan, goal: np.ndarray | None = None,
+    start: np.ndarray | None = None,
+) -> None:
     """Refuse a forcing term that is not finite.
 
     E.g. kernels so narrow that all of them vanish between their centres; the message names the
-    model's parameters rather than a symptom downstream.
+    model's parameters rather than a symptom downstream, or the goal and start when they are so
+    large that the spring and the amplitude-scaled forcing overflow.
     """
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(du))):
+        if goal is not None:
+            with np.errstate(all="ignore"):
+                scale = np.max(np.abs(np.concatenate([goal, start, goal - start])))
+                scale *= plan.alpha_z * plan.beta_z * max(1.0, float(np.abs(plan.weights).max()))
+            if not scale < 1e300:
+                raise ValueError(
+                    f"goal ({goal.tolist()}) and start ({start.tolist()}) are out of range: the "
+                    "spring and the forcing term scaled by them overflow"
+                )
         raise ValueError(
             "the model's forcing term is not finite: its kernels (widths from "
             f"{plan.widths.min():.3g} to {plan.widths.max():.3g}) or weights (largest "

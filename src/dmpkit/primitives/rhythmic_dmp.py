@@ -454,7 +454,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         if isinstance(t, Trajectory):
             if y is not None or yd is not None or ydd is not None:
                 raise ValueError("y, yd and ydd must not be given together with a Trajectory")
-            demo = t
+            demo = t.checked("t")
         else:
             if y is None:
                 raise ValueError("y is required when t is an array of times")

@@ -28,7 +28,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from dmpkit._validation import finite_output, positive_float, vector
+from dmpkit._validation import as_float_array, finite_output, positive_float, vector
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.primitives.discrete import DiscreteDMP, DiscreteRunner
 from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
@@ -153,7 +153,7 @@ class Superposition:
             if self.ik is not None:
                 raise ValueError("rest is required when an ik function is given")
             return self.rhythmic.baseline_.copy()
-        arr = np.atleast_1d(np.asarray(rest, float))
+        arr = np.atleast_1d(as_float_array(rest, "rest", ndim=(0, 1)))
         return vector(arr, "rest", self.n_dof if self.ik is None else arr.size).copy()
 
     def joint_rest(self, x: np.ndarray, xd: np.ndarray, xdd: np.ndarray):
