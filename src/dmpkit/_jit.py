@@ -14,6 +14,7 @@ a control tick.
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 try:
@@ -62,7 +63,9 @@ def jit(func=None, *, inline: bool = False):
 
     The compiled kernel is cached in :func:`cache_directory`. Numba's own fallback, the
     ``__pycache__`` folder beside the source, is never used: where the per-user directory cannot
-    be written the kernel is compiled without a disk cache. ``inline=True`` (``@jit(inline=True)``)
+    be written the kernel is compiled without a disk cache, and where writing the cache fails
+    (a full disk, a file-size limit) the kernel is compiled without it, with one warning per
+    process (:func:`_guard_cache`). ``inline=True`` (``@jit(inline=True)``)
     marks a small kernel that other kernels call once per sample: numba inlines it into its
     callers, which saves the call and the reference counting of its array arguments.
     """
@@ -78,9 +81,43 @@ def jit(func=None, *, inline: bool = False):
     saved = _numba_config.CACHE_DIR
     _numba_config.CACHE_DIR = str(directory)
     try:
-        return _numba.njit(cache=True, **options)(func)
+        return _guard_cache(_numba.njit(cache=True, **options)(func), directory)
     finally:
         _numba_config.CACHE_DIR = saved
+
+
+_CACHE_WARNED = []
+"""Holds ``True`` once a failed cache write has been warned about (one warning per process)."""
+
+
+def _guard_cache(dispatcher, directory: Path):
+    """Make a failed write of ``dispatcher``'s disk cache compile without the cache instead.
+
+    numba's cache writer lets an ``OSError`` (``ENOSPC``, ``EFBIG`` under ``ulimit -f``, ...)
+    escape from the first call of the kernel, after the kernel was compiled. The write is wrapped:
+    on such an error the cache of that kernel is disabled, the compiled kernel is used, and a
+    warning naming the directory is given once.
+    """
+    cache = getattr(dispatcher, "_cache", None)
+    save = getattr(cache, "save_overload", None)
+    if save is None:  # pragma: no cover - a numba without the cache interface
+        return dispatcher
+
+    def save_overload(sig, data):
+        try:
+            save(sig, data)
+        except OSError as exc:
+            cache.disable()
+            if not _CACHE_WARNED:
+                _CACHE_WARNED.append(True)
+                warnings.warn(
+                    f"cannot write the compiled-kernel cache in {directory} ({exc.strerror or exc}"
+                    "): compiling without it (set NUMBA_CACHE_DIR to a writable directory)",
+                    stacklevel=2,
+                )
+
+    cache.save_overload = save_overload
+    return dispatcher
 
 
 def warm(kernel, arguments) -> None:
