@@ -478,6 +478,40 @@ def write_npz(
     return atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
 
+def _check_npz_member(archive: np.lib.npyio.NpzFile, key: str, path: Path) -> None:
+    """Refuse a member whose ``.npy`` header claims more data than the member holds.
+
+    numpy allocates the array the header describes before reading it, so a 200 KB file whose
+    header says ``(1e9, 2)`` would ask for 16 GB (a ``MemoryError``, or the process killed).
+    The header's shape and dtype are read first and their size compared with the member's
+    uncompressed size in the archive's directory.
+    """
+    name = key + ".npy"
+    try:
+        info = archive.zip.getinfo(name)
+        with archive.zip.open(name) as member:
+            version = np.lib.format.read_magic(member)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+            elif version == (2, 0):
+                shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+            else:
+                return  # another version: numpy's own reader decides
+            header = member.tell()
+    except (ValueError, KeyError, EOFError, OSError, zipfile.BadZipFile, zlib.error) as exc:
+        raise FileFormatError(path, f"array {key!r}: a damaged header ({_one_line(exc)})") from None
+    if dtype.hasobject:
+        return  # refused by np.load without pickle, with its own message
+    claimed = float(np.prod([float(n) for n in shape])) * dtype.itemsize
+    held = info.file_size - header
+    if claimed > held:
+        raise FileFormatError(
+            path,
+            f"array {key!r}: its header claims shape {tuple(shape)} of {dtype} "
+            f"({claimed:.3g} bytes), but the file holds {held} bytes of it (damaged or forged)",
+        )
+
+
 def read_npz(
     path: str | os.PathLike, *, return_names: bool = False
 ) -> Trajectory | tuple[Trajectory, list[str]]:
@@ -510,6 +544,8 @@ def read_npz(
         missing = [k for k in ("t", "y") if k not in keys]
         if missing:
             raise FileFormatError(path, f"missing arrays {missing}")
+        for key in keys:
+            _check_npz_member(archive, key, path)
         try:
             arrays = {k: archive[k] for k in keys}
         except ValueError as exc:
