@@ -18,10 +18,31 @@ class FittedMixin:
     _fit_hint = "call fit(t, y) before rollout"
     """What the error of an unfitted model tells the user to do."""
 
+    _replay_params: tuple[str, ...] = ()
+    """Hyperparameters the replay reads beside the learned weights: changing one of them with
+    :meth:`ParamsMixin.set_params` after a fit leaves weights learned for other dynamics, so the
+    model refuses to run until it is fitted again."""
+
     def check_fitted(self) -> None:
-        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file)."""
+        """Raise ``ValueError`` unless the model has been fitted (or loaded from a file).
+
+        Also when a hyperparameter of :attr:`_replay_params` was changed after the fit.
+        """
         if not hasattr(self, "weights_"):
             raise ValueError(f"this {type(self).__name__} is not fitted yet: {self._fit_hint}")
+        stale = self.__dict__.get("_stale_params")
+        if stale:
+            changes = ", ".join(f"{k} from {old!r} to {new!r}" for k, (old, new) in stale.items())
+            raise ValueError(
+                f"this {type(self).__name__} was fitted with other hyperparameters ({changes} "
+                "since): its weights belong to the old ones; call fit again"
+            )
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        """Set an attribute; new weights (a fit, a loaded file) make the model current again."""
+        if name == "weights_":
+            self.__dict__.pop("_stale_params", None)
+        object.__setattr__(self, name, value)
 
     @property
     def n_dof_(self) -> int:
@@ -69,8 +90,14 @@ class ParamsMixin:
         """Set hyperparameters by name (``name__param`` reaches into a nested estimator).
 
         Returns ``self``. Learned state (attributes ending in ``_``) is kept until the next
-        ``fit``; an unknown name raises ``ValueError``.
+        ``fit``, as in scikit-learn; an unknown name raises ``ValueError``. A fitted model whose
+        replay reads a changed hyperparameter (``_replay_params``, e.g. a DMP's formulation)
+        refuses to run until it is fitted again: its weights were learned for the old value, and
+        scikit-learn's convention is that only ``fit`` changes learned state, so neither a silent
+        refit nor a replay of mismatched weights is done here.
         """
+        replay = getattr(self, "_replay_params", ())
+        fitted = "weights_" in self.__dict__
         valid = self._param_names()
         nested: dict[str, dict[str, Any]] = {}
         for key, value in params.items():
@@ -83,6 +110,14 @@ class ParamsMixin:
             if sub:
                 nested.setdefault(name, {})[sub] = value
             else:
+                old = getattr(self, name)
+                if fitted and name in replay and not _same(value, old):
+                    stale = self.__dict__.setdefault("_stale_params", {})
+                    first = stale.get(name, (old, None))[0]
+                    if _same(value, first):
+                        stale.pop(name)  # changed back: the weights belong to it again
+                    else:
+                        stale[name] = (first, value)
                 setattr(self, name, value)
         for name, sub_params in nested.items():
             getattr(self, name).set_params(**sub_params)

@@ -168,6 +168,14 @@ def _decode_discrete(h: dict, state: dict) -> DiscreteDMP:
     model = DiscreteDMP(h["n_basis"], h["formulation"], **options)
     # The model's own checks of its hyperparameters (ridge >= 0, convergence < 1, ...).
     _ = model.config
+    if model.learner != "rfwr":  # RFWR grows its own fields; the other learners have n_basis
+        _, _, held = model._kernel_layout(model._config())
+        expected = int(h["n_basis"]) + int(held)
+        if state["weights"].shape[1] != expected:
+            raise ValueError(
+                f"weights must have {expected} columns (n_basis {h['n_basis']}"
+                f"{' and the hold kernel' if held else ''}), got {state['weights'].shape[1]}"
+            )
     for name in _DISCRETE_STATE:
         setattr(model, name + "_", state[name])
     model.duration_ = state["duration"]

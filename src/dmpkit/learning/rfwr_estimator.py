@@ -20,6 +20,9 @@ from dmpkit._validation import as_float_array, choice, positive_float, positive_
 from dmpkit.learning.rfwr_fields import KERNELS, FieldStore, RFWRParams
 from dmpkit.learning.rfwr_kernels import _update_until_event, rfwr_predict, rfwr_stream
 
+INPUT_SPREAD = (1e-2, 1e2)
+"""Range of an input's half-spread within which :class:`RFWR` leaves it unscaled by default."""
+
 
 def compile_kernels() -> None:
     """Compile the per-sample update kernels (or load them from the cache) now.
@@ -103,7 +106,11 @@ class RFWR(ParamsMixin):
         Inputs and outputs are divided by these before learning (default 1; for an output whose
         first batch is larger than 1e100 or smaller than 1e-100 in magnitude, where squares and
         products of the statistics would overflow or underflow, the default is that batch's
-        largest magnitude, so ``fit(X, 1e300 * y)`` learns ``1e300`` times ``fit(X, y)``).
+        largest magnitude, so ``fit(X, 1e300 * y)`` learns ``1e300`` times ``fit(X, y)``; for an
+        input whose first batch spans a half-range outside :data:`INPUT_SPREAD` (1e-2 to 1e2),
+        where ``init_D`` would make one field cover all of it or every sample a field of its
+        own, the default is that half-range, so inputs in ``[0, 1e-3]`` are learned as well as
+        inputs in ``[0, 1]``).
 
     Attributes
     ----------
@@ -268,6 +275,12 @@ class RFWR(ParamsMixin):
         X, y, regressor = self._check_data(X, y, regressor)
         if not hasattr(self, "params_"):
             self.params_ = self._make_params(X.shape[1], y.shape[1], regressor is not None)
+            if self.norm_in is None:
+                # init_D is meant for inputs spread over about [-1, 1]: inputs in [0, 1e-3]
+                # would all fall in one initial field, which then predicts their mean.
+                spread = (np.max(X, axis=0) - np.min(X, axis=0)) / 2.0
+                far = (spread > 0) & ((spread < INPUT_SPREAD[0]) | (spread > INPUT_SPREAD[1]))
+                self.params_.norm_in = np.where(far, spread, self.params_.norm_in)
             if self.norm_out is None:
                 scale = np.max(np.abs(y), axis=0)
                 extreme = (scale > 1e100) | ((scale > 0) & (scale < 1e-100))

@@ -252,6 +252,10 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         ``forcing_weight`` itself otherwise, unused by the ``"forcing"`` objective).
     """
 
+    _replay_params = (
+        "formulation", "alpha_z", "beta_z", "alpha_phase", "alpha_goal", "convergence"
+    )
+
     def __init__(
         self,
         n_basis: int = 50,

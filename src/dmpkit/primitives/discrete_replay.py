@@ -95,7 +95,35 @@ def _as_demos(t, y, yd, ydd) -> list[Trajectory]:
         if y is None:
             raise ValueError("y is required when t is an array of times")
         demos = [Trajectory(t, y, yd, ydd)]
+    for demo in demos:
+        _warn_offset(demo)
     return demos
+
+
+OFFSET_RESOLUTION = 1e-6
+"""Coarsest resolution, as a fraction of a demonstration's extent, that the spacing of doubles at
+its positions may have before ``fit`` warns (:func:`_warn_offset`)."""
+
+
+def _warn_offset(demo: Trajectory) -> None:
+    """Warn when the positions' offset leaves too little precision for their extent.
+
+    A reach of extent 1 recorded at an offset of 1e12 is stored to one ulp, 1.2e-4, and its fit
+    and replay in absolute coordinates lose more (3.8e-3 of the extent, measured on a
+    minimum-jerk reach of 300 samples; 4.9e-6 at 1e9, where no warning is given).
+    The warning fires where ``spacing(max |y|) / extent`` exceeds :data:`OFFSET_RESOLUTION`
+    (an offset of about 8e9 for a unit extent).
+    """
+    extent = demo.extent
+    offset = float(np.max(np.abs(demo.y)))
+    if extent > 0 and np.spacing(offset) > OFFSET_RESOLUTION * extent:
+        warnings.warn(
+            f"the demonstration lies at an offset of {offset:.3g} for an extent of {extent:.3g}: "
+            f"one double step there is {np.spacing(offset) / extent:.2g} of the extent, and the "
+            "fit and replay lose accuracy; subtract the offset (e.g. the start) before fitting",
+            RuntimeWarning,
+            stacklevel=4,
+        )
 
 
 def _replay_objective(grams, rhss, replays, forcing_weight):

@@ -523,6 +523,11 @@ class StreamingDMP:
             )
         centres, widths, weights = self.forcing_basis()
         dmp = copy.deepcopy(self.template)
+        if self.learner == "rfwr":
+            # Its kernels are RFWR's own fields, as DiscreteDMP(learner="rfwr") would fit them.
+            dmp.set_params(learner="rfwr")
+            if dmp.objective == "replay" or dmp.forcing_weight == "gcv":
+                dmp.set_params(objective="auto", forcing_weight=1e-6)
         dmp.centres_, dmp.widths_, dmp.weights_ = centres, widths, weights
         dmp.start_ = self._start_y.copy()
         dmp.goal_ = self._goal_now().copy()
