@@ -181,9 +181,6 @@ class OnlineRhythmicLearner:
         if not t > self._t_last:
             if len(self._history) == 1 and self._t_last > 0.0:
                 # The old step form, update(dt, y): the first call's argument was its step.
-                warn_deprecated(
-                    "OnlineRhythmicLearner.update(dt, y)", "update(t, y) with the time"
-                )
                 try:
                     self._check_step(self._t_last)
                 except ValueError as exc:
@@ -193,6 +190,9 @@ class OnlineRhythmicLearner:
                         f"read as the deprecated step form update(dt, y), the step "
                         f"dt = {self._t_last:g} s is too long: {exc}"
                     ) from None
+                warn_deprecated(
+                    "OnlineRhythmicLearner.update(dt, y)", "update(t, y) with the time"
+                )
                 self._by_step = True
                 self._advance(self._t_last, self._history[-1])
                 self._step_form(positive_float(t, "dt"), y, yd, ydd)
