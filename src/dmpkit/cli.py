@@ -529,8 +529,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"dmpkit {args.command}: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        return _broken_pipe()
+    except BrokenPipeError as exc:
+        if _stdout_closed():
+            return _broken_pipe()
+        print(f"dmpkit {args.command}: error: {error_line(exc)}", file=sys.stderr)
+        return 1
     except Exception as exc:  # every error reaches the user as one line
         if args.debug:
             import traceback
@@ -547,6 +550,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         return _broken_pipe()
     return 0
+
+
+def _stdout_closed() -> bool:
+    """Whether stdout's reader has gone (another pipe's ``BrokenPipeError`` is an error).
+
+    The write end of a pipe without a reader polls as an error; where ``poll`` is missing
+    (Windows), a ``BrokenPipeError`` is taken to be stdout's.
+    """
+    import select
+
+    if not hasattr(select, "poll"):  # pragma: no cover - Windows
+        return True
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        events = poller.poll(0)
+    except (OSError, ValueError, AttributeError):  # no file descriptor behind stdout
+        return False
+    return any(event & (select.POLLERR | select.POLLHUP) for _, event in events)
 
 
 def _broken_pipe() -> int:
