@@ -148,6 +148,7 @@ def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
     """Write a fitted :class:`DiscreteDMP` (its derived gains resolved)."""
     if not hasattr(model, "weights_"):
         raise ValueError("model is not fitted yet: call fit before saving it")
+    model.check_fitted()  # and not changed since (set_params of a replay hyperparameter)
     h = {name: _plain(getattr(model, name)) for name in _DISCRETE_NAMES}
     config = model.config
     for name in ("alpha_z", "beta_z", "alpha_phase", "alpha_goal", "width_scale", "ridge",

@@ -252,8 +252,11 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         ``forcing_weight`` itself otherwise, unused by the ``"forcing"`` objective).
     """
 
+    # What the replay reads beside the weights, and what fixes the number of kernels that a
+    # model file's weights must match.
     _replay_params = (
-        "formulation", "alpha_z", "beta_z", "alpha_phase", "alpha_goal", "convergence"
+        "formulation", "alpha_z", "beta_z", "alpha_phase", "alpha_goal", "convergence",
+        "n_basis", "hold", "hold_kernel", "learner",
     )
 
     def __init__(
