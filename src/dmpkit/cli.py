@@ -104,7 +104,7 @@ def _check_output(output: str, inputs: Sequence[str], suffixes: Sequence[str]) -
     suffix = Path(output).suffix.lower()
     if suffix not in suffixes:
         raise CommandError(
-            f"-o {output}: the output must end in {' or '.join(suffixes)}, got "
+            f"-o {output}: the path must end in {' or '.join(suffixes)}, got "
             f"{suffix or 'no suffix'!r}"
         )
 
