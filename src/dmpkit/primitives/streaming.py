@@ -25,8 +25,9 @@ sample. Two incremental learners are offered:
   regressor gate times amplitude), growing its own receptive fields. The target needs the goal,
   which must then be given up front. RFWR adapts its distance metrics and forgetting factors by a
   fixed step per update, so the number of updates per second of movement, not only the data,
-  decides what it learns: fed every sample, a 10 s reach recorded at 1e5 samples collapsed to one
-  field spanning the whole movement (40 % of the extent off) where 1e3 samples gave 2.6 %. The
+  decides what it learns: fed every sample, a synthesised 10 s two-DOF reach recorded at 1e4
+  samples collapsed to one field spanning the whole movement (122 % of the extent off) where 1e3
+  samples gave 7.6 %. The
   samples are therefore averaged over time bins of ``duration / RFWR_ROWS`` (phase, gate and
   target alike) and each bin is one update: at most :data:`RFWR_ROWS` updates per expected
   duration whatever the sampling rate. A recording sampled more coarsely gives one row per
