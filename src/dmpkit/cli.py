@@ -10,6 +10,7 @@ does not support is refused in one line.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -85,9 +86,36 @@ MODEL_CHOICES = ("dmp", "rhythmic", "promp", "prodmp")
 """``fit --model``: a DiscreteDMP, a RhythmicDMP, a ProMP or a ProDMP."""
 PROBABILISTIC = ("ProMP", "ProDMP")
 """The model types that are distributions over trajectories (``plot`` draws their band)."""
+MODEL_SUFFIXES = (".json",)
+"""What ``fit -o`` writes: the JSON model file."""
+TRAJECTORY_SUFFIXES = (".csv", ".npz")
+"""What ``rollout -o`` writes (:func:`~dmpkit.data.io.write_trajectory`)."""
+FIGURE_SUFFIXES = (".png",)
+"""What ``plot -o`` writes: the figure is rendered to PNG bytes, whatever the name says."""
 MAX_DPI = 600
 """Largest ``plot --dpi``: print quality; the overview figure is then about 6600 x 6700 pixels
 (a 170 MiB image buffer), and 100000 dpi would ask for terabytes."""
+
+
+def _check_output(output: str, inputs: Sequence[str], suffixes: Sequence[str]) -> None:
+    """Refuse an output with a suffix other than ``suffixes``, or that is one of the inputs.
+
+    The same file is recognised by its resolved path and, for files that exist, by
+    :func:`os.path.samefile` (a hard link or another spelling of the same path).
+    """
+    target = Path(output).resolve()
+    for path in inputs:
+        same = Path(path).resolve() == target
+        if not same and os.path.exists(path) and target.exists():
+            same = os.path.samefile(path, target)
+        if same:
+            raise CommandError(f"-o {output} is the input {path}: writing it would overwrite it")
+    suffix = Path(output).suffix.lower()
+    if suffix not in suffixes:
+        raise CommandError(
+            f"-o {output}: the path must end in {' or '.join(suffixes)}, got "
+            f"{suffix or 'no suffix'!r}"
+        )
 
 
 def _option(dest: str) -> str:
@@ -203,6 +231,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
     args.model = args.model or "dmp"
     args.rhythmic = args.model == "rhythmic"
     if args.model in ("promp", "prodmp"):
+        _check_output(args.output, args.demos, MODEL_SUFFIXES)
         demos, names = _read_demos(args)
         _fit_probabilistic(args, demos, names)
         return
@@ -220,6 +249,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
     options = {}
     if args.forcing_weight is not None:
         options["forcing_weight"] = _forcing_weight(args.forcing_weight)
+    _check_output(args.output, args.demos, MODEL_SUFFIXES)
 
     demos, names = _read_demos(args)
     learner = args.learner or "ridge"
@@ -260,6 +290,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
 
 def cmd_rollout(args: argparse.Namespace) -> None:
     """Run ``dmpkit rollout``: replay a model file and write the trajectory."""
+    _check_output(args.output, [args.model], TRAJECTORY_SUFFIXES)
     model = _load_model(args.model)
     traj = _replay(args, model)
     # The model's DOF names (from its demonstration's header) name the columns.
@@ -277,6 +308,7 @@ def cmd_plot(args: argparse.Namespace) -> None:
         ) from None
     if not 10 <= args.dpi <= MAX_DPI:
         raise CommandError(f"--dpi must be between 10 and {MAX_DPI}, got {args.dpi}")
+    _check_output(args.output, args.inputs, FIGURE_SUFFIXES)
     trajectories, models, bands = [], [], []
     for path in args.inputs:
         label = Path(path).stem
@@ -615,6 +647,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"dmpkit {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError as exc:
+        if _stdout_closed():
+            return _broken_pipe()
+        print(f"dmpkit {args.command}: error: {error_line(exc)}", file=sys.stderr)
+        return 1
     except Exception as exc:  # every error reaches the user as one line
         if args.debug:
             import traceback
@@ -622,10 +659,47 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         print(f"dmpkit {args.command}: error: {error_line(exc)}", file=sys.stderr)
         return 1
-    for w in caught:
-        if not issubclass(w.category, (RuntimeWarning, DeprecationWarning)) or args.debug:
-            message = " ".join(str(w.message).split())
-            print(f"dmpkit {args.command}: warning: {message}", file=sys.stderr)
+    try:
+        for w in caught:
+            if not issubclass(w.category, (RuntimeWarning, DeprecationWarning)) or args.debug:
+                message = " ".join(str(w.message).split())
+                print(f"dmpkit {args.command}: warning: {message}", file=sys.stderr)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return _broken_pipe()
+    return 0
+
+
+def _stdout_closed() -> bool:
+    """Whether stdout's reader has gone (another pipe's ``BrokenPipeError`` is an error).
+
+    The write end of a pipe without a reader polls as an error; where ``poll`` is missing
+    (Windows), a ``BrokenPipeError`` is taken to be stdout's.
+    """
+    import select
+
+    if not hasattr(select, "poll"):  # pragma: no cover - Windows
+        return True
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        events = poller.poll(0)
+    except (OSError, ValueError, AttributeError):  # no file descriptor behind stdout
+        return False
+    return any(event & (select.POLLERR | select.POLLHUP) for _, event in events)
+
+
+def _broken_pipe() -> int:
+    """Exit quietly when the reader of stdout has gone (``dmpkit rollout ... | head``).
+
+    The work is done; as the Python documentation on SIGPIPE recommends, stdout is pointed at
+    ``os.devnull`` so that the interpreter's final flush raises no second ``BrokenPipeError``.
+    """
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # no file descriptor behind stdout (captured in a test)
+        pass
     return 0
 
 

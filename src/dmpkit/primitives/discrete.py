@@ -253,6 +253,13 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         ``forcing_weight`` itself otherwise, unused by the ``"forcing"`` objective).
     """
 
+    # What the replay reads beside the weights, and what fixes the number of kernels that a
+    # model file's weights must match.
+    _replay_params = (
+        "formulation", "alpha_z", "beta_z", "alpha_phase", "alpha_goal", "convergence",
+        "n_basis", "hold", "hold_kernel", "learner",
+    )
+
     def __init__(
         self,
         n_basis: int = 50,
@@ -771,7 +778,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             return runner._replay(dt, n_steps)
         states = phase_on_grid(plan.system, n_steps, dt, tau)
         u, du = plan.forcing_on_grid(states, plan.system.rates(states, tau), goal, start)
-        _check_forcing(u, du, plan)
+        _check_forcing(u, du, plan, goal, start)
         vel = plan.form.velocity_form
         phi, gamma = step_matrices(plan.alpha_z, plan.beta_z, tau, dt)
         forcing = (u[:-1], du[:-1], u[1:], du[1:])

@@ -30,6 +30,7 @@ from dmpkit._validation import (
     bounded_float,
     bounded_scalar,
     finite_learned,
+    flag,
     positive_float,
     positive_vector,
     runner_step,
@@ -219,6 +220,7 @@ class RhythmicRunner:
             if alpha_filter is None
             else positive_float(alpha_filter, "alpha_filter")
         )
+        filter_changes = flag(filter_changes, "filter_changes")
         self._build(dmp, tau, r, g, offsets, phase, y0, yd0, alpha if filter_changes else None)
 
     def _build(self, dmp, tau, amplitude, baseline, phase_offsets, phase, y, yd, alpha) -> None:
