@@ -32,7 +32,8 @@ from dmpkit.learning.lwr import LEARNERS as DISCRETE_LEARNERS
 from dmpkit.numerics import quaternion as quat
 from dmpkit.primitives.cartesian import SCALINGS, CartesianDMP, PeriodicCartesianDMP
 from dmpkit.primitives.discrete import DiscreteDMP
-from dmpkit.primitives.formulations import FORMULATIONS
+from dmpkit.primitives.discrete_transport import transport_weights
+from dmpkit.primitives.formulations import FORMULATIONS, get_formulation
 from dmpkit.primitives.rhythmic import AMPLITUDES, BASELINES, RhythmicDMP
 from dmpkit.primitives.rhythmic import LEARNERS as RHYTHMIC_LEARNERS
 from dmpkit.primitives.rhythmic_dmp import width_scale_of
@@ -157,6 +158,13 @@ def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
     state["duration"] = float(model.duration_)
     if hasattr(model, "forcing_weight_"):
         state["forcing_weight"] = _floats(model.forcing_weight_)
+    if get_formulation(config.formulation).transport:
+        # Derived from the kernels and gains (a fit of its own), written for readers that replay
+        # the file without dmpkit, e.g. the C++ runner; loading recomputes it.
+        state["transport"] = _floats(transport_weights(
+            config.phase_system, config.alpha_z, config.beta_z, config.convergence,
+            model.centres_, model.widths_,
+        ))
     return h, state
 
 
@@ -190,6 +198,9 @@ DISCRETE_TYPE = ModelType(
         "duration": _POSITIVE,
         # Files from before it: the fit's forcing weight of each DOF is not known.
         "forcing_weight": Field("array", ("D",), required=False, nonnegative=True),
+        # The minjerk formulation's transport weights, for readers without dmpkit (the C++
+        # runner); files from before it lack them, and loading ignores them.
+        "transport": Field("array", ("K",), required=False),
     },
     _encode_discrete,
     _decode_discrete,
