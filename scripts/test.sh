@@ -7,6 +7,11 @@ if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
         apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
             libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null
     fi
+    # The C++ runner's comparison (tests/test_cpp_runner.py) builds cpp/ with CMake.
+    if ! command -v cmake >/dev/null 2>&1 || ! command -v c++ >/dev/null 2>&1; then
+        apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+            cmake g++ >/dev/null
+    fi
 fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip

@@ -100,82 +100,94 @@ def _pose(t, s):
                  s.angular_acceleration]
 
 
+def _step_lengths(scenario: str, dt: float, n: int) -> list[float]:
+    return [dt * FACTORS[k % 3] if scenario == "modulated" else dt for k in range(n)]
+
+
+def _discrete_states(model, mod: bool, steps: list[float]) -> list:
+    r = model.start(filter_changes=mod)
+    goal = model.goal_ + 0.3 * np.arange(1, model.n_dof_ + 1)
+    coupling = 2.0 - np.arange(model.n_dof_, dtype=float)
+    rows = [np.r_[r.t, r.y, r.yd, r.ydd]]
+    for k, h in enumerate(steps):
+        kw = {}
+        if mod:
+            if k == 2000:
+                r.set_goal(goal)
+            if k == 6000:
+                r.set_duration(1.5 * r.duration)
+            if 3000 <= k < 4000:
+                kw["coupling"] = coupling
+            if 3500 <= k < 4500:
+                kw["phase_coupling"] = 0.2
+            if 5000 <= k < 5500:
+                kw.update(measured=r.y + 0.05, alpha_phase_stop=10.0, alpha_pull=1.0)
+        y, yd, ydd = r.step(h, **kw)
+        rows.append(np.r_[r.t, y, yd, ydd])
+    return rows
+
+
+def _rhythmic_states(model, mod: bool, steps: list[float]) -> list:
+    r = model.start()
+    coupling = 3.0 - np.arange(model.n_dof_, dtype=float)
+    rows = [np.r_[r.t, r.y, r.yd, r.ydd]]
+    for k, h in enumerate(steps):
+        kw = {}
+        if mod:
+            if k == 2000:
+                r.set_amplitude(1.5 * model.amplitude_)
+            if k == 3000:
+                r.set_baseline(model.baseline_ + 0.2)
+            if k == 4000:
+                r.set_period(0.8 * r.period)
+            if 5000 <= k < 6000:
+                kw["coupling"] = coupling
+            if 6000 <= k < 7000:
+                kw["phase_coupling"] = 0.1
+        y, yd, ydd = r.step(h, **kw)
+        rows.append(np.r_[r.t, y, yd, ydd])
+    return rows
+
+
+def _pose_states(model, mod: bool, steps: list[float]) -> list:
+    cartesian = isinstance(model, CartesianDMP)
+    similarity = cartesian and model.scaling == "similarity"
+    if cartesian:
+        r = model.start(filter_changes=mod and not similarity)
+        goal_position = model.goal_position_ + np.array([0.1, -0.05, 0.02])
+        goal_orientation = quat.product(
+            quat.exp(np.array([0.1, 0.2, -0.1])), model.goal_orientation_
+        )
+    else:
+        r = model.start()
+    coupling = np.array([1.0, -0.5, 0.2, 0.3, -0.2, 0.1])
+    rows = [_pose(0.0, r.state)]
+    t = 0.0
+    for k, h in enumerate(steps):
+        kw = {}
+        if mod:
+            if cartesian and k == 2000 and not similarity:
+                r.set_goal(goal_position, goal_orientation)
+            if cartesian and 3500 <= k < 4500:
+                kw["phase_coupling"] = 0.2
+            if 3000 <= k < 4000:
+                kw["coupling"] = coupling
+        state = r.step(h, **kw)
+        t += h
+        rows.append(_pose(t, state))
+    return rows
+
+
 def python_states(path: Path, scenario: str, dt: float, n: int) -> np.ndarray:
     """The Python runner's states on the stepper's schedule (cpp/tests/stepper.cpp)."""
     model = load_model(path)
-    name = type(model).__name__
+    steps = _step_lengths(scenario, dt, n)
     mod = scenario == "modulated"
-
-    def h(k):
-        return dt * FACTORS[k % 3] if mod else dt
-
-    rows = []
-    if name == "DiscreteDMP":
-        r = model.start(filter_changes=mod)
-        goal = model.goal_ + 0.3 * np.arange(1, model.n_dof_ + 1)
-        coupling = 2.0 - np.arange(model.n_dof_, dtype=float)
-        rows.append(np.r_[r.t, r.y, r.yd, r.ydd])
-        for k in range(n):
-            kw = {}
-            if mod:
-                if k == 2000:
-                    r.set_goal(goal)
-                if k == 6000:
-                    r.set_duration(1.5 * r.duration)
-                if 3000 <= k < 4000:
-                    kw["coupling"] = coupling
-                if 3500 <= k < 4500:
-                    kw["phase_coupling"] = 0.2
-                if 5000 <= k < 5500:
-                    kw.update(measured=r.y + 0.05, alpha_phase_stop=10.0, alpha_pull=1.0)
-            y, yd, ydd = r.step(h(k), **kw)
-            rows.append(np.r_[r.t, y, yd, ydd])
-    elif name == "RhythmicDMP":
-        r = model.start()
-        coupling = 3.0 - np.arange(model.n_dof_, dtype=float)
-        rows.append(np.r_[r.t, r.y, r.yd, r.ydd])
-        for k in range(n):
-            kw = {}
-            if mod:
-                if k == 2000:
-                    r.set_amplitude(1.5 * model.amplitude_)
-                if k == 3000:
-                    r.set_baseline(model.baseline_ + 0.2)
-                if k == 4000:
-                    r.set_period(0.8 * r.period)
-                if 5000 <= k < 6000:
-                    kw["coupling"] = coupling
-                if 6000 <= k < 7000:
-                    kw["phase_coupling"] = 0.1
-            y, yd, ydd = r.step(h(k), **kw)
-            rows.append(np.r_[r.t, y, yd, ydd])
-    else:
-        cartesian = name == "CartesianDMP"
-        similarity = cartesian and model.scaling == "similarity"
-        if cartesian:
-            r = model.start(filter_changes=mod and not similarity)
-            goal_position = model.goal_position_ + [0.1, -0.05, 0.02]
-            goal_orientation = quat.product(
-                quat.exp(np.array([0.1, 0.2, -0.1])), model.goal_orientation_
-            )
-        else:
-            r = model.start()
-        coupling = np.array([1.0, -0.5, 0.2, 0.3, -0.2, 0.1])
-        rows.append(_pose(0.0, r.state))
-        t = 0.0
-        for k in range(n):
-            kw = {}
-            if mod:
-                if cartesian and k == 2000 and not similarity:
-                    r.set_goal(goal_position, goal_orientation)
-                if cartesian and 3500 <= k < 4500:
-                    kw["phase_coupling"] = 0.2
-                if 3000 <= k < 4000:
-                    kw["coupling"] = coupling
-            state = r.step(h(k), **kw)
-            t += h(k)
-            rows.append(_pose(t, state))
-    return np.array(rows)
+    if isinstance(model, DiscreteDMP):
+        return np.array(_discrete_states(model, mod, steps))
+    if isinstance(model, RhythmicDMP):
+        return np.array(_rhythmic_states(model, mod, steps))
+    return np.array(_pose_states(model, mod, steps))
 
 
 def _run(stepper: Path, path: Path, scenario: str, dt: float, out: Path):

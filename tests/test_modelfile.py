@@ -92,7 +92,8 @@ def test_every_hyperparameter_and_learned_attribute_is_saved(fitted):
     params = set(inspect.signature(DiscreteDMP.__init__).parameters) - {"self"}
     assert set(data["hyperparameters"]) == params
     learned = {k for k in vars(fitted) if k.endswith("_") and not k.startswith("_")}
-    assert {k.rstrip("_") for k in learned} - {"dof_names"} == set(data["learned"])
+    # "transport" (minjerk only) is derived from the kernels, written for readers without dmpkit.
+    assert {k.rstrip("_") for k in learned} - {"dof_names"} == set(data["learned"]) - {"transport"}
     assert data["dof_names"] == fitted.dof_names_
 
 
