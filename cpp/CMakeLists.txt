@@ -20,6 +20,13 @@ if(DMPKIT_BUILD_TESTS)
   endif()
 endif()
 
+option(DMPKIT_BUILD_BENCHMARKS "Build the step-time benchmark (benchmarks/cpp_runner.py)" OFF)
+if(DMPKIT_BUILD_BENCHMARKS)
+  add_executable(dmpkit_step_time benchmarks/step_time.cpp)
+  target_link_libraries(dmpkit_step_time PRIVATE dmpkit)
+  target_compile_options(dmpkit_step_time PRIVATE -O2)
+endif()
+
 install(DIRECTORY include/dmpkit DESTINATION include)
 install(TARGETS dmpkit EXPORT dmpkitTargets)
 install(EXPORT dmpkitTargets NAMESPACE dmpkit:: DESTINATION lib/cmake/dmpkit)

@@ -28,6 +28,7 @@
 namespace dmpkit {
 
 constexpr double kMinExponent = -40.0;  // kernel exponents are floored here, as in dmpkit
+constexpr double kRelevance = 37.0;     // kernels this far below the largest are skipped
 
 // The canonical system: exponential (tau dx/dt = -alpha x, x(0) = 1; phase and gate x), or the
 // second-order system of Schaal (2006), Eq. 5, with goal 1 (phase x, gate v, from rest at 0).
@@ -415,9 +416,20 @@ class DiscreteRunner {
     const double s = x[0], ds = rates[0], gate = x[sys_.gate], dgate = rates[sys_.gate];
     double total = 0.0, dtotal = 0.0, tr = 0.0, dtr = 0.0;
     for (std::size_t j = 0; j < n_; ++j) shape_[j] = dshape_[j] = 0.0;
+    // Kernels below exp(-kRelevance) of the largest change no digit of the normalised average
+    // and are skipped, as in dmpkit's online step; where every kernel is near the floor, all
+    // count (each at least exp(kMinExponent)).
+    double highest = kMinExponent;
     for (std::size_t i = 0; i < k_; ++i) {
       double d = s - m_.centres[i];
-      double psi = std::exp(std::fmax(-m_.widths[i] * d * d, kMinExponent));
+      highest = std::fmax(highest, -m_.widths[i] * d * d);
+    }
+    const double cutoff = highest - kRelevance >= kMinExponent ? highest - kRelevance : -INFINITY;
+    for (std::size_t i = 0; i < k_; ++i) {
+      double d = s - m_.centres[i];
+      double exponent = -m_.widths[i] * d * d;
+      if (exponent < cutoff) continue;
+      double psi = std::exp(std::fmax(exponent, kMinExponent));
       double dpsi = (-2.0 * m_.widths[i]) * d * psi;
       total += psi;
       dtotal += dpsi;
