@@ -1,7 +1,7 @@
 // Example ROS 2 node: step a dmpkit model file with the header-only C++ runner and stream it.
 //
-//   ros2 run dmpkit_ros2_example dmpkit_runner --ros-args -p model_file:=/path/model.json \
-//       -p rate_hz:=500.0
+//   ros2 run dmpkit_ros2_example dmpkit_runner --ros-args -p model_file:=/path/model.json
+//       -p rate_hz:=500.0     (one command line)
 //
 // Joint models (DiscreteDMP, RhythmicDMP) publish sensor_msgs/JointState on ~/desired (names
 // from the file's dof_names; position, velocity, and the acceleration in `effort`). Pose models
