@@ -241,3 +241,36 @@ def test_the_spring_integral_of_an_uneven_grid_is_the_step_by_step_one():
         expected.append(phi[0, 0] * expected[-1] + drive[0])
     expected = np.array(expected)
     np.testing.assert_allclose(z, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+
+
+def test_fits_run_their_blas_on_one_thread_and_restore_the_users_threads():
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    from dmpkit._jit import _blas_controllers, single_thread_blas
+
+    libraries = _blas_controllers()
+    if not libraries:
+        pytest.skip("no BLAS with thread controls loaded")
+    seen = []
+    original = discrete.replay_fit_operator
+
+    def recording(*args, **kwargs):
+        seen.append([lib.get_num_threads() for lib in libraries])
+        return original(*args, **kwargs)
+
+    t = np.linspace(0.0, 1.0, 400)
+    y = np.c_[np.sin(2.0 * t), t**2]
+    with threadpoolctl.threadpool_limits(limits=2, user_api="blas"):
+        users = [lib.get_num_threads() for lib in libraries]
+        discrete.replay_fit_operator = recording
+        try:
+            DiscreteDMP(20).fit(t, y)
+        finally:
+            discrete.replay_fit_operator = original
+        assert seen == [[1] * len(libraries)]
+        assert [lib.get_num_threads() for lib in libraries] == users
+        # Nested holders: the outer exit restores, the inner leaves the limit in place.
+        with single_thread_blas:
+            with single_thread_blas:
+                pass
+            assert all(lib.get_num_threads() == 1 for lib in libraries)
+        assert [lib.get_num_threads() for lib in libraries] == users

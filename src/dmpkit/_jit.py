@@ -13,7 +13,9 @@ a control tick.
 
 from __future__ import annotations
 
+import functools
 import os
+import threading
 from pathlib import Path
 
 try:
@@ -98,3 +100,81 @@ def warm(kernel, arguments) -> None:
 def signatures(kernel) -> int:
     """Return the number of compiled specialisations of ``kernel`` (0 without numba)."""
     return len(kernel.signatures) if USE_NUMBA else 0
+
+
+# ---------------------------------------------------------------------- BLAS threads
+_blas_lock = threading.Lock()
+_blas_depth = 0
+_blas_saved: list[tuple[object, int]] = []
+_blas_libraries: list | None = None
+
+
+def _blas_controllers() -> list:
+    """Return the thread controls of every BLAS loaded in the process (numpy's, scipy's).
+
+    scipy.linalg is imported first, so its own OpenBLAS (which numba's compiled products call
+    too) is loaded when the libraries are listed. Without threadpoolctl: no controls.
+    """
+    global _blas_libraries
+    if _blas_libraries is None:
+        import scipy.linalg  # noqa: F401  (loads scipy's BLAS before the libraries are listed)
+
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # pragma: no cover - threadpoolctl is a dependency
+            _blas_libraries = []
+        else:
+            _blas_libraries = [
+                lib for lib in ThreadpoolController().lib_controllers if lib.user_api == "blas"
+            ]
+    return _blas_libraries
+
+
+class _SingleThreadBlas:
+    """Context manager and decorator: every BLAS of the process on one thread while it is held.
+
+    Nested and concurrent holders share one limit: the first sets it, the last restores the
+    thread counts it found.
+    """
+
+    def __enter__(self) -> None:
+        global _blas_depth
+        with _blas_lock:
+            if _blas_depth == 0:
+                _blas_saved.clear()
+                for lib in _blas_controllers():
+                    threads = lib.get_num_threads()
+                    if threads != 1:
+                        _blas_saved.append((lib, threads))
+                        lib.set_num_threads(1)
+            _blas_depth += 1
+
+    def __exit__(self, *exc) -> None:
+        global _blas_depth
+        with _blas_lock:
+            _blas_depth -= 1
+            if _blas_depth == 0:
+                for lib, threads in _blas_saved:
+                    lib.set_num_threads(threads)
+                _blas_saved.clear()
+
+    def __call__(self, func):
+        @functools.wraps(func)
+        def limited(*args, **kwargs):
+            with self:
+                return func(*args, **kwargs)
+
+        return limited
+
+
+single_thread_blas = _SingleThreadBlas()
+"""Run the small linear algebra of a fit or solve with every BLAS on one thread.
+
+Use as ``with single_thread_blas:`` or as the decorator ``@single_thread_blas``. numpy and scipy
+each bring their own OpenBLAS with its own thread pool; a product in one followed by a solve in
+the other makes the two pools spin against each other (a Cholesky solve of 50 kernels and 30 DOF
+took 0.034 ms alone and 11-76 ms right after a numpy product on a 2-core machine), and a pool of
+several threads waits for any core another process keeps busy. dmpkit's fits are products of a
+few thousand rows with tens of columns, where a second thread gains little: on one thread they
+never wait. The user's own thread counts are restored on exit.
+"""

@@ -25,6 +25,7 @@ import numpy as np
 
 from dmpkit._deprecation import warn_deprecated
 from dmpkit._estimator import ParamsMixin
+from dmpkit._jit import single_thread_blas
 from dmpkit._validation import choice, vector
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics import quaternion as quat
@@ -157,6 +158,7 @@ class CartesianDMP(ParamsMixin):
             raise ValueError("this CartesianDMP is not fitted yet: call fit(t, positions, "
                              "quaternions) first")
 
+    @single_thread_blas
     def fit(
         self,
         t: np.ndarray | PoseTrajectory,

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from dmpkit._jit import single_thread_blas
 from dmpkit._validation import positive_float, vector
 from dmpkit.numerics import quaternion as quat
 from dmpkit.primitives.cartesian_pose import (
@@ -89,6 +90,7 @@ class PeriodicCartesianDMP:
             rest_orientation, "rest_orientation")
         return p, m
 
+    @single_thread_blas
     def fit(
         self,
         t: np.ndarray | PoseTrajectory,

@@ -47,7 +47,7 @@ import numpy as np
 from scipy.linalg import cho_solve
 
 from dmpkit._estimator import FittedMixin, ParamsMixin, check_dof_names, default_dof_names
-from dmpkit._jit import USE_NUMBA
+from dmpkit._jit import USE_NUMBA, single_thread_blas
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
     as_float_array,
@@ -402,6 +402,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
 
 
     # ------------------------------------------------------------------ learning
+    @single_thread_blas
     def fit(
         self,
         t: np.ndarray | Trajectory | Sequence[Trajectory],

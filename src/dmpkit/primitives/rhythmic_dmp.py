@@ -46,6 +46,7 @@ import numpy as np
 
 from dmpkit._deprecation import warn_deprecated
 from dmpkit._estimator import FittedMixin, ParamsMixin, check_dof_names, default_dof_names
+from dmpkit._jit import single_thread_blas
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
     bounded_float,
@@ -405,6 +406,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
 
 
     # ------------------------------------------------------------------ learning
+    @single_thread_blas
     def fit(
         self,
         t: np.ndarray | Trajectory,
