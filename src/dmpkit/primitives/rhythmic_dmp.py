@@ -562,6 +562,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
             cache[key] = dof_groups(m, offsets)
         return cache[key]
 
+    @single_thread_blas
     def limit_cycle_state(
         self,
         phase: float = 0.0,
@@ -595,6 +596,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         yz = np.linalg.solve(np.eye(2) - power, response)
         return yz[0], yz[1] / tau
 
+    @single_thread_blas
     def rollout(
         self,
         *,
@@ -659,6 +661,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
 
     # ------------------------------------------------------------------ online execution
+    @single_thread_blas
     def start(
         self,
         *,
