@@ -20,31 +20,26 @@ Measures, in one run, on synthetic data made here (stated as such):
    potential-field terms and movement_primitives' steering-angle term (its
    ``CouplingTermObstacleAvoidance3D``, point obstacles only: given the sphere's centre).
 
-BLAS runs single-threaded. Run: ``.venv/bin/python benchmarks/bench_cartesian.py``
-(``--quick`` for 100 layouts and fewer repeats).
+Runs in the environment it is started in (no thread variables, no pinning). Run:
+``.venv/bin/python benchmarks/bench_cartesian.py`` (``--quick`` for 100 layouts and fewer repeats).
 """
 
 from __future__ import annotations
 
-import os
+import argparse
+import time
+import warnings
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import numpy as np
+from _machine import cpu_description
 
-import argparse  # noqa: E402
-import time  # noqa: E402
-import warnings  # noqa: E402
-
-import numpy as np  # noqa: E402
-from _machine import cpu_description  # noqa: E402
-
-from dmpkit.experiments.poses_data import minimum_jerk, pose_demo, wiping_demo  # noqa: E402
-from dmpkit.experiments.poses_data import obstacle_layouts as layouts  # noqa: E402
-from dmpkit.numerics import quaternion as Q  # noqa: E402
-from dmpkit.primitives.cartesian import CartesianDMP, PeriodicCartesianDMP  # noqa: E402
-from dmpkit.primitives.obstacles import Obstacle, PotentialField, SteeringAngle  # noqa: E402
-from dmpkit.primitives.obstacles import rollout as rollout_with_terms  # noqa: E402
-from dmpkit.primitives.superposition import point_to_point_dmp  # noqa: E402
+from dmpkit.experiments.poses_data import minimum_jerk, pose_demo, wiping_demo
+from dmpkit.experiments.poses_data import obstacle_layouts as layouts
+from dmpkit.numerics import quaternion as Q
+from dmpkit.primitives.cartesian import CartesianDMP, PeriodicCartesianDMP
+from dmpkit.primitives.obstacles import Obstacle, PotentialField, SteeringAngle
+from dmpkit.primitives.obstacles import rollout as rollout_with_terms
+from dmpkit.primitives.superposition import point_to_point_dmp
 
 DT = 0.002
 N_BASIS = 50

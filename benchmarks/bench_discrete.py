@@ -10,18 +10,12 @@ Set-up (the benchmark environment; the peers are not dmpkit dependencies)::
     .venv/bin/pip install pydmps==0.2
     .venv/bin/python benchmarks/bench_discrete.py
 
-BLAS runs single-threaded for every library (set here before numpy loads): the products are
-small, and a multi-threaded BLAS on a shared 2-core machine measures scheduler contention.
+Runs in the environment it is started in (no thread variables, no pinning): the user's default.
+``run_all.py`` adds a pinned single-thread column and a column under a background load.
 Timings are the minimum over repeats of process CPU time.
 """
 
 from __future__ import annotations
-
-import os
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse
 import itertools

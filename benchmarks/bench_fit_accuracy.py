@@ -23,19 +23,14 @@ made here: 91 samples at 200 Hz, white noise of 0.1 % of the extent, the derivat
 and given) and compares the replays with the clean movement. The last rows give the fit times
 (minimum process CPU time of one fit, the configurations interleaved on 6 LASA demonstrations),
 on a sample count not fitted before and on a grid fitted before, and their ratio to the former
-default's (``--no-timing`` leaves them out).
-Timings depend on
-the machine; the accuracy figures do not.
+default's (``--no-timing`` leaves them out). Timings depend on the machine (measured in the
+environment the script is started in: no thread variables, no pinning); the accuracy figures do not.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import time
-
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 from _machine import cpu_description

@@ -17,24 +17,19 @@ The data are synthetic (a minimum-jerk reach plus a sine, uniformly sampled). Ru
 
 from __future__ import annotations
 
-import os
+import argparse
+import pickle
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import numpy as np
+from _machine import cpu_description
 
-import argparse  # noqa: E402
-import pickle  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-import tracemalloc  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import numpy as np  # noqa: E402
-from _machine import cpu_description  # noqa: E402
-
-from dmpkit import DiscreteDMP, Trajectory  # noqa: E402
-from dmpkit.data.io import _checked_rows, _find_header, read_csv, write_csv  # noqa: E402
-from dmpkit.primitives.streaming import StreamingDMP  # noqa: E402
+from dmpkit import DiscreteDMP, Trajectory
+from dmpkit.data.io import _checked_rows, _find_header, read_csv, write_csv
+from dmpkit.primitives.streaming import StreamingDMP
 
 
 def synthetic(n: int, n_dof: int) -> Trajectory:

@@ -13,28 +13,21 @@ pydmps is 0.2 (the version installed); its rhythmic DMP integrates by explicit E
 less work per step than dmpkit's exact Hermite step. Prints medians and the ratios
 pydmps / dmpkit (above 1: dmpkit is faster).
 
-BLAS runs single-threaded (set before numpy is imported). Run:
+Runs in the environment it is started in (no thread variables, no pinning). Run:
 ``.venv/bin/python benchmarks/bench_rhythmic.py`` (``--quick`` for fewer repeats).
 """
 
 from __future__ import annotations
 
-import os
+import argparse
+import time
 
-# Single-threaded BLAS for every contender: the matrices here are small, and on a loaded machine
-# BLAS threads make a 1000 x 25 product cost milliseconds instead of microseconds.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import numpy as np
+from _machine import cpu_description
+from pydmps.dmp_rhythmic import DMPs_rhythmic
 
-import argparse  # noqa: E402
-import time  # noqa: E402
-
-import numpy as np  # noqa: E402
-from _machine import cpu_description  # noqa: E402
-from pydmps.dmp_rhythmic import DMPs_rhythmic  # noqa: E402
-
-from dmpkit import DiscreteDMP  # noqa: E402
-from dmpkit.primitives.rhythmic import RhythmicDMP  # noqa: E402
+from dmpkit import DiscreteDMP
+from dmpkit.primitives.rhythmic import RhythmicDMP
 
 N_DOF = 30
 N_BASIS = 25
