@@ -4,26 +4,33 @@ The core (this package's numerics, learning, primitives and data layers) needs o
 scipy (numba, when installed, compiles its hot kernels); MuJoCo, matplotlib and the LASA data are
 imported only by the modules that use them (:mod:`dmpkit.robot`, :mod:`dmpkit.interface`,
 :mod:`dmpkit.experiments`, :mod:`dmpkit.data.lasa`).
+
+Importing :mod:`dmpkit` is quick: each name below is imported from its module when it is first
+used (``dmpkit.DiscreteDMP``, ``from dmpkit import DiscreteDMP``), so numpy, scipy and numba load
+with the first class or function that needs them.
 """
 
-from dmpkit._version import __version__
-from dmpkit.data.io import read_trajectory, write_trajectory
-from dmpkit.data.modelfile import load_model, save_model
-from dmpkit.data.trajectory import Trajectory
-from dmpkit.learning.rfwr import RFWR
-from dmpkit.primitives.cartesian import (
-    CartesianDMP,
-    CartesianRunner,
-    CoupledRunner,
-    PeriodicCartesianDMP,
-    PoseTrajectory,
-)
-from dmpkit.primitives.discrete import DegenerateAmplitudeWarning, DiscreteDMP, DiscreteRunner
-from dmpkit.primitives.events import EventRunner
-from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
-from dmpkit.primitives.sequence import Segment, Sequence, SequenceRunner
-from dmpkit.primitives.streaming import StreamingDMP
-from dmpkit.primitives.superposition import SuperposedRunner, Superposition
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from dmpkit._version import __version__
+    from dmpkit.data.io import read_trajectory, write_trajectory
+    from dmpkit.data.modelfile import load_model, save_model
+    from dmpkit.data.trajectory import Trajectory
+    from dmpkit.learning.rfwr import RFWR
+    from dmpkit.primitives.cartesian import (
+        CartesianDMP,
+        CartesianRunner,
+        CoupledRunner,
+        PeriodicCartesianDMP,
+        PoseTrajectory,
+    )
+    from dmpkit.primitives.discrete import DegenerateAmplitudeWarning, DiscreteDMP, DiscreteRunner
+    from dmpkit.primitives.events import EventRunner
+    from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
+    from dmpkit.primitives.sequence import Segment, Sequence, SequenceRunner
+    from dmpkit.primitives.streaming import StreamingDMP
+    from dmpkit.primitives.superposition import SuperposedRunner, Superposition
 
 __all__ = [
     "RFWR",
@@ -51,3 +58,47 @@ __all__ = [
     "save_model",
     "write_trajectory",
 ]
+
+#: Where each public name lives, read by :func:`__getattr__` on first use.
+_HOMES = {
+    "RFWR": "dmpkit.learning.rfwr",
+    "CartesianDMP": "dmpkit.primitives.cartesian",
+    "CartesianRunner": "dmpkit.primitives.cartesian",
+    "CoupledRunner": "dmpkit.primitives.cartesian",
+    "DegenerateAmplitudeWarning": "dmpkit.primitives.discrete",
+    "DiscreteDMP": "dmpkit.primitives.discrete",
+    "DiscreteRunner": "dmpkit.primitives.discrete",
+    "EventRunner": "dmpkit.primitives.events",
+    "PeriodicCartesianDMP": "dmpkit.primitives.cartesian",
+    "PoseTrajectory": "dmpkit.primitives.cartesian",
+    "RhythmicDMP": "dmpkit.primitives.rhythmic",
+    "RhythmicRunner": "dmpkit.primitives.rhythmic",
+    "Segment": "dmpkit.primitives.sequence",
+    "Sequence": "dmpkit.primitives.sequence",
+    "SequenceRunner": "dmpkit.primitives.sequence",
+    "StreamingDMP": "dmpkit.primitives.streaming",
+    "SuperposedRunner": "dmpkit.primitives.superposition",
+    "Superposition": "dmpkit.primitives.superposition",
+    "Trajectory": "dmpkit.data.trajectory",
+    "__version__": "dmpkit._version",
+    "load_model": "dmpkit.data.modelfile",
+    "read_trajectory": "dmpkit.data.io",
+    "save_model": "dmpkit.data.modelfile",
+    "write_trajectory": "dmpkit.data.io",
+}
+
+
+def __getattr__(name: str):
+    """Import a public name from its module on first use, and keep it here."""
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module 'dmpkit' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(home), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -14,26 +14,23 @@ a control tick.
 from __future__ import annotations
 
 import functools
+import importlib.util
 import os
+import sys
 import threading
 from pathlib import Path
-
-try:
-    import numba as _numba
-    from numba.core import config as _numba_config
-except ImportError:  # pragma: no cover - exercised where numba is absent
-    _numba = None
-    _numba_config = None
 
 
 def _flag(name: str) -> bool:
     return os.environ.get(name, "") not in ("", "0")
 
 
+# numba is imported when the first kernel is compiled, not with dmpkit (it takes longer to import
+# than the rest of the package's start together); its own switch is read from the environment.
 USE_NUMBA = (
-    _numba is not None
+    importlib.util.find_spec("numba") is not None
     and not _flag("DMPKIT_DISABLE_NUMBA")
-    and not _numba_config.DISABLE_JIT
+    and not _flag("NUMBA_DISABLE_JIT")
 )
 """Whether :func:`jit` compiles (numba importable and neither switch set)."""
 
@@ -67,22 +64,124 @@ def jit(func=None, *, inline: bool = False):
     be written the kernel is compiled without a disk cache. ``inline=True`` (``@jit(inline=True)``)
     marks a small kernel that other kernels call once per sample: numba inlines it into its
     callers, which saves the call and the reference counting of its array arguments.
+
+    With numba the result is a :class:`Kernel`: numba is imported, and the kernel handed to it,
+    when the kernel is first called or inspected.
     """
     if func is None:
         return lambda f: jit(f, inline=inline)
     if not USE_NUMBA:
         return func
+    return Kernel(func, inline)
+
+
+_announced = False
+
+
+def _announce(dispatcher) -> None:
+    """Say once per process, on standard error, that kernels are being compiled.
+
+    Said when a kernel is about to run with no compiled specialisation and none in the disk
+    cache: the first run on a machine (or after an upgrade of numba or dmpkit).
+    """
+    global _announced
+    if _announced or dispatcher.signatures:
+        return
+    try:
+        index = Path(dispatcher._cache._cache_file._index_path)
+        if index.exists():
+            return
+    except AttributeError:  # numba's cache layout changed, or no disk cache: say it anyway
+        pass
+    _announced = True
+    sys.stderr.write(
+        f"dmpkit: compiling kernels, once (cached in {cache_directory()})\n"
+    )
+    sys.stderr.flush()
+
+
+class Kernel:
+    """A function numba compiles when it is first called (see :func:`jit`).
+
+    Calls and attributes (``signatures``, ``py_func``, ...) go to the numba dispatcher, made on
+    first use. Before it is made, every kernel the function calls by a global name is made too and
+    bound in its module under that name, so numba compiles a caller against its callees'
+    dispatchers; once made, every global name of a loaded dmpkit module that held the kernel is
+    rebound to its dispatcher, so later calls pay nothing for the indirection.
+    """
+
+    def __init__(self, func, inline: bool) -> None:
+        self.py_func = func
+        self._inline = inline
+        self._dispatcher = None
+        functools.update_wrapper(self, func)
+
+    def dispatcher(self):
+        """Return numba's dispatcher of this kernel, made (not yet compiled) on first use."""
+        if self._dispatcher is None:
+            with _make_lock:
+                if self._dispatcher is None:
+                    self._dispatcher = _dispatcher(self.py_func, self._inline)
+                    # Later calls by those names go straight to numba's dispatcher.
+                    _rebind(self, self._dispatcher)
+        return self._dispatcher
+
+    def __call__(self, *args, **kwargs):
+        dispatcher = self._dispatcher
+        if dispatcher is None:
+            dispatcher = self.dispatcher()
+            _announce(dispatcher)
+        return dispatcher(*args, **kwargs)
+
+    def __getattr__(self, name):
+        if name.startswith("__") or name in ("py_func", "_inline", "_dispatcher"):
+            raise AttributeError(name)
+        return getattr(self.dispatcher(), name)
+
+
+_make_lock = threading.RLock()
+
+
+def _global_names(code) -> set[str]:
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if hasattr(const, "co_names"):
+            names |= _global_names(const)
+    return names
+
+
+def _dispatcher(func, inline: bool):
+    import numba
+    from numba.core import config
+
+    namespace = func.__globals__
+    for name in _global_names(func.__code__):
+        value = namespace.get(name)
+        if isinstance(value, Kernel):
+            namespace[name] = value.dispatcher()
     options = {"error_model": "numpy", "inline": "always" if inline else "never"}
     directory = cache_directory()
     if not _writable(directory):
-        return _numba.njit(cache=False, **options)(func)
-    # numba resolves a kernel's cache location when it is decorated, from config.CACHE_DIR.
-    saved = _numba_config.CACHE_DIR
-    _numba_config.CACHE_DIR = str(directory)
-    try:
-        return _numba.njit(cache=True, **options)(func)
-    finally:
-        _numba_config.CACHE_DIR = saved
+        made = numba.njit(cache=False, **options)(func)
+    else:
+        # numba resolves a kernel's cache location when it is decorated, from config.CACHE_DIR.
+        saved = config.CACHE_DIR
+        config.CACHE_DIR = str(directory)
+        try:
+            made = numba.njit(cache=True, **options)(func)
+        finally:
+            config.CACHE_DIR = saved
+    return made
+
+
+def _rebind(kernel: Kernel, made) -> None:
+    """Bind ``made`` wherever a loaded dmpkit module holds ``kernel`` under a global name."""
+    for name, module in list(sys.modules.items()):
+        if name == "dmpkit" or name.startswith("dmpkit."):
+            namespace = getattr(module, "__dict__", {})
+            for key, value in list(namespace.items()):
+                if value is kernel:
+                    namespace[key] = made
 
 
 def warm(kernel, arguments) -> None:
@@ -94,6 +193,8 @@ def warm(kernel, arguments) -> None:
     loop uses. The kernel must not mutate its arguments. Without numba this does nothing.
     """
     if USE_NUMBA and not kernel.signatures:
+        if isinstance(kernel, Kernel):
+            _announce(kernel.dispatcher())
         kernel(*arguments())
 
 

@@ -17,8 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from dmpkit.data.io import atomic_write, read_trajectory, with_derivatives, write_trajectory
-
 EPILOG = """examples:
   dmpkit fit demo.csv -o model.json
   dmpkit fit --rhythmic drumming.csv -o beat.json [--period 0.8]
@@ -130,6 +128,7 @@ def _forcing_weight(text: str) -> float | str:
 
 def cmd_fit(args: argparse.Namespace) -> None:
     """Run ``dmpkit fit``: learn a discrete or rhythmic DMP from a CSV or NPZ recording."""
+    from dmpkit.data.io import read_trajectory
     from dmpkit.data.modelfile import save_model
     from dmpkit.primitives.discrete import DEFAULT_FORMULATION, DiscreteDMP
     from dmpkit.primitives.rhythmic import RhythmicDMP
@@ -196,6 +195,8 @@ def cmd_fit(args: argparse.Namespace) -> None:
 
 def cmd_rollout(args: argparse.Namespace) -> None:
     """Run ``dmpkit rollout``: replay a model file and write the trajectory."""
+    from dmpkit.data.io import write_trajectory
+
     model = _load_model(args.model)
     traj = _replay(args, model)
     # The model's DOF names (from its demonstration's header) name the columns.
@@ -205,6 +206,8 @@ def cmd_rollout(args: argparse.Namespace) -> None:
 
 def cmd_plot(args: argparse.Namespace) -> None:
     """Run ``dmpkit plot``: draw a model's replay (PNG)."""
+    from dmpkit.data.io import atomic_write, read_trajectory, with_derivatives
+
     try:
         from dmpkit.interface.figures import plot_overview, png_bytes
     except ImportError as exc:

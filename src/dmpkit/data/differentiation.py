@@ -37,9 +37,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy.interpolate import make_smoothing_spline
 from scipy.linalg import cho_solve_banded, cholesky_banded
-from scipy.signal import savgol_filter
 
 from dmpkit._jit import USE_NUMBA, jit
 from dmpkit._validation import choice, positive_float, positive_int
@@ -242,6 +240,8 @@ def differentiate(
         window = min(window | 1, (len(t) - 1) | 1 if len(t) % 2 == 0 else len(t))
         order = min(3, window - 1)
         h = float(np.mean(np.diff(t)))
+        from scipy.signal import savgol_filter
+
         yd = savgol_filter(y, window, order, deriv=1, delta=h, axis=0, mode="interp")
         ydd = savgol_filter(y, window, order, deriv=2, delta=h, axis=0, mode="interp")
         return yd, ydd
@@ -259,6 +259,8 @@ def differentiate(
         duration = t[-1] - t[0]
         unit_t = (t - t[0]) / duration
         scale = _dof_scale(y)
+        from scipy.interpolate import make_smoothing_spline
+
         spline = make_smoothing_spline(unit_t, y / scale, lam=smoothing_weight(len(t), bandwidth))
         return (
             spline.derivative(1)(unit_t) * (scale / duration),

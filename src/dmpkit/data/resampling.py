@@ -9,12 +9,16 @@ with continuous velocity and acceleration.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
 from dmpkit._validation import as_float_array, positive_float
 from dmpkit.data.differentiation import with_derivatives
 from dmpkit.data.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from scipy.interpolate import PPoly
 
 __all__ = ["extend_to_rest", "quintic_hermite", "resample"]
 
@@ -44,6 +48,8 @@ def quintic_hermite(t: np.ndarray, y: np.ndarray, yd: np.ndarray, ydd: np.ndarra
     ]
     # PPoly wants coefficients of (t - t_i)^k, highest power first.
     c = np.stack([coef[k] / h**k for k in range(5, -1, -1)])
+    from scipy.interpolate import PPoly
+
     return PPoly(c, t, extrapolate=False)
 
 
@@ -112,6 +118,10 @@ def resample(trajectory: Trajectory, t_new: np.ndarray) -> Trajectory:
         poly = quintic_hermite(t, y, yd, ydd)
         return Trajectory(t_new, poly(t_new), poly(t_new, 1), poly(t_new, 2))
     if yd is not None:
+        from scipy.interpolate import CubicHermiteSpline
+
         spline = CubicHermiteSpline(t, y, yd, axis=0)
         return Trajectory(t_new, spline(t_new), spline.derivative(1)(t_new))
+    from scipy.interpolate import CubicSpline
+
     return Trajectory(t_new, CubicSpline(t, y, axis=0)(t_new))

@@ -13,7 +13,6 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.signal import lfilter
 
 from dmpkit._jit import jit
 
@@ -245,6 +244,8 @@ def propagate(
         zi[i] = -sum(a[r] * head[n + 1 + i - r] for r in range(i + 1, n + 1))
     out = np.empty((k_steps + 1, *head.shape[1:]))
     out[: n + 1] = head
+    from scipy.signal import lfilter
+
     out[n + 1 :], _ = lfilter([1.0], a, drive, axis=0, zi=zi)
     return out
 

@@ -27,7 +27,6 @@ References
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from dmpkit.numerics.basis import weighted_average
 
@@ -298,6 +297,8 @@ def estimate_period(
     grid = coarse + np.linspace(-half_width, half_width, 41)
     best = int(np.argmin([cost(p) for p in grid]))
     step = grid[1] - grid[0]
+    from scipy.optimize import minimize_scalar
+
     res = minimize_scalar(
         cost,
         bounds=(grid[best] - step, grid[best] + step),

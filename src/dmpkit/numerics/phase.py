@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
 import numpy as np
-from scipy.special import lambertw
 
 from dmpkit._validation import positive_float
 from dmpkit.numerics.linear import cached_hermite_step, propagate
@@ -58,6 +57,8 @@ def critical_convergence_u(fraction: float = 0.95) -> float:
     :math:`u = 4.743865` for 95 %, found with the Lambert W function.
     """
     remaining = 1.0 - fraction
+    from scipy.special import lambertw
+
     return float(np.real(-1.0 - lambertw(-remaining / np.e, k=-1)))
 
 

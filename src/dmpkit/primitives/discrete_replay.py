@@ -23,7 +23,6 @@ import threading
 import warnings
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
 from scipy.linalg.blas import daxpy, dger
 
 from dmpkit._jit import USE_NUMBA
@@ -567,6 +566,8 @@ def _densify_rows(system, tau, times, n_recorded, dense, s, gate, target):
     recording (``times[n_recorded:]``) are kept as they are.
     """
     t_dense = np.linspace(0.0, times[n_recorded - 1], dense)
+    from scipy.interpolate import make_interp_spline
+
     spline = make_interp_spline(times[:n_recorded], target[:n_recorded], k=min(3, n_recorded - 1))
     states = phase_at(system, t_dense, tau)
     return (
