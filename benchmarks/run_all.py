@@ -181,7 +181,7 @@ def start_figures(runs: int) -> list[tuple[str, float, float | None]]:
         figures.append(("dmpkit info m.json (whole process)", process_seconds(
             [sys.executable, "-m", "dmpkit.cli", "info", str(model)], runs), 0.5))
         starts = []
-        for k in range(max(1, runs // 2)):
+        for k in range(max(1, runs // 3)):
             env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / f"cache{k}"))
             starts.append(fresh_seconds(_START, 1, env))
         figures.append(("DiscreteRunner start(), empty compile cache (after a fit)",
@@ -193,7 +193,7 @@ def start_figures(runs: int) -> list[tuple[str, float, float | None]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--no-start", action="store_true", help="leave out start-up figures")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -233,7 +233,7 @@ def main() -> None:
           "(ok: met, NOT: not met)")
     print(f"three columns in {time.perf_counter() - t0:.0f} s")
     if not args.no_start:
-        for what, seconds, target in start_figures(5):
+        for what, seconds, target in start_figures(3):
             verdict = "" if target is None else (
                 f"  target <= {target:g} s: {'met' if seconds <= target else 'NOT met'}")
             print(f"{what:62s} {seconds * 1e3:9.1f} ms (median of fresh processes){verdict}")

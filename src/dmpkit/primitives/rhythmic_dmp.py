@@ -661,7 +661,6 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
 
     # ------------------------------------------------------------------ online execution
-    @single_thread_blas
     def start(
         self,
         *,
@@ -695,13 +694,17 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         modulation_filter, alpha_modulation :
             Deprecated names of ``filter_changes`` and ``alpha_filter``.
         """
-        return RhythmicRunner(
-            self, period=period, frequency=frequency, amplitude=amplitude, baseline=baseline,
-            phase=phase, phase_offsets=phase_offsets, start=start, start_velocity=start_velocity,
-            filter_changes=filter_changes, alpha_filter=alpha_filter,
-            modulation_filter=modulation_filter, alpha_modulation=alpha_modulation,
-            _stacklevel=4,
-        )
+        # The runner's set-up (limit cycle, exact step matrices) with BLAS on one thread; a
+        # with block adds no frame, so deprecation warnings still point at the caller's line.
+        with single_thread_blas:
+            return RhythmicRunner(
+                self, period=period, frequency=frequency, amplitude=amplitude,
+                baseline=baseline, phase=phase, phase_offsets=phase_offsets, start=start,
+                start_velocity=start_velocity,
+                filter_changes=filter_changes, alpha_filter=alpha_filter,
+                modulation_filter=modulation_filter, alpha_modulation=alpha_modulation,
+                _stacklevel=4,
+            )
 
 
 # ---------------------------------------------------------------------- helpers
