@@ -125,13 +125,13 @@ def child(column: str, repeats: int) -> list[dict]:
     return json.loads(out.strip().splitlines()[-1])
 
 
-def fresh_seconds(code: str, runs: int, env: dict | None = None) -> float:
-    """Median over ``runs`` fresh processes of the seconds ``code`` prints as its last line."""
+def fresh_seconds(code: str, runs: int, env: dict | None = None, line: int = -1) -> float:
+    """Median over ``runs`` fresh processes of the seconds ``code`` prints on its line ``line``."""
     values = []
     for _ in range(runs):
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              check=True, env=env, cwd=HERE).stdout
-        values.append(float(out.strip().splitlines()[-1]))
+        values.append(float(out.strip().splitlines()[line]))
     return sorted(values)[len(values) // 2]
 
 
@@ -147,13 +147,15 @@ def process_seconds(argv: list[str], runs: int) -> float:
 
 _DATA = "from bench_discrete import demo_30dof; t, y = demo_30dof(); "
 _FIRST_OURS = (
-    "import time; " + _DATA + "from dmpkit import DiscreteDMP; "
-    "t0 = time.perf_counter(); DiscreteDMP(50).fit(t, y); print(time.perf_counter() - t0)"
+    "import time; " + _DATA + "t0 = time.perf_counter(); from dmpkit import DiscreteDMP; "
+    "t1 = time.perf_counter(); DiscreteDMP(50).fit(t, y); t2 = time.perf_counter(); "
+    "print(t2 - t1); print(t2 - t0)"
 )
 _FIRST_PEER = (
-    "import time; " + _DATA + "from movement_primitives.dmp import DMP; "
+    "import time; " + _DATA + "t0 = time.perf_counter(); from movement_primitives.dmp import DMP; "
     "p = DMP(n_dims=30, execution_time=1.0, dt=0.001, n_weights_per_dim=50); "
-    "t0 = time.perf_counter(); p.imitate(t, y); print(time.perf_counter() - t0)"
+    "t1 = time.perf_counter(); p.imitate(t, y); t2 = time.perf_counter(); "
+    "print(t2 - t1); print(t2 - t0)"
 )
 _IMPORT = "import time; t0 = time.perf_counter(); import dmpkit; print(time.perf_counter() - t0)"
 _START = (
@@ -166,8 +168,11 @@ def start_figures(runs: int) -> list[tuple[str, float, float | None]]:
     """First fits, imports and starts in fresh processes: (what, seconds, target seconds)."""
     figures = [
         ("first fit of a process, dmpkit (30 DOF, compile cache warm)",
-         fresh_seconds(_FIRST_OURS, runs), None),
+         fresh_seconds(_FIRST_OURS, runs, line=-2), None),
         ("first fit of a process, movement_primitives imitate",
+         fresh_seconds(_FIRST_PEER, runs, line=-2), None),
+        ("import and first fit of a process, dmpkit", fresh_seconds(_FIRST_OURS, runs), None),
+        ("import and first fit of a process, movement_primitives",
          fresh_seconds(_FIRST_PEER, runs), None),
         ("import dmpkit", fresh_seconds(_IMPORT, runs), 0.3),
         ("dmpkit --help (whole process)",
