@@ -113,3 +113,36 @@ def test_cache_directory_respects_numba_cache_dir(monkeypatch, tmp_path):
     monkeypatch.delenv("NUMBA_CACHE_DIR")
     monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
     assert cache_directory() == Path.home() / ".cache" / "dmpkit" / "numba"
+
+
+ANNOUNCED = r"""
+import numpy as np
+from dmpkit import DiscreteDMP
+t = np.linspace(0.0, 1.0, 201)
+DiscreteDMP(10).fit(t, np.column_stack([np.sin(t), t**2])).start().step(0.01)
+print("{}")
+"""
+
+
+def test_the_first_compilation_is_announced_once(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba-cache")
+    errors = []
+    for _ in range(2):
+        proc = subprocess.run([sys.executable, "-c", ANNOUNCED], env=env, capture_output=True,
+                              text=True, timeout=600, check=False)
+        assert proc.returncode == 0, proc.stderr
+        errors.append(proc.stderr)
+    # Compiled in the first process (said once), loaded from the cache in the second (silent).
+    assert errors[0].count("compiling kernels, once") == 1, errors[0]
+    assert "compiling kernels" not in errors[1], errors[1]
+
+
+def test_import_dmpkit_loads_no_numerical_library():
+    code = (
+        "import sys, dmpkit; print(sorted(m for m in ('numpy', 'scipy', 'numba') if m in "
+        "sys.modules)); dmpkit.DiscreteDMP; print('numpy' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True).stdout.split()
+    assert out == ["[]", "True"]
