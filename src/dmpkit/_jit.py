@@ -138,6 +138,20 @@ class Kernel:
             raise AttributeError(name)
         return getattr(self.dispatcher(), name)
 
+    def __reduce__(self):
+        # Pickled by reference, as a function is: its module's name for it (kernel or dispatcher).
+        return _by_name, (self.py_func.__module__, self.py_func.__qualname__)
+
+
+def _by_name(module: str, qualname: str):
+    """Return the object a module holds under a (dotted) qualified name."""
+    import importlib
+
+    value = importlib.import_module(module)
+    for part in qualname.split("."):
+        value = getattr(value, part)
+    return value
+
 
 _make_lock = threading.RLock()
 
