@@ -18,8 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from dmpkit.data.io import atomic_write, read_trajectory, with_derivatives, write_trajectory
-
 EPILOG = """examples:
   dmpkit fit demo.csv -o model.json
   dmpkit fit --rhythmic drumming.csv -o beat.json [--period 0.8]
@@ -290,6 +288,8 @@ def cmd_fit(args: argparse.Namespace) -> None:
 
 def cmd_rollout(args: argparse.Namespace) -> None:
     """Run ``dmpkit rollout``: replay a model file and write the trajectory."""
+    from dmpkit.data.io import write_trajectory
+
     _check_output(args.output, [args.model], TRAJECTORY_SUFFIXES)
     model = _load_model(args.model)
     traj = _replay(args, model)
@@ -300,6 +300,8 @@ def cmd_rollout(args: argparse.Namespace) -> None:
 
 def cmd_plot(args: argparse.Namespace) -> None:
     """Run ``dmpkit plot``: draw a model's replay (PNG)."""
+    from dmpkit.data.io import atomic_write, read_trajectory, with_derivatives
+
     try:
         from dmpkit.interface.figures import plot_overview, png_bytes
     except ImportError as exc:

@@ -46,6 +46,7 @@ import numpy as np
 
 from dmpkit._deprecation import warn_deprecated
 from dmpkit._estimator import FittedMixin, ParamsMixin, check_dof_names, default_dof_names
+from dmpkit._jit import single_thread_blas
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
     bounded_float,
@@ -405,6 +406,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
 
 
     # ------------------------------------------------------------------ learning
+    @single_thread_blas
     def fit(
         self,
         t: np.ndarray | Trajectory,
@@ -560,6 +562,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
             cache[key] = dof_groups(m, offsets)
         return cache[key]
 
+    @single_thread_blas
     def limit_cycle_state(
         self,
         phase: float = 0.0,
@@ -593,6 +596,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         yz = np.linalg.solve(np.eye(2) - power, response)
         return yz[0], yz[1] / tau
 
+    @single_thread_blas
     def rollout(
         self,
         *,
@@ -716,13 +720,17 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         modulation_filter, alpha_modulation :
             Deprecated names of ``filter_changes`` and ``alpha_filter``.
         """
-        return RhythmicRunner(
-            self, period=period, frequency=frequency, amplitude=amplitude, baseline=baseline,
-            phase=phase, phase_offsets=phase_offsets, start=start, start_velocity=start_velocity,
-            filter_changes=filter_changes, alpha_filter=alpha_filter,
-            modulation_filter=modulation_filter, alpha_modulation=alpha_modulation,
-            _stacklevel=4,
-        )
+        # The runner's set-up (limit cycle, exact step matrices) with BLAS on one thread; a
+        # with block adds no frame, so deprecation warnings still point at the caller's line.
+        with single_thread_blas:
+            return RhythmicRunner(
+                self, period=period, frequency=frequency, amplitude=amplitude,
+                baseline=baseline, phase=phase, phase_offsets=phase_offsets, start=start,
+                start_velocity=start_velocity,
+                filter_changes=filter_changes, alpha_filter=alpha_filter,
+                modulation_filter=modulation_filter, alpha_modulation=alpha_modulation,
+                _stacklevel=4,
+            )
 
 
 # ---------------------------------------------------------------------- helpers
