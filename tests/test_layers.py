@@ -38,6 +38,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("numerics", ("dmpkit.numerics",)),
     ("learning", ("dmpkit.learning",)),
     ("primitives", ("dmpkit.primitives",)),
+    ("differentiable", ("dmpkit.differentiable",)),
     ("io", ("dmpkit.data.io", "dmpkit.data.jsonfile", "dmpkit.data.modelfile", "dmpkit.data.lasa",
             "dmpkit.data.modeltypes", "dmpkit.data.bags", "dmpkit.data.hdf5", "dmpkit.data.frames",
             "dmpkit.data.recordings")),
