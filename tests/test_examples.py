@@ -32,6 +32,7 @@ def test_every_example_is_covered():
         "control_loop.py",
         "save_and_load.py",
         "noisy_encoders.py",
+        "neural_dmp.py",
     }
 
 
@@ -67,6 +68,16 @@ def test_noisy_encoders_gcv_comes_closer_with_smaller_accelerations(tmp_path):
                        r"([\d.]+) times", out)
     (_, fixed_error, fixed_peak), (_, gcv_error, gcv_peak) = found
     assert float(gcv_error) < float(fixed_error) and float(gcv_peak) < float(fixed_peak)
+
+
+def test_neural_dmp_learns_the_contexts(tmp_path):
+    pytest.importorskip("jax", reason="the autodiff extra (jax) is not installed")
+    out = run_example("neural_dmp.py", tmp_path)
+    initial = float(re.search(r"initial loss: (\S+)", out).group(1))
+    train, held_out = map(float, re.search(r"final loss: (\S+) \(training\), (\S+)", out).groups())
+    # Both fall well below the untrained network's loss; held-out contexts were never trained on.
+    assert train < 0.01 * initial and held_out < 0.1 * initial
+    assert (tmp_path / "neural_dmp_learning_curve.png").stat().st_size > 1000
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)

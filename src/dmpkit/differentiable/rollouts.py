@@ -266,14 +266,15 @@ def _integrate(grid: DMPGrid, u, du, goal, y0, z0):
     Returns ``y`` and ``z`` (T + 1, ...).
     """
     channel = U_Y if grid.velocity_form else U_Z
-    g = grid.gamma
+    dtype = jnp.result_type(u)
+    g = jnp.asarray(grid.gamma, dtype)
     c = 4 * channel
     drive = [
         g[r, c] * u[:-1] + g[r, c + 1] * du[:-1] + g[r, c + 2] * u[1:] + g[r, c + 3] * du[1:]
         + (g[r, 4 * GOAL] + g[r, 4 * GOAL + 2]) * goal
         for r in (0, 1)
     ]
-    (p00, p01), (p10, p11) = grid.phi
+    (p00, p01), (p10, p11) = jnp.asarray(grid.phi, dtype)
 
     def step(state, inputs):
         y, z = state
@@ -282,7 +283,10 @@ def _integrate(grid: DMPGrid, u, du, goal, y0, z0):
         return new, new
 
     shape = jnp.broadcast_shapes(jnp.shape(y0), jnp.shape(z0), jnp.shape(u)[1:])
-    start = (jnp.broadcast_to(y0, shape), jnp.broadcast_to(z0, shape))
+    start = (
+        jnp.broadcast_to(jnp.asarray(y0, dtype), shape),
+        jnp.broadcast_to(jnp.asarray(z0, dtype), shape),
+    )
     _, (ys, zs) = jax.lax.scan(step, start, (drive[0], drive[1]))
     return jnp.concatenate([start[0][None], ys]), jnp.concatenate([start[1][None], zs])
 
@@ -291,8 +295,22 @@ def _is_traced(x) -> bool:
     return isinstance(x, jax.core.Tracer)
 
 
+def _concrete_check(value, name: str, positive: bool = False) -> None:
+    """Refuse non-finite (or non-positive) values, where they are known (not while tracing)."""
+    if value is None or _is_traced(value):
+        return
+    array = np.asarray(value)
+    if not np.all(np.isfinite(array)) or (positive and not np.all(array > 0)):
+        raise ValueError(f"{name} must be {'positive and ' if positive else ''}finite")
+
+
 def _batch(grid_k: int | None, weights, goals, starts, durations, start_velocities):
     """Check the shapes (and, outside tracing, the values); return them as JAX arrays."""
+    _concrete_check(weights, "weights")
+    _concrete_check(goals, "goals")
+    _concrete_check(starts, "starts")
+    _concrete_check(start_velocities, "start_velocities")
+    _concrete_check(durations, "durations", positive=True)
     weights = jnp.asarray(weights)
     if weights.ndim != 3:
         raise ValueError(f"weights must have shape (N, D, K), got {weights.shape}")
@@ -315,11 +333,6 @@ def _batch(grid_k: int | None, weights, goals, starts, durations, start_velociti
     durations = jnp.asarray(durations, dtype)
     if durations.shape != (n,):
         raise ValueError(f"durations must have shape ({n},) (N,), got {durations.shape}")
-    if not _is_traced(durations) and not bool(jnp.all(jnp.isfinite(durations) & (durations > 0))):
-        raise ValueError("durations must be positive and finite")
-    for name, value in zip(("weights", "goals", "starts", "start_velocities"), out, strict=True):
-        if value is not None and not _is_traced(value) and not bool(jnp.all(jnp.isfinite(value))):
-            raise ValueError(f"{name} must be finite")
     return out[0], out[1], out[2], durations, out[3]
 
 
