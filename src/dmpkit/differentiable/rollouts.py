@@ -267,27 +267,31 @@ def _integrate(grid: DMPGrid, u, du, goal, y0, z0):
     """
     channel = U_Y if grid.velocity_form else U_Z
     dtype = jnp.result_type(u)
-    g = jnp.asarray(grid.gamma, dtype)
+    g = np.asarray(grid.gamma)
     c = 4 * channel
-    drive = [
-        g[r, c] * u[:-1] + g[r, c + 1] * du[:-1] + g[r, c + 2] * u[1:] + g[r, c + 3] * du[1:]
-        + (g[r, 4 * GOAL] + g[r, 4 * GOAL + 2]) * goal
-        for r in (0, 1)
-    ]
+    # The goal's (constant) drive, and the forcing input's Hermite weights of each row.
+    goal_drive = [(g[r, 4 * GOAL] + g[r, 4 * GOAL + 2]) * jnp.asarray(goal, dtype) for r in (0, 1)]
+    (g00, g01, g02, g03), (g10, g11, g12, g13) = (
+        [jnp.asarray(g[r, c + i], dtype) for i in range(4)] for r in (0, 1)
+    )
     (p00, p01), (p10, p11) = jnp.asarray(grid.phi, dtype)
 
-    def step(state, inputs):
-        y, z = state
-        dy, dz = inputs
-        new = (p00 * y + p01 * z + dy, p10 * y + p11 * z + dz)
-        return new, new
+    def step(carry, inputs):
+        # The drive is formed inside the step, from the input at both ends of it: no (T, ...)
+        # arrays of drives are materialised.
+        y, z, u0, du0 = carry
+        u1, du1 = inputs
+        y_new = p00 * y + p01 * z + g00 * u0 + g01 * du0 + g02 * u1 + g03 * du1 + goal_drive[0]
+        z_new = p10 * y + p11 * z + g10 * u0 + g11 * du0 + g12 * u1 + g13 * du1 + goal_drive[1]
+        return (y_new, z_new, u1, du1), (y_new, z_new)
 
+    u, du = jnp.asarray(u, dtype), jnp.asarray(du, dtype)
     shape = jnp.broadcast_shapes(jnp.shape(y0), jnp.shape(z0), jnp.shape(u)[1:])
     start = (
         jnp.broadcast_to(jnp.asarray(y0, dtype), shape),
         jnp.broadcast_to(jnp.asarray(z0, dtype), shape),
     )
-    _, (ys, zs) = jax.lax.scan(step, start, (drive[0], drive[1]))
+    _, (ys, zs) = jax.lax.scan(step, (*start, u[0], du[0]), (u[1:], du[1:]))
     return jnp.concatenate([start[0][None], ys]), jnp.concatenate([start[1][None], zs])
 
 
@@ -343,9 +347,11 @@ def _forcing(grid: DMPGrid, weights, goals, starts):
     if grid.transport is not None:
         weights = weights + (span / grid.stiffness)[..., None] * jnp.asarray(grid.transport, dtype)
     amplitude = span if grid.amplitude_scaled else grid.stiffness
-    basis, dbasis = jnp.asarray(grid.basis, dtype), jnp.asarray(grid.dbasis, dtype)
-    shape = jnp.einsum("tk,ndk->tnd", basis, weights)
-    dshape = jnp.einsum("tk,ndk->tnd", dbasis, weights)
+    # One product of the stacked basis (2 (T + 1), K) with the weights (K, N D).
+    n, d, k = weights.shape
+    stacked = jnp.asarray(np.concatenate([grid.basis, grid.dbasis]), dtype)
+    both = (stacked @ weights.reshape(n * d, k).T).reshape(2, -1, n, d)
+    shape, dshape = both[0], both[1]
     s, ds, gate, dgate = (jnp.asarray(v, dtype)[:, None, None]
                           for v in (grid.s, grid.ds, grid.gate, grid.dgate))
     u = gate * amplitude * shape + grid.spring * s * span
