@@ -3,8 +3,8 @@
 Tolerances: the JAX recursion runs the same exact step as ``DiscreteDMP.rollout`` in another
 order of operations (propagators in ``t / tau`` instead of ``t``, the recursion as a scan instead
 of an IIR filter), so the two differ by rounding error; measured at 3e-14 of the movement's
-extent for positions and 2e-11 of the peak acceleration (``schaal2003``, whose second-order phase
-is stepped separately), against the issue's 1e-9.
+extent for positions and 7e-11 of the peak acceleration (``schaal2003``, whose second-order phase
+is stepped separately; 1e-13 for the others), against the issue's 1e-9.
 """
 
 from __future__ import annotations

@@ -270,7 +270,10 @@ def _integrate(grid: DMPGrid, u, du, goal, y0, z0):
     g = np.asarray(grid.gamma)
     c = 4 * channel
     # The goal's (constant) drive, and the forcing input's Hermite weights of each row.
-    goal_drive = [(g[r, 4 * GOAL] + g[r, 4 * GOAL + 2]) * jnp.asarray(goal, dtype) for r in (0, 1)]
+    goal_drive = [
+        jnp.asarray(g[r, 4 * GOAL] + g[r, 4 * GOAL + 2], dtype) * jnp.asarray(goal, dtype)
+        for r in (0, 1)
+    ]
     (g00, g01, g02, g03), (g10, g11, g12, g13) = (
         [jnp.asarray(g[r, c + i], dtype) for i in range(4)] for r in (0, 1)
     )
