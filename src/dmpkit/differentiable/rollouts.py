@@ -105,6 +105,10 @@ class DMPGrid:
     alpha_z, beta_z : float
     tau_per_duration : float
         ``tau / T``.
+    velocity_form, amplitude_scaled : bool
+        The forcing term enters ``tau dy/dt`` (``schaal2003``); it is scaled by ``g - y0``.
+    spring : float
+        ``c`` of the spring-cancelling offset ``c s (g - y0)`` (``hoffmann2009``; else 0).
     centres, widths : arrays (K,)
     transport : array (K,) or None
         The ``minjerk`` formulation's transport weights.
