@@ -1,4 +1,4 @@
-"""The ``dmpkit`` command line: fit, rollout, plot, info, demo and reproduce.
+"""The ``dmpkit`` command line: fit, rollout, run, plot, info, demo and reproduce.
 
 Every subcommand has ``--help``. Errors are printed to stderr as one line
 (``dmpkit <command>: error: ...``) with exit status 1 (2 for bad usage); no traceback, unless
@@ -26,6 +26,7 @@ EPILOG = """examples:
   dmpkit fit demo.hdf5 --demo demo_0 --key obs/robot0_joint_pos -o model.json
   dmpkit fit --model promp demo1.csv demo2.csv demo3.csv -o promp.json
   dmpkit rollout model.json --goal 0.5 1.0 --duration 2 -o replay.csv
+  dmpkit run model.json --robot robot.xml --joints j1 j2 --site ee -o run.mp4
   dmpkit plot model.json demo.csv -o fig.png
   dmpkit info model.json
   dmpkit demo -o dmpkit-report
@@ -265,6 +266,69 @@ def cmd_rollout(args: argparse.Namespace) -> None:
     # The model's DOF names (from its demonstration's header) name the columns.
     path = write_trajectory(args.output, traj, getattr(model, "dof_names_", None))
     print(f"wrote {traj.n_samples} samples ({traj.duration:g} s, {traj.n_dof} DOF) to {path}")
+
+
+RUN_OUTPUTS = (".mp4", ".gif", ".csv", ".npz")
+"""``run -o``: a video of the run, or the executed joint trajectory (t, q, qd)."""
+
+
+def _package_roots(tokens: Sequence[str] | None) -> dict[str, str]:
+    """``--package-root NAME=DIR ...`` as a mapping."""
+    roots = {}
+    for token in tokens or ():
+        name, sep, folder = token.partition("=")
+        if not sep or not name or not folder:
+            raise CommandError(f"--package-root must be NAME=DIR, got {token!r}")
+        roots[name] = folder
+    return roots
+
+
+def cmd_run(args: argparse.Namespace) -> None:
+    """Run ``dmpkit run``: drive a robot file's joints with a model, write a video or the run."""
+    suffix = Path(args.output).suffix.lower()
+    if suffix not in RUN_OUTPUTS:
+        raise CommandError(f"-o must end in {', '.join(RUN_OUTPUTS)}, got {args.output!r}")
+    model = _load_model(args.model)
+    traj = _replay(args, model)
+    from dmpkit.data.trajectory import Trajectory
+    from dmpkit.robot.binding import TrajectoryRunner
+    from dmpkit.robot.robot import Robot
+
+    site_pos = _floats(args.site_pos, "--site-pos") if args.site_pos is not None else (0, 0, 0)
+    robot = Robot.from_file(
+        args.robot,
+        args.joints,
+        args.site,
+        site_body=args.site_body,
+        site_pos=site_pos,
+        package_roots=_package_roots(args.package_root),
+        timestep=args.timestep,
+    )
+    if traj.n_dof != robot.n_joints:
+        raise CommandError(
+            f"{args.model} has {traj.n_dof} DOF but {args.robot} drives {robot.n_joints} joints "
+            f"({', '.join(robot.joints)}); name {traj.n_dof} with --joints"
+        )
+    loop = robot.loop()
+    runner = TrajectoryRunner(traj)
+    loop.start_from(runner)
+    loop.bind(runner, robot.joints)
+    log = loop.run(traj.duration + args.hold)
+    rms = float(np.sqrt(np.mean((log.q - log.q_des) ** 2)))
+    if suffix in (".csv", ".npz"):
+        path = write_trajectory(args.output, Trajectory(log.t, log.q, log.qd), robot.joints)
+    else:
+        from dmpkit.robot.render import animate_log
+
+        path = animate_log(
+            robot.model, log, args.output, fps=args.fps, width=args.width, height=args.height,
+            sites=(robot.site,),
+        )
+    print(
+        f"ran {log.t[-1] - log.t[0]:.3g} s on {args.robot} ({robot.n_joints} joints, site "
+        f"{robot.site}): tracking RMS {rms:.3g}, {loop.controller.n_saturated} saturated "
+        f"ticks; wrote {path}"
+    )
 
 
 def cmd_plot(args: argparse.Namespace) -> None:
@@ -508,6 +572,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-end", type=float, metavar="S", help="integrate until this time")
     p.add_argument("-o", "--output", required=True, metavar="OUT.csv", help=".csv or .npz")
     p.set_defaults(func=cmd_rollout)
+
+    p = sub.add_parser(
+        "run",
+        help="drive a robot (MJCF or URDF file) with a model and write a video or the run",
+        description="Replay a model on the joints of any robot file (MJCF .xml or URDF .urdf) in "
+        "MuJoCo, tracked by computed torque at 420 Hz from the model's start, and write a "
+        "video (.mp4, .gif) or the executed joint trajectory t, q, qd (.csv, .npz). Position "
+        "servos in the file become torque motors and joints without actuators get one.",
+    )
+    p.add_argument("model", metavar="MODEL.json")
+    p.add_argument("--robot", required=True, metavar="ROBOT.xml", help="MJCF or URDF file")
+    p.add_argument(
+        "--joints", nargs="+", metavar="NAME",
+        help="joints driven, one per DOF of the model, in order (default: the actuated ones)",
+    )
+    p.add_argument("--site", metavar="NAME", help="end-effector site (default: the only one)")
+    p.add_argument("--site-body", metavar="BODY", help="add --site to this body")
+    p.add_argument("--site-pos", nargs="+", metavar="X", help="the added site's offset (m)")
+    p.add_argument(
+        "--package-root", nargs="+", metavar="NAME=DIR",
+        help="URDF: folder of a package:// package (default: searched upward from the file)",
+    )
+    p.add_argument("--timestep", type=float, metavar="S", help="physics step instead of the file's")
+    p.add_argument("--start", nargs="+", metavar="X", help="start position")
+    p.add_argument("--goal", nargs="+", metavar="X", help="goal position")
+    p.add_argument("--duration", type=float, metavar="S", help="movement time in seconds")
+    p.add_argument("--t-end", type=float, metavar="S", help="replay until this time")
+    p.add_argument("--hold", type=float, default=0.5, metavar="S", help="run on after (0.5)")
+    p.add_argument("--fps", type=float, default=25.0, help="video frames per second (25)")
+    p.add_argument("--width", type=int, default=480, help="video width (480)")
+    p.add_argument("--height", type=int, default=360, help="video height (360)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.mp4", help=".mp4, .gif, .csv")
+    p.set_defaults(
+        func=cmd_run, start_velocity=None, period=None, frequency=None, amplitude=None,
+        baseline=None, phase=None, dt=0.001,
+    )
 
     p = sub.add_parser(
         "plot",
