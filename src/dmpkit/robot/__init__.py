@@ -1,6 +1,7 @@
 """The robot layer: primitives driving simulated robots in MuJoCo.
 
-MuJoCo models built in code, computed-torque control at 420 Hz, inverse kinematics, an execution
+MuJoCo models built in code or read from any MJCF or URDF file (:class:`~dmpkit.robot.robot.Robot`),
+computed-torque control at 420 Hz, inverse kinematics, an execution
 loop that drives primitives on a simulated robot, and rendering. The loop is composed of the
 simulation (:mod:`~dmpkit.robot.physics`), the runners bound to joints
 (:mod:`~dmpkit.robot.binding`, :mod:`~dmpkit.robot.pose` for Cartesian primitives), sensor events
@@ -84,6 +85,7 @@ from dmpkit.robot.render import (
     save_png,
     save_video,
 )
+from dmpkit.robot.robot import Robot, resolve_package_path
 
 __all__ = [
     "ARM_HOME",
@@ -111,6 +113,7 @@ __all__ = [
     "JointSpec",
     "PlayingSurface",
     "PoseJointRunner",
+    "Robot",
     "SensorEvent",
     "TrajectoryRunner",
     "UnreachableTargetError",
@@ -136,6 +139,7 @@ __all__ = [
     "playing_surfaces",
     "render_frame",
     "render_qpos",
+    "resolve_package_path",
     "restitution_solref",
     "robot_bodies",
     "save_gif",

@@ -345,7 +345,7 @@ class Robot:
         return out
 
     def controller(self, **options):
-        """Return a :class:`~dmpkit.robot.control.ComputedTorqueController` on the robot's joints."""
+        """Return a :class:`~dmpkit.robot.control.ComputedTorqueController` on the joints."""
         from dmpkit.robot.control import ComputedTorqueController
 
         return ComputedTorqueController(self.model, joints=self.joints, **options)
@@ -360,7 +360,7 @@ class Robot:
         )
 
     def ik(self, **options):
-        """Return an :class:`~dmpkit.robot.ik.InverseKinematics` of the site over the robot's joints."""
+        """Return an :class:`~dmpkit.robot.ik.InverseKinematics` of the site on the joints."""
         from dmpkit.robot.ik import InverseKinematics
 
         return InverseKinematics(self.model, self.site, joints=self.joints, **options)
@@ -446,10 +446,14 @@ def _motors(spec, model: mujoco.MjModel, names: list[str], mode: str, prefix: st
             done[name] = "kept"
             continue
         if mode == "keep":
-            what = "no actuator" if not acts else f"actuator {model.actuator(acts[0]).name!r}"
+            what = (
+                "has no actuator"
+                if not acts
+                else f"is driven by actuator {model.actuator(acts[0]).name!r}, not a torque motor"
+            )
             raise ValueError(
-                f"{prefix}joint {name!r} has {what} that is a torque motor (use motors='auto', "
-                "or Robot.from_file / from_spec to have one made)"
+                f"{prefix}joint {name!r} {what} (use motors='auto', or Robot.from_file / "
+                "from_spec to have one made)"
             )
         if acts:
             a = acts[0]
