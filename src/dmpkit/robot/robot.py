@@ -309,14 +309,14 @@ class Robot:
             if model.nsite != 1:
                 raise ValueError(
                     f"{prefix}site: name the end-effector site (sites: {_listing(available)}; "
-                    "or add one with site_body=)"
+                    "or add one at a body: site_body=, --site-body)"
                 )
             site = available[0]
         for name in (site, *sites):
             if name not in available:
                 raise ValueError(
-                    f"{prefix}no site {name!r} (sites: {_listing(available)}; or add one with "
-                    "site_body=)"
+                    f"{prefix}no site {name!r} (sites: {_listing(available)}; or add one at a "
+                    "body: site_body=, --site-body)"
                 )
         actuated_joints(model, names)  # every joint has exactly one torque motor
         return cls(model, tuple(names), site, tuple(sites), spec, source, done)
