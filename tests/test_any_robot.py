@@ -240,6 +240,9 @@ def test_urdf_with_package_meshes_gets_motors(tmp_path):
     with pytest.raises(ValueError, match="package 'toy_description' not found"):
         Robot.from_file(elsewhere, site="tip", site_body="link2")
     roots = {"toy_description": urdf.parent.parent}
+    with pytest.MonkeyPatch.context() as mp:  # ROS_PACKAGE_PATH: a folder holding the package
+        mp.setenv("ROS_PACKAGE_PATH", str(urdf.parent.parent.parent))
+        assert Robot.from_file(elsewhere, site="tip", site_body="link2").model.nmesh == 1
     assert Robot.from_file(elsewhere, site="tip", site_body="link2", package_roots=roots)
     assert resolve_package_path("package://toy_description/meshes/box.obj", urdf) == (
         urdf.parent.parent / "meshes" / "box.obj"
@@ -394,3 +397,25 @@ def test_cli_run_errors_are_one_line(tmp_path, capsys):
     assert "has 2 DOF" in err and "drives 1 joints" in err
     assert main([*base[:-1], str(tmp_path / "r.txt"), "--site", "t"]) == 1
     assert "-o must end in" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(DMC is None or GYM is None, reason="dm_control and gymnasium needed")
+def test_from_model_and_a_keyframe_beside_an_added_motor(tmp_path):
+    """from_model wraps a model whose joints have motors, and records further sites; a motor
+    added beside a keyframe's ctrl extends that ctrl (synthesised: Reacher with one motor
+    deleted and a keyframe added)."""
+    m = mujoco.MjModel.from_xml_path(str(DMC / "suite" / "manipulator.xml"))
+    robot = Robot.from_model(m, ["arm_root", "arm_shoulder"], "grasp", sites=["pinch"])
+    log = robot.loop().run(0.05)
+    assert set(log.sites) == {"grasp", "pinch"}
+    assert robot.motors == {"arm_root": "kept", "arm_shoulder": "kept"}
+    with pytest.raises(ValueError, match="joint 'finger' has no actuator"):
+        Robot.from_model(m, ["finger"], "grasp")
+    spec = mujoco.MjSpec.from_file(str(GYM_ASSETS / "reacher.xml"))
+    spec.delete(spec.actuators[1])
+    key = spec.add_key(name="home")
+    key.qpos = np.zeros(spec.compile().nq)
+    key.ctrl = [0.0]
+    robot = Robot.from_spec(spec, ["joint0", "joint1"], "tip", site_body="fingertip")
+    assert robot.motors == {"joint0": "kept", "joint1": "added"}
+    assert robot.model.key_ctrl.shape == (1, 2)

@@ -6,9 +6,9 @@ inverse kinematics, the execution loop and the renderer of this package take the
 always did (:meth:`Robot.controller`, :meth:`Robot.ik`, :meth:`Robot.loop`, :meth:`Robot.render`
 only fill in the joints and the site).
 
-Torque motors. :class:`~dmpkit.robot.control.ComputedTorqueController` writes a joint torque into
-``ctrl``, so each controlled joint needs one actuator whose ``ctrl`` is a torque. Robot files
-often drive their joints with position servos instead (MuJoCo Menagerie's Panda: ``general``
+Torque motors. :class:`~dmpkit.robot.control.ComputedTorqueController` (the "PD + feedforward"
+servo of Schaal 2006 [1]_) writes a joint torque into ``ctrl``, so each controlled joint needs one actuator whose ``ctrl`` is a torque. Robot files
+for MuJoCo [2]_ often drive their joints with position servos instead (MuJoCo Menagerie's Panda: ``general``
 actuators with ``gainprm = kp``, ``biasprm = (0, -kp, -kv)``, i.e.
 
 .. math::
@@ -27,7 +27,8 @@ the feedforward is the rigid-body inverse dynamics, which a servo's extra force 
 
 ``package://`` mesh paths of a URDF file. ``package://NAME/rest`` is resolved as
 ``ROOT/rest``, where ``ROOT`` is ``package_roots[NAME]`` when given (a mapping), else the first of
-the file's own folder and its parents that is called ``NAME`` or holds a folder ``NAME``. The
+the file's own folder, its parents and the folders of ``ROS_PACKAGE_PATH`` that is called
+``NAME`` or holds a folder ``NAME``. The
 resolved paths are written into the URDF text as absolute paths before MuJoCo compiles it
 (with ``strippath`` off, which MuJoCo's URDF import otherwise turns on and so reduces every mesh
 path to its file name). Visual meshes in formats MuJoCo cannot read (``.dae``) are dropped:
@@ -80,9 +81,10 @@ def resolve_package_path(
 ) -> Path:
     """Return the file a ``package://NAME/rest`` path of the URDF file ``urdf`` names.
 
-    ``package_roots[NAME]`` when given, else the first of the file's folder and its parents that
-    is called ``NAME`` or holds a folder ``NAME``. A ``ValueError`` names the package and the
-    folders searched when neither finds the file.
+    ``package_roots[NAME]`` when given, else the first of the file's folder, its parents and the
+    folders of ``ROS_PACKAGE_PATH`` that is called ``NAME`` or holds a folder ``NAME`` (and
+    holds the file). A ``ValueError`` names the package and the folders searched when none
+    does.
     """
     if not url.startswith("package://"):
         raise ValueError(f"mesh path {url!r} is not a package:// path")
@@ -96,13 +98,14 @@ def resolve_package_path(
             raise ValueError(f"{url}: no file {path} under package_roots[{name!r}]")
         return path
     start = Path(urdf).resolve().parent
-    for folder in (start, *start.parents):
+    ros = [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    for folder in (start, *start.parents, *ros):
         for root in (folder, folder / name):
             if root.name == name and (root / rest).is_file():
                 return root / rest
     raise ValueError(
-        f"{url}: package {name!r} not found in {start} or its parents (pass "
-        f"package_roots={{{name!r}: FOLDER}})"
+        f"{url}: package {name!r} not found in {start} or its parents or ROS_PACKAGE_PATH "
+        f"(pass package_roots={{{name!r}: FOLDER}})"
     )
 
 
