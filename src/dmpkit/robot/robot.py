@@ -7,9 +7,10 @@ always did (:meth:`Robot.controller`, :meth:`Robot.ik`, :meth:`Robot.loop`, :met
 only fill in the joints and the site).
 
 Torque motors. :class:`~dmpkit.robot.control.ComputedTorqueController` (the "PD + feedforward"
-servo of Schaal 2006 [1]_) writes a joint torque into ``ctrl``, so each controlled joint needs one actuator whose ``ctrl`` is a torque. Robot files
-for MuJoCo [2]_ often drive their joints with position servos instead (MuJoCo Menagerie's Panda: ``general``
-actuators with ``gainprm = kp``, ``biasprm = (0, -kp, -kv)``, i.e.
+servo of Schaal 2006 [1]_) writes a joint torque into ``ctrl``, so each controlled joint needs
+one actuator whose ``ctrl`` is a torque. Robot files for MuJoCo [2]_ often drive their joints
+with position servos instead (MuJoCo Menagerie's Panda: ``general`` actuators with
+``gainprm = kp``, ``biasprm = (0, -kp, -kv)``, i.e.
 
 .. math::
 
