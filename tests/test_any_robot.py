@@ -397,6 +397,10 @@ def test_cli_run_errors_are_one_line(tmp_path, capsys):
     assert "has 2 DOF" in err and "drives 1 joints" in err
     assert main([*base[:-1], str(tmp_path / "r.txt"), "--site", "t"]) == 1
     assert "-o must end in" in capsys.readouterr().err
+    assert main([*base, "--hold", "-1"]) == 1
+    assert "--hold must be >= 0" in capsys.readouterr().err
+    assert main([*base, "--period", "1", "--site", "t", "--site-body", "fingertip"]) == 1
+    assert "--period does not apply to a DiscreteDMP" in capsys.readouterr().err
 
 
 @pytest.mark.skipif(DMC is None or GYM is None, reason="dm_control and gymnasium needed")

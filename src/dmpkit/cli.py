@@ -288,6 +288,8 @@ def cmd_run(args: argparse.Namespace) -> None:
     suffix = Path(args.output).suffix.lower()
     if suffix not in RUN_OUTPUTS:
         raise CommandError(f"-o must end in {', '.join(RUN_OUTPUTS)}, got {args.output!r}")
+    if not args.hold >= 0:
+        raise CommandError(f"--hold must be >= 0 seconds, got {args.hold}")
     model = _load_model(args.model)
     traj = _replay(args, model)
     from dmpkit.data.trajectory import Trajectory
@@ -595,19 +597,24 @@ def build_parser() -> argparse.ArgumentParser:
         help="URDF: folder of a package:// package (default: searched upward from the file)",
     )
     p.add_argument("--timestep", type=float, metavar="S", help="physics step instead of the file's")
-    p.add_argument("--start", nargs="+", metavar="X", help="start position")
-    p.add_argument("--goal", nargs="+", metavar="X", help="goal position")
-    p.add_argument("--duration", type=float, metavar="S", help="movement time in seconds")
-    p.add_argument("--t-end", type=float, metavar="S", help="replay until this time")
+    replay = p.add_argument_group("the replay (as dmpkit rollout)")
+    replay.add_argument("--start", nargs="+", metavar="X", help="start position")
+    replay.add_argument("--start-velocity", nargs="+", metavar="V", help="start velocity")
+    replay.add_argument("--goal", nargs="+", metavar="X", help="goal position")
+    replay.add_argument("--duration", type=float, metavar="S", help="movement time in seconds")
+    replay.add_argument("--period", type=float, metavar="S", help="rhythmic: new period")
+    replay.add_argument("--frequency", type=float, metavar="HZ", help="rhythmic: new frequency")
+    replay.add_argument("--amplitude", nargs="+", metavar="R", help="rhythmic: new amplitude")
+    replay.add_argument("--baseline", nargs="+", metavar="X", help="rhythmic: new baseline")
+    replay.add_argument("--phase", type=float, metavar="RAD", help="rhythmic: initial phase")
+    replay.add_argument("--dt", type=float, default=0.001, metavar="S", help="sample step")
+    replay.add_argument("--t-end", type=float, metavar="S", help="replay until this time")
     p.add_argument("--hold", type=float, default=0.5, metavar="S", help="run on after (0.5)")
     p.add_argument("--fps", type=float, default=25.0, help="video frames per second (25)")
     p.add_argument("--width", type=int, default=480, help="video width (480)")
     p.add_argument("--height", type=int, default=360, help="video height (360)")
     p.add_argument("-o", "--output", required=True, metavar="OUT.mp4", help=".mp4, .gif, .csv")
-    p.set_defaults(
-        func=cmd_run, start_velocity=None, period=None, frequency=None, amplitude=None,
-        baseline=None, phase=None, dt=0.001,
-    )
+    p.set_defaults(func=cmd_run)
 
     p = sub.add_parser(
         "plot",
