@@ -323,6 +323,7 @@ def cmd_run(args: argparse.Namespace) -> None:
         raise CommandError(f"--hold must be >= 0 seconds, got {args.hold}")
     model = _load_model(args.model)
     traj = _replay(args, model)
+    from dmpkit.data.io import write_trajectory
     from dmpkit.data.trajectory import Trajectory
     from dmpkit.robot.binding import TrajectoryRunner
     from dmpkit.robot.robot import Robot
