@@ -41,7 +41,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("io", ("dmpkit.data.io", "dmpkit.data.jsonfile", "dmpkit.data.modelfile", "dmpkit.data.lasa",
             "dmpkit.data.modeltypes", "dmpkit.data.bags", "dmpkit.data.hdf5", "dmpkit.data.frames",
             "dmpkit.data.recordings")),
-    ("policy", ("dmpkit.policy",)),
+    ("policy", ("dmpkit.policy", "dmpkit.policy.gym")),
     ("robot", ("dmpkit.robot",)),
     ("experiments", ("dmpkit.experiments",)),
     ("interface", ("dmpkit.interface", "dmpkit.cli")),
