@@ -1,4 +1,4 @@
-"""Learning curves of PI^BB and CMA-ES on gymnasium's Reacher and Pusher, dmpkit's wrapper and fancy_gym's.
+"""PI^BB and CMA-ES learning curves on Reacher and Pusher: dmpkit's wrapper and fancy_gym's.
 
 Run, from the repository root,
 
