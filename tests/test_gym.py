@@ -115,6 +115,10 @@ def test_bad_arguments_are_refused():
         EpisodicPrimitiveEnv(inner, rest_primitive("dmp", 2), controller="torque")
     with pytest.raises(ValueError, match="p_gain"):
         EpisodicPrimitiveEnv(inner, rest_primitive("dmp", 2), p_gain=[1, 2, 3])
+    with pytest.raises(ValueError, match="qpos address"):
+        EpisodicPrimitiveEnv(inner, rest_primitive("dmp", 2), joints=[0, 9])
+    explicit = EpisodicPrimitiveEnv(inner, rest_primitive("dmp", 2), joints=[0, 1])
+    assert explicit.parameters.size == 2 * 10
     with pytest.raises(TypeError, match=r"gymnasium\.Env"):
         EpisodicPrimitiveEnv("Reacher-v5", rest_primitive("dmp", 2))
 

@@ -192,8 +192,15 @@ class EpisodicPrimitiveEnv(gymnasium.Env):
             self._qpos, self._qvel = actuated_joints(inner.model)
         else:
             self._qpos = np.asarray(joints, dtype=int).ravel()
+            starts = np.asarray(inner.model.jnt_qposadr)
+            unknown = [int(a) for a in self._qpos if a not in starts]
+            if unknown:
+                raise ValueError(
+                    f"joints: {unknown} are not the qpos address of a joint "
+                    f"(the model's joints start at {starts.tolist()})"
+                )
             self._qvel = np.asarray(inner.model.jnt_dofadr)[
-                [int(np.flatnonzero(inner.model.jnt_qposadr == a)[0]) for a in self._qpos]
+                [int(np.flatnonzero(starts == a)[0]) for a in self._qpos]
             ]
         if self._qpos.size != n_dof:
             raise ValueError(
