@@ -142,6 +142,23 @@ def run(wrapper: str, updates: int, samples: int, seeds: list[int], envs: list[s
     return path
 
 
+def timing(wrapper: str, envs: list[str], n: int = 40) -> None:
+    """Milliseconds per episode of a random ProMP action (the median of ``n``, one process)."""
+    rng = np.random.default_rng(0)
+    for name in envs:
+        fancy = wrapper == "fancy_gym"
+        params, cost_for = fancy_envs(name) if fancy else dmpkit_envs(name, "promp")
+        cost = cost_for(0)
+        times = []
+        for _ in range(n):
+            model = params.model(rng.normal(0, 0.7, params.size))
+            t0 = time.perf_counter()
+            cost(model, 0)
+            times.append(time.perf_counter() - t0)
+        print(f"{wrapper:9s} {name:8s} ProMP: {1e3 * np.median(times):.1f} ms per episode "
+              f"(median of {n}, reset included)")
+
+
 def plot() -> None:
     import matplotlib
 
@@ -190,7 +207,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--envs", nargs="+", default=list(ENVS), choices=list(ENVS))
     parser.add_argument("--plot", action="store_true", help="only draw the figure from the CSVs")
+    parser.add_argument("--timing", action="store_true", help="only time episodes")
     args = parser.parse_args(argv)
+    if args.timing:
+        timing(args.wrapper, args.envs)
+        return 0
     if args.plot:
         plot()
         return 0
