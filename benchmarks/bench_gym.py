@@ -4,8 +4,9 @@ Run, from the repository root,
 
 ``.venv/bin/python benchmarks/bench_gym.py`` (dmpkit's :class:`EpisodicPrimitiveEnv` on
 Reacher-v5 and Pusher-v5, gymnasium 1.x), then, in a separate environment with fancy_gym 0.3.0
-(it needs gymnasium 0.29 and mujoco 2.3.3, so Reacher-v4 and Pusher-v4: the same MuJoCo models
-and rewards; v5 changed the observation, not the task),
+(it needs gymnasium 0.29 and mujoco 2.3.3, so Reacher-v4 and Pusher-v4: Reacher's model is
+v5's, Pusher-v5's object is heavier, so ``--wrapper dmpkit-v4`` runs dmpkit's wrapper on the v4
+envs in that same environment),
 ``/tmp/fancyvenv/bin/python benchmarks/bench_gym.py --wrapper fancy_gym`` (with ``PYTHONPATH=src``
 and scipy and cma installed there: the same dmpkit PI^BB and CMA-ES drive fancy_gym's black-box
 environment), and ``... bench_gym.py --plot`` to draw the figure from both CSV files.
@@ -38,14 +39,14 @@ N_BASIS = 5
 VARIANCE = 0.5
 
 
-def dmpkit_envs(name: str, kind: str):
-    """DMPkit's episodic env and its cost."""
+def dmpkit_envs(name: str, kind: str, v4: bool = False):
+    """DMPkit's episodic env and its cost (on the v4 env with ``v4``)."""
     import gymnasium
 
     from dmpkit.policy.gym import EpisodeCost, EpisodicPrimitiveEnv, rest_primitive
 
-    v5, _, n_dof, kp, kd = ENVS[name]
-    inner = gymnasium.make(v5)
+    v5, v4_id, n_dof, kp, kd = ENVS[name]
+    inner = gymnasium.make(v4_id if v4 else v5)
     duration = 0.8 * inner.unwrapped.dt * inner.spec.max_episode_steps
     names = ("weights", "goal") if kind == "dmp" else ("weights",)
     env = EpisodicPrimitiveEnv(
@@ -112,14 +113,14 @@ def fancy_envs(name: str):
 
 def run(wrapper: str, updates: int, samples: int, seeds: list[int], envs: list[str]) -> Path:
     rows = []
-    configs = [("promp", "ProMP")] if wrapper == "fancy_gym" else [
+    configs = [("promp", "ProMP")] if wrapper != "dmpkit" else [
         ("promp", "ProMP"), ("dmp", "DMP")]
     for name in envs:
         for kind, label in configs:
             if wrapper == "fancy_gym":
                 params, cost_for = fancy_envs(name)
             else:
-                params, cost_for = dmpkit_envs(name, kind)
+                params, cost_for = dmpkit_envs(name, kind, v4=wrapper == "dmpkit-v4")
             for algo in ("PIBB", "CMAES"):
                 for seed in seeds:
                     cls = PIBB if algo == "PIBB" else CMAES
@@ -147,7 +148,9 @@ def timing(wrapper: str, envs: list[str], n: int = 40) -> None:
     rng = np.random.default_rng(0)
     for name in envs:
         fancy = wrapper == "fancy_gym"
-        params, cost_for = fancy_envs(name) if fancy else dmpkit_envs(name, "promp")
+        params, cost_for = (
+            fancy_envs(name) if fancy else dmpkit_envs(name, "promp", v4=wrapper == "dmpkit-v4")
+        )
         cost = cost_for(0)
         times = []
         for _ in range(n):
@@ -174,7 +177,8 @@ def plot() -> None:
                     (int(r["episodes"]), float(r["return"])))
     fig, axes = plt.subplots(1, len(ENVS), figsize=(11, 4))
     styles = {"PIBB": "-", "CMAES": "--"}
-    colours = {("dmpkit", "ProMP"): "C0", ("dmpkit", "DMP"): "C2", ("fancy_gym", "ProMP"): "C3"}
+    colours = {("dmpkit", "ProMP"): "C0", ("dmpkit", "DMP"): "C2", ("fancy_gym", "ProMP"): "C3",
+               ("dmpkit-v4", "ProMP"): "C1"}
     print("\n| env | wrapper | primitive | algorithm | return at 0 | final return (mean ± sd "
           "over seeds) |\n|---|---|---|---|---|---|")
     for ax, name in zip(axes, ENVS, strict=True):
@@ -189,7 +193,7 @@ def plot() -> None:
             ax.fill_between(x, mean - sd, mean + sd, color=colours[wrapper, prim], alpha=0.12)
             print(f"| {name} | {wrapper} | {prim} | {algo} | {mean[0]:.2f} | "
                   f"{mean[-1]:.2f} ± {sd[-1]:.2f} |")
-        ax.set_title(f"{name} (v5 dmpkit, v4 fancy_gym)")
+        ax.set_title(f"{name}: dmpkit on v5 (and v4), fancy_gym on v4")
         ax.set_xlabel("episodes")
         ax.set_ylabel("return of the mean")
         ax.legend(fontsize=7)
@@ -201,7 +205,8 @@ def plot() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--wrapper", choices=["dmpkit", "fancy_gym"], default="dmpkit")
+    parser.add_argument("--wrapper", choices=["dmpkit", "dmpkit-v4", "fancy_gym"],
+                        default="dmpkit", help="dmpkit-v4: dmpkit's wrapper on fancy_gym's v4 envs")
     parser.add_argument("--updates", type=int, default=20)
     parser.add_argument("--samples", type=int, default=8)
     parser.add_argument("--seeds", type=int, default=3)
