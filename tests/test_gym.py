@@ -84,6 +84,21 @@ def test_zero_action_holds_still_for_dmp_and_promp():
     assert returns[0] == pytest.approx(returns[1], rel=1e-9)
 
 
+def test_duration_in_the_action_changes_the_movement():
+    env = make(names=("weights", "goal", "duration"))
+    assert env.action_space.shape == (13,)
+    action = np.zeros(13)
+    action[10:12] = [0.4, -0.3]
+    paths = []
+    for log_duration in (np.log(0.8), np.log(0.3)):
+        action[12] = log_duration
+        env.reset(seed=2)
+        paths.append(env.step(action)[4]["desired"])
+    # the shorter movement is further along at a quarter of the episode
+    q0 = paths[0][0]
+    assert np.linalg.norm(paths[1][12] - q0) > np.linalg.norm(paths[0][12] - q0) + 0.05
+
+
 def test_determinism_under_a_seed():
     env = make()
     action = np.random.default_rng(0).normal(0, 5, env.action_space.shape)
@@ -115,6 +130,8 @@ def test_bad_arguments_are_refused():
         EpisodicPrimitiveEnv(inner, rest_primitive("dmp", 2), controller="torque")
     with pytest.raises(ValueError, match="p_gain"):
         EpisodicPrimitiveEnv(inner, rest_primitive("dmp", 2), p_gain=[1, 2, 3])
+    with pytest.raises(ValueError, match="start"):
+        EpisodicPrimitiveEnv(inner, rest_primitive("dmp", 2), ("weights", "start"))
     with pytest.raises(ValueError, match="qpos address"):
         EpisodicPrimitiveEnv(inner, rest_primitive("dmp", 2), joints=[0, 9])
     explicit = EpisodicPrimitiveEnv(inner, rest_primitive("dmp", 2), joints=[0, 1])

@@ -132,7 +132,9 @@ class EpisodicPrimitiveEnv(gymnasium.Env):
         duration is the movement's.
     parameters : sequence of str
         What the action sets (:data:`~dmpkit.policy.parameters.SEARCHABLE`): ``("weights",)``
-        or ``("weights", "goal")`` for a DMP, ``("weights",)`` for a ProMP (its mean weights).
+        or ``("weights", "goal")`` for a DMP, ``("weights",)`` for a ProMP (its mean weights);
+        either may add ``"duration"`` (searched as its logarithm). Not ``"start"``: a DMP
+        starts at the episode's initial joint positions.
     controller : {"pd", "position"}
         ``"pd"``: torques from the PD law of the module docstring; ``"position"``: the desired
         positions are the actions.
@@ -180,6 +182,10 @@ class EpisodicPrimitiveEnv(gymnasium.Env):
         if controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         self.env = env
+        if "start" in ([parameters] if isinstance(parameters, str) else list(parameters)):
+            raise ValueError(
+                "parameters: a DMP's start is the episode's initial joint positions, not searched"
+            )
         self.parameters = PolicyParameters(primitive, parameters)
         self.controller = controller
         self.relative = bool(relative)
