@@ -65,7 +65,10 @@ def _malformed(folder) -> dict[str, str]:
     put("quote.csv", b't,x\n0,1\n1,"2\n2,3\n')
     write_csv(folder / "full.csv", reach())
     lines = (folder / "full.csv").read_text().splitlines(keepends=True)
-    put("cut.csv", "".join(lines[:100]).encode())
+    # A copy cut short of a file in the earlier format, whose first line counts its samples (the
+    # files written now are plain CSV: the atomic write is their guard, see docs/files.md).
+    count = f"# dmpkit trajectory: {len(lines) - 1} samples\n"
+    put("cut.csv", (count + "".join(lines[:100])).encode())
     put("binary.csv", bytes(range(256)) * 4)
     put("nan.csv", b"t,x\n0,1\n1,nan\n2,3\n")
     return files
