@@ -348,3 +348,13 @@ def test_rfwr_on_inputs_in_a_tiny_range_learns_the_function():
         rms = np.sqrt(np.mean(error**2))
         assert rms < 0.1, scale  # the mean would be off by 0.7
         np.testing.assert_array_less(model.centres_[:, 0], 1.01 * scale)  # user units
+
+
+def test_l5_object_arrays_of_strings_or_bools_are_refused():
+    t = np.linspace(0.0, 1.0, 50)
+    y = np.c_[t, t**2]
+    for bad in (y.astype(str).astype(object), (y > 0.5).astype(object)):
+        with pytest.raises(TypeError, match="object array"):
+            DiscreteDMP(10).fit(t, bad)
+    # an object array of plain numbers is numbers
+    DiscreteDMP(10).fit(t, y.astype(object))

@@ -81,6 +81,16 @@ def real_dtype(value: Any, name: str) -> None:
             raise TypeError(f"{name} must be numeric, got booleans (use astype(float) if meant)")
         if kind in "USV":
             raise TypeError(f"{name} must be numeric, got strings")
+        if kind == "O" and isinstance(value, np.ndarray):
+            for item in value.ravel():
+                if isinstance(item, _NOT_REAL):
+                    raise TypeError(
+                        f"{name} must be numeric, got an object array holding "
+                        f"{type(item).__name__} values"
+                    )
+
+
+_NOT_REAL = (str, bytes, bool, np.bool_, complex, np.complexfloating)
 
 
 def _list_kind(value: list | tuple) -> str:
