@@ -255,6 +255,26 @@ def grid_steps(t_end: float, dt: float, n_dof: int, per_sample: int, what: str) 
     return n_steps
 
 
+GRID_SNAP = 1e-5
+"""Relative distance of ``t_end / dt`` from a whole number within which a grid ends at ``t_end``."""
+
+
+def snapped_step(t_end: float, dt: float) -> tuple[float, bool]:
+    """Return the step of a grid from 0 to ``t_end`` and whether it was adjusted.
+
+    When ``t_end / dt`` lies within :data:`GRID_SNAP` (relative) of a whole number ``n`` but
+    not within the ``1e-9`` that :func:`grid_steps` already rounds, e.g. a clip's step stored
+    in single precision (``0.0333333015`` for 1/30 s), the step is ``t_end / n``: the grid keeps
+    its last sample at ``t_end`` instead of dropping it, and its step differs from ``dt`` by at
+    most ``1e-5`` of it.
+    """
+    ratio = t_end / dt
+    whole = float(np.round(ratio))
+    if whole >= 1.0 and 1e-9 < abs(ratio - whole) <= GRID_SNAP * whole:
+        return t_end / whole, True
+    return dt, False
+
+
 def step_ratio(dt: float, tau: float, name: str = "dt") -> None:
     """Refuse a step shorter than :data:`MIN_STEP_RATIO` times ``tau``."""
     if not dt >= MIN_STEP_RATIO * tau:

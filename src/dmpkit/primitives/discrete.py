@@ -59,6 +59,7 @@ from dmpkit._validation import (
     grid_steps,
     n_basis_count,
     positive_float,
+    snapped_step,
     step_ratio,
 )
 from dmpkit.data.differentiation import LINEAR_METHODS, with_derivatives
@@ -722,7 +723,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             Movement time; ``tau`` scales with it (default: the demonstrations'). One number,
             also in a batch (a batch of durations is refused: each has its own responses).
         dt : float
-            Sampling step.
+            Sampling step. When ``t_end / dt`` is within ``1e-5`` (relative) of a whole number
+            ``n``, e.g. a clip's step stored in single precision, the step is ``t_end / n``
+            and the last sample lies at ``t_end`` (:func:`~dmpkit._validation.snapped_step`).
         t_end : float, optional
             Integrate until this time instead of ``duration`` (e.g. to watch convergence).
         weights : array (D, K) or (N, D, K), optional
@@ -768,6 +771,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 f"duration ({duration:g} s) must span at least {MIN_STEPS_PER_DURATION} steps of "
                 f"dt ({dt:g} s); use a smaller dt"
             )
+        dt, snapped = snapped_step(t_end, dt)
         n_steps = grid_steps(t_end, dt, start.size, 12, "a rollout")
         plan = self._plan()
         tau = plan.tau_for(duration)
@@ -775,7 +779,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         if USE_NUMBA:
             # Compiled: the online step's kernel, run for every step in one call.
             runner = DiscreteRunner._from_plan(plan, start, start_velocity, goal, duration)
-            return runner._replay(dt, n_steps)
+            return _end_at(runner._replay(dt, n_steps), t_end, snapped)
         states = phase_on_grid(plan.system, n_steps, dt, tau)
         u, du = plan.forcing_on_grid(states, plan.system.rates(states, tau), goal, start)
         _check_forcing(u, du, plan, goal, start)
@@ -800,7 +804,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             plan.beta_z,
             tau,
         )
-        return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
+        return _end_at(
+            Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd), t_end, snapped
+        )
 
     # ------------------------------------------------------------------ online execution
     def start(
@@ -836,6 +842,13 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             filter_changes=filter_changes, alpha_filter=alpha_filter, goal_filter=goal_filter,
             _stacklevel=4,
         )
+
+
+def _end_at(trajectory, t_end: float, snapped: bool):
+    """Return ``trajectory`` with its last time exactly ``t_end`` when its grid was snapped."""
+    if snapped:
+        trajectory.t[-1] = t_end
+    return trajectory
 
 
 def _start_velocity(demo, velocity, weights, amplitude) -> np.ndarray:

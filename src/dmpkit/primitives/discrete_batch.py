@@ -29,7 +29,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from dmpkit._validation import MIN_STEPS_PER_DURATION, grid_steps, positive_float, step_ratio
+from dmpkit._validation import (
+    MIN_STEPS_PER_DURATION,
+    grid_steps,
+    positive_float,
+    snapped_step,
+    step_ratio,
+)
 from dmpkit.data.trajectory import Trajectory, TrajectoryBatch
 from dmpkit.numerics.basis import normalized_design
 from dmpkit.numerics.linear import kernel_slope_mean, propagate
@@ -181,6 +187,13 @@ def batch_rollout(
         raise ValueError("a batch must hold at least one member, got 0")
     w = np.broadcast_to(given["weights"], (n, n_dof, n_basis))
     y0, v0, g = (np.broadcast_to(given[k], (n, n_dof)) for k in ("start", "start_velocity", "goal"))
+    if start_velocity is None and plan.form.amplitude_scaled:
+        # Each member's default start velocity scaled with its amplitude (resolve_movement).
+        from dmpkit.primitives.discrete_runner import amplitude_ratio
+
+        v0 = v0 * amplitude_ratio(
+            dmp.goal_ - dmp.start_, g - y0, np.abs(dmp.start_) + np.abs(dmp.goal_)
+        )
     dt = positive_float(dt, "dt")
     t_end = duration if t_end is None else positive_float(t_end, "t_end")
     if duration < MIN_STEPS_PER_DURATION * dt:
@@ -188,6 +201,7 @@ def batch_rollout(
             f"duration ({duration:g} s) must span at least {MIN_STEPS_PER_DURATION} steps of "
             f"dt ({dt:g} s); use a smaller dt"
         )
+    dt, snapped = snapped_step(t_end, dt)
     n_steps = grid_steps(t_end, dt, n * n_dof, 3, "a batch of rollouts")
     tau = plan.tau_for(duration)
     step_ratio(dt, tau)
@@ -198,6 +212,8 @@ def batch_rollout(
         out = _product(plan, responses, coef, w, y0, v0, g, tau)
     _check_finite(out, coef, responses)
     t = np.arange(n_steps + 1) * dt
+    if snapped:
+        t[-1] = t_end
     result = TrajectoryBatch._from_checked(t, out[0], out[1], out[2])
     return result if batched else result[0]
 

@@ -83,7 +83,12 @@ def resolve_movement(
         Default :attr:`DiscreteDMP.start_` and :attr:`DiscreteDMP.goal_`.
     start_velocity : array (D,), optional
         Default the demonstrations' initial velocity expressed at the replay's speed,
-        ``start_velocity_ * duration_ / duration``.
+        ``start_velocity_ * duration_ / duration``. In the amplitude-scaled formulations
+        (``ijspeert2013``, ``schaal2003``), whose forcing term scales with ``g - y0``, it is
+        scaled the same way, per DOF, by ``(g - y0) / (goal_ - start_)``: the replay is then the
+        demonstration's movement scaled by that ratio, and a demonstration that starts in
+        motion reaches a moved goal as one at rest does. A DOF whose demonstrated amplitude is
+        zero (to ``1e-12`` of its start and goal) keeps the unscaled velocity.
     duration : float, optional
         Default :attr:`DiscreteDMP.duration_`.
     """
@@ -95,9 +100,27 @@ def resolve_movement(
     if start_velocity is None:
         # The demo's initial velocity, expressed at the replay's speed.
         start_velocity = dmp.start_velocity_ * (dmp.duration_ / duration)
+        if get_formulation(dmp.formulation).amplitude_scaled:
+            start_velocity = start_velocity * amplitude_ratio(
+                dmp.goal_ - dmp.start_, goal - start,
+                np.abs(dmp.start_) + np.abs(dmp.goal_),
+            )
     else:
         start_velocity = vector(start_velocity, "start_velocity", n)
     return start, start_velocity, goal, duration
+
+
+def amplitude_ratio(
+    demonstrated: np.ndarray, new: np.ndarray, scale: np.ndarray
+) -> np.ndarray:
+    """Return ``new / demonstrated`` per DOF, 1 where the demonstrated amplitude is zero.
+
+    Zero means at most ``1e-12 (1 + scale)`` in magnitude (``scale``: the DOF's magnitude).
+    """
+    degenerate = np.abs(demonstrated) <= 1e-12 * (1.0 + scale)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ratio = np.where(degenerate, 1.0, new / np.where(degenerate, 1.0, demonstrated))
+    return ratio
 
 
 def movement_plan(

@@ -56,6 +56,7 @@ from dmpkit._validation import (
     n_basis_count,
     positive_float,
     positive_int,
+    snapped_step,
     step_ratio,
 )
 from dmpkit.data.differentiation import differentiate, is_uniform
@@ -667,6 +668,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         _check_resolution(TWO_PI * tau, self.frequency_ratios_, dt, "the rollout")
         step_ratio(dt, tau)
         t_end = TWO_PI * tau if t_end is None else positive_float(t_end, "t_end")
+        dt, snapped = snapped_step(t_end, dt)
         n_steps = grid_steps(t_end, dt, r.size, 12, "a rollout")
         phase = _wrapped(phase)
         y0, yd0 = initial_state(self, start, start_velocity, phase, tau, r, g, offsets, dt)
@@ -680,7 +682,10 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         yz = propagate(phi_mat, np.stack([y0, tau * yd0]), drive)
         zero = np.zeros_like(f)
         yd, ydd = outputs(yz[:, 0], yz[:, 1], zero, zero, f, g, alpha_z, beta_z, tau)
-        return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
+        times = np.arange(n_steps + 1) * dt
+        if snapped:
+            times[-1] = t_end
+        return Trajectory(times, yz[:, 0], yd, ydd)
 
     # ------------------------------------------------------------------ online execution
     def start(

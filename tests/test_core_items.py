@@ -1,0 +1,76 @@
+"""The smaller items of issue 27: start velocity under a moved goal, float grids, DMPs from
+weights, runner reset and time setting, pose DMP weights, short rhythmic clips, limits.
+
+The demonstrations here are synthesised (labelled in each test): analytic curves.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dmpkit import DiscreteDMP
+
+
+def moving_start_demo(n: int = 201, duration: float = 1.0):
+    """Synthesised: a reach that starts in motion (0.3 and 2 units/s) and ends at rest."""
+    t = np.linspace(0.0, duration, n)
+    u = t / duration
+    step = 10 * u**3 - 15 * u**4 + 6 * u**5
+    y = np.stack([0.3 * t + 0.7 * step, np.sin(2 * t) * (1 - step) + 1.5 * step], axis=1)
+    return t, y
+
+
+# ---------------------------------------------------------------------- a. start velocity
+@pytest.mark.parametrize("formulation", ["ijspeert2013", "schaal2003"])
+def test_amplitude_scaled_start_velocity_reaches_a_moved_goal(formulation):
+    t, y = moving_start_demo()
+    dmp = DiscreteDMP(30, formulation).fit(t, y)
+    assert np.all(np.abs(dmp.start_velocity_) > 0.2)  # the demonstration starts in motion
+    goal = dmp.start_ + 2.5 * (dmp.goal_ - dmp.start_)
+    replay = dmp.rollout()
+    moved = dmp.rollout(goal=goal)
+    ratio = (goal - dmp.start_) / (dmp.goal_ - dmp.start_)
+    # The amplitude-scaled system is linear in (y - y0, yd0, g - y0): the replay to the moved
+    # goal is the demonstration's replay scaled by the ratio, start velocity included.
+    np.testing.assert_allclose(
+        moved.y - dmp.start_, ratio * (replay.y - dmp.start_), atol=1e-9 * np.abs(goal).max()
+    )
+    np.testing.assert_allclose(moved.yd[0], ratio * dmp.start_velocity_, rtol=1e-12)
+    miss = np.abs(moved.y[-1] - goal) / np.abs(goal - dmp.start_)
+    reproduced = np.abs(replay.y[-1] - dmp.goal_) / np.abs(dmp.goal_ - dmp.start_)
+    np.testing.assert_allclose(miss, reproduced, rtol=1e-6, atol=1e-9)
+    # The batched (affine) path scales each member's start velocity the same way.
+    batch = dmp.rollout(goal=np.stack([goal, dmp.goal_]))
+    np.testing.assert_allclose(batch.y[0], moved.y, atol=1e-9)
+    np.testing.assert_allclose(batch.y[1], replay.y, atol=1e-9)
+    # A given start velocity is used as given.
+    given = dmp.rollout(goal=goal, start_velocity=dmp.start_velocity_)
+    np.testing.assert_allclose(given.yd[0], dmp.start_velocity_)
+
+
+def test_minjerk_start_velocity_is_not_amplitude_scaled():
+    t, y = moving_start_demo()
+    dmp = DiscreteDMP(30).fit(t, y)
+    moved = dmp.rollout(goal=dmp.goal_ + 1.0)
+    np.testing.assert_allclose(moved.yd[0], dmp.start_velocity_, rtol=1e-12)
+
+
+# ---------------------------------------------------------------------- b. float grids
+def test_rollout_keeps_the_last_sample_of_a_single_precision_step():
+    # Synthesised 47-frame clip at 30 Hz whose step is stored in single precision.
+    step = float(np.float32(0.0333333015))
+    t = np.arange(47) * step
+    y = np.stack([np.sin(t), 2 * np.cos(t)], axis=1)
+    dmp = DiscreteDMP(20).fit(t, y)
+    assert dmp.duration_ / (1 / 30) < 46  # floor would drop the last frame
+    replay = dmp.rollout(dt=1 / 30)
+    assert replay.t.size == 47
+    assert replay.t[-1] == dmp.duration_
+    assert np.all(np.diff(replay.t) > 0)
+    np.testing.assert_allclose(np.diff(replay.t), dmp.duration_ / 46, rtol=1e-12)
+    batch = dmp.rollout(dt=1 / 30, weights=np.stack([dmp.weights_] * 2))
+    assert batch.t.size == 47 and batch.t[-1] == dmp.duration_
+    np.testing.assert_allclose(batch.y[0], replay.y, atol=1e-9)
+    # A step that does not divide the duration keeps floor's grid.
+    assert dmp.rollout(dt=0.05).t.size == int(dmp.duration_ / 0.05) + 1
