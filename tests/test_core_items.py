@@ -74,3 +74,51 @@ def test_rollout_keeps_the_last_sample_of_a_single_precision_step():
     np.testing.assert_allclose(batch.y[0], replay.y, atol=1e-9)
     # A step that does not divide the duration keeps floor's grid.
     assert dmp.rollout(dt=0.05).t.size == int(dmp.duration_ / 0.05) + 1
+
+
+# ---------------------------------------------------------------------- c. from weights
+@pytest.mark.parametrize("formulation", ["minjerk", "ijspeert2013", "schaal2003"])
+def test_from_weights_matches_the_fitted_model(tmp_path, formulation):
+    from dmpkit.data.modelfile import load_model, save_model
+
+    t, y = moving_start_demo()
+    fitted = DiscreteDMP(25, formulation).fit(t, y)
+    built = DiscreteDMP.from_weights(
+        fitted.weights_, start=fitted.start_, goal=fitted.goal_, duration=fitted.duration_,
+        start_velocity=fitted.start_velocity_, formulation=formulation, names=["a", "b"],
+    )
+    assert built.n_basis == 25 and built.dof_names_ == ["a", "b"]
+    np.testing.assert_array_equal(built.centres_, fitted.centres_)
+    goal = fitted.goal_ + np.array([0.4, -0.2])
+    np.testing.assert_allclose(built.rollout(goal=goal).y, fitted.rollout(goal=goal).y, atol=1e-12)
+    runner = built.start()
+    for _ in range(100):
+        runner.step(0.001)
+    np.testing.assert_allclose(runner.y, fitted.rollout(t_end=0.1).y[-1], atol=1e-9)
+    path = save_model(built, tmp_path / "m.json")
+    loaded = load_model(path)
+    np.testing.assert_allclose(loaded.rollout().y, built.rollout().y, atol=1e-12)
+
+
+def test_from_weights_zero_weights_minjerk_is_the_minimum_jerk_step():
+    dmp = DiscreteDMP.from_weights(np.zeros((1, 30)), start=[0.0], goal=[2.0], duration=2.0)
+    replay = dmp.rollout(dt=0.01)
+    u = replay.t / 2.0
+    # The transport term is the minimum-jerk step as the kernels represent it (item of the
+    # formulation), so the replay follows it to the fit's accuracy of that step.
+    np.testing.assert_allclose(replay.y[:, 0], 2.0 * (10 * u**3 - 15 * u**4 + 6 * u**5), atol=0.02)
+
+
+def test_from_weights_refuses_bad_input():
+    with pytest.raises(ValueError, match="columns"):
+        DiscreteDMP.from_weights(np.zeros((2, 10)), start=[0, 0], goal=[1, 1], duration=1.0,
+                                 n_basis=12)
+    with pytest.raises(ValueError, match="start"):
+        DiscreteDMP.from_weights(np.zeros((2, 10)), start=[0], goal=[1, 1], duration=1.0)
+    with pytest.raises(ValueError, match="weights"):
+        DiscreteDMP.from_weights(np.full((1, 10), np.nan), start=[0], goal=[1], duration=1.0)
+    with pytest.raises(ValueError, match="rfwr"):
+        DiscreteDMP.from_weights(np.zeros((1, 10)), start=[0], goal=[1], duration=1.0,
+                                 learner="rfwr")
+    with pytest.raises(ValueError, match="duration"):
+        DiscreteDMP.from_weights(np.zeros((1, 10)), start=[0], goal=[1], duration=-1.0)

@@ -61,6 +61,7 @@ from dmpkit._validation import (
     positive_float,
     snapped_step,
     step_ratio,
+    vector,
 )
 from dmpkit.data.differentiation import LINEAR_METHODS, with_derivatives
 from dmpkit.data.trajectory import Trajectory, TrajectoryBatch
@@ -409,6 +410,96 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         )
 
 
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_weights(
+        cls,
+        weights: np.ndarray,
+        *,
+        start: np.ndarray,
+        goal: np.ndarray,
+        duration: float,
+        start_velocity: np.ndarray | None = None,
+        names: Sequence[str] | None = None,
+        **hyperparameters,
+    ) -> DiscreteDMP:
+        r"""Return a model of given forcing weights, without a demonstration.
+
+        The model is what :meth:`fit` leaves: it rolls out, starts runners and is written to and
+        read from model files like a fitted one, with ``start``, ``goal``, ``duration`` and
+        ``start_velocity`` as its "demonstration's" defaults. The weights are those of
+        :attr:`weights_`: the forcing input is ``A gate(s) sum_i psi_i w_i / sum_i psi_i``
+        with the formulation's amplitude ``A`` (``g - y0`` or ``alpha_z beta_z``), on the kernels
+        the hyperparameters lay out (``n_basis`` centres spaced evenly in time, plus the hold
+        kernel with ``hold_kernel=True``). With zero weights the ``minjerk`` model is the
+        minimum-jerk step from ``start`` to ``goal`` and the others the plain spring-damper.
+
+        Parameters
+        ----------
+        weights : array (D, K) or (K,)
+            Forcing weights (one row per DOF; a 1-D array is one DOF).
+        start, goal : arrays (D,)
+            Start and goal of the default movement.
+        duration : float
+            Duration of the default movement (s).
+        start_velocity : array (D,), optional
+            Initial velocity of the default movement (default zero).
+        names : sequence of str, optional
+            DOF names (default ``y0, y1, ...``).
+        **hyperparameters
+            The constructor's keywords; ``n_basis`` defaults to the weights' columns (less the
+            hold kernel). The ``"rfwr"`` learner, whose kernels are grown by its fit, is refused.
+
+        Returns
+        -------
+        DiscreteDMP
+
+        Raises
+        ------
+        ValueError
+            Weights, start, goal or velocity of the wrong shape or not finite, a ``n_basis``
+            that does not match the weights' columns, or the ``"rfwr"`` learner.
+        """
+        w = as_float_array(weights, "weights")
+        if w.ndim == 1:
+            w = w[None, :]
+        if w.ndim != 2 or w.shape[1] < 1:
+            raise ValueError(f"weights must have shape (D, K) or (K,), got {np.shape(weights)}")
+        if not np.all(np.isfinite(w)):
+            raise ValueError("weights must be finite")
+        held = bool(hyperparameters.get("hold_kernel", False))
+        hyperparameters.setdefault("n_basis", w.shape[1] - int(held))
+        model = cls(**hyperparameters)
+        if model.learner == "rfwr":
+            raise ValueError(
+                "learner='rfwr' grows its own kernels in fit; from_weights lays out the fixed "
+                "kernels of 'ridge' or 'lwr'"
+            )
+        config = model._config()
+        centres, widths, held = model._kernel_layout(config)
+        if w.shape[1] != centres.size:
+            raise ValueError(
+                f"weights must have {centres.size} columns (n_basis {model.n_basis}"
+                f"{' and the hold kernel' if held else ''}), got {w.shape[1]}"
+            )
+        n_dof = w.shape[0]
+        model.centres_ = np.array(centres)
+        model.widths_ = np.array(widths)
+        model.weights_ = w.copy()
+        model.start_ = vector(start, "start", n_dof)
+        model.goal_ = vector(goal, "goal", n_dof)
+        model.start_velocity_ = (
+            np.zeros(n_dof) if start_velocity is None
+            else vector(start_velocity, "start_velocity", n_dof)
+        )
+        model.duration_ = demo_duration(duration, "duration")
+        model.dof_names_ = (
+            default_dof_names(n_dof) if names is None else check_dof_names(names, n_dof)
+        )
+        weight = model.forcing_weight
+        model.forcing_weight_ = np.full(n_dof, 0.0 if isinstance(weight, str) else float(weight))
+        return model
 
     # ------------------------------------------------------------------ learning
     def fit(
