@@ -122,3 +122,78 @@ def test_from_weights_refuses_bad_input():
                                  learner="rfwr")
     with pytest.raises(ValueError, match="duration"):
         DiscreteDMP.from_weights(np.zeros((1, 10)), start=[0], goal=[1], duration=-1.0)
+
+
+# ---------------------------------------------------------------------- d. reset, time, phase
+@pytest.mark.parametrize("formulation", ["minjerk", "schaal2003"])
+def test_runner_set_time_is_the_replay_at_that_time(formulation):
+    t, y = moving_start_demo()
+    dmp = DiscreteDMP(30, formulation).fit(t, y)
+    replay = dmp.rollout()  # dt = 1 ms
+    runner = dmp.start()
+    for _ in range(300):
+        runner.step(0.002, coupling=np.array([5.0, -5.0]))  # away from the replay
+    runner.set_goal(dmp.goal_ + 1.0)
+    runner.set_time(0.5)
+    # The same exact step map on the same grid: equal to rounding (1e-9 of the extent).
+    assert runner.t == 0.5
+    np.testing.assert_allclose(runner.y, replay.y[500], atol=1e-9)
+    np.testing.assert_allclose(runner.yd, replay.yd[500], atol=1e-8)
+    np.testing.assert_allclose(runner.goal, dmp.goal_)
+    # movement_primitives' test_set_current_time: another step's replay agrees to its
+    # discretisation (the forcing term over a 10 ms step), far below its 0.01.
+    runner.set_time(0.5, dt=0.01)
+    np.testing.assert_allclose(runner.y, replay.y[500], atol=1e-4)
+    # Stepping on from there continues the replay.
+    runner.set_time(0.5)
+    for _ in range(100):
+        runner.step(0.001)
+    np.testing.assert_allclose(runner.y, replay.y[600], atol=1e-9)
+    runner.reset()
+    assert runner.t == 0.0
+    np.testing.assert_array_equal(runner.y, dmp.start_)
+    np.testing.assert_allclose(runner.yd, dmp.start_velocity_)
+    assert runner.phase == float(dmp.phase_system.phase(dmp.phase_system.initial_state()))
+
+
+@pytest.mark.parametrize("formulation", ["minjerk", "schaal2003"])
+def test_runner_set_phase(formulation):
+    t, y = moving_start_demo()
+    dmp = DiscreteDMP(30, formulation).fit(t, y)
+    runner = dmp.start()
+    runner.set_phase(0.4)
+    assert abs(runner.phase - 0.4) < 1e-9
+    replay = dmp.rollout(t_end=runner.t, dt=runner.t / np.ceil(runner.t / 0.001 - 1e-9))
+    np.testing.assert_allclose(runner.y, replay.y[-1], atol=1e-9)
+    limit = 1.0 - float(dmp.phase_system.phase(dmp.phase_system.initial_state()))
+    with pytest.raises(ValueError, match="phase"):
+        runner.set_phase(limit)
+    with pytest.raises(ValueError, match="phase"):
+        runner.set_phase(1.5)
+    with pytest.raises(ValueError, match="t"):
+        runner.set_time(-1.0)
+
+
+def test_rhythmic_runner_set_phase_and_reset():
+    from dmpkit import RhythmicDMP
+
+    # Synthesised: two periods of a two-DOF oscillation.
+    t = np.arange(0.0, 4 * np.pi + 1e-9, 0.01)
+    dmp = RhythmicDMP(25).fit(t, np.stack([np.sin(t), np.cos(2 * t)], axis=1))
+    runner = dmp.start()
+    for _ in range(200):
+        runner.step(0.01)
+    runner.set_phase(1.0)
+    fresh = dmp.start(phase=1.0)
+    np.testing.assert_allclose(runner.y, fresh.y, atol=1e-12)
+    np.testing.assert_allclose(runner.yd, fresh.yd, atol=1e-12)
+    for _ in range(50):
+        runner.step(0.01)
+        fresh.step(0.01)
+    np.testing.assert_allclose(runner.y, fresh.y, atol=1e-10)
+    runner.set_amplitude(2 * dmp.amplitude_)
+    runner.reset()
+    started = dmp.start()
+    assert runner.t == 0.0 and runner.phase == started.phase
+    np.testing.assert_allclose(runner.y, started.y, atol=1e-12)
+    np.testing.assert_allclose(runner.amplitude, dmp.amplitude_)

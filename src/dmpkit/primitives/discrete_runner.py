@@ -48,6 +48,7 @@ from dmpkit.numerics.forcing import (
     with_step,
 )
 from dmpkit.numerics.phase import (
+    phase_at,
     phase_transition,
     step_phase,
 )
@@ -236,6 +237,10 @@ class DiscreteRunner:
         return runner
 
     def _build(self, plan, start, start_velocity, goal, duration, filter_changes) -> None:
+        self._started = (
+            plan, start.copy(), np.array(start_velocity, float), goal.copy(), float(duration),
+            filter_changes,
+        )
         self._plan = self._base_plan = plan
         self._channel = U_Y if plan.form.velocity_form else U_Z
         ch = self._channel
@@ -417,6 +422,84 @@ class DiscreteRunner:
         if yd is not None:
             self._yz[1] = self._tau * yd - (self._u if self._channel == U_Y else 0.0)
             self._yd = yd
+
+    # ------------------------------------------------------------------ time
+    def reset(self) -> None:
+        """Go back to the movement as started: ``t = 0``, the initial phase and state.
+
+        Start, start velocity, goal and duration are those the runner was started with (changes
+        by :meth:`set_goal`, :meth:`set_duration` and :meth:`set_state` are undone).
+        """
+        self._build(*self._started)
+
+    def set_time(self, t: float, *, dt: float = 0.001) -> None:
+        r"""Move the movement to time ``t`` of its free-running replay.
+
+        The runner is :meth:`reset` and then takes ``n = ceil(t / dt)`` free-running steps of
+        ``t / n`` (no coupling, the goal as started): its phase, state and :attr:`t` are then
+        those of :meth:`DiscreteDMP.rollout` with that step at ``t``, to rounding (the same
+        exact step map). Against a rollout of another step they differ by the discretisation of
+        the forcing term over a step (the step map holds it as a cubic Hermite polynomial), of
+        order ``dt^4``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s), from 0 to ``1e9``.
+        dt : float
+            The longest step of the replay to ``t`` (default 1 ms, the rollout's default), at
+            most a twentieth of the duration.
+        """
+        t = bounded_float(t, "t", 0.0, TIME_RANGE[1], why="seconds")
+        dt = positive_float(dt, "dt")
+        self.reset()
+        if t == 0.0:
+            return
+        n = max(1, int(np.ceil(t / dt - 1e-9)))
+        step = t / n
+        self._check_step(step)
+        if USE_NUMBA:
+            self._replay(step, n)
+        else:
+            for _ in range(n):
+                self.step(step)
+        self.t = t
+
+    def set_phase(self, phase: float, *, dt: float = 0.001) -> None:
+        """Move the movement to the time at which its canonical system reaches ``phase``.
+
+        The time is found on the free-running phase (exact) and the runner moves there by
+        :meth:`set_time`, so :attr:`phase` equals ``phase`` to the root finder's ``1e-12`` of
+        the duration. ``phase`` must lie between the phase at the start (1 for the exponential
+        system, 0 for the second-order one) and the limit it only approaches (0 or 1).
+        """
+        from scipy.optimize import brentq
+
+        system, tau = self._base_plan.system, self._started_tau()
+        first = float(system.phase(system.initial_state()))
+        last = 1.0 - first
+        target = bounded_float(phase, "phase", min(first, last), max(first, last))
+        if target == last:
+            raise ValueError(
+                f"phase must differ from {last:g}, which the canonical system only approaches"
+            )
+
+        def remaining(time: float) -> float:
+            return float(system.phase(phase_at(system, np.array([time]), tau)[0])) - target
+
+        if target == first:
+            self.set_time(0.0, dt=dt)
+            return
+        hi = self._started[4]
+        while np.sign(remaining(hi)) == np.sign(remaining(0.0)):
+            hi *= 2.0
+            if hi > TIME_RANGE[1]:
+                raise ValueError(f"phase {target:g} is not reached within {TIME_RANGE[1]:g} s")
+        time = brentq(remaining, 0.0, hi, xtol=1e-12 * self._started[4], rtol=1e-15)
+        self.set_time(time, dt=dt)
+
+    def _started_tau(self) -> float:
+        return self._started[0].tau_for(self._started[4])
 
     # ------------------------------------------------------------------ internals
     def _check_step(self, dt: float) -> None:

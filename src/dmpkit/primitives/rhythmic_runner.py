@@ -228,6 +228,10 @@ class RhythmicRunner:
         # A snapshot: refitting or editing the model does not reach a movement in progress.
         dmp = copy.deepcopy(dmp)
         self.dmp = dmp
+        self._started = (
+            tau, amplitude.copy(), baseline.copy(), phase_offsets.copy(), phase, y.copy(),
+            yd.copy(), alpha,
+        )
         config = dmp.config
         self.alpha_z, self.beta_z = config.alpha_z, config.beta_z
         self._alpha_filter = alpha
@@ -456,6 +460,37 @@ class RhythmicRunner:
         rows[0] = y
         if yd is not None:
             rows[1] = self._tau * yd
+        self._rows = rows
+        self._refresh()
+
+    def reset(self) -> None:
+        """Go back to the oscillation as started: ``t = 0``, the initial phase and state.
+
+        Period, amplitude, baseline and state are those the runner was started with (changes
+        since are undone).
+        """
+        dmp = self.dmp
+        self._build(dmp, *self._started)
+
+    def set_phase(self, phase: float) -> None:
+        """Move the oscillation to ``phase`` (rad) on its limit cycle.
+
+        The phase is set (wrapped to ``[0, 2 pi)``; :attr:`cycles` and :attr:`t` are kept) and
+        the state is the limit cycle's at that phase for the period, amplitude and baseline now
+        in effect (:meth:`RhythmicDMP.limit_cycle_state`): the state of a replay started
+        there, as :meth:`RhythmicDMP.start` with ``phase=`` sets it.
+        """
+        phase = wrapped_phase(phase)
+        y, yd = initial_state(
+            self.dmp, None, None, phase, self._tau, self._r, self._g, self.phase_offsets
+        )
+        self._phase = phase
+        self._shapes_valid = False
+        self._last_shape = None
+        self._fast_key = None
+        rows = self._rows.copy()
+        rows[0] = y
+        rows[1] = self._tau * yd
         self._rows = rows
         self._refresh()
 
