@@ -197,3 +197,88 @@ def test_rhythmic_runner_set_phase_and_reset():
     assert runner.t == 0.0 and runner.phase == started.phase
     np.testing.assert_allclose(runner.y, started.y, atol=1e-12)
     np.testing.assert_allclose(runner.amplitude, dmp.amplitude_)
+
+
+# ---------------------------------------------------------------------- e. pose DMP
+def synthetic_pose(turn: float, shift: float, n: int = 300, duration: float = 1.0):
+    """Synthesised: a curved reach and a turn about a tilted axis, at rest at both ends."""
+    from dmpkit import PoseTrajectory
+    from dmpkit.numerics import quaternion as quat
+
+    t = np.linspace(0.0, duration, n)
+    u = t / duration
+    m = 10 * u**3 - 15 * u**4 + 6 * u**5
+    p = np.stack([0.4 * m + shift, 0.1 * np.sin(np.pi * m), 0.2 * m], axis=1)
+    axis = np.array([0.3, 0.2, 1.0]) / np.linalg.norm([0.3, 0.2, 1.0])
+    q = quat.exp((turn * m)[:, None] * axis)
+    return PoseTrajectory(t, p, q)
+
+
+def test_cartesian_weights_are_public_and_settable():
+    from dmpkit import CartesianDMP
+
+    demo = synthetic_pose(1.0, 0.0)
+    dmp = CartesianDMP(20).fit(demo)
+    w = dmp.weights_
+    assert w.shape == (6, 20)
+    np.testing.assert_array_equal(dmp.position_weights_, w[:3])
+    np.testing.assert_array_equal(dmp.orientation_weights_, w[3:])
+    w[0] += 100.0  # a copy
+    assert not np.allclose(dmp.weights_[0], w[0])
+    before = dmp.rollout()
+    dmp.weights_ = w
+    after = dmp.rollout()
+    assert np.abs(after.positions[:, 0] - before.positions[:, 0]).max() > 1e-3
+    np.testing.assert_allclose(after.positions[:, 1:], before.positions[:, 1:], atol=1e-12)
+    with pytest.raises(ValueError, match="weights_"):
+        dmp.weights_ = w[:, :5]
+
+
+def test_cartesian_fits_several_demonstrations():
+    from dmpkit import CartesianDMP
+
+    demos = [synthetic_pose(1.0, 0.0), synthetic_pose(1.2, 0.1), synthetic_pose(0.8, -0.1)]
+    joint = CartesianDMP(20).fit(demos)
+    np.testing.assert_allclose(
+        joint.start_position_, np.mean([d.positions[0] for d in demos], axis=0), atol=1e-12
+    )
+    # The joint fit replays each demonstration's start and goal with one set of weights; its
+    # error is the demonstrations' spread about their common shape, well below the spread.
+    for demo in demos:
+        replay = joint.rollout(
+            start_position=demo.positions[0], start_orientation=demo.quaternions[0],
+            goal_position=demo.positions[-1], goal_orientation=demo.quaternions[-1],
+            dt=demo.t[1] - demo.t[0],
+        )
+        assert np.abs(replay.positions - demo.positions).max() < 0.02
+        np.testing.assert_allclose(replay.positions[-1], demo.positions[-1], atol=5e-3)
+    single = CartesianDMP(20).fit([demos[0]])
+    alone = CartesianDMP(20).fit(demos[0])
+    np.testing.assert_allclose(single.weights_, alone.weights_, atol=1e-10)
+    with pytest.raises(TypeError, match="PoseTrajectory"):
+        CartesianDMP(20).fit([demos[0], "x"])
+
+
+def test_cartesian_runner_phase_stopping():
+    from dmpkit import CartesianDMP
+
+    demo = synthetic_pose(1.0, 0.0)
+    dmp = CartesianDMP(20).fit(demo)
+    free, held = dmp.start(), dmp.start()
+    stuck = demo.positions[0] + np.array([0.0, 0.0, 0.0])
+    for _ in range(300):
+        free.step(0.001)
+        held.step(0.001, measured_position=stuck, measured_orientation=demo.quaternions[0],
+                  alpha_phase_stop=1e4, alpha_pull=0.0)
+    # The robot stays at the start: the held phase advances less than the free one, and the
+    # plan moves correspondingly less.
+    assert held.phase > free.phase + 0.05  # the exponential phase decreases from 1
+    assert np.linalg.norm(held.position - stuck) < np.linalg.norm(free.position - stuck)
+    # With the measured pose equal to the plan's, phase stopping changes nothing.
+    same, ref = dmp.start(), dmp.start()
+    for _ in range(100):
+        ref.step(0.001)
+        same.step(0.001, measured_position=same.position, measured_orientation=same.orientation,
+                  alpha_phase_stop=1e4, alpha_pull=10.0)
+    np.testing.assert_allclose(same.position, ref.position, atol=1e-10)
+    assert abs(same.phase - ref.phase) < 1e-12

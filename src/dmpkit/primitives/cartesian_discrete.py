@@ -90,6 +90,10 @@ class CartesianDMP(ParamsMixin):
     start_rotation_ : array (3,)
         The demonstration's goal-relative rotation vector at its start (``|r|`` may exceed pi).
     duration_ : float
+    weights_ : array (6, K)
+        The forcing weights, position rows first (a property over :attr:`dmp_`'s, settable).
+    position_weights_, orientation_weights_ : arrays (3, K)
+        Its two parts.
 
     Notes
     -----
@@ -165,12 +169,17 @@ class CartesianDMP(ParamsMixin):
         velocities: np.ndarray | None = None,
         angular_velocities: np.ndarray | None = None,
     ) -> CartesianDMP:
-        """Learn a pose movement from one demonstration.
+        """Learn a pose movement from one demonstration, or several fitted jointly.
 
         Parameters
         ----------
-        t : array (T,) or PoseTrajectory
-            Sample times, or the demonstration.
+        t : array (T,), PoseTrajectory or sequence of PoseTrajectory
+            Sample times, or the demonstration, or several (each in the chart around its own
+            goal orientation; the regression rows of all are stacked, as
+            :meth:`DiscreteDMP.fit <dmpkit.primitives.discrete.DiscreteDMP.fit>` does). The
+            model's start and goal are then the demonstrations' means (positions averaged; the
+            goal quaternion the normalised mean of the goals on one hemisphere, the start the
+            mean start rotation vector around it).
         positions : array (T, 3)
         quaternions : array (T, 4)
             Unit quaternions ``(w, x, y, z)``; ``q`` and ``-q`` may be mixed.
@@ -182,24 +191,84 @@ class CartesianDMP(ParamsMixin):
         self
         """
         inner = self._inner()
-        demo, q = pose_demonstration(t, positions, quaternions, velocities, angular_velocities)
-        goal = q[-1]
-        r = quat.unwrap(quat.log(quat.product(q, quat.conjugate(goal))), reverse=True)
-        turn = float(np.max(np.linalg.norm(r, axis=1)))
-        if turn > MAX_DEMO_ROTATION:
-            raise ValueError(
-                f"quaternions: the demonstration turns {np.degrees(turn):.1f} deg away from its "
-                f"goal orientation; at most {np.degrees(MAX_DEMO_ROTATION):.1f} deg can be learned"
-            )
-        inner.fit(demo.t, *chart_samples(demo, r))
+        if isinstance(t, (list, tuple)):
+            if any(v is not None for v in (positions, quaternions, velocities,
+                                           angular_velocities)):
+                raise ValueError("positions, quaternions and velocities must not be given "
+                                 "together with a sequence of PoseTrajectory")
+            if not t or not all(isinstance(d, PoseTrajectory) for d in t):
+                raise TypeError("t must be an array, a PoseTrajectory or a non-empty sequence "
+                                "of PoseTrajectory")
+            given = [(d, None, None, None, None) for d in t]
+        else:
+            given = [(t, positions, quaternions, velocities, angular_velocities)]
+        charted, goals = [], []
+        for k, arguments in enumerate(given):
+            demo, q = pose_demonstration(*arguments)
+            goal = q[-1]
+            r = quat.unwrap(quat.log(quat.product(q, quat.conjugate(goal))), reverse=True)
+            turn = float(np.max(np.linalg.norm(r, axis=1)))
+            if turn > MAX_DEMO_ROTATION:
+                which = f"demonstration {k}" if len(given) > 1 else "the demonstration"
+                raise ValueError(
+                    f"quaternions: {which} turns {np.degrees(turn):.1f} deg away from its "
+                    f"goal orientation; at most {np.degrees(MAX_DEMO_ROTATION):.1f} deg can be "
+                    "learned"
+                )
+            y, yd = chart_samples(demo, r)
+            charted.append(Trajectory(demo.t, y, yd))
+            goals.append(goal)
+        if len(charted) == 1:
+            inner.fit(charted[0].t, charted[0].y, charted[0].yd)
+        else:
+            inner.fit(charted)
+        goals = np.array(goals)
+        goals *= np.where(goals @ goals[0] < 0.0, -1.0, 1.0)[:, None]
+        goal = goals.mean(axis=0)
+        goal = goals[0] if len(goals) == 1 else goal / np.linalg.norm(goal)
         self.dmp_ = inner
-        self.start_position_ = demo.positions[0].copy()
-        self.goal_position_ = demo.positions[-1].copy()
-        self.start_orientation_ = q[0].copy()
+        self.start_position_ = inner.start_[:3].copy()
+        self.goal_position_ = inner.goal_[:3].copy()
+        self.start_rotation_ = inner.start_[3:].copy()
+        self.start_orientation_ = quat.product(quat.exp(self.start_rotation_), goal)
+        if len(charted) == 1:  # the demonstration's own first quaternion
+            self.start_orientation_ = q[0].copy()
         self.goal_orientation_ = goal.copy()
-        self.start_rotation_ = r[0].copy()
         self.duration_ = float(inner.duration_)
         return self
+
+    # ------------------------------------------------------------------ weights
+    @property
+    def weights_(self) -> np.ndarray:
+        """The forcing weights (6, K): rows 0-2 the position's, 3-5 the rotation vector's.
+
+        A copy; assigning an array of the same shape replaces the model's weights (e.g. the
+        samples of a policy search), as :attr:`DiscreteDMP.weights_
+        <dmpkit.primitives.discrete.DiscreteDMP.weights_>` of :attr:`dmp_` holds them.
+        """
+        self.check_fitted()
+        return np.array(self.dmp_.weights_, copy=True)
+
+    @weights_.setter
+    def weights_(self, value) -> None:
+        self.check_fitted()
+        w = np.asarray(value, dtype=float)
+        if w.shape != self.dmp_.weights_.shape:
+            raise ValueError(f"weights_ must have shape {self.dmp_.weights_.shape}, got "
+                             f"{w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ValueError("weights_ must be finite")
+        self.dmp_.weights_ = w.copy()
+
+    @property
+    def position_weights_(self) -> np.ndarray:
+        """The position part of :attr:`weights_`, (3, K) (a copy)."""
+        return self.weights_[:3]
+
+    @property
+    def orientation_weights_(self) -> np.ndarray:
+        """The orientation (rotation-vector) part of :attr:`weights_`, (3, K) (a copy)."""
+        return self.weights_[3:]
 
     # ------------------------------------------------------------------ replay
     def _resolve(self, start_position, start_orientation, goal_position, goal_orientation,

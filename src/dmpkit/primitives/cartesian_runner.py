@@ -241,8 +241,20 @@ class CartesianRunner:
         coupling: np.ndarray | None = None,
         terms: Sequence = (),
         phase_coupling: float = 0.0,
+        measured_position: np.ndarray | None = None,
+        measured_orientation: np.ndarray | None = None,
+        alpha_phase_stop: float = 0.0,
+        alpha_pull: float = 0.0,
     ) -> CartesianState:
         """Advance by ``dt`` and return the new desired pose and rates.
+
+        Phase stopping (Ijspeert et al. 2013, Section 3.2) acts as in
+        :meth:`DiscreteRunner.step <dmpkit.primitives.discrete_runner.DiscreteRunner.step>` on
+        the six DOF ``x = (p, r)``: with a measured pose the phase runs slower by ``1 +
+        alpha_phase_stop |x~ - x|^2`` and ``alpha_pull (x~ - x)`` pulls the plan towards it,
+        with ``x~`` the measured position and the measured orientation's rotation vector (the
+        branch nearest the plan's, in the runner's chart; mapped into the learned frame with
+        ``scaling="similarity"``). A part not measured is taken as the plan's (no error).
 
         Parameters
         ----------
@@ -257,7 +269,20 @@ class CartesianRunner:
             added to ``C_p`` (obstacle avoidance, :mod:`dmpkit.primitives.obstacles`).
         phase_coupling : float
             ``C_c`` added to ``tau ds/dt``.
+        measured_position : array (3,), optional
+        measured_orientation : array (4,), optional
+            The measured pose for phase stopping (either or both).
+        alpha_phase_stop, alpha_pull : float
+            Gains ``alpha_px`` and ``alpha_py`` of phase stopping.
         """
+        measured = None
+        if measured_position is not None or measured_orientation is not None:
+            y = self._y.copy()
+            if measured_position is not None:
+                y[:3] = state_vector(measured_position, "measured_position", 3)
+            if measured_orientation is not None:
+                y[3:] = self._chart(measured_orientation, "measured_orientation", y[3:])
+            measured = self.frame.to_inner(y, np.zeros(6))[0]
         total = None
         if coupling is not None:
             total = vector(coupling, "coupling", 6).copy()
@@ -273,7 +298,10 @@ class CartesianRunner:
                 total[3:] = np.linalg.solve(quat.left_jacobian(self._y[3:]), total[3:])
             if not self.frame.identity:
                 total = np.linalg.solve(self.frame.scale, total)
-        y, yd, ydd = self.runner.step(dt, coupling=total, phase_coupling=phase_coupling)
+        y, yd, ydd = self.runner.step(
+            dt, coupling=total, phase_coupling=phase_coupling, measured=measured,
+            alpha_phase_stop=alpha_phase_stop, alpha_pull=alpha_pull,
+        )
         self._state = self._state_of(y, yd, ydd)
         return _copied(self._state)
 
