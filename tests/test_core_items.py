@@ -6,6 +6,8 @@ The demonstrations here are synthesised (labelled in each test): analytic curves
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -282,3 +284,42 @@ def test_cartesian_runner_phase_stopping():
                   alpha_phase_stop=1e4, alpha_pull=10.0)
     np.testing.assert_allclose(same.position, ref.position, atol=1e-10)
     assert abs(same.phase - ref.phase) < 1e-12
+
+
+# ---------------------------------------------------------------------- f. one-cycle clips
+def test_rhythmic_one_period_without_its_closing_sample_is_fitted():
+    from dmpkit import RhythmicDMP
+
+    t = np.arange(0, 2 * np.pi, 0.01)  # synthesised: one period of sin, no closing sample
+    assert t[-1] < 2 * np.pi
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # it closes: no warning
+        dmp = RhythmicDMP(25).fit(t, np.sin(t), period=2 * np.pi)
+    replay = dmp.rollout(dt=0.01)
+    assert np.abs(replay.y[: t.size, 0] - np.sin(t)).max() < 1e-3
+    with pytest.raises(ValueError, match="shorter than one period"):
+        RhythmicDMP(25).fit(t[:-5], np.sin(t[:-5]), period=2 * np.pi)
+
+
+def test_rhythmic_one_cycle_that_does_not_close_is_fitted_with_a_warning():
+    from dmpkit import RhythmicDMP
+
+    # Synthesised walk-like cycle: the knee ends 0.6 above its start.
+    t = np.linspace(0.0, 1.0, 121)
+    ph = 2 * np.pi * t
+    y = np.stack([np.sin(ph), 0.5 * np.cos(ph) + 0.6 * t, 0.3 * np.sin(2 * ph)], axis=1)
+    with pytest.warns(UserWarning, match=r"knee by 0\.6 ") as record:
+        dmp = RhythmicDMP(25).fit(t, y, period=1.0, names=["hip", "knee", "ankle"])
+    message = str(record[0].message)
+    assert "hip" not in message and "ankle" not in message
+    assert dmp.periodicity_ < dmp.min_periodicity  # refused by the score before
+    replay = dmp.rollout(dt=t[1])
+    # The closing joints are reproduced; the knee's gap is shared out by the periodic basis.
+    assert np.abs(replay.y[:120, [0, 2]] - y[:120, [0, 2]]).max() < 0.02
+    # A ramp is no cycle.
+    with pytest.raises(ValueError, match="does not return to its start"):
+        RhythmicDMP(25).fit(t, np.stack([np.sin(ph), 3 * t], axis=1), period=1.0)
+    # Two periods are still judged by the periodicity score.
+    t2 = np.linspace(0.0, 2.0, 241)
+    with pytest.raises(ValueError, match="periodicity score"):
+        RhythmicDMP(25).fit(t2, np.sin(2 * np.pi * t2) + 2.0 * t2, period=1.0)

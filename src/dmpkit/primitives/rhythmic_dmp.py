@@ -39,6 +39,7 @@ References
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -474,13 +475,21 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
             period = estimate_period(times, _unit_scale(demo.y))
         period = positive_float(period, "period")
         _check_resolution(period, ratios, float(np.median(np.diff(times))), "the demonstration")
-        if demo.duration < period * (1.0 - 1e-9):
+        step = float(np.median(np.diff(times)))
+        # A demonstration of one period without its closing sample (t = arange(0, T, dt)) is
+        # short of the period by less than a step: the first sample closes it.
+        if demo.duration < period * (1.0 - 1e-9) - 1.5 * step:
             raise ValueError(
                 f"y: the demonstration ({demo.duration:.4g} s) is shorter than one period "
-                f"({period:.4g} s)"
+                f"({period:.4g} s) by more than a sample step ({step:.4g} s)"
             )
         score = _periodicity(times, _unit_scale(demo.y), period)
-        if not score >= self.min_periodicity:  # a NaN score is not periodic either
+        one_cycle = demo.duration / period + 1e-9 < 2.0
+        if one_cycle:
+            # One lag spans the record: the score is the closure of the cycle alone, checked by
+            # joint instead.
+            _check_closure(times, demo.y, period, step, dof_names)
+        elif not score >= self.min_periodicity:  # a NaN score is not periodic either
             raise ValueError(
                 f"y does not look periodic with period {period:.4g} s (periodicity score "
                 f"{score:.3f} < min_periodicity {self.min_periodicity})"
@@ -493,7 +502,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
                 vel if demo.yd is None else demo.yd,
                 acc if demo.ydd is None else demo.ydd,
             )
-        n_periods = int(np.floor(demo.duration / period + 1e-9))
+        n_periods = max(1, int(np.floor(demo.duration / period + 1e-9)))
         keep = times < n_periods * period - 1e-9 * period
         ys, yds, ydds = demo.y[keep], demo.yd[keep], demo.ydd[keep]
         if self.baseline_estimate == "mean":
@@ -790,6 +799,47 @@ def _check_resolution(period: float, ratios, step: float, what: str) -> None:
             f"period: {what} samples every {step:.4g} s, {fastest / step:.3g} samples per cycle "
             f"of the fastest DOF (period {period:.4g} s / frequency ratio {int(np.max(ratios))}); "
             f"at least {MIN_STEPS_PER_DURATION} are needed"
+        )
+
+
+CLOSURE_WARN = 0.01
+"""Gap of a one-cycle demonstration's joint, as a fraction of its extent, that ``fit`` warns of."""
+
+CLOSURE_REFUSE = 0.5
+"""Gap, as a fraction of the joint's extent, beyond which a one-cycle record is no cycle."""
+
+
+def _check_closure(times, y, period, step, names) -> None:
+    """Warn of (or refuse) the joints of a one-cycle record that do not return to their start.
+
+    The position at ``period`` (interpolated, or extrapolated from the last two samples when
+    the closing sample is missing) is compared with the first sample, per joint, against the
+    joint's extent: above :data:`CLOSURE_REFUSE` the record is refused, above
+    :data:`CLOSURE_WARN` the fit warns; the periodic basis then closes the gap.
+    """
+    if times[-1] >= period:
+        end = np.array([np.interp(period, times, col) for col in y.T])
+    else:
+        end = y[-1] + (period - times[-1]) * (y[-1] - y[-2]) / (times[-1] - times[-2])
+    gap = end - y[0]
+    extent = np.ptp(y, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(extent > 0, np.abs(gap) / np.where(extent > 0, extent, 1.0), 0.0)
+    listed = ", ".join(
+        f"{names[j]} by {gap[j]:.4g} ({100 * share[j]:.1f} % of its extent)"
+        for j in np.argsort(-share) if share[j] > CLOSURE_WARN
+    )
+    if np.any(share > CLOSURE_REFUSE):
+        raise ValueError(
+            f"y: the demonstration of one period ({period:.4g} s) does not return to its start "
+            f"({listed}); more than {100 * CLOSURE_REFUSE:.0f} % of a joint's extent is no cycle"
+        )
+    if listed:
+        warnings.warn(
+            f"y: the demonstration holds one period ({period:.4g} s) whose joints do not all "
+            f"return to their start: {listed}; the learned cycle closes the gap",
+            UserWarning,
+            stacklevel=3,
         )
 
 
