@@ -323,3 +323,81 @@ def test_rhythmic_one_cycle_that_does_not_close_is_fitted_with_a_warning():
     t2 = np.linspace(0.0, 2.0, 241)
     with pytest.raises(ValueError, match="periodicity score"):
         RhythmicDMP(25).fit(t2, np.sin(2 * np.pi * t2) + 2.0 * t2, period=1.0)
+
+
+# ---------------------------------------------------------------------- g. limits
+def limited_run(dmp, limits, n=1500, dt=0.001, goal=None):
+    runner = dmp.start(limits=limits, goal=goal)
+    states = [(runner.y, runner.yd, runner.ydd, runner.phase)]
+    for _ in range(n):
+        runner.step(dt)
+        states.append((runner.y, runner.yd, runner.ydd, runner.phase))
+    y, yd, ydd, phase = (np.array(c) for c in zip(*states, strict=True))
+    return runner, y, yd, ydd, phase
+
+
+def test_discrete_runner_honours_limits():
+    from dmpkit.primitives.limits import Limits
+
+    t, y = moving_start_demo()
+    dmp = DiscreteDMP(30).fit(t, y)
+    free = dmp.rollout(t_end=1.5)
+    vmax, amax = 0.8 * np.abs(free.yd).max(axis=0), 0.6 * np.abs(free.ydd).max(axis=0)
+    lo, hi = free.y.min(axis=0) - 0.1, free.y.max(axis=0) - 0.05  # the peak is cut off
+    limits = Limits(position=(lo, hi), velocity=vmax, acceleration=amax)
+    _, ys, yds, ydds, _ = limited_run(dmp, limits)
+    eps = 1e-12
+    assert np.all(ys >= lo - eps) and np.all(ys <= hi + eps)
+    assert np.all(np.abs(yds[1:]) <= vmax + eps)
+    assert np.all(np.abs(ydds[1:]) <= amax + eps)
+    # The velocity changes by at most a_max dt per step except where a position bound stops it.
+    dv = np.abs(np.diff(yds, axis=0))
+    at_bound = (np.abs(ys[1:] - lo) < eps) | (np.abs(ys[1:] - hi) < eps)
+    assert np.all((dv <= amax * 0.001 * (1 + 1e-9) + eps) | at_bound)
+    # The limits were active (the unlimited plan exceeds them) ...
+    assert np.any(np.abs(free.yd) > vmax) and np.any(free.y > hi)
+    # ... and the movement still comes to rest at its goal, or at the bound the goal is beyond.
+    _, y_long, *_ = limited_run(dmp, limits, n=4000)
+    np.testing.assert_allclose(y_long[-1], np.clip(dmp.goal_, lo, hi), atol=1e-3)
+    # Limits that never bind change nothing.
+    loose = Limits(position=(-1e3, 1e3), velocity=1e3, acceleration=1e6)
+    _, y_loose, *_ = limited_run(dmp, loose)
+    np.testing.assert_allclose(y_loose, free.y, atol=1e-9)
+
+
+def test_limits_hold_a_goal_outside_the_bounds_at_the_bound_and_slow_the_phase():
+    from dmpkit.primitives.limits import Limits
+
+    t, y = moving_start_demo()
+    dmp = DiscreteDMP(30).fit(t, y)
+    hi = dmp.goal_ - 0.2
+    runner, ys, *_ = limited_run(dmp, Limits(position=(dmp.start_ - 5.0, hi)), n=2000)
+    np.testing.assert_allclose(ys[-1], hi, atol=1e-12)
+    # Phase stopping while saturated: the phase lags the free one.
+    fast = Limits(velocity=0.2)
+    *_, phase_plain = limited_run(dmp, fast, n=600)
+    _, _, yd_stop, _, phase_stop = limited_run(
+        dmp, Limits(velocity=0.2, phase_stop=1e5), n=600
+    )
+    assert np.all(np.abs(yd_stop[1:]) <= 0.2 + 1e-12)
+    assert phase_stop[-1] > phase_plain[-1] + 0.01  # the exponential phase decays from 1
+    # A runner with limits keeps them through reset.
+    runner.reset()
+    for _ in range(2000):
+        runner.step(0.001)
+    assert np.all(runner.y <= hi + 1e-12)
+
+
+def test_limits_refuse_bad_input():
+    from dmpkit.primitives.limits import Limits
+
+    t, y = moving_start_demo()
+    dmp = DiscreteDMP(10).fit(t, y)
+    with pytest.raises(ValueError, match="lo must be below hi"):
+        dmp.start(limits=Limits(position=(1.0, 0.0)))
+    with pytest.raises(ValueError, match=r"limits\.velocity"):
+        dmp.start(limits=Limits(velocity=[1.0, -1.0]))
+    with pytest.raises(ValueError, match=r"limits\.acceleration"):
+        dmp.start(limits=Limits(acceleration=[1.0, 2.0, 3.0]))
+    with pytest.raises(TypeError, match="Limits"):
+        dmp.start(limits={"velocity": 1.0})

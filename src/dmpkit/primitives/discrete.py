@@ -125,6 +125,7 @@ from dmpkit.primitives.discrete_transport import (
     transport_weights,
 )
 from dmpkit.primitives.formulations import get_formulation
+from dmpkit.primitives.limits import Limits
 
 __all__ = [
     "DegenerateAmplitudeWarning",
@@ -844,6 +845,10 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             g_{nj} - y_{0,nj}],
 
         one matrix product for all members (and the same for ``yd``, ``ydd``).
+
+        Every path of ``rollout`` (the closed-form propagation, the compiled replay and the
+        affine batch) serves the unlimited case: position, velocity and acceleration limits
+        and phase stopping act in the stepped runner (:meth:`start` with ``limits=``).
         """
         batched = weights is not None or any(
             np.ndim(v) == 2 for v in (start, start_velocity, goal) if v is not None
@@ -910,6 +915,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         filter_changes: bool = False,
         alpha_filter: float | None = None,
         goal_filter: bool | None = None,
+        limits: Limits | None = None,
     ) -> DiscreteRunner:
         """Return a :class:`DiscreteRunner` at ``t = 0``: ``DiscreteRunner(self, ...)``.
 
@@ -927,11 +933,14 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             The filter's gain (default the hyperparameter ``alpha_goal``, ``alpha_z / 2``).
         goal_filter :
             Deprecated name of ``filter_changes``.
+        limits : Limits, optional
+            Position, velocity and acceleration limits the runner's steps honour
+            (:class:`~dmpkit.primitives.limits.Limits`).
         """
         return DiscreteRunner(
             self, start=start, start_velocity=start_velocity, goal=goal, duration=duration,
             filter_changes=filter_changes, alpha_filter=alpha_filter, goal_filter=goal_filter,
-            _stacklevel=4,
+            limits=limits, _stacklevel=4,
         )
 
 

@@ -147,7 +147,9 @@ def batch_rollout(
     Arguments as for :meth:`DiscreteDMP.rollout <dmpkit.primitives.discrete.DiscreteDMP.rollout>`;
     any of ``weights``, ``start``, ``start_velocity`` and ``goal`` may carry a leading batch axis
     of one length ``N``, the others are shared. Returns a :class:`TrajectoryBatch` when one does,
-    else the :class:`Trajectory` of the model with these weights.
+    else the :class:`Trajectory` of the model with these weights. The affine form serves the
+    unlimited case: limits (:mod:`dmpkit.primitives.limits`) and phase stopping act in the
+    stepped runner.
     """
     from dmpkit.primitives.discrete_runner import resolve_movement
 

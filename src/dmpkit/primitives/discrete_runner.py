@@ -62,6 +62,7 @@ from dmpkit.numerics.transformation import (
 from dmpkit.primitives.discrete_plan import DiscreteConfig, _Plan
 from dmpkit.primitives.discrete_transport import transport_weights
 from dmpkit.primitives.formulations import get_formulation
+from dmpkit.primitives.limits import Limits, saturate
 
 if TYPE_CHECKING:
     from dmpkit.primitives.discrete import DiscreteDMP
@@ -179,6 +180,11 @@ class DiscreteRunner:
         The filter's gain (default the model's ``alpha_goal``, ``alpha_z / 2``).
     goal_filter :
         Deprecated name of ``filter_changes``.
+    limits : Limits, optional
+        Position, velocity and acceleration limits of the commanded state, applied after
+        every step (:mod:`dmpkit.primitives.limits`: the state saturates, and the phase slows
+        while saturated with ``phase_stop`` > 0). A runner with limits always takes the general
+        step (not the compiled free-running one).
     """
 
     def __init__(
@@ -192,6 +198,7 @@ class DiscreteRunner:
         filter_changes: bool = False,
         alpha_filter: float | None = None,
         goal_filter: bool | None = None,
+        limits: Limits | None = None,
         _stacklevel: int = 3,
     ) -> None:
         if goal_filter is not None:
@@ -227,7 +234,10 @@ class DiscreteRunner:
         )
         if alpha_filter is not None:
             plan = replace(plan, goal_gain=gain(alpha_filter, "alpha_filter"))
-        self._build(plan, start, start_velocity, goal, duration, filter_changes)
+        if limits is not None and not isinstance(limits, Limits):
+            raise TypeError(f"limits must be a Limits, got {type(limits).__name__}")
+        bounds = None if limits is None else limits.resolved(goal.size)
+        self._build(plan, start, start_velocity, goal, duration, filter_changes, bounds)
 
     @classmethod
     def _from_plan(cls, plan, start, start_velocity, goal, duration, filter_changes=False):
@@ -236,11 +246,15 @@ class DiscreteRunner:
         runner._build(plan, start, start_velocity, goal, duration, filter_changes)
         return runner
 
-    def _build(self, plan, start, start_velocity, goal, duration, filter_changes) -> None:
+    def _build(
+        self, plan, start, start_velocity, goal, duration, filter_changes, bounds=None
+    ) -> None:
         self._started = (
             plan, start.copy(), np.array(start_velocity, float), goal.copy(), float(duration),
-            filter_changes,
+            filter_changes, bounds,
         )
+        self._bounds = bounds
+        self._saturation = np.zeros(goal.size)
         self._plan = self._base_plan = plan
         self._channel = U_Y if plan.form.velocity_form else U_Z
         ch = self._channel
@@ -692,6 +706,7 @@ class DiscreteRunner:
             and measured is None
             and not phase_coupling
             and not (self._filter and self._goal_moving())
+            and self._bounds is None
         ):
             return self._free_step(dt)
         plan = self._plan
@@ -713,6 +728,11 @@ class DiscreteRunner:
             tau_phase = self._tau * slowing
             layout += ((U_Y, "const"),)
             rows.append(bounded_float(alpha_pull, "alpha_pull", 0.0, STATE_LIMIT) * error)
+        if self._bounds is not None and self._bounds[4] > 0.0:
+            # Phase stopping by the previous step's saturation (dmpkit.primitives.limits).
+            error = self._saturation
+            tau_phase = tau_phase * min(1.0 + self._bounds[4] * float(error @ error),
+                                        STATE_LIMIT)
         if coupling is not None:
             layout += ((U_Z, "const"),)
             rows.append(state_vector(coupling, "coupling", self.n_dof))
@@ -746,6 +766,15 @@ class DiscreteRunner:
         rows[2], rows[3], rows[4], rows[5] = u0, du0, u1, du1
         step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
         result = step @ np.array(rows)
+        if self._bounds is not None:
+            y, v, a, saturated = saturate(
+                self._bounds, dt, self._yz[0], self._yd, result[0], result[2], result[3]
+            )
+            self._saturation = (result[0] - y) + self._tau * (result[2] - v)
+            if saturated:
+                # The saturated state is the runner's: tau dy/dt = z + u_y.
+                result[0], result[2], result[3] = y, v, a
+                result[1] = self._tau * v - (u1 if self._channel == U_Y else 0.0)
         self._yz[:] = result[:2]
         self._yd, self._ydd = result[2], result[3]
         if dgoal1 is not None:

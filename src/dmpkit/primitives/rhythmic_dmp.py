@@ -660,7 +660,8 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         (:mod:`~dmpkit.primitives.rhythmic_batch`): the responses of the grid to each kernel,
         a unit baseline, start and start velocity, computed once, times every member's
         coefficients in one matrix product; the default start (the limit cycle's state) is
-        linear in the weights and baseline too.
+        linear in the weights and baseline too. Both paths serve the unlimited case: limits
+        and coupling act in the stepped :class:`~dmpkit.primitives.rhythmic_runner.RhythmicRunner`.
         """
         if weights is not None or any(
             np.ndim(v) == 2 for v in (amplitude, baseline, start, start_velocity)
