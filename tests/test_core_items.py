@@ -401,3 +401,33 @@ def test_limits_refuse_bad_input():
         dmp.start(limits=Limits(acceleration=[1.0, 2.0, 3.0]))
     with pytest.raises(TypeError, match="Limits"):
         dmp.start(limits={"velocity": 1.0})
+
+
+# ---------------------------------------------------------------------- h. plot labels
+def test_cli_plot_labels_dof_by_their_names(tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    import dmpkit.interface.figures as figures
+    from dmpkit import Trajectory
+    from dmpkit.cli import main
+    from dmpkit.data.io import write_csv
+    from dmpkit.data.modelfile import save_model
+
+    t, y = moving_start_demo()
+    csv = write_csv(tmp_path / "demo.csv", Trajectory(t, y), ["shoulder", "elbow"])
+    model = save_model(DiscreteDMP(10).fit(t, y, names=["hip", "knee"]), tmp_path / "m.json")
+    seen = []
+    original = figures.plot_overview
+
+    def spy(*args, **kwargs):
+        fig = original(*args, **kwargs)
+        labels = [label for ax in fig.axes for label in ax.get_legend_handles_labels()[1]]
+        seen.append(labels + [ax.get_xlabel() for ax in fig.axes])
+        return fig
+
+    monkeypatch.setattr(figures, "plot_overview", spy)
+    assert main(["plot", str(csv), "-o", str(tmp_path / "a.png")]) == 0
+    assert main(["plot", str(model), str(csv), "-o", str(tmp_path / "b.png")]) == 0
+    assert any("shoulder" in label for label in seen[0])
+    assert any("elbow" in label for label in seen[0])
+    assert any("hip" in label for label in seen[1])  # the first input's names
+    assert not any(label.endswith(" y0") for labels in seen for label in labels)

@@ -310,11 +310,15 @@ def cmd_plot(args: argparse.Namespace) -> None:
         raise CommandError(f"--dpi must be between 10 and {MAX_DPI}, got {args.dpi}")
     _check_output(args.output, args.inputs, FIGURE_SUFFIXES)
     trajectories, models, bands = [], [], []
+    # The DOF are labelled by the first input's names (a model's dof_names_, a file's header).
+    names = None
     for path in args.inputs:
         label = Path(path).stem
         if Path(path).suffix.lower() == ".json":
             model = _load_model(path)
             kind = _model_type(model)
+            if names is None:
+                names = getattr(model, "dof_names_", None)
             if kind == "DiscreteDMP":
                 models.append((f"{label} (model)", model))
             elif kind in PROBABILISTIC:
@@ -329,11 +333,13 @@ def cmd_plot(args: argparse.Namespace) -> None:
             else:
                 raise CommandError(f"plot does not support {kind} models ({path})")
         else:
-            trajectories.append((label, with_derivatives(read_trajectory(path))))
+            traj, file_names = read_trajectory(path, return_names=True)
+            names = file_names if names is None else names
+            trajectories.append((label, with_derivatives(traj)))
     n_dof = {t.n_dof for _, t in trajectories} | {m.n_dof_ for _, m in models}
     if len(n_dof) > 1:
         raise CommandError(f"the inputs have different numbers of DOF: {sorted(n_dof)}")
-    fig = plot_overview(trajectories, models, bands=bands)
+    fig = plot_overview(trajectories, models, names=names, bands=bands)
     out = atomic_write(args.output, png_bytes(fig, dpi=args.dpi))
     print(f"wrote {out}")
 
