@@ -19,7 +19,7 @@ NUMBA_DISABLE_JIT=1 .venv/bin/python -m pytest -q -p no:cacheprovider \
     tests/test_kernels.py tests/test_rfwr.py tests/test_discrete.py tests/test_rhythmic.py \
     tests/test_superposition.py tests/test_cartesian.py tests/test_fit_linear.py \
     tests/test_fit_reuse.py tests/test_differentiation_speed.py tests/test_hold_kernel.py \
-    tests/test_reliability_runners.py tests/test_reliability_inputs.py
+    tests/test_reliability_runners.py tests/test_reliability_inputs.py tests/test_core_items.py
 # The API reference: every public name rendered from its docstring, warnings are errors.
 MUJOCO_GL=egl .venv/bin/python -m sphinx -W --keep-going -q -b html -d docs/_build/doctrees \
     docs docs/_build/html

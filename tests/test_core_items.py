@@ -431,3 +431,35 @@ def test_cli_plot_labels_dof_by_their_names(tmp_path, monkeypatch):
     assert any("elbow" in label for label in seen[0])
     assert any("hip" in label for label in seen[1])  # the first input's names
     assert not any(label.endswith(" y0") for labels in seen for label in labels)
+
+
+def test_rhythmic_runner_honours_limits():
+    from dmpkit import RhythmicDMP
+    from dmpkit.primitives.limits import Limits
+
+    # Synthesised: two periods of a two-DOF oscillation.
+    t = np.arange(0.0, 4 * np.pi + 1e-9, 0.01)
+    dmp = RhythmicDMP(25).fit(t, np.stack([np.sin(t), np.cos(2 * t)], axis=1))
+    free = dmp.rollout(t_end=4 * np.pi, dt=0.01)
+    limits = Limits(position=(-0.8, 0.9), velocity=1.5, acceleration=3.0)
+    runner = dmp.start(limits=limits)
+    ys, yds, ydds = [], [], []
+    for _ in range(free.t.size - 1):
+        y, yd, ydd = runner.step(0.01)
+        ys.append(y)
+        yds.append(yd)
+        ydds.append(ydd)
+    ys, yds, ydds = np.array(ys), np.array(yds), np.array(ydds)
+    assert np.any(free.y < -0.8) and np.any(np.abs(free.yd) > 1.5)  # the limits bind
+    assert np.all(ys >= -0.8 - 1e-12) and np.all(ys <= 0.9 + 1e-12)
+    assert np.all(np.abs(yds) <= 1.5 + 1e-12) and np.all(np.abs(ydds) <= 3.0 + 1e-12)
+    loose = dmp.start(limits=Limits(velocity=1e3))
+    for _ in range(100):
+        loose.step(0.01)
+    np.testing.assert_allclose(loose.y, free.y[100], atol=1e-9)
+    slowed = dmp.start(limits=Limits(velocity=0.5, phase_stop=1e3))
+    plain = dmp.start(limits=Limits(velocity=0.5))
+    for _ in range(100):
+        slowed.step(0.01)
+        plain.step(0.01)
+    assert slowed.total_phase < plain.total_phase - 0.1

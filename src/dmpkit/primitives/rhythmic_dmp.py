@@ -713,6 +713,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         alpha_filter: float | None = None,
         modulation_filter: bool | None = None,
         alpha_modulation: float | None = None,
+        limits=None,
     ) -> RhythmicRunner:
         """Return a :class:`RhythmicRunner` at ``t = 0``: ``RhythmicRunner(self, ...)``.
 
@@ -730,13 +731,17 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
             ``alpha`` of that filter (default ``alpha_z / 2``, as the discrete goal filter's).
         modulation_filter, alpha_modulation :
             Deprecated names of ``filter_changes`` and ``alpha_filter``.
+        limits : Limits, optional
+            Position, velocity and acceleration limits the runner's steps honour
+            (:class:`~dmpkit.primitives.limits.Limits`; the phase slows while saturated with
+            its ``phase_stop``).
         """
         return RhythmicRunner(
             self, period=period, frequency=frequency, amplitude=amplitude, baseline=baseline,
             phase=phase, phase_offsets=phase_offsets, start=start, start_velocity=start_velocity,
             filter_changes=filter_changes, alpha_filter=alpha_filter,
             modulation_filter=modulation_filter, alpha_modulation=alpha_modulation,
-            _stacklevel=4,
+            limits=limits, _stacklevel=4,
         )
 
 

@@ -25,6 +25,7 @@ from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     MIN_STEP_RATIO,
     MIN_STEPS_PER_DURATION,
+    STATE_LIMIT,
     TIME_RANGE,
     as_float_array,
     bounded_float,
@@ -49,6 +50,7 @@ from dmpkit.numerics.transformation import (
     outputs,
     step_map,
 )
+from dmpkit.primitives.limits import Limits, saturate
 
 if TYPE_CHECKING:
     from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
@@ -163,6 +165,9 @@ class RhythmicRunner:
         Approach new amplitudes and baselines through the first-order filter (default).
     alpha_filter : float, optional
         Its gain ``alpha`` (default ``alpha_z / 2``).
+    limits : Limits, optional
+        Position, velocity and acceleration limits applied after every step
+        (:mod:`dmpkit.primitives.limits`); a runner with limits takes the general step.
     modulation_filter, alpha_modulation :
         Deprecated names of ``filter_changes`` and ``alpha_filter``. The old positional form
         ``RhythmicRunner(dmp, tau, amplitude, baseline, phase_offsets, phase, y, yd,
@@ -185,6 +190,7 @@ class RhythmicRunner:
         alpha_filter: float | None = None,
         modulation_filter: bool | None = None,
         alpha_modulation: float | None = None,
+        limits: Limits | None = None,
         _stacklevel: int = 3,
     ) -> None:
         if legacy:
@@ -221,6 +227,9 @@ class RhythmicRunner:
             else positive_float(alpha_filter, "alpha_filter")
         )
         filter_changes = flag(filter_changes, "filter_changes")
+        if limits is not None and not isinstance(limits, Limits):
+            raise TypeError(f"limits must be a Limits, got {type(limits).__name__}")
+        self._bounds = None if limits is None else limits.resolved(r.size)
         self._build(dmp, tau, r, g, offsets, phase, y0, yd0, alpha if filter_changes else None)
 
     def _build(self, dmp, tau, amplitude, baseline, phase_offsets, phase, y, yd, alpha) -> None:
@@ -228,6 +237,9 @@ class RhythmicRunner:
         # A snapshot: refitting or editing the model does not reach a movement in progress.
         dmp = copy.deepcopy(dmp)
         self.dmp = dmp
+        # Limits (dmpkit.primitives.limits) set by __init__, kept by reset.
+        self._bounds = getattr(self, "_bounds", None)
+        self._saturation = np.zeros(y.size)
         self._started = (
             tau, amplitude.copy(), baseline.copy(), phase_offsets.copy(), phase, y.copy(),
             yd.copy(), alpha,
@@ -627,6 +639,7 @@ class RhythmicRunner:
             and phase_coupling == 0.0
             and not self._r_moving
             and not self._g_moving
+            and self._bounds is None
         ):
             return self._free_step(dt)
         self._check_step(dt)
@@ -638,6 +651,10 @@ class RhythmicRunner:
             else bounded_scalar(phase_coupling, "phase_coupling")
         )
         rate = (1.0 + c_phase) / self._tau
+        if self._bounds is not None and self._bounds[4] > 0.0:
+            # Phase stopping by the previous step's saturation (dmpkit.primitives.limits).
+            error = self._saturation
+            rate /= min(1.0 + self._bounds[4] * float(error @ error), STATE_LIMIT)
         r0, dr0, r1, dr1 = self._filtered(self._r, self._r_target, self._r_moving, dt)
         g_quad = self._filtered(self._g, self._g_target, self._g_moving, dt)
         f0, df0 = self._forcing(self._phase, rate, r0, dr0)
@@ -655,6 +672,14 @@ class RhythmicRunner:
             layout += _MOVING_GOAL
             rows += list(g_quad)
         result = step_map(self.alpha_z, self.beta_z, self._tau, dt, layout) @ np.array(rows)
+        if self._bounds is not None:
+            y, v, a, saturated = saturate(
+                self._bounds, dt, self._rows[0], self._rows[2], result[0], result[2], result[3]
+            )
+            self._saturation = (result[0] - y) + self._tau * (result[2] - v)
+            if saturated:
+                # The saturated state is the runner's (z = tau dy/dt).
+                result[0], result[1], result[2], result[3] = y, self._tau * v, v, a
         self._r, self._g = r1, g_quad[2]
         self._fixed = np.array([self._r, self._g])
         self._fast_key = None  # the step kernel's constants hold amplitude and baseline
