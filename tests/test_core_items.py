@@ -463,3 +463,17 @@ def test_rhythmic_runner_honours_limits():
         slowed.step(0.01)
         plain.step(0.01)
     assert slowed.total_phase < plain.total_phase - 0.1
+
+
+def test_set_time_with_limits_takes_the_limited_steps():
+    from dmpkit.primitives.limits import Limits
+
+    t, y = moving_start_demo()
+    dmp = DiscreteDMP(30).fit(t, y)
+    runner = dmp.start(limits=Limits(velocity=0.3))
+    stepped = dmp.start(limits=Limits(velocity=0.3))
+    for _ in range(400):
+        stepped.step(0.001)
+    runner.set_time(0.4)
+    np.testing.assert_allclose(runner.y, stepped.y, atol=1e-12)
+    assert np.all(np.abs(runner.yd) <= 0.3 + 1e-12)

@@ -450,7 +450,8 @@ class DiscreteRunner:
         r"""Move the movement to time ``t`` of its free-running replay.
 
         The runner is :meth:`reset` and then takes ``n = ceil(t / dt)`` free-running steps of
-        ``t / n`` (no coupling, the goal as started): its phase, state and :attr:`t` are then
+        ``t / n`` (no coupling, the goal as started; the limits, if any, act on them): without
+        limits its phase, state and :attr:`t` are then
         those of :meth:`DiscreteDMP.rollout` with that step at ``t``, to rounding (the same
         exact step map). Against a rollout of another step they differ by the discretisation of
         the forcing term over a step (the step map holds it as a cubic Hermite polynomial), of
@@ -472,9 +473,9 @@ class DiscreteRunner:
         n = max(1, int(np.ceil(t / dt - 1e-9)))
         step = t / n
         self._check_step(step)
-        if USE_NUMBA:
+        if USE_NUMBA and self._bounds is None:
             self._replay(step, n)
-        else:
+        else:  # with limits: the limited steps
             for _ in range(n):
                 self.step(step)
         self.t = t

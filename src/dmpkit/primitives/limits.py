@@ -20,7 +20,7 @@ spring pulls the DOF on towards the goal as soon as the limit allows (a goal out
 position bounds is held at the bound). The phase is not held by the limits themselves; with
 ``phase_stop`` > 0 it is slowed as by phase stopping (Ijspeert et al. 2013 [1]_, Section 3.2),
 by ``1 + phase_stop |e|^2`` with ``e`` the previous step's saturation, ``e = (y_1 - y) +
-\tau (v_1 - v)`` (the position the proposal is ahead by, and the way its extra velocity carries
+tau (v_1 - v)`` (the position the proposal is ahead by, and the way its extra velocity carries
 over the time constant), so the forcing term waits for a saturated DOF instead of running ahead
 of it.
 
