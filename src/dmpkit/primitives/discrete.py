@@ -59,7 +59,9 @@ from dmpkit._validation import (
     grid_steps,
     n_basis_count,
     positive_float,
+    snapped_step,
     step_ratio,
+    vector,
 )
 from dmpkit.data.differentiation import LINEAR_METHODS, with_derivatives
 from dmpkit.data.trajectory import Trajectory, TrajectoryBatch
@@ -123,6 +125,7 @@ from dmpkit.primitives.discrete_transport import (
     transport_weights,
 )
 from dmpkit.primitives.formulations import get_formulation
+from dmpkit.primitives.limits import Limits
 
 __all__ = [
     "DegenerateAmplitudeWarning",
@@ -408,6 +411,96 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         )
 
 
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_weights(
+        cls,
+        weights: np.ndarray,
+        *,
+        start: np.ndarray,
+        goal: np.ndarray,
+        duration: float,
+        start_velocity: np.ndarray | None = None,
+        names: Sequence[str] | None = None,
+        **hyperparameters,
+    ) -> DiscreteDMP:
+        r"""Return a model of given forcing weights, without a demonstration.
+
+        The model is what :meth:`fit` leaves: it rolls out, starts runners and is written to and
+        read from model files like a fitted one, with ``start``, ``goal``, ``duration`` and
+        ``start_velocity`` as its "demonstration's" defaults. The weights are those of
+        :attr:`weights_`: the forcing input is ``A gate(s) sum_i psi_i w_i / sum_i psi_i``
+        with the formulation's amplitude ``A`` (``g - y0`` or ``alpha_z beta_z``), on the kernels
+        the hyperparameters lay out (``n_basis`` centres spaced evenly in time, plus the hold
+        kernel with ``hold_kernel=True``). With zero weights the ``minjerk`` model is the
+        minimum-jerk step from ``start`` to ``goal`` and the others the plain spring-damper.
+
+        Parameters
+        ----------
+        weights : array (D, K) or (K,)
+            Forcing weights (one row per DOF; a 1-D array is one DOF).
+        start, goal : arrays (D,)
+            Start and goal of the default movement.
+        duration : float
+            Duration of the default movement (s).
+        start_velocity : array (D,), optional
+            Initial velocity of the default movement (default zero).
+        names : sequence of str, optional
+            DOF names (default ``y0, y1, ...``).
+        **hyperparameters
+            The constructor's keywords; ``n_basis`` defaults to the weights' columns (less the
+            hold kernel). The ``"rfwr"`` learner, whose kernels are grown by its fit, is refused.
+
+        Returns
+        -------
+        DiscreteDMP
+
+        Raises
+        ------
+        ValueError
+            Weights, start, goal or velocity of the wrong shape or not finite, a ``n_basis``
+            that does not match the weights' columns, or the ``"rfwr"`` learner.
+        """
+        w = as_float_array(weights, "weights")
+        if w.ndim == 1:
+            w = w[None, :]
+        if w.ndim != 2 or w.shape[1] < 1:
+            raise ValueError(f"weights must have shape (D, K) or (K,), got {np.shape(weights)}")
+        if not np.all(np.isfinite(w)):
+            raise ValueError("weights must be finite")
+        held = bool(hyperparameters.get("hold_kernel", False))
+        hyperparameters.setdefault("n_basis", w.shape[1] - int(held))
+        model = cls(**hyperparameters)
+        if model.learner == "rfwr":
+            raise ValueError(
+                "learner='rfwr' grows its own kernels in fit; from_weights lays out the fixed "
+                "kernels of 'ridge' or 'lwr'"
+            )
+        config = model._config()
+        centres, widths, held = model._kernel_layout(config)
+        if w.shape[1] != centres.size:
+            raise ValueError(
+                f"weights must have {centres.size} columns (n_basis {model.n_basis}"
+                f"{' and the hold kernel' if held else ''}), got {w.shape[1]}"
+            )
+        n_dof = w.shape[0]
+        model.centres_ = np.array(centres)
+        model.widths_ = np.array(widths)
+        model.weights_ = w.copy()
+        model.start_ = vector(start, "start", n_dof)
+        model.goal_ = vector(goal, "goal", n_dof)
+        model.start_velocity_ = (
+            np.zeros(n_dof) if start_velocity is None
+            else vector(start_velocity, "start_velocity", n_dof)
+        )
+        model.duration_ = demo_duration(duration, "duration")
+        model.dof_names_ = (
+            default_dof_names(n_dof) if names is None else check_dof_names(names, n_dof)
+        )
+        weight = model.forcing_weight
+        model.forcing_weight_ = np.full(n_dof, 0.0 if isinstance(weight, str) else float(weight))
+        return model
 
     # ------------------------------------------------------------------ learning
     @single_thread_blas
@@ -723,7 +816,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             Movement time; ``tau`` scales with it (default: the demonstrations'). One number,
             also in a batch (a batch of durations is refused: each has its own responses).
         dt : float
-            Sampling step.
+            Sampling step. When ``t_end / dt`` is within ``1e-5`` (relative) of a whole number
+            ``n``, e.g. a clip's step stored in single precision, the step is ``t_end / n``
+            and the last sample lies at ``t_end`` (:func:`~dmpkit._validation.snapped_step`).
         t_end : float, optional
             Integrate until this time instead of ``duration`` (e.g. to watch convergence).
         weights : array (D, K) or (N, D, K), optional
@@ -751,6 +846,10 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             g_{nj} - y_{0,nj}],
 
         one matrix product for all members (and the same for ``yd``, ``ydd``).
+
+        Every path of ``rollout`` (the closed-form propagation, the compiled replay and the
+        affine batch) serves the unlimited case: position, velocity and acceleration limits
+        and phase stopping act in the stepped runner (:meth:`start` with ``limits=``).
         """
         batched = weights is not None or any(
             np.ndim(v) == 2 for v in (start, start_velocity, goal) if v is not None
@@ -769,6 +868,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 f"duration ({duration:g} s) must span at least {MIN_STEPS_PER_DURATION} steps of "
                 f"dt ({dt:g} s); use a smaller dt"
             )
+        dt, snapped = snapped_step(t_end, dt)
         n_steps = grid_steps(t_end, dt, start.size, 12, "a rollout")
         plan = self._plan()
         tau = plan.tau_for(duration)
@@ -776,7 +876,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         if USE_NUMBA:
             # Compiled: the online step's kernel, run for every step in one call.
             runner = DiscreteRunner._from_plan(plan, start, start_velocity, goal, duration)
-            return runner._replay(dt, n_steps)
+            return _end_at(runner._replay(dt, n_steps), t_end, snapped)
         states = phase_on_grid(plan.system, n_steps, dt, tau)
         u, du = plan.forcing_on_grid(states, plan.system.rates(states, tau), goal, start)
         _check_forcing(u, du, plan, goal, start)
@@ -801,7 +901,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             plan.beta_z,
             tau,
         )
-        return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
+        return _end_at(
+            Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd), t_end, snapped
+        )
 
     # ------------------------------------------------------------------ online execution
     def start(
@@ -814,6 +916,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         filter_changes: bool = False,
         alpha_filter: float | None = None,
         goal_filter: bool | None = None,
+        limits: Limits | None = None,
     ) -> DiscreteRunner:
         """Return a :class:`DiscreteRunner` at ``t = 0``: ``DiscreteRunner(self, ...)``.
 
@@ -831,12 +934,22 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             The filter's gain (default the hyperparameter ``alpha_goal``, ``alpha_z / 2``).
         goal_filter :
             Deprecated name of ``filter_changes``.
+        limits : Limits, optional
+            Position, velocity and acceleration limits the runner's steps honour
+            (:class:`~dmpkit.primitives.limits.Limits`).
         """
         return DiscreteRunner(
             self, start=start, start_velocity=start_velocity, goal=goal, duration=duration,
             filter_changes=filter_changes, alpha_filter=alpha_filter, goal_filter=goal_filter,
-            _stacklevel=4,
+            limits=limits, _stacklevel=4,
         )
+
+
+def _end_at(trajectory, t_end: float, snapped: bool):
+    """Return ``trajectory`` with its last time exactly ``t_end`` when its grid was snapped."""
+    if snapped:
+        trajectory.t[-1] = t_end
+    return trajectory
 
 
 def _start_velocity(demo, velocity, weights, amplitude) -> np.ndarray:

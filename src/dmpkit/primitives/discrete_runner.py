@@ -48,6 +48,7 @@ from dmpkit.numerics.forcing import (
     with_step,
 )
 from dmpkit.numerics.phase import (
+    phase_at,
     phase_transition,
     step_phase,
 )
@@ -61,6 +62,7 @@ from dmpkit.numerics.transformation import (
 from dmpkit.primitives.discrete_plan import DiscreteConfig, _Plan
 from dmpkit.primitives.discrete_transport import transport_weights
 from dmpkit.primitives.formulations import get_formulation
+from dmpkit.primitives.limits import Limits, saturate
 
 if TYPE_CHECKING:
     from dmpkit.primitives.discrete import DiscreteDMP
@@ -83,7 +85,12 @@ def resolve_movement(
         Default :attr:`DiscreteDMP.start_` and :attr:`DiscreteDMP.goal_`.
     start_velocity : array (D,), optional
         Default the demonstrations' initial velocity expressed at the replay's speed,
-        ``start_velocity_ * duration_ / duration``.
+        ``start_velocity_ * duration_ / duration``. In the amplitude-scaled formulations
+        (``ijspeert2013``, ``schaal2003``), whose forcing term scales with ``g - y0``, it is
+        scaled the same way, per DOF, by ``(g - y0) / (goal_ - start_)``: the replay is then the
+        demonstration's movement scaled by that ratio, and a demonstration that starts in
+        motion reaches a moved goal as one at rest does. A DOF whose demonstrated amplitude is
+        zero (to ``1e-12`` of its start and goal) keeps the unscaled velocity.
     duration : float, optional
         Default :attr:`DiscreteDMP.duration_`.
     """
@@ -95,9 +102,27 @@ def resolve_movement(
     if start_velocity is None:
         # The demo's initial velocity, expressed at the replay's speed.
         start_velocity = dmp.start_velocity_ * (dmp.duration_ / duration)
+        if get_formulation(dmp.formulation).amplitude_scaled:
+            start_velocity = start_velocity * amplitude_ratio(
+                dmp.goal_ - dmp.start_, goal - start,
+                np.abs(dmp.start_) + np.abs(dmp.goal_),
+            )
     else:
         start_velocity = vector(start_velocity, "start_velocity", n)
     return start, start_velocity, goal, duration
+
+
+def amplitude_ratio(
+    demonstrated: np.ndarray, new: np.ndarray, scale: np.ndarray
+) -> np.ndarray:
+    """Return ``new / demonstrated`` per DOF, 1 where the demonstrated amplitude is zero.
+
+    Zero means at most ``1e-12 (1 + scale)`` in magnitude (``scale``: the DOF's magnitude).
+    """
+    degenerate = np.abs(demonstrated) <= 1e-12 * (1.0 + scale)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ratio = np.where(degenerate, 1.0, new / np.where(degenerate, 1.0, demonstrated))
+    return ratio
 
 
 def movement_plan(
@@ -155,6 +180,11 @@ class DiscreteRunner:
         The filter's gain (default the model's ``alpha_goal``, ``alpha_z / 2``).
     goal_filter :
         Deprecated name of ``filter_changes``.
+    limits : Limits, optional
+        Position, velocity and acceleration limits of the commanded state, applied after
+        every step (:mod:`dmpkit.primitives.limits`: the state saturates, and the phase slows
+        while saturated with ``phase_stop`` > 0). A runner with limits always takes the general
+        step (not the compiled free-running one).
     """
 
     def __init__(
@@ -168,6 +198,7 @@ class DiscreteRunner:
         filter_changes: bool = False,
         alpha_filter: float | None = None,
         goal_filter: bool | None = None,
+        limits: Limits | None = None,
         _stacklevel: int = 3,
     ) -> None:
         if goal_filter is not None:
@@ -203,7 +234,10 @@ class DiscreteRunner:
         )
         if alpha_filter is not None:
             plan = replace(plan, goal_gain=gain(alpha_filter, "alpha_filter"))
-        self._build(plan, start, start_velocity, goal, duration, filter_changes)
+        if limits is not None and not isinstance(limits, Limits):
+            raise TypeError(f"limits must be a Limits, got {type(limits).__name__}")
+        bounds = None if limits is None else limits.resolved(goal.size)
+        self._build(plan, start, start_velocity, goal, duration, filter_changes, bounds)
 
     @classmethod
     def _from_plan(cls, plan, start, start_velocity, goal, duration, filter_changes=False):
@@ -212,7 +246,15 @@ class DiscreteRunner:
         runner._build(plan, start, start_velocity, goal, duration, filter_changes)
         return runner
 
-    def _build(self, plan, start, start_velocity, goal, duration, filter_changes) -> None:
+    def _build(
+        self, plan, start, start_velocity, goal, duration, filter_changes, bounds=None
+    ) -> None:
+        self._started = (
+            plan, start.copy(), np.array(start_velocity, float), goal.copy(), float(duration),
+            filter_changes, bounds,
+        )
+        self._bounds = bounds
+        self._saturation = np.zeros(goal.size)
         self._plan = self._base_plan = plan
         self._channel = U_Y if plan.form.velocity_form else U_Z
         ch = self._channel
@@ -394,6 +436,85 @@ class DiscreteRunner:
         if yd is not None:
             self._yz[1] = self._tau * yd - (self._u if self._channel == U_Y else 0.0)
             self._yd = yd
+
+    # ------------------------------------------------------------------ time
+    def reset(self) -> None:
+        """Go back to the movement as started: ``t = 0``, the initial phase and state.
+
+        Start, start velocity, goal and duration are those the runner was started with (changes
+        by :meth:`set_goal`, :meth:`set_duration` and :meth:`set_state` are undone).
+        """
+        self._build(*self._started)
+
+    def set_time(self, t: float, *, dt: float = 0.001) -> None:
+        r"""Move the movement to time ``t`` of its free-running replay.
+
+        The runner is :meth:`reset` and then takes ``n = ceil(t / dt)`` free-running steps of
+        ``t / n`` (no coupling, the goal as started; the limits, if any, act on them): without
+        limits its phase, state and :attr:`t` are then
+        those of :meth:`DiscreteDMP.rollout` with that step at ``t``, to rounding (the same
+        exact step map). Against a rollout of another step they differ by the discretisation of
+        the forcing term over a step (the step map holds it as a cubic Hermite polynomial), of
+        order ``dt^4``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s), from 0 to ``1e9``.
+        dt : float
+            The longest step of the replay to ``t`` (default 1 ms, the rollout's default), at
+            most a twentieth of the duration.
+        """
+        t = bounded_float(t, "t", 0.0, TIME_RANGE[1], why="seconds")
+        dt = positive_float(dt, "dt")
+        self.reset()
+        if t == 0.0:
+            return
+        n = max(1, int(np.ceil(t / dt - 1e-9)))
+        step = t / n
+        self._check_step(step)
+        if USE_NUMBA and self._bounds is None:
+            self._replay(step, n)
+        else:  # with limits: the limited steps
+            for _ in range(n):
+                self.step(step)
+        self.t = t
+
+    def set_phase(self, phase: float, *, dt: float = 0.001) -> None:
+        """Move the movement to the time at which its canonical system reaches ``phase``.
+
+        The time is found on the free-running phase (exact) and the runner moves there by
+        :meth:`set_time`, so :attr:`phase` equals ``phase`` to the root finder's ``1e-12`` of
+        the duration. ``phase`` must lie between the phase at the start (1 for the exponential
+        system, 0 for the second-order one) and the limit it only approaches (0 or 1).
+        """
+        from scipy.optimize import brentq
+
+        system, tau = self._base_plan.system, self._started_tau()
+        first = float(system.phase(system.initial_state()))
+        last = 1.0 - first
+        target = bounded_float(phase, "phase", min(first, last), max(first, last))
+        if target == last:
+            raise ValueError(
+                f"phase must differ from {last:g}, which the canonical system only approaches"
+            )
+
+        def remaining(time: float) -> float:
+            return float(system.phase(phase_at(system, np.array([time]), tau)[0])) - target
+
+        if target == first:
+            self.set_time(0.0, dt=dt)
+            return
+        hi = self._started[4]
+        while np.sign(remaining(hi)) == np.sign(remaining(0.0)):
+            hi *= 2.0
+            if hi > TIME_RANGE[1]:
+                raise ValueError(f"phase {target:g} is not reached within {TIME_RANGE[1]:g} s")
+        time = brentq(remaining, 0.0, hi, xtol=1e-12 * self._started[4], rtol=1e-15)
+        self.set_time(time, dt=dt)
+
+    def _started_tau(self) -> float:
+        return self._started[0].tau_for(self._started[4])
 
     # ------------------------------------------------------------------ internals
     def _check_step(self, dt: float) -> None:
@@ -586,6 +707,7 @@ class DiscreteRunner:
             and measured is None
             and not phase_coupling
             and not (self._filter and self._goal_moving())
+            and self._bounds is None
         ):
             return self._free_step(dt)
         plan = self._plan
@@ -607,6 +729,11 @@ class DiscreteRunner:
             tau_phase = self._tau * slowing
             layout += ((U_Y, "const"),)
             rows.append(bounded_float(alpha_pull, "alpha_pull", 0.0, STATE_LIMIT) * error)
+        if self._bounds is not None and self._bounds[4] > 0.0:
+            # Phase stopping by the previous step's saturation (dmpkit.primitives.limits).
+            error = self._saturation
+            tau_phase = tau_phase * min(1.0 + self._bounds[4] * float(error @ error),
+                                        STATE_LIMIT)
         if coupling is not None:
             layout += ((U_Z, "const"),)
             rows.append(state_vector(coupling, "coupling", self.n_dof))
@@ -640,6 +767,15 @@ class DiscreteRunner:
         rows[2], rows[3], rows[4], rows[5] = u0, du0, u1, du1
         step = step_map(plan.alpha_z, plan.beta_z, self._tau, dt, layout)
         result = step @ np.array(rows)
+        if self._bounds is not None:
+            y, v, a, saturated = saturate(
+                self._bounds, dt, self._yz[0], self._yd, result[0], result[2], result[3]
+            )
+            self._saturation = (result[0] - y) + self._tau * (result[2] - v)
+            if saturated:
+                # The saturated state is the runner's: tau dy/dt = z + u_y.
+                result[0], result[2], result[3] = y, v, a
+                result[1] = self._tau * v - (u1 if self._channel == U_Y else 0.0)
         self._yz[:] = result[:2]
         self._yd, self._ydd = result[2], result[3]
         if dgoal1 is not None:

@@ -39,6 +39,7 @@ References
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -57,6 +58,7 @@ from dmpkit._validation import (
     n_basis_count,
     positive_float,
     positive_int,
+    snapped_step,
     step_ratio,
 )
 from dmpkit.data.differentiation import differentiate, is_uniform
@@ -475,13 +477,21 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
             period = estimate_period(times, _unit_scale(demo.y))
         period = positive_float(period, "period")
         _check_resolution(period, ratios, float(np.median(np.diff(times))), "the demonstration")
-        if demo.duration < period * (1.0 - 1e-9):
+        step = float(np.median(np.diff(times)))
+        # A demonstration of one period without its closing sample (t = arange(0, T, dt)) is
+        # short of the period by less than a step: the first sample closes it.
+        if demo.duration < period * (1.0 - 1e-9) - 1.5 * step:
             raise ValueError(
                 f"y: the demonstration ({demo.duration:.4g} s) is shorter than one period "
-                f"({period:.4g} s)"
+                f"({period:.4g} s) by more than a sample step ({step:.4g} s)"
             )
         score = _periodicity(times, _unit_scale(demo.y), period)
-        if not score >= self.min_periodicity:  # a NaN score is not periodic either
+        one_cycle = demo.duration / period + 1e-9 < 2.0
+        if one_cycle:
+            # One lag spans the record: the score is the closure of the cycle alone, checked by
+            # joint instead.
+            _check_closure(times, demo.y, period, step, dof_names)
+        elif not score >= self.min_periodicity:  # a NaN score is not periodic either
             raise ValueError(
                 f"y does not look periodic with period {period:.4g} s (periodicity score "
                 f"{score:.3f} < min_periodicity {self.min_periodicity})"
@@ -494,7 +504,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
                 vel if demo.yd is None else demo.yd,
                 acc if demo.ydd is None else demo.ydd,
             )
-        n_periods = int(np.floor(demo.duration / period + 1e-9))
+        n_periods = max(1, int(np.floor(demo.duration / period + 1e-9)))
         keep = times < n_periods * period - 1e-9 * period
         ys, yds, ydds = demo.y[keep], demo.yd[keep], demo.ydd[keep]
         if self.baseline_estimate == "mean":
@@ -654,7 +664,8 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         (:mod:`~dmpkit.primitives.rhythmic_batch`): the responses of the grid to each kernel,
         a unit baseline, start and start velocity, computed once, times every member's
         coefficients in one matrix product; the default start (the limit cycle's state) is
-        linear in the weights and baseline too.
+        linear in the weights and baseline too. Both paths serve the unlimited case: limits
+        and coupling act in the stepped :class:`~dmpkit.primitives.rhythmic_runner.RhythmicRunner`.
         """
         if weights is not None or any(
             np.ndim(v) == 2 for v in (amplitude, baseline, start, start_velocity)
@@ -671,6 +682,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         _check_resolution(TWO_PI * tau, self.frequency_ratios_, dt, "the rollout")
         step_ratio(dt, tau)
         t_end = TWO_PI * tau if t_end is None else positive_float(t_end, "t_end")
+        dt, snapped = snapped_step(t_end, dt)
         n_steps = grid_steps(t_end, dt, r.size, 12, "a rollout")
         phase = _wrapped(phase)
         y0, yd0 = initial_state(self, start, start_velocity, phase, tau, r, g, offsets, dt)
@@ -684,7 +696,10 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         yz = propagate(phi_mat, np.stack([y0, tau * yd0]), drive)
         zero = np.zeros_like(f)
         yd, ydd = outputs(yz[:, 0], yz[:, 1], zero, zero, f, g, alpha_z, beta_z, tau)
-        return Trajectory(np.arange(n_steps + 1) * dt, yz[:, 0], yd, ydd)
+        times = np.arange(n_steps + 1) * dt
+        if snapped:
+            times[-1] = t_end
+        return Trajectory(times, yz[:, 0], yd, ydd)
 
     # ------------------------------------------------------------------ online execution
     def start(
@@ -702,6 +717,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         alpha_filter: float | None = None,
         modulation_filter: bool | None = None,
         alpha_modulation: float | None = None,
+        limits=None,
     ) -> RhythmicRunner:
         """Return a :class:`RhythmicRunner` at ``t = 0``: ``RhythmicRunner(self, ...)``.
 
@@ -719,6 +735,10 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
             ``alpha`` of that filter (default ``alpha_z / 2``, as the discrete goal filter's).
         modulation_filter, alpha_modulation :
             Deprecated names of ``filter_changes`` and ``alpha_filter``.
+        limits : Limits, optional
+            Position, velocity and acceleration limits the runner's steps honour
+            (:class:`~dmpkit.primitives.limits.Limits`; the phase slows while saturated with
+            its ``phase_stop``).
         """
         # The runner's set-up (limit cycle, exact step matrices) with BLAS on one thread; a
         # with block adds no frame, so deprecation warnings still point at the caller's line.
@@ -729,7 +749,7 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
                 start_velocity=start_velocity,
                 filter_changes=filter_changes, alpha_filter=alpha_filter,
                 modulation_filter=modulation_filter, alpha_modulation=alpha_modulation,
-                _stacklevel=4,
+                limits=limits, _stacklevel=4,
             )
 
 
@@ -793,6 +813,47 @@ def _check_resolution(period: float, ratios, step: float, what: str) -> None:
             f"period: {what} samples every {step:.4g} s, {fastest / step:.3g} samples per cycle "
             f"of the fastest DOF (period {period:.4g} s / frequency ratio {int(np.max(ratios))}); "
             f"at least {MIN_STEPS_PER_DURATION} are needed"
+        )
+
+
+CLOSURE_WARN = 0.01
+"""Gap of a one-cycle demonstration's joint, as a fraction of its extent, that ``fit`` warns of."""
+
+CLOSURE_REFUSE = 0.5
+"""Gap, as a fraction of the joint's extent, beyond which a one-cycle record is no cycle."""
+
+
+def _check_closure(times, y, period, step, names) -> None:
+    """Warn of (or refuse) the joints of a one-cycle record that do not return to their start.
+
+    The position at ``period`` (interpolated, or extrapolated from the last two samples when
+    the closing sample is missing) is compared with the first sample, per joint, against the
+    joint's extent: above :data:`CLOSURE_REFUSE` the record is refused, above
+    :data:`CLOSURE_WARN` the fit warns; the periodic basis then closes the gap.
+    """
+    if times[-1] >= period:
+        end = np.array([np.interp(period, times, col) for col in y.T])
+    else:
+        end = y[-1] + (period - times[-1]) * (y[-1] - y[-2]) / (times[-1] - times[-2])
+    gap = end - y[0]
+    extent = np.ptp(y, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(extent > 0, np.abs(gap) / np.where(extent > 0, extent, 1.0), 0.0)
+    listed = ", ".join(
+        f"{names[j]} by {gap[j]:.4g} ({100 * share[j]:.1f} % of its extent)"
+        for j in np.argsort(-share) if share[j] > CLOSURE_WARN
+    )
+    if np.any(share > CLOSURE_REFUSE):
+        raise ValueError(
+            f"y: the demonstration of one period ({period:.4g} s) does not return to its start "
+            f"({listed}); more than {100 * CLOSURE_REFUSE:.0f} % of a joint's extent is no cycle"
+        )
+    if listed:
+        warnings.warn(
+            f"y: the demonstration holds one period ({period:.4g} s) whose joints do not all "
+            f"return to their start: {listed}; the learned cycle closes the gap",
+            UserWarning,
+            stacklevel=3,
         )
 
 
