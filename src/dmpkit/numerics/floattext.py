@@ -251,9 +251,9 @@ def _format_rows(
 def format_rows(values: np.ndarray) -> bytes:
     r"""Return the rows of ``values`` (R, C), finite doubles, as CSV lines of ``repr`` texts.
 
-    Equal to ``"".join(",".join(map(repr, row)) + "\n" for row in values.tolist())`` (module
-    docstring), in one compiled pass; the rare lines the pass is unsure of (subnormal numbers,
-    exact ties) are written by ``repr`` itself.
+    The text is ``repr`` of every cell, the cells of a row joined by commas and each row ended by
+    a newline (see the module docstring), written in one compiled pass; the rare lines the pass
+    is unsure of (subnormal numbers, exact ties) are written by ``repr`` itself.
     """
     values = np.ascontiguousarray(values, dtype=float)
     if values.ndim != 2:
