@@ -47,7 +47,7 @@ _SPLIT = 134217729.0  # 2^27 + 1, Dekker's splitter
 
 @functools.lru_cache(maxsize=1)
 def power_table() -> np.ndarray:
-    """Return ``10^E = (hi + lo) 2^e`` for ``E = _LOWEST .. _HIGHEST`` as rows ``hi, lo, e``.
+    """Return ``10^E = (hi + lo) 2^e`` for ``E`` from ``_LOWEST`` to ``_HIGHEST`` as rows ``hi, lo, e``.
 
     ``hi`` in [1, 2) and ``lo`` are the exactly rounded head and tail of the mantissa.
     """
