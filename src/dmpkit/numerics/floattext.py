@@ -47,7 +47,9 @@ _SPLIT = 134217729.0  # 2^27 + 1, Dekker's splitter
 
 @functools.lru_cache(maxsize=1)
 def power_table() -> np.ndarray:
-    """Return ``10^E = (hi + lo) 2^e`` for ``E`` from ``_LOWEST`` to ``_HIGHEST`` as rows ``hi, lo, e``.
+    """Return the rows ``hi, lo, e`` of ``10^E = (hi + lo) 2^e``, ``E`` from ``_LOWEST`` up.
+
+    ``E`` runs from ``_LOWEST`` to ``_HIGHEST``.
 
     ``hi`` in [1, 2) and ``lo`` are the exactly rounded head and tail of the mantissa.
     """
