@@ -19,14 +19,34 @@ all on the phase ``t / duration`` of each demonstration, and prints per model
 3. the fit time, the time to draw 1000 sampled trajectories of 1000 steps, and the time of one
    mean rollout of 1000 steps (best of 5 each).
 
-MP_PyTorch (the ``mp-pytorch`` package, 0.1.4, on PyPI) needs PyTorch, which the default
-environment does not install: it is not measured here.
+- MP_PyTorch's ``ProMP`` and ``ProDMP`` (``mp-pytorch`` 0.1.4, 25 kernels per DOF, its
+  ``learn_mp_params_from_trajs`` per demonstration, then the weights' sample mean and covariance
+  plus a ridge of 1e-6) when ``--mp-pytorch PYTHON`` (or the environment variable
+  ``MP_PYTORCH_PYTHON``) names an interpreter that has it.
+
+MP_PyTorch needs PyTorch, which the project's environments do not install (and which its extras
+do not name). Give it a virtual environment of its own::
+
+    python3 -m venv /tmp/mpvenv
+    /tmp/mpvenv/bin/pip install numpy scipy mp-pytorch torch
+    .venv/bin/python benchmarks/bench_promp.py --mp-pytorch /tmp/mpvenv/bin/python
+
+The demonstrations, resampled to 1001 equally spaced phases, go to that interpreter in an
+``.npz`` file; ``benchmarks/mp_pytorch_runner.py`` (which imports no dmpkit) fits and times the
+models there and hands back JSON. MP_PyTorch has no conditioning of its own: the runner
+conditions the Gaussian over its weights on its basis matrix and rolls the result out with
+MP_PyTorch. Without an interpreter the MP_PyTorch rows are left out, and the output says why.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from _machine import cpu_description
@@ -119,7 +139,35 @@ MODELS = {
 }
 
 
-def run(shapes) -> dict:
+MP_PYTORCH_PHASES = np.linspace(0.0, 1.0, 1001)  # holds the phases of the evaluation grid
+
+
+def _mp_pytorch(python, shapes, z):
+    """MP_PyTorch's rows, from benchmarks/mp_pytorch_runner.py run by ``python``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        demos_path, out_path = Path(tmp) / "demos.npz", Path(tmp) / "out.json"
+        arrays = {}
+        for i, shape in enumerate(shapes):
+            demos = load_shape(shape)
+            mid = _on_phase(demos, np.array([VIA_PHASE]))
+            arrays[f"ys_{i}"] = _on_phase(demos, MP_PYTORCH_PHASES)
+            arrays[f"target_{i}"] = 0.5 * (mid[1, 0] + mid[4, 0])
+        np.savez(
+            demos_path, times=MP_PYTORCH_PHASES, z=z, grid=np.linspace(0.0, 1.0, N_STEPS),
+            via_phase=VIA_PHASE, noise=NOISE, n_basis=N_BASIS, n_samples=N_SAMPLES,
+            shapes=np.array(shapes), **arrays,
+        )
+        runner = Path(__file__).with_name("mp_pytorch_runner.py")
+        subprocess.run([python, str(runner), str(demos_path), str(out_path)], check=True)
+        out = json.loads(out_path.read_text())
+    print(f"MP_PyTorch: torch {out['torch']}, {out['threads']} threads, CPU, float64")
+    return {
+        name: [(np.array(r[0]), *r[1:]) for r in values]
+        for name, values in out["models"].items()
+    }
+
+
+def run(shapes, mp_pytorch=None) -> dict:
     z = np.linspace(0.0, 1.0, 201)  # holds the via phase 0.5
     rows = {name: [] for name in MODELS}
     for shape in shapes:
@@ -133,6 +181,15 @@ def run(shapes) -> dict:
             mean, via, shift, fit, sample, rollout = fn(demos, target, z)
             rms = float(np.sqrt(np.mean(np.sum((mean - demo_mean) ** 2, axis=1))))
             rows[name].append((100.0 * rms / extent, via, shift, fit, sample, rollout))
+    if mp_pytorch is None:
+        return rows
+    for name, values in _mp_pytorch(mp_pytorch, shapes, z).items():
+        rows[name] = []
+        for shape, (mean, via, shift, fit, sample, rollout) in zip(shapes, values, strict=True):
+            on_phase = _on_phase(load_shape(shape), z)
+            extent = float(np.ptp(on_phase.reshape(-1, 2), axis=0).max())
+            rms = float(np.sqrt(np.mean(np.sum((mean - on_phase.mean(axis=0)) ** 2, axis=1))))
+            rows[name].append((100.0 * rms / extent, via, shift, fit, sample, rollout))
     return rows
 
 
@@ -140,11 +197,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="three shapes")
     parser.add_argument("--shapes", nargs="+", help="LASA shapes (default: all 30)")
+    parser.add_argument(
+        "--mp-pytorch", metavar="PYTHON", default=os.environ.get("MP_PYTORCH_PYTHON"),
+        help="an interpreter with mp-pytorch and torch (default: $MP_PYTORCH_PYTHON)",
+    )
     args = parser.parse_args()
     shapes = args.shapes or (["Angle", "CShape", "Sshape"] if args.quick else shape_names())
     print(f"machine: {cpu_description()}")
     print(f"LASA shapes: {len(shapes)}, 7 demonstrations each; {N_BASIS} kernels per DOF")
-    rows = run(shapes)
+    if args.mp_pytorch is None:
+        print("MP_PyTorch not measured: no interpreter given (--mp-pytorch PYTHON or "
+              "MP_PYTORCH_PYTHON); it needs PyTorch, which this environment does not install")
+    rows = run(shapes, args.mp_pytorch)
     print(
         f"{'model':<27}{'mean err % (median, max)':>26}{'via err mm (max)':>18}"
         f"{'moved mm (median)':>19}{'fit ms':>9}{'1000 samples ms':>17}{'rollout ms':>12}"
