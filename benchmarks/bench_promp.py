@@ -1,4 +1,4 @@
-"""ProMP figures for BENCHMARKS.md: dmpkit's ProMP and ProDMP beside movement_primitives' ProMP.
+"""ProMP figures for BENCHMARKS.md: dmpkit's ProMP and ProDMP, movement_primitives, MP_PyTorch.
 
 Run ``.venv/bin/python benchmarks/bench_promp.py [--quick] [--shapes NAME ...]``. On each LASA
 shape (its 7 recorded demonstrations, 1000 samples each) it fits
@@ -7,6 +7,10 @@ shape (its 7 recorded demonstrations, 1000 samples each) it fits
 - dmpkit's :class:`~dmpkit.ProDMP` (25 kernels, the ``minjerk`` DMP fitted per demonstration),
 - movement_primitives' ``ProMP`` (0.9.1, 25 weights per DOF, its ``imitate``: EM over the
   weight distribution, at most 1000 iterations),
+- MP_PyTorch's ``ProMP`` and ``ProDMP`` (``mp-pytorch`` 0.1.4, 25 kernels per DOF, its
+  ``learn_mp_params_from_trajs`` per demonstration, then the weights' sample mean and covariance
+  plus a ridge of 1e-6) when ``--mp-pytorch PYTHON`` (or the environment variable
+  ``MP_PYTORCH_PYTHON``) names an interpreter that has it,
 
 all on the phase ``t / duration`` of each demonstration, and prints per model
 
@@ -19,16 +23,11 @@ all on the phase ``t / duration`` of each demonstration, and prints per model
 3. the fit time, the time to draw 1000 sampled trajectories of 1000 steps, and the time of one
    mean rollout of 1000 steps (best of 5 each).
 
-- MP_PyTorch's ``ProMP`` and ``ProDMP`` (``mp-pytorch`` 0.1.4, 25 kernels per DOF, its
-  ``learn_mp_params_from_trajs`` per demonstration, then the weights' sample mean and covariance
-  plus a ridge of 1e-6) when ``--mp-pytorch PYTHON`` (or the environment variable
-  ``MP_PYTORCH_PYTHON``) names an interpreter that has it.
-
 MP_PyTorch needs PyTorch, which the project's environments do not install (and which its extras
 do not name). Give it a virtual environment of its own::
 
     python3 -m venv /tmp/mpvenv
-    /tmp/mpvenv/bin/pip install numpy scipy mp-pytorch torch
+    /tmp/mpvenv/bin/pip install numpy scipy mp-pytorch torch matplotlib addict
     .venv/bin/python benchmarks/bench_promp.py --mp-pytorch /tmp/mpvenv/bin/python
 
 The demonstrations, resampled to 1001 equally spaced phases, go to that interpreter in an

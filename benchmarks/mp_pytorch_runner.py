@@ -1,7 +1,8 @@
 """MP_PyTorch's ProMP and ProDMP on the demonstrations bench_promp.py exports (own venv).
 
 Run ``PYTHON benchmarks/mp_pytorch_runner.py DEMOS.npz OUT.json`` with an interpreter that has
-``mp-pytorch`` (0.1.4) and ``torch`` installed; ``bench_promp.py --mp-pytorch PYTHON`` does this
+``mp-pytorch`` (0.1.4) and ``torch`` installed (mp-pytorch also imports ``matplotlib`` and
+``addict`` without declaring them); ``bench_promp.py --mp-pytorch PYTHON`` does this
 for you. This script imports neither dmpkit nor anything of the benchmark: it reads the
 demonstrations (resampled by bench_promp.py to a common phase grid), fits MP_PyTorch's models
 with its ``learn_mp_params_from_trajs`` (per-demonstration weights, batched), forms the Gaussian
