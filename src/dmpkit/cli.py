@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import textwrap
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -497,9 +498,44 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
     names = resolve_names(args.experiments)
     index = run_reproduce(
-        names, args.output, quick=args.quick, progress=not args.no_progress
+        names if "all" not in args.experiments else ["all"],
+        args.output,
+        quick=args.quick,
+        progress=not args.no_progress,
+        assignments=args.set or (),
+        seeds=args.seeds,
     )
     print(f"report written to {index.parent.resolve()}/ (open {index.resolve()})")
+
+
+class _ReproduceHelp(argparse.Action):
+    """``dmpkit reproduce [NAME ...] --help``: the usage, then the settings of those experiments.
+
+    The settings are read from each experiment's declaration (its ``settings``), so only the
+    experiments named (all where none is) are imported, and only when help is asked for.
+    """
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        """Print the help with the settings as its epilog and exit."""
+        from dmpkit.experiments.registry import experiment_class
+        from dmpkit.experiments.settings import settings_help
+        from dmpkit.interface.reproduce import resolve_names
+
+        names = getattr(namespace, "experiments", None) or []
+        try:
+            selected = resolve_names([n for n in names if isinstance(n, str)])
+        except ValueError as exc:
+            parser.error(str(exc))
+        parser.epilog = "\n\n".join(settings_help(experiment_class(n)) for n in selected)
+        # The epilog's lines are kept as they are; the description is wrapped here instead.
+        parser.description = textwrap.fill(" ".join(parser.description.split()), 79)
+        parser.formatter_class = argparse.RawDescriptionHelpFormatter
+        parser.print_help()
+        parser.exit()
 
 
 # ---------------------------------------------------------------------- parser
@@ -703,8 +739,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the experiments of Schaal's movement-primitives paper in simulation "
         f"({', '.join(experiment_names())}) and write one HTML report, with the paper's "
         "claims beside the measurements, figures and videos, and results.json with every "
-        "number.",
+        "number and the settings used. 'dmpkit reproduce NAME --help' lists the settings of "
+        "NAME that --set changes.",
+        add_help=False,
     )
+    p.add_argument("-h", "--help", action=_ReproduceHelp, help="show this help and the settings")
     p.add_argument(
         "experiments",
         nargs="*",
@@ -720,6 +759,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="report folder (./dmpkit-reproduce)",
     )
     p.add_argument("--quick", action="store_true", help="short runs of every experiment (for CI)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="change a setting of the experiments that declare NAME (repeatable; see "
+        "'dmpkit reproduce NAME --help')",
+    )
+    p.add_argument(
+        "--seeds",
+        type=int,
+        metavar="N",
+        help="seeded trials, for the experiments that run them (refused for one that does not)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_reproduce)
     for p in sub.choices.values():

@@ -91,6 +91,9 @@ class ExperimentReport:
         Empty, or a plain statement of which data were made for the experiment and how.
     wall_time : float
         Seconds the run took (filled by the caller when left at 0).
+    settings : dict
+        The experiment's declared settings with the values it ran with (filled by the caller;
+        see :mod:`dmpkit.experiments.settings`).
     """
 
     name: str
@@ -103,6 +106,7 @@ class ExperimentReport:
     numbers: dict[str, Any] = field(default_factory=dict)
     synthetic_data: str = ""
     wall_time: float = 0.0
+    settings: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """Return the report as plain JSON data (paths relative to the output folder's files)."""
@@ -124,6 +128,7 @@ class ExperimentReport:
             "videos": [a.path.name for a in self.videos],
             "synthetic_data": self.synthetic_data,
             "wall_time_s": round(float(self.wall_time), 3),
+            "settings": jsonable(self.settings),
             "numbers": jsonable(self.numbers),
         }
 

@@ -63,6 +63,7 @@ from dmpkit.experiments.impact_map import (
     restitution,
     stable_band,
 )
+from dmpkit.experiments.settings import Setting
 
 #: The stability study's functions, kept importable from this module.
 __all__ = [
@@ -184,6 +185,21 @@ class BouncingExperiment:
     name = "bouncing"
     title = "Ball bouncing on a racket: dynamic stability, three strategies, the arm"
 
+    settings = (
+        Setting("alpha", "float", 0.5, "coefficient of restitution of the exact map and the "
+                "strategy and amplitude studies (the MuJoCo contacts keep their own)", low=0.0,
+                high=1.0, open_low=True, open_high=True),
+        Setting("g_reduced", "float", 0.6, "reduced gravity as a fraction of 9.81 m/s^2",
+                low=0.0, high=1.0, open_low=True, open_high=True),
+        Setting("height", "float", 0.2, "bounce height above the impact point (m)", low=0.0,
+                open_low=True),
+        Setting("arm_duration", "float", None, "seconds of arm bouncing with tracking",
+                low=0.0, open_low=True, default_text="110 (quick: 8)"),
+        Setting("seed", "int", 0, "seed of the ball-speed noise", low=0),
+    )
+    """What ``dmpkit reproduce bouncing --set NAME=VALUE`` may change."""
+    seeds_setting = None
+
     def __init__(
         self,
         *,
@@ -199,6 +215,7 @@ class BouncingExperiment:
         frac = positive_float(g_reduced, "g_reduced")
         if not frac < 1.0:
             raise ValueError(f"g_reduced must be a fraction of normal gravity below 1, got {frac}")
+        self.g_reduced = frac
         self.gravities = {"normal": 9.81, "reduced": gravity(9.81 * frac)}
         self.height = positive_float(height, "height")
         default = 8.0 if self.quick else 110.0

@@ -41,6 +41,7 @@ from dmpkit.experiments.discrete_rhythmic import (
     plot_trial,
     simulate_trials,
 )
+from dmpkit.experiments.settings import Setting
 
 
 class CouplingExperiment:
@@ -60,6 +61,15 @@ class CouplingExperiment:
 
     name = "coupling"
     title = "Discrete and rhythmic movement: coupling and phase resetting"
+
+    settings = (
+        Setting("n_trials", "int", None, "trials per condition", low=1, attr="task.n_trials",
+                default_text="200 (quick: 60)"),
+        Setting("seed", "int", 0, "seed of the cue phases and reaction-time jitter", low=0,
+                attr="task.seed"),
+    )
+    """What ``dmpkit reproduce coupling --set NAME=VALUE`` may change."""
+    seeds_setting = None
 
     def __init__(
         self,

@@ -96,6 +96,7 @@ from dmpkit.experiments.drawing_sim import (
 )
 from dmpkit.experiments.power_law import PowerLawAnalysis, lobe_planarity, power_law
 from dmpkit.experiments.realtime import real_time_claim, tick_summary
+from dmpkit.experiments.settings import Setting
 from dmpkit.robot.control import CONTROL_RATE
 
 __all__ = [
@@ -170,6 +171,16 @@ class DrawingExperiment:
 
     name = "drawing"
     title = "3-D drawing: the 2/3 power law and apparent piecewise planarity; sequencing"
+
+    settings = (
+        Setting("cycles", "int", None, "cycles per pattern (the first is not analysed)", low=2,
+                default_text="8 (quick: 3)"),
+        Setting("frequency", "float", 1.0, "drawing frequency (Hz)", low=0.0, open_low=True),
+        Setting("videos", "bool", None, "render the videos", default_text="true (quick: false)"),
+        Setting("lasa", "bool", True, "analyse the LASA handwriting demonstrations"),
+    )
+    """What ``dmpkit reproduce drawing --set NAME=VALUE`` may change."""
+    seeds_setting = None
 
     def __init__(
         self,

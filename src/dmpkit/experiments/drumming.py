@@ -40,6 +40,7 @@ from dmpkit.experiments.drumming_figures import (
 )
 from dmpkit.experiments.drumming_sim import STROKE, Performance, perform, planned_contact_phase
 from dmpkit.experiments.realtime import real_time_claim
+from dmpkit.experiments.settings import Setting
 from dmpkit.robot.realtime import describe_ticks
 
 
@@ -67,6 +68,20 @@ class DrummingExperiment:
 
     name = "drumming"
     title = "Drumming humanoid: discrete and rhythmic primitives superposed"
+
+    settings = (
+        Setting("tempo_bpm", "float", 120.0, "tempo before the change (beats a minute)",
+                low=0.0, open_low=True, param="tempo"),
+        Setting("tempo_after_bpm", "float", 150.0, "tempo after the change (beats a minute)",
+                low=0.0, open_low=True, param="tempo_after"),
+        Setting("bars", "int", None, "bars of 8 beats played in joint space", low=3,
+                default_text="12 (quick: 3)"),
+        Setting("cartesian_bars", "int", None, "bars played with the Cartesian rest position "
+                "(0: skip)", low=0, default_text="bars (quick: 2)"),
+        Setting("video", "bool", True, "render the video and two frames"),
+    )
+    """What ``dmpkit reproduce drumming --set NAME=VALUE`` may change."""
+    seeds_setting = None
 
     def __init__(
         self,

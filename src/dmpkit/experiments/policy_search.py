@@ -29,6 +29,7 @@ import numpy as np
 from dmpkit._validation import positive_int
 from dmpkit.experiments.base import Artifact, Claim, ExperimentReport, ProgressCallback, stage
 from dmpkit.experiments.policy_robot import run_robot_task
+from dmpkit.experiments.settings import Setting
 from dmpkit.policy import CMAES, PIBB, PolicyParameters, ViapointTask
 from dmpkit.primitives.discrete import DiscreteDMP
 
@@ -73,6 +74,16 @@ class PolicySearchExperiment:
 
     name = "policy"
     title = "DMPs as policies: improvement by trial and error"
+
+    settings = (
+        Setting("n_seeds", "int", None, "seeded searches per task", low=1,
+                default_text="10 (quick: 2)"),
+        Setting("n_updates", "int", None, "updates per search", low=1,
+                default_text="40 (quick: 20)"),
+        Setting("robot", "bool", True, "also run the robot task"),
+    )
+    """What ``dmpkit reproduce policy --set NAME=VALUE`` may change."""
+    seeds_setting = "n_seeds"
 
     def __init__(
         self,

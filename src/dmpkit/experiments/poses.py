@@ -74,6 +74,7 @@ from dmpkit.experiments.poses_measures import (
     periodic,
     reproduction,
 )
+from dmpkit.experiments.settings import Setting
 
 __all__ = [
     "ARM_GOAL_SHIFT",
@@ -137,6 +138,18 @@ class PosesExperiment:
 
     name = "poses"
     title = "Cartesian pose DMPs: orientation, periodic wiping, obstacles, a pose on the arm"
+
+    settings = (
+        Setting("n_layouts", "int", None, "random obstacle layouts", low=1,
+                default_text="150 (quick: 25)"),
+        Setting("cycles", "int", None, "periodic cycles of the drift measurement", low=2,
+                default_text="1000 (quick: 200)"),
+        Setting("arm", "bool", True, "run part 4, the pose on the MuJoCo arm"),
+        Setting("video", "bool", True, "write the arm's video"),
+        Setting("seed", "int", 1, "seed of the obstacle layouts", low=0),
+    )
+    """What ``dmpkit reproduce poses --set NAME=VALUE`` may change."""
+    seeds_setting = None
 
     def __init__(
         self,

@@ -25,6 +25,7 @@ import numpy as np
 from dmpkit._validation import as_float_array
 from dmpkit.experiments.base import Artifact, Claim, ExperimentReport, ProgressCallback, stage
 from dmpkit.experiments.realtime import PAPER, real_time_claim, tick_summary
+from dmpkit.experiments.settings import Setting
 from dmpkit.experiments.tennis_sim import (
     AIM_JOINTS,
     TennisScene,
@@ -79,6 +80,20 @@ class TennisExperiment:
 
     name = "tennis"
     title = "Imitation learning: a tennis forehand re-aimed at new balls"
+
+    settings = (
+        Setting("lateral", "floats", None, "sideways offsets of the contact points (m)",
+                default_text="-0.25,-0.125,0,0.125,0.25 (quick: -0.25,0,0.25)"),
+        Setting("height", "floats", None, "height offsets of the contact points (m)",
+                default_text="-0.15,0,0.15 (quick: -0.15,0.15)"),
+        Setting("speeds", "floats", None, "horizontal ball speeds (m/s)", low=0.0,
+                open_low=True, default_text="6,7.5,9 (quick: 7.5)"),
+        Setting("reaction_time", "float", 0.1, "delay from the throw to the swing's start (s)",
+                low=0.0),
+        Setting("seed", "int", 0, "seed of the teacher's sensor noise", low=0),
+    )
+    """What ``dmpkit reproduce tennis --set NAME=VALUE`` may change."""
+    seeds_setting = None
 
     def __init__(
         self,
