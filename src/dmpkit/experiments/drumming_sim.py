@@ -54,6 +54,11 @@ PLANNING = ("joint", "cartesian")
 N_BASIS = 40
 #: Touches of a stick and an instrument this close (s) are one physical contact.
 CONTACT_MERGE_GAP = 0.05
+#: An impact trigger needs the stick to have touched an instrument this recently (s): the
+#: measured zero crossing of a stroke that met no drum or cymbal (a swing through the air)
+#: triggers nothing.
+TRIGGER_CONTACT_WINDOW = 0.02
+INSTRUMENTS = ("drum", "cymbal")
 TWO_PI = 2.0 * np.pi
 
 #: Stroke amplitude (rad) of each arm joint in the synthetic demonstration: elbow and wrist do
@@ -246,6 +251,8 @@ def perform(
     planning: str = "joint",
     move_fraction: float = 0.6,
     demo_period: float = 1.0,
+    require_contact: bool = True,
+    model: mujoco.MjModel | None = None,
 ) -> Performance:
     """Simulate the drumming humanoid for ``duration`` seconds.
 
@@ -265,14 +272,26 @@ def perform(
         start (it begins at an impact and must arrive before the arm's next one).
     demo_period : float
         Period of the synthetic demonstration (s).
+    require_contact : bool
+        An impact trigger needs a real contact: the stick tip's measured vertical velocity turns
+        upward while its stick touches the drum or the cymbal, or did within
+        :data:`TRIGGER_CONTACT_WINDOW`. Without it (``False``) the velocity alone triggers, and a
+        swing through the air counts as a beat.
+    model : mujoco.MjModel, optional
+        The drummer scene (default :func:`dmpkit.robot.humanoid_drummer_model`); e.g. one with
+        the instruments made non-collidable.
     """
     choice(planning, "planning", PLANNING)
+    if not isinstance(require_contact, bool):
+        raise TypeError(f"require_contact must be True or False, got {require_contact!r}")
+    if model is not None and not isinstance(model, mujoco.MjModel):
+        raise TypeError(f"model must be a mujoco.MjModel, got {type(model).__name__}")
     duration = positive_float(duration, "duration")
     move_fraction = positive_float(move_fraction, "move_fraction")
     if move_fraction >= 1.0:
         raise ValueError(f"move_fraction must be < 1 (one arm period), got {move_fraction}")
     tracker = BeatTracker(pattern)
-    model = humanoid_drummer_model()
+    model = humanoid_drummer_model() if model is None else model
     # A stick touching the same instrument again within 50 ms is its stroke's chatter (the same
     # stick's next stroke comes at least 0.8 s later).
     loop = ExecutionLoop(
@@ -336,12 +355,16 @@ def perform(
     # An impact is the measured bottom of a stroke: the tip's vertical velocity turns from
     # downward to upward. A refractory time of a quarter arm period ignores the stick's small
     # rebounds on the head.
+    # With require_contact, the crossing counts only while the stick touches an instrument (or
+    # did within TRIGGER_CONTACT_WINDOW): the contact the loop records, not the plan.
     refractory = 0.25 * 120.0 / max(tempo.bpm, tempo.bpm_after)
     left = loop.on(
-        VelocityZeroCrossing(2, "rising"), on_left, site="left_stick_tip", refractory=refractory
+        _impact_condition(loop, "left_stick", require_contact), on_left,
+        site="left_stick_tip", refractory=refractory,
     )
     right = loop.on(
-        VelocityZeroCrossing(2, "rising"), on_right, site="right_stick_tip", refractory=refractory
+        _impact_condition(loop, "right_stick", require_contact), on_right,
+        site="right_stick_tip", refractory=refractory,
     )
     loop.callbacks.append(follow_metronome)
     log = loop.run(duration)
@@ -361,6 +384,38 @@ def perform(
         ik_calls=0 if ik_calls is None else ik_calls.calls,
         saturated_ticks=int(loop.controller.n_saturated),
     )
+
+
+def _impact_condition(loop: ExecutionLoop, stick: str, require_contact: bool):
+    """Return the impact trigger's ``condition(before, after)``: a zero crossing (and contact).
+
+    The tip's vertical velocity turns from downward to upward; with ``require_contact`` also the
+    stick geom ``stick`` touches the drum or the cymbal in this tick or did within
+    :data:`TRIGGER_CONTACT_WINDOW` (the loop's contact events, which it records from the
+    physics).
+    """
+    crossing = VelocityZeroCrossing(2, "rising")
+    if not require_contact:
+        return crossing
+
+    def struck(before, after) -> bool:
+        return crossing(before, after) and touched(loop, stick, after.t)
+
+    return struck
+
+
+def touched(loop: ExecutionLoop, stick: str, t: float) -> bool:
+    """Whether the geom ``stick`` touches an instrument at ``t`` or did within the window.
+
+    The loop's contact events are in the order of onset, so only the last few can still last or
+    have ended within :data:`TRIGGER_CONTACT_WINDOW` (one per stick and instrument).
+    """
+    for c in reversed(loop.contacts[-8:]):
+        if not c.involves(stick) or c.other(stick) not in INSTRUMENTS or c.t > t + 1e-9:
+            continue
+        if c.t_end is None or t - c.t_end <= TRIGGER_CONTACT_WINDOW + 1e-9:
+            return True
+    return False
 
 
 def _warm_up(discrete, rest, dt: float) -> None:
