@@ -67,3 +67,41 @@ def test_perform_checks_its_new_arguments():
         perform(PAPER_PATTERN, TEMPO, 1.0, require_contact="yes")
     with pytest.raises(TypeError, match=r"model must be a mujoco\.MjModel"):
         perform(PAPER_PATTERN, TEMPO, 1.0, model="drummer.xml")
+
+
+@pytest.mark.slow
+def test_stroke_contacts_are_measured_touch_by_touch_and_a_stiffer_head_shortens_the_first():
+    """The strokes' first touch, touches, dwell and rebound, on MuJoCo's default contact and on a
+    stiff, bouncy one (restitution 0.8 at 1000 rad/s): what the simulation shows, not a target."""
+    from dmpkit.experiments.drumming_analysis import stroke_contacts
+    from dmpkit.robot.builders import restitution_solref
+
+    stiff_model = humanoid_drummer_model(
+        instrument_solref=restitution_solref(0.8, 1000.0), instrument_solimp=(0.99, 0.99, 0.001)
+    )
+    figures = {}
+    for name, model in (("default", None), ("stiff", stiff_model)):
+        played = perform(PAPER_PATTERN, TEMPO, DURATION, model=model, contact_merge_gap=0.0)
+        s = stroke_contacts(played)
+        strokes = s["first_touch_ms"]["n"]
+        assert strokes == len(played.left_triggers) + len(played.right_triggers) >= 8
+        assert s["rebound_ratio"]["n"] == strokes and s["impact_speed_m_s"]["min"] > 0.1
+        assert s["first_touch_ms"]["max"] <= s["dwell_ms"]["min"]
+        assert s["touches"]["mean"] > 1.0  # chatter: a stroke is several touches
+        figures[name] = s
+    assert figures["stiff"]["first_touch_ms"]["mean"] < figures["default"]["first_touch_ms"]["mean"]
+    assert figures["stiff"]["rebound_ratio"]["mean"] > figures["default"]["rebound_ratio"]["mean"]
+
+
+def test_instrument_contact_parameters_are_checked_and_written():
+    from dmpkit.robot.humanoid import humanoid_drummer_mjcf
+
+    text = humanoid_drummer_mjcf(instrument_solref=(0.01, 0.2), instrument_solimp=(0.9, 0.99, 1e-3))
+    assert text.count('solref="0.01 0.2" solimp="0.9 0.99 0.001"') == 2  # drum and cymbal
+    assert "solref" not in humanoid_drummer_mjcf()
+    for bad in ((0.0, 1.0), (0.01,), (np.nan, 1.0)):
+        with pytest.raises(ValueError, match="instrument_solref"):
+            humanoid_drummer_mjcf(instrument_solref=bad)
+    for bad in ((0.9, 1.5, 0.001), (0.9, 0.95), (0.9, 0.95, 0.0)):
+        with pytest.raises(ValueError, match="instrument_solimp"):
+            humanoid_drummer_mjcf(instrument_solimp=bad)

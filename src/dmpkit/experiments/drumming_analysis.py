@@ -146,6 +146,68 @@ def beat_records(performance: Performance, n_beats: int) -> tuple[list[BeatRecor
     return records, [hits[i] for i in stray]
 
 
+def stroke_contacts(performance: Performance, gap: float = 0.05) -> dict[str, dict]:
+    r"""Return what the strokes' contacts with the instruments look like: duration and rebound.
+
+    The touches of one stick with one instrument less than ``gap`` seconds apart are one stroke
+    (the performance must keep its touches apart: ``perform(..., contact_merge_gap=0)``). For
+    each stroke: the first touch's duration, the touches, the dwell (first onset to last end),
+    and the rebound ratio of the first touch,
+
+    .. math::
+
+        e = \frac{\dot z_\text{tip}(t_\text{sep})}{-\dot z_\text{tip}(t_\text{on})}
+
+    with the tip's measured vertical velocity at the last tick before the onset and the first
+    tick after the first touch ends (a stick bouncing off a head: ``e`` about its coefficient
+    of restitution; a stick pressed into the head: about 0).
+
+    Returns
+    -------
+    dict
+        ``first_touch_ms``, ``touches``, ``dwell_ms``, ``impact_speed_m_s``, ``rebound_ratio``:
+        each ``{"n", "mean", "sd", "min", "max"}`` over the strokes.
+    """
+    log = performance.log
+    events = sorted(
+        (
+            c
+            for c in log.contacts
+            if c.t_end is not None
+            and any(c.involves(f"{s}_stick") for s in ("left", "right"))
+            and any(c.involves(i) for i in ("drum", "cymbal"))
+        ),
+        key=lambda c: c.t,
+    )
+    strokes: list[list] = []
+    for c in events:
+        same = [s for s in strokes if (s[0].geom1, s[0].geom2) == (c.geom1, c.geom2)]
+        if same and c.t - same[-1][-1].t_end < gap:
+            same[-1].append(c)
+        else:
+            strokes.append([c])
+    first, touches, dwell, speed, ratio = [], [], [], [], []
+    for s in strokes:
+        c = s[0]
+        stick = c.geom1 if c.geom1.endswith("_stick") else c.geom2
+        vz = log.site_velocities[f"{stick}_tip"][:, 2]
+        k_on = int(np.searchsorted(log.t, c.t)) - 1
+        k_sep = int(np.searchsorted(log.t, c.t_end))
+        first.append(1e3 * c.duration)
+        touches.append(sum(e.touches for e in s))
+        dwell.append(1e3 * (s[-1].t_end - c.t))
+        if 0 <= k_on and k_sep < vz.size and vz[k_on] < 0:
+            speed.append(-vz[k_on])
+            ratio.append(vz[k_sep] / -vz[k_on])
+    return {
+        "first_touch_ms": _stats(first),
+        "touches": _stats(touches),
+        "dwell_ms": _stats(dwell),
+        "impact_speed_m_s": _stats(speed),
+        "rebound_ratio": _stats(ratio),
+    }
+
+
 def _stats(values) -> dict[str, float]:
     v = np.asarray(values, float)
     if v.size == 0:

@@ -253,6 +253,7 @@ def perform(
     demo_period: float = 1.0,
     require_contact: bool = True,
     model: mujoco.MjModel | None = None,
+    contact_merge_gap: float = CONTACT_MERGE_GAP,
 ) -> Performance:
     """Simulate the drumming humanoid for ``duration`` seconds.
 
@@ -279,7 +280,11 @@ def perform(
         swing through the air counts as a beat.
     model : mujoco.MjModel, optional
         The drummer scene (default :func:`dmpkit.robot.humanoid_drummer_model`); e.g. one with
-        the instruments made non-collidable.
+        the instruments made non-collidable, or other contact parameters.
+    contact_merge_gap : float
+        Touches of the same pair this close (s) are recorded as one contact event (0: every
+        touch its own event, as :func:`dmpkit.experiments.drumming_analysis.stroke_contacts`
+        needs to see a stroke's first touch and its rebound).
     """
     choice(planning, "planning", PLANNING)
     if not isinstance(require_contact, bool):
@@ -295,7 +300,7 @@ def perform(
     # A stick touching the same instrument again within 50 ms is its stroke's chatter (the same
     # stick's next stroke comes at least 0.8 s later).
     loop = ExecutionLoop(
-        model, sites=["left_stick_tip", "right_stick_tip"], contact_merge_gap=CONTACT_MERGE_GAP
+        model, sites=["left_stick_tip", "right_stick_tip"], contact_merge_gap=contact_merge_gap
     )
     names = loop.joint_names
     demo = synthetic_demonstration(names, period=demo_period)

@@ -158,9 +158,20 @@ def playing_surfaces(model: mujoco.MjModel) -> dict[str, PlayingSurface]:
 
 
 def humanoid_drummer_mjcf(
-    *, timestep: float = DEFAULT_TIMESTEP, integrator: str = "implicitfast"
+    *,
+    timestep: float = DEFAULT_TIMESTEP,
+    integrator: str = "implicitfast",
+    instrument_solref: tuple[float, float] | None = None,
+    instrument_solimp: tuple[float, ...] | None = None,
 ) -> str:
-    """MJCF text of the drumming humanoid with its drum and cymbal."""
+    """MJCF text of the drumming humanoid with its drum and cymbal.
+
+    ``instrument_solref`` (timeconst, dampratio) and ``instrument_solimp`` (3 or 5 numbers) set
+    MuJoCo's contact parameters of the drum head and the cymbal (for example from
+    :func:`restitution_solref`); left out, MuJoCo's defaults (``solref = 0.02 1``,
+    ``solimp = 0.9 0.95 0.001``): a soft, critically damped contact.
+    """
+    contact = _contact_attributes(instrument_solref, instrument_solimp)
     geo = ArmGeometry(upper_arm=0.29, forearm=0.26, hand=0.08)
     sx, sy, sz = SHOULDER_OFFSET
     right, _ = arm_body("right_", "right", (sx, -sy, sz), geo, drumstick("right_"))
@@ -215,18 +226,41 @@ def humanoid_drummer_mjcf(
     cz -= CLEARANCE
     extra = f"""<body name="drum" pos="{dx:g} {dy:g} {dz - 0.12:g}">
       <geom name="drum" type="cylinder" size="{DRUM_RADIUS:g} 0.12" {TOUCH}
-            rgba="0.6 0.15 0.15 1"/>
+            rgba="0.6 0.15 0.15 1"{contact}/>
       <geom name="drum_stand" type="cylinder" pos="0 0 -0.45" size="0.03 0.33" {GHOST}
             rgba="0.3 0.3 0.3 1"/>
     </body>
     <body name="cymbal" pos="{cx:g} {cy:g} {cz:g}">
       <geom name="cymbal" type="cylinder" pos="0 0 -0.004" size="{CYMBAL_RADIUS:g} 0.004" {TOUCH}
-            rgba="0.85 0.7 0.2 1"/>
+            rgba="0.85 0.7 0.2 1"{contact}/>
       <geom name="cymbal_stand" type="cylinder" pos="0 0 {-cz / 2:g}" size="0.015 {cz / 2:g}"
             {GHOST} rgba="0.3 0.3 0.3 1"/>
     </body>"""
     keys = f"<keyframe>{keyframe('drum', joints, DRUM_POSTURE)}</keyframe>"
     return scene("humanoid_drummer", timestep, integrator, body, joints, extra, keyframes=keys)
+
+
+def _contact_attributes(solref, solimp) -> str:
+    """`` solref="..." solimp="..."`` for the instruments' geoms (empty for MuJoCo's defaults)."""
+    text = ""
+    if solref is not None:
+        ref = np.asarray(solref, float)
+        if ref.shape != (2,) or not np.all(np.isfinite(ref)) or ref[0] <= 0:
+            raise ValueError(
+                f"instrument_solref must be (timeconst > 0, dampratio), got {solref!r}"
+            )
+        text += f' solref="{ref[0]:.6g} {ref[1]:.6g}"'
+    if solimp is not None:
+        imp = np.asarray(solimp, float)
+        if imp.shape not in ((3,), (5,)) or not np.all(np.isfinite(imp)) or not (
+            0 < imp[0] < 1 and 0 < imp[1] < 1 and imp[2] > 0
+        ):
+            raise ValueError(
+                "instrument_solimp must be (dmin, dmax, width[, midpoint, power]) with dmin, "
+                f"dmax in (0, 1) and width > 0, got {solimp!r}"
+            )
+        text += ' solimp="' + " ".join(f"{v:.6g}" for v in imp) + '"'
+    return text
 
 
 def humanoid_drummer_model(**kwargs) -> mujoco.MjModel:
