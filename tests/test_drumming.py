@@ -222,13 +222,24 @@ def test_quick_report_from_the_registry_has_every_artefact(tmp_path):
     from dmpkit.robot.realtime import RULE, real_time_holds
 
     report = make_experiment("drumming", quick=True).run(tmp_path)
-    # Every claim holds but the real-time ones, which depend on the machine's load.
+    # Every claim holds but the real-time ones, which depend on the machine's load, and the
+    # strokes' (a few milliseconds with a rebound), which the simulation does not meet (issue 30).
     failed = [
         (c.statement, c.measured)
         for c in report.claims
-        if c.holds is False and "real time at 420 Hz" not in c.statement
+        if c.holds is False
+        and "real time at 420 Hz" not in c.statement
+        and "a few milliseconds with a rebound" not in c.statement
     ]
     assert not failed
+    (stroke,) = [c for c in report.claims if "a few milliseconds" in c.statement]
+    strokes = report.numbers["strokes"]
+    assert stroke.holds is (
+        strokes["first_touch_ms"]["mean"] <= 10.0 and strokes["rebound_ratio"]["mean"] >= 0.3
+    )
+    assert strokes["first_touch_ms"]["n"] >= 8 and f"{strokes['first_touch_ms']['n']} strokes" \
+        in stroke.measured
+    assert report.numbers["air_swing"] == {"bars": 2, "contacts": 0, "triggers": 0, "moves": 0}
     # The real-time claims are judged by the one rule on every tick of their run.
     for key, start in (("joint", "All computations"), ("cartesian", "The Cartesian variant")):
         ticks = report.numbers[key]["ticks"]

@@ -25,7 +25,12 @@ import numpy as np
 
 from dmpkit._validation import positive_int
 from dmpkit.experiments.base import Artifact, Claim, ExperimentReport, ProgressCallback, stage
-from dmpkit.experiments.drumming_analysis import measure, stick_hits, tempo_step_jump
+from dmpkit.experiments.drumming_analysis import (
+    measure,
+    stick_hits,
+    stroke_contacts,
+    tempo_step_jump,
+)
 from dmpkit.experiments.drumming_beats import (
     PAPER_PATTERN,
     TempoProfile,
@@ -38,7 +43,13 @@ from dmpkit.experiments.drumming_figures import (
     plot_tempo_change,
     plot_timing,
 )
-from dmpkit.experiments.drumming_sim import STROKE, Performance, perform, planned_contact_phase
+from dmpkit.experiments.drumming_sim import (
+    STROKE,
+    TRIGGER_CONTACT_WINDOW,
+    Performance,
+    perform,
+    planned_contact_phase,
+)
 from dmpkit.experiments.realtime import real_time_claim
 from dmpkit.experiments.settings import Setting
 from dmpkit.robot.realtime import describe_ticks
@@ -120,6 +131,35 @@ class DrummingExperiment:
             ramp=60.0 * 8 / (0.5 * (self.tempo + self.tempo_after)),
         )
 
+    def contacts_study(self, bars: int = 2) -> tuple[dict, dict]:
+        """Measure the strokes' contacts, and play the same bars with the instruments removed.
+
+        ``bars`` bars at the steady tempo :attr:`tempo`, every touch recorded apart
+        (:func:`~dmpkit.experiments.drumming_analysis.stroke_contacts`); then the same bars with
+        the drum and the cymbal non-collidable, where the sticks swing through the air: the
+        triggers and moves that still fire.
+        """
+        from dmpkit.robot import humanoid_drummer_model
+
+        steady = TempoProfile(self.tempo, self.tempo, change_at=1e9, ramp=1.0)
+        duration = 8 * bars * 60.0 / self.tempo + 0.5 * 60.0 / self.tempo
+        played = perform(self.pattern, steady, duration, contact_merge_gap=0.0)
+        strokes = stroke_contacts(played)
+        strokes["bars"] = bars
+        strokes["contact_parameters"] = "MuJoCo defaults (solref 0.02 1, solimp 0.9 0.95 0.001)"
+        model = humanoid_drummer_model()
+        for name in ("drum", "cymbal"):
+            model.geom_contype[model.geom(name).id] = 0
+            model.geom_conaffinity[model.geom(name).id] = 0
+        air = perform(self.pattern, steady, duration, model=model)
+        air_swing = {
+            "bars": bars,
+            "contacts": len(air.log.contacts),
+            "triggers": len(air.left_triggers) + len(air.right_triggers),
+            "moves": len(air.moves),
+        }
+        return strokes, air_swing
+
     def perform(self, planning: str = "joint", bars: int | None = None) -> Performance:
         """Simulate ``bars`` bars (default :attr:`bars`).
 
@@ -155,6 +195,8 @@ class DrummingExperiment:
         contact_cymbal = planned_contact_phase(
             joint.dmp, joint.model, joint.log.joint_names, "cymbal"
         )
+        stage(progress, "stick contacts, and swings through the air")
+        numbers["strokes"], numbers["air_swing"] = self.contacts_study()
         numbers["planned_cymbal_lead_ms"] = (
             1e3 * (joint.contact_phase - contact_cymbal) / (2 * np.pi) * 120.0 / self.tempo
         )
@@ -323,8 +365,11 @@ def _claims(exp: DrummingExperiment, numbers: dict) -> list[Claim]:
             and j["moves"] > 0
             and j["move_arrival_margin_ms"]["min"] > 0,
             "The loop measures the stick tip's velocity (mj_objectVelocity) at every 420 Hz tick; "
-            "the zero crossing from downward to upward is the stick's rebound on the head.",
+            "the zero crossing from downward to upward counts only while the stick touches the "
+            f"drum or the cymbal (or did within {1e3 * TRIGGER_CONTACT_WINDOW:.0f} ms).",
         ),
+        _air_swing_claim(numbers["air_swing"]),
+        _stroke_claim(numbers["strokes"]),
         Claim(
             "A steady drumming rhythm is kept while the discrete movements run",
             "steady rhythm (no figure given); done-when: hit timing SD ≤ 5 ms",
@@ -410,6 +455,42 @@ def _claims(exp: DrummingExperiment, numbers: dict) -> list[Claim]:
             )
         )
     return claims
+
+
+#: A stick's stroke on a drum head: its first touch at most this long (ms) ...
+STROKE_TOUCH_MAX_MS = 10.0
+#: ... and the tip leaving the head upward at least this fraction of its impact speed.
+STROKE_REBOUND_MIN = 0.3
+
+
+def _air_swing_claim(air: dict) -> Claim:
+    return Claim(
+        "A swing through the air triggers nothing: the impact trigger needs a real contact",
+        "(the paper triggers at the impact; issue 30: tested by removing the drum)",
+        f"{air['bars']} bars with the drum and cymbal non-collidable: {air['contacts']} "
+        f"contacts, {air['triggers']} triggers, {air['moves']} cymbal moves",
+        air["contacts"] == 0 and air["triggers"] == 0 and air["moves"] == 0,
+        "The same swings fire a trigger at every stroke when the velocity alone decides "
+        "(perform(..., require_contact=False)).",
+    )
+
+
+def _stroke_claim(st: dict) -> Claim:
+    first, rebound = st["first_touch_ms"], st["rebound_ratio"]
+    return Claim(
+        "The sticks strike the heads as sticks do: a contact of a few milliseconds with a "
+        "rebound",
+        f"(not given in the paper; thresholds fixed here: first touch ≤ {STROKE_TOUCH_MAX_MS:g}"
+        f" ms, rebound ≥ {STROKE_REBOUND_MIN:g} of the impact speed)",
+        f"{first['n']} strokes: first touch {_fmt(first, 'ms')}, "
+        f"{_fmt(st['touches'], 'touches')}, on the head {_fmt(st['dwell_ms'], 'ms')}; impact "
+        f"{_fmt(st['impact_speed_m_s'], 'm/s', 2)}, rebound {_fmt(rebound, '', 2).strip()}",
+        bool(first["mean"] <= STROKE_TOUCH_MAX_MS and rebound["mean"] >= STROKE_REBOUND_MIN),
+        f"Contact: {st['contact_parameters']}. The plan's stroke bottom lies below the head and "
+        "the computed-torque controller presses the stick into it while the plan is there; "
+        "stiffer, bouncier contacts (restitution 0.7-0.8 at 200-1000 rad/s) shorten the first "
+        "touch to 28-56 ms but not the time on the head (about 170 ms at 120 bpm).",
+    )
 
 
 def _cymbal_note(exp: DrummingExperiment, numbers: dict) -> str:
