@@ -106,11 +106,12 @@ def deviation(traj_y, t, start, goal, duration):
     return traj_y - start - (goal - start) * m
 
 
-def measure(formulation: str, case) -> tuple[float, float, float | None, float]:
+def measure(formulation: str, case, **options) -> tuple[float, float, float | None, float]:
+    """Own error at T, worst moved-goal error at T, orientation and peak acceleration."""
     _, t, y, starts, moves = case
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        dmp = DiscreteDMP(N_BASIS, formulation).fit(t, y)
+        dmp = DiscreteDMP(N_BASIS, formulation, **options).fit(t, y)
     duration = dmp.duration_
     dt = duration / 1000
     own = dmp.rollout(dt=dt, t_end=1.5 * duration)
