@@ -109,6 +109,7 @@ def main() -> None:
                                                       if k != "formulation"})[1]
                         for case in goal_cases
                     ]
+                    e_l, e_r = 100 * e_l, 100 * e_r
                     row += (f" {np.median(e_l):.4f} % / {e_l.max():.4f} % |"
                             f" {np.median(e_r):.4f} % / {e_r.max():.4f} % |"
                             f" {', '.join(f'{100 * m:.3g} %' for m in moved)} |")

@@ -140,6 +140,8 @@ __all__ = [
 ]
 
 DEFAULT_FORMULATION = "minjerk"
+FAST_ATTRACTOR_TIME = 0.9
+"""An ``attractor_time`` that leaves at most 10 % of a push after 0.3 durations (8 %)."""
 OBJECTIVES = ("auto", "replay", "forcing")
 class DiscreteDMP(FittedMixin, ParamsMixin):
     r"""A multi-DOF discrete DMP on one shared phase (Schaal 2006, equations 4-6, and variants).
@@ -239,6 +241,18 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         weight lets the kernels ignore: the replay follows the noise with accelerations several
         times the movement's. It costs a few milliseconds a fit (the general path, not the
         linear operator of a recording of positions).
+    attractor_time : float, optional
+        The transformation system's own time constant ``tau_y`` over the duration ``T``
+        (:math:`\tau_y \dot z = \alpha_z (\beta_z (g - y) - z) + f`, :math:`\tau_y \dot y =
+        z`), the phase keeping its ``tau``. ``None`` (default): the paper's constants, ``tau_y =
+        tau`` (2.78 T for the exponential phase), a spring that leaves 61 % of a push 0.3 T
+        later. ``1.0`` is movement_primitives' ``tau = T`` (11 % left), ``0.9`` leaves 8 %
+        (:data:`FAST_ATTRACTOR_TIME`), ``0.75`` 4 %. The price: a replay to a moved goal
+        misses it at ``T`` by more (``minjerk``, a reach sent twice as far: 0.012 % of the
+        displacement by default, 0.08 % at ``1.0``, 0.17 % at ``0.75``). Implemented as the
+        gains ``r alpha_z`` and ``r beta_z`` with ``r = tau / tau_y`` (the same system written
+        on the phase's ``tau``), so :attr:`config` reports those; the phase and goal-filter
+        gains keep their defaults of ``alpha_z``.
 
     Attributes
     ----------
@@ -260,7 +274,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
     # model file's weights must match.
     _replay_params = (
         "formulation", "alpha_z", "beta_z", "alpha_phase", "alpha_goal", "convergence",
-        "n_basis", "hold", "hold_kernel", "learner",
+        "n_basis", "hold", "hold_kernel", "learner", "attractor_time",
     )
 
     def __init__(
@@ -282,6 +296,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         hold_kernel: bool = False,
         objective: str = "auto",
         forcing_weight: float | str = 1e-6,
+        attractor_time: float | None = None,
     ) -> None:
         self.n_basis = n_basis
         self.formulation = formulation
@@ -299,6 +314,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         self.hold_kernel = hold_kernel
         self.objective = objective
         self.forcing_weight = forcing_weight
+        self.attractor_time = attractor_time
 
     # ------------------------------------------------------------------ configuration
     def _config(self) -> dict:
@@ -353,9 +369,20 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 )
         else:
             positive_float(self.forcing_weight, "forcing_weight", allow_zero=True)
+        system = form.make_phase(alpha_z, alpha_phase)
+        if self.attractor_time is not None:
+            attractor = bounded_float(
+                self.attractor_time, "attractor_time", 1e-3, 1e3,
+                "a fraction of the duration: below 1e-3 the spring is stiffer than any step "
+                "resolves, above 1e3 it no longer pulls within the movement",
+            )
+            # tau_y = attractor T in tau_y dz/dt = alpha_z (beta_z (g - y) - z) is, on the phase's
+            # tau, the gains r alpha_z and r beta_z with r = tau / tau_y (tau / T is fixed).
+            ratio = system.tau_for_duration(1.0, conv) / attractor
+            alpha_z, beta_z = ratio * alpha_z, ratio * beta_z
         return {
             "form": form,
-            "system": form.make_phase(alpha_z, alpha_phase),
+            "system": system,
             "alpha_z": alpha_z,
             "beta_z": beta_z,
             "goal_gain": goal_gain,
