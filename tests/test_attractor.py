@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 
 from dmpkit.data.modelfile import load_model, save_model
-from dmpkit.primitives.discrete import FAST_ATTRACTOR_TIME, DiscreteDMP, minimum_jerk_step
+from dmpkit.primitives.discrete import (
+    FAST_ATTRACTOR_TIME,
+    MIN_KERNEL_SPACING,
+    DiscreteDMP,
+    UnderdeterminedKernelsWarning,
+    determined_kernels,
+    minimum_jerk_step,
+)
 from dmpkit.primitives.formulations import FORMULATIONS
 
 
@@ -92,3 +99,74 @@ def test_attractor_time_model_file_round_trip(tmp_path):
     a, b = dmp.rollout(dt=1e-3), loaded.rollout(dt=1e-3)
     np.testing.assert_allclose(a.y, b.y, atol=1e-12)
     assert loaded.config.alpha_z == pytest.approx(dmp.config.alpha_z)
+
+
+def _clip(seed, n=47, rate=30.0, dof=3):
+    """A synthetic human-like kick (made here): out and back with a bump, 47 frames at 30 Hz."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / rate
+    u = t / t[-1]
+    y = (np.sin(np.pi * u**1.3)[:, None] * rng.normal(size=dof)
+         + np.sin(3 * np.pi * u)[:, None] * rng.normal(size=dof) * 0.2
+         + u[:, None] * rng.normal(size=dof) * 0.3
+         + rng.normal(size=(n, dof)) * 0.003)
+    return t, y
+
+
+def _step_dependence(dmp, t, y, sub=33):
+    """Largest distance between replays at the clip's step and at 1/33 of it, over the extent."""
+    step = t[1] - t[0]
+    coarse = dmp.rollout(dt=step, t_end=1.5 * t[-1])
+    fine = dmp.rollout(dt=step / sub, t_end=1.5 * t[-1])
+    m = min(len(coarse.y), len(fine.y[::sub]))
+    gap = np.linalg.norm(coarse.y[:m] - fine.y[::sub][:m], axis=1).max()
+    return gap / np.ptp(y, axis=0).max()
+
+
+def test_determined_kernels():
+    assert determined_kernels(47) == int(46 / MIN_KERNEL_SPACING) + 1
+    assert determined_kernels(2) == 2
+    assert determined_kernels(1001) == int(1000 / MIN_KERNEL_SPACING) + 1
+    assert determined_kernels(91) >= 50  # 91-sample strokes keep their 50 kernels
+
+
+@pytest.mark.parametrize("n_basis", [10, 27, 50, 100])
+def test_replay_does_not_depend_on_its_step(n_basis):
+    t, y = _clip(0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        dmp = DiscreteDMP(n_basis).fit(t, y)
+    flagged = [w for w in caught if issubclass(w.category, UnderdeterminedKernelsWarning)]
+    assert bool(flagged) == (n_basis > determined_kernels(len(t)))
+    if flagged:
+        message = str(flagged[0].message)
+        assert f"n_basis={n_basis}" in message
+        assert f"{determined_kernels(len(t))} kernels instead" in message
+    assert dmp.n_basis_ == min(n_basis, determined_kernels(len(t)))
+    assert dmp.weights_.shape == (3, dmp.n_basis_)
+    assert _step_dependence(dmp, t, y) < 1e-3
+    replay = dmp.rollout(dt=t[1] - t[0])
+    assert np.sqrt(np.mean(np.sum((replay.y[: len(t)] - y) ** 2, axis=1))) < 0.01 * np.ptp(y)
+
+
+def test_many_kernels_on_few_samples_fit_without_memory(tmp_path):
+    t = np.linspace(0.0, 1.0, 100)
+    y = np.column_stack([np.sin(np.pi * t) + t, 0.5 * np.sin(np.pi * t)])
+    with pytest.warns(UnderdeterminedKernelsWarning, match="10000"):
+        dmp = DiscreteDMP(10000).fit(t, y)
+    assert dmp.weights_.shape == (2, determined_kernels(100))
+    assert dmp.n_basis == 10000
+    replay = dmp.rollout(dt=t[1] - t[0])
+    assert np.abs(replay.y[:100] - y).max() < 1e-3
+    path = tmp_path / "few.json"
+    save_model(dmp, path)
+    np.testing.assert_allclose(load_model(path).rollout(dt=0.01).y, dmp.rollout(dt=0.01).y)
+
+
+def test_fewer_kernels_with_a_hold_kernel():
+    t, y = _clip(1)
+    with pytest.warns(UnderdeterminedKernelsWarning):
+        dmp = DiscreteDMP(60, hold_kernel=True).fit(t, y)
+    assert dmp.weights_.shape[1] == determined_kernels(len(t)) + 1
+    assert dmp.n_basis_ == determined_kernels(len(t))
+    assert _step_dependence(dmp, t, y) < 1e-3

@@ -159,8 +159,11 @@ def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
     for name in ("alpha_z", "beta_z", "alpha_phase", "alpha_goal", "width_scale", "ridge",
                  "convergence"):
         h[name] = float(getattr(config, name))
-    # attractor_time is written into the resolved gains above (alpha_z, beta_z), not twice.
-    h["attractor_time"] = None
+    # attractor_time is written into the resolved gains above (alpha_z, beta_z), not twice: a
+    # file without it reads the default, None.
+    h.pop("attractor_time", None)
+    if model.learner != "rfwr":  # fewer kernels where the samples determine fewer
+        h["n_basis"] = model.n_basis_
     state = {name: _floats(getattr(model, name + "_")) for name in _DISCRETE_STATE}
     state["duration"] = float(model.duration_)
     if hasattr(model, "forcing_weight_"):

@@ -45,7 +45,7 @@ from dmpkit.primitives.discrete import DEFAULT_FORMULATION, DiscreteDMP
 _DISCRETE_DEFAULTS = {
     name: parameter.default
     for name, parameter in inspect.signature(DiscreteDMP.__init__).parameters.items()
-    if name not in ("self", "n_basis", "formulation")
+    if name not in ("self", "n_basis", "formulation", "attractor_time")
 }
 """The inner discrete DMP's keyword hyperparameters and their defaults (its signature's)."""
 

@@ -41,6 +41,7 @@ References
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -140,6 +141,25 @@ __all__ = [
 ]
 
 DEFAULT_FORMULATION = "minjerk"
+MIN_KERNEL_SPACING = 1.75
+"""Kernels closer in time than this many sample steps of the shortest demonstration are more
+than its samples determine: ``fit`` warns and fits on fewer (:func:`determined_kernels`). On
+47-frame clips (30 Hz, synthetic) replays at the clip's step and at 1/33 of it then agree within
+0.092 % of the extent; 1.7 steps apart they differ by up to 0.19 %, 1.5 by 0.43 %."""
+
+
+class UnderdeterminedKernelsWarning(UserWarning):
+    """``fit`` was asked for more kernels than the demonstration's samples determine."""
+
+
+def determined_kernels(n_samples: int) -> int:
+    """Return the most kernels that a demonstration of ``n_samples`` determines.
+
+    Kernels equally spaced in time, at least :data:`MIN_KERNEL_SPACING` sample steps apart (and
+    at least 2).
+    """
+    return max(2, int(np.floor((n_samples - 1) / MIN_KERNEL_SPACING)) + 1)
+
 FAST_ATTRACTOR_TIME = 0.9
 """An ``attractor_time`` that leaves at most 10 % of a push after 0.3 durations (8 %)."""
 OBJECTIVES = ("auto", "replay", "forcing")
@@ -576,10 +596,17 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         positions, and the fit is one product with a matrix kept for the time grid
         (:func:`~dmpkit.primitives.discrete_replay.replay_fit_operator`).
         """
+        self._config()
+        demos = _as_demos(t, y, yd, ydd)
+        determined = determined_kernels(min(d.n_samples for d in demos))
+        if self.learner != "rfwr" and self.n_basis > determined:
+            return self._fit_fewer(determined, demos, names)
+        return self._fit_demos(demos, names)
+
+    def _fit_demos(self, demos: list[Trajectory], names) -> DiscreteDMP:
         config = self._config()
         form, system = config["form"], config["system"]
         alpha_z, beta_z = config["alpha_z"], config["beta_z"]
-        demos = _as_demos(t, y, yd, ydd)
         # Which derivatives the fit computes; where the velocities are estimated, the replay fit
         # estimates the start velocity too.
         derived = [(demo.yd is None, demo.ydd is None) for demo in demos]
@@ -737,6 +764,44 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         self.dof_names_ = dof_names
         self.forcing_weight_ = forcing_weight
         return self
+
+    def _fit_fewer(self, determined: int, demos, names) -> DiscreteDMP:
+        """Fit on the kernels the samples determine, and say so.
+
+        With kernels closer than :data:`MIN_KERNEL_SPACING` sample steps the fit leaves the
+        forcing term free between the samples: replays at the recording's step and at a finer
+        one then differ (up to 4.5 % of the extent on a 47-frame clip with 100 kernels, 3.7 %
+        with 40), and the densified rows of a few samples and many kernels need gigabytes (10,000
+        kernels on 100 samples: 7.6 GiB). So ``determined`` kernels are fitted instead:
+        ``weights_`` has that many columns (and :attr:`n_basis_` says how many), ``n_basis``
+        keeps the value asked for.
+        """
+        n = min(d.n_samples for d in demos)
+        warnings.warn(
+            f"n_basis={self.n_basis} kernels would be {(n - 1) / (self.n_basis - 1):.2g} sample "
+            f"steps apart on a demonstration of {n} samples, closer than the "
+            f"{MIN_KERNEL_SPACING:g} steps its samples determine (the forcing term would be free "
+            "between the samples, and the replay would depend on its step): fitted with "
+            f"{determined} kernels instead; use a finer recording for more",
+            UnderdeterminedKernelsWarning,
+            stacklevel=4,
+        )
+        fitted = type(self)(**{**self.get_params(deep=False), "n_basis": determined})
+        fitted._fit_demos(demos, names)
+        for name, value in vars(fitted).items():
+            if name.endswith("_") and not name.startswith("_"):
+                setattr(self, name, value)
+        return self
+
+    @property
+    def n_basis_(self) -> int:
+        """The number of kernels fitted, without the hold kernel.
+
+        ``n_basis``, or fewer where the samples determine fewer; RFWR's grown count.
+        """
+        self.check_fitted()
+        held = bool(self.hold_kernel) and self.hold > 0 and self.learner != "rfwr"
+        return int(self.weights_.shape[1]) - int(held)
 
     def _solve(self, blocks, designs, replays, centres, widths, gcv_terms):
         """Return the fit's centres, widths and weights, and each DOF's forcing weight.
