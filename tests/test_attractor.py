@@ -170,3 +170,17 @@ def test_fewer_kernels_with_a_hold_kernel():
     assert dmp.weights_.shape[1] == determined_kernels(len(t)) + 1
     assert dmp.n_basis_ == determined_kernels(len(t))
     assert _step_dependence(dmp, t, y) < 1e-3
+
+
+def test_real_clip_replay_does_not_depend_on_its_step():
+    """47 frames (20 Hz) of the teleoperated Panda demonstration shipped in robosuite 1.4.1."""
+    h5py = pytest.importorskip("h5py")
+    from pathlib import Path
+
+    path = Path(__file__).parent / "data" / "robosuite-1.4.1-wipe-panda-demo.hdf5"
+    with h5py.File(path, "r") as f:
+        q = np.array(f["data/demo_1/states"])[:47, 1:8]
+    t = np.arange(47) * 0.05
+    with pytest.warns(UnderdeterminedKernelsWarning):
+        dmp = DiscreteDMP(50).fit(t, q)
+    assert _step_dependence(dmp, t, q) < 1e-3

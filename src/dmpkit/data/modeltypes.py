@@ -159,9 +159,8 @@ def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
     for name in ("alpha_z", "beta_z", "alpha_phase", "alpha_goal", "width_scale", "ridge",
                  "convergence"):
         h[name] = float(getattr(config, name))
-    # attractor_time is written into the resolved gains above (alpha_z, beta_z), not twice: a
-    # file without it reads the default, None.
-    h.pop("attractor_time", None)
+    # attractor_time is written into the resolved gains above (alpha_z, beta_z), not twice.
+    h["attractor_time"] = None
     if model.learner != "rfwr":  # fewer kernels where the samples determine fewer
         h["n_basis"] = model.n_basis_
     state = {name: _floats(getattr(model, name + "_")) for name in _DISCRETE_STATE}
@@ -350,6 +349,7 @@ def _encode_cartesian(model: CartesianDMP) -> tuple[dict, dict]:
     """Write a fitted :class:`CartesianDMP`: its inner DMP, the scaling and the poses."""
     model.check_fitted()
     h, state = _encode_discrete(model.dmp_)
+    h.pop("attractor_time")  # not a hyperparameter of the pose DMP
     h["scaling"] = choice(model.scaling, "scaling", SCALINGS)
     state.update({name: _floats(getattr(model, name + "_")) for name in _POSE})
     return h, state
