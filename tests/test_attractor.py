@@ -184,3 +184,45 @@ def test_real_clip_replay_does_not_depend_on_its_step():
     with pytest.warns(UnderdeterminedKernelsWarning):
         dmp = DiscreteDMP(50).fit(t, q)
     assert _step_dependence(dmp, t, q) < 1e-3
+
+
+def _smooth_reach(seed):
+    """A synthetic 2-D minimum-jerk transfer with one broad bump, at rest at both ends."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 1.5, 400)
+    u = t / t[-1]
+    y = (minimum_jerk_step(u)[0][:, None] * rng.normal(size=2)
+         + (np.sin(np.pi * u) ** 2)[:, None] * rng.normal(size=2) * 0.3)
+    return t, y
+
+
+def _overshoot(dmp, t, y):
+    replay = dmp.rollout(dt=t[1] - t[0], t_end=2 * t[-1])
+    return np.linalg.norm(replay.y[len(t):] - y[-1], axis=1).max() / np.ptp(y, axis=0).max()
+
+
+def _end_moves(dmp, t, y, draws=10, seed=0):
+    rng = np.random.default_rng(seed)
+    end = dmp.rollout(dt=t[1] - t[0]).y[len(t) - 1]
+    weights = dmp.weights_.copy()
+    moves = []
+    for _ in range(draws):
+        dmp.weights_ = weights * rng.normal(1.0, 0.2, weights.shape)
+        moves.append(np.linalg.norm(dmp.rollout(dt=t[1] - t[0]).y[len(t) - 1] - end))
+    dmp.weights_ = weights
+    return np.array(moves) / np.linalg.norm(y[-1] - y[0])
+
+
+def test_fast_attractor_with_few_kernels_overshoots_less_and_holds_its_end():
+    slow_over, fast_over, slow_moves, fast_moves = [], [], [], []
+    for seed in range(4):
+        t, y = _smooth_reach(seed)
+        slow = DiscreteDMP(10).fit(t, y)
+        fast = DiscreteDMP(10, attractor_time=FAST_ATTRACTOR_TIME).fit(t, y)
+        slow_over.append(_overshoot(slow, t, y))
+        fast_over.append(_overshoot(fast, t, y))
+        slow_moves.extend(_end_moves(slow, t, y))
+        fast_moves.extend(_end_moves(fast, t, y))
+    assert np.median(fast_over) < 0.03 < np.median(slow_over)
+    assert np.median(fast_moves) < 0.03
+    assert np.median(fast_moves) < np.median(slow_moves)
