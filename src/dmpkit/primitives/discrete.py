@@ -190,6 +190,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
     ----------
     n_basis : int
         Number of Gaussian kernels per DOF (ignored by the ``"rfwr"`` learner, which grows its own).
+        At most :func:`determined_kernels` of the shortest demonstration's sample count are
+        fitted (kernels at least :data:`MIN_KERNEL_SPACING` sample steps apart); ``fit`` warns
+        and fits that many where more are asked for (:attr:`n_basis_`).
     formulation : {"minjerk", "hoffmann2009", "schaal2003", "ijspeert2013"}
         Transformation system; see :mod:`dmpkit.primitives.formulations`. The default,
         ``"minjerk"``, has no ``(g - y0)`` factor, so movements whose start equals their goal
@@ -277,6 +280,8 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
     Attributes
     ----------
     weights_ : array (D, K)
+    n_basis_ : int
+        The number of kernels fitted (``K`` without the hold kernel).
     centres_, widths_ : arrays (K,)
         Kernel centres ``c_i`` and widths ``h_i`` on the phase.
     start_, goal_, start_velocity_ : arrays (D,)
