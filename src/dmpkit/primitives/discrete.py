@@ -41,6 +41,7 @@ References
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -140,6 +141,27 @@ __all__ = [
 ]
 
 DEFAULT_FORMULATION = "minjerk"
+MIN_KERNEL_SPACING = 1.75
+"""Kernels closer in time than this many sample steps of the shortest demonstration are more
+than its samples determine: ``fit`` warns and fits on fewer (:func:`determined_kernels`). On
+47-frame clips (30 Hz, synthetic) replays at the clip's step and at 1/33 of it then agree within
+0.092 % of the extent; 1.7 steps apart they differ by up to 0.19 %, 1.5 by 0.43 %."""
+
+
+class UnderdeterminedKernelsWarning(UserWarning):
+    """``fit`` was asked for more kernels than the demonstration's samples determine."""
+
+
+def determined_kernels(n_samples: int) -> int:
+    """Return the most kernels that a demonstration of ``n_samples`` determines.
+
+    Kernels equally spaced in time, at least :data:`MIN_KERNEL_SPACING` sample steps apart (and
+    at least 2).
+    """
+    return max(2, int(np.floor((n_samples - 1) / MIN_KERNEL_SPACING)) + 1)
+
+FAST_ATTRACTOR_TIME = 0.9
+"""An ``attractor_time`` that leaves at most 10 % of a push after 0.3 durations (8 %)."""
 OBJECTIVES = ("auto", "replay", "forcing")
 class DiscreteDMP(FittedMixin, ParamsMixin):
     r"""A multi-DOF discrete DMP on one shared phase (Schaal 2006, equations 4-6, and variants).
@@ -168,6 +190,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
     ----------
     n_basis : int
         Number of Gaussian kernels per DOF (ignored by the ``"rfwr"`` learner, which grows its own).
+        At most :func:`determined_kernels` of the shortest demonstration's sample count are
+        fitted (kernels at least :data:`MIN_KERNEL_SPACING` sample steps apart); ``fit`` warns
+        and fits that many where more are asked for (:attr:`n_basis_`).
     formulation : {"minjerk", "hoffmann2009", "schaal2003", "ijspeert2013"}
         Transformation system; see :mod:`dmpkit.primitives.formulations`. The default,
         ``"minjerk"``, has no ``(g - y0)`` factor, so movements whose start equals their goal
@@ -239,10 +264,24 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         weight lets the kernels ignore: the replay follows the noise with accelerations several
         times the movement's. It costs a few milliseconds a fit (the general path, not the
         linear operator of a recording of positions).
+    attractor_time : float, optional
+        The transformation system's own time constant ``tau_y`` over the duration ``T``
+        (:math:`\tau_y \dot z = \alpha_z (\beta_z (g - y) - z) + f`, :math:`\tau_y \dot y =
+        z`), the phase keeping its ``tau``. ``None`` (default): the paper's constants, ``tau_y =
+        tau`` (2.78 T for the exponential phase), a spring that leaves 61 % of a push 0.3 T
+        later. ``1.0`` is movement_primitives' ``tau = T`` (11 % left), ``0.9`` leaves 8 %
+        (:data:`FAST_ATTRACTOR_TIME`), ``0.75`` 4 %. The price: a replay to a moved goal
+        misses it at ``T`` by more (``minjerk``, a reach sent twice as far: 0.012 % of the
+        displacement by default, 0.08 % at ``1.0``, 0.17 % at ``0.75``). Implemented as the
+        gains ``r alpha_z`` and ``r beta_z`` with ``r = tau / tau_y`` (the same system written
+        on the phase's ``tau``), so :attr:`config` reports those; the phase and goal-filter
+        gains keep their defaults of ``alpha_z``.
 
     Attributes
     ----------
     weights_ : array (D, K)
+    n_basis_ : int
+        The number of kernels fitted (``K`` without the hold kernel).
     centres_, widths_ : arrays (K,)
         Kernel centres ``c_i`` and widths ``h_i`` on the phase.
     start_, goal_, start_velocity_ : arrays (D,)
@@ -260,7 +299,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
     # model file's weights must match.
     _replay_params = (
         "formulation", "alpha_z", "beta_z", "alpha_phase", "alpha_goal", "convergence",
-        "n_basis", "hold", "hold_kernel", "learner",
+        "n_basis", "hold", "hold_kernel", "learner", "attractor_time",
     )
 
     def __init__(
@@ -282,6 +321,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         hold_kernel: bool = False,
         objective: str = "auto",
         forcing_weight: float | str = 1e-6,
+        attractor_time: float | None = None,
     ) -> None:
         self.n_basis = n_basis
         self.formulation = formulation
@@ -299,6 +339,7 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         self.hold_kernel = hold_kernel
         self.objective = objective
         self.forcing_weight = forcing_weight
+        self.attractor_time = attractor_time
 
     # ------------------------------------------------------------------ configuration
     def _config(self) -> dict:
@@ -353,9 +394,20 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
                 )
         else:
             positive_float(self.forcing_weight, "forcing_weight", allow_zero=True)
+        system = form.make_phase(alpha_z, alpha_phase)
+        if self.attractor_time is not None:
+            attractor = bounded_float(
+                self.attractor_time, "attractor_time", 1e-3, 1e3,
+                "a fraction of the duration: below 1e-3 the spring is stiffer than any step "
+                "resolves, above 1e3 it no longer pulls within the movement",
+            )
+            # tau_y = attractor T in tau_y dz/dt = alpha_z (beta_z (g - y) - z) is, on the phase's
+            # tau, the gains r alpha_z and r beta_z with r = tau / tau_y (tau / T is fixed).
+            ratio = system.tau_for_duration(1.0, conv) / attractor
+            alpha_z, beta_z = ratio * alpha_z, ratio * beta_z
         return {
             "form": form,
-            "system": form.make_phase(alpha_z, alpha_phase),
+            "system": system,
             "alpha_z": alpha_z,
             "beta_z": beta_z,
             "goal_gain": goal_gain,
@@ -549,10 +601,17 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         positions, and the fit is one product with a matrix kept for the time grid
         (:func:`~dmpkit.primitives.discrete_replay.replay_fit_operator`).
         """
+        self._config()
+        demos = _as_demos(t, y, yd, ydd)
+        determined = determined_kernels(min(d.n_samples for d in demos))
+        if self.learner != "rfwr" and self.n_basis > determined:
+            return self._fit_fewer(determined, demos, names)
+        return self._fit_demos(demos, names)
+
+    def _fit_demos(self, demos: list[Trajectory], names) -> DiscreteDMP:
         config = self._config()
         form, system = config["form"], config["system"]
         alpha_z, beta_z = config["alpha_z"], config["beta_z"]
-        demos = _as_demos(t, y, yd, ydd)
         # Which derivatives the fit computes; where the velocities are estimated, the replay fit
         # estimates the start velocity too.
         derived = [(demo.yd is None, demo.ydd is None) for demo in demos]
@@ -710,6 +769,44 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         self.dof_names_ = dof_names
         self.forcing_weight_ = forcing_weight
         return self
+
+    def _fit_fewer(self, determined: int, demos, names) -> DiscreteDMP:
+        """Fit on the kernels the samples determine, and say so.
+
+        With kernels closer than :data:`MIN_KERNEL_SPACING` sample steps the fit leaves the
+        forcing term free between the samples: replays at the recording's step and at a finer
+        one then differ (up to 4.5 % of the extent on a 47-frame clip with 100 kernels, 3.7 %
+        with 40), and the densified rows of a few samples and many kernels need gigabytes (10,000
+        kernels on 100 samples: 7.6 GiB). So ``determined`` kernels are fitted instead:
+        ``weights_`` has that many columns (and :attr:`n_basis_` says how many), ``n_basis``
+        keeps the value asked for.
+        """
+        n = min(d.n_samples for d in demos)
+        warnings.warn(
+            f"n_basis={self.n_basis} kernels would be {(n - 1) / (self.n_basis - 1):.2g} sample "
+            f"steps apart on a demonstration of {n} samples, closer than the "
+            f"{MIN_KERNEL_SPACING:g} steps its samples determine (the forcing term would be free "
+            "between the samples, and the replay would depend on its step): fitted with "
+            f"{determined} kernels instead; use a finer recording for more",
+            UnderdeterminedKernelsWarning,
+            stacklevel=4,
+        )
+        fitted = type(self)(**{**self.get_params(deep=False), "n_basis": determined})
+        fitted._fit_demos(demos, names)
+        for name, value in vars(fitted).items():
+            if name.endswith("_") and not name.startswith("_"):
+                setattr(self, name, value)
+        return self
+
+    @property
+    def n_basis_(self) -> int:
+        """The number of kernels fitted, without the hold kernel.
+
+        ``n_basis``, or fewer where the samples determine fewer; RFWR's grown count.
+        """
+        self.check_fitted()
+        held = bool(self.hold_kernel) and self.hold > 0 and self.learner != "rfwr"
+        return int(self.weights_.shape[1]) - int(held)
 
     def _solve(self, blocks, designs, replays, centres, widths, gcv_terms):
         """Return the fit's centres, widths and weights, and each DOF's forcing weight.
