@@ -1,7 +1,6 @@
-"""The discrete and rhythmic primitives share one API shape, and the old names still work.
+"""The discrete and rhythmic primitives share one API shape, and each name has one spelling.
 
-Each old spelling must warn with a ``DeprecationWarning`` that names its replacement and give
-the same result as the new one; the package itself must use only the new names.
+The spellings of before 0.1.0 (never released) are gone: passing or setting one fails.
 """
 
 from __future__ import annotations
@@ -14,10 +13,11 @@ import pytest
 from dmpkit import DiscreteDMP, RhythmicDMP
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.numerics.periodic import TWO_PI, default_width
-from dmpkit.primitives.cartesian import CartesianDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
 from dmpkit.primitives.discrete import DiscreteRunner
-from dmpkit.primitives.rhythmic import OnlineRhythmicLearner, RhythmicRunner
 from dmpkit.primitives.rhythmic_dmp import kernel_width, width_scale_of
+from dmpkit.primitives.rhythmic_online import OnlineRhythmicLearner
+from dmpkit.primitives.rhythmic_runner import RhythmicRunner
 from dmpkit.primitives.runner import PoseRunner, Runner
 from dmpkit.primitives.streaming import StreamingDMP
 
@@ -78,43 +78,32 @@ def test_default_rhythmic_widths_are_unchanged():
     )
 
 
-def test_deprecated_width_is_converted_and_gives_the_same_fit():
-    h = 40.0
-    with pytest.warns(DeprecationWarning, match="width_scale"):
-        old = RhythmicDMP(15, width=h)
-    new = RhythmicDMP(15, width_scale=width_scale_of(15, h))
-    assert old.get_params() == new.get_params()
-    np.testing.assert_allclose(old.config.width, h, rtol=1e-12)
-    a = old.fit(TP, WAVE, period=0.75).rollout(dt=0.004).y
-    b = new.fit(TP, WAVE, period=0.75).rollout(dt=0.004).y
-    np.testing.assert_array_equal(a, b)
-    with pytest.warns(DeprecationWarning, match="width_scale"):
-        learner = OnlineRhythmicLearner(1, 15, width=h)
-    np.testing.assert_allclose(learner.widths, h, rtol=1e-12)
-
-
-def test_deprecated_estimator_keywords_and_params():
-    with pytest.warns(DeprecationWarning, match="baseline_estimate"):
-        old = RhythmicDMP(15, baseline="midrange")
-    with pytest.warns(DeprecationWarning, match="amplitude_estimate"):
-        one = RhythmicDMP(15, amplitude="one")
-    assert old.baseline_estimate == "midrange" and one.amplitude_estimate == "one"
-    params = old.get_params()
-    assert not {"width", "baseline", "amplitude"} & set(params)
-    assert {"width_scale", "baseline_estimate", "amplitude_estimate"} <= set(params)
-    clone = type(old)(**old.get_params())
-    assert clone.get_params() == params
-    with pytest.warns(DeprecationWarning, match="baseline_estimate"):
-        assert old.baseline == "midrange"
-    with pytest.warns(DeprecationWarning, match="width_scale"):
-        old.set_params(width=40.0)
-    assert old.width_scale == pytest.approx(width_scale_of(15, 40.0))
-    with pytest.raises(ValueError, match="not both"):
-        RhythmicDMP(15, width=40.0, width_scale=1.0)
-    with pytest.raises(ValueError, match="not both"):
-        old.set_params(width=40.0, width_scale=1.0)
-    fitted = old.set_params(width_scale=None).fit(TP, WAVE, period=0.75)
-    np.testing.assert_allclose(fitted.baseline_, 0.5 * (WAVE.min(0) + WAVE.max(0)))
+def test_the_old_spellings_are_gone(discrete, rhythmic):
+    for old in ({"width": 40.0}, {"baseline": "mean"}, {"amplitude": "one"}):
+        with pytest.raises(TypeError):
+            RhythmicDMP(15, **old)
+        with pytest.raises(ValueError, match="has no parameter"):
+            RhythmicDMP(15).set_params(**old)
+    with pytest.raises(TypeError):
+        OnlineRhythmicLearner(1, 10, width=30.0)
+    with pytest.raises(TypeError):
+        discrete.start(goal_filter=True)
+    with pytest.raises(TypeError):
+        rhythmic.start(modulation_filter=False)
+    with pytest.raises(TypeError):
+        rhythmic.start(alpha_modulation=8.0)
+    for runner, names in (
+        (discrete.start(), ("goal", "duration", "yd", "ydd")),
+        (rhythmic.start(), ("period", "frequency", "amplitude", "baseline", "y", "yd", "ydd")),
+    ):
+        for name in names:
+            with pytest.raises(AttributeError):
+                setattr(runner, name, 1.0)
+    for runner, name in ((discrete.start(), "target_goal"), (discrete.start(), "goal_filter"),
+                         (rhythmic.start(), "alpha_modulation")):
+        assert not hasattr(runner, name)
+    for name in ("width", "baseline", "amplitude"):
+        assert not hasattr(rhythmic, name)
 
 
 def test_sklearn_clone_keeps_the_new_names():
@@ -150,9 +139,6 @@ def test_filter_changes_is_one_keyword_and_the_old_ones_agree(discrete, rhythmic
         r.set_goal([1.3, 0.1])
 
     new = _steps(discrete.start(filter_changes=True), change=move_goal)
-    with pytest.warns(DeprecationWarning, match="filter_changes"):
-        old = _steps(discrete.start(goal_filter=True), change=move_goal)
-    np.testing.assert_array_equal(new, old)
     jump = _steps(discrete.start(), change=move_goal)
     # Filtered, the acceleration does not jump at the goal change; unfiltered it does.
     assert np.max(np.abs(np.diff(new[:, 4:], axis=0))) < 0.2 * np.max(
@@ -163,13 +149,13 @@ def test_filter_changes_is_one_keyword_and_the_old_ones_agree(discrete, rhythmic
         r.set_amplitude([1.5, 0.5])
         r.set_baseline([0.2, 0.0])
 
-    for flag in (True, False):
-        new = _steps(rhythmic.start(filter_changes=flag, alpha_filter=8.0), change=modulate)
-        with pytest.warns(DeprecationWarning):
-            old = _steps(
-                rhythmic.start(modulation_filter=flag, alpha_modulation=8.0), change=modulate
-            )
-        np.testing.assert_array_equal(new, old)
+    filtered, jumped = (
+        _steps(rhythmic.start(filter_changes=flag, alpha_filter=8.0), change=modulate)
+        for flag in (True, False)
+    )
+    assert np.max(np.abs(np.diff(filtered[:, 4:], axis=0))) < np.max(
+        np.abs(np.diff(jumped[:, 4:], axis=0))
+    )
     runner = rhythmic.start(alpha_filter=8.0)
     assert runner.filter_changes and runner.alpha_filter == 8.0
     assert rhythmic.start(filter_changes=False).alpha_filter is None
@@ -218,53 +204,6 @@ def test_runner_state_is_read_only_with_setters(discrete, rhythmic):
     np.testing.assert_array_equal(runner.goal_target, [1.0, 1.0])
 
 
-@pytest.mark.parametrize(
-    ("old", "new", "read"),
-    [
-        (lambda r: setattr(r, "period", 0.5), lambda r: r.set_period(0.5), "period"),
-        (lambda r: setattr(r, "frequency", 2.5), lambda r: r.set_frequency(2.5), "period"),
-        (lambda r: setattr(r, "amplitude", [2.0, 1.0]), lambda r: r.set_amplitude([2.0, 1.0]),
-         "amplitude_target"),
-        (lambda r: setattr(r, "baseline", [0.3, 0.1]), lambda r: r.set_baseline([0.3, 0.1]),
-         "baseline_target"),
-        (lambda r: setattr(r, "y", [0.1, 0.2]), lambda r: r.set_state([0.1, 0.2]), "y"),
-        (lambda r: setattr(r, "yd", [1.0, 2.0]), lambda r: r.set_state(r.y, [1.0, 2.0]), "z"),
-        (lambda r: setattr(r, "z", [1.0, 2.0]),
-         lambda r: r.set_state(r.y, np.array([1.0, 2.0]) / r.tau), "yd"),
-    ],
-)
-def test_rhythmic_property_setters_warn_and_act_as_the_methods(rhythmic, old, new, read):
-    a, b = rhythmic.start(), rhythmic.start()
-    for runner in (a, b):
-        runner.step(0.002)
-    with pytest.warns(DeprecationWarning, match=r"RhythmicRunner\.\w+ = \.\.\. is deprecated"):
-        old(a)
-    new(b)
-    np.testing.assert_allclose(getattr(a, read), getattr(b, read), rtol=1e-14)
-    np.testing.assert_array_equal(_steps(a, 50), _steps(b, 50))
-
-
-def test_discrete_deprecated_attributes_warn_and_act_as_the_methods(discrete):
-    a, b = discrete.start(filter_changes=True), discrete.start(filter_changes=True)
-    with pytest.warns(DeprecationWarning, match="set_duration"):
-        a.duration = 1.5
-    b.set_duration(1.5)
-    with pytest.warns(DeprecationWarning, match="set_goal"):
-        a.goal = [1.2, 0.0]
-    b.set_goal([1.2, 0.0])
-    with pytest.warns(DeprecationWarning, match="goal_target"):
-        np.testing.assert_array_equal(a.target_goal, b.goal_target)
-    with pytest.warns(DeprecationWarning, match="filter_changes"):
-        assert a.goal_filter is True
-    with pytest.warns(DeprecationWarning, match="set_state"):
-        a.yd = [0.5, 0.0]
-    b.set_state(b.y, [0.5, 0.0])
-    np.testing.assert_array_equal(_steps(a, 50), _steps(b, 50))
-    beat = RhythmicDMP(15).fit(TP, WAVE, period=0.75).start()
-    with pytest.warns(DeprecationWarning, match="alpha_filter"):
-        assert beat.alpha_modulation == beat.alpha_filter
-
-
 # ---------------------------------------------------------------------- runner constructors
 
 
@@ -279,22 +218,10 @@ def test_runners_are_built_from_the_model_with_starts_keywords(discrete, rhythmi
         DiscreteRunner(DiscreteDMP(10))
     with pytest.raises(ValueError, match="not fitted"):
         RhythmicRunner(RhythmicDMP(10))
-    with pytest.raises(TypeError, match="keywords"):
+    with pytest.raises(TypeError, match="positional"):
         DiscreteRunner(discrete, [0.0, 0.0])
-
-
-def test_the_old_positional_runner_constructors_still_work(discrete, rhythmic):
-    b = rhythmic.start(period=0.6)
-    tau, r, g = 0.6 / TWO_PI, rhythmic.amplitude_, rhythmic.baseline_
-    with pytest.warns(DeprecationWarning, match="RhythmicRunner"):
-        a = RhythmicRunner(rhythmic, tau, r, g, np.zeros(2), 0.0, b.y.copy(), b.yd.copy(), 12.5)
-    np.testing.assert_array_equal(_steps(a), _steps(b))
-    plan = discrete._plan()
-    b = discrete.start()
-    with pytest.warns(DeprecationWarning, match="DiscreteRunner"):
-        a = DiscreteRunner(plan, discrete.start_, discrete.start_velocity_, discrete.goal_,
-                           discrete.duration_)
-    np.testing.assert_array_equal(_steps(a), _steps(b))
+    with pytest.raises(TypeError, match="positional"):
+        RhythmicRunner(rhythmic, 0.1)
 
 
 def test_both_runners_satisfy_the_protocol_with_the_same_members(discrete, rhythmic):
@@ -313,15 +240,12 @@ def test_both_runners_satisfy_the_protocol_with_the_same_members(discrete, rhyth
     assert isinstance(pose, PoseRunner)
     pose.set_duration(1.5)
     assert pose.duration == 1.5
-    with pytest.warns(DeprecationWarning, match="filter_changes"):
-        CartesianDMP(10).fit(T, p, q).start(goal_filter=True)
     pose.set_goal(position=[0.5, 0.0, 0.3], orientation=[0.0, 0.0, 0.0, 1.0])
     np.testing.assert_allclose(pose.goal_position_target, [0.5, 0.0, 0.3])
     assert abs(abs(pose.goal_orientation_target @ [0.0, 0.0, 0.0, 1.0]) - 1.0) < 1e-12
-    with pytest.warns(DeprecationWarning, match="goal_position_target"):
-        np.testing.assert_array_equal(pose.target_goal_position, pose.goal_position_target)
-    with pytest.warns(DeprecationWarning, match="goal_orientation_target"):
-        np.testing.assert_array_equal(pose.goal_orientation, pose.goal_orientation_target)
+    assert not hasattr(pose, "target_goal_position") and not hasattr(pose, "goal_orientation")
+    with pytest.raises(TypeError):
+        CartesianDMP(10).fit(T, p, q).start(goal_filter=True)
 
 
 # ---------------------------------------------------------------------- online learners
@@ -337,14 +261,11 @@ def test_online_learners_take_the_samples_time():
     new = OnlineRhythmicLearner(1, 15, frequency=1.0)
     for k in range(t.size):
         new.update(t[k], [y[k]])
+    # A constant step in place of the time (the old step form) is refused on the second call.
     old = OnlineRhythmicLearner(1, 15, frequency=1.0)
-    with pytest.warns(DeprecationWarning, match=r"update\(t, y\)"):
-        for k in range(t.size):
-            old.update(t[1] - t[0], [y[k]])
-    # The same samples at the same phases: the same weights (to the rounding of t[k] - t[k-1]
-    # against the constant step). The old form had also advanced its oscillator by the step
-    # after the last sample.
-    np.testing.assert_allclose(new.rls.weights, old.rls.weights, rtol=1e-10)
+    old.update(t[1] - t[0], [y[0]])
+    with pytest.raises(ValueError, match="t must increase"):
+        old.update(t[1] - t[0], [y[1]])
     assert abs(new.frequency - 1.2) < 0.05 * 1.2
     stream = StreamingDMP(DiscreteDMP(10), 1.0)
     for k in range(T.size):
@@ -367,20 +288,3 @@ def test_package_uses_no_deprecated_name(tmp_path):
         for k in range(50):
             learner.update(0.01 * k, [np.sin(k / 10)])
         learner.to_dmp().start().step(0.002)
-
-
-def test_deprecation_warnings_point_at_the_callers_line(discrete, rhythmic):
-    calls = [
-        lambda: RhythmicDMP(15, width=40.0),
-        lambda: RhythmicDMP(15, baseline="mean"),
-        lambda: RhythmicDMP(15).set_params(amplitude="one"),
-        lambda: discrete.start(goal_filter=True),
-        lambda: rhythmic.start(modulation_filter=False),
-        lambda: setattr(rhythmic.start(), "period", 0.5),
-        lambda: discrete.start().target_goal,
-        lambda: OnlineRhythmicLearner(1, 10, width=30.0),
-    ]
-    for call in calls:
-        with pytest.warns(DeprecationWarning) as record:
-            call()
-        assert [w.filename for w in record] == [__file__] * len(record)

@@ -204,7 +204,7 @@ def test_arm_rest_runner_follows_cartesian_pose():
     import mujoco
 
     from dmpkit.experiments.bouncing_arm import ARM_JOINTS, CartesianRestRunner
-    from dmpkit.robot.models import ball_bouncing_model
+    from dmpkit.robot.bouncing_models import ball_bouncing_model
 
     model = ball_bouncing_model()
     data = mujoco.MjData(model)

@@ -13,7 +13,8 @@ from conftest import minimum_jerk
 from dmpkit import CartesianDMP, CoupledRunner, PeriodicCartesianDMP, PoseTrajectory
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.numerics import quaternion as Q
-from dmpkit.primitives.cartesian import RelativePoseCoupling, similarity
+from dmpkit.primitives.cartesian_coupling import RelativePoseCoupling
+from dmpkit.primitives.cartesian_scaling import similarity
 
 
 def pose_demo(turn_deg=270.0, n=400, duration=1.0, seed=0):

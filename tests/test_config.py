@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from dmpkit import DiscreteDMP, RhythmicDMP
-from dmpkit.primitives.cartesian import CartesianDMP, PeriodicCartesianDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
+from dmpkit.primitives.cartesian_periodic import PeriodicCartesianDMP
 from dmpkit.primitives.discrete import DiscreteConfig
-from dmpkit.primitives.rhythmic import RhythmicConfig
+from dmpkit.primitives.rhythmic_dmp import RhythmicConfig
 
 
 def test_discrete_config_resolves_the_documented_defaults():

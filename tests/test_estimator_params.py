@@ -5,7 +5,7 @@ import pytest
 
 from dmpkit.learning.rfwr import RFWR
 from dmpkit.primitives.discrete import DiscreteDMP
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
 ESTIMATORS = [
     (DiscreteDMP, {"n_basis": 30, "formulation": "ijspeert2013", "rfwr_params": {"w_gen": 0.2}}),

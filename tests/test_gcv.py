@@ -278,7 +278,7 @@ def test_the_kept_target_responses_give_the_fit_of_a_new_grid():
 
 
 def test_a_pose_dmp_chooses_its_six_weights_and_keeps_them(tmp_path):
-    from dmpkit.primitives.cartesian import CartesianDMP
+    from dmpkit.primitives.cartesian_discrete import CartesianDMP
 
     t = np.linspace(0.0, 1.0, 200)
     rng = np.random.default_rng(7)

@@ -11,7 +11,7 @@ from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.data.modelfile import load_model, model_to_dict, save_model
 from dmpkit.numerics.basis import centres_in_time
 from dmpkit.numerics.phase import phase_at
-from dmpkit.primitives.cartesian import CartesianDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
 from dmpkit.primitives.streaming import StreamingDMP
 
 

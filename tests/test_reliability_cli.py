@@ -17,7 +17,7 @@ from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.cli import main
 from dmpkit.data.io import read_csv, write_csv, write_npz
 from dmpkit.data.modelfile import load_model, save_model
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
 
 def reach() -> Trajectory:

@@ -27,7 +27,7 @@ from dmpkit.data.io import (
     write_npz,
 )
 from dmpkit.data.modelfile import load_model, save_model
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
 
 def reach(n: int = 200, n_dof: int = 2) -> Trajectory:

@@ -23,8 +23,8 @@ from dmpkit.cli import main
 from dmpkit.data.io import FileFormatError, read_npz, write_csv
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.learning.rfwr import RFWR
-from dmpkit.primitives.cartesian import CartesianDMP
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 from dmpkit.primitives.rhythmic_online import OnlineRhythmicLearner
 from dmpkit.primitives.streaming import RFWR_ROWS, StreamingDMP
 from dmpkit.primitives.superposition import Superposition

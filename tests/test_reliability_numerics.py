@@ -18,8 +18,8 @@ from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.rfwr import RFWR
 from dmpkit.primitives.events import PhaseReached, TimeReached, VelocityZeroCrossing
-from dmpkit.primitives.rhythmic import OnlineRhythmicLearner, RhythmicDMP
-from dmpkit.primitives.rhythmic_dmp import _periodicity
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP, _periodicity
+from dmpkit.primitives.rhythmic_online import OnlineRhythmicLearner
 from dmpkit.primitives.streaming import StreamingDMP
 from dmpkit.primitives.superposition import Superposition
 

@@ -16,7 +16,7 @@ from dmpkit.numerics.periodic import (
     periodic_shape,
     von_mises_centres,
 )
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
 PERIOD = 0.8
 

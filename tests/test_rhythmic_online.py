@@ -7,7 +7,7 @@ import pytest
 
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.online import KernelRLS, rls_update
-from dmpkit.primitives.rhythmic import OnlineRhythmicLearner
+from dmpkit.primitives.rhythmic_online import OnlineRhythmicLearner
 
 # Every test here runs a simulation or a subprocess: the quick subset (-m "not slow") skips them.
 pytestmark = pytest.mark.slow

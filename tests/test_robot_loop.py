@@ -171,7 +171,7 @@ def test_superposition_with_a_cartesian_rest_position_through_ik():
     """Rhythmic elbow/wrist oscillation around a rest position planned in Cartesian space and
     mapped through the IK callable (Schaal 2006, Fig. 1), run on the arm: after a shift of the
     rest position the fingertip oscillates around the new point."""
-    from dmpkit.primitives.rhythmic import RhythmicDMP
+    from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
     from dmpkit.primitives.superposition import Superposition
 
     model = arm_model()
@@ -321,7 +321,7 @@ def test_site_and_body_signals_read_the_loops_own_measurements():
 
 
 def test_loop_starts_from_a_runners_state_or_settles_to_it():
-    from dmpkit.primitives.rhythmic import RhythmicDMP
+    from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
     model = arm_model()
     t = np.linspace(0.0, 1.0, 401)

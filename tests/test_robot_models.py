@@ -108,7 +108,7 @@ def test_sticks_above_the_drum_at_rest_and_hit_it_when_the_wrists_flex():
 
 
 def test_left_stick_reaches_the_cymbal():
-    from dmpkit.robot.models import CYMBAL_POSTURE
+    from dmpkit.robot.humanoid import CYMBAL_POSTURE
 
     model = humanoid_drummer_model()
     data = mujoco.MjData(model)

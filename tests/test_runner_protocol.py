@@ -13,7 +13,9 @@ import pytest
 from dmpkit import DiscreteDMP, RhythmicDMP
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics import quaternion as quat
-from dmpkit.primitives.cartesian import CartesianDMP, CartesianState, PeriodicCartesianDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
+from dmpkit.primitives.cartesian_periodic import PeriodicCartesianDMP
+from dmpkit.primitives.cartesian_pose import CartesianState
 from dmpkit.primitives.events import EventRunner, TimeReached
 from dmpkit.primitives.runner import PoseRunner, Runner
 from dmpkit.primitives.sequence import Segment, Sequence

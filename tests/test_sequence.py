@@ -149,7 +149,7 @@ def test_sequence_runner_state_is_read_only():
     state = runner.y
     state[0] = 5.0  # a copy: the runner is unchanged
     assert runner.y[0] == 0.0
-    with pytest.warns(DeprecationWarning, match="read-only"):
+    with pytest.raises(AttributeError):
         runner.y = np.array([0.5])
     with warnings.catch_warnings():
         warnings.simplefilter("error")

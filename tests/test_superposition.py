@@ -11,7 +11,7 @@ from dmpkit.primitives.events import (
     TimeReached,
     VelocityZeroCrossing,
 )
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 from dmpkit.primitives.superposition import Superposition, ik_derivatives
 
 PERIOD = 0.5

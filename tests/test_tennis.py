@@ -28,8 +28,8 @@ from dmpkit.experiments.tennis_teacher import (
     quintic,
 )
 from dmpkit.primitives.discrete import DiscreteDMP
+from dmpkit.robot.humanoid import TENNIS_BALL_RADIUS, humanoid_tennis_model
 from dmpkit.robot.ik import UnreachableTargetError
-from dmpkit.robot.models import TENNIS_BALL_RADIUS, humanoid_tennis_model
 
 # Every test here runs a simulation or a subprocess: the quick subset (-m "not slow") skips them.
 pytestmark = pytest.mark.slow

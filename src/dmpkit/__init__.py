@@ -18,18 +18,18 @@ if TYPE_CHECKING:
     from dmpkit.data.modelfile import load_model, save_model
     from dmpkit.data.trajectory import Trajectory
     from dmpkit.learning.rfwr import RFWR
-    from dmpkit.primitives.cartesian import (
-        CartesianDMP,
-        CartesianRunner,
-        CoupledRunner,
-        PeriodicCartesianDMP,
-        PoseTrajectory,
-    )
-    from dmpkit.primitives.discrete import DegenerateAmplitudeWarning, DiscreteDMP, DiscreteRunner
+    from dmpkit.primitives.cartesian_coupling import CoupledRunner
+    from dmpkit.primitives.cartesian_discrete import CartesianDMP
+    from dmpkit.primitives.cartesian_periodic import PeriodicCartesianDMP
+    from dmpkit.primitives.cartesian_pose import PoseTrajectory
+    from dmpkit.primitives.cartesian_runner import CartesianRunner
+    from dmpkit.primitives.discrete import DegenerateAmplitudeWarning, DiscreteDMP
+    from dmpkit.primitives.discrete_runner import DiscreteRunner
     from dmpkit.primitives.events import EventRunner
     from dmpkit.primitives.probabilistic import ProDMP, ProMP
-    from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
-    from dmpkit.primitives.sequence import Segment, Sequence, SequenceRunner
+    from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
+    from dmpkit.primitives.rhythmic_runner import RhythmicRunner
+    from dmpkit.primitives.sequence import Segment, SequenceRunner
     from dmpkit.primitives.streaming import StreamingDMP
     from dmpkit.primitives.superposition import SuperposedRunner, Superposition
 
@@ -49,7 +49,6 @@ __all__ = [
     "RhythmicDMP",
     "RhythmicRunner",
     "Segment",
-    "Sequence",
     "SequenceRunner",
     "StreamingDMP",
     "SuperposedRunner",
@@ -65,21 +64,20 @@ __all__ = [
 #: Where each public name lives, read by :func:`__getattr__` on first use.
 _HOMES = {
     "RFWR": "dmpkit.learning.rfwr",
-    "CartesianDMP": "dmpkit.primitives.cartesian",
-    "CartesianRunner": "dmpkit.primitives.cartesian",
-    "CoupledRunner": "dmpkit.primitives.cartesian",
+    "CartesianDMP": "dmpkit.primitives.cartesian_discrete",
+    "CartesianRunner": "dmpkit.primitives.cartesian_runner",
+    "CoupledRunner": "dmpkit.primitives.cartesian_coupling",
     "DegenerateAmplitudeWarning": "dmpkit.primitives.discrete",
     "DiscreteDMP": "dmpkit.primitives.discrete",
-    "DiscreteRunner": "dmpkit.primitives.discrete",
+    "DiscreteRunner": "dmpkit.primitives.discrete_runner",
     "EventRunner": "dmpkit.primitives.events",
-    "PeriodicCartesianDMP": "dmpkit.primitives.cartesian",
-    "PoseTrajectory": "dmpkit.primitives.cartesian",
+    "PeriodicCartesianDMP": "dmpkit.primitives.cartesian_periodic",
+    "PoseTrajectory": "dmpkit.primitives.cartesian_pose",
     "ProDMP": "dmpkit.primitives.probabilistic",
     "ProMP": "dmpkit.primitives.probabilistic",
-    "RhythmicDMP": "dmpkit.primitives.rhythmic",
-    "RhythmicRunner": "dmpkit.primitives.rhythmic",
+    "RhythmicDMP": "dmpkit.primitives.rhythmic_dmp",
+    "RhythmicRunner": "dmpkit.primitives.rhythmic_runner",
     "Segment": "dmpkit.primitives.sequence",
-    "Sequence": "dmpkit.primitives.sequence",
     "SequenceRunner": "dmpkit.primitives.sequence",
     "StreamingDMP": "dmpkit.primitives.streaming",
     "SuperposedRunner": "dmpkit.primitives.superposition",

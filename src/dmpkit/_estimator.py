@@ -54,15 +54,12 @@ class FittedMixin:
 class ParamsMixin:
     """``get_params``, ``set_params`` and a ``__repr__`` that lists the non-default parameters."""
 
-    _deprecated_params: tuple[str, ...] = ()
-    """Keywords of ``__init__`` kept for one release under an old name: not hyperparameters."""
-
     @classmethod
     def _param_names(cls) -> list[str]:
         signature = inspect.signature(cls.__init__)
         names = []
         for name, parameter in signature.parameters.items():
-            if name == "self" or name in cls._deprecated_params:
+            if name == "self":
                 continue
             if parameter.kind in (parameter.VAR_POSITIONAL, parameter.VAR_KEYWORD):
                 raise TypeError(f"{cls.__name__}.__init__ must name every hyperparameter")

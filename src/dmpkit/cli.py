@@ -221,7 +221,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
     """Run ``dmpkit fit``: learn a DMP, ProMP or ProDMP from CSV, NPZ, bag or HDF5 files."""
     from dmpkit.data.modelfile import save_model
     from dmpkit.primitives.discrete import DEFAULT_FORMULATION, DiscreteDMP
-    from dmpkit.primitives.rhythmic import RhythmicDMP
+    from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
     if args.rhythmic:
         if args.model not in (None, "rhythmic"):
@@ -253,7 +253,7 @@ def cmd_fit(args: argparse.Namespace) -> None:
     demos, names = _read_demos(args)
     learner = args.learner or "ridge"
     if args.rhythmic:
-        from dmpkit.primitives.rhythmic import LEARNERS as RHYTHMIC_LEARNERS
+        from dmpkit.primitives.rhythmic_dmp import LEARNERS as RHYTHMIC_LEARNERS
 
         if learner not in RHYTHMIC_LEARNERS:
             raise CommandError(

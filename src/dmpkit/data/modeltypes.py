@@ -8,8 +8,8 @@ and a pair of functions ``encode(model) -> (hyperparameters, learned)`` and
 This module sits in the io layer, above the primitives it describes: it imports them, they never
 import it. The built-in types (:class:`~dmpkit.primitives.discrete.DiscreteDMP`,
 :class:`~dmpkit.primitives.rhythmic_dmp.RhythmicDMP`,
-:class:`~dmpkit.primitives.cartesian.CartesianDMP`,
-:class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP`,
+:class:`~dmpkit.primitives.cartesian_discrete.CartesianDMP`,
+:class:`~dmpkit.primitives.cartesian_periodic.PeriodicCartesianDMP`,
 :class:`~dmpkit.primitives.probabilistic.promp.ProMP` and
 :class:`~dmpkit.primitives.probabilistic.prodmp.ProDMP`) are registered when it is imported;
 other classes plug in with :func:`register_model_type`.
@@ -32,15 +32,16 @@ from dmpkit._validation import choice
 from dmpkit.data.differentiation import METHODS
 from dmpkit.learning.lwr import LEARNERS as DISCRETE_LEARNERS
 from dmpkit.numerics import quaternion as quat
-from dmpkit.primitives.cartesian import SCALINGS, CartesianDMP, PeriodicCartesianDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
+from dmpkit.primitives.cartesian_periodic import PeriodicCartesianDMP
+from dmpkit.primitives.cartesian_scaling import SCALINGS
 from dmpkit.primitives.discrete import DiscreteDMP
 from dmpkit.primitives.discrete_transport import transport_weights
 from dmpkit.primitives.formulations import FORMULATIONS, get_formulation
 from dmpkit.primitives.probabilistic.prodmp import LINEAR_FORMULATIONS, ProDMP
 from dmpkit.primitives.probabilistic.promp import ProMP
-from dmpkit.primitives.rhythmic import AMPLITUDES, BASELINES, RhythmicDMP
-from dmpkit.primitives.rhythmic import LEARNERS as RHYTHMIC_LEARNERS
-from dmpkit.primitives.rhythmic_dmp import width_scale_of
+from dmpkit.primitives.rhythmic_dmp import AMPLITUDES, BASELINES, RhythmicDMP, width_scale_of
+from dmpkit.primitives.rhythmic_dmp import LEARNERS as RHYTHMIC_LEARNERS
 
 
 @dataclass(frozen=True)
@@ -398,7 +399,7 @@ CARTESIAN_TYPE = ModelType(
     _encode_cartesian,
     _decode_cartesian,
 )
-"""How a fitted :class:`~dmpkit.primitives.cartesian.CartesianDMP` is written and read."""
+"""How a fitted :class:`~dmpkit.primitives.cartesian_discrete.CartesianDMP` is written and read."""
 
 PERIODIC_CARTESIAN_TYPE = ModelType(
     "PeriodicCartesianDMP",
@@ -408,7 +409,8 @@ PERIODIC_CARTESIAN_TYPE = ModelType(
     _encode_periodic,
     _decode_periodic,
 )
-"""How a fitted :class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP` is written and read."""
+"""How a fitted :class:`~dmpkit.primitives.cartesian_periodic.PeriodicCartesianDMP` is written and
+read."""
 
 # ---------------------------------------------------------------------- ProMP and ProDMP
 

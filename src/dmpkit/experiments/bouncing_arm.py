@@ -60,11 +60,11 @@ from dmpkit.experiments.bouncing_rest import (
 )
 from dmpkit.experiments.impact_map import SineDesign
 from dmpkit.experiments.realtime import tick_summary
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 from dmpkit.primitives.superposition import point_to_point_dmp
+from dmpkit.robot.bouncing_models import ball_bouncing_model
 from dmpkit.robot.control import CONTROL_RATE, ComputedTorqueController
 from dmpkit.robot.loop import ExecutionLoop
-from dmpkit.robot.models import ball_bouncing_model
 
 #: The names this module had before the rest runner moved out.
 __all__ = [

@@ -199,7 +199,7 @@ def arm_video(
 
     At about ``fps`` frames per second, framed on the arm and ball.
     """
-    from dmpkit.robot.models import ball_bouncing_model
+    from dmpkit.robot.bouncing_models import ball_bouncing_model
     from dmpkit.robot.render import framing_camera, render_qpos, save_video
 
     model = ball_bouncing_model()

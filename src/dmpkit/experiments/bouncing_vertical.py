@@ -1,7 +1,8 @@
 """The vertical ball-and-racket task simulated in MuJoCo, for comparison with the exact impact map.
 
-The scene (:func:`dmpkit.robot.models.vertical_bouncing_model`) has a ball and a heavy racket on
-vertical slide joints; the racket rides a joint spring, so started on the designed sine it keeps
+The scene (:func:`dmpkit.robot.bouncing_models.vertical_bouncing_model`) has a ball and a heavy
+racket on vertical slide joints; the racket rides a joint spring, so started on the designed sine it
+keeps
 to it with no control, and a whole run is one call of MuJoCo's ``rollout`` (no Python per
 physics step). Impacts are read off the recorded states: contact onset and release are where the
 ball-racket gap crosses zero (interpolated between physics steps), touches less than 2 ms apart
@@ -12,7 +13,7 @@ effective instant of a soft impact: the racket's acceleration changes by several
 the few milliseconds the contact lasts.
 
 The contact is MuJoCo's soft contact with the ``solref`` of
-:func:`dmpkit.robot.models.restitution_solref`; its effective coefficient of restitution is
+:func:`dmpkit.robot.builders.restitution_solref`; its effective coefficient of restitution is
 measured by a drop test (:func:`drop_test`) and that value is used in all predictions.
 """
 
@@ -26,7 +27,7 @@ import numpy as np
 from mujoco import rollout
 
 from dmpkit.experiments.impact_map import ImpactSequence, SineDesign, orbit_residuals
-from dmpkit.robot.models import vertical_bouncing_model
+from dmpkit.robot.bouncing_models import vertical_bouncing_model
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 

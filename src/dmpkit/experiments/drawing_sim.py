@@ -28,13 +28,13 @@ from scipy.optimize import least_squares
 
 from dmpkit._validation import positive_float, positive_int
 from dmpkit.experiments.drawing_patterns import PATTERN_CENTRE, TRACE_MARGIN, DrawingPattern
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 from dmpkit.primitives.sequence import Segment, Sequence
 from dmpkit.primitives.superposition import point_to_point_dmp
+from dmpkit.robot.builders import ARM_HOME, arm_model
 from dmpkit.robot.control import CONTROL_RATE, ComputedTorqueController
 from dmpkit.robot.ik import solve_ik
 from dmpkit.robot.loop import ExecutionLog, ExecutionLoop
-from dmpkit.robot.models import ARM_HOME, arm_model
 
 #: The joints that oscillate; the wrist holds its posture (drawing with the arm, as the subjects
 #: of Schaal and Sternad did).

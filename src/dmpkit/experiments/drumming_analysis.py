@@ -24,7 +24,7 @@ from dmpkit.experiments.drumming_sim import (
     phase_offsets,
 )
 from dmpkit.experiments.realtime import tick_summary
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 from dmpkit.robot import STICK_RADIUS, humanoid_parts, playing_surfaces
 from dmpkit.robot.builders import ARM_JOINT_NAMES
 from dmpkit.robot.control import CONTROL_RATE

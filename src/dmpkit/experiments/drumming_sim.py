@@ -33,7 +33,7 @@ from dmpkit._validation import choice, positive_float
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.experiments.drumming_beats import BeatTracker, TempoProfile
 from dmpkit.primitives.events import VelocityZeroCrossing
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 from dmpkit.primitives.superposition import Superposition, point_to_point_dmp
 from dmpkit.robot import (
     CYMBAL_POSTURE,

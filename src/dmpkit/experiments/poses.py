@@ -2,10 +2,10 @@ r"""Pose DMPs, periodic orientation, obstacle avoidance and a pose on the arm: `
 
 The paper, Schaal (2006) [1]_, develops movement primitives per degree of freedom; a tool's
 orientation, learned and replayed as a pose, is the later extension of Ude et al. (2014) [2]_ in
-the formulation of Koutras and Doulgeri (2020) [3]_ (:class:`~dmpkit.primitives.cartesian.
+the formulation of Koutras and Doulgeri (2020) [3]_ (:class:`~dmpkit.primitives.cartesian_discrete.
 CartesianDMP`), with the periodic orientation DMP of Abu-Dakka et al. (2021) [4]_
-(:class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP`) and the obstacle terms of Hoffmann
-et al. (2009) [5]_ and Park et al. (2008) [6]_ (:mod:`dmpkit.primitives.obstacles`). This
+(:class:`~dmpkit.primitives.cartesian_periodic.PeriodicCartesianDMP`) and the obstacle terms of
+Hoffmann et al. (2009) [5]_ and Park et al. (2008) [6]_ (:mod:`dmpkit.primitives.obstacles`). This
 experiment measures them in four parts, on data it makes itself:
 
 1. pose reproduction of demonstrations that turn by more than 180 deg, through the double-cover

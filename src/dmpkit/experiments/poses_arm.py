@@ -1,7 +1,7 @@
 """Part 4 of the poses experiment: a pose movement replayed on the 7-DOF arm at 420 Hz.
 
-A :class:`~dmpkit.primitives.cartesian.CartesianDMP` (the orientation of Ude et al. (2014) [2]_)
-drives the simulated arm's joints through inverse kinematics with orientation
+A :class:`~dmpkit.primitives.cartesian_discrete.CartesianDMP` (the orientation of Ude et al. (2014)
+[2]_) drives the simulated arm's joints through inverse kinematics with orientation
 (:class:`PoseOnArm`), under computed-torque control at the 420 Hz servo rate of the robot of
 Schaal (2006) [1]_; :func:`arm_replay` measures the tracking of the planned pose, the reach of a
 new goal pose and the time of each controller tick. MuJoCo is imported only when they run.
@@ -23,7 +23,7 @@ import numpy as np
 from dmpkit.experiments.poses_data import minimum_jerk
 from dmpkit.experiments.poses_measures import angle_deg
 from dmpkit.numerics import quaternion as Q
-from dmpkit.primitives.cartesian import CartesianDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
 
 #: The controller's tick budget (s): one period at 420 Hz.
 TICK_BUDGET = 1.0 / 420.0
@@ -36,7 +36,7 @@ ARM_GOAL_TURN = np.radians(20.0) * np.array([0.6, 0.0, 0.8])
 
 
 class PoseOnArm:
-    """A :class:`~dmpkit.primitives.cartesian.CartesianRunner` driving an arm's joints.
+    """A :class:`~dmpkit.primitives.cartesian_runner.CartesianRunner` driving an arm's joints.
 
     Each step: the pose's next sample, inverse kinematics with orientation (warm-started at the
     last solution), the joint velocity from the site Jacobian (least squares on the linear and

@@ -3,10 +3,11 @@
 Parts 1 to 3 of :mod:`dmpkit.experiments.poses`, each a function that learns from the synthetic
 data of :mod:`dmpkit.experiments.poses_data` and returns its measured figures: the reproduction
 of pose demonstrations that turn through the double cover, the norm of the quaternion over many
-online steps and a replay to a new goal pose (:class:`~dmpkit.primitives.cartesian.CartesianDMP`,
-the orientation of Ude et al. (2014) [1]_ in the formulation of Koutras and Doulgeri (2020) [2]_);
-the drift of a periodic orientation over many cycles and the same oscillation around a moving
-rest pose (:class:`~dmpkit.primitives.cartesian.PeriodicCartesianDMP`, Abu-Dakka et al. (2021)
+online steps and a replay to a new goal pose
+(:class:`~dmpkit.primitives.cartesian_discrete.CartesianDMP`, the orientation of Ude et al. (2014)
+[1]_ in the formulation of Koutras and Doulgeri (2020) [2]_);
+the drift of a periodic orientation over many cycles and the same oscillation around a moving rest
+pose (:class:`~dmpkit.primitives.cartesian_periodic.PeriodicCartesianDMP`, Abu-Dakka et al. (2021)
 [3]_); and obstacle avoidance with the steering angle of Hoffmann et al. (2009) [4]_ against the
 potential field of Park et al. (2008) [5]_.
 
@@ -32,7 +33,8 @@ import numpy as np
 
 from dmpkit.experiments.poses_data import minimum_jerk, obstacle_layouts, pose_demo, wiping_demo
 from dmpkit.numerics import quaternion as Q
-from dmpkit.primitives.cartesian import CartesianDMP, PeriodicCartesianDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
+from dmpkit.primitives.cartesian_periodic import PeriodicCartesianDMP
 from dmpkit.primitives.obstacles import Obstacle, PotentialField, SteeringAngle
 from dmpkit.primitives.obstacles import rollout as obstacle_rollout
 from dmpkit.primitives.superposition import point_to_point_dmp

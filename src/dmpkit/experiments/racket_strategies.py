@@ -46,7 +46,7 @@ from dmpkit.experiments.impact_map import (
     next_impact,
     restitution,
 )
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
 
 # ---------------------------------------------------------------------------------------------

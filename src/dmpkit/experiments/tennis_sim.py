@@ -3,7 +3,7 @@
 The trial is the imitation example of Schaal (2006) [1]_ (Fig. 3) on the simulated humanoid.
 
 A :class:`TennisScene` holds the tennis humanoid
-(:func:`dmpkit.robot.models.humanoid_tennis_model`), the learned swing
+(:func:`dmpkit.robot.humanoid.humanoid_tennis_model`), the learned swing
 (:mod:`dmpkit.experiments.tennis_swing`) and the teacher's contact geometry.
 :meth:`TennisScene.aim` turns a ball's initial state into a swing plan: the predicted crossing of
 the hitting plane (:mod:`dmpkit.experiments.tennis_ball`), the racket-centre target that puts the
@@ -42,13 +42,13 @@ from dmpkit.experiments.tennis_swing import (
 )
 from dmpkit.experiments.tennis_teacher import RACKET_SITE, SWING_JOINTS, make_teacher_demo
 from dmpkit.robot.control import ComputedTorqueController, torque_limits
-from dmpkit.robot.ik import UnreachableTargetError, solve_ik
-from dmpkit.robot.loop import ExecutionLog, ExecutionLoop
-from dmpkit.robot.models import (
+from dmpkit.robot.humanoid import (
     RACKET_HEAD_HALF_THICKNESS,
     TENNIS_BALL_RADIUS,
     humanoid_tennis_model,
 )
+from dmpkit.robot.ik import UnreachableTargetError, solve_ik
+from dmpkit.robot.loop import ExecutionLog, ExecutionLoop
 
 #: Joints the contact IK moves (torso, shoulder, elbow); the wrist keeps the teacher's
 #: contact angles, so the racket's orientation changes only with the arm's.

@@ -228,7 +228,7 @@ def make_teacher_demo(
     Parameters
     ----------
     model : mujoco.MjModel
-        :func:`dmpkit.robot.models.humanoid_tennis_model` (any model with the swing joints and
+        :func:`dmpkit.robot.humanoid.humanoid_tennis_model` (any model with the swing joints and
         the ``racket_center`` site).
     rate : float
         Sampling rate (Hz), within 100-500 as motion-capture and exoskeleton recordings.

@@ -6,8 +6,8 @@ the quaternion ``q = (cos(theta / 2), sin(theta / 2) n)`` and the rotation vecto
 ``r = theta n``; ``q`` and ``-q`` are the same rotation (the double cover of SO(3) by the unit
 sphere S^3).
 
-The orientation DMPs of :mod:`dmpkit.primitives.cartesian` run their linear transformation system
-on the rotation vector of an orientation relative to a reference,
+The orientation DMPs of :mod:`dmpkit.primitives.cartesian_discrete` run their linear transformation
+system on the rotation vector of an orientation relative to a reference,
 
 .. math::
 

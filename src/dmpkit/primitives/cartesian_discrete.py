@@ -23,7 +23,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from dmpkit._deprecation import warn_deprecated
 from dmpkit._estimator import ParamsMixin
 from dmpkit._jit import single_thread_blas
 from dmpkit._validation import choice, vector
@@ -313,18 +312,14 @@ class CartesianDMP(ParamsMixin):
         start_angular_velocity: np.ndarray | None = None,
         duration: float | None = None,
         filter_changes: bool = False,
-        goal_filter: bool | None = None,
     ) -> CartesianRunner:
         """Return a :class:`CartesianRunner` at ``t = 0`` of a new movement.
 
         Defaults: the demonstration's poses and duration, its initial velocity scaled to the new
         duration. ``filter_changes`` moves the goal of :meth:`CartesianRunner.set_goal` through
         the goal filter, as :meth:`DiscreteDMP.start <dmpkit.primitives.discrete.DiscreteDMP.start>`
-        does (``goal_filter`` is its deprecated name).
+        does.
         """
-        if goal_filter is not None:
-            warn_deprecated("CartesianDMP.start(goal_filter=...)", "filter_changes=")
-            filter_changes = goal_filter
         x0, xd0, frame = self._resolve(start_position, start_orientation, goal_position,
                                        goal_orientation, start_velocity, start_angular_velocity)
         if filter_changes and not frame.identity:

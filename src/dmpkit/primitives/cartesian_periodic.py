@@ -2,7 +2,7 @@ r"""The periodic pose DMP: a position and an orientation oscillating around a re
 
 :class:`PeriodicCartesianDMP` learns a periodic pose movement (the periodic quaternion DMP of
 Abu-Dakka et al. [1]_, in the log coordinates of Ude et al. (2014) [2]_ around the intrinsic mean
-orientation) with a six-DOF :class:`~dmpkit.primitives.rhythmic.RhythmicDMP`;
+orientation) with a six-DOF :class:`~dmpkit.primitives.rhythmic_dmp.RhythmicDMP`;
 :class:`PeriodicCartesianRunner` steps it, around a fixed rest pose or one that moves (a discrete
 :class:`~dmpkit.primitives.cartesian_runner.CartesianRunner` superposed).
 
@@ -32,7 +32,8 @@ from dmpkit.primitives.cartesian_pose import (
     world_rates,
 )
 from dmpkit.primitives.cartesian_runner import CartesianRunner
-from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
+from dmpkit.primitives.rhythmic_runner import RhythmicRunner
 
 
 class PeriodicCartesianDMP:
@@ -43,7 +44,7 @@ class PeriodicCartesianDMP:
     n_basis : int
         Von Mises kernels per DOF.
     **options
-        Further hyperparameters of :class:`~dmpkit.primitives.rhythmic.RhythmicDMP`
+        Further hyperparameters of :class:`~dmpkit.primitives.rhythmic_dmp.RhythmicDMP`
         (``alpha_z``, ``width``, ``learner``, ``ridge``, ...), checked there.
 
     Attributes
@@ -61,7 +62,7 @@ class PeriodicCartesianDMP:
     -----
     Per DOF of ``x = (p, r)``, the rhythmic transformation system
     ``tau dz/dt = alpha_z (beta_z (g - x) - z) + f(phi)``, ``tau dx/dt = z``, ``tau dphi/dt = 1``
-    of :mod:`dmpkit.primitives.rhythmic`; the orientation is ``Exp(r) m(t)`` around a rest
+    of :mod:`dmpkit.primitives.rhythmic_dmp`; the orientation is ``Exp(r) m(t)`` around a rest
     orientation ``m(t)`` that may move (a superposed discrete :class:`CartesianDMP`), and the
     position ``p_rest(t) + p - g_p``. The oscillation is expressed in the world frame, as the
     position's is. With fixed parameters ``x`` converges to one periodic orbit, so the orientation

@@ -2,7 +2,7 @@ r"""Poses and their rates: the types of the Cartesian primitives and the log cha
 
 A pose is a position and a unit quaternion ``(w, x, y, z)``; :class:`PoseTrajectory` holds
 sampled poses (a demonstration or a replay), :class:`CartesianState` one desired pose with its
-world-frame rates. The Cartesian primitives (:mod:`dmpkit.primitives.cartesian`) learn the
+world-frame rates. The Cartesian primitives (:mod:`dmpkit.primitives.cartesian_discrete`) learn the
 orientation as the rotation vector ``r`` of the logarithmic map relative to a reference, as in
 Ude et al. (2014) [1]_ and Koutras and Doulgeri [2]_,
 

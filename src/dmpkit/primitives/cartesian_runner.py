@@ -1,7 +1,7 @@
 r"""The runner of a discrete pose movement: one step at a time, with goal changes and coupling.
 
 :class:`CartesianRunner` advances a pose movement of a
-:class:`~dmpkit.primitives.cartesian.CartesianDMP`: a discrete runner of the six DOF
+:class:`~dmpkit.primitives.cartesian_discrete.CartesianDMP`: a discrete runner of the six DOF
 ``x = (p, r)``, mapped to the replay by the spatial scaling (:mod:`dmpkit.primitives.
 cartesian_scaling`), the orientation ``Exp(r) q_ref`` of Ude et al. (2014) [1]_ in the
 formulation of Koutras and Doulgeri [2]_, never integrated. :func:`stepped_rollout` collects the
@@ -22,7 +22,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from dmpkit._deprecation import warn_deprecated
 from dmpkit._validation import grid_steps, positive_float, python_steps, state_vector, vector
 from dmpkit.numerics import quaternion as quat
 from dmpkit.primitives.cartesian_pose import (
@@ -160,11 +159,6 @@ class CartesianRunner:
         """Movement duration (read-only; :meth:`set_duration` changes it)."""
         return self.runner.duration
 
-    @duration.setter
-    def duration(self, value: float) -> None:
-        warn_deprecated("CartesianRunner.duration = ...", "set_duration(duration)")
-        self.set_duration(value)
-
     def set_duration(self, duration: float) -> None:
         """Change the movement's duration: ``tau`` is rescaled for the rest of the movement."""
         self.runner.set_duration(duration)
@@ -178,18 +172,6 @@ class CartesianRunner:
     def goal_orientation_target(self) -> np.ndarray:
         """The goal orientation the (filtered) goal is heading for, a unit quaternion (4,)."""
         return quat.product(quat.exp(self._target()[3:]), self.reference)
-
-    @property
-    def target_goal_position(self) -> np.ndarray:
-        """Deprecated name of :attr:`goal_position_target`."""
-        warn_deprecated("CartesianRunner.target_goal_position", "goal_position_target")
-        return self.goal_position_target
-
-    @property
-    def goal_orientation(self) -> np.ndarray:
-        """Deprecated name of :attr:`goal_orientation_target`."""
-        warn_deprecated("CartesianRunner.goal_orientation", "goal_orientation_target")
-        return self.goal_orientation_target
 
     def _target(self) -> np.ndarray:
         return self.runner.goal_target if self.frame.identity else self.frame.goal.copy()

@@ -1,6 +1,6 @@
 r"""The spatial scaling of a pose replay: the map from the learned movement to a new start and goal.
 
-With ``scaling="similarity"`` a :class:`~dmpkit.primitives.cartesian.CartesianDMP` runs the
+With ``scaling="similarity"`` a :class:`~dmpkit.primitives.cartesian_discrete.CartesianDMP` runs the
 learned movement from the demonstration's own start to its goal and maps it by
 
 .. math::
@@ -27,7 +27,7 @@ import numpy as np
 
 SCALINGS = ("none", "similarity")
 """How a replay to a new start and goal maps the demonstration (see
-:class:`~dmpkit.primitives.cartesian.CartesianDMP`)."""
+:class:`~dmpkit.primitives.cartesian_discrete.CartesianDMP`)."""
 
 
 def similarity(a: np.ndarray, b: np.ndarray, tol: float = 1e-9) -> np.ndarray:

@@ -915,7 +915,6 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         duration: float | None = None,
         filter_changes: bool = False,
         alpha_filter: float | None = None,
-        goal_filter: bool | None = None,
         limits: Limits | None = None,
     ) -> DiscreteRunner:
         """Return a :class:`DiscreteRunner` at ``t = 0``: ``DiscreteRunner(self, ...)``.
@@ -932,16 +931,13 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             its baseline and amplitude.
         alpha_filter : float, optional
             The filter's gain (default the hyperparameter ``alpha_goal``, ``alpha_z / 2``).
-        goal_filter :
-            Deprecated name of ``filter_changes``.
         limits : Limits, optional
             Position, velocity and acceleration limits the runner's steps honour
             (:class:`~dmpkit.primitives.limits.Limits`).
         """
         return DiscreteRunner(
             self, start=start, start_velocity=start_velocity, goal=goal, duration=duration,
-            filter_changes=filter_changes, alpha_filter=alpha_filter, goal_filter=goal_filter,
-            limits=limits, _stacklevel=4,
+            filter_changes=filter_changes, alpha_filter=alpha_filter, limits=limits,
         )
 
 

@@ -22,7 +22,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dmpkit._deprecation import warn_deprecated
 from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     MIN_STEP_RATIO,
@@ -178,8 +177,6 @@ class DiscreteRunner:
         Move the goal of :meth:`set_goal` through the goal filter (default False: it jumps).
     alpha_filter : float, optional
         The filter's gain (default the model's ``alpha_goal``, ``alpha_z / 2``).
-    goal_filter :
-        Deprecated name of ``filter_changes``.
     limits : Limits, optional
         Position, velocity and acceleration limits of the commanded state, applied after
         every step (:mod:`dmpkit.primitives.limits`: the state saturates, and the phase slows
@@ -190,38 +187,15 @@ class DiscreteRunner:
     def __init__(
         self,
         dmp: DiscreteDMP,
-        *legacy,
+        *,
         start: np.ndarray | None = None,
         start_velocity: np.ndarray | None = None,
         goal: np.ndarray | None = None,
         duration: float | None = None,
         filter_changes: bool = False,
         alpha_filter: float | None = None,
-        goal_filter: bool | None = None,
         limits: Limits | None = None,
-        _stacklevel: int = 3,
     ) -> None:
-        if goal_filter is not None:
-            warn_deprecated("start(goal_filter=...)", "filter_changes=", stacklevel=_stacklevel)
-            filter_changes = goal_filter
-        if isinstance(dmp, _Plan):
-            if not 4 <= len(legacy) <= 5:
-                raise TypeError(
-                    "DiscreteRunner(plan, start, start_velocity, goal, duration[, goal_filter]) "
-                    f"(deprecated) takes 4 or 5 arguments after the plan, got {len(legacy)}"
-                )
-            warn_deprecated(
-                "DiscreteRunner(plan, start, start_velocity, goal, duration)",
-                "DiscreteRunner(dmp, start=..., goal=..., duration=...) or dmp.start(...)",
-                stacklevel=_stacklevel,
-            )
-            self._build(dmp, *legacy[:4], legacy[4] if len(legacy) == 5 else filter_changes)
-            return
-        if legacy:
-            raise TypeError(
-                "DiscreteRunner takes the model and keywords: DiscreteRunner(dmp, start=..., "
-                "start_velocity=..., goal=..., duration=...)"
-            )
         start, start_velocity, goal, duration = resolve_movement(
             dmp, start, start_velocity, goal, duration
         )
@@ -315,20 +289,10 @@ class DiscreteRunner:
         """Desired velocity (read-only; :meth:`set_state` overwrites it)."""
         return self._yd.copy()
 
-    @yd.setter
-    def yd(self, value) -> None:
-        warn_deprecated("DiscreteRunner.yd = ...", "set_state(y, yd)")
-        self.set_state(self.y, value)
-
     @property
     def ydd(self) -> np.ndarray:
         """Desired acceleration (read-only: the transformation system's output)."""
         return self._ydd.copy()
-
-    @ydd.setter
-    def ydd(self, value) -> None:
-        warn_deprecated("DiscreteRunner.ydd = ...", "set_state(y, yd) (ydd follows from them)")
-        self._ydd = vector(value, "ydd", self.n_dof)
 
     @property
     def n_dof(self) -> int:
@@ -344,11 +308,6 @@ class DiscreteRunner:
     def duration(self) -> float:
         """Movement duration (read-only; :meth:`set_duration` changes it)."""
         return self._duration
-
-    @duration.setter
-    def duration(self, value: float) -> None:
-        warn_deprecated("DiscreteRunner.duration = ...", "set_duration(duration)")
-        self.set_duration(value)
 
     def set_duration(self, duration: float) -> None:
         """Change the movement's duration: ``tau`` is rescaled for the rest of the movement.
@@ -376,12 +335,6 @@ class DiscreteRunner:
         return self._filter
 
     @property
-    def goal_filter(self) -> bool:
-        """Deprecated name of :attr:`filter_changes`."""
-        warn_deprecated("DiscreteRunner.goal_filter", "filter_changes")
-        return self._filter
-
-    @property
     def alpha_filter(self) -> float | None:
         """Gain ``alpha_g`` of the goal filter (None without it)."""
         return self._base_plan.goal_gain if self._filter else None
@@ -391,20 +344,9 @@ class DiscreteRunner:
         """The goal ``g`` now, (D,) (the filtered one on its way to :attr:`goal_target`)."""
         return self._goal.copy()
 
-    @goal.setter
-    def goal(self, value) -> None:
-        warn_deprecated("DiscreteRunner.goal = ...", "set_goal(goal)")
-        self.set_goal(value)
-
     @property
     def goal_target(self) -> np.ndarray:
         """The goal the (filtered) goal is heading for, (D,)."""
-        return self._target.copy()
-
-    @property
-    def target_goal(self) -> np.ndarray:
-        """Deprecated name of :attr:`goal_target`."""
-        warn_deprecated("DiscreteRunner.target_goal", "goal_target")
         return self._target.copy()
 
     def set_goal(self, goal: np.ndarray) -> None:

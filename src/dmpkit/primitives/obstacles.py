@@ -23,8 +23,9 @@ both vanish with ``v``: at the goal the DMP's convergence is untouched.
 
 Obstacles are points or spheres (:class:`Obstacle`), static or moving at a constant velocity.
 :func:`rollout` replays a :class:`~dmpkit.primitives.discrete.DiscreteDMP` with terms, stepping
-its runner; :meth:`CartesianDMP.rollout <dmpkit.primitives.cartesian.CartesianDMP.rollout>` and
-:meth:`CartesianRunner.step <dmpkit.primitives.cartesian.CartesianRunner.step>` take the same
+its runner; :meth:`CartesianDMP.rollout <dmpkit.primitives.cartesian_discrete.CartesianDMP.rollout>`
+and :meth:`CartesianRunner.step <dmpkit.primitives.cartesian_runner.CartesianRunner.step>` take the
+same
 terms for the position of a pose. Neither term guarantees that the path stays outside the
 obstacle; the benchmark (``benchmarks/bench_cartesian.py``) measures how often it does.
 

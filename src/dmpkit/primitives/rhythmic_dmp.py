@@ -45,7 +45,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmpkit._deprecation import warn_deprecated
 from dmpkit._estimator import FittedMixin, ParamsMixin, check_dof_names, default_dof_names
 from dmpkit._jit import single_thread_blas
 from dmpkit._validation import (
@@ -227,10 +226,6 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         (2 var y)``; 1 is exactly periodic); below it ``fit`` raises ``ValueError``.
     differentiation : {"auto", "savgol", "spline", "gradient"}
         How ``fit`` differentiates demonstrations given without velocities.
-    width, baseline, amplitude :
-        Deprecated spellings of ``width_scale`` (``width`` was the absolute von Mises width
-        ``h``, converted by :func:`width_scale_of`), ``baseline_estimate`` and
-        ``amplitude_estimate``; they warn and will be removed in the next release.
 
     Attributes
     ----------
@@ -254,8 +249,6 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
     with their own default.
     """
 
-    _deprecated_params = ("width", "baseline", "amplitude")
-
     def __init__(
         self,
         n_basis: int = 25,
@@ -270,9 +263,6 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         ridge: float = 1e-8,
         min_periodicity: float = 0.8,
         differentiation: str = "auto",
-        width: float | None = None,
-        baseline: str | None = None,
-        amplitude: str | None = None,
     ) -> None:
         self.n_basis = n_basis
         self.alpha_z = alpha_z
@@ -285,63 +275,6 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         self.ridge = ridge
         self.min_periodicity = min_periodicity
         self.differentiation = differentiation
-        if width is not None and width_scale is not None:
-            raise ValueError("give width_scale or the deprecated width, not both")
-        old = {"width": width, "baseline": baseline, "amplitude": amplitude}
-        for name, value in self._renamed({k: v for k, v in old.items() if v is not None}).items():
-            setattr(self, name, value)
-
-    def _renamed(self, params: dict, stacklevel: int = 4) -> dict:
-        """Return ``params`` with the deprecated names replaced (``width`` converted), warning."""
-        out = dict(params)
-        for old, new in (("baseline", "baseline_estimate"), ("amplitude", "amplitude_estimate")):
-            if old in out:
-                warn_deprecated(f"RhythmicDMP({old}=...)", f"{new}=", stacklevel=stacklevel)
-                out[new] = out.pop(old)
-        if "width" in out:
-            if out.get("width_scale") is not None:
-                raise ValueError("give width_scale or the deprecated width, not both")
-            warn_deprecated(
-                "RhythmicDMP(width=...)", "width_scale= (relative to the centre spacing)",
-                stacklevel=stacklevel,
-            )
-            n_basis = out.get("n_basis", self.n_basis)
-            out["width_scale"] = _scale_from_width(n_basis, out.pop("width"))
-        return out
-
-    def set_params(self, **params) -> RhythmicDMP:
-        """Set hyperparameters by name; the deprecated names warn and are converted."""
-        return super().set_params(**self._renamed(params))
-
-    @property
-    def width(self) -> float | None:
-        """Deprecated: the von Mises width ``h`` of a given ``width_scale`` (see :attr:`config`)."""
-        warn_deprecated("RhythmicDMP.width", "width_scale or config.width")
-        return None if self.width_scale is None else self.config.width
-
-    @width.setter
-    def width(self, value: float | None) -> None:
-        self.set_params(width=value)
-
-    @property
-    def baseline(self) -> str:
-        """Deprecated name of :attr:`baseline_estimate`."""
-        warn_deprecated("RhythmicDMP.baseline", "baseline_estimate")
-        return self.baseline_estimate
-
-    @baseline.setter
-    def baseline(self, value: str) -> None:
-        self.set_params(baseline=value)
-
-    @property
-    def amplitude(self) -> str:
-        """Deprecated name of :attr:`amplitude_estimate`."""
-        warn_deprecated("RhythmicDMP.amplitude", "amplitude_estimate")
-        return self.amplitude_estimate
-
-    @amplitude.setter
-    def amplitude(self, value: str) -> None:
-        self.set_params(amplitude=value)
 
     # ------------------------------------------------------------------ configuration
     def _gains(self) -> tuple[float, float]:
@@ -715,8 +648,6 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
         start_velocity: np.ndarray | None = None,
         filter_changes: bool = True,
         alpha_filter: float | None = None,
-        modulation_filter: bool | None = None,
-        alpha_modulation: float | None = None,
         limits=None,
     ) -> RhythmicRunner:
         """Return a :class:`RhythmicRunner` at ``t = 0``: ``RhythmicRunner(self, ...)``.
@@ -733,42 +664,22 @@ class RhythmicDMP(FittedMixin, ParamsMixin):
             goal.
         alpha_filter : float, optional
             ``alpha`` of that filter (default ``alpha_z / 2``, as the discrete goal filter's).
-        modulation_filter, alpha_modulation :
-            Deprecated names of ``filter_changes`` and ``alpha_filter``.
         limits : Limits, optional
             Position, velocity and acceleration limits the runner's steps honour
             (:class:`~dmpkit.primitives.limits.Limits`; the phase slows while saturated with
             its ``phase_stop``).
         """
-        # The runner's set-up (limit cycle, exact step matrices) with BLAS on one thread; a
-        # with block adds no frame, so deprecation warnings still point at the caller's line.
+        # The runner's set-up (limit cycle, exact step matrices) with BLAS on one thread.
         with single_thread_blas:
             return RhythmicRunner(
                 self, period=period, frequency=frequency, amplitude=amplitude,
                 baseline=baseline, phase=phase, phase_offsets=phase_offsets, start=start,
                 start_velocity=start_velocity,
-                filter_changes=filter_changes, alpha_filter=alpha_filter,
-                modulation_filter=modulation_filter, alpha_modulation=alpha_modulation,
-                limits=limits, _stacklevel=4,
+                filter_changes=filter_changes, alpha_filter=alpha_filter, limits=limits,
             )
 
 
 # ---------------------------------------------------------------------- helpers
-
-
-def _scale_from_width(n_basis, width):
-    """Return the ``width_scale`` of a deprecated absolute width ``h``.
-
-    A value that is not a positive number is kept as it is, for the check of ``width_scale`` to
-    name.
-    """
-    try:
-        n, h = int(n_basis), float(width)
-    except (TypeError, ValueError):
-        return width
-    if isinstance(width, bool) or n < 1 or not 0.0 < h < np.inf:
-        return width
-    return width_scale_of(n, h)
 
 
 def _drive(gamma: np.ndarray, forcing: tuple, goal: tuple) -> np.ndarray:

@@ -20,7 +20,6 @@ import warnings
 
 import numpy as np
 
-from dmpkit._deprecation import warn_deprecated
 from dmpkit._estimator import default_dof_names
 from dmpkit._validation import (
     as_float_array,
@@ -64,8 +63,6 @@ class OnlineRhythmicLearner:
         ``r`` during learning (1: the weights are in the signal's units).
     coupling, learning_rate, n_harmonics :
         Gains ``K``, ``eta`` and ``M`` of the oscillator.
-    width :
-        Deprecated: the absolute von Mises width ``h``; use ``width_scale``.
 
     Notes
     -----
@@ -89,19 +86,11 @@ class OnlineRhythmicLearner:
         coupling: float = 20.0,
         learning_rate: float = 2.0,
         n_harmonics: int = 10,
-        width: float | None = None,
     ) -> None:
-        options = {"width": width} if width is not None else {"width_scale": width_scale}
-        if width is not None:
-            warn_deprecated(
-                "OnlineRhythmicLearner(width=...)", "width_scale= (relative to the centre spacing)"
-            )
         # Incremental locally weighted learning: the narrow kernels of local learners.
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)  # warned above, at the caller
-            self.template = RhythmicDMP(
-                n_basis, alpha_z=alpha_z, beta_z=beta_z, learner="lwr", **options
-            )
+        self.template = RhythmicDMP(
+            n_basis, alpha_z=alpha_z, beta_z=beta_z, width_scale=width_scale, learner="lwr"
+        )
         config = self.template.config
         self.alpha_z, self.beta_z = config.alpha_z, config.beta_z
         self.centres, self.widths = np.array(config.centres), np.array(config.widths)
@@ -117,7 +106,6 @@ class OnlineRhythmicLearner:
         self.r = np.full(n_dof, positive_float(amplitude, "amplitude"))
         self._history: list[np.ndarray] = []
         self._t_last: float | None = None
-        self._by_step = False
         self._n_samples = 0
 
     @property
@@ -161,42 +149,13 @@ class OnlineRhythmicLearner:
         Returns
         -------
         self
-
-        Notes
-        -----
-        The step form ``update(dt, y)`` of earlier releases (absorb, then advance by ``dt``) is
-        deprecated. It is recognised when the second call's first argument does not exceed the
-        first's (a constant step, not an increasing time) and then gives the old results, with a
-        :class:`DeprecationWarning`.
         """
         t = float(as_float_array(t, "t", ndim=0))
-        if self._by_step:
-            warn_deprecated("OnlineRhythmicLearner.update(dt, y)", "update(t, y) with the time")
-            self._step_form(positive_float(t, "dt"), y, yd, ydd)
-            return self
         if self._t_last is None:
             self._absorb(None, y, yd, ydd)
             self._t_last = t
             return self
         if not t > self._t_last:
-            if len(self._history) == 1 and self._t_last > 0.0:
-                # The old step form, update(dt, y): the first call's argument was its step.
-                try:
-                    self._check_step(self._t_last)
-                except ValueError as exc:
-                    # Not a usable step either: say what the call was taken for.
-                    raise ValueError(
-                        f"t must increase from sample to sample, got {t} after {self._t_last}; "
-                        f"read as the deprecated step form update(dt, y), the step "
-                        f"dt = {self._t_last:g} s is too long: {exc}"
-                    ) from None
-                warn_deprecated(
-                    "OnlineRhythmicLearner.update(dt, y)", "update(t, y) with the time"
-                )
-                self._by_step = True
-                self._advance(self._t_last, self._history[-1])
-                self._step_form(positive_float(t, "dt"), y, yd, ydd)
-                return self
             raise ValueError(
                 f"t must increase from sample to sample, got {t} after {self._t_last} "
                 "(update takes the sample's time, not the step since the last sample)"
@@ -205,11 +164,6 @@ class OnlineRhythmicLearner:
         self._absorb(t - self._t_last, y, yd, ydd)
         self._t_last = t
         return self
-
-    def _step_form(self, dt: float, y, yd, ydd) -> None:
-        """Take the deprecated ``update(dt, y)``: learn the sample, then advance by ``dt``."""
-        self._absorb(dt, y, yd, ydd)
-        self._advance(dt, self._history[-1])
 
     def explained_power(self) -> np.ndarray:
         """Return the share of each DOF's power that the oscillator's Fourier series explains.

@@ -20,7 +20,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dmpkit._deprecation import warn_deprecated
 from dmpkit._jit import USE_NUMBA, warm
 from dmpkit._validation import (
     MIN_STEP_RATIO,
@@ -57,7 +56,6 @@ if TYPE_CHECKING:
 
 _LAYOUT = ("y", "z", (U_Z, "p0"), (U_Z, "m0"), (U_Z, "p1"), (U_Z, "m1"))
 _MOVING_GOAL = ((GOAL, "p0"), (GOAL, "m0"), (GOAL, "p1"), (GOAL, "m1"))
-_LEGACY = ("tau", "amplitude", "baseline", "phase_offsets", "phase", "y", "yd", "alpha_modulation")
 
 
 def wrapped_phase(phase) -> float:
@@ -168,16 +166,12 @@ class RhythmicRunner:
     limits : Limits, optional
         Position, velocity and acceleration limits applied after every step
         (:mod:`dmpkit.primitives.limits`); a runner with limits takes the general step.
-    modulation_filter, alpha_modulation :
-        Deprecated names of ``filter_changes`` and ``alpha_filter``. The old positional form
-        ``RhythmicRunner(dmp, tau, amplitude, baseline, phase_offsets, phase, y, yd,
-        alpha_modulation)`` also still works, with a warning.
     """
 
     def __init__(
         self,
         dmp: RhythmicDMP,
-        *legacy,
+        *,
         period: float | None = None,
         frequency: float | None = None,
         amplitude: np.ndarray | float | None = None,
@@ -188,33 +182,8 @@ class RhythmicRunner:
         start_velocity: np.ndarray | None = None,
         filter_changes: bool = True,
         alpha_filter: float | None = None,
-        modulation_filter: bool | None = None,
-        alpha_modulation: float | None = None,
         limits: Limits | None = None,
-        _stacklevel: int = 3,
     ) -> None:
-        if legacy:
-            if not len(_LEGACY) - 1 <= len(legacy) <= len(_LEGACY):
-                raise TypeError(
-                    f"RhythmicRunner(dmp, {', '.join(_LEGACY)}) (deprecated) takes 7 or 8 "
-                    f"positional arguments after dmp, got {len(legacy)}"
-                )
-            warn_deprecated(
-                "RhythmicRunner(dmp, tau, amplitude, baseline, ...)",
-                "RhythmicRunner(dmp, period=..., amplitude=..., ...) or dmp.start(...)",
-                stacklevel=_stacklevel,
-            )
-            alpha = legacy[7] if len(legacy) == len(_LEGACY) else alpha_modulation
-            self._build(dmp, *legacy[:7], alpha)
-            return
-        if modulation_filter is not None:
-            warn_deprecated(
-                "start(modulation_filter=...)", "filter_changes=", stacklevel=_stacklevel
-            )
-            filter_changes = modulation_filter
-        if alpha_modulation is not None:
-            warn_deprecated("start(alpha_modulation=...)", "alpha_filter=", stacklevel=_stacklevel)
-            alpha_filter = alpha_modulation
         tau, r, g, offsets = resolve_modulation(
             dmp, period, frequency, amplitude, baseline, phase_offsets
         )
@@ -300,40 +269,20 @@ class RhythmicRunner:
         """Desired position (read-only; :meth:`set_state` overwrites it)."""
         return self._rows[0].copy()
 
-    @y.setter
-    def y(self, value) -> None:
-        warn_deprecated("RhythmicRunner.y = ...", "set_state(y)")
-        self.set_state(value)
-
     @property
     def z(self) -> np.ndarray:
         """Scaled velocity ``z = tau dy/dt`` (read-only)."""
         return self._rows[1].copy()
-
-    @z.setter
-    def z(self, value) -> None:
-        warn_deprecated("RhythmicRunner.z = ...", "set_state(y, yd)")
-        self.set_state(self.y, vector(value, "z", self.n_dof) / self._tau)
 
     @property
     def yd(self) -> np.ndarray:
         """Desired velocity (read-only; :meth:`set_state` overwrites it)."""
         return self._rows[2].copy()
 
-    @yd.setter
-    def yd(self, value) -> None:
-        warn_deprecated("RhythmicRunner.yd = ...", "set_state(y, yd)")
-        self.set_state(self.y, value)
-
     @property
     def ydd(self) -> np.ndarray:
         """Desired acceleration (read-only: the transformation system's output)."""
         return self._rows[3].copy()
-
-    @ydd.setter
-    def ydd(self, value) -> None:
-        warn_deprecated("RhythmicRunner.ydd = ...", "set_state(y, yd) (ydd follows from them)")
-        self._replace_row(3, vector(value, "ydd", self.n_dof))
 
     @property
     def phase(self) -> float:
@@ -361,20 +310,9 @@ class RhythmicRunner:
         return self._alpha_filter
 
     @property
-    def alpha_modulation(self) -> float | None:
-        """Deprecated name of :attr:`alpha_filter`."""
-        warn_deprecated("RhythmicRunner.alpha_modulation", "alpha_filter")
-        return self._alpha_filter
-
-    @property
     def period(self) -> float:
         """Period in s (read-only; :meth:`set_period` changes it)."""
         return TWO_PI * self._tau
-
-    @period.setter
-    def period(self, value: float) -> None:
-        warn_deprecated("RhythmicRunner.period = ...", "set_period(period)")
-        self.set_period(value)
 
     def set_period(self, period: float) -> None:
         """Change the period (s), keeping position and velocity continuous.
@@ -396,11 +334,6 @@ class RhythmicRunner:
         """Frequency in Hz (read-only; :meth:`set_frequency` changes it)."""
         return 1.0 / self.period
 
-    @frequency.setter
-    def frequency(self, value: float) -> None:
-        warn_deprecated("RhythmicRunner.frequency = ...", "set_frequency(frequency)")
-        self.set_frequency(value)
-
     def set_frequency(self, frequency: float) -> None:
         """Change the frequency (Hz): :meth:`set_period` of ``1 / frequency``."""
         self.set_period(1.0 / positive_float(frequency, "frequency"))
@@ -409,11 +342,6 @@ class RhythmicRunner:
     def amplitude(self) -> np.ndarray:
         """Amplitude ``r`` of each DOF now (read-only; :meth:`set_amplitude` changes it)."""
         return self._r.copy()
-
-    @amplitude.setter
-    def amplitude(self, value) -> None:
-        warn_deprecated("RhythmicRunner.amplitude = ...", "set_amplitude(amplitude)")
-        self.set_amplitude(value)
 
     def set_amplitude(self, amplitude) -> None:
         """Move the amplitude ``r`` (> 0, one per DOF or one for all).
@@ -433,11 +361,6 @@ class RhythmicRunner:
     def baseline(self) -> np.ndarray:
         """Baseline ``g`` of each DOF now (read-only; :meth:`set_baseline` changes it)."""
         return self._g.copy()
-
-    @baseline.setter
-    def baseline(self, value) -> None:
-        warn_deprecated("RhythmicRunner.baseline = ...", "set_baseline(baseline)")
-        self.set_baseline(value)
 
     def set_baseline(self, baseline) -> None:
         """Move the baseline ``g``, the oscillation's attractor (the discrete DMP's goal).

@@ -48,7 +48,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmpkit._deprecation import warn_deprecated
 from dmpkit._validation import (
     MIN_STEPS_PER_DURATION,
     grid_steps,
@@ -291,30 +290,15 @@ class SequenceRunner:
         """Current desired position (D,), a copy."""
         return self._y.copy()
 
-    @y.setter
-    def y(self, value) -> None:
-        warn_deprecated("SequenceRunner.y = ...", "the state the runner returns (read-only)")
-        self._y = np.array(value, dtype=float)
-
     @property
     def yd(self) -> np.ndarray:
         """Current desired velocity (D,), a copy."""
         return self._yd.copy()
 
-    @yd.setter
-    def yd(self, value) -> None:
-        warn_deprecated("SequenceRunner.yd = ...", "the state the runner returns (read-only)")
-        self._yd = np.array(value, dtype=float)
-
     @property
     def ydd(self) -> np.ndarray:
         """Current desired acceleration (D,), a copy."""
         return self._ydd.copy()
-
-    @ydd.setter
-    def ydd(self, value) -> None:
-        warn_deprecated("SequenceRunner.ydd = ...", "the state the runner returns (read-only)")
-        self._ydd = np.array(value, dtype=float)
 
     def _launch(self, i: int, y: np.ndarray, yd: np.ndarray) -> DiscreteRunner:
         seg = self._segments[i]

@@ -31,7 +31,8 @@ import numpy as np
 from dmpkit._validation import as_float_array, finite_output, positive_float, vector
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.primitives.discrete import DiscreteDMP, DiscreteRunner
-from dmpkit.primitives.rhythmic import RhythmicDMP, RhythmicRunner
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
+from dmpkit.primitives.rhythmic_runner import RhythmicRunner
 
 
 def point_to_point_dmp(n_dof: int, n_basis: int = 20) -> DiscreteDMP:
@@ -322,8 +323,9 @@ class SuperposedRunner:
         """Advance both primitives by ``dt``; returns the superposed ``(y, yd, ydd)``.
 
         ``coupling`` and ``phase_coupling`` go to the rhythmic runner. ``dt`` must suit both
-        runners (:class:`~dmpkit.primitives.rhythmic.RhythmicRunner` and, while the rest moves,
-        :class:`~dmpkit.primitives.discrete.DiscreteRunner`); it is checked against both before
+        runners (:class:`~dmpkit.primitives.rhythmic_runner.RhythmicRunner` and, while the rest
+        moves, :class:`~dmpkit.primitives.discrete.DiscreteRunner`); it is checked against both
+        before
         either steps.
         """
         dt = positive_float(dt, "dt")

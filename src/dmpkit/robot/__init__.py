@@ -15,6 +15,18 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from dmpkit.robot.bouncing_models import BOUNCE_POSTURE, ball_bouncing_mjcf, ball_bouncing_model
+from dmpkit.robot.builders import (
+    ARM_HOME,
+    STICK_LENGTH,
+    STICK_RADIUS,
+    ArmGeometry,
+    JointSpec,
+    arm_mjcf,
+    arm_model,
+    restitution_solref,
+    unilateral_restitution,
+)
 from dmpkit.robot.control import (
     CONTROL_RATE,
     ComputedTorqueController,
@@ -25,6 +37,21 @@ from dmpkit.robot.control import (
     pd_gains,
     torque_limits,
     uses_discrete_inverse,
+)
+from dmpkit.robot.humanoid import (
+    CLEARANCE,
+    CYMBAL_POSTURE,
+    CYMBAL_RADIUS,
+    DRUM_POSTURE,
+    DRUM_RADIUS,
+    TENNIS_READY_POSTURE,
+    PlayingSurface,
+    humanoid_drummer_mjcf,
+    humanoid_drummer_model,
+    humanoid_parts,
+    humanoid_tennis_mjcf,
+    humanoid_tennis_model,
+    playing_surfaces,
 )
 from dmpkit.robot.ik import (
     IKResult,
@@ -40,34 +67,7 @@ from dmpkit.robot.loop import (
     SensorEvent,
     TrajectoryRunner,
 )
-from dmpkit.robot.models import (
-    ARM_HOME,
-    BOUNCE_POSTURE,
-    CLEARANCE,
-    CYMBAL_POSTURE,
-    CYMBAL_RADIUS,
-    DRUM_POSTURE,
-    DRUM_RADIUS,
-    STICK_LENGTH,
-    STICK_RADIUS,
-    TENNIS_READY_POSTURE,
-    ArmGeometry,
-    JointSpec,
-    PlayingSurface,
-    arm_mjcf,
-    arm_model,
-    ball_bouncing_mjcf,
-    ball_bouncing_model,
-    humanoid_drummer_mjcf,
-    humanoid_drummer_model,
-    humanoid_parts,
-    humanoid_tennis_mjcf,
-    humanoid_tennis_model,
-    joint_table,
-    playing_surfaces,
-    restitution_solref,
-    unilateral_restitution,
-)
+from dmpkit.robot.models import joint_table
 from dmpkit.robot.pose import PoseJointRunner
 from dmpkit.robot.render import (
     CAMERA_PRESETS,
