@@ -36,7 +36,8 @@ from _machine import cpu_description
 from dmpkit.experiments.poses_data import minimum_jerk, pose_demo, wiping_demo
 from dmpkit.experiments.poses_data import obstacle_layouts as layouts
 from dmpkit.numerics import quaternion as Q
-from dmpkit.primitives.cartesian import CartesianDMP, PeriodicCartesianDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
+from dmpkit.primitives.cartesian_periodic import PeriodicCartesianDMP
 from dmpkit.primitives.obstacles import Obstacle, PotentialField, SteeringAngle
 from dmpkit.primitives.obstacles import rollout as rollout_with_terms
 from dmpkit.primitives.superposition import point_to_point_dmp

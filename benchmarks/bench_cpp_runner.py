@@ -26,8 +26,9 @@ from _machine import cpu_description
 from dmpkit import DiscreteDMP
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.numerics import quaternion as quat
-from dmpkit.primitives.cartesian import CartesianDMP, PeriodicCartesianDMP
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
+from dmpkit.primitives.cartesian_periodic import PeriodicCartesianDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
 ROOT = Path(__file__).resolve().parents[1]
 N_STEPS = 20_000

@@ -27,7 +27,7 @@ from _machine import cpu_description
 from pydmps.dmp_rhythmic import DMPs_rhythmic
 
 from dmpkit import DiscreteDMP
-from dmpkit.primitives.rhythmic import RhythmicDMP
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
 N_DOF = 30
 N_BASIS = 25
