@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP
 from dmpkit.cli import main
 from dmpkit.data.io import read_trajectory
@@ -45,10 +46,6 @@ GYM_ASSETS = GYM / "envs" / "mujoco" / "assets" if GYM else None
 DMC = _package_dir("dm_control")
 
 
-def _minimum_jerk(t):
-    s = t / t[-1]
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
-
 
 def _track(robot: Robot, delta: float = 0.3, duration: float = 1.0, start=None):
     """Track a DMP from the robot's home posture (or ``start``) to ``delta`` rad further (inside
@@ -60,7 +57,7 @@ def _track(robot: Robot, delta: float = 0.3, duration: float = 1.0, start=None):
     lo, hi = robot.joint_range.T
     goal = np.clip(q0 + delta, lo + 0.05, hi - 0.05)
     t = np.linspace(0.0, duration, 201)
-    dmp = DiscreteDMP(n_basis=15).fit(t, q0 + _minimum_jerk(t)[:, None] * (goal - q0))
+    dmp = DiscreteDMP(n_basis=15).fit(t, q0 + minimum_jerk(t / t[-1])[:, None] * (goal - q0))
     loop.bind(dmp.start(), robot.joints)
     log = loop.run(duration + 0.3)
     rms = float(np.sqrt(np.mean((log.q - log.q_des) ** 2)))
@@ -349,7 +346,7 @@ def test_errors_name_the_file_joint_and_site(tmp_path):
 
 def _model_file(tmp_path, n: int) -> Path:
     t = np.linspace(0.0, 0.8, 161)
-    demo = 0.4 * _minimum_jerk(t)[:, None] * np.linspace(1.0, 0.5, n)
+    demo = 0.4 * minimum_jerk(t / t[-1])[:, None] * np.linspace(1.0, 0.5, n)
     return save_model(DiscreteDMP(n_basis=15).fit(t, demo), tmp_path / "model.json")
 
 

@@ -10,6 +10,7 @@ import warnings
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP, RhythmicDMP
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.numerics.periodic import TWO_PI, default_width
@@ -22,7 +23,7 @@ from dmpkit.primitives.runner import PoseRunner, Runner
 from dmpkit.primitives.streaming import StreamingDMP
 
 T = np.linspace(0.0, 1.0, 201)
-S = 10 * T**3 - 15 * T**4 + 6 * T**5
+S = minimum_jerk(T)
 REACH = np.c_[S, 0.5 - 0.3 * S]
 TP = np.arange(0.0, 3.0, 0.004)
 WAVE = np.c_[np.sin(TWO_PI * TP / 0.75), 0.4 + 0.5 * np.cos(TWO_PI * TP / 0.75)]

@@ -203,7 +203,7 @@ def test_bad_input_is_a_clear_value_error():
 def test_arm_rest_runner_follows_cartesian_pose():
     import mujoco
 
-    from dmpkit.experiments.bouncing_arm import ARM_JOINTS, CartesianRestRunner
+    from dmpkit.experiments.bouncing_rest import ARM_JOINTS, CartesianRestRunner
     from dmpkit.robot.bouncing_models import ball_bouncing_model
 
     model = ball_bouncing_model()

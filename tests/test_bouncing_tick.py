@@ -7,7 +7,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from dmpkit.experiments.bouncing_arm import rest_velocity
+from dmpkit.experiments.bouncing_rest import rest_velocity
 
 
 def _reference(jac, task, q, q_home, null_gain, damping2):

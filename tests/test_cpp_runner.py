@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP
 from dmpkit.data.modelfile import load_model, save_model
 from dmpkit.numerics import quaternion as quat
@@ -54,9 +55,6 @@ def stepper(tmp_path_factory) -> Path:
     return build / "dmpkit_stepper"
 
 
-def _minimum_jerk(s):
-    return s**3 * (10.0 + s * (-15.0 + 6.0 * s))
-
 
 def _lasa():
     from dmpkit.data.lasa import load_shape
@@ -76,7 +74,7 @@ def _models() -> dict:
     models["rhythmic"] = RhythmicDMP(16).fit(tp, yr)
     # Synthesised: a pose moving along minimum-jerk profiles.
     t = np.linspace(0.0, 1.2, 241)
-    mj = _minimum_jerk(t / 1.2)
+    mj = minimum_jerk(t / 1.2)
     pos = np.c_[0.3 + 0.2 * mj, 0.1 * mj, 0.5 - 0.1 * mj]
     q = quat.exp(np.c_[0.4 * mj, -0.3 * mj, 0.2 * mj + 0.1])
     models["cartesian"] = CartesianDMP(20).fit(t, pos, q)

@@ -18,6 +18,7 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP
 from dmpkit.numerics.basis import normalized_design
 
@@ -40,7 +41,7 @@ FORMULATIONS = ("minjerk", "ijspeert2013", "hoffmann2009", "schaal2003")
 def fitted(formulation: str, n_basis: int = 25) -> DiscreteDMP:
     """A DMP fitted to a 3-DOF reach in which every DOF moves (synthetic demonstration)."""
     t = np.linspace(0.0, 1.0, 401)
-    r = 10 * t**3 - 15 * t**4 + 6 * t**5
+    r = minimum_jerk(t)
     y = np.c_[r, 0.5 * r + 0.3 * np.sin(np.pi * r), -(r**2)]
     return DiscreteDMP(n_basis=n_basis, formulation=formulation).fit(t, y)
 

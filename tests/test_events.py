@@ -3,13 +3,14 @@
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP
 from dmpkit.primitives.events import EventRunner
 
 
 def test_event_runner_refuses_to_shadow_the_runners_state():
     t = np.linspace(0.0, 1.0, 200)
-    y = (10 * t**3 - 15 * t**4 + 6 * t**5)[:, None]
+    y = minimum_jerk(t)[:, None]
     wrapped = EventRunner(DiscreteDMP(20).fit(t, y).start())
     with pytest.raises(AttributeError, match="set_state"):
         wrapped.y = np.array([0.5])

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.primitives.probabilistic.prodmp import ProDMP
 
@@ -16,7 +17,7 @@ from dmpkit.primitives.probabilistic.prodmp import ProDMP
 def _synthetic_demos(n=6, samples=301, seed=0):
     rng = np.random.default_rng(seed)
     t = np.linspace(0.0, 1.0, samples)
-    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    s = minimum_jerk(t)
     out = []
     for _ in range(n):
         goal = np.array([1.0, 0.5]) + 0.1 * rng.normal(size=2)

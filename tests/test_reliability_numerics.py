@@ -24,7 +24,7 @@ from dmpkit.primitives.streaming import StreamingDMP
 from dmpkit.primitives.superposition import Superposition
 
 T = np.linspace(0.0, 1.0, 200)
-S = 10 * T**3 - 15 * T**4 + 6 * T**5
+S = minimum_jerk(T)
 Y = np.c_[S, 0.5 * np.sin(np.pi * S)]
 TR = np.arange(0.0, 4.0, 0.002)
 YR = np.sin(2 * np.pi * TR / 0.8)

@@ -14,20 +14,20 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import minimum_jerk
 from dmpkit import (
     CartesianDMP,
     DiscreteDMP,
     EventRunner,
     PeriodicCartesianDMP,
     RhythmicDMP,
-    Segment,
-    Sequence,
     Superposition,
 )
 from dmpkit.primitives import obstacles
 from dmpkit.primitives.cartesian_coupling import CoupledRunner, RelativePoseCoupling
 from dmpkit.primitives.events import TimeReached, VelocityZeroCrossing
 from dmpkit.primitives.obstacles import Obstacle, SteeringAngle
+from dmpkit.primitives.sequence import Segment, Sequence
 
 # ---------------------------------------------------------------------- models (synthesised data)
 
@@ -35,7 +35,7 @@ from dmpkit.primitives.obstacles import Obstacle, SteeringAngle
 def _reach():
     """The README's model: a minimum-jerk reach of 1 s in 2 DOF (synthesised)."""
     t = np.linspace(0.0, 1.0, 200)
-    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    s = minimum_jerk(t)
     return DiscreteDMP().fit(t, np.c_[s, 0.5 * np.sin(np.pi * s)])
 
 
@@ -48,7 +48,7 @@ def _oscillation():
 def _pose_reach():
     """A 1 s pose reach with a quarter turn about z (synthesised)."""
     t = np.linspace(0.0, 1.0, 101)
-    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    s = minimum_jerk(t)
     half = 0.25 * np.pi * s
     quats = np.c_[np.cos(half), 0 * s, 0 * s, np.sin(half)]
     return CartesianDMP(n_basis=15).fit(t, np.c_[s, s**2, 0 * s], quats)

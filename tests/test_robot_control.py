@@ -139,9 +139,6 @@ def test_bad_arguments_name_themselves():
         ComputedTorqueController(model, rate=-420.0)
 
 
-def _minimum_jerk(t, duration):
-    return minimum_jerk(t / duration)
-
 
 @pytest.fixture(scope="module")
 def fast_swing():
@@ -149,7 +146,7 @@ def fast_swing():
     model = _model("arm", "implicitfast")
     t = np.linspace(0.0, 0.5, 251)
     delta = np.array([1.2, 0.6, 0.5, -0.9, 0.5, 0.6, 0.3])
-    y = model.key_qpos[0] + _minimum_jerk(t, 0.5)[:, None] * delta
+    y = model.key_qpos[0] + minimum_jerk(t / 0.5)[:, None] * delta
     return DiscreteDMP(n_basis=30).fit(t, y)
 
 

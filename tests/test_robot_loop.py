@@ -25,9 +25,6 @@ TARGETS = [
 ]
 
 
-def _minimum_jerk(t, duration):
-    return minimum_jerk(t / duration)
-
 
 class Constant:
     """A stub runner with a constant output that records its step arguments."""
@@ -48,7 +45,7 @@ def test_arm_reaches_cartesian_targets_through_ik_and_discrete_dmps():
     goal of each target in turn; the fingertip ends within 5 mm of every target."""
     model = arm_model()
     t = np.linspace(0.0, 1.0, 201)
-    demo = model.key_qpos[0] + _minimum_jerk(t, 1.0)[:, None] * np.full(7, 0.5)
+    demo = model.key_qpos[0] + minimum_jerk(t / 1.0)[:, None] * np.full(7, 0.5)
     dmp = DiscreteDMP(n_basis=20, formulation="ijspeert2013").fit(t, demo)
     ik = InverseKinematics(model, "fingertip")
     loop = ExecutionLoop(model, sites=["fingertip"])
@@ -114,7 +111,7 @@ def test_step_arguments_come_from_the_simulated_sensors():
         assert t > 0
     # A real DMP accepts the same arguments (phase stopping from the tracking error).
     t = np.linspace(0, 0.5, 101)
-    dmp = DiscreteDMP(n_basis=10).fit(t, loop.q_des[:1] + 0.3 * _minimum_jerk(t, 0.5)[:, None])
+    dmp = DiscreteDMP(n_basis=10).fit(t, loop.q_des[:1] + 0.3 * minimum_jerk(t / 0.5)[:, None])
     loop.bind(
         dmp.start(start=loop.q_des[:1]),
         ["shoulder_flex"],
@@ -129,8 +126,8 @@ def test_stick_drum_contacts_are_recorded():
     wrists = ["right_wrist_flex", "left_wrist_flex"]
     start = loop.q_des[loop.joint_index(wrists)]
     t = np.linspace(0.0, 0.3, 61)
-    down = start - 0.5 * _minimum_jerk(t, 0.3)[:, None]
-    vel = -0.5 * np.gradient(_minimum_jerk(t, 0.3), t)[:, None] * np.ones(2)
+    down = start - 0.5 * minimum_jerk(t / 0.3)[:, None]
+    vel = -0.5 * np.gradient(minimum_jerk(t / 0.3), t)[:, None] * np.ones(2)
     acc = np.gradient(vel, t, axis=0)
     loop.bind(TrajectoryRunner(Trajectory(t, down, vel, acc)), wrists)
     log = loop.run(0.5)
@@ -209,7 +206,7 @@ def test_a_contact_event_from_the_simulation_triggers_a_discrete_movement():
     wrist = ["right_wrist_flex"]
     start = loop.q_des[loop.joint_index(wrist)]
     t = np.linspace(0.0, 0.25, 51)
-    s = _minimum_jerk(t, 0.25)[:, None]
+    s = minimum_jerk(t / 0.25)[:, None]
     stroke = DiscreteDMP(n_basis=15).fit(t, start - 0.5 * s)
     lift = DiscreteDMP(n_basis=15).fit(t, start - 0.5 + 0.5 * s)
     down = loop.bind(stroke.start(), wrist)
@@ -242,7 +239,7 @@ def _press_stick(gap):
     wrist = ["right_wrist_flex"]
     start = loop.q_des[loop.joint_index(wrist)]
     t = np.linspace(0.0, 0.3, 301)
-    down = start - 0.6 * _minimum_jerk(t, 0.3)[:, None]
+    down = start - 0.6 * minimum_jerk(t / 0.3)[:, None]
     vel = np.gradient(down, t, axis=0)
     loop.bind(TrajectoryRunner(Trajectory(t, down, vel, np.gradient(vel, t, axis=0))), wrist)
     return loop

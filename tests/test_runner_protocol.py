@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP, RhythmicDMP
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics import quaternion as quat
@@ -22,7 +23,7 @@ from dmpkit.primitives.sequence import Segment, Sequence
 from dmpkit.primitives.superposition import Superposition, point_to_point_dmp
 
 T = np.linspace(0.0, 1.0, 201)
-S = 10 * T**3 - 15 * T**4 + 6 * T**5
+S = minimum_jerk(T)
 TP = np.linspace(0.0, 2.0, 401)
 PERIODIC = np.c_[np.sin(2 * np.pi * TP), np.cos(2 * np.pi * TP)]
 

@@ -4,6 +4,7 @@ acceleration at the joins, targets reached, and clear errors for bad input."""
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit.primitives.discrete import DiscreteDMP
 from dmpkit.primitives.sequence import Segment, Sequence, acceleration_transient
 from dmpkit.primitives.superposition import point_to_point_dmp
@@ -143,7 +144,7 @@ def test_sequence_runner_state_is_read_only():
     import warnings
 
     t = np.linspace(0.0, 1.0, 200)
-    y = (10 * t**3 - 15 * t**4 + 6 * t**5)[:, None]
+    y = minimum_jerk(t)[:, None]
     dmp = DiscreteDMP(20).fit(t, y)
     runner = Sequence([Segment(dmp, np.array([1.0]), 1.0)]).start(np.array([0.0]))
     state = runner.y

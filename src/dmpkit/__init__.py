@@ -29,7 +29,6 @@ if TYPE_CHECKING:
     from dmpkit.primitives.probabilistic import ProDMP, ProMP
     from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
     from dmpkit.primitives.rhythmic_runner import RhythmicRunner
-    from dmpkit.primitives.sequence import Segment, SequenceRunner
     from dmpkit.primitives.streaming import StreamingDMP
     from dmpkit.primitives.superposition import SuperposedRunner, Superposition
 
@@ -48,8 +47,6 @@ __all__ = [
     "ProMP",
     "RhythmicDMP",
     "RhythmicRunner",
-    "Segment",
-    "SequenceRunner",
     "StreamingDMP",
     "SuperposedRunner",
     "Superposition",
@@ -77,8 +74,6 @@ _HOMES = {
     "ProMP": "dmpkit.primitives.probabilistic",
     "RhythmicDMP": "dmpkit.primitives.rhythmic_dmp",
     "RhythmicRunner": "dmpkit.primitives.rhythmic_runner",
-    "Segment": "dmpkit.primitives.sequence",
-    "SequenceRunner": "dmpkit.primitives.sequence",
     "StreamingDMP": "dmpkit.primitives.streaming",
     "SuperposedRunner": "dmpkit.primitives.superposition",
     "Superposition": "dmpkit.primitives.superposition",

@@ -367,7 +367,8 @@ def cmd_run(args: argparse.Namespace) -> None:
 
 def cmd_plot(args: argparse.Namespace) -> None:
     """Run ``dmpkit plot``: draw a model's replay (PNG)."""
-    from dmpkit.data.io import atomic_write, read_trajectory, with_derivatives
+    from dmpkit.data.differentiation import with_derivatives
+    from dmpkit.data.io import atomic_write, read_trajectory
 
     try:
         from dmpkit.interface.figures import plot_overview, png_bytes

@@ -22,8 +22,8 @@ NPZ files hold the arrays ``t`` (T,), ``y`` (T, D) and optionally ``yd``, ``ydd`
 
 Differentiating noisy recordings is :func:`dmpkit.data.differentiation.differentiate`
 (Savitzky-Golay for uniform sampling, a GCV smoothing spline otherwise);
-:func:`with_derivatives` applies it to a trajectory read from disk; resampling onto a new grid
-is :mod:`dmpkit.data.resampling` (its names are importable from here too).
+:func:`~dmpkit.data.differentiation.with_derivatives` applies it to a trajectory read from disk;
+resampling onto a new grid is :mod:`dmpkit.data.resampling`.
 
 Every file dmpkit writes goes through :func:`atomic_write`: the new content is written to a
 temporary file in the target's folder, flushed and synced to disk, and only then renamed over
@@ -49,10 +49,6 @@ import numpy as np
 
 from dmpkit._jit import USE_NUMBA
 from dmpkit._validation import as_float_array
-from dmpkit.data.differentiation import with_derivatives as with_derivatives
-from dmpkit.data.resampling import extend_to_rest as extend_to_rest
-from dmpkit.data.resampling import quintic_hermite as quintic_hermite
-from dmpkit.data.resampling import resample as resample
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics.floattext import format_rows
 

@@ -56,7 +56,6 @@ from dmpkit.experiments.bouncing_rest import (
     RACKET_RADIUS,
     SITE,
     CartesianRestRunner,
-    rest_velocity,
 )
 from dmpkit.experiments.impact_map import SineDesign
 from dmpkit.experiments.realtime import tick_summary
@@ -66,20 +65,13 @@ from dmpkit.robot.bouncing_models import ball_bouncing_model
 from dmpkit.robot.control import CONTROL_RATE, ComputedTorqueController
 from dmpkit.robot.loop import ExecutionLoop
 
-#: The names this module had before the rest runner moved out.
 __all__ = [
-    "ARM_JOINTS",
-    "OSCILLATION_JOINTS",
-    "RACKET_RADIUS",
-    "SITE",
     "ArmRun",
     "BallTracker",
-    "CartesianRestRunner",
     "arm_drop_test",
     "arm_summary",
     "joint_oscillator",
     "oscillation_direction",
-    "rest_velocity",
     "run_arm",
 ]
 
