@@ -9,19 +9,17 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from dmpkit import Trajectory
-from dmpkit.data.differentiation import differentiate
+from dmpkit.data.differentiation import differentiate, with_derivatives
 from dmpkit.data.io import (
     FileFormatError,
-    extend_to_rest,
     read_csv,
     read_npz,
     read_trajectory,
-    resample,
-    with_derivatives,
     write_csv,
     write_npz,
     write_trajectory,
 )
+from dmpkit.data.resampling import extend_to_rest, resample
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 
