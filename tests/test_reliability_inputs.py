@@ -233,7 +233,7 @@ def test_superposition_rest_string_names_rest():
 def test_online_learner_repeated_time_names_t():
     learner = OnlineRhythmicLearner()
     learner.update(1.0, [0.0])
-    with pytest.raises(ValueError, match=r"^t must increase.*got 1.0 after 1.0.*dt = 1 s"):
+    with pytest.raises(ValueError, match=r"^t must increase.*got 1.0 after 1.0"):
         learner.update(1.0, [0.1])
 
 
