@@ -18,13 +18,13 @@ from dmpkit import DiscreteDMP, Trajectory
 from dmpkit.learning.adaptive_frequency import AdaptiveFourierOscillator
 from dmpkit.learning.rfwr import RFWR
 from dmpkit.primitives.events import PhaseReached, TimeReached, VelocityZeroCrossing
-from dmpkit.primitives.rhythmic import OnlineRhythmicLearner, RhythmicDMP
-from dmpkit.primitives.rhythmic_dmp import _periodicity
+from dmpkit.primitives.rhythmic_dmp import RhythmicDMP, _periodicity
+from dmpkit.primitives.rhythmic_online import OnlineRhythmicLearner
 from dmpkit.primitives.streaming import StreamingDMP
 from dmpkit.primitives.superposition import Superposition
 
 T = np.linspace(0.0, 1.0, 200)
-S = 10 * T**3 - 15 * T**4 + 6 * T**5
+S = minimum_jerk(T)
 Y = np.c_[S, 0.5 * np.sin(np.pi * S)]
 TR = np.arange(0.0, 4.0, 0.002)
 YR = np.sin(2 * np.pi * TR / 0.8)

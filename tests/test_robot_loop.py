@@ -25,9 +25,6 @@ TARGETS = [
 ]
 
 
-def _minimum_jerk(t, duration):
-    return minimum_jerk(t / duration)
-
 
 class Constant:
     """A stub runner with a constant output that records its step arguments."""
@@ -48,7 +45,7 @@ def test_arm_reaches_cartesian_targets_through_ik_and_discrete_dmps():
     goal of each target in turn; the fingertip ends within 5 mm of every target."""
     model = arm_model()
     t = np.linspace(0.0, 1.0, 201)
-    demo = model.key_qpos[0] + _minimum_jerk(t, 1.0)[:, None] * np.full(7, 0.5)
+    demo = model.key_qpos[0] + minimum_jerk(t / 1.0)[:, None] * np.full(7, 0.5)
     dmp = DiscreteDMP(n_basis=20, formulation="ijspeert2013").fit(t, demo)
     ik = InverseKinematics(model, "fingertip")
     loop = ExecutionLoop(model, sites=["fingertip"])
@@ -114,7 +111,7 @@ def test_step_arguments_come_from_the_simulated_sensors():
         assert t > 0
     # A real DMP accepts the same arguments (phase stopping from the tracking error).
     t = np.linspace(0, 0.5, 101)
-    dmp = DiscreteDMP(n_basis=10).fit(t, loop.q_des[:1] + 0.3 * _minimum_jerk(t, 0.5)[:, None])
+    dmp = DiscreteDMP(n_basis=10).fit(t, loop.q_des[:1] + 0.3 * minimum_jerk(t / 0.5)[:, None])
     loop.bind(
         dmp.start(start=loop.q_des[:1]),
         ["shoulder_flex"],
@@ -129,8 +126,8 @@ def test_stick_drum_contacts_are_recorded():
     wrists = ["right_wrist_flex", "left_wrist_flex"]
     start = loop.q_des[loop.joint_index(wrists)]
     t = np.linspace(0.0, 0.3, 61)
-    down = start - 0.5 * _minimum_jerk(t, 0.3)[:, None]
-    vel = -0.5 * np.gradient(_minimum_jerk(t, 0.3), t)[:, None] * np.ones(2)
+    down = start - 0.5 * minimum_jerk(t / 0.3)[:, None]
+    vel = -0.5 * np.gradient(minimum_jerk(t / 0.3), t)[:, None] * np.ones(2)
     acc = np.gradient(vel, t, axis=0)
     loop.bind(TrajectoryRunner(Trajectory(t, down, vel, acc)), wrists)
     log = loop.run(0.5)
@@ -171,7 +168,7 @@ def test_superposition_with_a_cartesian_rest_position_through_ik():
     """Rhythmic elbow/wrist oscillation around a rest position planned in Cartesian space and
     mapped through the IK callable (Schaal 2006, Fig. 1), run on the arm: after a shift of the
     rest position the fingertip oscillates around the new point."""
-    from dmpkit.primitives.rhythmic import RhythmicDMP
+    from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
     from dmpkit.primitives.superposition import Superposition
 
     model = arm_model()
@@ -209,7 +206,7 @@ def test_a_contact_event_from_the_simulation_triggers_a_discrete_movement():
     wrist = ["right_wrist_flex"]
     start = loop.q_des[loop.joint_index(wrist)]
     t = np.linspace(0.0, 0.25, 51)
-    s = _minimum_jerk(t, 0.25)[:, None]
+    s = minimum_jerk(t / 0.25)[:, None]
     stroke = DiscreteDMP(n_basis=15).fit(t, start - 0.5 * s)
     lift = DiscreteDMP(n_basis=15).fit(t, start - 0.5 + 0.5 * s)
     down = loop.bind(stroke.start(), wrist)
@@ -242,7 +239,7 @@ def _press_stick(gap):
     wrist = ["right_wrist_flex"]
     start = loop.q_des[loop.joint_index(wrist)]
     t = np.linspace(0.0, 0.3, 301)
-    down = start - 0.6 * _minimum_jerk(t, 0.3)[:, None]
+    down = start - 0.6 * minimum_jerk(t / 0.3)[:, None]
     vel = np.gradient(down, t, axis=0)
     loop.bind(TrajectoryRunner(Trajectory(t, down, vel, np.gradient(vel, t, axis=0))), wrist)
     return loop
@@ -321,7 +318,7 @@ def test_site_and_body_signals_read_the_loops_own_measurements():
 
 
 def test_loop_starts_from_a_runners_state_or_settles_to_it():
-    from dmpkit.primitives.rhythmic import RhythmicDMP
+    from dmpkit.primitives.rhythmic_dmp import RhythmicDMP
 
     model = arm_model()
     t = np.linspace(0.0, 1.0, 401)

@@ -10,17 +10,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import minimum_jerk
 from dmpkit import DiscreteDMP, RhythmicDMP
 from dmpkit.data.trajectory import Trajectory
 from dmpkit.numerics import quaternion as quat
-from dmpkit.primitives.cartesian import CartesianDMP, CartesianState, PeriodicCartesianDMP
+from dmpkit.primitives.cartesian_discrete import CartesianDMP
+from dmpkit.primitives.cartesian_periodic import PeriodicCartesianDMP
+from dmpkit.primitives.cartesian_pose import CartesianState
 from dmpkit.primitives.events import EventRunner, TimeReached
 from dmpkit.primitives.runner import PoseRunner, Runner
 from dmpkit.primitives.sequence import Segment, Sequence
 from dmpkit.primitives.superposition import Superposition, point_to_point_dmp
 
 T = np.linspace(0.0, 1.0, 201)
-S = 10 * T**3 - 15 * T**4 + 6 * T**5
+S = minimum_jerk(T)
 TP = np.linspace(0.0, 2.0, 401)
 PERIODIC = np.c_[np.sin(2 * np.pi * TP), np.cos(2 * np.pi * TP)]
 
