@@ -15,8 +15,10 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 EPILOG = """examples:
   dmpkit fit demo.csv -o model.json
@@ -31,6 +33,23 @@ EPILOG = """examples:
   dmpkit demo -o dmpkit-report
   dmpkit reproduce drumming -o dmpkit-reproduce
 """
+
+
+# The names ``--help`` lists, kept here so that the parser imports no numerical module (a test
+# checks them against dmpkit.learning.lwr.LEARNERS, dmpkit.primitives.formulations.FORMULATIONS
+# and dmpkit.experiments.registry.experiment_names()).
+LEARNER_NAMES = ("ridge", "lwr", "rfwr")
+FORMULATION_NAMES = ("schaal2003", "ijspeert2013", "hoffmann2009", "minjerk")
+EXPERIMENT_NAMES = ("drumming", "tennis", "bouncing", "drawing", "coupling", "poses", "policy")
+
+
+class _Version(argparse.Action):
+    """``--version``: the installed distribution's version, read only when asked for."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from dmpkit._version import __version__
+
+        parser.exit(0, f"dmpkit {__version__}\n")
 
 
 class CommandError(Exception):
@@ -59,6 +78,8 @@ def _floats(tokens: Sequence[str] | None, name: str) -> np.ndarray | None:
                 raise CommandError(f"{name} must be numbers, got {part!r}") from None
     if not values:
         raise CommandError(f"{name} needs at least one number")
+    import numpy as np
+
     return np.array(values)
 
 
@@ -316,6 +337,8 @@ def _package_roots(tokens: Sequence[str] | None) -> dict[str, str]:
 
 def cmd_run(args: argparse.Namespace) -> None:
     """Run ``dmpkit run``: drive a robot file's joints with a model, write a video or the run."""
+    import numpy as np
+
     suffix = Path(args.output).suffix.lower()
     if suffix not in RUN_OUTPUTS:
         raise CommandError(f"-o must end in {', '.join(RUN_OUTPUTS)}, got {args.output!r}")
@@ -367,6 +390,8 @@ def cmd_run(args: argparse.Namespace) -> None:
 
 def cmd_plot(args: argparse.Namespace) -> None:
     """Run ``dmpkit plot``: draw a model's replay (PNG)."""
+    import numpy as np
+
     from dmpkit.data.io import atomic_write, read_trajectory, with_derivatives
 
     try:
@@ -415,6 +440,8 @@ def cmd_plot(args: argparse.Namespace) -> None:
 
 def _band(model):
     """Return a probabilistic model's mean replay and its band (times, mean, sd)."""
+    import numpy as np
+
     replay = model.rollout(dt=model.duration_ / 500.0)
     if _model_type(model) == "ProMP":
         mean, cov = model.distribution(replay.t)
@@ -428,11 +455,27 @@ def cmd_info(args: argparse.Namespace) -> None:
     """Run ``dmpkit info``: print a model file's summary."""
     import json
 
-    from dmpkit.data.io import read_text
-    from dmpkit.data.modelfile import model_to_dict
+    import numpy as np
 
-    model = _load_model(args.model)
-    data = model_to_dict(model)
+    from dmpkit.data.io import read_text
+    from dmpkit.data.modelfile import _check_forcing, _load, model_to_dict
+
+    # Checked as strictly as a load, but without the replay (numba and its compiled kernels).
+    model = _load(args.model, _check_forcing)
+    if _model_type(model) == "DiscreteDMP":
+        from dmpkit.data.modelfile import SCHEMA_VERSION
+        from dmpkit.data.modeltypes import _discrete_sections
+
+        # The file's sections less the derived transport term, which info does not print.
+        hyper, learned = _discrete_sections(model)
+        names = getattr(model, "dof_names_", None)
+        data = {
+            "model_type": "DiscreteDMP", "schema_version": SCHEMA_VERSION,
+            "dof_names": None if names is None else [str(n) for n in names],
+            "hyperparameters": hyper, "learned": learned,
+        }
+    else:
+        data = model_to_dict(model)
     written_by = json.loads(read_text(args.model)).get("dmpkit_version", "?")
     hyper, learned = data["hyperparameters"], data["learned"]
     weights = np.array(learned["weights"])
@@ -507,10 +550,6 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of the ``dmpkit`` command."""
-    from dmpkit._version import __version__
-    from dmpkit.learning.lwr import LEARNERS
-    from dmpkit.primitives.formulations import FORMULATIONS
-
     parser = _Parser(
         prog="dmpkit",
         description="Dynamic Movement Primitives: learn movements from demonstrations, keep them "
@@ -518,7 +557,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="version", version=f"dmpkit {__version__}")
+    parser.add_argument(
+        "--version", action=_Version, nargs=0, help="show program's version number and exit"
+    )
     parser.add_argument(
         "--debug", action="store_true", help="show the traceback of an error (for bug reports)"
     )
@@ -546,9 +587,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="kernels per DOF (50 discrete; 25 rhythmic, promp, prodmp)",
     )
     p.add_argument(
-        "--formulation", choices=FORMULATIONS, help="discrete formulation (minjerk)"
+        "--formulation", choices=FORMULATION_NAMES, help="discrete formulation (minjerk)"
     )
-    p.add_argument("--learner", choices=LEARNERS, help="(ridge)")
+    p.add_argument("--learner", choices=LEARNER_NAMES, help="(ridge)")
     p.add_argument(
         "--forcing-weight",
         metavar="W",
@@ -694,14 +735,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_demo)
 
-    from dmpkit.experiments.registry import experiment_names
-
-    choices = (*experiment_names(), "all")
+    choices = (*EXPERIMENT_NAMES, "all")
     p = sub.add_parser(
         "reproduce",
         help="run the robot experiments of Schaal (2006) and write an HTML report",
         description="Run the experiments of Schaal's movement-primitives paper in simulation "
-        f"({', '.join(experiment_names())}) and write one HTML report, with the paper's "
+        f"({', '.join(EXPERIMENT_NAMES)}) and write one HTML report, with the paper's "
         "claims beside the measurements, figures and videos, and results.json with every "
         "number.",
     )
@@ -754,6 +793,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (also used by the ``dmpkit`` script)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    import numpy as np  # after parsing: ``--help`` and usage errors need no numpy
+
     try:
         # Floating-point warnings are left to the checks that turn a non-finite result into
         # an error naming its cause; other warnings are printed one line each on success.

@@ -37,7 +37,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy.linalg import cho_solve_banded, cholesky_banded
 
 from dmpkit._jit import USE_NUMBA, jit
 from dmpkit._validation import choice, positive_float, positive_int
@@ -417,13 +416,21 @@ def banded_transposed_gradient_rows(
 
 # Without numba the loop kernels above would run as Python, one sample and column at a time:
 # the plain path takes their whole-row (numpy) and LAPACK forms, tested against them.
-_factor = banded_cholesky if USE_NUMBA else cholesky_banded
+def _lapack_factor(band: np.ndarray) -> np.ndarray:
+    from scipy.linalg import cholesky_banded  # imported here: not needed to import dmpkit.data
+
+    return cholesky_banded(band)
+
+
+def _lapack_solve(factor: np.ndarray, f: np.ndarray) -> np.ndarray:
+    from scipy.linalg import cho_solve_banded
+
+    return cho_solve_banded((factor, False), f, check_finite=False)
+
+
+_factor = banded_cholesky if USE_NUMBA else _lapack_factor
 """The Whittaker matrix's Cholesky factor: :func:`banded_cholesky`'s diagonals, or LAPACK's."""
-_solve = (
-    (lambda factor, f: cholesky_solve(*factor, f))
-    if USE_NUMBA
-    else (lambda factor, f: cho_solve_banded((factor, False), f, check_finite=False))
-)
+_solve = (lambda factor, f: cholesky_solve(*factor, f)) if USE_NUMBA else _lapack_solve
 _gradient = apply_gradient if USE_NUMBA else banded_gradient_rows
 _transposed_gradient = transposed_gradient if USE_NUMBA else banded_transposed_gradient_rows
 

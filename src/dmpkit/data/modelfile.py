@@ -45,7 +45,6 @@ from typing import Any
 import numpy as np
 
 from dmpkit._estimator import check_dof_names, default_dof_names
-from dmpkit._version import __version__
 from dmpkit.data.io import FileFormatError, atomic_write, read_text
 from dmpkit.data.jsonfile import check_keys, is_json_number, json_floats, parse_json, short_repr
 from dmpkit.data.modeltypes import MODEL_TYPES, Field, ModelType, register_model_type
@@ -93,6 +92,8 @@ def _model_type_of(model: Any) -> ModelType:
 
 def model_to_dict(model: Any) -> dict:
     """Return the JSON-ready dict of a fitted model (see the module docstring)."""
+    from dmpkit._version import __version__  # here: reading a file needs no package metadata
+
     entry = _model_type_of(model)
     hyper, learned = entry.encode(model)
     names = getattr(model, "dof_names_", None)
@@ -116,10 +117,14 @@ def model_from_dict(data: Any, source: str = "model") -> Any:
     ``source`` names the origin in error messages (:func:`load_model` passes the file name).
     Raises :class:`~dmpkit.data.io.FileFormatError` (a ``ValueError``).
     """
+    return _from_dict(data, source, _check_replay)
+
+
+def _from_dict(data: Any, source: str, check) -> Any:
     entry, hyper, learned = _check_document(data, source)
     try:
         model = entry.decode(hyper, learned)
-        _check_replay(model)
+        check(model)
     except (TypeError, ValueError) as exc:
         raise FileFormatError(source, f"invalid {entry.name}: {exc}") from None
     names = data.get("dof_names")
@@ -128,6 +133,67 @@ def model_from_dict(data: Any, source: str = "model") -> Any:
     if names is not None:
         model.dof_names_ = names
     return model
+
+
+def _check_forcing(model: Any) -> None:
+    """Check a decoded discrete model's forcing term on the coarse grid with plain numpy.
+
+    The check of ``dmpkit info``, which replays nothing: the learned arrays must be finite and
+    the forcing input ``u`` and its rate, evaluated by the uncompiled source of the replay's own
+    kernel on 100 steps of the duration (the grid of :func:`_check_replay`), must be finite, with
+    the replay's own messages. The transport term of the ``minjerk`` form (a property of the
+    kernel layout, not of the file's weights) and the integration are left to the replay that
+    :func:`load_model` runs. Other model types get :func:`_check_replay`.
+    """
+    from dmpkit.primitives.discrete import DiscreteDMP
+
+    if type(model) is not DiscreteDMP:
+        _check_replay(model)
+        return
+    from dmpkit._validation import finite_learned
+    from dmpkit.numerics.forcing import forcing
+    from dmpkit.numerics.linear import _expm_stack
+    from dmpkit.primitives.discrete_plan import _Plan
+    from dmpkit.primitives.discrete_runner import _check_forcing as check_finite
+    from dmpkit.primitives.formulations import get_formulation
+
+    finite_learned(
+        {"weights_": model.weights_, "centres_": model.centres_, "widths_": model.widths_}
+    )
+    config = model.config
+    plan = _Plan(
+        form=get_formulation(config.formulation), system=config.phase_system,
+        alpha_z=config.alpha_z, beta_z=config.beta_z, goal_gain=config.alpha_goal,
+        convergence=config.convergence, centres=model.centres_, widths=model.widths_,
+        weights=model.weights_,
+    )
+    tau = plan.tau_for(model.duration_)
+    # The free-running phase at the grid's times, stepped exactly by the matrix exponential of
+    # one step (the uncompiled source of the replay's kernel, so numba is not loaded).
+    a, b = plan.system.matrices
+    offset = -np.linalg.solve(a, b)
+    step = getattr(_expm_stack, "py_func", _expm_stack)(
+        np.ascontiguousarray(a[None] * (model.duration_ / 100.0 / tau))
+    )[0]
+    states = np.empty((101, offset.size))
+    states[0] = plan.system.initial_state()
+    for k in range(100):
+        states[k + 1] = step @ (states[k] - offset) + offset
+    rates = plan.system.rates(states, tau)
+    goal, start = model.goal_, model.start_
+    system = plan.system
+    s, ds, gate, dgate = (
+        np.ascontiguousarray(v)
+        for v in (
+            system.phase(states), system.phase(rates), system.gate(states), system.gate(rates)
+        )
+    )
+    with np.errstate(all="ignore"):
+        u, du = getattr(forcing, "py_func", forcing)(
+            s, ds, gate, dgate, plan.centres, plan.widths, plan.weights,
+            plan.amplitude(goal, start), goal - start, np.zeros(goal.size), plan.spring, 0.0,
+        )
+    check_finite(u, du, plan, goal, start)
 
 
 def _check_replay(model: Any) -> None:
@@ -160,6 +226,11 @@ def load_model(path: str | os.PathLike) -> Any:
         The file is not JSON, not a dmpkit model, of an unknown schema version or model type, has
         a missing or extra key, a value of the wrong type or shape, or a NaN/infinite number.
     """
+    return _load(path, _check_replay)
+
+
+def _load(path: str | os.PathLike, check) -> Any:
+    """Read a model file as :func:`load_model` does, the decoded model checked by ``check``."""
     path = Path(path)
     text = read_text(path)
     if not text.strip():
@@ -174,7 +245,7 @@ def load_model(path: str | os.PathLike) -> Any:
         raise FileFormatError(path, "not a model file: its JSON is nested too deeply") from None
     except ValueError as exc:
         raise FileFormatError(path, " ".join(str(exc).split())) from None
-    return model_from_dict(data, str(path))
+    return _from_dict(data, str(path), check)
 
 
 # ---------------------------------------------------------------------- checks

@@ -151,6 +151,23 @@ _DISCRETE_STATE = ("centres", "widths", "weights", "start", "goal", "start_veloc
 
 def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
     """Write a fitted :class:`DiscreteDMP` (its derived gains resolved)."""
+    h, state = _discrete_sections(model)
+    config = model.config
+    if get_formulation(config.formulation).transport:
+        # Derived from the kernels and gains (a fit of its own), written for readers that replay
+        # the file without dmpkit, e.g. the C++ runner; loading recomputes it.
+        state["transport"] = _floats(transport_weights(
+            config.phase_system, config.alpha_z, config.beta_z, config.convergence,
+            model.centres_, model.widths_,
+        ))
+    return h, state
+
+
+def _discrete_sections(model: DiscreteDMP) -> tuple[dict, dict]:
+    """Return the file sections of a fitted :class:`DiscreteDMP`, less the transport term.
+
+    What ``dmpkit info`` prints: the transport term is a fit of its own (compiled kernels).
+    """
     if not hasattr(model, "weights_"):
         raise ValueError("model is not fitted yet: call fit before saving it")
     model.check_fitted()  # and not changed since (set_params of a replay hyperparameter)
@@ -163,13 +180,6 @@ def _encode_discrete(model: DiscreteDMP) -> tuple[dict, dict]:
     state["duration"] = float(model.duration_)
     if hasattr(model, "forcing_weight_"):
         state["forcing_weight"] = _floats(model.forcing_weight_)
-    if get_formulation(config.formulation).transport:
-        # Derived from the kernels and gains (a fit of its own), written for readers that replay
-        # the file without dmpkit, e.g. the C++ runner; loading recomputes it.
-        state["transport"] = _floats(transport_weights(
-            config.phase_system, config.alpha_z, config.beta_z, config.convergence,
-            model.centres_, model.widths_,
-        ))
     return h, state
 
 
@@ -182,7 +192,7 @@ def _decode_discrete(h: dict, state: dict) -> DiscreteDMP:
     # The model's own checks of its hyperparameters (ridge >= 0, convergence < 1, ...).
     _ = model.config
     if model.learner != "rfwr":  # RFWR grows its own fields; the other learners have n_basis
-        _, _, held = model._kernel_layout(model._config())
+        held = model._has_hold_kernel()  # (the layout itself needs scipy's expm)
         expected = int(h["n_basis"]) + int(held)
         if state["weights"].shape[1] != expected:
             raise ValueError(

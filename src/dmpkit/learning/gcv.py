@@ -39,7 +39,6 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import LinAlgError, eigh
 
 GCV_GRID = np.logspace(-10.0, 4.0, 57)
 r"""The weights :math:`\lambda` compared, four per decade from 1e-10 to 1e4."""
@@ -166,6 +165,8 @@ def _eigenbasis(system: GcvSystem) -> _Basis:
     V^T`. ``B + C`` is positive definite even where neither term alone is: the data term of a
     coarse recording constrains few directions, a regulariser whose rows vanish somewhere others.
     """
+    from scipy.linalg import LinAlgError, eigh  # here: importing dmpkit needs no scipy.linalg
+
     try:
         beta, modes = eigh(
             system.fixed_gram, system.fixed_gram + system.chosen_gram, check_finite=False

@@ -44,7 +44,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import cho_solve
 
 from dmpkit._estimator import FittedMixin, ParamsMixin, check_dof_names, default_dof_names
 from dmpkit._jit import USE_NUMBA, single_thread_blas
@@ -362,9 +361,13 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
             "convergence": conv,
         }
 
+    def _has_hold_kernel(self) -> bool:
+        """Whether the fit adds a hold kernel after the ``n_basis`` kernels."""
+        return bool(self.hold_kernel) and self.hold > 0 and self.learner != "rfwr"
+
     def _kernel_layout(self, config: dict) -> tuple[np.ndarray, np.ndarray, bool]:
         """Return the fit's kernel centres and widths, and whether it has a hold kernel."""
-        held = bool(self.hold_kernel) and self.hold > 0 and self.learner != "rfwr"
+        held = self._has_hold_kernel()
         centres, widths = centres_in_time(
             config["system"], self.n_basis, self.width_scale, config["convergence"], int(held)
         )
@@ -760,6 +763,8 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         amplitude = form.amplitude(goal, start, alpha_z * beta_z)
         self.centres_ = np.array(centres)
         self.widths_ = np.array(widths)
+        from scipy.linalg import cho_solve  # here: loading a model file needs no scipy.linalg
+
         solved = cho_solve((factor, True), design @ demo.y, check_finite=False)
         self.weights_ = per_amplitude(solved.T, amplitude)
         self.start_ = start.copy()

@@ -23,7 +23,6 @@ import threading
 import warnings
 
 import numpy as np
-from scipy.linalg.blas import daxpy, dger
 
 from dmpkit._jit import USE_NUMBA
 from dmpkit.data.differentiation import (
@@ -680,6 +679,8 @@ def _integrate_spring(
 
 def _add_scaled(a: np.ndarray, x: np.ndarray, alpha: float) -> None:
     """Add ``alpha x`` to ``a`` in place, one pass (BLAS ``axpy``); both C-contiguous."""
+    from scipy.linalg.blas import daxpy  # here: loading a model file needs no scipy.linalg
+
     result = daxpy(x.reshape(-1), a.reshape(-1), a=alpha)
     if not np.shares_memory(result, a):  # pragma: no cover - a copy was made
         a[...] = result.reshape(a.shape)
@@ -687,6 +688,8 @@ def _add_scaled(a: np.ndarray, x: np.ndarray, alpha: float) -> None:
 
 def _add_outer(a: np.ndarray, x: np.ndarray, y: np.ndarray, alpha: float) -> None:
     """Add ``alpha x y^T`` to ``a`` (m, n, C-contiguous) in place, one pass (BLAS ``ger``)."""
+    from scipy.linalg.blas import dger
+
     result = dger(alpha, y, x, a=a.T, overwrite_a=1)
     if not np.shares_memory(result, a):  # pragma: no cover - a copy was made
         a[...] = result.T

@@ -35,7 +35,6 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import eigh
 
 from dmpkit._validation import as_float_array
 
@@ -101,6 +100,7 @@ class FeedbackController:
             )
         u = state @ self.gains[step].T + self.offsets[step]
         if rng is not None:
+            from scipy.linalg import eigh  # here: loading a model file needs none
             values, vectors = eigh(self.noise[step])
             root = vectors * np.sqrt(np.clip(values, 0.0, None))
             u = u + np.random.default_rng(rng).standard_normal(u.shape) @ root.T

@@ -30,7 +30,6 @@ import copy
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
 
 from dmpkit._estimator import FittedMixin, ParamsMixin, check_dof_names, default_dof_names
 from dmpkit._validation import as_float_array, n_basis_count, positive_float
@@ -89,6 +88,7 @@ def ridge_weights(rows: np.ndarray, y: np.ndarray, ridge: float) -> np.ndarray:
     """
     gram = rows.T @ rows
     gram[np.diag_indices_from(gram)] += ridge * np.trace(gram) / gram.shape[0]
+    from scipy.linalg import cho_factor, cho_solve  # here: loading a model file needs none
     return cho_solve(cho_factor(gram, check_finite=False), rows.T @ y, check_finite=False).T
 
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, eigh
 
 from dmpkit._validation import as_float_array, positive_float
 
@@ -95,6 +94,7 @@ def sample_weights(
     if n_samples < 1:
         raise ValueError(f"n_samples must be >= 1, got {n_samples}")
     rng = np.random.default_rng(rng)
+    from scipy.linalg import eigh  # imported where used: loading a model file needs none
     values, vectors = eigh(covariance)
     root = vectors * np.sqrt(np.clip(values, 0.0, None))
     return mean + rng.standard_normal((int(n_samples), mean.size)) @ root.T
@@ -146,6 +146,7 @@ def condition(
         raise ValueError("noise must be a positive, finite variance")
     projected = operator @ covariance
     innovation = projected @ operator.T + np.diag(noise)
+    from scipy.linalg import cho_factor, cho_solve
     factor = cho_factor(0.5 * (innovation + innovation.T), lower=True, check_finite=False)
     gain = cho_solve(factor, projected, check_finite=False).T
     new_mean = mean + gain @ (target - operator @ mean - offset)
@@ -164,6 +165,7 @@ def log_likelihood(
     r"""Return the log density of ``observed`` under ``N(H mu_w + b, H Sigma_w H^T + noise I)``."""
     centre, cov = marginal(operator, offset, mean, covariance)
     cov = cov + noise * np.eye(centre.size)
+    from scipy.linalg import cho_factor, cho_solve
     factor = cho_factor(0.5 * (cov + cov.T), lower=True, check_finite=False)
     residual = observed - centre
     quad = residual @ cho_solve(factor, residual, check_finite=False)
