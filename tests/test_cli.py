@@ -151,3 +151,84 @@ def test_installed_script_reports_errors_without_traceback(tmp_path):
     assert done.stdout == ""
     assert done.stderr.strip().endswith("nothing.json: No such file or directory")
     assert done.stderr.count("\n") == 1
+
+
+def test_the_parsers_names_are_the_packages():
+    # The parser lists these names without importing the modules that define them.
+    from dmpkit import cli
+    from dmpkit.experiments.registry import experiment_names
+    from dmpkit.learning.lwr import LEARNERS
+    from dmpkit.primitives.formulations import FORMULATIONS
+
+    assert cli.LEARNER_NAMES == LEARNERS
+    assert cli.FORMULATION_NAMES == FORMULATIONS
+    assert cli.EXPERIMENT_NAMES == experiment_names()
+
+
+_IMPORTED = (
+    "import sys, runpy; sys.argv = ['dmpkit', *sys.argv[1:]]\n"
+    "try:\n    runpy.run_module('dmpkit.cli', run_name='__main__')\n"
+    "except SystemExit as exc:\n    code = exc.code\n"
+    "heavy = sorted(m for m in ('numpy', 'scipy', 'scipy.linalg', 'numba', 'importlib.metadata')"
+    " if m in sys.modules)\nprint('IMPORTED', ' '.join(heavy))\n"
+)
+
+
+def _heavy_imports(*argv: str) -> set[str]:
+    out = subprocess.run(
+        [sys.executable, "-c", _IMPORTED, *argv], capture_output=True, text=True, timeout=120
+    ).stdout
+    line = [row for row in out.splitlines() if row.startswith("IMPORTED")][-1]
+    return set(line.split()[1:])
+
+
+@pytest.mark.parametrize("formulation", ["minjerk", "schaal2003"])
+def test_help_and_info_load_only_what_they_need(tmp_path, demo_csv, formulation):
+    assert _heavy_imports("--help") == set()
+    assert _heavy_imports("fit", "--help") == set()
+    model_path = tmp_path / "m.json"
+    assert run("fit", demo_csv, "-o", model_path, "--formulation", formulation) == 0
+    # info checks the model without its compiled replay: no numba, no scipy.linalg (the
+    # second-order phase of schaal2003 takes its time constant from scipy.special).
+    imported = _heavy_imports("info", str(model_path))
+    assert "numpy" in imported
+    assert not imported & {"numba", "scipy.linalg"}, imported
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("widths", [1e308] * 10),
+        ("widths", [1e-300] * 10),
+        ("weights", [[1e300] * 10] * 2),
+        ("weights", [[1e307] * 10] * 2),
+        ("goal", [1e300, 1e300]),
+        ("start", [-1e300, 1e300]),
+        ("start_velocity", [1e300, 0.0]),
+    ],
+)
+def test_info_refuses_what_loading_refuses(tmp_path, demo_csv, capsys, key, value):
+    # info's check (the forcing term on the load's check grid, uncompiled) and the load's
+    # replay agree on files whose every value passes the per-value checks.
+    import json
+
+    model_path = tmp_path / "m.json"
+    assert run("fit", demo_csv, "-o", model_path, "--basis", "10") == 0
+    capsys.readouterr()
+    data = json.loads(model_path.read_text())
+    data["learned"][key] = value
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    try:
+        load_model(bad)
+    except ValueError as exc:
+        refused = str(exc)
+    else:
+        refused = None
+    status = run("info", bad)
+    err = capsys.readouterr().err
+    if refused is None:
+        assert status == 0, err
+    else:
+        assert status == 1
+        assert err.startswith("dmpkit info: error: ") and err.count("\n") == 1, err

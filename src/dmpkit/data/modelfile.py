@@ -138,11 +138,12 @@ def _from_dict(data: Any, source: str, check) -> Any:
 def _check_forcing(model: Any) -> None:
     """Check a decoded discrete model's forcing term on the coarse grid with plain numpy.
 
-    The check of ``dmpkit info``, which replays nothing: the learned arrays must be finite and
-    the forcing input ``u`` and its rate, evaluated by the uncompiled source of the replay's own
-    kernel on 100 steps of the duration (the grid of :func:`_check_replay`), must be finite, with
-    the replay's own messages. The transport term of the ``minjerk`` form (a property of the
-    kernel layout, not of the file's weights) and the integration are left to the replay that
+    The check of ``dmpkit info``, which replays nothing (every load has checked that the file's
+    numbers are finite): the forcing input ``u`` and its rate, evaluated by the uncompiled source
+    of the replay's own kernel on 100 steps of the duration (the grid of :func:`_check_replay`),
+    must be finite, refused with the replay's own messages. The transport term of the
+    ``minjerk`` form (a property of the kernel layout, not of the file's weights) and the
+    integration are left to the replay that
     :func:`load_model` runs. Other model types get :func:`_check_replay`.
     """
     from dmpkit.primitives.discrete import DiscreteDMP
@@ -150,16 +151,12 @@ def _check_forcing(model: Any) -> None:
     if type(model) is not DiscreteDMP:
         _check_replay(model)
         return
-    from dmpkit._validation import finite_learned
     from dmpkit.numerics.forcing import forcing
     from dmpkit.numerics.linear import _expm_stack
     from dmpkit.primitives.discrete_plan import _Plan
     from dmpkit.primitives.discrete_runner import _check_forcing as check_finite
     from dmpkit.primitives.formulations import get_formulation
 
-    finite_learned(
-        {"weights_": model.weights_, "centres_": model.centres_, "widths_": model.widths_}
-    )
     config = model.config
     plan = _Plan(
         form=get_formulation(config.formulation), system=config.phase_system,
