@@ -285,6 +285,33 @@ def snapped_step(t_end: float, dt: float) -> tuple[float, bool]:
     return dt, False
 
 
+def movement_grid(
+    duration: float, dt: Any, t_end: Any, n_values: int, per_sample: int, what: str
+) -> tuple[float, float, bool, int]:
+    """Check a discrete movement's sampling grid; return ``(dt, t_end, snapped, n_steps)``.
+
+    ``dt`` must be positive and the duration must span :data:`MIN_STEPS_PER_DURATION` steps of
+    it; ``t_end`` (the duration when None) is the grid's end. The step is snapped to end the
+    grid at ``t_end`` (:func:`snapped_step`) and the step count is checked against memory for
+    ``per_sample`` arrays of ``n_values`` columns (:func:`grid_steps`).
+
+    Raises
+    ------
+    ValueError
+        If ``dt`` or ``t_end`` is not positive, the duration spans too few steps, or the grid
+        does not fit in memory.
+    """
+    dt = positive_float(dt, "dt")
+    t_end = duration if t_end is None else positive_float(t_end, "t_end")
+    if duration < MIN_STEPS_PER_DURATION * dt:
+        raise ValueError(
+            f"duration ({duration:g} s) must span at least {MIN_STEPS_PER_DURATION} steps of "
+            f"dt ({dt:g} s); use a smaller dt"
+        )
+    dt, snapped = snapped_step(t_end, dt)
+    return dt, t_end, snapped, grid_steps(t_end, dt, n_values, per_sample, what)
+
+
 def step_ratio(dt: float, tau: float, name: str = "dt") -> None:
     """Refuse a step shorter than :data:`MIN_STEP_RATIO` times ``tau``."""
     if not dt >= MIN_STEP_RATIO * tau:

@@ -49,17 +49,15 @@ import numpy as np
 from dmpkit._estimator import FittedMixin, ParamsMixin, check_dof_names, default_dof_names
 from dmpkit._jit import USE_NUMBA, single_thread_blas
 from dmpkit._validation import (
-    MIN_STEPS_PER_DURATION,
     as_float_array,
     bounded_float,
     check_memory,
     choice,
     demo_duration,
     gain,
-    grid_steps,
+    movement_grid,
     n_basis_count,
     positive_float,
-    snapped_step,
     step_ratio,
     vector,
 )
@@ -963,15 +961,9 @@ class DiscreteDMP(FittedMixin, ParamsMixin):
         start, start_velocity, goal, duration = self._resolve(
             start, start_velocity, goal, duration
         )
-        dt = positive_float(dt, "dt")
-        t_end = duration if t_end is None else positive_float(t_end, "t_end")
-        if duration < MIN_STEPS_PER_DURATION * dt:
-            raise ValueError(
-                f"duration ({duration:g} s) must span at least {MIN_STEPS_PER_DURATION} steps of "
-                f"dt ({dt:g} s); use a smaller dt"
-            )
-        dt, snapped = snapped_step(t_end, dt)
-        n_steps = grid_steps(t_end, dt, start.size, 12, "a rollout")
+        dt, t_end, snapped, n_steps = movement_grid(
+            duration, dt, t_end, start.size, 12, "a rollout"
+        )
         plan = self._plan()
         tau = plan.tau_for(duration)
         step_ratio(dt, tau)

@@ -30,10 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from dmpkit._validation import (
-    MIN_STEPS_PER_DURATION,
-    grid_steps,
-    positive_float,
-    snapped_step,
+    movement_grid,
     step_ratio,
 )
 from dmpkit.data.trajectory import Trajectory, TrajectoryBatch
@@ -196,15 +193,9 @@ def batch_rollout(
         v0 = v0 * amplitude_ratio(
             dmp.goal_ - dmp.start_, g - y0, np.abs(dmp.start_) + np.abs(dmp.goal_)
         )
-    dt = positive_float(dt, "dt")
-    t_end = duration if t_end is None else positive_float(t_end, "t_end")
-    if duration < MIN_STEPS_PER_DURATION * dt:
-        raise ValueError(
-            f"duration ({duration:g} s) must span at least {MIN_STEPS_PER_DURATION} steps of "
-            f"dt ({dt:g} s); use a smaller dt"
-        )
-    dt, snapped = snapped_step(t_end, dt)
-    n_steps = grid_steps(t_end, dt, n * n_dof, 3, "a batch of rollouts")
+    dt, t_end, snapped, n_steps = movement_grid(
+        duration, dt, t_end, n * n_dof, 3, "a batch of rollouts"
+    )
     tau = plan.tau_for(duration)
     step_ratio(dt, tau)
     responses = rollout_responses(plan, tau, dt, n_steps)
