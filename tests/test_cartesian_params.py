@@ -20,9 +20,12 @@ def demo():
 def test_every_inner_hyperparameter_is_named_with_the_discrete_default():
     inner = inspect.signature(DiscreteDMP.__init__).parameters
     outer = inspect.signature(CartesianDMP.__init__).parameters
-    assert set(outer) == set(inner) | {"scaling"}
+    # The pose DMP does not offer the discrete DMP's fast attractor (attractor_time) yet: its
+    # orientation system has its own step; the CHANGELOG says so.
+    offered = set(inner) - {"attractor_time"}
+    assert set(outer) == offered | {"scaling"}
     for name, parameter in inner.items():
-        if name != "self":
+        if name in offered and name != "self":
             assert outer[name].default == parameter.default, name
     assert CartesianDMP().get_params()["alpha_z"] == DiscreteDMP().get_params()["alpha_z"]
 
