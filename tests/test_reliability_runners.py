@@ -470,3 +470,26 @@ def test_runner_step_arguments_refused_or_finite(kind, data):
         return
     assert np.all(np.isfinite(_values(out))), kwargs
     assert np.all(np.isfinite(_values(runner.step(0.002))))
+
+
+def test_contact_events_of_a_long_run_are_bounded():
+    # Synthetic touches (labelled): one geom pair touching every other physics step, so each
+    # touch opens a new event (no merge gap); a recorder keeping at most 4 events.
+    from dmpkit.robot.physics import Touch
+    from dmpkit.robot.recording import ContactRecorder
+
+    recorder = ContactRecorder(0.0, 0.001, lambda i: f"g{i}", max_events=4)
+    touch = Touch(force=1.0, weighted_position=np.zeros(3), position=np.zeros(3),
+                  normal=np.array([0.0, 0.0, 1.0]))
+    onsets = []
+    for k in range(100):
+        now = 0.001 * k
+        if k % 2 == 0:
+            onsets.append(now)
+        recorder.update(now, {(0, 1): touch} if k % 2 == 0 else {})
+    assert recorder.n_events == 50
+    assert 4 <= len(recorder.events) < 8
+    assert [e.t for e in recorder.since(47)] == pytest.approx(onsets[47:])
+    assert recorder.since(50) == []
+    with pytest.raises(ValueError, match="max_events"):
+        ContactRecorder(0.0, 0.001, str, max_events=0)

@@ -124,7 +124,8 @@ class ExecutionLoop:
         Most ticks one :meth:`run` keeps in its log: the last ones (a ring buffer), so a run
         meant to last hours holds bounded memory; :attr:`ExecutionLog.dropped_ticks` counts the
         others. Default :data:`MAX_LOG_ROWS` (2^20 ticks, 41 minutes at 420 Hz, about 0.9 GiB
-        for the 7-joint arm); None keeps every tick.
+        for the 7-joint arm); None keeps every tick. The contact events (:attr:`contacts`)
+        are bounded by the same number.
 
     Attributes
     ----------
@@ -182,7 +183,8 @@ class ExecutionLoop:
         self.binder = Bindings(jm, self.data.qpos[jm.qpos])
         self.clock = ControlClock(float(self.data.time), self.controller.period)
         self.contact_recorder = ContactRecorder(
-            contact_merge_gap, self.physics.timestep, self.physics.geom_name
+            contact_merge_gap, self.physics.timestep, self.physics.geom_name,
+            max_events=self.max_log_rows,
         )
         self.events: list[SensorEvent] = []
         self.timing = TickTimes(max_rows=self.max_log_rows)
@@ -435,7 +437,7 @@ class ExecutionLoop:
             max_rows=self.max_log_rows,
         )
         self.timing.reset(int(min(duration / clock.period, 1e9)) + 2)
-        n_contacts = len(self.contacts)
+        n_contacts = self.contact_recorder.n_events
         wall0 = time.perf_counter()
         cpu0 = time.process_time()
         sim0 = data.time
@@ -452,7 +454,7 @@ class ExecutionLoop:
         wall = time.perf_counter() - wall0
         return rec.log(
             self.joint_names,
-            self.contacts[n_contacts:],
+            self.contact_recorder.since(n_contacts),
             wall,
             time.process_time() - cpu0,
             data.time - sim0,

@@ -112,18 +112,33 @@ class ContactRecorder:
         Physics step ``h`` (s).
     geom_name : callable
         ``geom_name(id) -> str``.
+    max_events : int or None
+        The most events kept (None: every one). Past that the oldest are forgotten, so a loop
+        meant to run for hours holds bounded memory; the list holds between ``max_events`` and
+        twice that many once it has overflowed (the oldest are dropped in one cut, not one by
+        one).
 
     Attributes
     ----------
     events : list of ContactEvent
-        Every event, in the order of onset.
+        The events kept, in the order of onset.
+    n_events : int
+        Events opened so far, the forgotten ones included.
     """
 
-    def __init__(self, merge_gap: float, timestep: float, geom_name: Callable[[int], str]) -> None:
+    def __init__(
+        self,
+        merge_gap: float,
+        timestep: float,
+        geom_name: Callable[[int], str],
+        max_events: int | None = None,
+    ) -> None:
         self.merge_gap = positive_float(merge_gap, "contact_merge_gap", allow_zero=True)
         self.timestep = positive_float(timestep, "timestep")
         self.geom_name = geom_name
+        self.max_events = None if max_events is None else positive_int(max_events, "max_events")
         self.events: list[ContactEvent] = []
+        self.n_events = 0
         self._open: dict[tuple[int, int], ContactEvent] = {}
         self._closed: dict[tuple[int, int], ContactEvent] = {}
 
@@ -144,7 +159,7 @@ class ContactRecorder:
                         now, self.geom_name(pair[0]), self.geom_name(pair[1]), touch.position,
                         touch.force,
                     )
-                    self.events.append(event)
+                    self._append(event)
                 self._open[pair] = event
             f = touch.force
             event.impulse += f * h
@@ -157,6 +172,17 @@ class ContactRecorder:
             event = self._open.pop(pair)
             event.t_end = now
             self._closed[pair] = event
+
+    def _append(self, event: ContactEvent) -> None:
+        self.events.append(event)
+        self.n_events += 1
+        if self.max_events is not None and len(self.events) >= 2 * self.max_events:
+            del self.events[: len(self.events) - self.max_events]
+
+    def since(self, n_events: int) -> list[ContactEvent]:
+        """Return the kept events opened after the first ``n_events`` (see :attr:`n_events`)."""
+        new = self.n_events - n_events
+        return self.events[max(len(self.events) - new, 0) :] if new > 0 else []
 
     def _reopen(self, pair: tuple[int, int], now: float) -> ContactEvent | None:
         """Reopen the pair's last event if it ended within the merge gap; else return None."""
