@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from dmpkit._estimator import check_dof_names, default_dof_names
-from dmpkit.data.io import ACCELERATION_PREFIX, VELOCITY_PREFIX
+from dmpkit.data.io import ACCELERATION_PREFIX, VELOCITY_PREFIX, derivative_columns
 from dmpkit.data.trajectory import Trajectory
 
 _NS = 1_000_000_000
@@ -143,24 +143,8 @@ def trajectory_from_frame(
     if not names:
         raise ValueError(f"frame has no position column besides the time (columns: {labels})")
     arrays = {"y": _values(frame, names)}
-    for key, prefix in (("yd", VELOCITY_PREFIX), ("ydd", ACCELERATION_PREFIX)):
-        cols = [c for c in labels if c.startswith(prefix)]
-        if key == "yd":
-            cols = [c for c in cols if not c.startswith(ACCELERATION_PREFIX)]
-        if not cols:
-            continue
-        unknown = [c for c in cols if c[len(prefix) :] not in names]
-        if unknown:
-            raise ValueError(
-                f"column {unknown[0]!r} names no position column (positions: {', '.join(names)})"
-            )
-        missing = [prefix + n for n in names if prefix + n not in cols]
-        if missing:
-            raise ValueError(
-                f"{'velocity' if key == 'yd' else 'acceleration'} columns must be given for "
-                f"every DOF; missing {', '.join(missing)}"
-            )
-        arrays[key] = _values(frame, [prefix + n for n in names])
+    for key, cols in derivative_columns(labels, names).items():
+        arrays[key] = _values(frame, cols)
     traj = Trajectory(t, **arrays)
     return (traj, names) if return_names else traj
 

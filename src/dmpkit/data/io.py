@@ -253,6 +253,40 @@ def _csv_lines(rows: np.ndarray) -> bytes:
     return "".join(",".join(map(repr, row)) + "\n" for row in rows.tolist()).encode()
 
 
+def derivative_columns(labels: Sequence[str], names: Sequence[str]) -> dict[str, list[str]]:
+    """Return the velocity and acceleration columns of a table, in the order of its DOF.
+
+    ``labels`` are a table's column names (CSV header or DataFrame), ``names`` its position
+    columns. A table gives ``yd_<name>`` (``ydd_<name>``) columns for every DOF or for none;
+    the result holds ``"yd"`` and ``"ydd"`` only where they are given.
+
+    Raises
+    ------
+    ValueError
+        A derivative column names no position column, or is given for some DOF only.
+    """
+    groups = {}
+    for key, prefix in (("ydd", ACCELERATION_PREFIX), ("yd", VELOCITY_PREFIX)):
+        cols = [c for c in labels if c.startswith(prefix)]
+        if key == "yd":
+            cols = [c for c in cols if not c.startswith(ACCELERATION_PREFIX)]
+        if not cols:
+            continue
+        unknown = [c for c in cols if c[len(prefix) :] not in names]
+        if unknown:
+            raise ValueError(
+                f"column {unknown[0]!r} names no position column (positions: {', '.join(names)})"
+            )
+        missing = [prefix + n for n in names if prefix + n not in cols]
+        if missing:
+            raise ValueError(
+                f"{'velocity' if key == 'yd' else 'acceleration'} columns must be given "
+                f"for every DOF; missing {', '.join(missing)}"
+            )
+        groups[key] = [prefix + n for n in names]
+    return groups
+
+
 def _parse_header(cells: list[str], path, line: int) -> tuple[list[str], dict[str, list[int]]]:
     """Position names and the column indices of the ``y``, ``yd``, ``ydd`` groups."""
     cells = [c.strip() for c in cells]
@@ -278,29 +312,12 @@ def _parse_header(cells: list[str], path, line: int) -> tuple[list[str], dict[st
     names = [c for c in cells[1:] if not c.startswith((VELOCITY_PREFIX, ACCELERATION_PREFIX))]
     if not names:
         raise FileFormatError(path, "no position columns after 't'", line)
+    try:
+        derivatives = derivative_columns(cells[1:], names)
+    except ValueError as exc:
+        raise FileFormatError(path, str(exc), line) from None
     groups = {"y": [seen[n] for n in names]}
-    for key, prefix in (("ydd", ACCELERATION_PREFIX), ("yd", VELOCITY_PREFIX)):
-        cols = [c for c in cells[1:] if c.startswith(prefix)]
-        if key == "yd":
-            cols = [c for c in cols if not c.startswith(ACCELERATION_PREFIX)]
-        if not cols:
-            continue
-        unknown = [c for c in cols if c[len(prefix) :] not in names]
-        if unknown:
-            raise FileFormatError(
-                path,
-                f"column {unknown[0]!r} names no position column (positions: {', '.join(names)})",
-                line,
-            )
-        missing = [n for n in names if prefix + n not in seen]
-        if missing:
-            raise FileFormatError(
-                path,
-                f"{'velocity' if key == 'yd' else 'acceleration'} columns must be given "
-                f"for every DOF; missing {', '.join(prefix + n for n in missing)}",
-                line,
-            )
-        groups[key] = [seen[prefix + n] for n in names]
+    groups.update({key: [seen[c] for c in cols] for key, cols in derivatives.items()})
     return names, groups
 
 
